@@ -1,0 +1,25 @@
+cmake_minimum_required(VERSION 3.16)
+project(rigcal VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED COMPONENTS SuiteSparse EigenSparse LAPACK Multithreading)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
+find_package(yaml-cpp REQUIRED)
+find_package(glog REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+
+# Where the read-only real data sets live (tests skip when absent).
+set(RIGCAL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared real data sets")
+
+add_subdirectory(src)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,30 @@
+// Progress of long work: a bar on a terminal, plain periodic lines otherwise.
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+namespace rigcal {
+
+class Progress {
+ public:
+  // total: number of steps; label: what is being done. Output goes to stderr.
+  Progress(std::string label, long total, bool quiet = false);
+  ~Progress();
+  void Update(long done);
+  void Done();
+
+ private:
+  std::string label_;
+  long total_;
+  bool quiet_;
+  bool tty_;
+  bool finished_ = false;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
+// Seconds since an arbitrary start, for phase timings.
+double WallSeconds();
+
+}  // namespace rigcal

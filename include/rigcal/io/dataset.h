@@ -1,0 +1,120 @@
+// A rigcal dataset in memory: what problems/<name>/problem.yaml and its CSV
+// files hold (format documented in problems/README.md).
+//
+// Time: integer nanoseconds, each stream on its own clock (camera and IMU on
+// the PC clock, robot poses on the robot controller's clock). Poses are
+// T_base_tool (tool in base): p_base = q * p_tool + p. Quaternions are Eigen's.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rigcal/core/pose.h"
+
+namespace rigcal {
+
+struct TargetSpec {
+  std::string type = "checkerboard";  // "checkerboard" or "points"
+  int rows = 0;                       // inner corners along the target y axis
+  int cols = 0;                       // inner corners along the target x axis
+  double square = 0.0;                // m
+  std::string points_file;            // for type "points": CSV of id, x, y, z [m]
+  // point_in_target for every corner id (checkerboard: id = row * cols + col,
+  // at (col * square, row * square, 0)).
+  std::vector<Eigen::Vector3d> points;
+};
+
+struct CameraSpec {
+  std::string model = "pinhole-radtan";  // or "equidistant"
+  int width = 0;                         // px
+  int height = 0;                        // px
+  std::string detections_file;           // CSV, one line per corner
+};
+
+// All target corners seen in one image.
+struct ImageObs {
+  int64_t stamp_ns = 0;                // PC clock
+  std::vector<int> ids;                // corner ids into TargetSpec::points
+  std::vector<Eigen::Vector2d> uv;     // px, (0,0) = centre of the upper-left pixel
+};
+
+struct ImuSample {
+  int64_t stamp_ns = 0;                // PC clock
+  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   // rad/s, IMU frame
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // m/s^2, IMU frame (specific force)
+};
+
+struct RobotPose {
+  int64_t stamp_ns = 0;                // robot clock
+  Pose T_base_tool;
+};
+
+// Noise figures of the sensors (datasheet-like; the solver's configuration may override).
+struct NoiseSpec {
+  double corner_px = 0.5;                 // px, std of each corner coordinate
+  double gyro_noise_density = 1.7e-4;     // rad/s/sqrt(Hz)
+  double accel_noise_density = 2.0e-3;    // m/s^2/sqrt(Hz)
+  double gyro_bias_random_walk = 0.0;     // rad/s^2/sqrt(Hz)
+  double accel_bias_random_walk = 0.0;    // m/s^3/sqrt(Hz)
+  double robot_position_m = 1e-4;         // m, std per axis
+  double robot_rotation_rad = 1e-4;       // rad, std per axis
+};
+
+// A calibration mark on the target sheet touched with the tool tip.
+struct CalibrationMark {
+  std::string name;
+  Eigen::Vector3d point_in_target = Eigen::Vector3d::Zero();  // m
+  Eigen::Vector3d measured_in_base = Eigen::Vector3d::Zero();  // m, tool tip position
+};
+
+// One phase of the robot program (robot clock, seconds from its first pose).
+struct ProtocolSegment {
+  std::string kind;        // "time_sync" (the prefix sine), "still", "axis" (single-axis excitation), "experiment"
+  std::string axis;        // x, y, z (translation along tool axes; for time_sync: base axes), roll, pitch, yaw; "" otherwise
+  double start = 0.0;      // s, robot clock
+  double duration = 0.0;   // s
+  double frequency = 0.0;  // Hz (sine segments)
+  double amplitude = 0.0;  // m or rad (peak)
+};
+
+struct Dataset {
+  std::string name;
+  std::string dir;           // folder of problem.yaml
+  std::string problem_file;  // path of problem.yaml
+  TargetSpec target;
+  CameraSpec camera;
+  std::vector<ImageObs> images;
+  std::vector<ImuSample> imu;
+  std::vector<RobotPose> robot;
+  bool robot_discrete = false;    // robot poses are discrete stations (no continuous motion)
+  NoiseSpec noise;
+  double gravity_magnitude = 9.81;  // m/s^2
+  std::vector<CalibrationMark> marks;
+  double marks_sigma = 0.01;        // m, per axis
+  std::vector<ProtocolSegment> protocol;
+  std::string imu_file;             // paths (relative to dir) as written in problem.yaml
+  std::string robot_file;
+  std::string ground_truth_file;    // "" when none
+
+  bool has_camera() const { return !images.empty(); }
+  bool has_imu() const { return !imu.empty(); }
+  bool has_robot() const { return !robot.empty(); }
+};
+
+// Fills target.points from rows, cols, square (checkerboard).
+void MakeCheckerboardPoints(TargetSpec* target);
+
+// Reads and validates problems/<name>/problem.yaml and its files; throws
+// InputError (file and line or key) on any bad input. Writes nothing.
+Dataset LoadDataset(const std::string& problem_yaml);
+
+// Writes problem.yaml and the CSV files into `dir` (an existing folder,
+// normally an OutputDir's staging folder). File names: problem.yaml,
+// imu0.csv, robot_poses.csv, cam0_corners.csv.
+void WriteDataset(const Dataset& dataset, const std::string& dir);
+
+}  // namespace rigcal

@@ -1,0 +1,18 @@
+// The rigcal subcommands. Each takes the arguments after its name and returns
+// the process exit status (0 ok, 1 failure to converge, 2 bad input).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace rigcal {
+
+using Args = std::vector<std::string>;
+
+int RunSimulate(const Args& args);
+int RunValidate(const Args& args);
+int RunSolve(const Args& args);
+int RunStepwise(const Args& args);
+int RunCompare(const Args& args);
+
+}  // namespace rigcal

@@ -1,0 +1,69 @@
+// rigcal: joint calibration of a robot-carried camera + IMU rig.
+// main stays short: pick the subcommand, run it, map errors to exit codes.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "rigcal/core/error.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(const rigcal::Args&);
+  const char* summary;
+};
+
+// Subcommands that work; each is added here when it does.
+const std::vector<Command> kCommands = {
+    // COMMANDS (one line each; keep this marker)
+};
+
+void PrintHelp() {
+  std::printf(
+      "usage: rigcal <command> [arguments] [--help]\n\n"
+      "Joint calibration of a robot arm carrying a camera and an IMU.\n\ncommands:\n");
+  for (const auto& c : kCommands) std::printf("  %-10s %s\n", c.name, c.summary);
+  std::printf("\n  --help     this help; rigcal <command> --help for a command's options\n"
+              "  --version  print the version\n\nexit status: 0 ok, 1 failure to converge, 2 bad input\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintHelp();
+    return rigcal::kExitBadInput;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    PrintHelp();
+    return rigcal::kExitOk;
+  }
+  if (cmd == "--version") {
+    std::printf("rigcal %s\n", RIGCAL_VERSION);
+    return rigcal::kExitOk;
+  }
+  const rigcal::Args args(argv + 2, argv + argc);
+  for (const auto& c : kCommands) {
+    if (cmd != c.name) continue;
+    try {
+      return c.run(args);
+    } catch (const rigcal::InputError& e) {
+      std::fprintf(stderr, "rigcal %s: error: %s\n", c.name, e.what());
+      return rigcal::kExitBadInput;
+    } catch (const rigcal::SolveError& e) {
+      std::fprintf(stderr, "rigcal %s: failed: %s\n", c.name, e.what());
+      return rigcal::kExitSolveFailure;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "rigcal %s: internal error: %s\n", c.name, e.what());
+      return rigcal::kExitSolveFailure;
+    }
+  }
+  std::fprintf(stderr, "rigcal: unknown command '%s'\n\n", cmd.c_str());
+  PrintHelp();
+  return rigcal::kExitBadInput;
+}

@@ -1,0 +1,45 @@
+#include "rigcal/core/progress.h"
+
+#include <unistd.h>
+
+namespace rigcal {
+
+Progress::Progress(std::string label, long total, bool quiet)
+    : label_(std::move(label)), total_(total > 0 ? total : 1), quiet_(quiet), tty_(isatty(fileno(stderr))) {
+  start_ = last_ = std::chrono::steady_clock::now();
+}
+
+Progress::~Progress() { Done(); }
+
+void Progress::Update(long done) {
+  if (quiet_ || finished_) return;
+  const auto now = std::chrono::steady_clock::now();
+  const double since = std::chrono::duration<double>(now - last_).count();
+  if (since < (tty_ ? 0.1 : 5.0) && done < total_) return;
+  last_ = now;
+  const double frac = static_cast<double>(done) / total_;
+  const double el = std::chrono::duration<double>(now - start_).count();
+  if (tty_) {
+    const int width = 30;
+    const int fill = static_cast<int>(frac * width);
+    std::fprintf(stderr, "\r%s [%.*s%*s] %5.1f%% %.1fs", label_.c_str(), fill, "==============================",
+                 width - fill, "", 100.0 * frac, el);
+  } else {
+    std::fprintf(stderr, "%s: %ld/%ld (%.0f%%), %.1f s\n", label_.c_str(), done, total_, 100.0 * frac, el);
+  }
+  std::fflush(stderr);
+}
+
+void Progress::Done() {
+  if (quiet_ || finished_) return;
+  finished_ = true;
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (tty_) std::fprintf(stderr, "\r%s done in %.1f s%40s\n", label_.c_str(), el, "");
+  else std::fprintf(stderr, "%s: done in %.1f s\n", label_.c_str(), el);
+}
+
+double WallSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace rigcal

@@ -1,0 +1,1 @@
+# the stepwise module

@@ -1,0 +1,21 @@
+include(GoogleTest)
+
+# rigcal_add_test(NAME name SOURCES files... LIBS libs...)
+function(rigcal_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    RIGCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    RIGCAL_SHARED_DATA_DIR="${RIGCAL_SHARED_DATA_DIR}"
+    RIGCAL_BINARY="$<TARGET_FILE:rigcal>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(models)
+add_subdirectory(io)
+add_subdirectory(sim)
+add_subdirectory(solver)
+add_subdirectory(stepwise)
+add_subdirectory(app)

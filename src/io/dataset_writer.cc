@@ -1,0 +1,181 @@
+// Writes a Dataset as problems/<name>/problem.yaml + CSV files (format in
+// problems/README.md). CSV numbers use %.17g and problem.yaml the shortest
+// round-trip decimal, so LoadDataset gives back the same doubles bit for bit.
+#include <algorithm>
+#include <cstdio>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "rigcal/core/output.h"
+#include "rigcal/io/dataset.h"
+#include "text_util.h"
+
+namespace rigcal {
+
+using io_internal::AppendG17;
+using io_internal::ShortestDouble;
+using io_internal::YamlString;
+
+// Checkerboard corner id = row * cols + col at point_in_target = (col * square, row * square, 0) [m];
+// rows run along the target y axis, cols along x.
+void MakeCheckerboardPoints(TargetSpec* target) {
+  target->points.clear();
+  target->points.reserve(static_cast<size_t>(std::max(0, target->rows)) * std::max(0, target->cols));
+  for (int r = 0; r < target->rows; ++r)
+    for (int c = 0; c < target->cols; ++c) target->points.emplace_back(c * target->square, r * target->square, 0.0);
+}
+
+namespace {
+
+constexpr const char* kImuFile = "imu0.csv";
+constexpr const char* kRobotFile = "robot_poses.csv";
+constexpr const char* kCornersFile = "cam0_corners.csv";
+constexpr const char* kPointsFile = "target_points.csv";
+
+void AppendInt(std::string* out, long long v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof(buf), "%lld", v);
+  out->append(buf, n);
+}
+
+std::string Vec3Yaml(const Eigen::Vector3d& v) {
+  return "[" + ShortestDouble(v.x()) + ", " + ShortestDouble(v.y()) + ", " + ShortestDouble(v.z()) + "]";
+}
+
+std::string ProblemYaml(const Dataset& d) {
+  std::string y;
+  y += "# rigcal dataset (format: problems/README.md)\n";
+  y += "format: rigcal-problem-1\n";
+  y += "name: " + YamlString(d.name) + "\n";
+  y += "target:\n";
+  y += "  type: " + YamlString(d.target.type) + "\n";
+  if (d.target.type == "points") {
+    y += "  points_file: " + std::string(kPointsFile) + "\n";
+  } else {
+    y += "  rows: " + std::to_string(d.target.rows) + "        # inner corners along target y\n";
+    y += "  cols: " + std::to_string(d.target.cols) + "        # inner corners along target x\n";
+    y += "  square: " + ShortestDouble(d.target.square) + "   # m\n";
+  }
+  if (d.has_camera()) {
+    y += "camera:\n";
+    y += "  model: " + YamlString(d.camera.model) + "\n";
+    y += "  width: " + std::to_string(d.camera.width) + "    # px\n";
+    y += "  height: " + std::to_string(d.camera.height) + "   # px\n";
+    y += "  detections: " + std::string(kCornersFile) + "\n";
+  }
+  if (d.has_imu()) {
+    y += "imu:\n";
+    y += "  file: " + std::string(kImuFile) + "\n";
+  }
+  if (d.has_robot()) {
+    y += "robot:\n";
+    y += "  file: " + std::string(kRobotFile) + "\n";
+    y += std::string("  discrete: ") + (d.robot_discrete ? "true" : "false") + "\n";
+  }
+  y += "gravity: " + ShortestDouble(d.gravity_magnitude) + "   # m/s^2\n";
+  const NoiseSpec& n = d.noise;
+  y += "noise:\n";
+  y += "  corner_px: " + ShortestDouble(n.corner_px) + "              # px\n";
+  y += "  gyro_noise_density: " + ShortestDouble(n.gyro_noise_density) + "     # rad/s/sqrt(Hz)\n";
+  y += "  accel_noise_density: " + ShortestDouble(n.accel_noise_density) + "    # m/s^2/sqrt(Hz)\n";
+  y += "  gyro_bias_random_walk: " + ShortestDouble(n.gyro_bias_random_walk) + "  # rad/s^2/sqrt(Hz)\n";
+  y += "  accel_bias_random_walk: " + ShortestDouble(n.accel_bias_random_walk) + " # m/s^3/sqrt(Hz)\n";
+  y += "  robot_position_m: " + ShortestDouble(n.robot_position_m) + "       # m\n";
+  y += "  robot_rotation_rad: " + ShortestDouble(n.robot_rotation_rad) + "     # rad\n";
+  if (!d.marks.empty()) {
+    y += "calibration_marks:\n";
+    y += "  sigma: " + ShortestDouble(d.marks_sigma) + "   # m, per axis\n";
+    y += "  marks:\n";
+    for (const auto& m : d.marks) {
+      y += "    - {name: " + YamlString(m.name) + ", point_in_target: " + Vec3Yaml(m.point_in_target) +
+           ", measured_in_base: " + Vec3Yaml(m.measured_in_base) + "}\n";
+    }
+  }
+  if (!d.protocol.empty()) {
+    y += "protocol:   # robot clock, s\n";
+    for (const auto& s : d.protocol) {
+      y += "  - {kind: " + YamlString(s.kind) + ", axis: \"" + s.axis + "\", start: " + ShortestDouble(s.start) +
+           ", duration: " + ShortestDouble(s.duration) + ", frequency: " + ShortestDouble(s.frequency) +
+           ", amplitude: " + ShortestDouble(s.amplitude) + "}\n";
+    }
+  }
+  if (!d.ground_truth_file.empty()) y += "ground_truth: " + YamlString(d.ground_truth_file) + "\n";
+  return y;
+}
+
+std::string ImuCsv(const Dataset& d) {
+  std::string s = "#timestamp [ns],w_x [rad s^-1],w_y [rad s^-1],w_z [rad s^-1],a_x [m s^-2],a_y [m s^-2],a_z [m s^-2]\n";
+  s.reserve(s.size() + d.imu.size() * 150);
+  for (const auto& m : d.imu) {
+    AppendInt(&s, m.stamp_ns);
+    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, m.gyro[i]);
+    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, m.accel[i]);
+    s += '\n';
+  }
+  return s;
+}
+
+std::string RobotCsv(const Dataset& d) {
+  std::string s = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_x [],q_y [],q_z [],q_w []\n";
+  s.reserve(s.size() + d.robot.size() * 180);
+  for (const auto& r : d.robot) {
+    AppendInt(&s, r.stamp_ns);
+    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, r.T_base_tool.p[i]);
+    const auto& q = r.T_base_tool.q;
+    for (const double c : {q.x(), q.y(), q.z(), q.w()}) s += ',', AppendG17(&s, c);
+    s += '\n';
+  }
+  return s;
+}
+
+// One line per corner; images in stamp order (the order of the file).
+std::string CornersCsv(const Dataset& d) {
+  std::vector<size_t> order(d.images.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return d.images[a].stamp_ns < d.images[b].stamp_ns; });
+  std::string s = "#timestamp [ns],corner_id [],u [px],v [px]\n";
+  size_t n = 0;
+  for (const auto& im : d.images) n += im.ids.size();
+  s.reserve(s.size() + n * 64);
+  for (const size_t k : order) {
+    const ImageObs& im = d.images[k];
+    if (im.ids.size() != im.uv.size()) throw std::invalid_argument("WriteDataset: image with ids.size() != uv.size()");
+    for (size_t j = 0; j < im.ids.size(); ++j) {
+      AppendInt(&s, im.stamp_ns);
+      s += ',';
+      AppendInt(&s, im.ids[j]);
+      s += ',';
+      AppendG17(&s, im.uv[j].x());
+      s += ',';
+      AppendG17(&s, im.uv[j].y());
+      s += '\n';
+    }
+  }
+  return s;
+}
+
+std::string PointsCsv(const Dataset& d) {
+  std::string s = "#id [],x [m],y [m],z [m]\n";
+  for (size_t i = 0; i < d.target.points.size(); ++i) {
+    AppendInt(&s, static_cast<long long>(i));
+    for (int k = 0; k < 3; ++k) s += ',', AppendG17(&s, d.target.points[i][k]);
+    s += '\n';
+  }
+  return s;
+}
+
+}  // namespace
+
+void WriteDataset(const Dataset& dataset, const std::string& dir) {
+  const std::string base = dir.empty() ? std::string(".") : dir;
+  auto path = [&](const char* name) { return base + "/" + name; };
+  if (dataset.target.type == "points") WriteFileAtomic(path(kPointsFile), PointsCsv(dataset));
+  if (dataset.has_imu()) WriteFileAtomic(path(kImuFile), ImuCsv(dataset));
+  if (dataset.has_robot()) WriteFileAtomic(path(kRobotFile), RobotCsv(dataset));
+  if (dataset.has_camera()) WriteFileAtomic(path(kCornersFile), CornersCsv(dataset));
+  WriteFileAtomic(path("problem.yaml"), ProblemYaml(dataset));
+}
+
+}  // namespace rigcal

@@ -20,6 +20,7 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
 };
 
 void PrintHelp() {

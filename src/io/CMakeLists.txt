@@ -1,5 +1,7 @@
 # the io module: dataset format (problem.yaml + CSV), result.yaml, ground_truth.yaml
 add_library(rigcal_io
+  csv_reader.cc
+  dataset_loader.cc
   dataset_writer.cc
   result.cc)
 add_library(rigcal::io ALIAS rigcal_io)

@@ -1,0 +1,113 @@
+#include "csv_reader.h"
+
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "rigcal/core/error.h"
+
+namespace rigcal {
+namespace io_internal {
+
+namespace {
+
+std::string Normalize(std::string_view s) {
+  std::string out;
+  for (const char c : s)
+    if (!std::isspace(static_cast<unsigned char>(c))) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+CsvReader::CsvReader(const std::string& path, const std::string& expected_header, const std::string& origin)
+    : path_(path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw InputError(path, "", "cannot open file (missing or unreadable; named in " + origin + ")");
+  char buf[1 << 16];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text_.append(buf, n);
+  const bool err = std::ferror(f);
+  std::fclose(f);
+  if (err) throw InputError(path, "", "read error (named in " + origin + ")");
+
+  columns_ = 1;
+  for (const char c : expected_header) columns_ += (c == ',');
+  // Header.
+  line_ = 1;
+  const size_t end = text_.find('\n');
+  std::string_view header(text_.data(), end == std::string::npos ? text_.size() : end);
+  header = Trim(header);
+  if (header.empty()) Fail("missing header (expected '" + expected_header + "')");
+  if (header.front() != '#' || Normalize(header) != Normalize(expected_header))
+    Fail("wrong header '" + std::string(header) + "' (expected '" + expected_header + "')");
+  pos_ = end == std::string::npos ? text_.size() : end + 1;
+  fields_.reserve(columns_);
+}
+
+void CsvReader::Fail(const std::string& what) const { throw InputError(path_, "line " + std::to_string(line_), what); }
+
+bool CsvReader::Next() {
+  if (pos_ >= text_.size()) return false;
+  ++line_;
+  const char* begin = text_.data() + pos_;
+  const char* nl = static_cast<const char*>(std::memchr(begin, '\n', text_.size() - pos_));
+  const char* end = nl ? nl : text_.data() + text_.size();
+  pos_ = nl ? (nl - text_.data()) + 1 : text_.size();
+  std::string_view rec(begin, end - begin);
+  if (!rec.empty() && rec.back() == '\r') rec.remove_suffix(1);
+  if (Trim(rec).empty()) Fail("blank line (no blank lines are allowed inside a CSV file)");
+  fields_.clear();
+  size_t start = 0;
+  while (true) {
+    const size_t comma = rec.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields_.push_back(Trim(rec.substr(start)));
+      break;
+    }
+    fields_.push_back(Trim(rec.substr(start, comma - start)));
+    start = comma + 1;
+  }
+  if (static_cast<int>(fields_.size()) != columns_)
+    Fail("expected " + std::to_string(columns_) + " comma-separated fields, got " + std::to_string(fields_.size()) +
+         (static_cast<int>(fields_.size()) < columns_ ? " (truncated line?)" : ""));
+  ++records_;
+  return true;
+}
+
+int64_t CsvReader::Int(int i) const {
+  const std::string_view f = fields_[i];
+  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
+  int64_t v = 0;
+  const char* b = f.data();
+  if (*b == '+') ++b;
+  const auto res = std::from_chars(b, f.data() + f.size(), v);
+  if (res.ec == std::errc::result_out_of_range) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is out of the int64 range");
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
+    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not an integer");
+  return v;
+}
+
+double CsvReader::Double(int i) const {
+  const std::string_view f = fields_[i];
+  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
+  double v = 0;
+  const char* b = f.data();
+  if (*b == '+') ++b;
+  const auto res = std::from_chars(b, f.data() + f.size(), v);
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
+    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not a number");
+  if (!std::isfinite(v)) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not finite (NaN/Inf)");
+  return v;
+}
+
+}  // namespace io_internal
+}  // namespace rigcal

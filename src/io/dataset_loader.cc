@@ -1,0 +1,278 @@
+// LoadDataset: reads and validates problem.yaml and every file it names
+// (format: problems/README.md). Every bad input is an InputError naming the
+// file and the line (CSV) or the line and dotted key (YAML). Writes nothing.
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "csv_reader.h"
+#include "rigcal/core/error.h"
+#include "rigcal/core/yaml_reader.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+
+namespace rigcal {
+
+using io_internal::CsvReader;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Tolerance on the norm of a robot quaternion (stated in problems/README.md).
+constexpr double kQuaternionNormTolerance = 1e-6;
+
+const char* const kImuHeader =
+    "#timestamp [ns],w_x [rad s^-1],w_y [rad s^-1],w_z [rad s^-1],a_x [m s^-2],a_y [m s^-2],a_z [m s^-2]";
+const char* const kRobotHeader = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_x [],q_y [],q_z [],q_w []";
+const char* const kCornersHeader = "#timestamp [ns],corner_id [],u [px],v [px]";
+const char* const kPointsHeader = "#id [],x [m],y [m],z [m]";
+
+std::string Resolve(const std::string& dir, const std::string& file) {
+  if (fs::path(file).is_absolute()) return file;
+  return (fs::path(dir) / file).string();
+}
+
+// A path value of problem.yaml: a non-empty string.
+std::string GetPath(const YamlMap& m, const std::string& key) {
+  const std::string s = m.GetString(key);
+  if (s.empty()) m.Fail(key, "empty file name");
+  return s;
+}
+
+// A required string that must be one of `allowed`.
+std::string RequiredEnum(const YamlMap& m, const std::string& key, const std::vector<std::string>& allowed) {
+  m.GetString(key);  // "missing required key" / "expected a string"
+  return m.GetEnum(key, allowed, "");
+}
+
+double NonNegative(const YamlMap& m, const std::string& key, double def) {
+  const double v = m.GetDouble(key, def);
+  if (v < 0) m.Fail(key, "must be >= 0, got " + std::to_string(v));
+  return v;
+}
+
+double Positive(const YamlMap& m, const std::string& key) {
+  const double v = m.GetDouble(key);
+  if (!(v > 0)) m.Fail(key, "must be > 0, got " + std::to_string(v));
+  return v;
+}
+
+int PositiveInt(const YamlMap& m, const std::string& key) {
+  const int v = m.GetInt(key);
+  if (v <= 0) m.Fail(key, "must be > 0, got " + std::to_string(v));
+  return v;
+}
+
+// Strictly increasing stamps: a duplicate and a step back are told apart.
+void CheckStamp(const CsvReader& csv, bool first, int64_t prev, int64_t stamp) {
+  if (first) return;
+  if (stamp == prev) csv.Fail("duplicate stamp " + std::to_string(stamp) + " ns (stamps must be strictly increasing)");
+  if (stamp < prev)
+    csv.Fail("stamp " + std::to_string(stamp) + " ns is before the previous " + std::to_string(prev) +
+             " ns (stamps must be strictly increasing)");
+}
+
+void RequireRecords(const CsvReader& csv) {
+  if (csv.records() == 0)
+    throw InputError(csv.path(), "line 2", "no records after the header (empty stream)");
+}
+
+void ReadImu(const std::string& path, const std::string& origin, std::vector<ImuSample>* out) {
+  CsvReader csv(path, kImuHeader, origin);
+  bool first = true;
+  int64_t prev = 0;
+  while (csv.Next()) {
+    ImuSample s;
+    s.stamp_ns = csv.Int(0);
+    CheckStamp(csv, first, prev, s.stamp_ns);
+    for (int i = 0; i < 3; ++i) s.gyro[i] = csv.Double(1 + i);
+    for (int i = 0; i < 3; ++i) s.accel[i] = csv.Double(4 + i);
+    out->push_back(s);
+    prev = s.stamp_ns;
+    first = false;
+  }
+  RequireRecords(csv);
+}
+
+// q must be a unit quaternion within kQuaternionNormTolerance; it is then
+// normalised (left as is when already unit to double precision, so a
+// written dataset reads back bit for bit).
+void ReadRobot(const std::string& path, const std::string& origin, std::vector<RobotPose>* out) {
+  CsvReader csv(path, kRobotHeader, origin);
+  bool first = true;
+  int64_t prev = 0;
+  while (csv.Next()) {
+    RobotPose r;
+    r.stamp_ns = csv.Int(0);
+    CheckStamp(csv, first, prev, r.stamp_ns);
+    for (int i = 0; i < 3; ++i) r.T_base_tool.p[i] = csv.Double(1 + i);
+    Eigen::Quaterniond q(csv.Double(7), csv.Double(4), csv.Double(5), csv.Double(6));
+    const double norm = q.norm();
+    if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "%.9g", norm);
+      csv.Fail(std::string("quaternion norm ") + buf + " is not 1 within the tolerance 1e-6");
+    }
+    if (std::abs(q.squaredNorm() - 1.0) > 1e-15) q.normalize();
+    r.T_base_tool.q = q;
+    out->push_back(r);
+    prev = r.stamp_ns;
+    first = false;
+  }
+  RequireRecords(csv);
+}
+
+// One line per corner; the lines of an image are contiguous and share its stamp.
+void ReadCorners(const std::string& path, const std::string& origin, const CameraSpec& cam, size_t num_points,
+                 std::vector<ImageObs>* out) {
+  CsvReader csv(path, kCornersHeader, origin);
+  std::vector<long> seen_in(num_points, -1);  // index of the last image in which a corner id was seen
+  const double umax = cam.width - 1.0, vmax = cam.height - 1.0;
+  while (csv.Next()) {
+    const int64_t stamp = csv.Int(0);
+    if (out->empty() || stamp != out->back().stamp_ns) {
+      if (!out->empty() && stamp < out->back().stamp_ns)
+        csv.Fail("image stamp " + std::to_string(stamp) + " ns is before the previous image's " +
+                 std::to_string(out->back().stamp_ns) +
+                 " ns (image stamps must be strictly increasing, the lines of one image contiguous)");
+      out->emplace_back();
+      out->back().stamp_ns = stamp;
+    }
+    ImageObs& im = out->back();
+    const int64_t id = csv.Int(1);
+    if (id < 0 || id >= static_cast<int64_t>(num_points))
+      csv.Fail("corner id " + std::to_string(id) + " out of range (the target has " + std::to_string(num_points) +
+               " points, ids 0.." + std::to_string(static_cast<long>(num_points) - 1) + ")");
+    const long image_index = static_cast<long>(out->size()) - 1;
+    if (seen_in[id] == image_index) csv.Fail("duplicate corner id " + std::to_string(id) + " in the image stamped " +
+                                             std::to_string(stamp) + " ns");
+    seen_in[id] = image_index;
+    const double u = csv.Double(2), v = csv.Double(3);
+    if (!(u >= 0 && u <= umax && v >= 0 && v <= vmax)) {
+      char buf[200];
+      std::snprintf(buf, sizeof(buf), "corner (%.6g, %.6g) px is outside the %dx%d image (0 <= u <= %g, 0 <= v <= %g)",
+                    u, v, cam.width, cam.height, umax, vmax);
+      csv.Fail(buf);
+    }
+    im.ids.push_back(static_cast<int>(id));
+    im.uv.emplace_back(u, v);
+  }
+  RequireRecords(csv);
+}
+
+void ReadPoints(const std::string& path, const std::string& origin, std::vector<Eigen::Vector3d>* out) {
+  CsvReader csv(path, kPointsHeader, origin);
+  while (csv.Next()) {
+    const int64_t id = csv.Int(0);
+    if (id != static_cast<int64_t>(out->size()))
+      csv.Fail("point id " + std::to_string(id) + " where " + std::to_string(out->size()) +
+               " was expected (ids must be 0..N-1 in order)");
+    out->emplace_back(csv.Double(1), csv.Double(2), csv.Double(3));
+  }
+  RequireRecords(csv);
+}
+
+}  // namespace
+
+Dataset LoadDataset(const std::string& problem_yaml) {
+  const YamlMap root = YamlMap::LoadFile(problem_yaml);
+  Dataset d;
+  d.problem_file = problem_yaml;
+  d.dir = fs::path(problem_yaml).parent_path().string();
+  if (d.dir.empty()) d.dir = ".";
+
+  const std::string format = root.GetString("format");
+  if (format != "rigcal-problem-1") root.Fail("format", "expected 'rigcal-problem-1', got '" + format + "'");
+  d.name = root.GetString("name");
+
+  const YamlMap target = root.GetMap("target");
+  d.target.type = RequiredEnum(target, "type", {"checkerboard", "points"});
+  if (d.target.type == "checkerboard") {
+    d.target.rows = PositiveInt(target, "rows");
+    d.target.cols = PositiveInt(target, "cols");
+    d.target.square = Positive(target, "square");
+  } else {
+    d.target.points_file = GetPath(target, "points_file");
+    if (target.Has("square")) d.target.square = Positive(target, "square");
+  }
+
+  const auto camera = root.GetOptionalMap("camera");
+  if (camera) {
+    d.camera.model = RequiredEnum(*camera, "model", {"pinhole-radtan", "equidistant"});
+    d.camera.width = PositiveInt(*camera, "width");
+    d.camera.height = PositiveInt(*camera, "height");
+    d.camera.detections_file = GetPath(*camera, "detections");
+  }
+  if (const auto imu = root.GetOptionalMap("imu")) d.imu_file = GetPath(*imu, "file");
+  if (const auto robot = root.GetOptionalMap("robot")) {
+    d.robot_file = GetPath(*robot, "file");
+    d.robot_discrete = robot->GetBool("discrete", false);
+  }
+  d.gravity_magnitude = root.GetDouble("gravity", 9.81);
+  if (!(d.gravity_magnitude > 0)) root.Fail("gravity", "must be > 0");
+
+  if (const auto noise = root.GetOptionalMap("noise")) {
+    NoiseSpec& n = d.noise;
+    n.corner_px = NonNegative(*noise, "corner_px", n.corner_px);
+    n.gyro_noise_density = NonNegative(*noise, "gyro_noise_density", n.gyro_noise_density);
+    n.accel_noise_density = NonNegative(*noise, "accel_noise_density", n.accel_noise_density);
+    n.gyro_bias_random_walk = NonNegative(*noise, "gyro_bias_random_walk", n.gyro_bias_random_walk);
+    n.accel_bias_random_walk = NonNegative(*noise, "accel_bias_random_walk", n.accel_bias_random_walk);
+    n.robot_position_m = NonNegative(*noise, "robot_position_m", n.robot_position_m);
+    n.robot_rotation_rad = NonNegative(*noise, "robot_rotation_rad", n.robot_rotation_rad);
+  }
+
+  if (const auto marks = root.GetOptionalMap("calibration_marks")) {
+    d.marks_sigma = NonNegative(*marks, "sigma", d.marks_sigma);
+    std::set<std::string> names;
+    for (const YamlMap& m : marks->GetMapList("marks")) {
+      CalibrationMark cm;
+      cm.name = m.GetString("name");
+      if (!names.insert(cm.name).second) m.Fail("name", "duplicate mark name '" + cm.name + "'");
+      cm.point_in_target = m.GetVector("point_in_target", 3);
+      cm.measured_in_base = m.GetVector("measured_in_base", 3);
+      d.marks.push_back(cm);
+    }
+  }
+
+  if (root.Has("protocol")) {
+    for (const YamlMap& s : root.GetMapList("protocol")) {
+      ProtocolSegment seg;
+      seg.kind = RequiredEnum(s, "kind", {"time_sync", "still", "axis", "experiment"});
+      seg.axis = s.GetEnum("axis", {"", "x", "y", "z", "roll", "pitch", "yaw"}, "");
+      seg.start = s.GetDouble("start");
+      seg.duration = s.GetDouble("duration");
+      if (seg.duration < 0) s.Fail("duration", "must be >= 0");
+      seg.frequency = NonNegative(s, "frequency", 0.0);
+      seg.amplitude = s.GetDouble("amplitude", 0.0);
+      d.protocol.push_back(seg);
+    }
+  } else {
+    root.Ignore("protocol");
+  }
+  d.ground_truth_file = root.GetString("ground_truth", "");
+  root.Finish();  // unknown keys, before any other file is read
+
+  // Files named by problem.yaml.
+  if (d.target.type == "checkerboard") {
+    MakeCheckerboardPoints(&d.target);
+  } else {
+    ReadPoints(Resolve(d.dir, d.target.points_file), problem_yaml + " key target.points_file", &d.target.points);
+  }
+  if (camera)
+    ReadCorners(Resolve(d.dir, d.camera.detections_file), problem_yaml + " key camera.detections", d.camera,
+                d.target.points.size(), &d.images);
+  if (!d.imu_file.empty()) ReadImu(Resolve(d.dir, d.imu_file), problem_yaml + " key imu.file", &d.imu);
+  if (!d.robot_file.empty()) ReadRobot(Resolve(d.dir, d.robot_file), problem_yaml + " key robot.file", &d.robot);
+  if (!d.ground_truth_file.empty()) {
+    const std::string gt = Resolve(d.dir, d.ground_truth_file);
+    if (!fs::exists(gt)) root.Fail("ground_truth", "file '" + gt + "' does not exist");
+    ReadTruth(gt);  // validates it
+  }
+  return d;
+}
+
+}  // namespace rigcal

@@ -149,9 +149,9 @@ int RunValidate(const Args& args) {
       const double max_span = 2 * k * period * 1.5;
       std::printf(
           "\nexcitation from the robot poses (central differences over +-%d samples = +-%.3f s):\n"
-          "  %-22s %26s   %26s   %7s\n  %-22s %8s %8s %8s   %8s %8s %8s\n",
-          k, k * period, "", "RMS angular rate [rad/s]", "RMS accel [m/s^2]", "samples", "(tool frame / base frame)",
-          "x", "y", "z", "x", "y", "z");
+          "  %-22s %-26s   %-26s   %7s\n  %-22s %8s %8s %8s   %8s %8s %8s\n",
+          k, k * period, "", "RMS rate, tool [rad/s]", "RMS accel, base [m/s^2]", "samples", "", "x", "y", "z", "x",
+          "y", "z");
       const Excitation all = RobotExcitation(d.robot, k, max_span, -1e300, 1e300);
       PrintExcitation("whole recording", all);
       if (!d.protocol.empty()) {

@@ -37,7 +37,7 @@ CsvReader::CsvReader(const std::string& path, const std::string& expected_header
   while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text_.append(buf, n);
   const bool err = std::ferror(f);
   std::fclose(f);
-  if (err) throw InputError(path, "", "read error (named in " + origin + ")");
+  if (err) throw InputError(path, "", "cannot read the file (unreadable, or a folder; named in " + origin + ")");
 
   columns_ = 1;
   for (const char c : expected_header) columns_ += (c == ',');

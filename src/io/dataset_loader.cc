@@ -2,6 +2,7 @@
 // (format: problems/README.md). Every bad input is an InputError naming the
 // file and the line (CSV) or the line and dotted key (YAML). Writes nothing.
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <set>
 #include <string>
@@ -48,15 +49,21 @@ std::string RequiredEnum(const YamlMap& m, const std::string& key, const std::ve
   return m.GetEnum(key, allowed, "");
 }
 
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
 double NonNegative(const YamlMap& m, const std::string& key, double def) {
   const double v = m.GetDouble(key, def);
-  if (v < 0) m.Fail(key, "must be >= 0, got " + std::to_string(v));
+  if (v < 0) m.Fail(key, "must be >= 0, got " + Num(v));
   return v;
 }
 
 double Positive(const YamlMap& m, const std::string& key) {
   const double v = m.GetDouble(key);
-  if (!(v > 0)) m.Fail(key, "must be > 0, got " + std::to_string(v));
+  if (!(v > 0)) m.Fail(key, "must be > 0, got " + Num(v));
   return v;
 }
 
@@ -212,7 +219,7 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.robot_discrete = robot->GetBool("discrete", false);
   }
   d.gravity_magnitude = root.GetDouble("gravity", 9.81);
-  if (!(d.gravity_magnitude > 0)) root.Fail("gravity", "must be > 0");
+  if (!(d.gravity_magnitude > 0)) root.Fail("gravity", "must be > 0, got " + Num(d.gravity_magnitude));
 
   if (const auto noise = root.GetOptionalMap("noise")) {
     NoiseSpec& n = d.noise;

@@ -286,8 +286,7 @@ Result ReadResult(const std::string& path) {
   YAML::Node extra(YAML::NodeType::Map);
   bool any_extra = false;
   for (const std::string& k : root.Keys()) {
-    if (kReservedKeys.count(k)) continue;
-    if (IsDerivedKey(k, groups)) {
+    if (kReservedKeys.count(k) || IsDerivedKey(k, groups)) {
       root.Ignore(k);
       continue;
     }

@@ -1,1 +1,5 @@
 # tests of the io module
+rigcal_add_test(io_test SOURCES dataset_test.cc result_test.cc LIBS rigcal::io)
+# runs the real `rigcal validate` on corrupted datasets
+rigcal_add_test(io_bad_input_test SOURCES bad_input_test.cc LIBS rigcal::io)
+add_dependencies(io_bad_input_test rigcal)

@@ -32,6 +32,11 @@ CsvReader::CsvReader(const std::string& path, const std::string& expected_header
     : path_(path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw InputError(path, "", "cannot open file (missing or unreadable; named in " + origin + ")");
+  if (std::fseek(f, 0, SEEK_END) == 0) {
+    const long size = std::ftell(f);
+    if (size > 0) text_.reserve(static_cast<size_t>(size));
+    std::rewind(f);
+  }
   char buf[1 << 16];
   size_t n;
   while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text_.append(buf, n);
@@ -51,6 +56,14 @@ CsvReader::CsvReader(const std::string& path, const std::string& expected_header
     Fail("wrong header '" + std::string(header) + "' (expected '" + expected_header + "')");
   pos_ = end == std::string::npos ? text_.size() : end + 1;
   fields_.reserve(columns_);
+}
+
+size_t CsvReader::RemainingLines() const {
+  size_t n = 0;
+  for (const char* p = text_.data() + pos_; (p = static_cast<const char*>(std::memchr(p, '\n', text_.data() + text_.size() - p)));
+       ++p)
+    ++n;
+  return n + 1;
 }
 
 void CsvReader::Fail(const std::string& what) const { throw InputError(path_, "line " + std::to_string(line_), what); }

@@ -25,6 +25,8 @@ class CsvReader {
   // Advances to the next record; false at the end of the file. Throws on a
   // blank line or a wrong number of fields.
   bool Next();
+  // Upper bound of the records left (for reserving memory).
+  size_t RemainingLines() const;
   int line() const { return line_; }
   long records() const { return records_; }
   const std::string& path() const { return path_; }

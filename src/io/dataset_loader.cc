@@ -89,6 +89,7 @@ void RequireRecords(const CsvReader& csv) {
 
 void ReadImu(const std::string& path, const std::string& origin, std::vector<ImuSample>* out) {
   CsvReader csv(path, kImuHeader, origin);
+  out->reserve(csv.RemainingLines());
   bool first = true;
   int64_t prev = 0;
   while (csv.Next()) {
@@ -109,6 +110,7 @@ void ReadImu(const std::string& path, const std::string& origin, std::vector<Imu
 // written dataset reads back bit for bit).
 void ReadRobot(const std::string& path, const std::string& origin, std::vector<RobotPose>* out) {
   CsvReader csv(path, kRobotHeader, origin);
+  out->reserve(csv.RemainingLines());
   bool first = true;
   int64_t prev = 0;
   while (csv.Next()) {

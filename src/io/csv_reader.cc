@@ -1,5 +1,7 @@
 #include "csv_reader.h"
 
+#include <sys/stat.h>
+
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -32,11 +34,12 @@ CsvReader::CsvReader(const std::string& path, const std::string& expected_header
     : path_(path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw InputError(path, "", "cannot open file (missing or unreadable; named in " + origin + ")");
-  if (std::fseek(f, 0, SEEK_END) == 0) {
-    const long size = std::ftell(f);
-    if (size > 0) text_.reserve(static_cast<size_t>(size));
-    std::rewind(f);
+  struct stat st;
+  if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
+    std::fclose(f);
+    throw InputError(path, "", "cannot read the file (not a regular file; named in " + origin + ")");
   }
+  text_.reserve(static_cast<size_t>(st.st_size));
   char buf[1 << 16];
   size_t n;
   while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text_.append(buf, n);

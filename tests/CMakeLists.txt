@@ -14,6 +14,7 @@ endfunction()
 
 add_subdirectory(core)
 add_subdirectory(models)
+add_subdirectory(residuals)
 add_subdirectory(io)
 add_subdirectory(sim)
 add_subdirectory(solver)

@@ -21,5 +21,8 @@ set(RIGCAL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Fold
 
 add_subdirectory(src)
 
-enable_testing()
-add_subdirectory(tests)
+option(RIGCAL_BUILD_TESTS "Build the test suite" ON)
+if(RIGCAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,1 +1,9 @@
-# the solver module
+add_library(rigcal_solver
+  calib_state.cc
+  init.cc
+  joint_config.cc
+  joint_solver.cc)
+add_library(rigcal::solver ALIAS rigcal_solver)
+target_include_directories(rigcal_solver PUBLIC ${PROJECT_SOURCE_DIR}/include)
+target_include_directories(rigcal_solver PRIVATE /usr/include/suitesparse)
+target_link_libraries(rigcal_solver PUBLIC rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)

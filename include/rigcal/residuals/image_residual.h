@@ -1,0 +1,83 @@
+// Reprojection residual of all target corners of one image (DESIGN.md).
+//
+// Time:       t = t_c - camera_latency + clock.offset (+ drift), see clock.h;
+//             u = (t - t_seg) / dt with the segment chosen at construction.
+// Pose:       T_cam_target(t) = (T_base_tool(t) * T_tool_cam)^-1 * T_base_target,
+//             composed once per image; every corner is projected from it.
+// Prediction: u_j = Project(intrinsics, R_cam_target * X_j + p_cam_target)
+// Error:      (u_j - u_meas_j) / sigma_px, then the robust loss per corner.
+// Parameter blocks: q0..q3 (4), p0..p3 (3) spline knots; q_tool_cam (4),
+//   p_tool_cam (3), q_base_target (4), p_base_target (3), intrinsics (9, layout
+//   in models/camera.h), clock (3, layout in clock.h). 2N residuals.
+#pragma once
+
+#include <ceres/autodiff_cost_function.h>
+
+#include <vector>
+
+#include "rigcal/models/camera.h"
+#include "rigcal/models/spline.h"
+#include "rigcal/residuals/clock.h"
+#include "rigcal/residuals/robust.h"
+
+namespace rigcal {
+
+class ImageResidual {
+ public:
+  ImageResidual(LensModel model, std::vector<Eigen::Vector3d> points, std::vector<Eigen::Vector2d> uv, double t_pc,
+                double t_segment, double inv_dt, double sigma_px, RobustLoss loss)
+      : model_(model),
+        points_(std::move(points)),
+        uv_(std::move(uv)),
+        t_pc_(t_pc),
+        t_segment_(t_segment),
+        inv_dt_(inv_dt),
+        w_(1.0 / sigma_px),
+        loss_(loss) {}
+
+  int num_residuals() const { return 2 * static_cast<int>(points_.size()); }
+
+  template <typename T>
+  bool operator()(const T* q0, const T* q1, const T* q2, const T* q3, const T* p0, const T* p1, const T* p2,
+                  const T* p3, const T* q_tool_cam, const T* p_tool_cam, const T* q_base_target,
+                  const T* p_base_target, const T* intrinsics, const T* clock, T* residual) const {
+    const T t = RobotTime(clock, t_pc_, true);
+    const T u = (t - T(t_segment_)) * T(inv_dt_);
+    const T* qs[4] = {q0, q1, q2, q3};
+    const T* ps[4] = {p0, p1, p2, p3};
+    SplineSample<T> s;
+    EvaluateSplineSegment(qs, ps, u, inv_dt_, 0, &s);
+    // T_base_cam = T_base_tool * T_tool_cam; T_cam_target = T_base_cam^-1 * T_base_target.
+    const Quat<T> q_tc = QuatFromArray(q_tool_cam);
+    const Quat<T> q_bc = s.q * q_tc;
+    const Vec3<T> p_bc = s.q * Eigen::Map<const Vec3<T>>(p_tool_cam) + s.p;
+    const Quat<T> q_ct = q_bc.conjugate() * QuatFromArray(q_base_target);
+    const Mat3<T> R_ct = q_ct.toRotationMatrix();
+    const Vec3<T> p_ct = q_bc.conjugate() * (Eigen::Map<const Vec3<T>>(p_base_target) - p_bc);
+    for (size_t j = 0; j < points_.size(); ++j) {
+      const Vec3<T> X = R_ct * points_[j].cast<T>() + p_ct;
+      T uv[2];
+      if (!Project(model_, intrinsics, X, uv)) return false;
+      T* r = residual + 2 * j;
+      r[0] = (uv[0] - T(uv_[j].x())) * T(w_);
+      r[1] = (uv[1] - T(uv_[j].y())) * T(w_);
+      loss_.Apply(r, 2);
+    }
+    return true;
+  }
+
+  static ceres::CostFunction* Create(ImageResidual* functor) {
+    auto* cf = new ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3,
+                                               kNumIntrinsics, 3>(functor, functor->num_residuals());
+    return cf;
+  }
+
+ private:
+  LensModel model_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector2d> uv_;
+  double t_pc_, t_segment_, inv_dt_, w_;
+  RobustLoss loss_;
+};
+
+}  // namespace rigcal

@@ -1,0 +1,76 @@
+// Gyro + accelerometer residual of one IMU sample (DESIGN.md), one block per sample.
+//
+// Time:       t = t_i + clock.offset (+ drift), see clock.h; segment fixed at construction.
+// State:      R_base_tool, a_base_tool, w_tool, alpha_tool from the spline (derivatives 2).
+// Prediction: PredictImu() of models/imu_model.h:
+//   w_meas = M_g R_tool_imu^T w_tool + b_g
+//   a_meas = M_a R_base_imu^T (a_base_tool + R_base_tool (alpha x r + w x (w x r)) - g_base) + b_a
+//   r = R_tool_cam p_cam_imu + p_tool_cam;  g_base = Exp([tilt_x, tilt_y, 0]) (0, 0, -g)
+// Error:      [(w_pred - w_meas) / sigma_g ; (a_pred - a_meas) / sigma_a], robust loss per triad.
+// Parameter blocks: q0..q3 (4), p0..p3 (3), q_tool_cam (4), p_tool_cam (3), q_cam_imu (4),
+//   p_cam_imu (3), gyro_M (9, row-major), gyro_bias (3), accel_M (6: M00 M10 M11 M20 M21 M22),
+//   accel_bias (3), gravity_tilt (2, rad), clock (3).
+#pragma once
+
+#include <ceres/autodiff_cost_function.h>
+
+#include "rigcal/models/imu_model.h"
+#include "rigcal/models/spline.h"
+#include "rigcal/residuals/clock.h"
+#include "rigcal/residuals/robust.h"
+
+namespace rigcal {
+
+class ImuResidual {
+ public:
+  ImuResidual(const Eigen::Vector3d& gyro, const Eigen::Vector3d& accel, double t_pc, double t_segment, double inv_dt,
+              double sigma_gyro, double sigma_accel, double gravity, RobustLoss gyro_loss, RobustLoss accel_loss)
+      : gyro_(gyro),
+        accel_(accel),
+        t_pc_(t_pc),
+        t_segment_(t_segment),
+        inv_dt_(inv_dt),
+        w_gyro_(1.0 / sigma_gyro),
+        w_accel_(1.0 / sigma_accel),
+        gravity_(gravity),
+        gyro_loss_(gyro_loss),
+        accel_loss_(accel_loss) {}
+
+  template <typename T>
+  bool operator()(const T* q0, const T* q1, const T* q2, const T* q3, const T* p0, const T* p1, const T* p2,
+                  const T* p3, const T* q_tool_cam, const T* p_tool_cam, const T* q_cam_imu, const T* p_cam_imu,
+                  const T* gyro_M, const T* gyro_bias, const T* accel_M, const T* accel_bias, const T* gravity_tilt,
+                  const T* clock, T* residual) const {
+    const T t = RobotTime(clock, t_pc_, false);
+    const T u = (t - T(t_segment_)) * T(inv_dt_);
+    const T* qs[4] = {q0, q1, q2, q3};
+    const T* ps[4] = {p0, p1, p2, p3};
+    SplineSample<T> s;
+    EvaluateSplineSegment(qs, ps, u, inv_dt_, 2, &s);
+    Vec3<T> w_pred, a_pred;
+    PredictImu<T>(s.q.toRotationMatrix(), s.a, s.w, s.alpha, QuatFromArray(q_tool_cam).toRotationMatrix(),
+                  Eigen::Map<const Vec3<T>>(p_tool_cam), QuatFromArray(q_cam_imu).toRotationMatrix(),
+                  Eigen::Map<const Vec3<T>>(p_cam_imu), GyroMatrix(gyro_M), Eigen::Map<const Vec3<T>>(gyro_bias),
+                  AccelMatrix(accel_M), Eigen::Map<const Vec3<T>>(accel_bias), GravityFromTilt(gravity_tilt, gravity_),
+                  &w_pred, &a_pred);
+    for (int i = 0; i < 3; ++i) {
+      residual[i] = (w_pred[i] - T(gyro_[i])) * T(w_gyro_);
+      residual[3 + i] = (a_pred[i] - T(accel_[i])) * T(w_accel_);
+    }
+    gyro_loss_.Apply(residual, 3);
+    accel_loss_.Apply(residual + 3, 3);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(ImuResidual* functor) {
+    return new ceres::AutoDiffCostFunction<ImuResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3>(
+        functor);
+  }
+
+ private:
+  Eigen::Vector3d gyro_, accel_;
+  double t_pc_, t_segment_, inv_dt_, w_gyro_, w_accel_, gravity_;
+  RobustLoss gyro_loss_, accel_loss_;
+};
+
+}  // namespace rigcal

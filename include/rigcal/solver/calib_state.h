@@ -1,0 +1,56 @@
+// The joint problem's unknowns in memory, in the layouts of the residuals
+// (residuals/*.h), plus the time references that relate solver time to the
+// streams' nanosecond stamps.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "rigcal/core/pose.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/models/spline.h"
+
+namespace rigcal {
+
+struct CalibState {
+  LensModel lens = LensModel::kPinholeRadTan;
+  double intrinsics[kNumIntrinsics] = {0};
+  double q_tool_cam[4] = {0, 0, 0, 1}, p_tool_cam[3] = {0, 0, 0};
+  double q_base_target[4] = {0, 0, 0, 1}, p_base_target[3] = {0, 0, 0};
+  double q_cam_imu[4] = {0, 0, 0, 1}, p_cam_imu[3] = {0, 0, 0};
+  double gyro_M[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, gyro_bias[3] = {0, 0, 0};
+  double accel_M[6] = {1, 0, 1, 0, 0, 1}, accel_bias[3] = {0, 0, 0};
+  double gravity_tilt[2] = {0, 0};
+  // clock[0]: offset relative to the references (see RelativeToAbsoluteOffset), [1] drift, [2] camera latency.
+  double clock[3] = {0, 0, 0};
+  double gravity_magnitude = 9.81;
+  PoseSpline spline;  // T_base_tool(t_robot), t_robot in s from robot_ref_ns
+
+  // Solver time: robot events t = (stamp - robot_ref_ns) * 1e-9, PC events
+  // t = (stamp - pc_ref_ns) * 1e-9. The clock model t_robot = t_pc + offset
+  // then holds with offset_solver = offset - (robot_ref_ns - pc_ref_ns) * 1e-9.
+  int64_t robot_ref_ns = 0;
+  int64_t pc_ref_ns = 0;
+
+  double RobotTime(int64_t stamp_ns) const { return static_cast<double>(stamp_ns - robot_ref_ns) * 1e-9; }
+  double PcTime(int64_t stamp_ns) const { return static_cast<double>(stamp_ns - pc_ref_ns) * 1e-9; }
+  double RefDifference() const { return static_cast<double>(robot_ref_ns - pc_ref_ns) * 1e-9; }
+  double AbsoluteOffset() const { return clock[0] + RefDifference(); }
+  void SetAbsoluteOffset(double offset) { clock[0] = offset - RefDifference(); }
+
+  Pose T_tool_cam() const;
+  Pose T_base_target() const;
+  Pose T_cam_imu() const;
+  void SetPose(const Pose& T, double* q, double* p) const;
+  Eigen::Vector3d GravityBase() const;
+};
+
+// The DESIGN.md scalars of a state (values only; the solver adds sigmas).
+std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool with_imu, bool with_robot);
+
+// Interpolated robot pose (slerp) at solver robot time t; false outside the recording.
+bool InterpolateRobot(const std::vector<RobotPose>& robot, const CalibState& s, double t, Pose* T);
+
+}  // namespace rigcal

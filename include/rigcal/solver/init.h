@@ -1,0 +1,49 @@
+// Initialisation of the joint problem without hand-made guesses (DESIGN.md):
+//  1. intrinsics by Zhang's method (cv::calibrateCamera) on a spread subset of images,
+//  2. the clock offset by cross-correlating the angular-speed norm of the gyro
+//     with that of the robot poses over +-window, refined below one sample,
+//  3. T_tool_cam and T_base_target by cv::calibrateRobotWorldHandEye (Shah) on
+//     time-aligned image/robot pairs, frames with too little rotation between them dropped,
+//  4. R_cam_imu by a rotation fit (Kabsch) of gyro rates to the robot's body rates, gyro bias from the mean,
+//  5. the spline by a least-squares fit to the robot poses.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/joint_config.h"
+
+namespace rigcal {
+
+struct ClockInit {
+  double offset = 0.0;     // solver offset (CalibState::clock[0])
+  double peak = 0.0;       // correlation at the peak
+  double second = 0.0;     // best correlation more than 2 s away from the peak
+  std::vector<double> lags;  // DESIGN.md clock.offset values tried, s
+  std::vector<double> corr;  // normalised correlation at each
+};
+
+struct InitReport {
+  ClockInit clock;
+  int images_zhang = 0;
+  double zhang_rms_px = 0.0;
+  int hand_eye_frames = 0;
+  int cam_imu_samples = 0;
+  double spline_fit_rms_m = 0.0;
+  double spline_fit_rms_rad = 0.0;
+};
+
+void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
+ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s);
+void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
+void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report);
+// Knots at spacing c.knot_spacing over the robot recording, fitted to the poses.
+void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& noise, CalibState* s,
+                      InitReport* report);
+
+// A camera pose from one image's corners with the state's intrinsics (solvePnP); false when it fails.
+bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target);
+
+}  // namespace rigcal

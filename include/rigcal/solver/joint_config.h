@@ -1,0 +1,88 @@
+// Configuration of the joint calibration (configs/joint.yaml): which blocks
+// are estimated, fixed or given a prior (by name, never positional booleans),
+// noise overrides, robust losses, the trajectory's knot spacing, the
+// initialisation and the solver.
+#pragma once
+
+#include <Eigen/Core>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/residuals/robust.h"
+
+namespace rigcal {
+
+enum class BlockMode { kEstimate, kFixed, kPrior };
+
+// One parameter block's treatment. Values are in the block's natural layout:
+// rotations as rotation vectors (rad), translations m, intrinsics as in
+// models/camera.h, M and biases as in models/imu_model.h, gravity as the
+// base tilt (rad, 2), clock entries s.
+struct BlockChoice {
+  BlockMode mode = BlockMode::kEstimate;
+  std::optional<Eigen::VectorXd> nominal;     // start value (and value when fixed)
+  std::optional<Eigen::VectorXd> prior_mean;  // for kPrior (defaults to nominal)
+  std::optional<Eigen::VectorXd> prior_sigma;
+};
+
+// Block names (the keys of `blocks:` in joint.yaml).
+struct BlockSelection {
+  BlockChoice intrinsics;            // camera.intrinsics (9)
+  BlockChoice tool_cam_rotation;     // T_tool_cam.rotation (3)
+  BlockChoice tool_cam_translation;  // T_tool_cam.translation (3)
+  BlockChoice base_target_rotation;  // T_base_target.rotation (3)
+  BlockChoice base_target_translation;  // T_base_target.translation (3)
+  BlockChoice cam_imu_rotation;      // T_cam_imu.rotation (3)
+  BlockChoice cam_imu_translation;   // T_cam_imu.translation (3): the lever arm
+  BlockChoice accel_M;               // imu.accel.M (6)
+  BlockChoice accel_bias;            // imu.accel.bias (3)
+  BlockChoice gyro_M;                // imu.gyro.M (9)
+  BlockChoice gyro_bias;             // imu.gyro.bias (3)
+  BlockChoice gravity;               // gravity (2: tilt of the base, rad)
+  BlockChoice clock_offset;          // clock.offset (1)
+  BlockChoice clock_drift;           // clock.drift (1)
+  BlockChoice clock_camera_latency;  // clock.camera_latency (1)
+  std::vector<std::string> fixed_intrinsics;  // entries of the intrinsics held at their start value (e.g. k3)
+};
+
+struct JointConfig {
+  std::string file;  // where it was read from ("" = defaults)
+  bool use_camera = true;
+  bool use_imu = true;
+  bool use_robot = true;
+  BlockSelection blocks;
+  double knot_spacing = 0.04;  // s
+  RobustLoss camera_loss{LossType::kHuber, 3.0};
+  RobustLoss gyro_loss{LossType::kHuber, 5.0};
+  RobustLoss accel_loss{LossType::kHuber, 5.0};
+  RobustLoss robot_loss{LossType::kNone, 5.0};
+  std::map<std::string, double> noise_overrides;  // NoiseSpec field name -> value
+  // Initialisation.
+  double clock_window = 60.0;   // s, +- around clock_center for the cross-correlation
+  double clock_center = 0.0;    // s, centre of the search (DESIGN.md clock.offset)
+  double clock_rate = 100.0;    // Hz, grid of the cross-correlation
+  int init_max_images = 40;     // images for Zhang's method
+  int init_hand_eye_images = 60;
+  double init_min_rotation_deg = 5.0;  // hand-eye: minimum rotation between kept frames
+  // Solver.
+  int max_iterations = 60;
+  int threads = 2;
+  double function_tolerance = 1e-10;
+  double gradient_tolerance = 1e-12;
+  double parameter_tolerance = 1e-10;
+  int max_segment_rounds = 4;
+  // Covariance / observability.
+  double unobservable_ratio = 1e-10;  // eigenvalue / largest, scaled units
+  bool quiet = false;
+};
+
+// Defaults when path is empty; otherwise the strict reader (InputError with file, line and key).
+JointConfig LoadJointConfig(const std::string& path);
+
+// Applies noise_overrides to a dataset's noise figures.
+NoiseSpec EffectiveNoise(const NoiseSpec& dataset_noise, const JointConfig& config);
+
+}  // namespace rigcal

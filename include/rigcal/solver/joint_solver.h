@@ -1,0 +1,37 @@
+// The joint calibration: one Ceres problem over robot pose, target corner,
+// gyro and accelerometer residuals (DESIGN.md), the trajectory a continuous-
+// time spline, with robust losses and the covariance of every calibration
+// scalar with the trajectory marginalised (Schur complement, CHOLMOD).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/init.h"
+#include "rigcal/solver/joint_config.h"
+
+namespace rigcal {
+
+struct JointOutput {
+  Result result;
+  CalibState state;
+  InitReport init;
+};
+
+// Initialises (init.h), solves and computes the covariance. Throws SolveError
+// on a failure to converge, InputError on an unusable configuration.
+JointOutput SolveJoint(const Dataset& dataset, const JointConfig& config);
+
+// Residual statistics per sensor ("camera" px, "gyro" rad/s, "accel" m/s^2,
+// "robot_position" m, "robot_rotation" rad) of a state on a dataset, without
+// robust losses. Measurements outside the spline's time span are skipped.
+std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& dataset, const CalibState& state,
+                                                         const JointConfig& config);
+
+// The trajectory alone re-fitted to the robot poses (the calibration blocks held).
+void RefitTrajectory(const Dataset& dataset, const JointConfig& config, CalibState* state);
+
+}  // namespace rigcal

@@ -1,0 +1,65 @@
+// rigcal solve problem.yaml [--config configs/joint.yaml] --out DIR
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.h"
+#include "rigcal/core/args.h"
+#include "rigcal/core/error.h"
+#include "rigcal/core/output.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/solver/joint_solver.h"
+
+namespace rigcal {
+
+namespace {
+
+// Value and sigma in convenient units for the terminal.
+void PrintEstimates(const Result& r) {
+  std::printf("%-26s %16s %12s  %s\n", "parameter", "value", "sigma", "unit");
+  for (const auto& e : r.estimates) {
+    double scale = 1.0;
+    std::string unit = e.unit;
+    if (e.unit == "m") scale = 1e3, unit = "mm";
+    if (e.unit == "rad") scale = 180.0 / M_PI, unit = "deg";
+    if (e.name.rfind("clock.", 0) == 0 && e.unit == "s") scale = 1e3, unit = "ms";
+    char sig[32];
+    if (e.sigma) std::snprintf(sig, sizeof sig, "%12.6g", *e.sigma * scale);
+    else std::snprintf(sig, sizeof sig, "%12s", e.status == "fixed" ? "fixed" : e.status.empty() ? "-" : e.status.c_str());
+    std::printf("%-26s %16.9g %s  %s\n", e.name.c_str(), e.value * scale, sig, unit.c_str());
+  }
+}
+
+}  // namespace
+
+int RunSolve(const Args& args) {
+  ArgParser p("solve", "problem.yaml",
+              "Jointly calibrates camera intrinsics, hand-eye (T_tool_cam), target pose (T_base_target), the IMU\n"
+              "(T_cam_imu, M, biases), gravity and the robot-PC clock offset in one Ceres problem, and writes\n"
+              "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).");
+  p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
+  p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
+  p.AddFlag("--quiet", "no progress output");
+  if (!p.Parse(args)) return p.exit_code();
+  const std::string problem = p.positional()[0];
+  const std::string config_file = p.Given("--config") ? p.Get("--config") : std::string();
+  // Without --config: configs/joint.yaml when run from the source tree, else the same built-in defaults.
+  JointConfig config = LoadJointConfig(
+      !config_file.empty() ? config_file : std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml" : "");
+  config.quiet = p.Flag("--quiet");
+  const Dataset d = LoadDataset(problem);
+  OutputDir out(p.Get("--out"), {problem, config.file, d.imu_file.empty() ? "" : d.dir + "/" + d.imu_file,
+                                 d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file});
+  const JointOutput jo = SolveJoint(d, config);
+  WriteResult(jo.result, out.Path("result.yaml"));
+  out.Commit();
+  if (!config.quiet) {
+    PrintEstimates(jo.result);
+    std::printf("\nresult: %s/result.yaml (SI units: m, rad, s; rotations as rotation vectors of R_a_b)\n",
+                out.final_dir().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace rigcal

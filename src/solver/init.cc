@@ -1,0 +1,406 @@
+#include "rigcal/solver/init.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include "rigcal/core/error.h"
+#include "rigcal/residuals/manifolds.h"
+#include "rigcal/residuals/robot_pose_residual.h"
+
+namespace rigcal {
+
+namespace {
+
+// Indices of up to n items spread evenly over [0, size).
+std::vector<int> Spread(int size, int n) {
+  std::vector<int> idx;
+  if (size <= 0 || n <= 0) return idx;
+  if (size <= n) {
+    for (int i = 0; i < size; ++i) idx.push_back(i);
+    return idx;
+  }
+  for (int k = 0; k < n; ++k) idx.push_back(static_cast<int>((static_cast<double>(k) + 0.5) * size / n));
+  return idx;
+}
+
+cv::Mat CameraMatrix(const double* in) {
+  return (cv::Mat_<double>(3, 3) << in[0], 0, in[2], 0, in[1], in[3], 0, 0, 1);
+}
+
+cv::Mat DistCoeffs(const CalibState& s) {
+  if (s.lens == LensModel::kEquidistant)
+    return (cv::Mat_<double>(4, 1) << s.intrinsics[4], s.intrinsics[5], s.intrinsics[6], s.intrinsics[7]);
+  return (cv::Mat_<double>(5, 1) << s.intrinsics[4], s.intrinsics[5], s.intrinsics[6], s.intrinsics[7],
+          s.intrinsics[8]);
+}
+
+Pose PoseFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
+  const Eigen::Vector3d r(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+  const Eigen::Vector3d t(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+  return Pose::FromRotVec(r, t);
+}
+
+// Mean of x over uniform bins of width h starting at t0; NaN for empty bins.
+std::vector<double> Bin(const std::vector<double>& t, const std::vector<double>& x, double t0, double h, int n) {
+  std::vector<double> sum(n, 0.0), cnt(n, 0.0);
+  for (size_t i = 0; i < t.size(); ++i) {
+    const int b = static_cast<int>(std::floor((t[i] - t0) / h));
+    if (b >= 0 && b < n) {
+      sum[b] += x[i];
+      cnt[b] += 1;
+    }
+  }
+  std::vector<double> out(n);
+  for (int b = 0; b < n; ++b) out[b] = cnt[b] > 0 ? sum[b] / cnt[b] : std::nan("");
+  // Fill empty bins by the previous value (gaps in the streams).
+  double last = 0.0;
+  for (int b = 0; b < n; ++b) {
+    if (std::isnan(out[b])) out[b] = last;
+    else last = out[b];
+  }
+  return out;
+}
+
+}  // namespace
+
+bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target) {
+  if (img.ids.size() < 4) return false;
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> pix;
+  for (size_t j = 0; j < img.ids.size(); ++j) {
+    const Eigen::Vector3d& X = d.target.points[img.ids[j]];
+    obj.emplace_back(X.x(), X.y(), X.z());
+    pix.emplace_back(img.uv[j].x(), img.uv[j].y());
+  }
+  cv::Mat rvec, tvec;
+  bool ok;
+  if (s.lens == LensModel::kEquidistant) {
+    std::vector<cv::Point2d> und;
+    cv::fisheye::undistortPoints(pix, und, CameraMatrix(s.intrinsics), DistCoeffs(s));
+    ok = cv::solvePnP(obj, und, cv::Mat::eye(3, 3, CV_64F), cv::Mat(), rvec, tvec, false, cv::SOLVEPNP_ITERATIVE);
+  } else {
+    ok = cv::solvePnP(obj, pix, CameraMatrix(s.intrinsics), DistCoeffs(s), rvec, tvec, false,
+                      cv::SOLVEPNP_ITERATIVE);
+  }
+  if (!ok) return false;
+  *T_cam_target = PoseFromRvecTvec(rvec, tvec);
+  return T_cam_target->p.z() > 0;
+}
+
+void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report) {
+  s->lens = LensModelFromString(d.camera.model);
+  if (c.blocks.intrinsics.nominal) {
+    for (int i = 0; i < kNumIntrinsics; ++i) s->intrinsics[i] = (*c.blocks.intrinsics.nominal)[i];
+    return;
+  }
+  if (c.blocks.intrinsics.mode == BlockMode::kFixed)
+    throw InputError(c.file.empty() ? "joint configuration" : c.file, "key nominal.camera.intrinsics",
+                     "camera.intrinsics is fixed but no nominal value is given");
+  // Zhang's method needs many corners per view: keep images with most of the board.
+  size_t max_corners = 0;
+  for (const auto& im : d.images) max_corners = std::max(max_corners, im.ids.size());
+  std::vector<int> good;
+  for (int i = 0; i < static_cast<int>(d.images.size()); ++i)
+    if (d.images[i].ids.size() >= std::max<size_t>(6, (max_corners * 3) / 4)) good.push_back(i);
+  const std::vector<int> pick = Spread(static_cast<int>(good.size()), c.init_max_images);
+  if (pick.size() < 3) throw SolveError("initialisation: fewer than 3 images show most of the target");
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> pix;
+  for (int k : pick) {
+    const ImageObs& im = d.images[good[k]];
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> p;
+    for (size_t j = 0; j < im.ids.size(); ++j) {
+      const Eigen::Vector3d& X = d.target.points[im.ids[j]];
+      o.emplace_back(X.x(), X.y(), X.z());
+      p.emplace_back(im.uv[j].x(), im.uv[j].y());
+    }
+    obj.push_back(o);
+    pix.push_back(p);
+  }
+  const cv::Size size(d.camera.width, d.camera.height);
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  double rms;
+  if (s->lens == LensModel::kEquidistant) {
+    rms = cv::fisheye::calibrate(obj, pix, size, K, dist, rvecs, tvecs,
+                                 cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW);
+    for (int i = 0; i < 4; ++i) s->intrinsics[4 + i] = dist.at<double>(i);
+    s->intrinsics[8] = 0;
+  } else {
+    int flags = 0;
+    for (const auto& f : c.blocks.fixed_intrinsics)
+      if (f == "k3") flags |= cv::CALIB_FIX_K3;
+    rms = cv::calibrateCamera(obj, pix, size, K, dist, rvecs, tvecs, flags);
+    for (int i = 0; i < 5; ++i) s->intrinsics[4 + i] = dist.at<double>(i);
+  }
+  s->intrinsics[0] = K.at<double>(0, 0);
+  s->intrinsics[1] = K.at<double>(1, 1);
+  s->intrinsics[2] = K.at<double>(0, 2);
+  s->intrinsics[3] = K.at<double>(1, 2);
+  report->images_zhang = static_cast<int>(pick.size());
+  report->zhang_rms_px = rms;
+}
+
+ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s) {
+  ClockInit out;
+  const double h = 1.0 / c.clock_rate;
+  // Robot angular speed at the midpoints of consecutive poses.
+  std::vector<double> tr, wr;
+  for (size_t k = 0; k + 1 < d.robot.size(); ++k) {
+    const double ta = s.RobotTime(d.robot[k].stamp_ns), tb = s.RobotTime(d.robot[k + 1].stamp_ns);
+    const double ang = LogQ(Eigen::Quaterniond(d.robot[k].T_base_tool.q.conjugate() * d.robot[k + 1].T_base_tool.q)).norm();
+    tr.push_back(0.5 * (ta + tb));
+    wr.push_back(ang / (tb - ta));
+  }
+  std::vector<double> tg, wg;
+  for (const auto& smp : d.imu) {
+    tg.push_back(s.PcTime(smp.stamp_ns));
+    wg.push_back(smp.gyro.norm());
+  }
+  if (tr.size() < 10 || tg.size() < 10) throw SolveError("clock initialisation: too few robot poses or IMU samples");
+  const double r0 = tr.front(), g0 = tg.front();
+  const int nr = static_cast<int>((tr.back() - r0) / h) + 1;
+  const int ng = static_cast<int>((tg.back() - g0) / h) + 1;
+  const std::vector<double> R = Bin(tr, wr, r0, h, nr);
+  const std::vector<double> G = Bin(tg, wg, g0, h, ng);
+  // Prefix sums for means and variances over the overlap.
+  auto prefix = [](const std::vector<double>& x, bool sq) {
+    std::vector<double> p(x.size() + 1, 0.0);
+    for (size_t i = 0; i < x.size(); ++i) p[i + 1] = p[i] + (sq ? x[i] * x[i] : x[i]);
+    return p;
+  };
+  const auto R1 = prefix(R, false), R2 = prefix(R, true), G1 = prefix(G, false), G2 = prefix(G, true);
+  // Robot grid time r0 + i h  <->  gyro grid index j = i + m at solver offset L_m = r0 - g0 - m h
+  // (t_robot = t_pc + offset). Search L within clock_center +- window (absolute offsets).
+  const double center = c.clock_center - s.RefDifference();
+  const int m_lo = static_cast<int>(std::floor((r0 - g0 - (center + c.clock_window)) / h));
+  const int m_hi = static_cast<int>(std::ceil((r0 - g0 - (center - c.clock_window)) / h));
+  const int min_overlap = std::max(20, static_cast<int>(std::min(nr, ng) * 0.3));
+  int best_m = 0;
+  double best = -2.0;
+  std::vector<double> corr_m;
+  std::vector<int> ms;
+  for (int m = m_lo; m <= m_hi; ++m) {
+    const int i0 = std::max(0, -m), i1 = std::min(nr, ng - m);
+    const int n = i1 - i0;
+    if (n < min_overlap) continue;
+    double sxy = 0.0;
+    for (int i = i0; i < i1; ++i) sxy += R[i] * G[i + m];
+    const double sx = R1[i1] - R1[i0], sxx = R2[i1] - R2[i0];
+    const double sy = G1[i1 + m] - G1[i0 + m], syy = G2[i1 + m] - G2[i0 + m];
+    const double cov = sxy - sx * sy / n, vx = sxx - sx * sx / n, vy = syy - sy * sy / n;
+    const double r = (vx > 0 && vy > 0) ? cov / std::sqrt(vx * vy) : 0.0;
+    ms.push_back(m);
+    corr_m.push_back(r);
+    if (r > best) {
+      best = r;
+      best_m = m;
+    }
+  }
+  if (ms.empty() || best < 0.3)
+    throw SolveError("clock initialisation: no correlation between the gyro's and the robot's angular speed within "
+                     "+-" + std::to_string(c.clock_window) + " s of " + std::to_string(c.clock_center) +
+                     " s (best " + std::to_string(best) + "); is there rotation in the recording? "
+                     "set init.clock_center / init.clock_window");
+  // Sub-sample refinement: parabola through the peak and its neighbours.
+  double frac = 0.0;
+  const auto it = std::find(ms.begin(), ms.end(), best_m);
+  const size_t k = it - ms.begin();
+  if (k > 0 && k + 1 < ms.size()) {
+    const double a = corr_m[k - 1], b = corr_m[k], cc = corr_m[k + 1];
+    const double den = a - 2 * b + cc;
+    if (den < 0) frac = 0.5 * (a - cc) / den;
+  }
+  out.offset = r0 - g0 - (best_m + frac) * h;
+  out.peak = best;
+  out.second = -1;
+  for (size_t q = 0; q < ms.size(); ++q) {
+    if (std::abs(ms[q] - best_m) * h > 2.0) out.second = std::max(out.second, corr_m[q]);
+    out.lags.push_back(r0 - g0 - ms[q] * h + s.RefDifference());
+    out.corr.push_back(corr_m[q]);
+  }
+  return out;
+}
+
+void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report) {
+  const bool have_tc = c.blocks.tool_cam_rotation.nominal && c.blocks.tool_cam_translation.nominal;
+  const bool have_bt = c.blocks.base_target_rotation.nominal && c.blocks.base_target_translation.nominal;
+  if (have_tc) {
+    const auto& r = *c.blocks.tool_cam_rotation.nominal;
+    const auto& t = *c.blocks.tool_cam_translation.nominal;
+    s->SetPose(Pose::FromRotVec(r.head<3>(), t.head<3>()), s->q_tool_cam, s->p_tool_cam);
+  }
+  if (have_bt) {
+    const auto& r = *c.blocks.base_target_rotation.nominal;
+    const auto& t = *c.blocks.base_target_translation.nominal;
+    s->SetPose(Pose::FromRotVec(r.head<3>(), t.head<3>()), s->q_base_target, s->p_base_target);
+  }
+  if (have_tc && have_bt) return;
+  // Time-aligned pairs (robot pose interpolated at the image's robot time), spread over the
+  // recording, keeping frames whose tool orientation differs from every kept one by more than
+  // min_rotation_deg and by less than 175 deg (degenerate pairs dropped).
+  std::vector<int> candidates = Spread(static_cast<int>(d.images.size()), 20 * c.init_hand_eye_images);
+  std::vector<Pose> tool, cam;
+  const double min_rot = c.init_min_rotation_deg * M_PI / 180.0;
+  for (int i : candidates) {
+    const ImageObs& im = d.images[i];
+    if (im.ids.size() < 8) continue;
+    const double t = s->PcTime(im.stamp_ns) - s->clock[2] + s->clock[0];
+    Pose Tbt;
+    if (!InterpolateRobot(d.robot, *s, t, &Tbt)) continue;
+    bool distinct = true;
+    for (const auto& k : tool) {
+      const double ang = LogQ(Eigen::Quaterniond(k.q.conjugate() * Tbt.q)).norm();
+      if (ang < min_rot || ang > M_PI * 175.0 / 180.0) {
+        distinct = false;
+        break;
+      }
+    }
+    if (!distinct) continue;
+    Pose Tct;
+    if (!ImagePose(d, im, *s, &Tct)) continue;
+    tool.push_back(Tbt);
+    cam.push_back(Tct);
+    if (static_cast<int>(tool.size()) >= c.init_hand_eye_images) break;
+  }
+  report->hand_eye_frames = static_cast<int>(tool.size());
+  if (tool.size() < 3)
+    throw SolveError("hand-eye initialisation: fewer than 3 time-aligned images with distinct tool orientations (" +
+                     std::to_string(tool.size()) + ")");
+  std::vector<cv::Mat> R_w2c, t_w2c, R_b2g, t_b2g;
+  for (size_t k = 0; k < tool.size(); ++k) {
+    cv::Mat R, t;
+    cv::eigen2cv(Eigen::Matrix3d(cam[k].R()), R);
+    cv::eigen2cv(Eigen::Vector3d(cam[k].p), t);
+    R_w2c.push_back(R.clone());
+    t_w2c.push_back(t.clone());
+    const Pose inv = tool[k].Inverse();  // T_tool_base
+    cv::eigen2cv(Eigen::Matrix3d(inv.R()), R);
+    cv::eigen2cv(Eigen::Vector3d(inv.p), t);
+    R_b2g.push_back(R.clone());
+    t_b2g.push_back(t.clone());
+  }
+  cv::Mat R_b2w, t_b2w, R_g2c, t_g2c;
+  cv::calibrateRobotWorldHandEye(R_w2c, t_w2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c,
+                                 cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+  Eigen::Matrix3d Rbw, Rgc;
+  Eigen::Vector3d tbw, tgc;
+  cv::cv2eigen(R_b2w, Rbw);
+  cv::cv2eigen(t_b2w, tbw);
+  cv::cv2eigen(R_g2c, Rgc);
+  cv::cv2eigen(t_g2c, tgc);
+  // base2world = T_target_base, gripper2cam = T_cam_tool.
+  const Pose T_target_base(Eigen::Quaterniond(Rbw).normalized(), tbw);
+  const Pose T_cam_tool(Eigen::Quaterniond(Rgc).normalized(), tgc);
+  if (!have_bt) s->SetPose(T_target_base.Inverse(), s->q_base_target, s->p_base_target);
+  if (!have_tc) s->SetPose(T_cam_tool.Inverse(), s->q_tool_cam, s->p_tool_cam);
+}
+
+void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report) {
+  // w_cam(t) = R_tool_cam^T w_tool(t) from central differences of the robot poses;
+  // w_meas ~ R_cam_imu^T w_cam + b_g. Kabsch on mean-removed vectors gives R_cam_imu.
+  const Eigen::Matrix3d R_tc = s->T_tool_cam().R();
+  const double delta = 0.02;
+  std::vector<Eigen::Vector3d> wi, wc;
+  const int step = std::max<int>(1, static_cast<int>(d.imu.size() / 20000));
+  for (size_t i = 0; i < d.imu.size(); i += step) {
+    const double t = s->PcTime(d.imu[i].stamp_ns) + s->clock[0];
+    Pose a, b;
+    if (!InterpolateRobot(d.robot, *s, t - delta, &a) || !InterpolateRobot(d.robot, *s, t + delta, &b)) continue;
+    const Eigen::Vector3d w_tool = LogQ(Eigen::Quaterniond(a.q.conjugate() * b.q)) / (2 * delta);
+    wi.push_back(d.imu[i].gyro);
+    wc.push_back(R_tc.transpose() * w_tool);
+  }
+  report->cam_imu_samples = static_cast<int>(wi.size());
+  if (wi.size() < 10) return;
+  Eigen::Vector3d mi = Eigen::Vector3d::Zero(), mc = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < wi.size(); ++k) {
+    mi += wi[k];
+    mc += wc[k];
+  }
+  mi /= wi.size();
+  mc /= wc.size();
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (size_t k = 0; k < wi.size(); ++k) H += (wi[k] - mi) * (wc[k] - mc).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  const Eigen::Matrix3d R_ci = svd.matrixV() * D * svd.matrixU().transpose();
+  // Only a rotation that the data determine: the singular values must show rotation about >= 2 axes.
+  if (svd.singularValues()[1] < 1e-3 * svd.singularValues()[0]) return;
+  Pose T = s->T_cam_imu();
+  T.q = Eigen::Quaterniond(R_ci).normalized();
+  s->SetPose(T, s->q_cam_imu, s->p_cam_imu);
+  const Eigen::Vector3d bias = mi - R_ci.transpose() * mc;
+  for (int k = 0; k < 3; ++k) s->gyro_bias[k] = bias[k];
+}
+
+void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& noise, CalibState* s,
+                      InitReport* report) {
+  PoseSpline& sp = s->spline;
+  sp.dt = c.knot_spacing;
+  sp.t0 = s->RobotTime(d.robot.front().stamp_ns);
+  const double t_last = s->RobotTime(d.robot.back().stamp_ns);
+  const int segments = std::max(1, static_cast<int>(std::ceil((t_last - sp.t0) / sp.dt + 1e-9)));
+  const int K = segments + 3;
+  sp.q.assign(K, Eigen::Vector4d(0, 0, 0, 1));
+  sp.p.assign(K, Eigen::Vector3d::Zero());
+  Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
+  for (int k = 0; k < K; ++k) {
+    const double t = std::clamp(sp.t0 + (k - 1) * sp.dt, sp.t0, t_last);
+    Pose T;
+    InterpolateRobot(d.robot, *s, t, &T);
+    Eigen::Quaterniond q = T.q;
+    if (k > 0 && q.dot(prev) < 0) q.coeffs() = -q.coeffs();
+    prev = q;
+    sp.q[k] = Eigen::Vector4d(q.x(), q.y(), q.z(), q.w());
+    sp.p[k] = T.p;
+  }
+  // Least-squares refinement against the robot poses alone.
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  LeftQuaternionManifold manifold;
+  for (int k = 0; k < K; ++k) {
+    problem.AddParameterBlock(sp.q[k].data(), 4, &manifold);
+    problem.AddParameterBlock(sp.p[k].data(), 3);
+  }
+  for (const auto& rp : d.robot) {
+    int i;
+    double u;
+    if (!sp.Locate(s->RobotTime(rp.stamp_ns), &i, &u)) continue;
+    problem.AddResidualBlock(
+        RobotPoseResidual::Create(rp.T_base_tool, u, 1.0 / sp.dt, noise.robot_rotation_rad, noise.robot_position_m),
+        nullptr, sp.q[i].data(), sp.q[i + 1].data(), sp.q[i + 2].data(), sp.q[i + 3].data(), sp.p[i].data(),
+        sp.p[i + 1].data(), sp.p[i + 2].data(), sp.p[i + 3].data());
+  }
+  // Knots not touched by any pose (gaps) are held by weak smoothness through neighbours only;
+  // with the uniform robot rate every knot is covered.
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  so.max_num_iterations = 20;
+  so.num_threads = c.threads;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  double se_p = 0, se_r = 0;
+  int n = 0;
+  for (const auto& rp : d.robot) {
+    const double t = s->RobotTime(rp.stamp_ns);
+    const Pose T = sp.PoseAt(t);
+    se_p += (T.p - rp.T_base_tool.p).squaredNorm() / 3;
+    se_r += LogQ(Eigen::Quaterniond(rp.T_base_tool.q.conjugate() * T.q)).squaredNorm() / 3;
+    ++n;
+  }
+  report->spline_fit_rms_m = std::sqrt(se_p / std::max(1, n));
+  report->spline_fit_rms_rad = std::sqrt(se_r / std::max(1, n));
+}
+
+}  // namespace rigcal

@@ -1,0 +1,183 @@
+#include "rigcal/solver/joint_config.h"
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/yaml_reader.h"
+
+namespace rigcal {
+
+namespace {
+
+struct BlockRef {
+  const char* name;
+  int size;
+  BlockChoice* choice;
+};
+
+std::vector<BlockRef> BlockRefs(BlockSelection* b) {
+  return {{"camera.intrinsics", 9, &b->intrinsics},
+          {"T_tool_cam.rotation", 3, &b->tool_cam_rotation},
+          {"T_tool_cam.translation", 3, &b->tool_cam_translation},
+          {"T_base_target.rotation", 3, &b->base_target_rotation},
+          {"T_base_target.translation", 3, &b->base_target_translation},
+          {"T_cam_imu.rotation", 3, &b->cam_imu_rotation},
+          {"T_cam_imu.translation", 3, &b->cam_imu_translation},
+          {"imu.accel.M", 6, &b->accel_M},
+          {"imu.accel.bias", 3, &b->accel_bias},
+          {"imu.gyro.M", 9, &b->gyro_M},
+          {"imu.gyro.bias", 3, &b->gyro_bias},
+          {"gravity", 2, &b->gravity},
+          {"clock.offset", 1, &b->clock_offset},
+          {"clock.drift", 1, &b->clock_drift},
+          {"clock.camera_latency", 1, &b->clock_camera_latency}};
+}
+
+BlockMode ParseMode(const YamlMap& m, const std::string& key) {
+  const std::string v = m.GetEnum(key, {"estimate", "fixed", "prior"}, "estimate");
+  return v == "fixed" ? BlockMode::kFixed : v == "prior" ? BlockMode::kPrior : BlockMode::kEstimate;
+}
+
+RobustLoss ParseLoss(const YamlMap& losses, const std::string& key, RobustLoss def) {
+  if (!losses.Has(key)) {
+    losses.Ignore(key);
+    return def;
+  }
+  const YamlMap m = losses.GetMap(key);
+  const std::string type = m.GetEnum("type", {"none", "huber", "cauchy"}, LossName(def.type));
+  RobustLoss l;
+  l.type = type == "huber" ? LossType::kHuber : type == "cauchy" ? LossType::kCauchy : LossType::kNone;
+  l.scale = m.GetDouble("scale", def.scale);
+  if (l.scale <= 0) m.Fail("scale", "must be > 0 (in sigmas)");
+  return l;
+}
+
+}  // namespace
+
+JointConfig LoadJointConfig(const std::string& path) {
+  JointConfig c;
+  // The defaults: a level-headed full joint calibration.
+  c.blocks.clock_drift.mode = BlockMode::kFixed;
+  c.blocks.clock_camera_latency.mode = BlockMode::kFixed;
+  if (path.empty()) return c;
+  c.file = path;
+  const YamlMap root = YamlMap::LoadFile(path);
+  const std::string format = root.GetString("format");
+  if (format != "rigcal-joint-1") root.Fail("format", "expected 'rigcal-joint-1', got '" + format + "'");
+  if (auto s = root.GetOptionalMap("sensors")) {
+    c.use_camera = s->GetBool("camera", true);
+    c.use_imu = s->GetBool("imu", true);
+    c.use_robot = s->GetBool("robot", true);
+  }
+  auto refs = BlockRefs(&c.blocks);
+  if (auto b = root.GetOptionalMap("blocks")) {
+    for (const auto& key : b->Keys()) {
+      bool found = false;
+      for (auto& r : refs) {
+        const std::string n = r.name;
+        // "T_tool_cam" sets both of its parts.
+        const bool whole = n.rfind(key + ".", 0) == 0 && key.rfind("T_", 0) == 0;
+        if (n == key || whole) {
+          r.choice->mode = ParseMode(*b, key);
+          found = true;
+        }
+      }
+      if (!found) b->Fail(key, "unknown block (known: camera.intrinsics, T_tool_cam[.rotation|.translation], "
+                               "T_base_target[...], T_cam_imu[...], imu.accel.M, imu.accel.bias, imu.gyro.M, "
+                               "imu.gyro.bias, gravity, clock.offset, clock.drift, clock.camera_latency)");
+    }
+  }
+  if (root.Has("fixed_intrinsics")) {
+    c.blocks.fixed_intrinsics = root.GetStringList("fixed_intrinsics");
+    for (const auto& n : c.blocks.fixed_intrinsics) {
+      static const char* kNames[] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4"};
+      bool ok = false;
+      for (const char* k : kNames) ok = ok || n == k;
+      if (!ok) root.Fail("fixed_intrinsics", "unknown intrinsic '" + n + "'");
+    }
+  } else {
+    root.Ignore("fixed_intrinsics");
+  }
+  for (const char* section : {"nominal", "priors"}) {
+    auto m = root.GetOptionalMap(section);
+    if (!m) continue;
+    for (const auto& key : m->Keys()) {
+      BlockRef* ref = nullptr;
+      for (auto& r : refs)
+        if (key == r.name) ref = &r;
+      if (!ref) m->Fail(key, "unknown block");
+      if (std::string(section) == "nominal") {
+        ref->choice->nominal = m->GetVector(key, ref->size);
+      } else {
+        const YamlMap p = m->GetMap(key);
+        if (p.Has("mean")) ref->choice->prior_mean = p.GetVector("mean", ref->size);
+        else p.Ignore("mean");
+        const Eigen::VectorXd sigma = p.GetVector("sigma", ref->size);
+        for (int i = 0; i < sigma.size(); ++i)
+          if (!(sigma[i] > 0)) p.Fail("sigma", "every sigma must be > 0");
+        ref->choice->prior_sigma = sigma;
+      }
+    }
+  }
+  for (auto& r : refs) {
+    if (r.choice->mode == BlockMode::kPrior && !r.choice->prior_sigma)
+      root.Fail("blocks", std::string("block ") + r.name + " is 'prior' but priors." + r.name + ".sigma is not given");
+  }
+  if (auto t = root.GetOptionalMap("trajectory")) {
+    c.knot_spacing = t->GetDouble("knot_spacing", c.knot_spacing);
+    if (!(c.knot_spacing > 0)) t->Fail("knot_spacing", "must be > 0 (s)");
+  }
+  if (auto l = root.GetOptionalMap("losses")) {
+    c.camera_loss = ParseLoss(*l, "camera", c.camera_loss);
+    c.gyro_loss = ParseLoss(*l, "gyro", c.gyro_loss);
+    c.accel_loss = ParseLoss(*l, "accel", c.accel_loss);
+    c.robot_loss = ParseLoss(*l, "robot", c.robot_loss);
+  }
+  if (auto n = root.GetOptionalMap("noise")) {
+    for (const char* k : {"corner_px", "gyro_noise_density", "accel_noise_density", "robot_position_m",
+                          "robot_rotation_rad"}) {
+      if (n->Has(k)) {
+        const double v = n->GetDouble(k);
+        if (!(v > 0)) n->Fail(k, "must be > 0");
+        c.noise_overrides[k] = v;
+      } else {
+        n->Ignore(k);
+      }
+    }
+  }
+  if (auto i = root.GetOptionalMap("init")) {
+    c.clock_window = i->GetDouble("clock_window", c.clock_window);
+    c.clock_center = i->GetDouble("clock_center", c.clock_center);
+    c.clock_rate = i->GetDouble("clock_rate", c.clock_rate);
+    c.init_max_images = i->GetInt("max_images", c.init_max_images);
+    c.init_hand_eye_images = i->GetInt("hand_eye_images", c.init_hand_eye_images);
+    c.init_min_rotation_deg = i->GetDouble("min_rotation_deg", c.init_min_rotation_deg);
+    if (!(c.clock_window > 0)) i->Fail("clock_window", "must be > 0 (s)");
+    if (!(c.clock_rate > 0)) i->Fail("clock_rate", "must be > 0 (Hz)");
+  }
+  if (auto s = root.GetOptionalMap("solver")) {
+    c.max_iterations = s->GetInt("max_iterations", c.max_iterations);
+    c.threads = s->GetInt("threads", c.threads);
+    c.function_tolerance = s->GetDouble("function_tolerance", c.function_tolerance);
+    c.gradient_tolerance = s->GetDouble("gradient_tolerance", c.gradient_tolerance);
+    c.parameter_tolerance = s->GetDouble("parameter_tolerance", c.parameter_tolerance);
+    c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
+  }
+  if (auto s = root.GetOptionalMap("covariance")) {
+    c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
+  }
+  root.Finish();
+  return c;
+}
+
+NoiseSpec EffectiveNoise(const NoiseSpec& d, const JointConfig& c) {
+  NoiseSpec n = d;
+  for (const auto& [k, v] : c.noise_overrides) {
+    if (k == "corner_px") n.corner_px = v;
+    if (k == "gyro_noise_density") n.gyro_noise_density = v;
+    if (k == "accel_noise_density") n.accel_noise_density = v;
+    if (k == "robot_position_m") n.robot_position_m = v;
+    if (k == "robot_rotation_rad") n.robot_rotation_rad = v;
+  }
+  return n;
+}
+
+}  // namespace rigcal

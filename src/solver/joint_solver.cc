@@ -1,0 +1,907 @@
+#include "rigcal/solver/joint_solver.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Sparse>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/progress.h"
+#include "rigcal/models/imu_model.h"
+#include "rigcal/residuals/image_residual.h"
+#include "rigcal/residuals/imu_residual.h"
+#include "rigcal/residuals/manifolds.h"
+#include "rigcal/residuals/prior_residual.h"
+#include "rigcal/residuals/robot_pose_residual.h"
+
+namespace rigcal {
+
+namespace {
+
+// Median sampling interval of a stream, s.
+double MedianPeriod(std::vector<double> dts) {
+  if (dts.empty()) return 0.0;
+  std::nth_element(dts.begin(), dts.begin() + dts.size() / 2, dts.end());
+  return dts[dts.size() / 2];
+}
+
+double ImuRate(const Dataset& d) {
+  std::vector<double> dts;
+  for (size_t i = 1; i < d.imu.size(); ++i) dts.push_back((d.imu[i].stamp_ns - d.imu[i - 1].stamp_ns) * 1e-9);
+  const double p = MedianPeriod(dts);
+  return p > 0 ? 1.0 / p : 200.0;
+}
+
+// A calibration parameter block of the problem.
+struct CalibBlock {
+  std::string name;       // block name (joint.yaml)
+  double* data;
+  int size;               // ambient
+  bool quaternion;        // LeftQuaternionManifold
+  std::vector<int> fixed; // fixed entries (SubsetManifold); all -> constant
+  const BlockChoice* choice;
+  std::vector<std::string> tangent_names;  // one per tangent coordinate (free ones only)
+  int tangent = 0;        // free tangent size
+  int offset = -1;        // column in the calibration part of H, -1 if constant or unused
+  bool used = false;
+};
+
+enum class Kind { kImage, kImu, kRobot, kPrior };
+
+struct ResidualRecord {
+  ceres::CostFunction* cost;  // owned by the problem
+  std::vector<double*> params;
+  Kind kind;
+  int index;    // into the dataset stream
+  int segment;  // spline segment (-1 for priors)
+};
+
+struct NoiseStd {
+  double corner_px, gyro, accel, robot_pos, robot_rot;
+};
+
+NoiseStd Whitening(const Dataset& d, const NoiseSpec& n) {
+  const double rate = d.has_imu() ? ImuRate(d) : 200.0;
+  return {n.corner_px, n.gyro_noise_density * std::sqrt(rate), n.accel_noise_density * std::sqrt(rate),
+          n.robot_position_m, n.robot_rotation_rad};
+}
+
+class JointProblem {
+ public:
+  JointProblem(const Dataset& d, const JointConfig& c, const NoiseStd& noise, CalibState* s)
+      : d_(d), c_(c), noise_(noise), s_(s) {
+    ceres::Problem::Options po;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    DefineBlocks();
+    Build();
+  }
+
+  ceres::Problem& problem() { return *problem_; }
+  const std::vector<CalibBlock>& blocks() const { return blocks_; }
+  const std::vector<ResidualRecord>& records() const { return records_; }
+  int skipped_images() const { return skipped_images_; }
+  int skipped_imu() const { return skipped_imu_; }
+  int num_calib_tangent() const { return nc_; }
+
+  // True when every image/IMU residual still lies in the segment it was built for.
+  int SegmentChanges() const {
+    int changed = 0;
+    for (const auto& r : records_) {
+      if (r.kind != Kind::kImage && r.kind != Kind::kImu) continue;
+      const double t_pc = r.kind == Kind::kImage ? s_->PcTime(d_.images[r.index].stamp_ns)
+                                                 : s_->PcTime(d_.imu[r.index].stamp_ns);
+      const double t = RobotTime(s_->clock, t_pc, r.kind == Kind::kImage);
+      int seg;
+      double u;
+      if (!s_->spline.Locate(t, &seg, &u) || seg != r.segment) ++changed;
+    }
+    return changed;
+  }
+
+ private:
+  CalibBlock& Add(const std::string& name, double* data, int size, bool quat, const BlockChoice* choice,
+                  std::vector<std::string> tangent_names) {
+    CalibBlock b;
+    b.name = name;
+    b.data = data;
+    b.size = size;
+    b.quaternion = quat;
+    b.choice = choice;
+    b.tangent_names = std::move(tangent_names);
+    if (choice && choice->mode == BlockMode::kFixed) {
+      for (int i = 0; i < (quat ? 3 : size); ++i) b.fixed.push_back(i);
+    }
+    blocks_.push_back(b);
+    return blocks_.back();
+  }
+
+  void DefineBlocks() {
+    const BlockSelection& sel = c_.blocks;
+    std::vector<std::string> in;
+    for (int i = 0; i < kNumIntrinsics; ++i) in.push_back(std::string("camera.") + IntrinsicName(s_->lens, i));
+    CalibBlock& intr = Add("camera.intrinsics", s_->intrinsics, 9, false, &sel.intrinsics, in);
+    if (sel.intrinsics.mode != BlockMode::kFixed) {
+      for (int i = 0; i < kNumIntrinsics; ++i) {
+        const std::string n = IntrinsicName(s_->lens, i);
+        const bool fixed = n == "unused" || std::find(sel.fixed_intrinsics.begin(), sel.fixed_intrinsics.end(), n) !=
+                                                sel.fixed_intrinsics.end();
+        if (fixed) intr.fixed.push_back(i);
+      }
+    }
+    auto rot_names = [](const std::string& p) {
+      return std::vector<std::string>{p + ".rx", p + ".ry", p + ".rz"};
+    };
+    auto tr_names = [](const std::string& p) {
+      return std::vector<std::string>{p + ".tx", p + ".ty", p + ".tz"};
+    };
+    Add("T_tool_cam.rotation", s_->q_tool_cam, 4, true, &sel.tool_cam_rotation, rot_names("T_tool_cam"));
+    Add("T_tool_cam.translation", s_->p_tool_cam, 3, false, &sel.tool_cam_translation, tr_names("T_tool_cam"));
+    Add("T_base_target.rotation", s_->q_base_target, 4, true, &sel.base_target_rotation, rot_names("T_base_target"));
+    Add("T_base_target.translation", s_->p_base_target, 3, false, &sel.base_target_translation,
+        tr_names("T_base_target"));
+    Add("T_cam_imu.rotation", s_->q_cam_imu, 4, true, &sel.cam_imu_rotation, rot_names("T_cam_imu"));
+    Add("T_cam_imu.translation", s_->p_cam_imu, 3, false, &sel.cam_imu_translation, tr_names("T_cam_imu"));
+    std::vector<std::string> gm, am{"imu.accel.M00", "imu.accel.M10", "imu.accel.M11", "imu.accel.M20",
+                                    "imu.accel.M21", "imu.accel.M22"};
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) gm.push_back("imu.gyro.M" + std::to_string(r) + std::to_string(k));
+    Add("imu.gyro.M", s_->gyro_M, 9, false, &sel.gyro_M, gm);
+    Add("imu.gyro.bias", s_->gyro_bias, 3, false, &sel.gyro_bias,
+        {"imu.gyro.bias.x", "imu.gyro.bias.y", "imu.gyro.bias.z"});
+    Add("imu.accel.M", s_->accel_M, 6, false, &sel.accel_M, am);
+    Add("imu.accel.bias", s_->accel_bias, 3, false, &sel.accel_bias,
+        {"imu.accel.bias.x", "imu.accel.bias.y", "imu.accel.bias.z"});
+    Add("gravity", s_->gravity_tilt, 2, false, &sel.gravity, {"gravity.tilt_x", "gravity.tilt_y"});
+    CalibBlock& clk =
+        Add("clock", s_->clock, 3, false, nullptr, {"clock.offset", "clock.drift", "clock.camera_latency"});
+    if (sel.clock_offset.mode == BlockMode::kFixed) clk.fixed.push_back(0);
+    if (sel.clock_drift.mode == BlockMode::kFixed) clk.fixed.push_back(1);
+    if (sel.clock_camera_latency.mode == BlockMode::kFixed || !d_.has_camera() || !c_.use_camera)
+      clk.fixed.push_back(2);
+    if (!d_.has_robot() || !c_.use_robot) {
+      // Without a robot clock the offset has no meaning: hold it.
+      if (std::find(clk.fixed.begin(), clk.fixed.end(), 0) == clk.fixed.end()) clk.fixed.push_back(0);
+    }
+    std::sort(clk.fixed.begin(), clk.fixed.end());
+    clk.fixed.erase(std::unique(clk.fixed.begin(), clk.fixed.end()), clk.fixed.end());
+  }
+
+  CalibBlock* Find(double* data) {
+    for (auto& b : blocks_)
+      if (b.data == data) return &b;
+    return nullptr;
+  }
+
+  void Use(double* data) {
+    CalibBlock* b = Find(data);
+    if (b) b->used = true;
+  }
+
+  void AddRecord(ceres::CostFunction* cf, const std::vector<double*>& params, Kind kind, int index, int segment) {
+    problem_->AddResidualBlock(cf, nullptr, params);
+    records_.push_back({cf, params, kind, index, segment});
+    for (double* p : params) Use(p);
+  }
+
+  std::vector<double*> Knots(int seg) {
+    PoseSpline& sp = s_->spline;
+    return {sp.q[seg].data(),     sp.q[seg + 1].data(), sp.q[seg + 2].data(), sp.q[seg + 3].data(),
+            sp.p[seg].data(),     sp.p[seg + 1].data(), sp.p[seg + 2].data(), sp.p[seg + 3].data()};
+  }
+
+  void Build() {
+    PoseSpline& sp = s_->spline;
+    const double inv_dt = 1.0 / sp.dt;
+    for (int k = 0; k < sp.num_knots(); ++k) {
+      problem_->AddParameterBlock(sp.q[k].data(), 4, &quat_manifold_);
+      problem_->AddParameterBlock(sp.p[k].data(), 3);
+    }
+    if (d_.has_robot() && c_.use_robot) {
+      for (int i = 0; i < static_cast<int>(d_.robot.size()); ++i) {
+        int seg;
+        double u;
+        if (!sp.Locate(s_->RobotTime(d_.robot[i].stamp_ns), &seg, &u)) continue;
+        auto* cf = RobotPoseResidual::Create(d_.robot[i].T_base_tool, u, inv_dt, noise_.robot_rot, noise_.robot_pos);
+        AddRecord(cf, Knots(seg), Kind::kRobot, i, seg);
+      }
+    }
+    if (d_.has_camera() && c_.use_camera) {
+      const LensModel lens = s_->lens;
+      for (int i = 0; i < static_cast<int>(d_.images.size()); ++i) {
+        const ImageObs& im = d_.images[i];
+        const double t_pc = s_->PcTime(im.stamp_ns);
+        int seg;
+        double u;
+        if (im.ids.empty() || !sp.Locate(RobotTime(s_->clock, t_pc, true), &seg, &u)) {
+          ++skipped_images_;
+          continue;
+        }
+        std::vector<Eigen::Vector3d> pts;
+        for (int id : im.ids) pts.push_back(d_.target.points[id]);
+        auto* f = new ImageResidual(lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, inv_dt, noise_.corner_px,
+                                    c_.camera_loss);
+        std::vector<double*> params = Knots(seg);
+        for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics,
+                          s_->clock})
+          params.push_back(p);
+        AddRecord(ImageResidual::Create(f), params, Kind::kImage, i, seg);
+      }
+    }
+    if (d_.has_imu() && c_.use_imu) {
+      for (int i = 0; i < static_cast<int>(d_.imu.size()); ++i) {
+        const ImuSample& m = d_.imu[i];
+        const double t_pc = s_->PcTime(m.stamp_ns);
+        int seg;
+        double u;
+        if (!sp.Locate(RobotTime(s_->clock, t_pc, false), &seg, &u)) {
+          ++skipped_imu_;
+          continue;
+        }
+        auto* f = new ImuResidual(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, inv_dt, noise_.gyro, noise_.accel,
+                                  s_->gravity_magnitude, c_.gyro_loss, c_.accel_loss);
+        std::vector<double*> params = Knots(seg);
+        for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
+                          s_->accel_M, s_->accel_bias, s_->gravity_tilt, s_->clock})
+          params.push_back(p);
+        AddRecord(ImuResidual::Create(f), params, Kind::kImu, i, seg);
+      }
+    }
+    // Priors.
+    for (auto& b : blocks_) {
+      if (!b.used || !b.choice || b.choice->mode != BlockMode::kPrior) continue;
+      const Eigen::VectorXd sigma = *b.choice->prior_sigma;
+      Eigen::VectorXd mean;
+      if (b.choice->prior_mean) mean = *b.choice->prior_mean;
+      else if (b.choice->nominal) mean = *b.choice->nominal;
+      else throw InputError(c_.file, "key priors." + b.name + ".mean", "a prior needs a mean (or a nominal value)");
+      ceres::CostFunction* cf;
+      if (b.quaternion) cf = RotationPrior::Create(ExpQ(Eigen::Vector3d(mean.head<3>())), sigma.head<3>());
+      else cf = new VectorPrior(mean, sigma);
+      AddRecord(cf, {b.data}, Kind::kPrior, -1, -1);
+    }
+    for (const double* clk : {s_->clock}) (void)clk;
+    // Clock priors for offset/drift/latency (scalars inside the clock block).
+    {
+      const BlockChoice* cc[3] = {&c_.blocks.clock_offset, &c_.blocks.clock_drift, &c_.blocks.clock_camera_latency};
+      for (int k = 0; k < 3; ++k) {
+        if (cc[k]->mode != BlockMode::kPrior) continue;
+        Eigen::VectorXd mean = Eigen::VectorXd::Zero(3), sigma = Eigen::VectorXd::Constant(3, 1e12);
+        double m = cc[k]->prior_mean ? (*cc[k]->prior_mean)[0] : cc[k]->nominal ? (*cc[k]->nominal)[0] : 0.0;
+        if (k == 0) m -= s_->RefDifference();
+        mean[k] = m;
+        sigma[k] = (*cc[k]->prior_sigma)[0];
+        AddRecord(new VectorPrior(mean, sigma), {s_->clock}, Kind::kPrior, -1, -1);
+      }
+    }
+    // Manifolds, constant blocks and the calibration columns.
+    nc_ = 0;
+    for (auto& b : blocks_) {
+      if (!b.used) continue;
+      const int tangent_full = b.quaternion ? 3 : b.size;
+      if (static_cast<int>(b.fixed.size()) >= tangent_full) {
+        problem_->SetParameterBlockConstant(b.data);
+        b.tangent = 0;
+        continue;
+      }
+      if (b.quaternion) {
+        problem_->SetManifold(b.data, &quat_manifold_);
+      } else if (!b.fixed.empty()) {
+        subsets_.push_back(std::make_unique<ceres::SubsetManifold>(b.size, b.fixed));
+        problem_->SetManifold(b.data, subsets_.back().get());
+      }
+      b.tangent = tangent_full - static_cast<int>(b.fixed.size());
+      b.offset = nc_;
+      nc_ += b.tangent;
+      std::vector<std::string> free_names;
+      for (int i = 0; i < tangent_full; ++i)
+        if (std::find(b.fixed.begin(), b.fixed.end(), i) == b.fixed.end()) free_names.push_back(b.tangent_names[i]);
+      b.tangent_names = free_names;
+    }
+  }
+
+  const Dataset& d_;
+  const JointConfig& c_;
+  NoiseStd noise_;
+  CalibState* s_;
+  std::unique_ptr<ceres::Problem> problem_;
+  LeftQuaternionManifold quat_manifold_;
+  std::vector<std::unique_ptr<ceres::SubsetManifold>> subsets_;
+  std::vector<CalibBlock> blocks_;
+  std::vector<ResidualRecord> records_;
+  int skipped_images_ = 0, skipped_imu_ = 0;
+  int nc_ = 0;
+};
+
+// Prints one line per iteration.
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  explicit ProgressCallback(bool quiet) : quiet_(quiet) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (!quiet_) {
+      const double rel = last_cost_ > 0 ? (last_cost_ - s.cost) / last_cost_ : 0.0;
+      std::fprintf(stderr, "solve: iter %3d  cost %.6e  rel.decrease %+.3e  |step| %.2e  %s  %.1f s\n", s.iteration,
+                   s.cost, rel, s.step_norm, s.step_is_successful ? "ok" : "rejected", s.cumulative_time_in_seconds);
+    }
+    if (s.step_is_successful || s.iteration == 0) last_cost_ = s.cost;
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  bool quiet_;
+  double last_cost_ = -1;
+};
+
+// ---------------------------------------------------------------------------
+// Covariance by the Schur complement of the Gauss-Newton information over the
+// trajectory: H = J^T J (whitened, robust-weighted residuals, tangent space),
+// S = H_cc - H_ct H_tt^-1 H_tc, with H_tt banded (each block touches four
+// consecutive knots) and factored by CHOLMOD. Accumulated block by block, so
+// J is never stored.
+struct Information {
+  Eigen::MatrixXd S;  // nc x nc
+  double chi2 = 0;    // sum of squared (robust) whitened residuals
+  long num_residuals = 0;
+};
+
+Information ComputeSchurInformation(const JointProblem& jp, const CalibState& s, int threads) {
+  const int nc = jp.num_calib_tangent();
+  const int K = s.spline.num_knots();
+  const int nt = 6 * K;
+  constexpr int kBand = 24;  // knot tangent columns touched by one block
+  LeftQuaternionManifold qm;
+  const auto& recs = jp.records();
+  const int nthreads = std::max(1, threads);
+  struct Acc {
+    Eigen::MatrixXd Hcc, Hct;
+    std::vector<double> band;  // band[(col) * kBandW + (row - col)], lower, rows col..col+47
+    double chi2 = 0;
+    long m = 0;
+  };
+  constexpr int kBandW = 2 * kBand;
+  std::vector<Acc> acc(nthreads);
+  // Column map of each parameter pointer.
+  std::map<const double*, std::pair<int, const CalibBlock*>> calib_col;
+  for (const auto& b : jp.blocks())
+    if (b.used && b.offset >= 0) calib_col[b.data] = {b.offset, &b};
+  std::map<const double*, int> knot_col;
+  for (int k = 0; k < K; ++k) {
+    knot_col[s.spline.q[k].data()] = 6 * k;
+    knot_col[s.spline.p[k].data()] = 6 * k + 3;
+  }
+  auto work = [&](int tid) {
+    Acc& a = acc[tid];
+    a.Hcc = Eigen::MatrixXd::Zero(nc, nc);
+    a.Hct = Eigen::MatrixXd::Zero(nc, nt);
+    a.band.assign(static_cast<size_t>(nt) * kBandW, 0.0);
+    std::vector<double> res;
+    std::vector<std::vector<double>> jac_amb;
+    for (size_t ri = tid; ri < recs.size(); ri += nthreads) {
+      const ResidualRecord& r = recs[ri];
+      const int m = r.cost->num_residuals();
+      res.resize(m);
+      const auto& sizes = r.cost->parameter_block_sizes();
+      jac_amb.resize(sizes.size());
+      std::vector<double*> jp_ptrs(sizes.size());
+      for (size_t b = 0; b < sizes.size(); ++b) {
+        jac_amb[b].resize(static_cast<size_t>(m) * sizes[b]);
+        jp_ptrs[b] = jac_amb[b].data();
+      }
+      if (!r.cost->Evaluate(r.params.data(), res.data(), jp_ptrs.data())) continue;
+      for (int i = 0; i < m; ++i) a.chi2 += res[i] * res[i];
+      a.m += m;
+      // Tangent Jacobians: (global column, m x t block).
+      std::vector<std::pair<int, Eigen::MatrixXd>> tj;  // column >= 0: calib; encoded knots as -(col+1)
+      for (size_t b = 0; b < sizes.size(); ++b) {
+        const double* p = r.params[b];
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Ja(
+            jac_amb[b].data(), m, sizes[b]);
+        auto kc = knot_col.find(p);
+        if (kc != knot_col.end()) {
+          if (sizes[b] == 4) {
+            Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
+            qm.PlusJacobian(p, P.data());
+            tj.push_back({-(kc->second + 1), Ja * P});
+          } else {
+            tj.push_back({-(kc->second + 1), Ja});
+          }
+          continue;
+        }
+        auto cc = calib_col.find(p);
+        if (cc == calib_col.end()) continue;  // constant
+        const CalibBlock& blk = *cc->second.second;
+        Eigen::MatrixXd Jt;
+        if (blk.quaternion) {
+          Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
+          qm.PlusJacobian(p, P.data());
+          Jt = Ja * P;
+          if (!blk.fixed.empty()) {  // not expected: fixed rotations are constant
+            Eigen::MatrixXd sel(m, blk.tangent);
+            int k = 0;
+            for (int i = 0; i < 3; ++i)
+              if (std::find(blk.fixed.begin(), blk.fixed.end(), i) == blk.fixed.end()) sel.col(k++) = Jt.col(i);
+            Jt = sel;
+          }
+        } else {
+          Jt.resize(m, blk.tangent);
+          int k = 0;
+          for (int i = 0; i < blk.size; ++i)
+            if (std::find(blk.fixed.begin(), blk.fixed.end(), i) == blk.fixed.end()) Jt.col(k++) = Ja.col(i);
+        }
+        tj.push_back({cc->second.first, Jt});
+      }
+      for (size_t x = 0; x < tj.size(); ++x) {
+        for (size_t y = 0; y < tj.size(); ++y) {
+          const int cx = tj[x].first, cy = tj[y].first;
+          const Eigen::MatrixXd blockH = tj[x].second.transpose() * tj[y].second;
+          if (cx >= 0 && cy >= 0) {
+            a.Hcc.block(cx, cy, blockH.rows(), blockH.cols()) += blockH;
+          } else if (cx >= 0 && cy < 0) {
+            a.Hct.block(cx, -cy - 1, blockH.rows(), blockH.cols()) += blockH;
+          } else if (cx < 0 && cy < 0) {
+            const int rx = -cx - 1, ry = -cy - 1;
+            for (int i = 0; i < blockH.rows(); ++i)
+              for (int j = 0; j < blockH.cols(); ++j) {
+                const int row = rx + i, col = ry + j;
+                if (row >= col) a.band[static_cast<size_t>(col) * kBandW + (row - col)] += blockH(i, j);
+              }
+          }
+        }
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nthreads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& t : pool) t.join();
+  for (int t = 1; t < nthreads; ++t) {
+    acc[0].Hcc += acc[t].Hcc;
+    acc[0].Hct += acc[t].Hct;
+    for (size_t i = 0; i < acc[0].band.size(); ++i) acc[0].band[i] += acc[t].band[i];
+    acc[0].chi2 += acc[t].chi2;
+    acc[0].m += acc[t].m;
+  }
+  Acc& A = acc[0];
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(nt) * kBandW);
+  for (int col = 0; col < nt; ++col)
+    for (int off = 0; off < kBandW && col + off < nt; ++off) {
+      const double v = A.band[static_cast<size_t>(col) * kBandW + off];
+      if (v != 0.0) trip.emplace_back(col + off, col, v);
+    }
+  Eigen::SparseMatrix<double> Htt(nt, nt);
+  Htt.setFromTriplets(trip.begin(), trip.end());
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  chol.compute(Htt);
+  if (chol.info() != Eigen::Success)
+    throw SolveError("covariance: the trajectory's information matrix is not positive definite "
+                     "(a stretch of the trajectory without measurements?)");
+  const Eigen::MatrixXd X = chol.solve(Eigen::MatrixXd(A.Hct.transpose()));  // nt x nc
+  Information info;
+  info.S = A.Hcc - A.Hct * X;
+  info.S = 0.5 * (info.S + info.S.transpose());
+  info.chi2 = A.chi2;
+  info.num_residuals = A.m;
+  return info;
+}
+
+// Named scalars: the tangent coordinates, except gravity (x, y, z from the tilt).
+struct Marginal {
+  std::vector<std::string> tangent_names;
+  Eigen::MatrixXd cov;                       // over the observable tangent coordinates
+  std::vector<bool> observable;              // per tangent coordinate
+  YAML::Node observability;
+};
+
+Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
+  Marginal m;
+  for (const auto& b : blocks)
+    if (b.used && b.offset >= 0)
+      for (const auto& n : b.tangent_names) m.tangent_names.push_back(n);
+  const int n = static_cast<int>(m.tangent_names.size());
+  m.observable.assign(n, true);
+  // Scale to unit diagonal, then look for (near-)null directions.
+  Eigen::VectorXd dscale(n);
+  for (int i = 0; i < n; ++i) dscale[i] = info.S(i, i) > 0 ? 1.0 / std::sqrt(info.S(i, i)) : 0.0;
+  const Eigen::MatrixXd Sn = dscale.asDiagonal() * info.S * dscale.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
+  const Eigen::VectorXd ev = es.eigenvalues();
+  const double lmax = ev.size() ? ev.maxCoeff() : 1.0;
+  YAML::Node obs;
+  YAML::Node eig;
+  for (int i = 0; i < ev.size(); ++i) eig.push_back(ev[i]);
+  obs["eigenvalues_scaled"] = eig;
+  obs["eigenvalues_note"] = "eigenvalues of the marginal information with unit diagonal (correlation form); "
+                            "near 0 = a combination the data cannot determine";
+  YAML::Node weak;
+  for (int i = 0; i < std::min<int>(3, ev.size()); ++i) {
+    YAML::Node dir;
+    dir["eigenvalue"] = ev[i];
+    std::vector<std::pair<double, int>> comp;
+    for (int k = 0; k < n; ++k) comp.push_back({std::abs(es.eigenvectors()(k, i)), k});
+    std::sort(comp.rbegin(), comp.rend());
+    YAML::Node terms;
+    for (int k = 0; k < std::min(4, n); ++k) {
+      YAML::Node t;
+      t["name"] = m.tangent_names[comp[k].second];
+      t["weight"] = es.eigenvectors()(comp[k].second, i);
+      terms.push_back(t);
+    }
+    dir["direction"] = terms;
+    weak.push_back(dir);
+    if (ev[i] < ratio * lmax || dscale[comp[0].second] == 0.0) {
+      for (int k = 0; k < n; ++k)
+        if (std::abs(es.eigenvectors()(k, i)) > 0.3) m.observable[k] = false;
+    }
+  }
+  for (int k = 0; k < n; ++k)
+    if (dscale[k] == 0.0) m.observable[k] = false;
+  obs["weakest_directions"] = weak;
+  YAML::Node unobs;
+  for (int k = 0; k < n; ++k)
+    if (!m.observable[k]) unobs.push_back(m.tangent_names[k]);
+  obs["unobservable"] = unobs.size() ? unobs : YAML::Node(YAML::NodeType::Sequence);
+  m.observability = obs;
+  // Covariance of the observable coordinates (the others held at their values).
+  std::vector<int> keep;
+  for (int k = 0; k < n; ++k)
+    if (m.observable[k]) keep.push_back(k);
+  Eigen::MatrixXd Sk(keep.size(), keep.size());
+  for (size_t i = 0; i < keep.size(); ++i)
+    for (size_t j = 0; j < keep.size(); ++j) Sk(i, j) = info.S(keep[i], keep[j]);
+  Eigen::MatrixXd ck = Sk.ldlt().solve(Eigen::MatrixXd::Identity(keep.size(), keep.size()));
+  m.cov = Eigen::MatrixXd::Zero(n, n);
+  for (size_t i = 0; i < keep.size(); ++i)
+    for (size_t j = 0; j < keep.size(); ++j) m.cov(keep[i], keep[j]) = ck(i, j);
+  return m;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+
+std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s,
+                                                         const JointConfig& c) {
+  std::map<std::string, SensorResiduals> out;
+  const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
+  const PoseSpline& sp = s.spline;
+  auto knots = [&](int seg, const double* q[4], const double* p[4]) {
+    for (int k = 0; k < 4; ++k) {
+      q[k] = sp.q[seg + k].data();
+      p[k] = sp.p[seg + k].data();
+    }
+  };
+  struct Acc {
+    double ss = 0, ssw = 0, mx = 0;
+    long n = 0, comps = 0, outl = 0;
+  };
+  auto finish = [&](const std::string& name, const Acc& a, const char* unit) {
+    if (a.n == 0) return;
+    SensorResiduals r;
+    r.count = a.n;
+    r.rms = std::sqrt(a.ss / a.comps);
+    r.max = a.mx;
+    r.outliers = a.outl;
+    r.unit = unit;
+    r.normalized_rms = std::sqrt(a.ssw / a.comps);
+    out[name] = r;
+  };
+  if (d.has_camera()) {
+    Acc a;
+    for (const auto& im : d.images) {
+      const double t_pc = s.PcTime(im.stamp_ns);
+      int seg;
+      double u;
+      if (im.ids.empty() || !sp.Locate(RobotTime(s.clock, t_pc, true), &seg, &u)) continue;
+      std::vector<Eigen::Vector3d> pts;
+      for (int id : im.ids) pts.push_back(d.target.points[id]);
+      ImageResidual f(s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, RobustLoss{});
+      const double *q[4], *p[4];
+      knots(seg, q, p);
+      std::vector<double> r(2 * pts.size());
+      if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_base_target,
+             s.p_base_target, s.intrinsics, s.clock, r.data()))
+        continue;
+      for (size_t j = 0; j < pts.size(); ++j) {
+        const double e2 = r[2 * j] * r[2 * j] + r[2 * j + 1] * r[2 * j + 1];
+        a.ss += e2;
+        a.ssw += e2 / (noise.corner_px * noise.corner_px);
+        a.comps += 2;
+        a.mx = std::max(a.mx, std::sqrt(e2));
+        a.n += 1;
+        if (c.camera_loss.IsOutlier(e2 / (noise.corner_px * noise.corner_px))) ++a.outl;
+      }
+    }
+    finish("camera", a, "px");
+  }
+  if (d.has_imu()) {
+    Acc g, ac;
+    for (const auto& m : d.imu) {
+      const double t_pc = s.PcTime(m.stamp_ns);
+      int seg;
+      double u;
+      if (!sp.Locate(RobotTime(s.clock, t_pc, false), &seg, &u)) continue;
+      ImuResidual f(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, 1.0, s.gravity_magnitude,
+                    RobustLoss{}, RobustLoss{});
+      const double *q[4], *p[4];
+      knots(seg, q, p);
+      double r[6];
+      f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_cam_imu, s.p_cam_imu,
+        s.gyro_M, s.gyro_bias, s.accel_M, s.accel_bias, s.gravity_tilt, s.clock, r);
+      const double eg = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+      const double ea = r[3] * r[3] + r[4] * r[4] + r[5] * r[5];
+      g.ss += eg;
+      g.ssw += eg / (noise.gyro * noise.gyro);
+      g.comps += 3;
+      g.n += 1;
+      g.mx = std::max(g.mx, std::sqrt(eg));
+      if (c.gyro_loss.IsOutlier(eg / (noise.gyro * noise.gyro))) ++g.outl;
+      ac.ss += ea;
+      ac.ssw += ea / (noise.accel * noise.accel);
+      ac.comps += 3;
+      ac.n += 1;
+      ac.mx = std::max(ac.mx, std::sqrt(ea));
+      if (c.accel_loss.IsOutlier(ea / (noise.accel * noise.accel))) ++ac.outl;
+    }
+    finish("gyro", g, "rad/s");
+    finish("accel", ac, "m/s^2");
+  }
+  if (d.has_robot()) {
+    Acc pp, rr;
+    for (const auto& rp : d.robot) {
+      const double t = s.RobotTime(rp.stamp_ns);
+      int seg;
+      double u;
+      if (!sp.Locate(t, &seg, &u)) continue;
+      const Pose T = sp.PoseAt(t);
+      const double ep = (T.p - rp.T_base_tool.p).squaredNorm();
+      const double er = LogQ(Eigen::Quaterniond(rp.T_base_tool.q.conjugate() * T.q)).squaredNorm();
+      pp.ss += ep;
+      pp.ssw += ep / (noise.robot_pos * noise.robot_pos);
+      pp.comps += 3;
+      pp.n += 1;
+      pp.mx = std::max(pp.mx, std::sqrt(ep));
+      rr.ss += er;
+      rr.ssw += er / (noise.robot_rot * noise.robot_rot);
+      rr.comps += 3;
+      rr.n += 1;
+      rr.mx = std::max(rr.mx, std::sqrt(er));
+    }
+    finish("robot_position", pp, "m");
+    finish("robot_rotation", rr, "rad");
+  }
+  return out;
+}
+
+void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
+  InitReport r;
+  FitSplineToRobot(d, c, EffectiveNoise(d.noise, c), s, &r);
+}
+
+JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
+  JointOutput out;
+  CalibState& s = out.state;
+  const double t_start = WallSeconds();
+  const bool use_camera = c.use_camera && d.has_camera();
+  const bool use_imu = c.use_imu && d.has_imu();
+  if (!d.has_robot() || !c.use_robot)
+    throw InputError(d.problem_file, "key robot", "the joint solver needs robot poses (camera-IMU without a robot "
+                                                  "is not available yet)");
+  if (!use_camera && !use_imu) throw InputError(d.problem_file, "", "neither camera nor IMU data to calibrate");
+  const NoiseSpec noise_spec = EffectiveNoise(d.noise, c);
+  const NoiseStd noise = Whitening(d, noise_spec);
+  s.gravity_magnitude = d.gravity_magnitude;
+  s.robot_ref_ns = d.robot.front().stamp_ns;
+  s.pc_ref_ns = INT64_MAX;
+  if (use_imu) s.pc_ref_ns = std::min(s.pc_ref_ns, d.imu.front().stamp_ns);
+  if (use_camera) s.pc_ref_ns = std::min(s.pc_ref_ns, d.images.front().stamp_ns);
+  s.lens = LensModelFromString(d.camera.model);
+
+  // Nominal values from the configuration.
+  auto set_vec = [](const BlockChoice& b, double* dst, int n) {
+    if (b.nominal)
+      for (int i = 0; i < n; ++i) dst[i] = (*b.nominal)[i];
+  };
+  set_vec(c.blocks.accel_M, s.accel_M, 6);
+  set_vec(c.blocks.accel_bias, s.accel_bias, 3);
+  set_vec(c.blocks.gyro_M, s.gyro_M, 9);
+  set_vec(c.blocks.gyro_bias, s.gyro_bias, 3);
+  set_vec(c.blocks.gravity, s.gravity_tilt, 2);
+  set_vec(c.blocks.cam_imu_translation, s.p_cam_imu, 3);
+  if (c.blocks.cam_imu_rotation.nominal) {
+    const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(c.blocks.cam_imu_rotation.nominal->head<3>()));
+    s.q_cam_imu[0] = q.x(), s.q_cam_imu[1] = q.y(), s.q_cam_imu[2] = q.z(), s.q_cam_imu[3] = q.w();
+  }
+  if (c.blocks.clock_drift.nominal) s.clock[1] = (*c.blocks.clock_drift.nominal)[0];
+  if (c.blocks.clock_camera_latency.nominal) s.clock[2] = (*c.blocks.clock_camera_latency.nominal)[0];
+
+  // 1-5: initialisation.
+  const double t_init0 = WallSeconds();
+  if (c.blocks.clock_offset.nominal) {
+    s.SetAbsoluteOffset((*c.blocks.clock_offset.nominal)[0]);
+  } else if (use_imu) {
+    out.init.clock = InitClockOffset(d, c, s);
+    s.clock[0] = out.init.clock.offset;
+    if (!c.quiet)
+      std::fprintf(stderr, "init: clock offset %.6f s from the angular-speed cross-correlation (peak %.3f, next %.3f)\n",
+                   s.AbsoluteOffset(), out.init.clock.peak, out.init.clock.second);
+  } else {
+    s.SetAbsoluteOffset(c.clock_center);
+  }
+  if (use_camera) {
+    InitIntrinsics(d, c, &s, &out.init);
+    if (!c.quiet)
+      std::fprintf(stderr, "init: intrinsics by Zhang's method on %d images (RMS %.3f px): fx %.2f fy %.2f cx %.2f cy %.2f\n",
+                   out.init.images_zhang, out.init.zhang_rms_px, s.intrinsics[0], s.intrinsics[1], s.intrinsics[2],
+                   s.intrinsics[3]);
+    InitHandEye(d, c, &s, &out.init);
+    if (!c.quiet)
+      std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d frames: T_tool_cam t = (%.4f %.4f %.4f) m\n",
+                   out.init.hand_eye_frames, s.p_tool_cam[0], s.p_tool_cam[1], s.p_tool_cam[2]);
+  } else {
+    // IMU without a camera: T_tool_cam must be given (it places the IMU).
+    InitHandEye(d, c, &s, &out.init);
+  }
+  if (use_imu && !c.blocks.cam_imu_rotation.nominal) InitCamImuRotation(d, &s, &out.init);
+  FitSplineToRobot(d, c, noise_spec, &s, &out.init);
+  if (!c.quiet)
+    std::fprintf(stderr, "init: spline with %d knots (%.3f s) fitted to %zu robot poses (RMS %.2e m, %.2e rad)\n",
+                 s.spline.num_knots(), s.spline.dt, d.robot.size(), out.init.spline_fit_rms_m,
+                 out.init.spline_fit_rms_rad);
+  const double t_init = WallSeconds() - t_init0;
+
+  // Solve, rebuilding when a measurement's spline segment changed with the clock.
+  const double t_solve0 = WallSeconds();
+  std::unique_ptr<JointProblem> jp;
+  ceres::Solver::Summary summary;
+  int total_iterations = 0, rounds = 0;
+  YAML::Node round_log;
+  for (rounds = 1; rounds <= c.max_segment_rounds; ++rounds) {
+    jp = std::make_unique<JointProblem>(d, c, noise, &s);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    so.num_threads = c.threads;
+    so.max_num_iterations = c.max_iterations;
+    so.function_tolerance = c.function_tolerance;
+    so.gradient_tolerance = c.gradient_tolerance;
+    so.parameter_tolerance = c.parameter_tolerance;
+    so.logging_type = ceres::SILENT;
+    ProgressCallback cb(c.quiet);
+    so.callbacks.push_back(&cb);
+    if (!c.quiet)
+      std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
+                   rounds, jp->problem().NumResidualBlocks(), jp->num_calib_tangent(), 6 * s.spline.num_knots());
+    ceres::Solve(so, &jp->problem(), &summary);
+    total_iterations += static_cast<int>(summary.iterations.size()) - 1;
+    YAML::Node rl;
+    rl["round"] = rounds;
+    rl["iterations"] = static_cast<int>(summary.iterations.size()) - 1;
+    rl["initial_cost"] = summary.initial_cost;
+    rl["final_cost"] = summary.final_cost;
+    rl["termination"] = ceres::TerminationTypeToString(summary.termination_type);
+    round_log.push_back(rl);
+    if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost))
+      throw SolveError("the solver failed: " + summary.message);
+    const int changed = jp->SegmentChanges();
+    if (changed == 0) break;
+    if (!c.quiet) std::fprintf(stderr, "solve: %d measurements moved to another spline segment; rebuilding\n", changed);
+  }
+  if (summary.termination_type == ceres::NO_CONVERGENCE)
+    throw SolveError("no convergence within " + std::to_string(c.max_iterations) +
+                     " iterations (solver.max_iterations); final cost " + std::to_string(summary.final_cost));
+  const double t_solve = WallSeconds() - t_solve0;
+
+  // Covariance.
+  const double t_cov0 = WallSeconds();
+  const Information info = ComputeSchurInformation(*jp, s, c.threads);
+  const Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+  const double t_cov = WallSeconds() - t_cov0;
+
+  // Result: the named scalars with sigma, and their joint covariance.
+  Result& res = out.result;
+  res.method = "joint";
+  res.dataset = d.problem_file;
+  res.estimates = StateEstimates(s, use_camera, use_imu, true);
+  std::map<std::string, int> tidx;
+  for (size_t k = 0; k < marg.tangent_names.size(); ++k) tidx[marg.tangent_names[k]] = static_cast<int>(k);
+  const int nt = static_cast<int>(marg.tangent_names.size());
+  // G maps tangent coordinates to the named scalars.
+  std::vector<std::string> names;
+  std::vector<Eigen::VectorXd> rows;
+  for (auto& e : res.estimates) {
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(nt);
+    bool has = false, observable = true;
+    if (e.name.rfind("gravity.", 0) == 0) {
+      const int axis = e.name.back() - 'x';
+      for (int k = 0; k < 2; ++k) {
+        const std::string tn = k == 0 ? "gravity.tilt_x" : "gravity.tilt_y";
+        if (!tidx.count(tn)) continue;
+        double tp[2] = {s.gravity_tilt[0], s.gravity_tilt[1]}, tm[2] = {tp[0], tp[1]};
+        tp[k] += 1e-6;
+        tm[k] -= 1e-6;
+        g[tidx[tn]] = (GravityFromTilt(tp, s.gravity_magnitude)[axis] - GravityFromTilt(tm, s.gravity_magnitude)[axis]) / 2e-6;
+        has = true;
+        observable = observable && marg.observable[tidx[tn]];
+      }
+    } else if (tidx.count(e.name)) {
+      g[tidx[e.name]] = 1.0;
+      has = true;
+      observable = marg.observable[tidx[e.name]];
+    }
+    if (!has) {
+      e.status = "fixed";
+      continue;
+    }
+    if (!observable) {
+      e.status = "unobservable";
+      continue;
+    }
+    e.status = "estimated";
+    names.push_back(e.name);
+    rows.push_back(g);
+  }
+  Eigen::MatrixXd G(rows.size(), nt);
+  for (size_t i = 0; i < rows.size(); ++i) G.row(i) = rows[i].transpose();
+  res.covariance = G * marg.cov * G.transpose();
+  res.covariance_names = names;
+  for (auto& e : res.estimates) {
+    auto it = std::find(names.begin(), names.end(), e.name);
+    if (it != names.end()) {
+      const int i = static_cast<int>(it - names.begin());
+      e.sigma = std::sqrt(std::max(0.0, res.covariance(i, i)));
+    }
+  }
+  // Priors on the clock block name the absolute offset.
+  res.residuals = EvaluateResiduals(d, s, c);
+  const long dof = info.num_residuals - nt - 6L * s.spline.num_knots();
+  res.variance_factor = dof > 0 ? info.chi2 / dof : 0.0;
+  YAML::Node solver;
+  solver["iterations"] = total_iterations;
+  solver["rounds"] = round_log;
+  solver["termination"] = ceres::TerminationTypeToString(summary.termination_type);
+  solver["message"] = summary.message;
+  solver["final_cost"] = summary.final_cost;
+  solver["residual_blocks"] = jp->problem().NumResidualBlocks();
+  solver["residuals"] = jp->problem().NumResiduals();
+  solver["calibration_parameters"] = nt;
+  solver["trajectory_knots"] = s.spline.num_knots();
+  solver["knot_spacing_s"] = s.spline.dt;
+  solver["skipped_images_outside_trajectory"] = jp->skipped_images();
+  solver["skipped_imu_outside_trajectory"] = jp->skipped_imu();
+  YAML::Node times;
+  times["initialisation_s"] = t_init;
+  times["solve_s"] = t_solve;
+  times["covariance_s"] = t_cov;
+  times["total_s"] = WallSeconds() - t_start;
+  solver["times"] = times;
+  solver["covariance_method"] = "Schur complement over the trajectory (CHOLMOD); sigma from the configured noise";
+  res.solver = solver;
+  YAML::Node init;
+  init["clock_offset_s"] = out.init.clock.lags.empty() ? s.AbsoluteOffset() : out.init.clock.offset + s.RefDifference();
+  init["clock_correlation_peak"] = out.init.clock.peak;
+  init["clock_correlation_next_best"] = out.init.clock.second;
+  init["zhang_images"] = out.init.images_zhang;
+  init["zhang_rms_px"] = out.init.zhang_rms_px;
+  init["hand_eye_frames"] = out.init.hand_eye_frames;
+  init["cam_imu_rotation_samples"] = out.init.cam_imu_samples;
+  init["spline_fit_rms_m"] = out.init.spline_fit_rms_m;
+  init["spline_fit_rms_rad"] = out.init.spline_fit_rms_rad;
+  res.extra["initialisation"] = init;
+  res.extra["observability"] = marg.observability;
+  YAML::Node refs;
+  refs["robot_reference_ns"] = s.robot_ref_ns;
+  refs["pc_reference_ns"] = s.pc_ref_ns;
+  refs["note"] = "clock.drift scales PC time measured from pc_reference_ns";
+  res.extra["time_references"] = refs;
+  return out;
+}
+
+}  // namespace rigcal

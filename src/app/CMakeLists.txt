@@ -1,9 +1,16 @@
 add_executable(rigcal
   main.cc
   # COMMAND SOURCES (one line each; keep this marker)
+  cmd_solve.cc
+  cmd_stepwise.cc
+  cmd_compare.cc
+  cmd_simulate.cc
   cmd_validate.cc
   )
 target_compile_definitions(rigcal PRIVATE RIGCAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rigcal PRIVATE rigcal::core)
 # LINK (one line each; keep this marker)
+target_link_libraries(rigcal PRIVATE rigcal::solver)
+target_link_libraries(rigcal PRIVATE rigcal::stepwise)
+target_link_libraries(rigcal PRIVATE rigcal::sim)
 target_link_libraries(rigcal PRIVATE rigcal::io)

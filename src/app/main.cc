@@ -20,6 +20,10 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},
+    {"stepwise", rigcal::RunStepwise, "calibrate step by step as the seed's protocol does"},
+    {"compare", rigcal::RunCompare, "compare two results side by side (and against the truth)"},
+    {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
     {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
 };
 

@@ -1,0 +1,79 @@
+// rigcal compare's conventions: error = truth - estimate, rotations as phi = Log(R_true R_est^T).
+#include <gtest/gtest.h>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/stepwise/compare.h"
+
+namespace rigcal {
+namespace stepwise {
+namespace {
+
+void AddRot(Result* r, const std::string& g, const Eigen::Vector3d& rv, double sigma) {
+  const char* kAx = "xyz";
+  for (int i = 0; i < 3; ++i) r->estimates.push_back({g + ".r" + kAx[i], rv[i], sigma, "rad", ""});
+}
+
+TEST(Compare, RotationErrorIsTheLeftPerturbationNotTheRotationVectorDifference) {
+  const Eigen::Vector3d rv_true(1.0, 0.5, -0.3), phi(0.01, -0.02, 0.03);
+  // R_true = Exp(phi) R_est.
+  const Eigen::Vector3d rv_est = LogQ(Eigen::Quaterniond(ExpQ<double>(Eigen::Vector3d(-phi)) * ExpQ<double>(rv_true)));
+  Result a, b;
+  a.method = "joint";
+  b.method = "stepwise";
+  AddRot(&a, "T_tool_cam", rv_est, 0.005);
+  AddRot(&b, "T_tool_cam", rv_true, 0.001);
+  std::vector<TruthValue> truth;
+  for (int i = 0; i < 3; ++i) truth.push_back({std::string("T_tool_cam.r") + "xyz"[i], rv_true[i], "rad"});
+  const Comparison c = Compare(a, b, truth, "joint", "stepwise");
+  ASSERT_EQ(c.rows.size(), 3u);
+  double naive_gap = 0;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(c.rows[i].a_error && c.rows[i].b_error);
+    EXPECT_NEAR(*c.rows[i].a_error, phi[i], 1e-12);
+    EXPECT_NEAR(*c.rows[i].b_error, 0.0, 1e-12);
+    EXPECT_NEAR(*c.rows[i].a_nsigma, std::abs(phi[i]) / 0.005, 1e-9);
+    naive_gap = std::max(naive_gap, std::abs((rv_true[i] - rv_est[i]) - phi[i]));
+  }
+  EXPECT_GT(naive_gap, 1e-3);  // the naive difference would be wrong here
+  // Summary: the rotation angle of the hand-eye group, B (exact) closer.
+  bool found = false;
+  for (const auto& v : c.summary)
+    if (v.group == "hand-eye" && v.measure.find("rotation") != std::string::npos) {
+      found = true;
+      EXPECT_NEAR(*v.a_error, phi.norm() * 180.0 / M_PI, 1e-9);
+      EXPECT_EQ(v.verdict, "stepwise closer");
+    }
+  EXPECT_TRUE(found);
+}
+
+TEST(Compare, ScalarRowsUnitsAndMissingValues) {
+  Result a, b;
+  a.estimates.push_back({"clock.offset", 3.4170, 2e-5, "s", ""});
+  a.estimates.push_back({"camera.fx", 600.5, 0.1, "px", ""});
+  b.estimates.push_back({"clock.offset", 3.4270, std::nullopt, "s", ""});
+  b.estimates.push_back({"T_cam_imu.tz", 0.0, std::nullopt, "m", ""});
+  const std::vector<TruthValue> truth = {{"clock.offset", 3.4171, "s"}, {"T_cam_imu.tz", 0.12, "m"}};
+  const Comparison c = Compare(a, b, truth, "A", "B");
+  ASSERT_EQ(c.rows.size(), 3u);
+  EXPECT_EQ(c.rows[0].name, "clock.offset");
+  EXPECT_NEAR(*c.rows[0].a_error, 1e-4, 1e-12);
+  EXPECT_NEAR(*c.rows[0].b_error, -9.9e-3, 1e-12);
+  EXPECT_NEAR(*c.rows[0].a_nsigma, 5.0, 1e-6);
+  EXPECT_FALSE(c.rows[1].truth.has_value());
+  EXPECT_FALSE(c.rows[1].b.has_value());
+  EXPECT_FALSE(c.rows[2].a.has_value());
+  EXPECT_NEAR(*c.rows[2].b_error, 0.12, 1e-15);
+  std::string du;
+  EXPECT_DOUBLE_EQ(DisplayScale("s", &du), 1e3);
+  EXPECT_EQ(du, "ms");
+  const std::string text = ComparisonToText(c);
+  EXPECT_NE(text.find("ms"), std::string::npos);
+  EXPECT_NE(text.find("A closer"), std::string::npos);  // clock offset
+  const std::string csv = ComparisonToCsv(c);
+  EXPECT_NE(csv.find("clock.offset,s,3.4171"), std::string::npos);
+  EXPECT_NE(ComparisonToMarkdown(c).find("| clock.offset | ms |"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace stepwise
+}  // namespace rigcal

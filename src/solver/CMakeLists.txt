@@ -2,7 +2,8 @@ add_library(rigcal_solver
   calib_state.cc
   init.cc
   joint_config.cc
-  joint_solver.cc)
+  joint_solver.cc
+  split_costs.cc)
 add_library(rigcal::solver ALIAS rigcal_solver)
 target_include_directories(rigcal_solver PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_include_directories(rigcal_solver PRIVATE /usr/include/suitesparse)

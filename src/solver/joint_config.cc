@@ -163,6 +163,7 @@ JointConfig LoadJointConfig(const std::string& path) {
   }
   if (auto s = root.GetOptionalMap("covariance")) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
+    c.covariance_method = s->GetEnum("method", {"schur", "ceres"}, c.covariance_method);
   }
   root.Finish();
   return c;

@@ -19,6 +19,7 @@
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/residuals/prior_residual.h"
 #include "rigcal/residuals/robot_pose_residual.h"
+#include "rigcal/residuals/split_costs.h"
 
 namespace rigcal {
 
@@ -232,7 +233,8 @@ class JointProblem {
         for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics,
                           s_->clock})
           params.push_back(p);
-        AddRecord(ImageResidual::Create(f), params, Kind::kImage, i, seg);
+        AddRecord(new ImageCost(*f), params, Kind::kImage, i, seg);
+        delete f;
       }
     }
     if (d_.has_imu() && c_.use_imu) {
@@ -251,7 +253,8 @@ class JointProblem {
         for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
                           s_->accel_M, s_->accel_bias, s_->gravity_tilt, s_->clock})
           params.push_back(p);
-        AddRecord(ImuResidual::Create(f), params, Kind::kImu, i, seg);
+        AddRecord(new ImuCost(*f), params, Kind::kImu, i, seg);
+        delete f;
       }
     }
     // Priors.
@@ -489,6 +492,34 @@ Information ComputeSchurInformation(const JointProblem& jp, const CalibState& s,
   info.S = 0.5 * (info.S + info.S.transpose());
   info.chi2 = A.chi2;
   info.num_residuals = A.m;
+  return info;
+}
+
+// The reference: ceres::Covariance (SPARSE_QR, SuiteSparse) over the calibration blocks, inverted
+// back to the information form so that the same marginalisation and observability code follows.
+Information ComputeCeresInformation(JointProblem& jp) {
+  std::vector<const double*> blocks;
+  for (const auto& b : jp.blocks())
+    if (b.used && b.offset >= 0) blocks.push_back(b.data);
+  ceres::Covariance::Options o;
+  o.algorithm_type = ceres::SPARSE_QR;
+  o.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  o.apply_loss_function = true;
+  ceres::Covariance cov(o);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < blocks.size(); ++i)
+    for (size_t j = i; j < blocks.size(); ++j) pairs.push_back({blocks[i], blocks[j]});
+  if (!cov.Compute(pairs, &jp.problem())) throw SolveError("ceres::Covariance failed (rank-deficient problem?)");
+  const int n = jp.num_calib_tangent();
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
+  cov.GetCovarianceMatrixInTangentSpace(blocks, C.data());
+  Information info;
+  info.S = Eigen::MatrixXd(C).inverse();
+  info.S = 0.5 * (info.S + info.S.transpose());
+  double cost = 0;
+  jp.problem().Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  info.chi2 = 2 * cost;
+  info.num_residuals = jp.problem().NumResiduals();
   return info;
 }
 
@@ -801,7 +832,8 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
 
   // Covariance.
   const double t_cov0 = WallSeconds();
-  const Information info = ComputeSchurInformation(*jp, s, c.threads);
+  const Information info =
+      c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
   const Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
   const double t_cov = WallSeconds() - t_cov0;
 
@@ -882,7 +914,16 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
   times["covariance_s"] = t_cov;
   times["total_s"] = WallSeconds() - t_start;
   solver["times"] = times;
-  solver["covariance_method"] = "Schur complement over the trajectory (CHOLMOD); sigma from the configured noise";
+  solver["covariance_method"] = c.covariance_method == "ceres"
+                                    ? "ceres::Covariance SPARSE_QR (reference); sigma from the configured noise"
+                                    : "Schur complement over the trajectory (CHOLMOD); sigma from the configured noise";
+  YAML::Node ct;
+  ct["jacobian_evaluation_s"] = summary.jacobian_evaluation_time_in_seconds;
+  ct["residual_evaluation_s"] = summary.residual_evaluation_time_in_seconds;
+  ct["linear_solver_s"] = summary.linear_solver_time_in_seconds;
+  ct["minimizer_s"] = summary.minimizer_time_in_seconds;
+  ct["preprocessor_s"] = summary.preprocessor_time_in_seconds;
+  solver["last_round_breakdown"] = ct;
   res.solver = solver;
   YAML::Node init;
   init["clock_offset_s"] = out.init.clock.lags.empty() ? s.AbsoluteOffset() : out.init.clock.offset + s.RefDifference();

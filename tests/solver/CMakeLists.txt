@@ -1,1 +1,2 @@
-# tests of the solver module
+rigcal_add_test(joint_solver_test SOURCES joint_solver_test.cc LIBS rigcal::solver rigcal::sim)
+rigcal_add_test(split_costs_test SOURCES split_costs_test.cc LIBS rigcal::solver)

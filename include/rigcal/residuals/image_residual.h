@@ -47,10 +47,20 @@ class ImageResidual {
     const T* ps[4] = {p0, p1, p2, p3};
     SplineSample<T> s;
     EvaluateSplineSegment(qs, ps, u, inv_dt_, 0, &s);
+    const T state[7] = {s.q.x(), s.q.y(), s.q.z(), s.q.w(), s.p.x(), s.p.y(), s.p.z()};
+    return FromState(state, q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics, residual);
+  }
+
+  // The prediction from the spline pose [q (x y z w), p] (7) and the calibration.
+  template <typename T>
+  bool FromState(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_base_target,
+                 const T* p_base_target, const T* intrinsics, T* residual) const {
+    const Quat<T> q_bt_tool(state[3], state[0], state[1], state[2]);
+    const Vec3<T> p_bt_tool(state[4], state[5], state[6]);
     // T_base_cam = T_base_tool * T_tool_cam; T_cam_target = T_base_cam^-1 * T_base_target.
     const Quat<T> q_tc = QuatFromArray(q_tool_cam);
-    const Quat<T> q_bc = s.q * q_tc;
-    const Vec3<T> p_bc = s.q * Eigen::Map<const Vec3<T>>(p_tool_cam) + s.p;
+    const Quat<T> q_bc = q_bt_tool * q_tc;
+    const Vec3<T> p_bc = q_bt_tool * Eigen::Map<const Vec3<T>>(p_tool_cam) + p_bt_tool;
     const Quat<T> q_ct = q_bc.conjugate() * QuatFromArray(q_base_target);
     const Mat3<T> R_ct = q_ct.toRotationMatrix();
     const Vec3<T> p_ct = q_bc.conjugate() * (Eigen::Map<const Vec3<T>>(p_base_target) - p_bc);
@@ -65,6 +75,17 @@ class ImageResidual {
     }
     return true;
   }
+
+  // Robot time of the image and its derivative with respect to the clock block.
+  double Time(const double* clock, double* dt_dclock) const {
+    const double t_true = t_pc_ - clock[2];
+    dt_dclock[0] = 1.0;
+    dt_dclock[1] = t_true;
+    dt_dclock[2] = -(1.0 + clock[1]);
+    return RobotTime(clock, t_pc_, true);
+  }
+  double t_segment() const { return t_segment_; }
+  double inv_dt() const { return inv_dt_; }
 
   static ceres::CostFunction* Create(ImageResidual* functor) {
     auto* cf = new ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3,

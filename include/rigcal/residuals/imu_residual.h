@@ -47,8 +47,22 @@ class ImuResidual {
     const T* ps[4] = {p0, p1, p2, p3};
     SplineSample<T> s;
     EvaluateSplineSegment(qs, ps, u, inv_dt_, 2, &s);
+    const T state[16] = {s.q.x(), s.q.y(), s.q.z(), s.q.w(), s.p.x(), s.p.y(), s.p.z(), s.a.x(),
+                         s.a.y(), s.a.z(), s.w.x(), s.w.y(), s.w.z(), s.alpha.x(), s.alpha.y(), s.alpha.z()};
+    return FromState(state, q_tool_cam, p_tool_cam, q_cam_imu, p_cam_imu, gyro_M, gyro_bias, accel_M, accel_bias,
+                     gravity_tilt, residual);
+  }
+
+  // The prediction from the spline state [q (x y z w), p, a, w, alpha] (16) and the calibration.
+  template <typename T>
+  bool FromState(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_cam_imu, const T* p_cam_imu,
+                 const T* gyro_M, const T* gyro_bias, const T* accel_M, const T* accel_bias, const T* gravity_tilt,
+                 T* residual) const {
+    const Quat<T> q(state[3], state[0], state[1], state[2]);
+    const Vec3<T> a(state[7], state[8], state[9]), w(state[10], state[11], state[12]),
+        alpha(state[13], state[14], state[15]);
     Vec3<T> w_pred, a_pred;
-    PredictImu<T>(s.q.toRotationMatrix(), s.a, s.w, s.alpha, QuatFromArray(q_tool_cam).toRotationMatrix(),
+    PredictImu<T>(q.toRotationMatrix(), a, w, alpha, QuatFromArray(q_tool_cam).toRotationMatrix(),
                   Eigen::Map<const Vec3<T>>(p_tool_cam), QuatFromArray(q_cam_imu).toRotationMatrix(),
                   Eigen::Map<const Vec3<T>>(p_cam_imu), GyroMatrix(gyro_M), Eigen::Map<const Vec3<T>>(gyro_bias),
                   AccelMatrix(accel_M), Eigen::Map<const Vec3<T>>(accel_bias), GravityFromTilt(gravity_tilt, gravity_),
@@ -61,6 +75,16 @@ class ImuResidual {
     accel_loss_.Apply(residual + 3, 3);
     return true;
   }
+
+  // Robot time of the sample and its derivative with respect to the clock block.
+  double Time(const double* clock, double* dt_dclock) const {
+    dt_dclock[0] = 1.0;
+    dt_dclock[1] = t_pc_;
+    dt_dclock[2] = 0.0;
+    return RobotTime(clock, t_pc_, false);
+  }
+  double t_segment() const { return t_segment_; }
+  double inv_dt() const { return inv_dt_; }
 
   static ceres::CostFunction* Create(ImuResidual* functor) {
     return new ceres::AutoDiffCostFunction<ImuResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3>(

@@ -76,6 +76,9 @@ struct JointConfig {
   int max_segment_rounds = 4;
   // Covariance / observability.
   double unobservable_ratio = 1e-10;  // eigenvalue / largest, scaled units
+  // "schur": Schur complement over the trajectory with CHOLMOD (default);
+  // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.
+  std::string covariance_method = "schur";
   bool quiet = false;
 };
 

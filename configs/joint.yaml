@@ -1,0 +1,63 @@
+# rigcal joint calibration (rigcal solve --config configs/joint.yaml).
+# Every key is optional except format; unknown keys are rejected. Units: SI (m, rad, s, px).
+format: rigcal-joint-1
+
+sensors:            # which residuals enter the problem
+  camera: true      # target corners (reprojection)
+  imu: true         # gyro + accelerometer, one block per sample
+  robot: true       # robot pose residuals on the trajectory spline
+
+# Per block: estimate | fixed | prior. "fixed" holds the block at its nominal value (below) or its
+# initialisation; "prior" adds a Gaussian prior from `priors:`. T_tool_cam / T_base_target / T_cam_imu
+# may be given whole or as .rotation / .translation.
+blocks:
+  camera.intrinsics: estimate     # fx fy cx cy k1 k2 p1 p2 k3 (OpenCV order)
+  T_tool_cam: estimate            # hand-eye
+  T_base_target: estimate         # robot-world
+  T_cam_imu.rotation: estimate    # IMU axes against the camera
+  T_cam_imu.translation: estimate # the IMU lever arm p_cam_imu
+  imu.accel.M: estimate           # lower-triangular: 3 scales + 3 non-orthogonalities
+  imu.accel.bias: estimate        # constant
+  imu.gyro.M: estimate            # full 3x3
+  imu.gyro.bias: estimate         # constant
+  gravity: estimate               # direction in base (2 dof); magnitude from the dataset
+  clock.offset: estimate          # t_robot = t_pc + offset
+  clock.drift: fixed              # 0 unless estimated
+  clock.camera_latency: fixed     # t_true = t_cam_stamp - latency
+
+fixed_intrinsics: []              # e.g. [k3] to hold k3 at its start value
+
+# nominal:                        # start values (block layout; rotations as rotation vectors, rad)
+#   T_cam_imu.translation: [0.0, 0.0, 0.12]
+# priors:                         # for blocks in mode "prior": mean (default: nominal) and sigma per entry
+#   T_cam_imu.translation: {mean: [0.0, 0.0, 0.12], sigma: [0.01, 0.01, 0.01]}
+
+trajectory:
+  knot_spacing: 0.04              # s, uniform cubic B-spline knots on SO(3) x R3
+
+losses:                           # robust loss per sensor, scale in sigmas of the whitened residual
+  camera: {type: huber, scale: 3.0}   # per corner
+  gyro: {type: huber, scale: 5.0}     # per gyro triad
+  accel: {type: huber, scale: 5.0}    # per accelerometer triad
+  robot: {type: none, scale: 5.0}
+
+noise: {}                         # overrides of the dataset's noise figures (same keys as problem.yaml noise:)
+
+init:
+  clock_window: 60.0              # s, cross-correlation search +- window around clock_center
+  clock_center: 0.0               # s
+  clock_rate: 100.0               # Hz, resampling grid of the angular-speed signals
+  max_images: 40                  # images for Zhang's method
+  hand_eye_images: 60             # frames for the robot-world/hand-eye initialisation
+  min_rotation_deg: 5.0           # frames closer in tool orientation than this are dropped
+
+solver:
+  max_iterations: 60
+  threads: 2
+  function_tolerance: 1.0e-10
+  gradient_tolerance: 1.0e-12
+  parameter_tolerance: 1.0e-10
+  max_segment_rounds: 4           # rebuilds when the clock moves measurements to other spline segments
+
+covariance:
+  unobservable_ratio: 1.0e-10     # scaled eigenvalue / largest below which a direction is unobservable

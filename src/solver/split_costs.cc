@@ -1,0 +1,93 @@
+#include "rigcal/residuals/split_costs.h"
+
+namespace rigcal {
+
+using split_detail::kKnotVars;
+using split_detail::kStateSize;
+
+bool ImuCost::Evaluate(double const* const* x, double* residuals, double** jacobians) const {
+  double dt_dclock[3];
+  const double t = f_.Time(x[17], dt_dclock);
+  double state[kStateSize], dstate[kStateSize * (kKnotVars + 1)];
+  split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 2, state, dstate);
+  // Stage 2 variables: state (16) then q_tc 4, p_tc 3, q_ci 4, p_ci 3, Mg 9, bg 3, Ma 6, ba 3, tilt 2 = 37.
+  constexpr int kCalib = 37;
+  constexpr int kN = kStateSize + kCalib;
+  if (!jacobians) {
+    return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15], x[16], residuals);
+  }
+  using J = ceres::Jet<double, kN>;
+  J js[kStateSize];
+  for (int i = 0; i < kStateSize; ++i) js[i] = J(state[i], i);
+  static const int kSizes[9] = {4, 3, 4, 3, 9, 3, 6, 3, 2};
+  J calib[kCalib];
+  int v = kStateSize, k = 0;
+  const J* ptrs[9];
+  for (int b = 0; b < 9; ++b) {
+    ptrs[b] = calib + k;
+    for (int i = 0; i < kSizes[b]; ++i) calib[k++] = J(x[8 + b][i], v++);
+  }
+  J r[6];
+  if (!f_.FromState(js, ptrs[0], ptrs[1], ptrs[2], ptrs[3], ptrs[4], ptrs[5], ptrs[6], ptrs[7], ptrs[8], r))
+    return false;
+  double dr_dstate[6 * kStateSize], drdt[6];
+  for (int i = 0; i < 6; ++i) {
+    residuals[i] = r[i].a;
+    for (int sidx = 0; sidx < kStateSize; ++sidx) dr_dstate[i * kStateSize + sidx] = r[i].v[sidx];
+  }
+  split_detail::ChainKnots(6, dr_dstate, dstate, jacobians, drdt);
+  int off = kStateSize;
+  for (int b = 0; b < 9; ++b) {
+    if (jacobians[8 + b])
+      for (int i = 0; i < 6; ++i)
+        for (int c = 0; c < kSizes[b]; ++c) jacobians[8 + b][i * kSizes[b] + c] = r[i].v[off + c];
+    off += kSizes[b];
+  }
+  if (jacobians[17])
+    for (int i = 0; i < 6; ++i)
+      for (int c = 0; c < 3; ++c) jacobians[17][i * 3 + c] = drdt[i] * dt_dclock[c];
+  return true;
+}
+
+bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jacobians) const {
+  double dt_dclock[3];
+  const double t = f_.Time(x[13], dt_dclock);
+  double state[kStateSize], dstate[kStateSize * (kKnotVars + 1)];
+  split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 0, state, dstate);
+  const int m = num_residuals();
+  if (!jacobians) return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], residuals);
+  // Stage 2 variables: pose state (7) then q_tc 4, p_tc 3, q_bt 4, p_bt 3, intrinsics 9 = 23.
+  constexpr int kPose = 7, kCalib = 23, kN = kPose + kCalib;
+  using J = ceres::Jet<double, kN>;
+  J js[kPose];
+  for (int i = 0; i < kPose; ++i) js[i] = J(state[i], i);
+  static const int kSizes[5] = {4, 3, 4, 3, kNumIntrinsics};
+  J calib[kCalib];
+  const J* ptrs[5];
+  int v = kPose, k = 0;
+  for (int b = 0; b < 5; ++b) {
+    ptrs[b] = calib + k;
+    for (int i = 0; i < kSizes[b]; ++i) calib[k++] = J(x[8 + b][i], v++);
+  }
+  std::vector<J> r(m);
+  if (!f_.FromState(js, ptrs[0], ptrs[1], ptrs[2], ptrs[3], ptrs[4], r.data())) return false;
+  std::vector<double> dr_dstate(static_cast<size_t>(m) * kStateSize, 0.0), drdt(m);
+  for (int i = 0; i < m; ++i) {
+    residuals[i] = r[i].a;
+    for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] = r[i].v[sidx];
+  }
+  split_detail::ChainKnots(m, dr_dstate.data(), dstate, jacobians, drdt.data());
+  int off = kPose;
+  for (int b = 0; b < 5; ++b) {
+    if (jacobians[8 + b])
+      for (int i = 0; i < m; ++i)
+        for (int c = 0; c < kSizes[b]; ++c) jacobians[8 + b][i * kSizes[b] + c] = r[i].v[off + c];
+    off += kSizes[b];
+  }
+  if (jacobians[13])
+    for (int i = 0; i < m; ++i)
+      for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = drdt[i] * dt_dclock[c];
+  return true;
+}
+
+}  // namespace rigcal

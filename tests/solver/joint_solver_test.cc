@@ -1,0 +1,156 @@
+// End-to-end tests of the joint solver on simulated data with ground truth the
+// solver never sees, and the Schur covariance against ceres::Covariance.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/sim/simulator.h"
+#include "rigcal/solver/joint_solver.h"
+
+namespace rigcal {
+namespace {
+
+const std::string kTiny = std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny.yaml";
+
+std::map<std::string, double> TruthMap(const std::vector<TruthValue>& truth) {
+  std::map<std::string, double> m;
+  for (const auto& t : truth) m[t.name] = t.value;
+  return m;
+}
+
+// Error truth - estimate per named scalar; rotations as phi = Log(R_true R_est^T) (DESIGN.md).
+std::map<std::string, double> Errors(const Result& r, const std::map<std::string, double>& truth) {
+  std::map<std::string, double> err;
+  auto value = [&](const std::string& n) { return r.Find(n)->value; };
+  for (const auto& e : r.estimates) {
+    if (!truth.count(e.name)) continue;
+    const std::string comp = e.name.substr(e.name.rfind('.') + 1);
+    const std::string grp = e.name.substr(0, e.name.rfind('.'));
+    if (comp == "rx" || comp == "ry" || comp == "rz") {
+      const Eigen::Quaterniond qt = ExpQ(Eigen::Vector3d(truth.at(grp + ".rx"), truth.at(grp + ".ry"), truth.at(grp + ".rz")));
+      const Eigen::Quaterniond qe = ExpQ(Eigen::Vector3d(value(grp + ".rx"), value(grp + ".ry"), value(grp + ".rz")));
+      err[e.name] = RotationErrorLeft(qt, qe)[comp[1] - 'x'];
+    } else {
+      err[e.name] = truth.at(e.name) - e.value;
+    }
+  }
+  return err;
+}
+
+// NEES of the estimated scalars (gravity.z dropped: gravity has 2 dof).
+double Nees(const Result& r, const std::map<std::string, double>& err, int* dim) {
+  std::vector<int> idx;
+  for (size_t i = 0; i < r.covariance_names.size(); ++i)
+    if (err.count(r.covariance_names[i]) && r.covariance_names[i] != "gravity.z") idx.push_back(static_cast<int>(i));
+  Eigen::VectorXd e(idx.size());
+  Eigen::MatrixXd C(idx.size(), idx.size());
+  for (size_t i = 0; i < idx.size(); ++i) {
+    e[i] = err.at(r.covariance_names[idx[i]]);
+    for (size_t j = 0; j < idx.size(); ++j) C(i, j) = r.covariance(idx[i], idx[j]);
+  }
+  *dim = static_cast<int>(idx.size());
+  return e.dot(C.ldlt().solve(e));
+}
+
+SimConfig TinyConfig(uint64_t seed) {
+  SimConfig c = LoadSimConfig(kTiny);
+  c.seed = seed;
+  c.quiet = true;
+  return c;
+}
+
+JointConfig QuietConfig() {
+  JointConfig c = LoadJointConfig("");
+  c.quiet = true;
+  return c;
+}
+
+TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
+  const SimOutput sim = Simulate(TinyConfig(7));
+  const JointOutput out = SolveJoint(sim.dataset, QuietConfig());
+  const auto truth = TruthMap(sim.truth);
+  const auto err = Errors(out.result, truth);
+  int checked = 0;
+  for (const auto& e : out.result.estimates) {
+    if (!e.sigma || !err.count(e.name)) continue;
+    EXPECT_LT(std::abs(err.at(e.name)), 4.5 * *e.sigma) << e.name << " err " << err.at(e.name) << " sigma " << *e.sigma;
+    ++checked;
+  }
+  EXPECT_GE(checked, 50);
+  int dim = 0;
+  const double nees = Nees(out.result, err, &dim);
+  // 99.9 % chi-square quantile for ~50 dof is about 86.7; 0.1 % quantile about 23.
+  EXPECT_GT(dim, 45);
+  EXPECT_LT(nees, 90.0) << "dim " << dim;
+  EXPECT_GT(nees, 15.0) << "sigmas far too large? dim " << dim;
+  // Absolute accuracy on what matters most.
+  EXPECT_LT(std::abs(err.at("clock.offset")), 0.5e-3);
+  for (const char* n : {"T_cam_imu.tx", "T_cam_imu.ty", "T_cam_imu.tz"}) EXPECT_LT(std::abs(err.at(n)), 5e-3) << n;
+}
+
+TEST(JointSolver, FindsClockOffsetsOfTensOfSecondsWithoutAGuess) {
+  for (double offset : {-45.0, 30.0}) {
+    SimConfig c = TinyConfig(3);
+    c.truth_overrides.push_back({"clock.offset", offset});
+    const SimOutput sim = Simulate(c);
+    const JointOutput out = SolveJoint(sim.dataset, QuietConfig());
+    const Estimate* e = out.result.Find("clock.offset");
+    ASSERT_NE(e, nullptr);
+    EXPECT_NEAR(e->value, offset, 0.5e-3) << "truth " << offset;
+    ASSERT_TRUE(e->sigma.has_value());
+    EXPECT_LT(std::abs(e->value - offset), 4.5 * *e->sigma);
+  }
+}
+
+TEST(JointSolver, SchurCovarianceMatchesCeresCovariance) {
+  SimConfig sc = TinyConfig(11);
+  sc.trajectory.experiment_duration = 4.0;
+  sc.trajectory.axis_duration = 2.0;
+  const SimOutput sim = Simulate(sc);
+  JointConfig c = QuietConfig();
+  const JointOutput schur = SolveJoint(sim.dataset, c);
+  c.covariance_method = "ceres";
+  const JointOutput ref = SolveJoint(sim.dataset, c);
+  ASSERT_EQ(schur.result.covariance_names, ref.result.covariance_names);
+  const Eigen::MatrixXd& A = schur.result.covariance;
+  const Eigen::MatrixXd& B = ref.result.covariance;
+  ASSERT_EQ(A.rows(), B.rows());
+  // Compare in correlation-scaled form: relative to the sigmas.
+  const Eigen::VectorXd d = B.diagonal().cwiseSqrt().cwiseInverse();
+  const double diff = (d.asDiagonal() * (A - B) * d.asDiagonal()).cwiseAbs().maxCoeff();
+  EXPECT_LT(diff, 1e-6);
+}
+
+TEST(JointSolver, RobustLossesKeepGrossOutliersOutAndWithoutThemTheyDoNot) {
+  SimConfig sc = TinyConfig(5);
+  sc.corner_outlier_fraction = 0.05;
+  sc.imu_outlier_fraction = 0.005;
+  const SimOutput sim = Simulate(sc);
+  const auto truth = TruthMap(sim.truth);
+  const JointOutput robust = SolveJoint(sim.dataset, QuietConfig());
+  const auto er = Errors(robust.result, truth);
+  JointConfig plain = QuietConfig();
+  plain.camera_loss.type = LossType::kNone;
+  plain.gyro_loss.type = LossType::kNone;
+  plain.accel_loss.type = LossType::kNone;
+  const JointOutput nonrobust = SolveJoint(sim.dataset, plain);
+  const auto en = Errors(nonrobust.result, truth);
+  // With robust losses: the absolute bounds hold; without: they do not.
+  auto within = [](const std::map<std::string, double>& e) {
+    bool ok = std::abs(e.at("clock.offset")) < 0.5e-3;
+    for (const char* n : {"T_cam_imu.tx", "T_cam_imu.ty", "T_cam_imu.tz"}) ok = ok && std::abs(e.at(n)) < 5e-3;
+    for (const char* n : {"T_tool_cam.tx", "T_tool_cam.ty", "T_tool_cam.tz", "T_base_target.tx", "T_base_target.ty",
+                          "T_base_target.tz"})
+      ok = ok && std::abs(e.at(n)) < 1e-3;
+    ok = ok && std::abs(e.at("camera.fx")) < 0.65 && std::abs(e.at("camera.fy")) < 0.65;
+    return ok;
+  };
+  EXPECT_TRUE(within(er));
+  EXPECT_FALSE(within(en));
+  EXPECT_GT(robust.result.residuals.at("camera").outliers, 0);
+}
+
+}  // namespace
+}  // namespace rigcal

@@ -1,0 +1,118 @@
+// The split cost functions (stage-wise chain rule) against autodiff of the
+// reference functors: same residuals and the same Jacobians, clock block included.
+#include <ceres/autodiff_cost_function.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "rigcal/residuals/split_costs.h"
+
+namespace rigcal {
+namespace {
+
+struct Blocks {
+  std::vector<std::vector<double>> data;
+  std::vector<double*> ptrs;
+};
+
+Blocks RandomBlocks(const std::vector<int>& sizes, std::mt19937* rng, const std::vector<std::vector<double>>& fixed) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Blocks b;
+  b.data.resize(sizes.size());
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    if (i < fixed.size() && !fixed[i].empty()) {
+      b.data[i] = fixed[i];
+    } else {
+      b.data[i].resize(sizes[i]);
+      for (auto& v : b.data[i]) v = 0.01 * n(*rng);
+    }
+  }
+  for (auto& d : b.data) b.ptrs.push_back(d.data());
+  return b;
+}
+
+// Unit quaternions near a given rotation for blocks flagged as quaternions.
+void MakeQuaternions(Blocks* b, const std::vector<int>& quat_blocks, std::mt19937* rng, double spread) {
+  std::normal_distribution<double> n(0.0, spread);
+  for (int i : quat_blocks) {
+    const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(n(*rng), n(*rng), n(*rng)));
+    b->data[i] = {q.x(), q.y(), q.z(), q.w()};
+  }
+}
+
+void ExpectSameEvaluation(const ceres::CostFunction& a, const ceres::CostFunction& b, const Blocks& x) {
+  const int m = a.num_residuals();
+  ASSERT_EQ(m, b.num_residuals());
+  const auto& sizes = a.parameter_block_sizes();
+  std::vector<std::vector<double>> ja(sizes.size()), jb(sizes.size());
+  std::vector<double*> pa, pb;
+  for (size_t i = 0; i < sizes.size(); ++i) {
+    ja[i].resize(m * sizes[i]);
+    jb[i].resize(m * sizes[i]);
+    pa.push_back(ja[i].data());
+    pb.push_back(jb[i].data());
+  }
+  std::vector<double> ra(m), rb(m);
+  ASSERT_TRUE(a.Evaluate(x.ptrs.data(), ra.data(), pa.data()));
+  ASSERT_TRUE(b.Evaluate(x.ptrs.data(), rb.data(), pb.data()));
+  for (int i = 0; i < m; ++i) EXPECT_NEAR(ra[i], rb[i], 1e-9 * (1 + std::abs(ra[i])));
+  for (size_t k = 0; k < sizes.size(); ++k)
+    for (size_t i = 0; i < ja[k].size(); ++i)
+      EXPECT_NEAR(ja[k][i], jb[k][i], 1e-7 * (1 + std::abs(ja[k][i]))) << "block " << k << " entry " << i;
+}
+
+TEST(ImuCost, MatchesAutodiffOfTheReferenceFunctor) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    RobustLoss huber{LossType::kHuber, 2.0};
+    ImuResidual f(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.2, 0.1, 9.7), 1.234, 1.2, 25.0, 0.01, 0.05,
+                  9.81, huber, huber);
+    ImuCost fast(f);
+    ceres::AutoDiffCostFunction<ImuResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3> ref(
+        new ImuResidual(f));
+    std::vector<std::vector<double>> fixed(18);
+    fixed[12] = {1.01, 0.01, -0.02, 0.0, 0.99, 0.01, 0.02, -0.01, 1.0};
+    fixed[14] = {1.002, 0.001, 0.998, -0.002, 0.001, 1.001};
+    fixed[17] = {0.01, 1e-5, 0.003};
+    Blocks x = RandomBlocks(fast.parameter_block_sizes(), &rng, fixed);
+    MakeQuaternions(&x, {0, 1, 2, 3, 8, 10}, &rng, 0.5);
+    for (int k = 4; k < 8; ++k)
+      for (auto& v : x.data[k]) v *= 30.0;  // knot positions ~0.3 m apart
+    ExpectSameEvaluation(ref, fast, x);
+  }
+}
+
+TEST(ImageCost, MatchesAutodiffOfTheReferenceFunctor) {
+  std::mt19937 rng(5);
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  for (int i = 0; i < 12; ++i) {
+    pts.emplace_back(0.05 * (i % 4), 0.05 * (i / 4), 0.0);
+    uv.emplace_back(600 + 10 * i, 500 - 7 * i);
+  }
+  for (int trial = 0; trial < 5; ++trial) {
+    ImageResidual f(LensModel::kPinholeRadTan, pts, uv, 0.77, 0.75, 25.0, 0.5, RobustLoss{LossType::kHuber, 3.0});
+    ImageCost fast(f);
+    ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, kNumIntrinsics, 3>
+        ref(new ImageResidual(f), f.num_residuals());
+    std::vector<std::vector<double>> fixed(14);
+    // The tool looks down (180 deg about x) from 0.6 m above the target; camera along tool z.
+    fixed[9] = {0.01, -0.02, 0.05};
+    fixed[11] = {0.0, 0.0, 0.0};
+    fixed[12] = {650, 648, 640, 512, -0.1, 0.05, 1e-4, -2e-4, -0.01};
+    fixed[13] = {0.02, 1e-5, 0.004};
+    Blocks x = RandomBlocks(fast.parameter_block_sizes(), &rng, fixed);
+    std::normal_distribution<double> n(0.0, 0.05);
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+                                   ExpQ(Eigen::Vector3d(n(rng), n(rng), n(rng)));
+      x.data[k] = {q.x(), q.y(), q.z(), q.w()};
+      x.data[4 + k] = {0.1 + n(rng), 0.1 + n(rng), 0.6 + n(rng)};
+    }
+    MakeQuaternions(&x, {8, 10}, &rng, 0.05);
+    ExpectSameEvaluation(ref, fast, x);
+  }
+}
+
+}  // namespace
+}  // namespace rigcal

@@ -33,7 +33,8 @@ int RunSimulate(const Args& args) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != s.size() || s.empty() || s[0] == '-') throw InputError("command line", "--seed", "expected a non-negative integer, got '" + s + "'");
+    if (used != s.size() || s.empty() || s[0] == '-')
+      throw InputError("command line", "--seed", "expected a non-negative integer, got '" + s + "'");
     config.seed = v;
   }
   config.quiet = p.Flag("--quiet");
@@ -46,10 +47,11 @@ int RunSimulate(const Args& args) {
   out.Commit();
   size_t corners = 0;
   for (const auto& im : sim.dataset.images) corners += im.ids.size();
-  std::printf("simulated %s: %.1f s of robot motion; %zu robot poses, %zu IMU samples, %zu images (%zu corners); "
-              "%.1f s\nwrote %s/problem.yaml\n",
-              config.name.c_str(), sim.trajectory.duration(), sim.dataset.robot.size(), sim.dataset.imu.size(),
-              sim.dataset.images.size(), corners, WallSeconds() - t0, out.final_dir().c_str());
+  std::printf(
+      "simulated %s: %.1f s of robot motion; %zu robot poses, %zu IMU samples, %zu images (%zu corners); "
+      "%.1f s\nwrote %s/problem.yaml\n",
+      config.name.c_str(), sim.trajectory.duration(), sim.dataset.robot.size(), sim.dataset.imu.size(),
+      sim.dataset.images.size(), corners, WallSeconds() - t0, out.final_dir().c_str());
   return kExitOk;
 }
 

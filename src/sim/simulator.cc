@@ -338,13 +338,12 @@ std::string SimConfigToYaml(const SimConfig& c) {
     << YAML::Key << "drift" << YAML::Value << t.clock_drift << YAML::Key << "camera_latency" << YAML::Value
     << t.camera_latency << YAML::EndMap;
   e << YAML::Key << "robot" << YAML::Value << YAML::BeginMap << YAML::Key << "position_noise" << YAML::Value
-    << c.robot_position_noise << YAML::Key << "rotation_noise" << YAML::Value << c.robot_rotation_noise
-    << YAML::EndMap;
+    << c.robot_position_noise << YAML::Key << "rotation_noise" << YAML::Value << c.robot_rotation_noise << YAML::EndMap;
   e << YAML::Key << "marks" << YAML::Value << YAML::BeginMap << YAML::Key << "sigma" << YAML::Value << c.marks_sigma;
   e << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
   for (const SimMark& m : c.marks) {
-    e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name << YAML::Key
-      << "point_in_target" << YAML::Value;
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name << YAML::Key << "point_in_target"
+      << YAML::Value;
     EmitSeq(e, m.point_in_target.data(), 3);
     e << YAML::EndMap;
   }
@@ -370,7 +369,9 @@ std::string SimConfigToYaml(const SimConfig& c) {
 
 namespace {
 
-Pose PoseFrom6(const double* v) { return Pose::FromRotVec(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2])); }
+Pose PoseFrom6(const double* v) {
+  return Pose::FromRotVec(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2]));
+}
 
 // Independent random stream per sensor, so that changing one sensor's settings leaves the others' noise alone.
 std::mt19937_64 Engine(uint64_t seed, uint32_t stream) {
@@ -412,9 +413,8 @@ Pose HomePose(const SimConfig& c, const SimTruth& truth) {
   const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam);
   const Eigen::Vector3d x_axis = T_base_target.R().col(0);
   const double yaw = std::atan2(x_axis.y(), x_axis.x());
-  const Eigen::Quaterniond q_home =
-      Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) *
-      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
+  const Eigen::Quaterniond q_home = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) *
+                                    Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
   const Eigen::Vector3d centre_in_target(0.5 * (c.target_cols - 1) * c.target_square,
                                          0.5 * (c.target_rows - 1) * c.target_square, 0.0);
   const Eigen::Vector3d cam_home = T_base_target * centre_in_target + Eigen::Vector3d(0.0, 0.0, c.home_height);
@@ -528,7 +528,9 @@ SimOutput Simulate(const SimConfig& c) {
     std::mt19937_64 rng = Engine(c.seed, 3);
     const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);
     const double umax = c.width - 1.0, vmax = c.height - 1.0;
-    auto inside = [&](const Eigen::Vector2d& uv) { return uv.x() >= 0.0 && uv.x() <= umax && uv.y() >= 0.0 && uv.y() <= vmax; };
+    auto inside = [&](const Eigen::Vector2d& uv) {
+      return uv.x() >= 0.0 && uv.x() <= umax && uv.y() >= 0.0 && uv.y() <= vmax;
+    };
     for (int64_t i = 0; i < cam_count; ++i) {
       ImageObs im;
       im.stamp_ns = pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
@@ -547,7 +549,8 @@ SimOutput Simulate(const SimConfig& c) {
         Eigen::Vector2d meas = uv + c.corner_px * Eigen::Vector2d(nu, nv);
         if (c.corner_outlier_fraction > 0.0 && uniform(rng) < c.corner_outlier_fraction) {
           for (int attempt = 0; attempt < 32; ++attempt) {
-            const double d = c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
+            const double d =
+                c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
             const double a = 2.0 * M_PI * uniform(rng);
             const Eigen::Vector2d cand = uv + d * Eigen::Vector2d(std::cos(a), std::sin(a));
             if (inside(cand)) {

@@ -58,11 +58,16 @@ MotionKind MotionKindFromString(const std::string& s) {
 
 const char* MotionKindName(MotionKind m) {
   switch (m) {
-    case MotionKind::kFull: return "full";
-    case MotionKind::kPureTranslation: return "pure_translation";
-    case MotionKind::kNoTranslation: return "no_translation";
-    case MotionKind::kSingleAxisRotation: return "single_axis_rotation";
-    case MotionKind::kStatic: return "static";
+    case MotionKind::kFull:
+      return "full";
+    case MotionKind::kPureTranslation:
+      return "pure_translation";
+    case MotionKind::kNoTranslation:
+      return "no_translation";
+    case MotionKind::kSingleAxisRotation:
+      return "single_axis_rotation";
+    case MotionKind::kStatic:
+      return "static";
   }
   return "full";
 }
@@ -71,8 +76,8 @@ std::vector<std::string> MotionKindNames() {
   return {"full", "pure_translation", "no_translation", "single_axis_rotation", "static"};
 }
 
-void SimTrajectory::AddPiece(int channel, const Eigen::Vector3d& direction, double t0, double t1,
-                             std::vector<Sine> sines) {
+void SimTrajectory::AddPiece(
+    int channel, const Eigen::Vector3d& direction, double t0, double t1, std::vector<Sine> sines) {
   Piece p;
   p.channel = channel;
   p.direction = direction;
@@ -88,9 +93,12 @@ SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home
   auto rotates = [&](int channel) {
     switch (o.motion) {
       case MotionKind::kFull:
-      case MotionKind::kNoTranslation: return true;
-      case MotionKind::kSingleAxisRotation: return channel == kYaw;
-      default: return false;
+      case MotionKind::kNoTranslation:
+        return true;
+      case MotionKind::kSingleAxisRotation:
+        return channel == kYaw;
+      default:
+        return false;
     }
   };
   const Eigen::Matrix3d R_home = home_.R();
@@ -148,8 +156,8 @@ SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home
       std::vector<Sine> sines;
       for (const ExperimentSine& e : kExperiment[c])
         sines.push_back({bound * e.weight, o.experiment_max_frequency * e.f_rel, e.phase});
-      AddPiece(is_translation ? kTranslation : c, is_translation ? Eigen::Vector3d(R_home.col(c)) : Eigen::Vector3d::Zero(),
-               t, t1, std::move(sines));
+      AddPiece(is_translation ? kTranslation : c,
+               is_translation ? Eigen::Vector3d(R_home.col(c)) : Eigen::Vector3d::Zero(), t, t1, std::move(sines));
     }
     protocol_.push_back({"experiment", "", t, o.experiment_duration, 0.0, 0.0});
     t = t1;

@@ -58,8 +58,8 @@ SimTrajectory Motion() {
   o.axis_duration = 8.0;
   o.experiment_duration = 20.0;
   o.experiment_rotation_amplitude = 0.5;
-  return SimTrajectory(o, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())),
-                               Eigen::Vector3d(0.6, 0.1, 0.7)));
+  return SimTrajectory(
+      o, Pose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())), Eigen::Vector3d(0.6, 0.1, 0.7)));
 }
 
 // d2/dt2 of p_base_tool(t) + R_base_tool(t) r from poses alone (no analytic derivatives): central second
@@ -87,15 +87,16 @@ TEST(ImuModel, TangentialTermIsPlusAlphaCrossRAndTheSeedsMinusSignIsWrong) {
       const Eigen::Vector3d fd = PointAccelerationFd(traj, t, r, h);
       const Eigen::Vector3d plus = PointAcceleration(R, s.a_base, s.w_tool, s.alpha_tool, r);
       // Seed eq. (3.1): A_imu = A_cam + W x (W x P) - W_dot x P.
-      const Eigen::Vector3d minus =
-          s.a_base + R * (s.w_tool.cross(s.w_tool.cross(r)) - s.alpha_tool.cross(r));
+      const Eigen::Vector3d minus = s.a_base + R * (s.w_tool.cross(s.w_tool.cross(r)) - s.alpha_tool.cross(r));
       max_err_plus = std::max(max_err_plus, (plus - fd).norm());
       max_err_minus = std::max(max_err_minus, (minus - fd).norm());
       max_tangential = std::max(max_tangential, s.alpha_tool.cross(r).norm());
     }
   }
-  std::printf("accelerometer model vs finite difference: max error %.3g m/s^2 with +alpha x r, %.3g m/s^2 with "
-              "-alpha x r (max |alpha x r| = %.3g m/s^2)\n", max_err_plus, max_err_minus, max_tangential);
+  std::printf(
+      "accelerometer model vs finite difference: max error %.3g m/s^2 with +alpha x r, %.3g m/s^2 with "
+      "-alpha x r (max |alpha x r| = %.3g m/s^2)\n",
+      max_err_plus, max_err_minus, max_tangential);
   EXPECT_LT(max_err_plus, 1e-6);
   EXPECT_GT(max_tangential, 0.02);
   // The minus sign is off by 2 |alpha x r|: orders of magnitude beyond the finite difference's error.
@@ -117,8 +118,8 @@ TEST(ImuModel, PredictImuMatchesFiniteDifferencesOfTheImuPose) {
   for (double t = 0.3; t < traj.duration(); t += 1.7) {
     const ToolState s = traj.Evaluate(t);
     Eigen::Vector3d gyro, accel;
-    PredictImu<double>(s.T_base_tool.R(), s.a_base, s.w_tool, s.alpha_tool, T_tool_cam.R(), T_tool_cam.p,
-                       T_cam_imu.R(), T_cam_imu.p, GyroMatrix(ident_g), Eigen::Vector3d::Zero(), AccelMatrix(ident_a),
+    PredictImu<double>(s.T_base_tool.R(), s.a_base, s.w_tool, s.alpha_tool, T_tool_cam.R(), T_tool_cam.p, T_cam_imu.R(),
+                       T_cam_imu.p, GyroMatrix(ident_g), Eigen::Vector3d::Zero(), AccelMatrix(ident_a),
                        Eigen::Vector3d::Zero(), g, &gyro, &accel);
     auto imu_pose = [&](double u) { return traj.Evaluate(u).T_base_tool * T_tool_imu; };
     const Pose T0 = imu_pose(t);

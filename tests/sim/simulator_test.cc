@@ -3,6 +3,8 @@
 #include "rigcal/sim/simulator.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -10,8 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
@@ -32,9 +32,13 @@ SimConfig FromString(const std::string& yaml) {
   return c;
 }
 
-Pose PoseOf(const double* v) { return Pose::FromRotVec(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2])); }
+Pose PoseOf(const double* v) {
+  return Pose::FromRotVec(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2]));
+}
 
-double RobotTime(const SimTruth& t, int64_t stamp_ns) { return (1.0 + t.clock_drift) * (stamp_ns * 1e-9) + t.clock_offset; }
+double RobotTime(const SimTruth& t, int64_t stamp_ns) {
+  return (1.0 + t.clock_drift) * (stamp_ns * 1e-9) + t.clock_offset;
+}
 
 // An ideal IMU (no noise, no bias, M = I) at 1 kHz on the short experiment.
 const char* kIdealImu = R"(
@@ -50,15 +54,21 @@ struct NavState {
 };
 
 // d/dt (q, v, p) = (q (0, w/2), R(q) f + g, v).
-void Derivative(const NavState& s, const Eigen::Vector3d& w, const Eigen::Vector3d& f, const Eigen::Vector3d& g,
-                Eigen::Vector4d* dq, Eigen::Vector3d* dv, Eigen::Vector3d* dp) {
+void Derivative(const NavState& s,
+                const Eigen::Vector3d& w,
+                const Eigen::Vector3d& f,
+                const Eigen::Vector3d& g,
+                Eigen::Vector4d* dq,
+                Eigen::Vector3d* dv,
+                Eigen::Vector3d* dp) {
   const Eigen::Quaterniond wq(0.0, 0.5 * w.x(), 0.5 * w.y(), 0.5 * w.z());
   *dq = (s.q * wq).coeffs();
   *dv = s.q.normalized() * f + g;
   *dp = s.v;
 }
 
-NavState Step(const NavState& s, double k, const Eigen::Vector4d& dq, const Eigen::Vector3d& dv, const Eigen::Vector3d& dp) {
+NavState Step(
+    const NavState& s, double k, const Eigen::Vector4d& dq, const Eigen::Vector3d& dv, const Eigen::Vector3d& dp) {
   NavState o;
   o.q.coeffs() = s.q.coeffs() + k * dq;
   o.v = s.v + k * dv;
@@ -157,14 +167,16 @@ truth: {clock.camera_latency: 0.013, clock.drift: 2.0e-5}
   const SimOutput sim = Simulate(c);
   const SimTruth& t = sim.truth_model;
   EXPECT_DOUBLE_EQ(t.camera_latency, 0.013);
-  const Pose T_tool_cam = PoseOf(t.T_tool_cam), T_base_target = PoseOf(t.T_base_target), T_cam_imu = PoseOf(t.T_cam_imu);
+  const Pose T_tool_cam = PoseOf(t.T_tool_cam), T_base_target = PoseOf(t.T_base_target),
+             T_cam_imu = PoseOf(t.T_cam_imu);
   for (size_t i = 0; i < sim.dataset.images.size(); i += 97) {
     const ImageObs& im = sim.dataset.images[i];
     const double tr = (1.0 + t.clock_drift) * (im.stamp_ns * 1e-9 - t.camera_latency) + t.clock_offset;
     const Pose T_cam_target = (sim.trajectory.Evaluate(tr).T_base_tool * T_tool_cam).Inverse() * T_base_target;
     for (size_t j = 0; j < im.ids.size(); ++j) {
       Eigen::Vector2d uv;
-      ASSERT_TRUE(Project(c.lens, t.intrinsics, Eigen::Vector3d(T_cam_target * sim.dataset.target.points[im.ids[j]]), uv.data()));
+      ASSERT_TRUE(Project(c.lens, t.intrinsics, Eigen::Vector3d(T_cam_target * sim.dataset.target.points[im.ids[j]]),
+                          uv.data()));
       EXPECT_LT((uv - im.uv[j]).norm(), 1e-9);
     }
   }
@@ -208,7 +220,8 @@ TEST(Simulator, SameSeedGivesTheSameDatasetAndAnotherSeedOtherNoise) {
   }
   for (size_t i = 0; i < a.dataset.images.size(); ++i) {
     ASSERT_EQ(a.dataset.images[i].ids, b.dataset.images[i].ids);
-    for (size_t j = 0; j < a.dataset.images[i].uv.size(); ++j) ASSERT_EQ(a.dataset.images[i].uv[j], b.dataset.images[i].uv[j]);
+    for (size_t j = 0; j < a.dataset.images[i].uv.size(); ++j)
+      ASSERT_EQ(a.dataset.images[i].uv[j], b.dataset.images[i].uv[j]);
   }
   for (size_t i = 0; i < a.dataset.robot.size(); ++i) {
     ASSERT_EQ(a.dataset.robot[i].T_base_tool.p, b.dataset.robot[i].T_base_tool.p);
@@ -246,7 +259,8 @@ truth: {clock.offset: -2.5, T_cam_imu.tz: -0.11, camera.fx: 700, gravity.x: 0.05
   // Effects: PC stamps start pc_lead before the motion on the new clock; other lever arm, focal length, gravity.
   EXPECT_EQ(over.dataset.imu.front().stamp_ns, 1000000000);  // (-1.5 + 2.5) s
   EXPECT_EQ(base.dataset.imu.front().stamp_ns, 2200000000);  // (-1.5 + 3.7) s
-  EXPECT_NEAR(over.dataset.gravity_magnitude, std::sqrt(0.05 * 0.05 + base.dataset.gravity_magnitude * base.dataset.gravity_magnitude), 1e-3);
+  EXPECT_NEAR(over.dataset.gravity_magnitude,
+              std::sqrt(0.05 * 0.05 + base.dataset.gravity_magnitude * base.dataset.gravity_magnitude), 1e-3);
   // Same physical instant (robot time 0.5 s): the image of corner 0 moved away from the centre with fx 700.
   EXPECT_NE(over.dataset.images[45].uv[0], base.dataset.images[45].uv[0]);
   // All 54 DESIGN.md names of a pinhole-radtan truth, units included.
@@ -366,8 +380,8 @@ TEST(SimulateCommand, ShortConfigSimulatesAndValidates) {
   fs::remove_all(out);
   const std::string bin = RIGCAL_BINARY;
   ASSERT_EQ(Shell(bin + " simulate " + kShort + " --out " + out.string() + " --seed 7 --quiet > /dev/null"), 0);
-  for (const char* f : {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml",
-                        "simulation.yaml"})
+  for (const char* f :
+       {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml", "simulation.yaml"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   const std::vector<TruthValue> truth = ReadTruth((out / "ground_truth.yaml").string());
   EXPECT_EQ(truth.size(), 54u);

@@ -22,7 +22,7 @@ std::vector<double> SampleTimes(const SimTrajectory& traj) {
   std::vector<double> ts;
   for (const ProtocolSegment& s : traj.protocol()) {
     for (double f : {0.013, 0.09, 0.31, 0.5, 0.77, 0.985}) ts.push_back(s.start + f * s.duration);
-    ts.push_back(s.start + 0.37);                // inside the start ramp
+    ts.push_back(s.start + 0.37);               // inside the start ramp
     ts.push_back(s.start + s.duration - 0.61);  // inside the end ramp
   }
   ts.push_back(-0.5);
@@ -34,8 +34,9 @@ std::vector<double> SampleTimes(const SimTrajectory& traj) {
 // the second derivative of the position Richardson-extrapolated from h = 2e-3 and 1e-3 s (error O(h^4)).
 Eigen::Vector3d SecondDifference(const SimTrajectory& traj, double t, double h) {
   auto d2 = [&](double k) {
-    return Eigen::Vector3d((traj.Evaluate(t + k).T_base_tool.p - 2 * traj.Evaluate(t).T_base_tool.p +
-                            traj.Evaluate(t - k).T_base_tool.p) / (k * k));
+    return Eigen::Vector3d(
+        (traj.Evaluate(t + k).T_base_tool.p - 2 * traj.Evaluate(t).T_base_tool.p + traj.Evaluate(t - k).T_base_tool.p) /
+        (k * k));
   };
   return (4.0 * d2(h) - d2(2 * h)) / 3.0;
 }
@@ -136,8 +137,8 @@ TEST(SimTrajectory, DefaultProgramIsTheSeedsExperiment) {
 }
 
 TEST(SimTrajectory, DegenerateMotionsContainOnlyTheirDegreesOfFreedom) {
-  for (const MotionKind m : {MotionKind::kPureTranslation, MotionKind::kNoTranslation,
-                             MotionKind::kSingleAxisRotation, MotionKind::kStatic}) {
+  for (const MotionKind m : {MotionKind::kPureTranslation, MotionKind::kNoTranslation, MotionKind::kSingleAxisRotation,
+                             MotionKind::kStatic}) {
     TrajectoryOptions o;
     o.motion = m;
     const SimTrajectory traj(o, TestHome());

@@ -41,14 +41,15 @@ struct SimTruth {
   double T_tool_cam[6] = {0.021, -0.034, 0.052, 0.021, -0.016, 0.035};
   double T_base_target[6] = {0.6, 0.05, 0.004, 0.0043, -0.0031, 0.4363};
   double T_cam_imu[6] = {0.003, -0.002, 0.12, 0.017, -0.011, 0.026};
-  double accel_M[6] = {1.002, 0.0012, 0.997, -0.0021, 0.0016, 1.0015};   // M00, M10, M11, M20, M21, M22
-  double gyro_M[9] = {0.9985, 0.0021, -0.0012, -0.0017, 1.0027, 0.0009, 0.0019, -0.0011, 0.9968};  // row-major
-  double accel_bias[3] = {0.045, -0.031, 0.078};   // m/s^2
+  double accel_M[6] = {1.002, 0.0012, 0.997, -0.0021, 0.0016, 1.0015};  // M00, M10, M11, M20, M21, M22
+  // gyro M, row-major M00 .. M22
+  double gyro_M[9] = {0.9985, 0.0021, -0.0012, -0.0017, 1.0027, 0.0009, 0.0019, -0.0011, 0.9968};
+  double accel_bias[3] = {0.045, -0.031, 0.078};    // m/s^2
   double gyro_bias[3] = {0.0021, -0.0013, 0.0017};  // rad/s
-  double gravity[3] = {0.0, 0.0, -9.81};           // m/s^2, in base
-  double clock_offset = -3.7;                      // s
-  double clock_drift = 0.0;                        // 1
-  double camera_latency = 0.0;                     // s
+  double gravity[3] = {0.0, 0.0, -9.81};            // m/s^2, in base
+  double clock_offset = -3.7;                       // s
+  double clock_drift = 0.0;                         // 1
+  double camera_latency = 0.0;                      // s
 };
 
 struct TruthBinding {
@@ -66,39 +67,39 @@ struct SimMark {
 };
 
 struct SimConfig {
-  std::string file;            // where it was read from ("" for defaults)
+  std::string file;  // where it was read from ("" for defaults)
   uint64_t seed = 1;
   std::string name = "seed_protocol";
-  double camera_rate = 30.0;   // Hz
-  double imu_rate = 200.0;     // Hz
-  double robot_rate = 100.0;   // Hz
-  double pc_lead = 1.5;        // s, PC logging starts this long before the robot's motion
-  double pc_tail = 1.0;        // s, and ends this long after it
+  double camera_rate = 30.0;  // Hz
+  double imu_rate = 200.0;    // Hz
+  double robot_rate = 100.0;  // Hz
+  double pc_lead = 1.5;       // s, PC logging starts this long before the robot's motion
+  double pc_tail = 1.0;       // s, and ends this long after it
   TrajectoryOptions trajectory;
-  double home_height = 0.6;    // m, camera above the board centre at rest
+  double home_height = 0.6;  // m, camera above the board centre at rest
   // Camera.
   LensModel lens = LensModel::kPinholeRadTan;
-  int width = 1280;            // px
-  int height = 1024;           // px
-  double corner_px = 0.3;      // px, std per coordinate
-  int min_corners = 8;         // images with fewer corners are dropped
+  int width = 1280;        // px
+  int height = 1024;       // px
+  double corner_px = 0.3;  // px, std per coordinate
+  int min_corners = 8;     // images with fewer corners are dropped
   // Target (checkerboard on the floor).
-  int target_rows = 6;         // inner corners along target y
-  int target_cols = 9;         // inner corners along target x
-  double target_square = 0.06; // m
+  int target_rows = 6;          // inner corners along target y
+  int target_cols = 9;          // inner corners along target x
+  double target_square = 0.06;  // m
   // IMU noise.
   double gyro_noise_density = 1.7e-4;   // rad/s/sqrt(Hz)
   double accel_noise_density = 2.0e-3;  // m/s^2/sqrt(Hz)
   double gyro_bias_random_walk = 0.0;   // rad/s^2/sqrt(Hz)
   double accel_bias_random_walk = 0.0;  // m/s^3/sqrt(Hz)
   // Gravity (nominal; the truth vector derives from these unless overridden).
-  double gravity_magnitude = 9.81;      // m/s^2
+  double gravity_magnitude = 9.81;             // m/s^2
   double gravity_tilt[2] = {0.0021, -0.0014};  // rad, base tilt about base x and y
   // Robot.
-  double robot_position_noise = 1e-4;   // m, std per axis
-  double robot_rotation_noise = 1e-4;   // rad, std per axis
+  double robot_position_noise = 1e-4;  // m, std per axis
+  double robot_rotation_noise = 1e-4;  // rad, std per axis
   // Calibration marks.
-  double marks_sigma = 0.01;            // m, std per axis
+  double marks_sigma = 0.01;  // m, std per axis
   std::vector<SimMark> marks = {{"A", Eigen::Vector3d(-0.06, -0.06, 0.0)}, {"B", Eigen::Vector3d(0.54, -0.06, 0.0)}};
   // Outliers.
   double corner_outlier_fraction = 0.0;  // fraction of corners replaced by gross outliers

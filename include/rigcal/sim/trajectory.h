@@ -73,7 +73,7 @@ struct TrajectoryOptions {
   double axis_duration = 60.0;              // s per axis
   double axis_gap = 1.0;                    // s still between segments (and before the experiment)
   // Experiment.
-  double experiment_duration = 60.0;             // s
+  double experiment_duration = 60.0;               // s
   double experiment_translation_amplitude = 0.12;  // m, bound of each translation channel
   double experiment_rotation_amplitude = 0.3;      // rad, bound of each rotation channel
   double experiment_max_frequency = 0.6;           // Hz, highest sine frequency

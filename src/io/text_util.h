@@ -24,8 +24,11 @@ inline std::string ShortestDouble(double v) {
   char buf[40];
   const auto res = std::to_chars(buf, buf + sizeof(buf), v);
   std::string s(buf, res.ptr);
-  // Keep it a float in YAML's eyes as well as a number: "1" is fine for
-  // yaml-cpp's as<double>(), so no ".0" is appended.
+  // YAML 1.1 readers (PyYAML, the plotting scripts) take "4e-04" for a string:
+  // give the mantissa a decimal point ("4.0e-04"). "1" stays an integer-looking
+  // number, which every reader converts to a double.
+  const auto e = s.find('e');
+  if (e != std::string::npos && s.find('.') == std::string::npos) s.insert(e, ".0");
   return s;
 }
 

@@ -1,0 +1,82 @@
+// Core helpers: strict YAML access, outputs that appear whole or not at all, SO(3).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/core/output.h"
+#include "rigcal/core/yaml_reader.h"
+
+namespace fs = std::filesystem;
+
+namespace rigcal {
+namespace {
+
+TEST(YamlMap, UnknownKeyIsRejectedWithItsLineAndDottedKey) {
+  const YamlMap m = YamlMap::LoadString("a: 1\nsub:\n  b: 2\n  typo: 3\n", "cfg.yaml");
+  EXPECT_EQ(m.GetInt("a"), 1);
+  EXPECT_EQ(m.GetMap("sub").GetInt("b"), 2);
+  try {
+    m.Finish();
+    FAIL() << "unknown key accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "cfg.yaml");
+    EXPECT_NE(std::string(e.what()).find("line 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("sub.typo"), std::string::npos) << e.what();
+  }
+}
+
+TEST(YamlMap, NonFiniteAndWrongTypesAndMissingKeysAreRejected) {
+  const YamlMap m = YamlMap::LoadString("x: .nan\ny: abc\nv: [1, 2]\n", "f.yaml");
+  EXPECT_THROW(m.GetDouble("x"), InputError);
+  EXPECT_THROW(m.GetDouble("y"), InputError);
+  EXPECT_THROW(m.GetVector("v", 3), InputError);
+  EXPECT_THROW(m.GetDouble("missing"), InputError);
+  EXPECT_DOUBLE_EQ(m.GetDouble("missing", 2.5), 2.5);
+  EXPECT_THROW(YamlMap::LoadString("a: [1, 2\n", "bad.yaml"), InputError);
+  EXPECT_THROW(YamlMap::LoadFile("/nonexistent/rigcal.yaml"), InputError);
+}
+
+TEST(OutputDir, NothingAppearsUnlessCommitted) {
+  const fs::path base = fs::temp_directory_path() / "rigcal_core_test_out";
+  fs::remove_all(base);
+  fs::create_directories(base);
+  const std::string out = (base / "result").string();
+  {
+    OutputDir d(out, {});
+    std::ofstream(d.Path("a.txt")) << "x";
+  }  // not committed
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(fs::is_empty(base));
+  {
+    OutputDir d(out, {});
+    std::ofstream(d.Path("a.txt")) << "y";
+    d.Commit();
+  }
+  EXPECT_TRUE(fs::exists(fs::path(out) / "a.txt"));
+  fs::remove_all(base);
+}
+
+TEST(OutputDir, RefusesAnOutputFolderThatHoldsAnInput) {
+  const fs::path base = fs::temp_directory_path() / "rigcal_core_test_in";
+  fs::remove_all(base);
+  fs::create_directories(base / "data");
+  std::ofstream(base / "data" / "problem.yaml") << "format: x\n";
+  EXPECT_THROW(OutputDir((base / "data").string(), {(base / "data" / "problem.yaml").string()}), InputError);
+  EXPECT_THROW(OutputDir(base.string(), {(base / "data" / "problem.yaml").string()}), InputError);
+  EXPECT_TRUE(fs::exists(base / "data" / "problem.yaml"));
+  fs::remove_all(base);
+}
+
+TEST(Lie, ExpAndLogAreInverseAndUseTheFullAngle) {
+  const Eigen::Vector3d phi(0.3, -0.2, 0.9);
+  const Eigen::Quaterniond q = ExpQ(phi);
+  EXPECT_NEAR(Eigen::AngleAxisd(q).angle(), phi.norm(), 1e-12);
+  EXPECT_LT((LogQ(q) - phi).norm(), 1e-12);
+  EXPECT_LT((LogQ(ExpQ(Eigen::Vector3d(1e-9, 0, 0))) - Eigen::Vector3d(1e-9, 0, 0)).norm(), 1e-20);
+}
+
+}  // namespace
+}  // namespace rigcal

@@ -19,7 +19,7 @@ logging:
   pc_tail: 1.0                # s, and ends this long after it
 
 trajectory:
-  ramp: 1.0                   # s, C3 smoothstep ramp of every segment's amplitude at both ends
+  ramp: 1.0                   # s, C3 smoothstep ramp of the time-sync and axis sines' amplitude at both ends
   home_height: 0.6            # m, camera above the board centre at rest (tool z pointing down)
   time_sync:                  # time-calibration prefix: sine along BASE x, then still
     amplitude: 0.2            # m, peak (0.4 m peak to peak, the seed's "wavelength 40 cm")
@@ -37,6 +37,7 @@ trajectory:
     translation_amplitude: 0.12  # m, bound of each translation channel (home tool x, y, z)
     rotation_amplitude: 0.3   # rad, bound of each rotation channel (yaw, pitch, roll)
     max_frequency: 0.6        # Hz, highest sine frequency
+    ramp: 3.0                 # s, C3 ramp of the experiment's amplitude at both ends (its sines start mid-phase)
 
 camera:
   model: pinhole-radtan       # pinhole-radtan | equidistant

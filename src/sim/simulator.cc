@@ -148,6 +148,7 @@ SimConfig ParseSimConfig(const YamlMap& y) {
   o.experiment_rotation_amplitude = NonNegative(ex, "rotation_amplitude", o.experiment_rotation_amplitude);
   if (o.experiment_rotation_amplitude > 1.5) ex.Fail("rotation_amplitude", "must be <= 1.5 rad");
   o.experiment_max_frequency = Positive(ex, "max_frequency", o.experiment_max_frequency);
+  o.experiment_ramp = NonNegative(ex, "ramp", o.experiment_ramp);
 
   SimTruth& t = c.nominal;
   const YamlMap cam = Section(y, "camera");
@@ -299,7 +300,7 @@ std::string SimConfigToYaml(const SimConfig& c) {
     << o.experiment_duration << YAML::Key << "translation_amplitude" << YAML::Value
     << o.experiment_translation_amplitude << YAML::Key << "rotation_amplitude" << YAML::Value
     << o.experiment_rotation_amplitude << YAML::Key << "max_frequency" << YAML::Value << o.experiment_max_frequency
-    << YAML::EndMap;
+    << YAML::Key << "ramp" << YAML::Value << o.experiment_ramp << YAML::EndMap;
   e << YAML::EndMap;
   e << YAML::Key << "camera" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "model" << YAML::Value << LensModelName(c.lens);

@@ -77,18 +77,18 @@ std::vector<std::string> MotionKindNames() {
 }
 
 void SimTrajectory::AddPiece(
-    int channel, const Eigen::Vector3d& direction, double t0, double t1, std::vector<Sine> sines) {
+    int channel, const Eigen::Vector3d& direction, double t0, double t1, double ramp, std::vector<Sine> sines) {
   Piece p;
   p.channel = channel;
   p.direction = direction;
   p.t0 = t0;
   p.t1 = t1;
-  p.ramp = std::min(ramp_, 0.5 * (t1 - t0));
+  p.ramp = std::min(ramp, 0.5 * (t1 - t0));
   p.sines = std::move(sines);
   pieces_.push_back(std::move(p));
 }
 
-SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home) : home_(T_base_home), ramp_(o.ramp) {
+SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home) : home_(T_base_home) {
   const bool translate = o.motion == MotionKind::kFull || o.motion == MotionKind::kPureTranslation;
   auto rotates = [&](int channel) {
     switch (o.motion) {
@@ -114,7 +114,7 @@ SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home
   // Time-synchronisation prefix along base x.
   if (translate && o.sync_cycles > 0) {
     const double d = o.sync_cycles / o.sync_frequency;
-    AddPiece(kTranslation, Eigen::Vector3d::UnitX(), t, t + d, {{o.sync_amplitude, o.sync_frequency, 0.0}});
+    AddPiece(kTranslation, Eigen::Vector3d::UnitX(), t, t + d, o.ramp, {{o.sync_amplitude, o.sync_frequency, 0.0}});
     protocol_.push_back({"time_sync", "x", t, d, o.sync_frequency, o.sync_amplitude});
     t += d;
     still(t, o.sync_still);
@@ -138,7 +138,7 @@ SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home
     }
     first = false;
     const double amp = a.channel == kTranslation ? o.axis_translation_amplitude : o.axis_rotation_amplitude;
-    AddPiece(a.channel, R_home.col(a.tool_axis), t, t + o.axis_duration, {{amp, o.axis_frequency, 0.0}});
+    AddPiece(a.channel, R_home.col(a.tool_axis), t, t + o.axis_duration, o.ramp, {{amp, o.axis_frequency, 0.0}});
     protocol_.push_back({"axis", a.name, t, o.axis_duration, o.axis_frequency, amp});
     t += o.axis_duration;
   }
@@ -157,7 +157,8 @@ SimTrajectory::SimTrajectory(const TrajectoryOptions& o, const Pose& T_base_home
       for (const ExperimentSine& e : kExperiment[c])
         sines.push_back({bound * e.weight, o.experiment_max_frequency * e.f_rel, e.phase});
       AddPiece(is_translation ? kTranslation : c,
-               is_translation ? Eigen::Vector3d(R_home.col(c)) : Eigen::Vector3d::Zero(), t, t1, std::move(sines));
+               is_translation ? Eigen::Vector3d(R_home.col(c)) : Eigen::Vector3d::Zero(), t, t1, o.experiment_ramp,
+               std::move(sines));
     }
     protocol_.push_back({"experiment", "", t, o.experiment_duration, 0.0, 0.0});
     t = t1;

@@ -15,7 +15,8 @@
 // where d_k is a unit direction in base: base x for the time-sync sine, the home tool axes R_home e_x,
 // R_home e_y, R_home e_z for the tool translations. Each channel is a sum over segments of windowed sines
 //   c(t) = w(t) * sum_i A_i sin(2 pi f_i (t - t0) + phi_i),     t0 <= t <= t1, 0 outside,
-// with the window w = 1 inside, rising over [t0, t0 + ramp] and falling over [t1 - ramp, t1] by the septic
+// with the window w = 1 inside, rising over [t0, t0 + ramp] and falling over [t1 - ramp, t1] (ramp: `ramp` for
+// the time-sync and axis sines, `experiment_ramp` for the experiment, at most half the segment) by the septic
 // smoothstep s(x) = 35 x^4 - 84 x^5 + 70 x^6 - 20 x^7 (s' = 140 x^3 (1-x)^3,
 // s'' = 420 x^2 (1-x)^2 (1-2x)): s, s', s'', s''' vanish at both ends, so position, velocity, acceleration
 // and jerk are continuous (C3): a cubic B-spline can follow it, which a sine started from rest could not
@@ -77,6 +78,7 @@ struct TrajectoryOptions {
   double experiment_translation_amplitude = 0.12;  // m, bound of each translation channel
   double experiment_rotation_amplitude = 0.3;      // rad, bound of each rotation channel
   double experiment_max_frequency = 0.6;           // Hz, highest sine frequency
+  double experiment_ramp = 3.0;                    // s, window ramp of the experiment (its sines start with phases)
 };
 
 class SimTrajectory {
@@ -105,12 +107,12 @@ class SimTrajectory {
     double t0, t1, ramp;        // s
     std::vector<Sine> sines;
   };
-  void AddPiece(int channel, const Eigen::Vector3d& direction, double t0, double t1, std::vector<Sine> sines);
+  void AddPiece(
+      int channel, const Eigen::Vector3d& direction, double t0, double t1, double ramp, std::vector<Sine> sines);
 
   Pose home_;
   std::vector<Piece> pieces_;
   std::vector<ProtocolSegment> protocol_;
-  double ramp_;
   double duration_ = 0.0;
 };
 

@@ -114,7 +114,8 @@ TEST(CameraProject, PinholeRadTanMatchesOpenCvProjectPoints) {
     std::vector<cv::Point2d> ref;
     cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, dist, ref);
     for (size_t i = 0; i < pts.size(); ++i) {
-      const Eigen::Vector2d uv = ProjectOk(LensModel::kPinholeRadTan, intr, Eigen::Vector3d(pts[i].x, pts[i].y, pts[i].z));
+      const Eigen::Vector3d X(pts[i].x, pts[i].y, pts[i].z);
+      const Eigen::Vector2d uv = ProjectOk(LensModel::kPinholeRadTan, intr, X);
       EXPECT_NEAR(uv.x(), ref[i].x, 1e-9);
       EXPECT_NEAR(uv.y(), ref[i].y, 1e-9);
     }
@@ -138,7 +139,8 @@ TEST(CameraProject, EquidistantMatchesOpenCvFisheyeProjectPoints) {
     std::vector<cv::Point2d> ref;
     cv::fisheye::projectPoints(pts, ref, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D);
     for (size_t i = 0; i < pts.size(); ++i) {
-      const Eigen::Vector2d uv = ProjectOk(LensModel::kEquidistant, intr, Eigen::Vector3d(pts[i].x, pts[i].y, pts[i].z));
+      const Eigen::Vector3d X(pts[i].x, pts[i].y, pts[i].z);
+      const Eigen::Vector2d uv = ProjectOk(LensModel::kEquidistant, intr, X);
       EXPECT_NEAR(uv.x(), ref[i].x, 1e-9);
       EXPECT_NEAR(uv.y(), ref[i].y, 1e-9);
     }

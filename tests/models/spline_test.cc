@@ -108,7 +108,8 @@ TEST(LieExpLog, SmallAnglesRoundTripToRelativePrecision) {
   }
   // Exact identity.
   EXPECT_EQ(LogQ(Eigen::Quaterniond::Identity()).norm(), 0.0);
-  EXPECT_EQ((ExpQ(Eigen::Vector3d(Eigen::Vector3d::Zero())).coeffs() - Eigen::Quaterniond::Identity().coeffs()).norm(), 0.0);
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  EXPECT_EQ((ExpQ(zero).coeffs() - Eigen::Quaterniond::Identity().coeffs()).norm(), 0.0);
 }
 
 TEST(LieExpLog, LogOfHalfTurnHasAnglePi) {

@@ -216,7 +216,8 @@ struct Scene {
 Scene MakeScene(std::mt19937* rng, LensModel lens) {
   Scene s;
   s.lens = lens;
-  s.T_base_target = Pose(ExpQ(Eigen::Vector3d(Uniform(rng, -0.05, 0.05), Uniform(rng, -0.05, 0.05), Uniform(rng, -kPi, kPi))),
+  const Eigen::Vector3d tilt_yaw(Uniform(rng, -0.05, 0.05), Uniform(rng, -0.05, 0.05), Uniform(rng, -kPi, kPi));
+  s.T_base_target = Pose(ExpQ(tilt_yaw),
                          Eigen::Vector3d(0.6, 0.1, 0.0) + RandomVector(rng, 0.1));
   s.T_tool_cam = Pose(ExpQ(RandomVector(rng, 0.3)), Eigen::Vector3d(0.05, -0.02, 0.1) + RandomVector(rng, 0.02));
   s.T_cam_imu = Pose(ExpQ(Eigen::Vector3d(Eigen::Vector3d(0, 0, kPi / 2) + RandomVector(rng, 0.05))),

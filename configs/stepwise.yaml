@@ -22,8 +22,10 @@ hand_eye:                # step 3: camera in the tool frame
   max_robot_gap: 0.1     # s; an image whose bracketing robot poses are further apart is skipped
 
 imu_axes:                # step 4: regression line of each single-axis excitation vs the excitation axis
-  rule: seed_rule        # seed_rule: no correction when every axis is within `tolerance`, else the fit;
-                         # apply: always the fitted (Kabsch) rotation; nominal: never a correction
+  rule: seed_rule        # seed_rule: the seed's outcome, no correction (R_tool_imu = nominal); the angles are
+                         #   reported against `tolerance`, with a warning beyond it;
+                         # apply: always the fitted (Kabsch) rotation over the six directions;
+                         # apply_beyond_tolerance: the fitted rotation only when some axis exceeds `tolerance`
   tolerance: 0.01        # |sin(angle)| ("within 1 %")
   nominal_r_tool_imu: [0.0, 0.0, 0.0]  # rad, rotation vector of the nominal R_tool_imu (housing axes = tool axes)
   trim: 1.0              # s cut at both ends of each axis segment
@@ -45,3 +47,6 @@ clock:                   # step 6: clock offset from the time-sync sine (t_robot
     absolute: 0.1        # m/s^2 (mode absolute)
   baseline: 0.5          # s at the start of the IMU record that give the still level (must be still)
   min_quiet: 1.0         # s below the threshold that end the sine (the pause after it is 2 s)
+  min_lobe: 0.25         # s; excursions above the threshold shorter than this are ignored: the zero-phase
+                         #   filter rings ahead of a fast onset (and after the end), ~11 % of the burst's peak
+                         #   on the simulated ramped sine, which a 20 % threshold of A (2 pi f)^2 can catch

@@ -193,7 +193,7 @@ std::vector<ImagePose> EstimateImagePoses(const Dataset& dataset, const double i
 
 // ---------------------------------------------------------------- step 6
 BurstDetection DetectBurst(const std::vector<double>& t, const std::vector<double>& s, double threshold,
-                           double baseline_s, double min_quiet_s) {
+                           double baseline_s, double min_quiet_s, double min_lobe_s) {
   BurstDetection d;
   const size_t n = std::min(t.size(), s.size());
   if (n < 3) return d;
@@ -208,25 +208,35 @@ BurstDetection DetectBurst(const std::vector<double>& t, const std::vector<doubl
   auto e = [&](size_t i) { return std::abs(s[i] - d.baseline); };
   for (size_t i = 0; i < nb; ++i)
     if (e(i) > threshold) return d;  // not still at the start of the record
-  size_t i0 = nb;
-  while (i0 < n && e(i0) <= threshold) ++i0;
-  if (i0 >= n) return d;
+  // Lobes: maximal runs of samples above the threshold, [first, last]; shorter ones are ignored.
+  struct Lobe {
+    size_t first, last;
+  };
+  std::vector<Lobe> lobes;
+  for (size_t i = nb; i < n;) {
+    if (e(i) <= threshold) {
+      ++i;
+      continue;
+    }
+    size_t j = i;
+    while (j + 1 < n && e(j + 1) > threshold) ++j;
+    if (t[j] - t[i] >= min_lobe_s) lobes.push_back({i, j});
+    if (j + 1 >= n) break;  // runs to the end of the record: no end crossing
+    i = j + 1;
+  }
+  if (lobes.empty()) return d;
+  // The burst: the first lobe and every following lobe closer than min_quiet_s to the previous one.
+  size_t last = 0;
+  while (last + 1 < lobes.size() && t[lobes[last + 1].first] - t[lobes[last].last] < min_quiet_s) ++last;
+  const size_t i0 = lobes[0].first, i1 = lobes[last].last;
+  if (i1 + 1 >= n || t[n - 1] - t[i1] < min_quiet_s) return d;  // no quiet spell after it
   const double dt0 = t[i0] - t[i0 - 1];
   d.slope_start = (e(i0) - e(i0 - 1)) / dt0;
   d.start = t[i0 - 1] + (threshold - e(i0 - 1)) / (e(i0) - e(i0 - 1)) * dt0;
-  size_t last_above = i0;
-  for (size_t i = i0 + 1; i < n; ++i) {
-    if (e(i) > threshold) {
-      last_above = i;
-    } else if (t[i] - t[last_above] >= min_quiet_s) {
-      const size_t k = last_above + 1;
-      const double dt = t[k] - t[last_above];
-      d.slope_end = (e(last_above) - e(k)) / dt;
-      d.end = t[last_above] + (e(last_above) - threshold) / (e(last_above) - e(k)) * dt;
-      d.found = true;
-      return d;
-    }
-  }
+  const double dt1 = t[i1 + 1] - t[i1];
+  d.slope_end = (e(i1) - e(i1 + 1)) / dt1;
+  d.end = t[i1] + (e(i1) - threshold) / (e(i1) - e(i1 + 1)) * dt1;
+  d.found = true;
   return d;
 }
 
@@ -293,7 +303,7 @@ ClockResult EstimateClockOffset(const Dataset& dataset, const Eigen::Matrix3d& R
   } else {
     throw InputError("stepwise configuration", "key clock.threshold.mode", "must be relative or absolute");
   }
-  r.detection = DetectBurst(t, f, r.threshold, o.baseline_s, o.min_quiet_s);
+  r.detection = DetectBurst(t, f, r.threshold, o.baseline_s, o.min_quiet_s, o.min_lobe_s);
   if (!r.detection.found)
     throw SolveError("clock offset: the time-sync sine was not found in the accelerometer (threshold " +
                      std::to_string(r.threshold) + " m/s^2 above the level of the first " +
@@ -451,8 +461,8 @@ Eigen::Matrix3d FitRotation(const std::vector<Eigen::Vector3d>& from, const std:
 }
 
 ImuAxesResult EstimateImuAxes(const Dataset& dataset, double clock_offset, const ImuAxesOptions& o) {
-  if (o.rule != "seed_rule" && o.rule != "apply" && o.rule != "nominal")
-    throw InputError("stepwise configuration", "key imu_axes.rule", "must be seed_rule, apply or nominal");
+  if (o.rule != "seed_rule" && o.rule != "apply" && o.rule != "apply_beyond_tolerance")
+    throw InputError("stepwise configuration", "key imu_axes.rule", "must be seed_rule, apply or apply_beyond_tolerance");
   ImuAxesResult r;
   r.R_tool_imu = o.R_tool_imu_nominal;
   r.R_tool_imu_fit = o.R_tool_imu_nominal;
@@ -491,7 +501,7 @@ ImuAxesResult EstimateImuAxes(const Dataset& dataset, double clock_offset, const
     to.push_back(e_tool);
   }
   if (from.size() >= 2) r.R_tool_imu_fit = FitRotation(from, to);
-  const bool apply = o.rule == "apply" || (o.rule == "seed_rule" && !r.within_tolerance);
+  const bool apply = o.rule == "apply" || (o.rule == "apply_beyond_tolerance" && !r.within_tolerance);
   if (apply && from.size() >= 2) {
     r.R_tool_imu = r.R_tool_imu_fit;
     r.corrected = true;

@@ -82,7 +82,7 @@ StepwiseOptions ParseStepwiseOptions(const YamlMap& m) {
     RequirePositive(*s, "max_robot_gap", o.hand_eye.max_robot_gap_s);
   }
   if (auto s = m.GetOptionalMap("imu_axes")) {
-    o.imu_axes.rule = s->GetEnum("rule", {"seed_rule", "apply", "nominal"}, o.imu_axes.rule);
+    o.imu_axes.rule = s->GetEnum("rule", {"seed_rule", "apply", "apply_beyond_tolerance"}, o.imu_axes.rule);
     o.imu_axes.tolerance = s->GetDouble("tolerance", o.imu_axes.tolerance);
     RequireNonNegative(*s, "tolerance", o.imu_axes.tolerance);
     const Eigen::VectorXd rv = s->GetVector("nominal_r_tool_imu", Eigen::VectorXd(Eigen::Vector3d::Zero()));
@@ -118,6 +118,8 @@ StepwiseOptions ParseStepwiseOptions(const YamlMap& m) {
     RequirePositive(*s, "baseline", o.clock.baseline_s);
     o.clock.min_quiet_s = s->GetDouble("min_quiet", o.clock.min_quiet_s);
     RequirePositive(*s, "min_quiet", o.clock.min_quiet_s);
+    o.clock.min_lobe_s = s->GetDouble("min_lobe", o.clock.min_lobe_s);
+    RequireNonNegative(*s, "min_lobe", o.clock.min_lobe_s);
   }
   m.Finish();
   return o;
@@ -156,6 +158,7 @@ YAML::Node StepwiseOptionsToYaml(const StepwiseOptions& o) {
   n["clock"]["threshold"]["absolute"] = o.clock.threshold_absolute;
   n["clock"]["baseline"] = o.clock.baseline_s;
   n["clock"]["min_quiet"] = o.clock.min_quiet_s;
+  n["clock"]["min_lobe"] = o.clock.min_lobe_s;
   return n;
 }
 
@@ -276,6 +279,9 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
       say("stepwise 4/6 IMU axis %-5s (%s): %.3f deg from expected", a.axis.c_str(), a.sensor.c_str(),
           a.angle * kRadToDeg);
     }
+    if (!axes.within_tolerance && !axes.corrected)
+      say("stepwise 4/6 warning: an IMU axis is beyond the %.3g tolerance; the seed's rule leaves it uncorrected",
+          o.imu_axes.tolerance);
     d["fitted_r_tool_imu"] = Vec(LogR(axes.R_tool_imu_fit));
     d["used_r_tool_imu"] = Vec(LogR(axes.R_tool_imu));
     diag["imu_axes"] = d;

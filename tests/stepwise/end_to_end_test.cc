@@ -51,8 +51,10 @@ TEST(StepwiseEndToEnd, SeedShortExperimentShowsTheProtocolsKnownWeaknesses) {
   const Eigen::Vector3d lever(val("T_cam_imu.tx"), val("T_cam_imu.ty"), val("T_cam_imu.tz"));
   EXPECT_EQ(lever.norm(), 0.0);
   EXPECT_FALSE(r.Find("T_cam_imu.tz")->sigma.has_value());
-  // Clock offset: a few ms from the truth, set by filter and threshold.
-  EXPECT_LT(std::abs(val("clock.offset") - Truth(truth, "clock.offset")), 0.05);
+  // Clock offset: a few ms from the truth (start and end detection delays, ~0.13 s each, cancel).
+  EXPECT_LT(std::abs(val("clock.offset") - Truth(truth, "clock.offset")), 0.02);
+  // The seed's rule leaves the IMU axes uncorrected: T_cam_imu rotation = R_tool_cam^T.
+  EXPECT_EQ(r.Find("T_cam_imu.rx")->status, "assumed");
   // Target pose: of the order of the marks' 1 cm.
   const double dx = val("T_base_target.tx") - Truth(truth, "T_base_target.tx");
   const double dy = val("T_base_target.ty") - Truth(truth, "T_base_target.ty");

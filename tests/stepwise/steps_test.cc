@@ -99,6 +99,24 @@ TEST(DetectBurst, FindsWindowedSineStartWithinPredictedDelay) {
   EXPECT_NEAR(dc.end, t0 + T - delay, 1e-4);
 }
 
+TEST(DetectBurst, IgnoresExcursionsShorterThanTheMinimumLobe) {
+  // A 50 ms excursion (a filter-ringing lobe or a spike) at t = 1.5 s, the burst from 3 s to 7 s.
+  std::vector<double> t, s;
+  for (int i = 0; i < 1000; ++i) {
+    const double ti = i * 0.01;
+    t.push_back(ti);
+    s.push_back((ti >= 1.5 && ti < 1.55 ? 0.2 : 0.0) + (ti >= 3.0 && ti <= 7.0 ? std::sin(M_PI * (ti - 3.0) / 4.0) : 0.0));
+  }
+  const auto guarded = DetectBurst(t, s, 0.1, 0.5, 1.0, 0.25);
+  ASSERT_TRUE(guarded.found);
+  EXPECT_NEAR(guarded.start, 3.0 + 4.0 / M_PI * std::asin(0.1), 0.01);
+  EXPECT_NEAR(guarded.end, 7.0 - 4.0 / M_PI * std::asin(0.1), 0.01);
+  const auto unguarded = DetectBurst(t, s, 0.1, 0.5, 1.0, 0.0);
+  ASSERT_TRUE(unguarded.found);
+  EXPECT_NEAR(unguarded.start, 1.5, 0.01);
+  EXPECT_NEAR(unguarded.end, 1.55, 0.01);  // followed by > 1 s of quiet: a burst of its own
+}
+
 TEST(DetectBurst, RejectsARecordThatDoesNotStartStill) {
   std::vector<double> t, s;
   for (int i = 0; i < 1000; ++i) {
@@ -199,20 +217,22 @@ TEST(ImuAxes, ApplyRecoversATwoDegreeRotation) {
     EXPECT_NEAR(a.angle, expected, 0.1 * kDeg) << a.axis;
     EXPECT_GT(a.linearity, 0.99);
   }
-  // The rule "nominal" never corrects; the result is the nominal orientation.
-  o.rule = "nominal";
+  // The seed's rule (default) makes no correction, even at 2 deg; the result is the nominal orientation.
+  o.rule = "seed_rule";
   const auto n = EstimateImuAxes(d, 2.0, o);
   EXPECT_FALSE(n.corrected);
   EXPECT_LT(LogR(n.R_tool_imu).norm(), 1e-12);
-  // The seed's rule with a 2 deg misalignment (sin > 0.01) takes the fitted rotation.
-  o.rule = "seed_rule";
+  // The conditional rule takes the fitted rotation beyond 1 % (sin 2 deg = 0.035).
+  o.rule = "apply_beyond_tolerance";
   EXPECT_TRUE(EstimateImuAxes(d, 2.0, o).corrected);
 }
 
-TEST(ImuAxes, SeedRuleLeavesAxesWithinOnePercentUncorrected) {
+TEST(ImuAxes, AxesWithinOnePercentAreNotCorrectedEvenByTheConditionalRule) {
   const Eigen::Matrix3d R_true = ExpR<double>(Eigen::Vector3d(0.3, -0.2, 0.25).normalized() * 0.4 * kDeg);
   const Dataset d = AxesDataset(R_true, -1.5);
-  const auto r = EstimateImuAxes(d, -1.5, {});
+  ImuAxesOptions o;
+  o.rule = "apply_beyond_tolerance";
+  const auto r = EstimateImuAxes(d, -1.5, o);
   ASSERT_EQ(r.axes.size(), 6u);
   EXPECT_TRUE(r.within_tolerance);
   EXPECT_FALSE(r.corrected);

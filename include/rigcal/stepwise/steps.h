@@ -91,6 +91,7 @@ struct ClockOptions {
   double threshold_absolute = 0.1;          // m/s^2
   double baseline_s = 0.5;                  // s of IMU data at its start that define the still level
   double min_quiet_s = 1.0;                 // s below threshold that end the sine (the pause is 2 s)
+  double min_lobe_s = 0.25;                 // s; shorter excursions above the threshold are ignored
 };
 
 struct BurstDetection {
@@ -102,10 +103,12 @@ struct BurstDetection {
 };
 
 // Finds where |s(t) - baseline| first exceeds `threshold` after the baseline window
-// [t0, t0 + baseline_s] and where it last exceeds it before staying below for min_quiet_s;
-// crossing instants linearly interpolated between samples.
+// [t0, t0 + baseline_s] (which must stay below it) and where it last exceeds it before staying
+// below for min_quiet_s; crossing instants linearly interpolated between samples. Excursions above
+// the threshold shorter than min_lobe_s are ignored (the zero-phase filter's ringing ahead of and
+// after a fast onset, spikes).
 BurstDetection DetectBurst(const std::vector<double>& t, const std::vector<double>& s, double threshold,
-                           double baseline_s, double min_quiet_s);
+                           double baseline_s, double min_quiet_s, double min_lobe_s = 0.0);
 
 struct ClockResult {
   double offset = 0.0;       // s, t_robot - t_pc
@@ -157,9 +160,10 @@ HandEyeResult EstimateToolCam(const std::vector<RobotPose>& robot, const std::ve
 
 // ---------------------------------------------------------------- step 4: IMU axes
 struct ImuAxesOptions {
-  // "seed_rule": R_tool_imu = nominal when every axis is within `tolerance` (|sin angle|),
-  //   otherwise the fitted rotation (a branch the seed never needed);
-  // "apply": always the fitted rotation; "nominal": never a correction.
+  // "seed_rule" (the seed: "within 1 % ... consequently, no correction"): R_tool_imu = nominal;
+  //   the angles are reported against `tolerance` (a warning when one exceeds it), never applied;
+  // "apply": always the fitted (Kabsch) rotation;
+  // "apply_beyond_tolerance": the fitted rotation only when some axis exceeds `tolerance`.
   std::string rule = "seed_rule";
   double tolerance = 0.01;  // |sin(angle)|, "within 1 %"
   Eigen::Matrix3d R_tool_imu_nominal = Eigen::Matrix3d::Identity();  // IMU housing axes = tool axes

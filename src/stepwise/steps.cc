@@ -316,6 +316,23 @@ ClockResult EstimateClockOffset(const Dataset& dataset, const Eigen::Matrix3d& R
   r.offset_start = r.robot_start - r.detection.start;
   r.offset_end = r.robot_end - r.detection.end;
   r.offset = 0.5 * (r.offset_start + r.offset_end);
+  // Filtered white noise: sigma_f = sigma_raw sqrt(sum h_k^2), h = the forward-backward filter's impulse
+  // response, sigma_raw = std of the raw projection over the baseline window (a window this short
+  // cannot show the filtered noise itself, which is correlated over ~1 / cutoff).
+  {
+    double sum_raw = 0, ss_raw = 0;
+    size_t nb = 0;
+    for (size_t i = 0; i < n && t[i] <= o.baseline_s; ++i, ++nb) sum_raw += s[i];
+    for (size_t i = 0; i < nb; ++i) ss_raw += std::pow(s[i] - sum_raw / nb, 2);
+    const size_t half = static_cast<size_t>(std::ceil(8.0 * r.sample_rate / o.cutoff_hz));
+    std::vector<double> impulse(2 * half + 1, 0.0);
+    impulse[half] = 1.0;
+    const auto h = FiltFilt(DesignButterworthLowPass(o.filter_order, o.cutoff_hz, r.sample_rate), o.filter_order,
+                            impulse);
+    double hh = 0;
+    for (double v : h) hh += v * v;
+    r.detection.noise_std = std::sqrt(ss_raw / std::max<size_t>(nb - 1, 1)) * std::sqrt(hh);
+  }
   const double s1 = r.detection.noise_std / std::max(std::abs(r.detection.slope_start), 1e-12);
   const double s2 = r.detection.noise_std / std::max(std::abs(r.detection.slope_end), 1e-12);
   r.sigma = 0.5 * std::sqrt(s1 * s1 + s2 * s2);

@@ -98,7 +98,7 @@ struct BurstDetection {
   bool found = false;
   double start = 0.0, end = 0.0;  // s, first crossing and last crossing before the quiet spell
   double baseline = 0.0;          // still level (mean over the baseline window)
-  double noise_std = 0.0;         // std of the (filtered) signal over the baseline window
+  double noise_std = 0.0;         // std of the signal over the baseline window (EstimateClockOffset: of the filtered noise)
   double slope_start = 0.0, slope_end = 0.0;  // d|s - baseline|/dt at the crossings
 };
 
@@ -112,7 +112,9 @@ BurstDetection DetectBurst(const std::vector<double>& t, const std::vector<doubl
 
 struct ClockResult {
   double offset = 0.0;       // s, t_robot - t_pc
-  double sigma = 0.0;        // s, noise-only first-order: 1/2 sqrt(s_start^2 + s_end^2), s = noise_std / slope
+  // s, noise-only first order: 1/2 sqrt(s_start^2 + s_end^2), s = sigma_f / slope at the crossing, with
+  // sigma_f = (raw std over the baseline window) * sqrt(sum h^2) (h: filtfilt impulse response).
+  double sigma = 0.0;
   double offset_start = 0.0, offset_end = 0.0;  // s, from the start and from the end alone
   double robot_start = 0.0, robot_end = 0.0;    // s, robot clock (segment start, end)
   BurstDetection detection;  // PC clock, s

@@ -1,6 +1,8 @@
 add_executable(rigcal
   main.cc
   # COMMAND SOURCES (one line each; keep this marker)
+  cmd_import.cc
+  cmd_export.cc
   cmd_solve.cc
   cmd_stepwise.cc
   cmd_compare.cc
@@ -10,6 +12,8 @@ add_executable(rigcal
 target_compile_definitions(rigcal PRIVATE RIGCAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(rigcal PRIVATE rigcal::core)
 # LINK (one line each; keep this marker)
+target_link_libraries(rigcal PRIVATE rigcal::import)
+target_link_libraries(rigcal PRIVATE rigcal::export)
 target_link_libraries(rigcal PRIVATE rigcal::solver)
 target_link_libraries(rigcal PRIVATE rigcal::stepwise)
 target_link_libraries(rigcal PRIVATE rigcal::sim)

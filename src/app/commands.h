@@ -14,5 +14,7 @@ int RunValidate(const Args& args);
 int RunSolve(const Args& args);
 int RunStepwise(const Args& args);
 int RunCompare(const Args& args);
+int RunExport(const Args& args);
+int RunImport(const Args& args);
 
 }  // namespace rigcal

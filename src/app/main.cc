@@ -20,6 +20,8 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp) as a dataset"},
+    {"export", rigcal::RunExport, "write a result as OpenCV, Kalibr, ROS camera_info or mrcal file"},
     {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},
     {"stepwise", rigcal::RunStepwise, "calibrate step by step as the seed's protocol does"},
     {"compare", rigcal::RunCompare, "compare two results side by side (and against the truth)"},

@@ -1,0 +1,361 @@
+// Exports of result.yaml (conventions: include/rigcal/export/export.h).
+#include "rigcal/export/export.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/core/persistence.hpp>
+#include <yaml-cpp/yaml.h>
+#include <string>
+#include <vector>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/core/output.h"
+
+namespace rigcal {
+
+namespace {
+
+// The shortest decimal that reads back to the same double, always with a decimal point or an exponent written
+// with a mantissa that has one (1.0e-05), so that YAML 1.1 readers (PyYAML) and Python read a float.
+std::string Num(double v) {
+  char buf[40];
+  for (int prec = 15; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  std::string s = buf;
+  const auto e = s.find_first_of("eE");
+  std::string mant = e == std::string::npos ? s : s.substr(0, e);
+  const std::string expo = e == std::string::npos ? "" : s.substr(e);
+  if (mant.find('.') == std::string::npos && mant.find("inf") == std::string::npos &&
+      mant.find("nan") == std::string::npos)
+    mant += ".0";
+  return mant + expo;
+}
+
+std::string NumList(const std::vector<double>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + Num(v[i]);
+  return s + "]";
+}
+
+// A required scalar of the result, or an InputError naming the result file and the estimate.
+double Need(const Result& r, const std::string& path, const std::string& name, const std::string& why) {
+  const Estimate* e = r.Find(name);
+  if (!e) throw InputError(path, "estimates", "no '" + name + "' (" + why + ")");
+  return e->value;
+}
+
+bool HasAll(const Result& r, const std::string& prefix, const std::vector<std::string>& names) {
+  for (const auto& n : names)
+    if (!r.Find(prefix + n)) return false;
+  return true;
+}
+
+// A pose T_a_b from the scalars <group>.{tx,ty,tz,rx,ry,rz} (rotation vector of R_a_b, full angle).
+Eigen::Matrix4d NeedPose(const Result& r, const std::string& path, const std::string& group, const std::string& why) {
+  Eigen::Vector3d t, rv;
+  const char* kT[] = {"tx", "ty", "tz"};
+  const char* kR[] = {"rx", "ry", "rz"};
+  for (int i = 0; i < 3; ++i) {
+    t[i] = Need(r, path, group + "." + kT[i], why);
+    rv[i] = Need(r, path, group + "." + kR[i], why);
+  }
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = ExpR(rv);
+  T.topRightCorner<3, 1>() = t;
+  return T;
+}
+
+struct Camera {
+  double fx, fy, cx, cy, k1, k2, p1, p2, k3;  // px, px, px, px, 1...
+  int width = 0, height = 0;                  // px
+};
+
+Camera NeedCamera(const Result& r, const std::string& path, const ExportOptions& o,
+                  const std::optional<ExportDatasetInfo>& d, ExportFormat f) {
+  const std::string why = std::string("the ") + ExportFormatName(f) + " export needs the camera intrinsics";
+  if (r.Find("camera.k4") || (d && !d->lens_model.empty() && d->lens_model != "pinhole-radtan"))
+    throw InputError(path, "camera", "the lens model is not pinhole-radtan (" +
+                                         (d && !d->lens_model.empty() ? d->lens_model : std::string("equidistant")) +
+                                         "); only pinhole-radtan results can be exported");
+  Camera c;
+  c.fx = Need(r, path, "camera.fx", why);
+  c.fy = Need(r, path, "camera.fy", why);
+  c.cx = Need(r, path, "camera.cx", why);
+  c.cy = Need(r, path, "camera.cy", why);
+  c.k1 = Need(r, path, "camera.k1", why);
+  c.k2 = Need(r, path, "camera.k2", why);
+  c.p1 = Need(r, path, "camera.p1", why);
+  c.p2 = Need(r, path, "camera.p2", why);
+  c.k3 = Need(r, path, "camera.k3", why);
+  if (!(c.fx > 0) || !(c.fy > 0)) throw InputError(path, "camera.fx", "focal lengths must be positive");
+  if ((o.width > 0) != (o.height > 0))
+    throw InputError("command line", "option --width/--height", "give both --width and --height, or neither");
+  if (o.width > 0) {
+    c.width = o.width;
+    c.height = o.height;
+  } else if (d && d->width > 0 && d->height > 0) {
+    c.width = d->width;
+    c.height = d->height;
+  } else {
+    throw InputError(path, "dataset",
+                     "the image size is needed and the dataset '" + r.dataset +
+                         "' was not found (relative to the working folder or to the result's folder): pass --width "
+                         "and --height");
+  }
+  return c;
+}
+
+// Largest pixel displacement that dropping k3 causes inside the image: k3 adds (x, y) k3 r^6 to the normalised
+// distorted point, i.e. f |k3| r^7 pixels, largest at the image corner farthest from the principal point
+// (normalised radius r = |((u - cx) / fx, (v - cy) / fy)| of the corner, undistorted radius ~ distorted radius).
+double K3DisplacementPx(const Camera& c) {
+  double worst = 0.0;
+  for (double u : {-0.5, c.width - 0.5})
+    for (double v : {-0.5, c.height - 0.5}) {
+      const double x = (u - c.cx) / c.fx, y = (v - c.cy) / c.fy;
+      const double r = std::hypot(x, y);
+      worst = std::max(worst, std::max(c.fx, c.fy) * std::abs(c.k3) * std::pow(r, 7));
+    }
+  return worst;
+}
+
+std::string Matrix4Rows(const Eigen::Matrix4d& T, const std::string& pad) {
+  std::string s;
+  for (int i = 0; i < 4; ++i) {
+    s += pad + "- " + NumList({T(i, 0), T(i, 1), T(i, 2), T(i, 3)}) + "\n";
+  }
+  return s;
+}
+
+std::string Header(const Result& r, const std::string& path, ExportFormat f, char comment = '#') {
+  std::string c(1, comment);
+  return c + " exported by rigcal export --format " + ExportFormatName(f) + " from " + path + "\n" + c +
+         " method: " + r.method + ", dataset: " + r.dataset + "\n";
+}
+
+// ---- opencv: written by cv::FileStorage itself (doubles with 17 significant digits).
+std::string ExportOpenCv(const Result& r, const std::string& path, const Camera& c) {
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  fs.writeComment("exported by rigcal export --format opencv from " + path + " (method " + r.method + ")");
+  fs.writeComment("pinhole + radial-tangential (OpenCV); pixel (0,0) = centre of the upper-left pixel");
+  fs << "image_width" << c.width;
+  fs << "image_height" << c.height;
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0);
+  const cv::Mat D = (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
+  fs << "camera_matrix" << K;
+  fs << "distortion_coefficients" << D;
+  return fs.releaseAndGetString();
+}
+
+// ---- ros camera_info (camera_calibration_parsers YAML).
+std::string ExportRos(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o) {
+  std::string y = Header(r, path, ExportFormat::kRos);
+  y += "# monocular: rectification_matrix = I, projection_matrix = [camera_matrix | 0]\n";
+  y += "image_width: " + std::to_string(c.width) + "\n";
+  y += "image_height: " + std::to_string(c.height) + "\n";
+  y += "camera_name: " + o.camera_name + "\n";
+  y += "camera_matrix:\n  rows: 3\n  cols: 3\n  data: " + NumList({c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1}) + "\n";
+  y += "distortion_model: plumb_bob\n";
+  y += "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: " + NumList({c.k1, c.k2, c.p1, c.p2, c.k3}) + "\n";
+  y += "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: " + NumList({1, 0, 0, 0, 1, 0, 0, 0, 1}) + "\n";
+  y += "projection_matrix:\n  rows: 3\n  cols: 4\n  data: " +
+       NumList({c.fx, 0, c.cx, 0, 0, c.fy, c.cy, 0, 0, 0, 1, 0}) + "\n";
+  return y;
+}
+
+// ---- mrcal .cameramodel (Python literal).
+std::string ExportMrcal(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o) {
+  Eigen::Matrix4d T_cam_ref = Eigen::Matrix4d::Identity();
+  std::string ref_note = "reference = the camera itself (rt_cam_ref = 0)";
+  if (o.mrcal_reference == "tool") {
+    T_cam_ref = NeedPose(r, path, "T_tool_cam", "--mrcal-reference tool").inverse();
+    ref_note = "reference = the robot tool frame (rt_cam_ref = T_cam_tool = T_tool_cam^-1)";
+  } else if (o.mrcal_reference == "imu") {
+    T_cam_ref = NeedPose(r, path, "T_cam_imu", "--mrcal-reference imu");
+    ref_note = "reference = the IMU frame (rt_cam_ref = T_cam_imu)";
+  } else if (o.mrcal_reference != "cam") {
+    throw InputError("command line", "option --mrcal-reference",
+                     "expected cam, tool or imu, got '" + o.mrcal_reference + "'");
+  }
+  const Eigen::Matrix3d R = T_cam_ref.topLeftCorner<3, 3>();
+  const Eigen::Vector3d rv = LogR(R);
+  const Eigen::Vector3d t = T_cam_ref.topRightCorner<3, 1>();
+  std::string y = Header(r, path, ExportFormat::kMrcal);
+  y += "# extrinsics: rt_cam_ref = [rotation vector (rad) of R_cam_ref, t_cam_ref (m)], p_cam = R p_ref + t; " +
+       ref_note + "\n";
+  y += "{\n";
+  y += "    'lensmodel':  'LENSMODEL_OPENCV5',\n";
+  y += "    # intrinsics: fx, fy, cx, cy, k1, k2, p1, p2, k3\n";
+  y += "    'intrinsics': " + NumList({c.fx, c.fy, c.cx, c.cy, c.k1, c.k2, c.p1, c.p2, c.k3}) + ",\n";
+  y += "    'extrinsics': " + NumList({rv.x(), rv.y(), rv.z(), t.x(), t.y(), t.z()}) + ",\n";
+  y += "    'imagersize': [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "],\n";
+  y += "}\n";
+  return y;
+}
+
+// ---- kalibr camchain-imucam + imu0.
+std::string ExportKalibr(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o,
+                         const std::optional<ExportDatasetInfo>& d, std::vector<std::string>* warnings) {
+  const Eigen::Matrix4d T_cam_imu = NeedPose(r, path, "T_cam_imu", "the kalibr export needs T_cam_imu");
+  const double k3_px = K3DisplacementPx(c);
+  if (k3_px > o.k3_tolerance_px) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "Kalibr's radtan model has no k3; dropping camera.k3 = %.6g moves image points by up to %.3g px "
+                  "(tolerance %.3g px)",
+                  c.k3, k3_px, o.k3_tolerance_px);
+    if (!o.force) throw InputError(path, "camera.k3", std::string(msg) + ": refused (use --force to drop it)");
+    warnings->push_back(std::string(msg) + ": dropped (--force)");
+  }
+  const Estimate* lat = r.Find("clock.camera_latency");
+  const double latency = lat ? lat->value : 0.0;
+  // t_imu = t_cam + shift; t_true = t_cam - latency on the shared PC clock (+ 0.0: no "-0.0" in the file).
+  const double shift = -latency + 0.0;
+
+  std::string y = Header(r, path, ExportFormat::kKalibr);
+  y += "# cam0.T_cam_imu: p_cam = T_cam_imu * p_imu (m). timeshift_cam_imu (s): t_imu = t_cam + shift;\n";
+  y += "# rigcal: t_true = t_cam_stamp - clock.camera_latency on the PC clock shared with the IMU, so\n";
+  y += "# shift = -clock.camera_latency";
+  if (!lat) y += " (the result has no clock.camera_latency: 0)";
+  y += ".\n";
+  if (k3_px > 0.0) y += "# camera.k3 = " + Num(c.k3) + " is not representable in radtan and was dropped\n";
+  y += "cam0:\n";
+  y += "  T_cam_imu:\n" + Matrix4Rows(T_cam_imu, "  ");
+  y += "  cam_overlaps: []\n";
+  y += "  camera_model: pinhole\n";
+  y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.p1, c.p2}) + "\n";
+  y += "  distortion_model: radtan\n";
+  y += "  intrinsics: " + NumList({c.fx, c.fy, c.cx, c.cy}) + "\n";
+  y += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  y += "  rostopic: /cam0/image_raw\n";
+  y += "  timeshift_cam_imu: " + Num(shift) + "\n";
+
+  // imu0: Kalibr's imu.yaml fields; the IMU frame is Kalibr's body frame (T_i_b = I).
+  y += "# imu0: Kalibr imu.yaml fields (noise from the dataset) and rigcal's IMU intrinsics:\n";
+  y += "#   accel: a_meas = M * a_true + bias (M lower-triangular); gyro: w_meas = M * w_true + bias (M full)\n";
+  y += "#   (true values in the IMU frame = accelerometer triad; m/s^2, rad/s)\n";
+  y += "imu0:\n";
+  y += "  T_i_b:\n" + Matrix4Rows(Eigen::Matrix4d::Identity(), "  ");
+  if (d) {
+    y += "  accelerometer_noise_density: " + Num(d->noise.accel_noise_density) + "  # m/s^2/sqrt(Hz)\n";
+    y += "  accelerometer_random_walk: " + Num(d->noise.accel_bias_random_walk) + "  # m/s^3/sqrt(Hz)\n";
+    y += "  gyroscope_noise_density: " + Num(d->noise.gyro_noise_density) + "  # rad/s/sqrt(Hz)\n";
+    y += "  gyroscope_random_walk: " + Num(d->noise.gyro_bias_random_walk) + "  # rad/s^2/sqrt(Hz)\n";
+    if (d->imu_rate_hz > 0) y += "  update_rate: " + Num(d->imu_rate_hz) + "  # Hz\n";
+  } else {
+    y += "  # noise densities and update_rate: the dataset was not found\n";
+  }
+  y += "  rostopic: /imu0\n";
+  y += "  time_offset: 0.0\n";
+  y += "  model: scale-misalignment\n";
+  const std::vector<std::string> kAccelM = {"M00", "M10", "M11", "M20", "M21", "M22"};
+  const std::vector<std::string> kGyroM = {"M00", "M01", "M02", "M10", "M11", "M12", "M20", "M21", "M22"};
+  const std::vector<std::string> kBias = {"bias.x", "bias.y", "bias.z"};
+  for (const std::string sensor : {"accel", "gyro"}) {
+    const std::string p = "imu." + sensor + ".";
+    const bool has_m = HasAll(r, p, sensor == "accel" ? kAccelM : kGyroM);
+    const bool has_b = HasAll(r, p, kBias);
+    if (!has_m && !has_b) continue;
+    y += std::string("  ") + (sensor == "accel" ? "accelerometer" : "gyroscope") + ":\n";
+    if (has_m) {
+      y += "    M:\n";
+      for (int i = 0; i < 3; ++i) {
+        std::vector<double> row;
+        for (int j = 0; j < 3; ++j) {
+          const Estimate* e = r.Find(p + "M" + std::to_string(i) + std::to_string(j));
+          row.push_back(e ? e->value : 0.0);  // accel: upper triangle is 0 by the model
+        }
+        y += "      - " + NumList(row) + "\n";
+      }
+    }
+    if (has_b)
+      y += "    bias: " + NumList({r.Find(p + "bias.x")->value, r.Find(p + "bias.y")->value,
+                                   r.Find(p + "bias.z")->value}) + std::string(sensor == "accel" ? "  # m/s^2\n" : "  # rad/s\n");
+  }
+  return y;
+}
+
+}  // namespace
+
+ExportFormat ParseExportFormat(const std::string& name) {
+  if (name == "opencv") return ExportFormat::kOpenCv;
+  if (name == "kalibr") return ExportFormat::kKalibr;
+  if (name == "ros") return ExportFormat::kRos;
+  if (name == "mrcal") return ExportFormat::kMrcal;
+  throw InputError("command line", "option --format", "expected opencv, kalibr, ros or mrcal, got '" + name + "'");
+}
+
+const char* ExportFormatName(ExportFormat format) {
+  switch (format) {
+    case ExportFormat::kOpenCv: return "opencv";
+    case ExportFormat::kKalibr: return "kalibr";
+    case ExportFormat::kRos: return "ros";
+    case ExportFormat::kMrcal: return "mrcal";
+  }
+  return "?";
+}
+
+std::optional<ExportDatasetInfo> FindExportDataset(const Result& result, const std::string& result_path) {
+  namespace fs = std::filesystem;
+  if (result.dataset.empty()) return std::nullopt;
+  std::vector<fs::path> candidates = {fs::path(result.dataset)};
+  if (fs::path(result.dataset).is_relative()) candidates.push_back(fs::path(result_path).parent_path() / result.dataset);
+  for (const auto& c : candidates) {
+    std::error_code ec;
+    if (!fs::is_regular_file(c, ec)) continue;
+    const Dataset d = LoadDataset(c.string());
+    ExportDatasetInfo info;
+    info.path = c.string();
+    info.width = d.camera.width;
+    info.height = d.camera.height;
+    info.lens_model = d.camera.model;
+    info.noise = d.noise;
+    if (d.imu.size() > 1) {
+      const double span = (d.imu.back().stamp_ns - d.imu.front().stamp_ns) * 1e-9;
+      if (span > 0) info.imu_rate_hz = (d.imu.size() - 1) / span;
+    }
+    return info;
+  }
+  return std::nullopt;
+}
+
+ExportOutput ExportResult(const Result& result, const std::string& result_path, ExportFormat format,
+                          const ExportOptions& options, const std::optional<ExportDatasetInfo>& dataset) {
+  ExportOutput out;
+  out.inputs.push_back(result_path);
+  if (dataset) out.inputs.push_back(dataset->path);
+  const Camera c = NeedCamera(result, result_path, options, dataset, format);
+  switch (format) {
+    case ExportFormat::kOpenCv: out.text = ExportOpenCv(result, result_path, c); break;
+    case ExportFormat::kRos: out.text = ExportRos(result, result_path, c, options); break;
+    case ExportFormat::kMrcal: out.text = ExportMrcal(result, result_path, c, options); break;
+    case ExportFormat::kKalibr:
+      out.text = ExportKalibr(result, result_path, c, options, dataset, &out.warnings);
+      break;
+  }
+  return out;
+}
+
+std::vector<std::string> ExportResultFile(const std::string& result_path, ExportFormat format,
+                                          const ExportOptions& options, const std::string& out_path) {
+  Result r;
+  try {
+    r = ReadResult(result_path);
+  } catch (const YAML::Exception& e) {  // ReadResult lets some yaml-cpp errors through (e.g. no `solver:` key)
+    throw InputError(result_path, "", std::string("not a readable rigcal result: ") + e.what());
+  }
+  const std::optional<ExportDatasetInfo> d = FindExportDataset(r, result_path);
+  const ExportOutput o = ExportResult(r, result_path, format, options, d);
+  WriteFileAtomic(out_path, o.text, o.inputs);
+  return o.warnings;
+}
+
+}  // namespace rigcal

@@ -432,8 +432,11 @@ SimOutput Simulate(const SimConfig& c) {
   const Pose T_base_target = PoseFrom6(truth.T_base_target);
   const Pose T_cam_imu = PoseFrom6(truth.T_cam_imu);
   const double offset = truth.clock_offset, drift = truth.clock_drift, latency = truth.camera_latency;
-  // t_robot = (1 + drift) t_pc + offset.
-  auto robot_time = [&](double t_pc) { return (1.0 + drift) * t_pc + offset; };
+  // t_robot = t_pc + offset + drift (t_pc - t_pc_first): the drift scales PC time from the first PC
+  // stamp (the solver's reference instant, README "Conventions"), so clock.offset is the offset there.
+  // The PC logging starts pc_lead before the robot's motion: t_robot(t_pc_first) = -pc_lead.
+  const double pc_first = -c.pc_lead - offset;
+  auto robot_time = [&](double t_pc) { return t_pc + offset + drift * (t_pc - pc_first); };
 
   // Dataset description.
   ds.name = c.name;
@@ -464,8 +467,8 @@ SimOutput Simulate(const SimConfig& c) {
 
   // Stream time spans. Robot: stamps k / rate from 0 to the motion's end. PC: pc_lead before to pc_tail after.
   const int64_t robot_count = static_cast<int64_t>(std::floor(traj.duration() * c.robot_rate + 1e-9)) + 1;
-  const double pc_start = (-c.pc_lead - offset) / (1.0 + drift);
-  const double pc_end = (traj.duration() + c.pc_tail - offset) / (1.0 + drift);
+  const double pc_start = pc_first;
+  const double pc_end = pc_first + (traj.duration() + c.pc_tail + c.pc_lead) / (1.0 + drift);
   const int64_t pc_start_ns = std::llround(pc_start * 1e9);
   const double pc_span = pc_end - pc_start;
   const int64_t imu_count = static_cast<int64_t>(std::floor(pc_span * c.imu_rate + 1e-9)) + 1;

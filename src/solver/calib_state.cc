@@ -72,6 +72,63 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
   return out;
 }
 
+CalibState StateFromResult(const Result& r, const Dataset& d) {
+  CalibState s;
+  s.lens = LensModelFromString(d.camera.model);
+  s.gravity_magnitude = d.gravity_magnitude;
+  if (d.has_robot()) s.robot_ref_ns = d.robot.front().stamp_ns;
+  s.pc_ref_ns = INT64_MAX;
+  if (d.has_imu()) s.pc_ref_ns = std::min(s.pc_ref_ns, d.imu.front().stamp_ns);
+  if (d.has_camera()) s.pc_ref_ns = std::min(s.pc_ref_ns, d.images.front().stamp_ns);
+  if (s.pc_ref_ns == INT64_MAX) s.pc_ref_ns = s.robot_ref_ns;
+  auto get = [&](const std::string& n, double* dst) {
+    if (const Estimate* e = r.Find(n)) *dst = e->value;
+  };
+  for (int i = 0; i < kNumIntrinsics; ++i) get(std::string("camera.") + IntrinsicName(s.lens, i), &s.intrinsics[i]);
+  auto pose = [&](const std::string& g, double* q, double* p) {
+    Eigen::Vector3d t(p[0], p[1], p[2]), rv = LogQ(QuatFromArray(q));
+    get(g + ".tx", &t[0]);
+    get(g + ".ty", &t[1]);
+    get(g + ".tz", &t[2]);
+    get(g + ".rx", &rv[0]);
+    get(g + ".ry", &rv[1]);
+    get(g + ".rz", &rv[2]);
+    s.SetPose(Pose::FromRotVec(rv, t), q, p);
+  };
+  pose("T_tool_cam", s.q_tool_cam, s.p_tool_cam);
+  pose("T_base_target", s.q_base_target, s.p_base_target);
+  pose("T_cam_imu", s.q_cam_imu, s.p_cam_imu);
+  static const char* kA[] = {"M00", "M10", "M11", "M20", "M21", "M22"};
+  for (int i = 0; i < 6; ++i) get(std::string("imu.accel.") + kA[i], &s.accel_M[i]);
+  for (int i = 0; i < 9; ++i) get("imu.gyro.M" + std::to_string(i / 3) + std::to_string(i % 3), &s.gyro_M[i]);
+  static const char* kXyz[] = {"x", "y", "z"};
+  for (int i = 0; i < 3; ++i) {
+    get(std::string("imu.accel.bias.") + kXyz[i], &s.accel_bias[i]);
+    get(std::string("imu.gyro.bias.") + kXyz[i], &s.gyro_bias[i]);
+  }
+  // Gravity vector -> tilt: g_base = Exp([tx, ty, 0]) (0, 0, -g); small-angle inverse, then exact by iteration.
+  const Estimate* gx = r.Find("gravity.x");
+  const Estimate* gy = r.Find("gravity.y");
+  const Estimate* gz = r.Find("gravity.z");
+  if (gx && gy && gz) {
+    const Eigen::Vector3d g = Eigen::Vector3d(gx->value, gy->value, gz->value).normalized();
+    // Rotation taking -z to g: axis (-z) x g, angle acos(-g_z); its z component vanishes.
+    const Eigen::Vector3d axis = Eigen::Vector3d(0, 0, -1).cross(g);
+    const double angle = std::atan2(axis.norm(), -g.z());
+    if (axis.norm() > 1e-15) {
+      const Eigen::Vector3d tilt = axis.normalized() * angle;
+      s.gravity_tilt[0] = tilt.x();
+      s.gravity_tilt[1] = tilt.y();
+    }
+  }
+  double offset = 0.0;
+  get("clock.offset", &offset);
+  s.SetAbsoluteOffset(offset);
+  get("clock.drift", &s.clock[1]);
+  get("clock.camera_latency", &s.clock[2]);
+  return s;
+}
+
 bool InterpolateRobot(const std::vector<RobotPose>& robot, const CalibState& s, double t, Pose* T) {
   if (robot.empty()) return false;
   const double t_first = s.RobotTime(robot.front().stamp_ns), t_last = s.RobotTime(robot.back().stamp_ns);

@@ -36,8 +36,10 @@ Pose PoseOf(const double* v) {
   return Pose::FromRotVec(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[0], v[1], v[2]));
 }
 
-double RobotTime(const SimTruth& t, int64_t stamp_ns) {
-  return (1.0 + t.clock_drift) * (stamp_ns * 1e-9) + t.clock_offset;
+// t_robot = t_pc + offset + drift (t_pc - t_pc_first), t_pc_first = -pc_lead - offset (default pc_lead 1.5 s).
+double RobotTime(const SimTruth& t, int64_t stamp_ns, double pc_lead = 1.5) {
+  const double t_pc = stamp_ns * 1e-9, first = -pc_lead - t.clock_offset;
+  return t_pc + t.clock_offset + t.clock_drift * (t_pc - first);
 }
 
 // An ideal IMU (no noise, no bias, M = I) at 1 kHz on the short experiment.
@@ -171,7 +173,8 @@ truth: {clock.camera_latency: 0.013, clock.drift: 2.0e-5}
              T_cam_imu = PoseOf(t.T_cam_imu);
   for (size_t i = 0; i < sim.dataset.images.size(); i += 97) {
     const ImageObs& im = sim.dataset.images[i];
-    const double tr = (1.0 + t.clock_drift) * (im.stamp_ns * 1e-9 - t.camera_latency) + t.clock_offset;
+    const double t_true = im.stamp_ns * 1e-9 - t.camera_latency, first = -c.pc_lead - t.clock_offset;
+    const double tr = t_true + t.clock_offset + t.clock_drift * (t_true - first);
     const Pose T_cam_target = (sim.trajectory.Evaluate(tr).T_base_tool * T_tool_cam).Inverse() * T_base_target;
     for (size_t j = 0; j < im.ids.size(); ++j) {
       Eigen::Vector2d uv;

@@ -50,6 +50,12 @@ struct CalibState {
 // The DESIGN.md scalars of a state (values only; the solver adds sigmas).
 std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool with_imu, bool with_robot);
 
+// A state from a result's estimates (any method): what the result lacks keeps
+// its nominal value (identity M, zero biases and lever arm, a level base,
+// zero drift and latency). Time references from the dataset; the trajectory
+// is left empty (RefitTrajectory fits it).
+CalibState StateFromResult(const Result& result, const Dataset& dataset);
+
 // Interpolated robot pose (slerp) at solver robot time t; false outside the recording.
 bool InterpolateRobot(const std::vector<RobotPose>& robot, const CalibState& s, double t, Pose* T);
 

@@ -1,6 +1,7 @@
 add_executable(rigcal
   main.cc
   # COMMAND SOURCES (one line each; keep this marker)
+  cmd_report.cc
   cmd_import.cc
   cmd_export.cc
   cmd_solve.cc
@@ -10,6 +11,7 @@ add_executable(rigcal
   cmd_validate.cc
   )
 target_compile_definitions(rigcal PRIVATE RIGCAL_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(rigcal PRIVATE RIGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # rigcal report finds scripts/report.py
 target_link_libraries(rigcal PRIVATE rigcal::core)
 # LINK (one line each; keep this marker)
 target_link_libraries(rigcal PRIVATE rigcal::import)

@@ -15,6 +15,7 @@ int RunSolve(const Args& args);
 int RunStepwise(const Args& args);
 int RunCompare(const Args& args);
 int RunExport(const Args& args);
+int RunReport(const Args& args);
 int RunImport(const Args& args);
 
 }  // namespace rigcal

@@ -20,6 +20,7 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"report", rigcal::RunReport, "HTML report with plots of a result or comparison folder"},
     {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp) as a dataset"},
     {"export", rigcal::RunExport, "write a result as OpenCV, Kalibr, ROS camera_info or mrcal file"},
     {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},

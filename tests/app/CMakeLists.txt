@@ -1,1 +1,5 @@
-# tests of the app module
+# tests of the app module (the real rigcal executable)
+rigcal_add_test(help_test SOURCES help_test.cc LIBS)
+add_dependencies(help_test rigcal)
+rigcal_add_test(report_test SOURCES report_test.cc LIBS rigcal::io opencv_imgcodecs opencv_core)
+add_dependencies(report_test rigcal)

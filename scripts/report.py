@@ -1,0 +1,636 @@
+#!/usr/bin/python3
+"""rigcal report: DIR/report.html with its images in DIR/report/*.png.
+
+Usage: /usr/bin/python3 scripts/report.py DIR        (normally through `rigcal report DIR`)
+
+DIR holds a rigcal result (result.yaml, written by `rigcal solve` or `rigcal stepwise`) and/or a comparison
+(comparison.csv + comparison.md, written by `rigcal compare --out`). Sections:
+
+  from result.yaml (always):   parameter table (value, sigma, unit, status; display units mm, deg, ms),
+                               correlation matrix heat map (result.yaml `correlation:` or `covariance:`),
+                               observability (eigenvalues of the marginal information in correlation form,
+                               weakest directions, unobservable list), residual statistics per sensor, solver,
+                               projection-uncertainty map (from the intrinsics covariance, see below).
+  from comparison.csv:         joint vs stepwise error against the truth with +-1 sigma error bars, per block.
+  from optional files in DIR (drawn only when the file exists; the report lists the missing ones):
+    residuals_camera.csv   columns stamp_ns,corner_id,u,v,du,dv  (px; residual = measured - predicted):
+                           reprojection scatter over the image, per-image RMS over time, normalised histogram
+    residuals_imu.csv      columns stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,
+                           accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z
+                           (rad/s, m/s^2; pred after the clock alignment): measured vs predicted over time,
+                           normalised histograms
+    clock_correlation.csv  columns offset_s,correlation: the cross-correlation curve of the clock initialisation
+Normalised residuals are divided by the per-component sigma that result.yaml implies, rms / normalized_rms.
+
+Projection uncertainty: for pixels on a grid, the ray through the pixel (nominal intrinsics, pinhole-radtan) is
+held fixed in the camera frame and projected with the intrinsics; sigma_px = sqrt(trace(J C J^T) / 2), J = d uv / d
+intrinsics by central differences, C the 9x9 intrinsics block of result.yaml's covariance. It is the camera-frame
+uncertainty (the camera pose is held fixed), smaller than mrcal's, which also moves the frame.
+
+Exit status: 0 ok, 2 bad input (message names the file).
+"""
+import csv
+import html
+import math
+import os
+import shutil
+import sys
+import tempfile
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+
+class BadInput(Exception):
+    pass
+
+
+def display_scale(name, unit):
+    """Display unit of a scalar (as `rigcal solve` prints): m -> mm, rad -> deg, clock s -> ms."""
+    if unit == "m":
+        return 1e3, "mm"
+    if unit == "rad":
+        return 180.0 / math.pi, "deg"
+    if name.startswith("clock.") and unit == "s":
+        return 1e3, "ms"
+    return 1.0, unit
+
+
+def fmt(v, digits=6):
+    if v is None:
+        return "-"
+    if isinstance(v, (int,)) and not isinstance(v, bool):
+        return str(v)
+    try:
+        return "%.*g" % (digits, float(v))
+    except (TypeError, ValueError):
+        return html.escape(str(v))
+
+
+def load_yaml(path):
+    try:
+        with open(path) as f:
+            return yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as e:
+        raise BadInput("%s: %s" % (path, e))
+
+
+def read_csv(path, required):
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except OSError as e:
+        raise BadInput("%s: %s" % (path, e))
+    if rows and any(c not in rows[0] for c in required):
+        missing = [c for c in required if c not in rows[0]]
+        raise BadInput("%s: line 1: missing columns %s" % (path, ", ".join(missing)))
+    return rows
+
+
+def column(rows, name, path):
+    try:
+        return np.array([float(r[name]) if r[name] not in ("", None) else np.nan for r in rows])
+    except ValueError as e:
+        raise BadInput("%s: column %s: %s" % (path, name, e))
+
+
+class Report:
+    def __init__(self, folder):
+        self.dir = folder
+        self.img_stage = tempfile.mkdtemp(prefix=".report-", dir=folder)
+        self.parts = []
+        self.images = []
+        self.missing = []
+
+    def h(self, level, text):
+        self.parts.append("<h%d>%s</h%d>" % (level, html.escape(text), level))
+
+    def p(self, text):
+        self.parts.append("<p>%s</p>" % text)
+
+    def table(self, header, rows, cls=""):
+        s = ['<table class="%s"><tr>' % cls + "".join("<th>%s</th>" % html.escape(h) for h in header) + "</tr>"]
+        for r in rows:
+            s.append("<tr>" + "".join("<td>%s</td>" % c for c in r) + "</tr>")
+        s.append("</table>")
+        self.parts.append("\n".join(s))
+
+    def figure(self, fig, name, caption):
+        fig.savefig(os.path.join(self.img_stage, name), dpi=90, bbox_inches="tight")
+        plt.close(fig)
+        self.images.append(name)
+        self.parts.append('<figure><img src="report/%s" alt="%s"><figcaption>%s</figcaption></figure>'
+                          % (name, html.escape(caption), html.escape(caption)))
+
+    def write(self, title):
+        css = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+               "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;"
+               "font-size:90%;text-align:right}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
+               "figcaption{font-size:90%;color:#444}")
+        doc = ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>%s</title><style>%s</style></head><body>\n"
+               % (html.escape(title), css) + "\n".join(self.parts) + "\n</body></html>\n")
+        # Images: staged folder renamed into place (an older report/ is replaced); then report.html atomically.
+        final_img = os.path.join(self.dir, "report")
+        if os.path.isdir(final_img):
+            old = tempfile.mkdtemp(prefix=".report-old-", dir=self.dir)
+            os.rename(final_img, os.path.join(old, "report"))
+            os.rename(self.img_stage, final_img)
+            shutil.rmtree(old)
+        else:
+            os.rename(self.img_stage, final_img)
+        fd, tmp = tempfile.mkstemp(prefix=".report.html.", dir=self.dir)
+        with os.fdopen(fd, "w") as f:
+            f.write(doc)
+        os.replace(tmp, os.path.join(self.dir, "report.html"))
+
+    def abandon(self):
+        shutil.rmtree(self.img_stage, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------------- result sections
+
+def parameter_section(rep, res):
+    rep.h(2, "Parameters")
+    rep.p("Display units: m as mm, rad as deg (rotation vectors, full angle, of R_a_b), clock seconds as ms. "
+          "sigma: 1-sigma from the covariance (trajectory marginalised); '-' where the method gives none.")
+    rows = []
+    for e in res.get("estimates") or []:
+        s, unit = display_scale(e["name"], e.get("unit", ""))
+        sig = e.get("sigma")
+        rows.append([html.escape(e["name"]), fmt(e["value"] * s, 9), fmt(sig * s if sig is not None else None, 3),
+                     html.escape(unit), html.escape(str(e.get("status", "")))])
+    rep.table(["parameter", "value", "sigma", "unit", "status"], rows)
+
+
+def correlation_matrix(res):
+    corr = res.get("correlation")
+    if corr and corr.get("names") and corr.get("matrix"):
+        m = np.array([[np.nan if v is None else float(v) for v in row] for row in corr["matrix"]])
+        return corr["names"], m
+    cov = res.get("covariance")
+    if cov and cov.get("names"):
+        c = np.array(cov["matrix"], dtype=float)
+        d = np.sqrt(np.clip(np.diag(c), 0, None))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return cov["names"], c / np.outer(d, d)
+    return None, None
+
+
+def correlation_section(rep, res):
+    rep.h(2, "Correlations")
+    names, m = correlation_matrix(res)
+    if names is None:
+        rep.p("result.yaml has no covariance (e.g. a stepwise result): no correlation matrix.")
+        return
+    n = len(names)
+    fig, ax = plt.subplots(figsize=(max(6, 0.22 * n + 3), max(5, 0.22 * n + 2)))
+    im = ax.imshow(np.ma.masked_invalid(m), cmap="RdBu_r", vmin=-1, vmax=1, interpolation="nearest")
+    ax.set_xticks(range(n))
+    ax.set_yticks(range(n))
+    ax.set_xticklabels(names, rotation=90, fontsize=6)
+    ax.set_yticklabels(names, fontsize=6)
+    fig.colorbar(im, ax=ax, fraction=0.04, label="correlation")
+    ax.set_title("Correlation of the estimates (trajectory marginalised)")
+    rep.figure(fig, "correlation.png", "Correlation matrix C_ij / sqrt(C_ii C_jj); grey: undefined")
+    # The strongest off-diagonal pairs, as a table.
+    pairs = []
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.isfinite(m[i, j]):
+                pairs.append((abs(m[i, j]), names[i], names[j], m[i, j]))
+    pairs.sort(reverse=True)
+    rep.p("Strongest correlations:")
+    rep.table(["parameter", "parameter", "correlation"], [[html.escape(a), html.escape(b), fmt(c, 4)]
+                                                           for _, a, b, c in pairs[:12]])
+
+
+def observability_section(rep, res):
+    rep.h(2, "Observability")
+    obs = res.get("observability")
+    if not obs:
+        rep.p("result.yaml has no <code>observability:</code> section.")
+        return
+    ev = obs.get("eigenvalues_scaled") or []
+    if ev:
+        ev = np.array(ev, dtype=float)
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        ax.semilogy(np.arange(len(ev)), np.clip(ev, 1e-300, None), "o-", ms=3)
+        ax.set_xlabel("index (ascending)")
+        ax.set_ylabel("eigenvalue")
+        ax.set_title("Eigenvalues of the marginal information in correlation form")
+        ax.grid(True, which="both", alpha=0.3)
+        rep.figure(fig, "observability_eigenvalues.png",
+                   "Eigenvalues of the marginal information with unit diagonal; near 0 = a combination the data "
+                   "cannot determine")
+    if obs.get("eigenvalues_note"):
+        rep.p(html.escape(str(obs["eigenvalues_note"])))
+    rows = []
+    for d in obs.get("weakest_directions") or []:
+        comp = ", ".join("%s %+.3f" % (html.escape(c["name"]), float(c["weight"])) for c in d.get("direction") or [])
+        rows.append([fmt(d.get("eigenvalue"), 4), comp])
+    if rows:
+        rep.p("Weakest directions (largest components):")
+        rep.table(["eigenvalue", "direction"], rows)
+    un = obs.get("unobservable") or []
+    rep.p("Unobservable: " + (html.escape(", ".join(str(u) for u in un)) if un else "none"))
+
+
+def residual_section(rep, res):
+    rep.h(2, "Residual statistics")
+    r = res.get("residuals") or {}
+    rows = []
+    for sensor, s in sorted(r.items()):
+        rows.append([html.escape(sensor), fmt(s.get("count")), fmt(s.get("rms"), 4), fmt(s.get("max"), 4),
+                     fmt(s.get("outliers")), html.escape(str(s.get("unit", ""))), fmt(s.get("normalized_rms"), 4)])
+    if rows:
+        rep.table(["sensor", "count", "rms", "max |r|", "outliers", "unit", "normalised rms"], rows)
+    else:
+        rep.p("result.yaml has no residual statistics.")
+    rep.p("a-posteriori variance factor: %s (1 = residuals as large as the configured noise)"
+          % fmt(res.get("variance_factor"), 4))
+
+
+def solver_section(rep, res):
+    s = res.get("solver")
+    if not isinstance(s, dict):
+        return
+    rep.h(2, "Solver")
+    rows = []
+    for k, v in s.items():
+        if isinstance(v, dict):
+            for k2, v2 in v.items():
+                if not isinstance(v2, (dict, list)):
+                    rows.append([html.escape("%s.%s" % (k, k2)), html.escape(str(v2))])
+        elif not isinstance(v, list):
+            rows.append([html.escape(str(k)), html.escape(str(v))])
+    rep.table(["item", "value"], rows)
+
+
+def sensor_sigma(res, sensor):
+    s = (res.get("residuals") or {}).get(sensor)
+    if not s or not s.get("normalized_rms"):
+        return None
+    return float(s["rms"]) / float(s["normalized_rms"])
+
+
+def image_size(res, result_path):
+    ds = res.get("dataset") or ""
+    for cand in (ds, os.path.join(os.path.dirname(result_path), ds)):
+        if ds and os.path.isfile(cand):
+            try:
+                cam = (load_yaml(cand) or {}).get("camera") or {}
+                return int(cam["width"]), int(cam["height"])
+            except (BadInput, KeyError, TypeError, ValueError):
+                return None
+    return None
+
+
+def project_radtan(intr, x, y):
+    fx, fy, cx, cy, k1, k2, p1, p2, k3 = intr
+    r2 = x * x + y * y
+    rad = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return fx * xd + cx, fy * yd + cy
+
+
+def unproject_radtan(intr, u, v):
+    """Normalised ray (x, y, 1) of pixels by Gauss-Newton on the projection (numerical Jacobian)."""
+    fx, fy, cx, cy = intr[:4]
+    x, y = (u - cx) / fx, (v - cy) / fy
+    for _ in range(30):
+        pu, pv = project_radtan(intr, x, y)
+        eu, ev = pu - u, pv - v
+        h = 1e-7
+        a = (np.array(project_radtan(intr, x + h, y)) - np.array(project_radtan(intr, x - h, y))) / (2 * h)
+        b = (np.array(project_radtan(intr, x, y + h)) - np.array(project_radtan(intr, x, y - h))) / (2 * h)
+        det = a[0] * b[1] - a[1] * b[0]
+        dx = (b[1] * eu - b[0] * ev) / det
+        dy = (-a[1] * eu + a[0] * ev) / det
+        x, y = x - dx, y - dy
+    return x, y
+
+
+def uncertainty_section(rep, res, result_path):
+    rep.h(2, "Projection uncertainty")
+    names = ["camera." + n for n in ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")]
+    cov = res.get("covariance") or {}
+    cn = cov.get("names") or []
+    est = {e["name"]: e for e in res.get("estimates") or []}
+    if not all(n in est for n in names):
+        rep.p("No pinhole-radtan intrinsics in result.yaml: no projection-uncertainty map.")
+        return
+    size = image_size(res, result_path)
+    if size is None:
+        rep.p("The dataset (for the image size) was not found: no projection-uncertainty map.")
+        return
+    intr = np.array([float(est[n]["value"]) for n in names])
+    c = np.array(cov.get("matrix") or [[0.0]], dtype=float)
+    idx = [cn.index(n) if n in cn else -1 for n in names]
+    C = np.zeros((9, 9))
+    for i, a in enumerate(idx):
+        for j, b in enumerate(idx):
+            if a >= 0 and b >= 0:
+                C[i, j] = c[a, b]
+    if not np.any(C):
+        rep.p("result.yaml has no covariance of the intrinsics: no projection-uncertainty map.")
+        return
+    w, h = size
+    gu, gv = np.meshgrid(np.linspace(0, w - 1, 41), np.linspace(0, h - 1, 33))
+    x, y = unproject_radtan(intr, gu, gv)
+    J = np.zeros(gu.shape + (2, 9))
+    for k in range(9):
+        d = np.zeros(9)
+        d[k] = 1e-6 * max(1.0, abs(intr[k]))
+        up = np.array(project_radtan(intr + d, x, y))
+        dn = np.array(project_radtan(intr - d, x, y))
+        J[..., :, k] = np.moveaxis((up - dn) / (2 * d[k]), 0, -1)
+    S = np.einsum("...ik,kl,...jl->...ij", J, C, J)
+    sigma = np.sqrt(np.clip((S[..., 0, 0] + S[..., 1, 1]) / 2, 0, None))
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    cs = ax.contourf(gu, gv, sigma, levels=20, cmap="viridis")
+    ax.contour(gu, gv, sigma, levels=8, colors="k", linewidths=0.4)
+    ax.set_xlim(0, w - 1)
+    ax.set_ylim(h - 1, 0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    fig.colorbar(cs, ax=ax, label="sigma per axis [px]")
+    ax.set_title("Projection uncertainty from the intrinsics covariance")
+    rep.figure(fig, "projection_uncertainty.png",
+               "1-sigma projection uncertainty per axis of a ray fixed in the camera frame (intrinsics covariance "
+               "only); min %.3g px, max %.3g px" % (sigma.min(), sigma.max()))
+
+
+def gaussian_hist(ax, z, title):
+    z = z[np.isfinite(z)]
+    lim = max(4.0, min(10.0, np.percentile(np.abs(z), 99.9) if len(z) else 4.0))
+    ax.hist(z, bins=80, range=(-lim, lim), density=True, alpha=0.6, label="residuals")
+    t = np.linspace(-lim, lim, 400)
+    ax.plot(t, np.exp(-t * t / 2) / math.sqrt(2 * math.pi), "r-", label="N(0, 1)")
+    ax.set_title("%s (std %.3f)" % (title, np.std(z) if len(z) else float("nan")), fontsize=9)
+    ax.set_xlabel("normalised residual")
+    ax.legend(fontsize=7)
+
+
+def camera_residuals_section(rep, res, path, size):
+    rep.h(2, "Reprojection residuals")
+    cols = ["stamp_ns", "corner_id", "u", "v", "du", "dv"]
+    rows = read_csv(path, cols)
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    stamp = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
+    u, v, du, dv = (column(rows, c, path) for c in ("u", "v", "du", "dv"))
+    e = np.hypot(du, dv)
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    sc = ax.scatter(u, v, c=e, s=2, cmap="inferno", vmin=0, vmax=np.percentile(e, 99))
+    if size:
+        ax.set_xlim(0, size[0] - 1)
+        ax.set_ylim(size[1] - 1, 0)
+    else:
+        ax.invert_yaxis()
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    fig.colorbar(sc, ax=ax, label="|residual| [px]")
+    ax.set_title("Reprojection error over the image")
+    rep.figure(fig, "reprojection_scatter.png", "Corner positions coloured by their reprojection error")
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.scatter(du, dv, s=1, alpha=0.3)
+    ax.set_aspect("equal")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set_xlabel("du [px]")
+    ax.set_ylabel("dv [px]")
+    ax.set_title("Reprojection residuals")
+    rep.figure(fig, "reprojection_residuals.png", "Reprojection residual vectors (measured - predicted)")
+
+    order = np.argsort(stamp, kind="stable")
+    stamp, du2 = stamp[order], (du * du + dv * dv)[order]
+    keys, start = np.unique(stamp, return_index=True)
+    sums = np.add.reduceat(du2, start)
+    counts = np.diff(np.append(start, len(stamp)))
+    rms = np.sqrt(sums / (2 * counts))
+    fig, ax = plt.subplots(figsize=(9, 3))
+    ax.plot((keys - keys[0]) * 1e-9, rms, ".", ms=3)
+    ax.set_xlabel("image time [s from the first image]")
+    ax.set_ylabel("RMS per axis [px]")
+    ax.set_title("Per-image RMS reprojection error (%d images)" % len(keys))
+    ax.grid(alpha=0.3)
+    rep.figure(fig, "reprojection_rms_per_image.png", "Per-image RMS reprojection error")
+
+    sig = sensor_sigma(res, "camera")
+    if sig:
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        gaussian_hist(ax, np.concatenate([du, dv]) / sig, "camera (sigma %.3g px)" % sig)
+        rep.figure(fig, "hist_camera.png", "Normalised reprojection residuals against the unit Gaussian")
+
+
+def imu_residuals_section(rep, res, path):
+    rep.h(2, "IMU: measured vs predicted")
+    axes = "xyz"
+    cols = ["stamp_ns"] + ["%s_%s_%s" % (s, k, a) for s in ("gyro", "accel") for k in ("meas", "pred") for a in axes]
+    rows = read_csv(path, cols)
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    t = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
+    t = (t - t[0]) * 1e-9
+    for sensor, unit in (("gyro", "rad/s"), ("accel", "m/s^2")):
+        fig, axs = plt.subplots(3, 1, figsize=(10, 6), sharex=True)
+        z = []
+        for i, a in enumerate(axes):
+            meas = column(rows, "%s_meas_%s" % (sensor, a), path)
+            pred = column(rows, "%s_pred_%s" % (sensor, a), path)
+            axs[i].plot(t, meas, lw=0.6, label="measured")
+            axs[i].plot(t, pred, lw=0.6, label="predicted")
+            axs[i].set_ylabel("%s [%s]" % (a, unit))
+            z.append(meas - pred)
+        axs[0].legend(fontsize=7, loc="upper right")
+        axs[0].set_title("%s measured vs predicted (after the clock alignment)" % sensor)
+        axs[-1].set_xlabel("IMU time [s from the first sample]")
+        rep.figure(fig, "imu_%s.png" % sensor, "%s: measured and predicted by the calibrated model" % sensor)
+        sig = sensor_sigma(res, sensor)
+        if sig:
+            fig, ax = plt.subplots(figsize=(5, 3.5))
+            gaussian_hist(ax, np.concatenate(z) / sig, "%s (sigma %.3g %s)" % (sensor, sig, unit))
+            rep.figure(fig, "hist_%s.png" % sensor, "Normalised %s residuals against the unit Gaussian" % sensor)
+
+
+def clock_section(rep, res, path):
+    rep.h(2, "Clock offset initialisation")
+    rows = read_csv(path, ["offset_s", "correlation"])
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    off, cor = column(rows, "offset_s", path), column(rows, "correlation", path)
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    ax.plot(off, cor, lw=0.8)
+    k = int(np.nanargmax(cor))
+    ax.axvline(off[k], color="r", ls="--", lw=0.8, label="peak %.4f s" % off[k])
+    est = {e["name"]: e for e in res.get("estimates") or []}
+    if "clock.offset" in est:
+        ax.axvline(float(est["clock.offset"]["value"]), color="g", ls=":", lw=1.0,
+                   label="estimate %.5f s" % float(est["clock.offset"]["value"]))
+    ax.set_xlabel("clock offset t_robot - t_pc [s]")
+    ax.set_ylabel("normalised correlation")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    rep.figure(fig, "clock_correlation.png", "Cross-correlation of gyro and robot angular speed vs offset")
+
+
+# ------------------------------------------------------------------------------------------ comparison section
+
+BLOCK_ORDER = ["camera", "T_tool_cam", "T_base_target", "T_cam_imu", "imu.accel", "imu.gyro", "gravity", "clock"]
+
+
+def block_of(name):
+    for b in BLOCK_ORDER:
+        if name.startswith(b + "."):
+            return b
+    return name.split(".")[0]
+
+
+def comparison_section(rep, folder):
+    path = os.path.join(folder, "comparison.csv")
+    cols = ["name", "unit", "truth", "a", "a_sigma", "b", "b_sigma", "a_error", "b_error"]
+    rows = read_csv(path, cols)
+    label_a, label_b = "A", "B"
+    md = os.path.join(folder, "comparison.md")
+    if os.path.isfile(md):
+        with open(md) as f:
+            first = f.readline().strip()
+        if first.startswith("# Comparison:") and " vs " in first:
+            label_a, label_b = [s.strip() for s in first[len("# Comparison:"):].split(" vs ", 1)]
+    rep.h(2, "Comparison: %s vs %s" % (label_a, label_b))
+    if not rows:
+        rep.p("comparison.csv is empty.")
+        return
+
+    def num(s):
+        return float(s) if s not in ("", None) else None
+
+    groups = {}
+    table = []
+    for r in rows:
+        s, unit = display_scale(r["name"], r["unit"])
+        vals = {k: num(r[k]) for k in ("truth", "a", "a_sigma", "b", "b_sigma", "a_error", "b_error")}
+        table.append([html.escape(r["name"]), html.escape(unit)] +
+                     [fmt(vals[k] * s if vals[k] is not None else None, 6) for k in
+                      ("truth", "a", "a_sigma", "b", "b_sigma", "a_error", "b_error")])
+        if vals["truth"] is None:
+            continue
+        groups.setdefault((block_of(r["name"]), unit), []).append((r["name"], s, vals))
+    rep.p("Errors are estimate - truth in display units; error bars are the +-1 sigma each method reports (none "
+          "where it gives no sigma, e.g. an assumed value).")
+    order = sorted(groups, key=lambda g: (BLOCK_ORDER.index(g[0]) if g[0] in BLOCK_ORDER else 99, g[1]))
+    for block, unit in order:
+        items = groups[(block, unit)]
+        n = len(items)
+        fig, ax = plt.subplots(figsize=(8, 0.45 * n + 1.4))
+        y = np.arange(n)
+        for off, key, lab, color in ((-0.15, "a", label_a, "tab:blue"), (0.15, "b", label_b, "tab:orange")):
+            err = np.array([v[key + "_error"] * s if v[key + "_error"] is not None else np.nan for _, s, v in items])
+            sig = np.array([v[key + "_sigma"] * s if v[key + "_sigma"] is not None else 0.0 for _, s, v in items])
+            ax.errorbar(err, y + off, xerr=sig, fmt="o", ms=4, capsize=3, color=color, label=lab)
+        ax.axvline(0, color="k", lw=0.6)
+        ax.set_yticks(y)
+        ax.set_yticklabels([nm for nm, _, _ in items], fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlabel("error [%s]" % unit)
+        ax.set_title("%s: error against the truth" % block)
+        ax.legend(fontsize=7)
+        ax.grid(axis="x", alpha=0.3)
+        safe = "".join(ch if ch.isalnum() else "_" for ch in "%s_%s" % (block, unit))
+        rep.figure(fig, "comparison_%s.png" % safe, "%s (%s): %s vs %s error with 1-sigma bars"
+                   % (block, unit, label_a, label_b))
+    rep.h(3, "Table")
+    rep.table(["parameter", "unit", "truth", label_a, label_a + " sigma", label_b, label_b + " sigma",
+               label_a + " error", label_b + " error"], table)
+
+
+# -------------------------------------------------------------------------------------------------------- main
+
+OPTIONAL_FILES = [
+    ("residuals_camera.csv", "stamp_ns,corner_id,u,v,du,dv",
+     "reprojection scatter, per-image RMS, camera residual histogram"),
+    ("residuals_imu.csv", "stamp_ns,gyro_{meas,pred}_{x,y,z},accel_{meas,pred}_{x,y,z}",
+     "gyro/accel measured vs predicted, IMU residual histograms"),
+    ("clock_correlation.csv", "offset_s,correlation", "clock cross-correlation curve"),
+]
+
+
+def main(argv):
+    if len(argv) != 2:
+        sys.stderr.write("usage: report.py DIR\n")
+        return 2
+    folder = argv[1]
+    if not os.path.isdir(folder):
+        raise BadInput("%s: not a folder" % folder)
+    result_path = os.path.join(folder, "result.yaml")
+    has_result = os.path.isfile(result_path)
+    has_cmp = os.path.isfile(os.path.join(folder, "comparison.csv"))
+    if not has_result and not has_cmp:
+        raise BadInput("%s: no result.yaml and no comparison.csv: nothing to report" % folder)
+    res = None
+    if has_result:
+        res = load_yaml(result_path)
+        if not isinstance(res, dict) or res.get("format") != "rigcal-result-1":
+            raise BadInput("%s: key format: not a rigcal result (expected rigcal-result-1)" % result_path)
+    rep = Report(folder)
+    try:
+        title = "rigcal report: " + (("%s result" % res.get("method")) if res else "comparison")
+        rep.h(1, title)
+        rep.p("Folder: <code>%s</code>" % html.escape(os.path.abspath(folder)))
+        if res:
+            rep.p("Dataset: <code>%s</code>. Conventions: T_a_b maps b coordinates to a; rotations as rotation "
+                  "vectors of R_a_b; t_robot = t_pc + clock.offset." % html.escape(str(res.get("dataset"))))
+            parameter_section(rep, res)
+            residual_section(rep, res)
+            correlation_section(rep, res)
+            observability_section(rep, res)
+            uncertainty_section(rep, res, result_path)
+            size = image_size(res, result_path)
+            present = []
+            for name, cols, what in OPTIONAL_FILES:
+                p = os.path.join(folder, name)
+                if not os.path.isfile(p):
+                    rep.missing.append((name, cols, what))
+                    continue
+                present.append(name)
+                if name == "residuals_camera.csv":
+                    camera_residuals_section(rep, res, p, size)
+                elif name == "residuals_imu.csv":
+                    imu_residuals_section(rep, res, p)
+                else:
+                    clock_section(rep, res, p)
+            solver_section(rep, res)
+        if has_cmp:
+            comparison_section(rep, folder)
+        if rep.missing:
+            rep.h(2, "Plots not drawn (input file missing)")
+            rep.table(["file", "columns", "plots"], [[html.escape(a), html.escape(b), html.escape(c)]
+                                                     for a, b, c in rep.missing])
+        rep.write(title)
+    except BaseException:
+        rep.abandon()
+        raise
+    print("report: %s (%d images in %s)" % (os.path.join(folder, "report.html"), len(rep.images),
+                                              os.path.join(folder, "report")))
+    for name, _, what in rep.missing:
+        print("report: not drawn (no %s): %s" % (name, what))
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main(sys.argv))
+    except BadInput as e:
+        sys.stderr.write("report: error: %s\n" % e)
+        sys.exit(2)

@@ -1,0 +1,28 @@
+# rigcal camera-only calibration: intrinsics + one target pose per image, from target corners
+# (rigcal solve problem.yaml --config configs/camera_only.yaml --out DIR). No robot, no IMU, no trajectory.
+# Every key is optional except format; unknown keys are rejected. Units: px, m, rad.
+format: rigcal-camera-only-1
+
+# The lens model is the dataset's camera.model (pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3;
+# equidistant: fx fy cx cy k1 k2 k3 k4). No skew. Entries listed here are held at their start value
+# (distortion entries at 0 unless nominal.camera.intrinsics gives them).
+fixed_intrinsics: [k3]
+
+# nominal:
+#   camera.intrinsics: [600, 600, 320, 240, 0, 0, 0, 0, 0]   # start value; default: Zhang's method
+
+loss: {type: none, scale: 3.0}    # per corner: none | huber | cauchy, scale in sigmas
+
+noise:
+  # corner_px: 0.5                # px; default the dataset's noise.corner_px
+  estimate_from_residuals: true   # sigma_px = sqrt(sum |e|^2 / (2 N - n)) (stated in result.yaml noise:)
+
+init:
+  max_images: 60                  # images for Zhang's method (spread over the set)
+
+solver:
+  max_iterations: 200
+  threads: 2
+  function_tolerance: 1.0e-14
+  gradient_tolerance: 1.0e-14
+  parameter_tolerance: 1.0e-12

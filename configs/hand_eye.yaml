@@ -1,0 +1,23 @@
+# rigcal hand-eye calibration at discrete robot stations (dataset robot.discrete: true): T_tool_cam,
+# T_base_target and optionally the intrinsics from the corners of one image per station; image i is paired
+# with the robot pose of the same stamp. The robot poses are taken as exact.
+# rigcal solve problem.yaml --config configs/hand_eye.yaml --out DIR
+format: rigcal-hand-eye-1
+
+intrinsics: estimate              # estimate | fixed (fixed needs nominal.camera.intrinsics)
+fixed_intrinsics: [k3]            # held at their start value when estimated
+
+# nominal:
+#   camera.intrinsics: [607.5931, 607.5750, 323.4628, 243.2553, 0, 0, 0, 0, 0]   # fx fy cx cy k1 k2 p1 p2 k3
+
+loss: {type: none, scale: 3.0}
+
+noise:
+  estimate_from_residuals: true   # a-posteriori sigma_px = sqrt(sum |e|^2 / (2 N - n))
+
+init:
+  max_images: 60
+
+solver:
+  max_iterations: 200
+  threads: 2

@@ -1,0 +1,70 @@
+// Partial calibration problems on static target poses (no trajectory spline, no IMU):
+//
+//  camera_only (configs/camera_only.yaml, format rigcal-camera-only-1):
+//    unknowns: the intrinsics (models/camera.h layout, entries of fixed_intrinsics held) and one target pose
+//    per image, T_cam_target_i (rotation on the LeftQuaternionManifold, translation in m).
+//    u_ij = Project(intrinsics, R_cam_target_i X_j + p_cam_target_i).
+//  hand_eye (configs/hand_eye.yaml, format rigcal-hand-eye-1):
+//    the dataset's robot poses are stations (robot.discrete: true); image i is paired with the robot pose of
+//    the same stamp (the importers write the station index on both clocks). Unknowns: T_tool_cam,
+//    T_base_target and optionally the intrinsics; the robot poses are taken as exact:
+//    T_cam_target_i = (T_base_tool_i T_tool_cam)^-1 T_base_target.
+//
+// Residual of each corner: (u_pred - u_meas) / sigma_px, robust loss per corner (default none).
+// Initialisation: Zhang's method (cv::calibrateCamera / cv::fisheye::calibrate) for the intrinsics unless a
+// nominal value is given, solvePnP per image, cv::calibrateRobotWorldHandEye (Shah) for the hand-eye problem.
+//
+// Pixel noise: the configured corner_px, or (noise.estimate_from_residuals: true) the a-posteriori
+//   sigma_px = sqrt(sum |u_pred - u_meas|^2 / (2 N - n)),
+// N corners, n free parameters (intrinsics + 6 per image pose, or the hand-eye blocks). Covariance of the
+// calibration blocks: (J^T J)^-1 of the whitened residuals with the per-image poses marginalised by a dense
+// Schur complement over their 6x6 blocks:
+//   S = H_gg - sum_i H_gi H_ii^-1 H_ig,   Cov = S^-1   (tangent space; rotation sigma = that of phi in
+//   R = Exp(phi) R_hat, DESIGN.md).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/residuals/robust.h"
+
+namespace rigcal {
+
+enum class StaticKind { kCameraOnly, kHandEye };
+
+struct StaticConfig {
+  std::string file;  // where it was read from ("" = defaults)
+  StaticKind kind = StaticKind::kCameraOnly;
+  bool estimate_intrinsics = true;                // hand_eye: intrinsics: estimate | fixed
+  std::optional<Eigen::VectorXd> nominal_intrinsics;  // 9 (models/camera.h layout); start (or fixed) value
+  std::vector<std::string> fixed_intrinsics;      // held at their start value (e.g. k3, held at 0 by Zhang)
+  RobustLoss loss{LossType::kNone, 3.0};          // per corner, scale in sigmas
+  std::optional<double> corner_px;                // px; default: the dataset's noise.corner_px
+  bool estimate_noise = true;                     // a-posteriori sigma from the residuals
+  int init_max_images = 60;                       // images for Zhang's method (spread over the set)
+  int max_iterations = 200;
+  int threads = 2;
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  bool quiet = false;
+};
+
+// True when `config_path` is a static-problem configuration (its `format:` is rigcal-camera-only-1 or
+// rigcal-hand-eye-1). False for anything else, including files that cannot be read (the joint loader then
+// reports the problem).
+bool IsStaticProblemConfig(const std::string& config_path);
+
+// Strict reader (InputError with file, line and key; unknown keys rejected).
+StaticConfig LoadStaticConfig(const std::string& path);
+
+// Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye.
+Result SolveStatic(const Dataset& d, const StaticConfig& c);
+Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet);
+
+}  // namespace rigcal

@@ -1,0 +1,84 @@
+// rigcal import FORMAT SRC --out DIR: other tools' calibration data as a rigcal dataset
+// (formats and conventions in rigcal/import/import.h).
+#include <cstdio>
+#include <regex>
+#include <string>
+
+#include "commands.h"
+#include "rigcal/core/args.h"
+#include "rigcal/core/error.h"
+#include "rigcal/import/import.h"
+
+namespace rigcal {
+
+namespace {
+
+// "9x6" -> (9, 6); InputError naming the option otherwise.
+void ParseSize(const std::string& text, const std::string& option, int* a, int* b) {
+  std::smatch m;
+  static const std::regex re("^([0-9]+)[xX]([0-9]+)$");
+  if (!std::regex_match(text, m, re) || std::stoi(m[1].str()) <= 0 || std::stoi(m[2].str()) <= 0)
+    throw InputError("command line", option, "expected AxB with positive integers, got '" + text + "'");
+  *a = std::stoi(m[1].str());
+  *b = std::stoi(m[2].str());
+}
+
+}  // namespace
+
+int RunImport(const Args& args) {
+  ArgParser p("import", "FORMAT SRC",
+              "Converts calibration data of other tools into a rigcal dataset (problem.yaml + CSV), validated before\n"
+              "it is written. FORMAT:\n"
+              "  bouguet  SRC = the Camera Calibration Toolbox's corners.csv (or its folder): clicked corners,\n"
+              "           board mm -> m; stamps = image number N of ImageN * 1 s (PC clock)\n"
+              "  images   SRC = a folder of images: chessboard corners detected (needs --chessboard, --square);\n"
+              "           stamps = index in the sorted file list * 1 s (PC clock)\n"
+              "  visp     SRC = ViSP's eye-in-hand folder (franka_image-N.png, franka_pose_rPe_N.yaml theta-u,\n"
+              "           chessboard-data.txt); robot stations, stamps = N * 1 s on both clocks\n"
+              "Detections are cached in DIR/cam0_corners.csv; skipped images and their reasons in DIR/import_log.yaml.",
+              2, 2);
+  p.AddOption("--out", "DIR", "", "output dataset folder (created; replaced only when the import succeeds)", true);
+  p.AddOption("--glob", "PATTERNS", "*.jpg,*.png,*.tif", "images: comma-separated file name patterns (* and ?)");
+  p.AddOption("--chessboard", "COLSxROWS", "", "images: inner corners along target x and y, e.g. 9x6");
+  p.AddOption("--square", "METERS", "", "images: chessboard square size, m");
+  p.AddOption("--detector", "NAME", "classic",
+              "classic (findChessboardCorners + cornerSubPix) or sb (findChessboardCornersSB)");
+  p.AddOption("--model", "NAME", "pinhole-radtan", "camera model written into problem.yaml: pinhole-radtan | equidistant");
+  p.AddOption("--size", "WxH", "", "bouguet: image size when no image lies beside corners.csv");
+  p.AddOption("--name", "NAME", "", "dataset name (default: the source folder's name)");
+  p.AddFlag("--quiet", "no progress output");
+  if (!p.Parse(args)) return p.exit_code();
+  const std::string format = p.positional()[0];
+  const std::string src = p.positional()[1];
+  ImportOptions o;
+  o.name = p.Get("--name");
+  o.glob = p.Get("--glob");
+  o.quiet = p.Flag("--quiet");
+  o.model = p.Get("--model");
+  if (o.model != "pinhole-radtan" && o.model != "equidistant")
+    throw InputError("command line", "--model", "expected pinhole-radtan or equidistant, got '" + o.model + "'");
+  o.board.detector = p.Get("--detector");
+  if (o.board.detector != "classic" && o.board.detector != "sb")
+    throw InputError("command line", "--detector", "expected classic or sb, got '" + o.board.detector + "'");
+  if (p.Given("--chessboard")) ParseSize(p.Get("--chessboard"), "--chessboard", &o.board.cols, &o.board.rows);
+  if (p.Given("--square")) o.board.square = p.GetDouble("--square");
+  if (p.Given("--size")) ParseSize(p.Get("--size"), "--size", &o.width, &o.height);
+  ImportOutput imp;
+  if (format == "bouguet") imp = ImportBouguet(src, o);
+  else if (format == "images") imp = ImportImages(src, o);
+  else if (format == "visp") imp = ImportVisp(src, o);
+  else throw InputError("command line", "FORMAT", "unknown format '" + format + "' (bouguet, images, visp)");
+  WriteImport(imp, p.Get("--out"));
+  if (!o.quiet) {
+    int used = 0;
+    for (const auto& e : imp.log) used += e.status == "used";
+    std::printf("import %s: %d of %zu images with the target, %zu robot poses\n", format.c_str(), used, imp.log.size(),
+                imp.dataset.robot.size());
+    for (const auto& e : imp.log)
+      if (e.status != "used") std::printf("  skipped %s: %s\n", e.file.c_str(), e.reason.c_str());
+    std::printf("dataset: %s/problem.yaml (check it with rigcal validate)\n", p.Get("--out").c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace rigcal

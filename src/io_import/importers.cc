@@ -1,0 +1,475 @@
+// The importers (formats and conventions in rigcal/import/import.h).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/core/output.h"
+#include "rigcal/core/progress.h"
+#include "rigcal/core/yaml_reader.h"
+#include "rigcal/import/import.h"
+
+namespace fs = std::filesystem;
+
+namespace rigcal {
+
+namespace {
+
+constexpr int64_t kSecond = 1000000000LL;
+
+std::vector<std::string> Split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::istringstream in(s);
+  while (std::getline(in, cur, sep)) out.push_back(cur);
+  return out;
+}
+
+std::string Trim(const std::string& s) {
+  const size_t a = s.find_first_not_of(" \t\r\n");
+  if (a == std::string::npos) return "";
+  const size_t b = s.find_last_not_of(" \t\r\n");
+  return s.substr(a, b - a + 1);
+}
+
+double ParseNumber(const std::string& text, const std::string& file, int line, const std::string& what) {
+  const std::string t = Trim(text);
+  char* end = nullptr;
+  const double v = std::strtod(t.c_str(), &end);
+  if (t.empty() || *end != '\0' || !std::isfinite(v))
+    throw InputError(file, "line " + std::to_string(line), what + ": not a finite number: '" + t + "'");
+  return v;
+}
+
+// Natural order: "Image2" before "Image10".
+bool NaturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      const std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
+      const long long va = std::stoll(na), vb = std::stoll(nb);
+      if (va != vb) return va < vb;
+      i = i2, j = j2;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i, ++j;
+    }
+  }
+  return a.size() - i < b.size() - j;
+}
+
+std::string DefaultName(const std::string& src) {
+  fs::path p = fs::absolute(fs::path(src)).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  if (fs::is_regular_file(p)) p = p.parent_path();
+  return p.filename().string();
+}
+
+void RequireFolder(const std::string& src) {
+  if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
+}
+
+void FillTarget(Dataset* d, const ChessboardOptions& b) {
+  d->target.type = "checkerboard";
+  d->target.cols = b.cols;
+  d->target.rows = b.rows;
+  d->target.square = b.square;
+  MakeCheckerboardPoints(&d->target);
+}
+
+// Detects the chessboard in `files` (stamps given), fills d->images and the log; the image size is the first
+// readable image's (an image of another size is skipped with the reason).
+void DetectAll(const std::vector<std::string>& files, const std::vector<int64_t>& stamps, const ImportOptions& o,
+               ImportOutput* out) {
+  Dataset& d = out->dataset;
+  std::vector<ChessboardDetection> dets(files.size());
+  Progress prog("detecting " + std::to_string(o.board.cols) + "x" + std::to_string(o.board.rows) + " chessboard",
+                static_cast<long>(files.size()), o.quiet);
+  for (size_t i = 0; i < files.size(); ++i) {
+    dets[i] = DetectChessboardFile(files[i], o.board);
+    prog.Update(static_cast<long>(i + 1));
+  }
+  prog.Done();
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (dets[i].width > 0 && d.camera.width == 0) {
+      d.camera.width = dets[i].width;
+      d.camera.height = dets[i].height;
+    }
+    if (dets[i].found && (dets[i].width != d.camera.width || dets[i].height != d.camera.height)) {
+      dets[i].found = false;
+      dets[i].reason = "image size " + std::to_string(dets[i].width) + "x" + std::to_string(dets[i].height) +
+                       " differs from the first image's " + std::to_string(d.camera.width) + "x" +
+                       std::to_string(d.camera.height);
+    }
+  }
+  std::vector<ChessboardDetection*> ptrs;
+  for (auto& x : dets) ptrs.push_back(&x);
+  const int reversed = ConsistentOrientation(ptrs, o.board.cols, o.board.rows);
+  (void)reversed;
+  for (size_t i = 0; i < files.size(); ++i) {
+    ImportLogEntry e;
+    e.file = fs::path(files[i]).filename().string();
+    e.stamp_ns = stamps[i];
+    if (dets[i].found) {
+      ImageObs im;
+      im.stamp_ns = stamps[i];
+      for (size_t k = 0; k < dets[i].corners.size(); ++k) {
+        im.ids.push_back(static_cast<int>(k));
+        im.uv.push_back(dets[i].corners[k]);
+      }
+      d.images.push_back(im);
+      e.status = "used";
+      e.corners = static_cast<int>(im.ids.size());
+    } else {
+      e.status = "skipped";
+      e.reason = dets[i].reason;
+    }
+    out->log.push_back(e);
+    out->inputs.push_back(files[i]);
+  }
+  if (d.camera.width == 0) throw InputError(out->source, "", "no readable image");
+  if (d.images.empty())
+    throw InputError(out->source, "", "the chessboard was found in none of the " + std::to_string(files.size()) +
+                                          " images (see --chessboard COLSxROWS: inner corners)");
+  d.camera.model = o.model;
+  d.camera.detections_file = "cam0_corners.csv";
+}
+
+}  // namespace
+
+bool GlobMatch(const std::string& pattern, const std::string& name) {
+  // Iterative matcher with backtracking on the last '*'.
+  size_t p = 0, n = 0, star = std::string::npos, mark = 0;
+  while (n < name.size()) {
+    if (p < pattern.size() && (pattern[p] == '?' || pattern[p] == name[n])) {
+      ++p, ++n;
+    } else if (p < pattern.size() && pattern[p] == '*') {
+      star = p++;
+      mark = n;
+    } else if (star != std::string::npos) {
+      p = star + 1;
+      n = ++mark;
+    } else {
+      return false;
+    }
+  }
+  while (p < pattern.size() && pattern[p] == '*') ++p;
+  return p == pattern.size();
+}
+
+// ---------------------------------------------------------------------------
+// bouguet
+
+ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
+  ImportOutput out;
+  out.format = "bouguet";
+  out.source = src;
+  const std::string dir = fs::is_directory(src) ? src : fs::path(src).parent_path().string();
+  const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.csv").string() : src;
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "", "cannot open (the toolbox's corners as text: image,point,X_mm,Y_mm,Z_mm,u_px,v_px)");
+  out.inputs.push_back(file);
+  std::string line;
+  int ln = 0;
+  struct Row {
+    std::string image;
+    int point;
+    Eigen::Vector3d X;
+    Eigen::Vector2d uv;
+    int line;
+  };
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    ++ln;
+    const std::string t = Trim(line);
+    if (t.empty()) continue;
+    if (t[0] == '#') {
+      if (ln != 1) throw InputError(file, "line " + std::to_string(ln), "a header line is only allowed first");
+      continue;
+    }
+    const auto f = Split(t, ',');
+    if (f.size() != 7)
+      throw InputError(file, "line " + std::to_string(ln), "expected 7 fields (image,point,X_mm,Y_mm,Z_mm,u_px,v_px), got " +
+                                                              std::to_string(f.size()));
+    Row r;
+    r.image = Trim(f[0]);
+    const double pt = ParseNumber(f[1], file, ln, "point");
+    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, "line " + std::to_string(ln), "point: not an index >= 0");
+    r.point = static_cast<int>(pt);
+    for (int k = 0; k < 3; ++k) r.X[k] = 1e-3 * ParseNumber(f[2 + k], file, ln, "board coordinate (mm)");
+    for (int k = 0; k < 2; ++k) r.uv[k] = ParseNumber(f[5 + k], file, ln, "image coordinate (px)");
+    r.line = ln;
+    rows.push_back(r);
+  }
+  if (rows.empty()) throw InputError(file, "", "no corners");
+  // Board points: one position per point index, the same in every image.
+  std::map<int, Eigen::Vector3d> board;
+  for (const auto& r : rows) {
+    auto it = board.find(r.point);
+    if (it == board.end()) board[r.point] = r.X;
+    else if ((it->second - r.X).norm() > 1e-9)
+      throw InputError(file, "line " + std::to_string(r.line),
+                       "point " + std::to_string(r.point) + " has another board position than in an earlier image");
+  }
+  const int np = static_cast<int>(board.size());
+  if (board.rbegin()->first != np - 1) throw InputError(file, "", "point indices are not 0..N-1");
+  // A regular grid? x = col * s, y = row * s (any order of the indices): then a checkerboard.
+  double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+  for (const auto& [k, X] : board) {
+    xmin = std::min(xmin, X.x()), xmax = std::max(xmax, X.x());
+    ymin = std::min(ymin, X.y()), ymax = std::max(ymax, X.y());
+  }
+  double s = 1e300;
+  for (const auto& [k, X] : board)
+    for (const auto& [k2, X2] : board)
+      if (k2 > k) s = std::min(s, (X - X2).norm());
+  const int cols = static_cast<int>(std::lround((xmax - xmin) / s)) + 1;
+  const int rws = static_cast<int>(std::lround((ymax - ymin) / s)) + 1;
+  std::vector<int> id_of(np, -1);
+  bool grid = s > 0 && cols * rws == np && xmin == 0 && ymin == 0;
+  std::vector<bool> taken(static_cast<size_t>(np), false);
+  for (const auto& [k, X] : board) {
+    if (!grid) break;
+    const double fc = X.x() / s, fr = X.y() / s;
+    const long c = std::lround(fc), r = std::lround(fr);
+    if (std::abs(fc - c) > 1e-6 || std::abs(fr - r) > 1e-6 || std::abs(X.z()) > 1e-12 || taken[r * cols + c]) {
+      grid = false;
+      break;
+    }
+    id_of[k] = static_cast<int>(r * cols + c);
+    taken[id_of[k]] = true;
+  }
+  Dataset& d = out.dataset;
+  d.name = o.name.empty() ? DefaultName(src) : o.name;
+  if (grid) {
+    d.target.type = "checkerboard";
+    d.target.cols = cols;
+    d.target.rows = rws;
+    d.target.square = s;
+    MakeCheckerboardPoints(&d.target);
+  } else {
+    d.target.type = "points";
+    d.target.points_file = "target_points.csv";
+    for (int k = 0; k < np; ++k) {
+      id_of[k] = k;
+      d.target.points.push_back(board[k]);
+    }
+  }
+  // Images in the order of their number; stamp = number * 1 s.
+  std::map<std::string, std::vector<const Row*>> per_image;
+  for (const auto& r : rows) per_image[r.image].push_back(&r);
+  std::vector<std::string> names;
+  for (const auto& [n, v] : per_image) names.push_back(n);
+  std::sort(names.begin(), names.end(), NaturalLess);
+  const std::regex number_re("([0-9]+)[^0-9]*$");
+  int64_t last = INT64_MIN;
+  for (const auto& n : names) {
+    std::smatch m;
+    if (!std::regex_search(n, m, number_re))
+      throw InputError(file, "line " + std::to_string(per_image[n].front()->line),
+                       "image name '" + n + "' carries no number (stamps are the image number * 1 s)");
+    const int64_t stamp = std::stoll(m[1].str()) * kSecond;
+    if (stamp == last)
+      throw InputError(file, "line " + std::to_string(per_image[n].front()->line), "two images with the number of '" + n + "'");
+    last = stamp;
+    ImageObs im;
+    im.stamp_ns = stamp;
+    std::vector<bool> seen(np, false);
+    for (const Row* r : per_image[n]) {
+      if (seen[r->point])
+        throw InputError(file, "line " + std::to_string(r->line), "point " + std::to_string(r->point) + " twice in " + n);
+      seen[r->point] = true;
+      im.ids.push_back(id_of[r->point]);
+      im.uv.push_back(r->uv);
+    }
+    d.images.push_back(im);
+    ImportLogEntry e;
+    e.file = n;
+    e.stamp_ns = stamp;
+    e.corners = static_cast<int>(im.ids.size());
+    e.status = "used";
+    out.log.push_back(e);
+  }
+  // Image size: from the first image that can be read, else the options.
+  for (const auto& n : names) {
+    const std::string path = (fs::path(dir) / n).string();
+    if (!fs::is_regular_file(path)) continue;
+    const cv::Mat im = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (im.empty()) continue;
+    d.camera.width = im.cols;
+    d.camera.height = im.rows;
+    break;
+  }
+  if (d.camera.width == 0) {
+    d.camera.width = o.width;
+    d.camera.height = o.height;
+  }
+  if (d.camera.width <= 0 || d.camera.height <= 0)
+    throw InputError(file, "", "no image beside corners.csv to take the image size from: give --size WxH");
+  d.camera.model = o.model;
+  d.camera.detections_file = "cam0_corners.csv";
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// images
+
+ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
+  ImportOutput out;
+  out.format = "images";
+  out.source = src;
+  RequireFolder(src);
+  if (o.board.cols < 2 || o.board.rows < 2) throw InputError("command line", "--chessboard", "COLSxROWS (inner corners, each >= 2) is required");
+  if (!(o.board.square > 0)) throw InputError("command line", "--square", "the square size in m (> 0) is required");
+  std::vector<std::string> patterns;
+  for (const auto& p : Split(o.glob, ',')) if (!Trim(p).empty()) patterns.push_back(Trim(p));
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(src)) {
+    if (!e.is_regular_file()) continue;
+    const std::string n = e.path().filename().string();
+    for (const auto& p : patterns)
+      if (GlobMatch(p, n)) {
+        names.push_back(n);
+        break;
+      }
+  }
+  std::sort(names.begin(), names.end(), NaturalLess);
+  if (names.empty()) throw InputError(src, "", "no file matches --glob '" + o.glob + "'");
+  std::vector<std::string> files;
+  std::vector<int64_t> stamps;
+  for (size_t k = 0; k < names.size(); ++k) {
+    files.push_back((fs::path(src) / names[k]).string());
+    stamps.push_back(static_cast<int64_t>(k) * kSecond);
+  }
+  out.dataset.name = o.name.empty() ? DefaultName(src) : o.name;
+  FillTarget(&out.dataset, o.board);
+  DetectAll(files, stamps, o, &out);
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// visp
+
+ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
+  ImportOutput out;
+  out.format = "visp";
+  out.source = src;
+  RequireFolder(src);
+  // chessboard-data.txt: "Chessboard", "9 x 6", "square size: 0.0236 m".
+  const std::string cfile = (fs::path(src) / "chessboard-data.txt").string();
+  std::ifstream cin(cfile);
+  if (!cin) throw InputError(cfile, "", "cannot open (the board: 'COLS x ROWS' and 'square size: S m')");
+  out.inputs.push_back(cfile);
+  ChessboardOptions board = o.board;
+  board.cols = board.rows = 0;
+  board.square = 0;
+  std::string line;
+  int ln = 0;
+  const std::regex size_re("^\\s*([0-9]+)\\s*x\\s*([0-9]+)\\s*$");
+  const std::regex square_re("^\\s*square size\\s*:\\s*([0-9.eE+-]+)\\s*m\\s*$");
+  while (std::getline(cin, line)) {
+    ++ln;
+    std::smatch m;
+    const std::string t = Trim(line);
+    if (std::regex_match(t, m, size_re)) {
+      board.cols = std::stoi(m[1].str());
+      board.rows = std::stoi(m[2].str());
+    } else if (std::regex_match(t, m, square_re)) {
+      board.square = ParseNumber(m[1].str(), cfile, ln, "square size");
+    } else if (!t.empty() && t != "Chessboard") {
+      throw InputError(cfile, "line " + std::to_string(ln), "unexpected line '" + t + "'");
+    }
+  }
+  if (board.cols < 2 || board.rows < 2 || !(board.square > 0))
+    throw InputError(cfile, "", "needs 'COLS x ROWS' (inner corners) and 'square size: S m'");
+  // Stations: franka_image-N.png with franka_pose_rPe_N.yaml.
+  const std::regex img_re("^franka_image-([0-9]+)\\.png$");
+  std::map<int, std::string> images;
+  for (const auto& e : fs::directory_iterator(src)) {
+    std::smatch m;
+    const std::string n = e.path().filename().string();
+    if (e.is_regular_file() && std::regex_match(n, m, img_re)) images[std::stoi(m[1].str())] = e.path().string();
+  }
+  if (images.empty()) throw InputError(src, "", "no franka_image-N.png");
+  Dataset& d = out.dataset;
+  d.name = o.name.empty() ? DefaultName(src) : o.name;
+  FillTarget(&d, board);
+  std::vector<std::string> files;
+  std::vector<int64_t> stamps;
+  for (const auto& [n, path] : images) {
+    const std::string pfile = (fs::path(src) / ("franka_pose_rPe_" + std::to_string(n) + ".yaml")).string();
+    if (!fs::is_regular_file(pfile)) throw InputError(pfile, "", "missing: the robot pose of station " + std::to_string(n));
+    // ViSP vpPoseVector: rows: 6, cols: 1, data: [[tx], [ty], [tz], [tux], [tuy], [tuz]] (m, rad).
+    const YamlMap y = YamlMap::LoadFile(pfile);
+    if (y.GetInt("rows") != 6) y.Fail("rows", "expected 6 (a ViSP pose vector)");
+    if (y.GetInt("cols") != 1) y.Fail("cols", "expected 1 (a ViSP pose vector)");
+    const YAML::Node data = y.Raw("data");
+    if (!data.IsSequence() || data.size() != 6) y.Fail("data", "expected 6 rows [value]");
+    double v[6];
+    for (int k = 0; k < 6; ++k) {
+      const YAML::Node r = data[k];
+      if (!r.IsSequence() || r.size() != 1) y.Fail("data", "row " + std::to_string(k) + ": expected [value]");
+      try {
+        v[k] = r[0].as<double>();
+      } catch (const std::exception&) {
+        y.Fail("data", "row " + std::to_string(k) + ": not a number");
+      }
+      if (!std::isfinite(v[k])) y.Fail("data", "row " + std::to_string(k) + ": not finite");
+    }
+    y.Finish();
+    out.inputs.push_back(pfile);
+    RobotPose rp;
+    rp.stamp_ns = static_cast<int64_t>(n) * kSecond;
+    rp.T_base_tool = Pose(ExpQ(Eigen::Vector3d(v[3], v[4], v[5])), Eigen::Vector3d(v[0], v[1], v[2]));
+    d.robot.push_back(rp);
+    files.push_back(path);
+    stamps.push_back(rp.stamp_ns);
+  }
+  d.robot_discrete = true;
+  d.robot_file = "robot_poses.csv";
+  ImportOptions oo = o;
+  oo.board = board;
+  DetectAll(files, stamps, oo, &out);
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+
+void WriteImport(const ImportOutput& imp, const std::string& out_dir) {
+  OutputDir out(out_dir, imp.inputs);
+  WriteDataset(imp.dataset, fs::path(out.Path("problem.yaml")).parent_path().string());
+  std::string log = "# rigcal import: what was read and why an image was skipped\n";
+  log += "format: " + imp.format + "\n";
+  log += "source: \"" + imp.source + "\"\n";
+  log += "stamps: \"" + std::string(imp.format == "visp" ? "station index N * 1 s on the PC and the robot clock"
+                                    : imp.format == "bouguet" ? "image number N of ImageN * 1 s (PC clock)"
+                                                              : "index k of the sorted image list * 1 s (PC clock)") +
+         "\"\n";
+  int used = 0;
+  for (const auto& e : imp.log) used += e.status == "used";
+  log += "images: " + std::to_string(imp.log.size()) + "\n";
+  log += "used: " + std::to_string(used) + "\n";
+  log += "entries:\n";
+  for (const auto& e : imp.log) {
+    log += "  - {file: \"" + e.file + "\", stamp_ns: " + std::to_string(e.stamp_ns) + ", status: " + e.status +
+           ", corners: " + std::to_string(e.corners);
+    if (!e.reason.empty()) log += ", reason: \"" + e.reason + "\"";
+    log += "}\n";
+  }
+  WriteFileAtomic(out.Path("import_log.yaml"), log);
+  // Validate what was written, in the staging folder, before it is committed.
+  LoadDataset(out.Path("problem.yaml"));
+  out.Commit();
+}
+
+}  // namespace rigcal

@@ -1,0 +1,175 @@
+// Simulated static datasets (known intrinsics, poses, hand-eye) recovered within their sigmas, and the
+// configuration reader's strictness.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "rigcal/core/error.h"
+#include "rigcal/import/import.h"
+#include "rigcal/models/camera.h"
+#include "static_test_util.h"
+
+namespace {
+
+using rigcal::Dataset;
+using rigcal::Pose;
+using rigcal_test::Get;
+using rigcal_test::Sigma;
+
+const double kTruth[9] = {800.0, 805.0, 640.0, 480.0, -0.2, 0.05, 1e-3, -5e-4, 0.0};
+
+// A 10x8 board (40 mm) seen from n poses at 0.6..1.0 m with tilts up to ~0.5 rad; corners outside the
+// 1280x960 image dropped; Gaussian pixel noise sigma_px (seeded).
+Dataset MakeStatic(int n, double sigma_px, unsigned seed, std::vector<Pose>* T_cam_target) {
+  Dataset d;
+  d.name = "sim_static";
+  d.problem_file = "sim_static/problem.yaml";
+  d.target.type = "checkerboard";
+  d.target.cols = 10;
+  d.target.rows = 8;
+  d.target.square = 0.04;
+  rigcal::MakeCheckerboardPoints(&d.target);
+  d.camera.model = "pinhole-radtan";
+  d.camera.width = 1280;
+  d.camera.height = 960;
+  d.camera.detections_file = "cam0_corners.csv";
+  d.noise.corner_px = sigma_px;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::normal_distribution<double> N(0.0, sigma_px);
+  const Eigen::Vector3d centre(0.18, 0.14, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d tilt(0.5 * U(rng), 0.5 * U(rng), 0.3 * U(rng));
+    const Eigen::Quaterniond q = rigcal::ExpQ(tilt);
+    const Eigen::Vector3d at(0.15 * U(rng), 0.1 * U(rng), 0.8 + 0.2 * U(rng));
+    const Pose T(q, at - q * centre);
+    rigcal::ImageObs im;
+    im.stamp_ns = static_cast<int64_t>(i) * 1000000000LL;
+    for (size_t k = 0; k < d.target.points.size(); ++k) {
+      double uv[2];
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kTruth, Eigen::Vector3d(T * d.target.points[k]), uv))
+        continue;
+      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
+      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
+      im.ids.push_back(static_cast<int>(k));
+      im.uv.push_back(m);
+    }
+    d.images.push_back(im);
+    if (T_cam_target) T_cam_target->push_back(T);
+  }
+  return d;
+}
+
+rigcal::StaticConfig Config(rigcal::StaticKind kind) {
+  rigcal::StaticConfig c;
+  c.kind = kind;
+  c.fixed_intrinsics = {"k3"};
+  c.quiet = true;
+  return c;
+}
+
+TEST(CameraOnly, RecoversSimulatedIntrinsicsWithinTheirSigmas) {
+  const Dataset d = MakeStatic(20, 0.3, 11, nullptr);
+  const rigcal::Result r = rigcal::SolveStatic(d, Config(rigcal::StaticKind::kCameraOnly));
+  EXPECT_EQ(r.method, "camera_only");
+  for (int k = 0; k < 8; ++k) {
+    const std::string n = std::string("camera.") + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+    const double err = Get(r, n).value - kTruth[k];
+    ASSERT_GT(Sigma(r, n), 0.0) << n;
+    std::printf("%-10s error %+.3e  sigma %.3e  (%.2f sigma)\n", n.c_str(), err, Sigma(r, n), err / Sigma(r, n));
+    EXPECT_LT(std::abs(err), 4.0 * Sigma(r, n)) << n;
+  }
+  EXPECT_EQ(Get(r, "camera.k3").status, "fixed");
+  EXPECT_EQ(Get(r, "camera.k3").value, 0.0);
+  // The a-posteriori pixel noise is the simulated one (2N ~ 3000 residuals: ~1.3 % standard error).
+  const double sigma_hat = r.extra["noise"]["corner_px"].as<double>();
+  EXPECT_NEAR(sigma_hat, 0.3, 0.03);
+  EXPECT_NEAR(r.residuals.at("camera").rms, 0.3, 0.03);
+}
+
+TEST(CameraOnly, ConfiguredNoiseScalesSigmaAndEstimatedNoiseDoesNot) {
+  const Dataset d = MakeStatic(12, 0.3, 5, nullptr);
+  rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+  c.estimate_noise = false;
+  c.corner_px = 0.6;
+  const rigcal::Result a = rigcal::SolveStatic(d, c);
+  c.corner_px = 1.2;
+  const rigcal::Result b = rigcal::SolveStatic(d, c);
+  c.estimate_noise = true;
+  const rigcal::Result e = rigcal::SolveStatic(d, c);
+  EXPECT_NEAR(Sigma(b, "camera.fx") / Sigma(a, "camera.fx"), 2.0, 1e-6);
+  EXPECT_NEAR(Get(a, "camera.fx").value, Get(b, "camera.fx").value, 1e-6);
+  const double ratio = Sigma(e, "camera.fx") / Sigma(a, "camera.fx");
+  EXPECT_NEAR(ratio, e.extra["noise"]["corner_px"].as<double>() / 0.6, 1e-6);
+}
+
+TEST(HandEye, RecoversSimulatedStationsWithinTheirSigmas) {
+  std::vector<Pose> T_ct;
+  Dataset d = MakeStatic(10, 0.3, 23, &T_ct);
+  const Pose T_tool_cam = Pose::FromRotVec(Eigen::Vector3d(0.01, 0.02, 1.57), Eigen::Vector3d(0.05, -0.03, 0.04));
+  const Pose T_base_target = Pose::FromRotVec(Eigen::Vector3d(3.0, 0.1, 0.05), Eigen::Vector3d(0.5, 0.1, 0.02));
+  for (size_t i = 0; i < T_ct.size(); ++i) {
+    rigcal::RobotPose rp;
+    rp.stamp_ns = d.images[i].stamp_ns;
+    rp.T_base_tool = T_base_target * T_ct[i].Inverse() * T_tool_cam.Inverse();
+    d.robot.push_back(rp);
+  }
+  d.robot_discrete = true;
+  for (bool fixed : {true, false}) {
+    rigcal::StaticConfig c = Config(rigcal::StaticKind::kHandEye);
+    c.estimate_intrinsics = !fixed;
+    if (fixed) c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    EXPECT_EQ(r.method, "hand_eye");
+    for (const auto& [pre, T] : {std::pair<std::string, Pose>{"T_tool_cam", T_tool_cam}, {"T_base_target", T_base_target}}) {
+      const Pose E = rigcal_test::PoseOf(r, pre);
+      const Eigen::Vector3d dt = E.p - T.p;
+      const Eigen::Vector3d dr = rigcal::RotationErrorLeft(T.q, E.q);
+      for (int k = 0; k < 3; ++k) {
+        const std::string tn = pre + ".t" + "xyz"[k], rn = pre + ".r" + "xyz"[k];
+        std::printf("%s intrinsics %s: %s error %+.2e (sigma %.2e), %s error %+.2e (sigma %.2e)\n", pre.c_str(),
+                    fixed ? "fixed" : "estimated", tn.c_str(), dt[k], Sigma(r, tn), rn.c_str(), dr[k], Sigma(r, rn));
+        EXPECT_LT(std::abs(dt[k]), 4 * Sigma(r, tn)) << tn;
+        EXPECT_LT(std::abs(dr[k]), 4 * Sigma(r, rn)) << rn;
+      }
+    }
+    EXPECT_EQ(Get(r, "camera.fx").status, fixed ? "fixed" : "estimated");
+  }
+}
+
+TEST(HandEye, RejectsContinuousRobotRecordings) {
+  Dataset d = MakeStatic(5, 0.3, 3, nullptr);
+  for (const auto& im : d.images) d.robot.push_back({im.stamp_ns, Pose()});
+  d.robot_discrete = false;
+  EXPECT_THROW(rigcal::SolveStatic(d, Config(rigcal::StaticKind::kHandEye)), rigcal::InputError);
+}
+
+TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
+  const std::string dir = rigcal_test::FreshDir("config");
+  std::filesystem::create_directories(dir);
+  const std::string good = rigcal_test::WriteText(dir + "/good.yaml", "format: rigcal-camera-only-1\nfixed_intrinsics: [k3]\n");
+  const std::string typo = rigcal_test::WriteText(dir + "/typo.yaml", "format: rigcal-camera-only-1\nfixed_intrinsic: [k3]\n");
+  const std::string joint = rigcal_test::WriteText(dir + "/joint.yaml", "format: rigcal-joint-1\n");
+  const std::string fixed_no_nominal = rigcal_test::WriteText(dir + "/he.yaml", "format: rigcal-hand-eye-1\nintrinsics: fixed\n");
+  EXPECT_TRUE(rigcal::IsStaticProblemConfig(good));
+  EXPECT_TRUE(rigcal::IsStaticProblemConfig(typo));
+  EXPECT_FALSE(rigcal::IsStaticProblemConfig(joint));
+  EXPECT_FALSE(rigcal::IsStaticProblemConfig(dir + "/missing.yaml"));
+  EXPECT_NO_THROW(rigcal::LoadStaticConfig(good));
+  EXPECT_THROW(rigcal::LoadStaticConfig(typo), rigcal::InputError);
+  EXPECT_THROW(rigcal::LoadStaticConfig(fixed_no_nominal), rigcal::InputError);
+  // The shipped configurations read.
+  EXPECT_NO_THROW(rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml"));
+  EXPECT_NO_THROW(rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/hand_eye.yaml"));
+}
+
+TEST(Import, GlobMatchesStarAndQuestionMark) {
+  EXPECT_TRUE(rigcal::GlobMatch("left??.jpg", "left01.jpg"));
+  EXPECT_FALSE(rigcal::GlobMatch("left??.jpg", "left.jpg"));
+  EXPECT_TRUE(rigcal::GlobMatch("*.png", "franka_image-1.png"));
+  EXPECT_FALSE(rigcal::GlobMatch("*.png", "franka_pose_rPe_1.yaml"));
+}
+
+}  // namespace

@@ -3,6 +3,7 @@ add_library(rigcal_solver
   init.cc
   joint_config.cc
   joint_solver.cc
+  static_problems.cc
   split_costs.cc)
 add_library(rigcal::solver ALIAS rigcal_solver)
 target_include_directories(rigcal_solver PUBLIC ${PROJECT_SOURCE_DIR}/include)

@@ -40,6 +40,7 @@ import tempfile
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.colors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
@@ -352,14 +353,21 @@ def uncertainty_section(rep, res, result_path):
     S = np.einsum("...ik,kl,...jl->...ij", J, C, J)
     sigma = np.sqrt(np.clip((S[..., 0, 0] + S[..., 1, 1]) / 2, 0, None))
     fig, ax = plt.subplots(figsize=(7, 5.5))
-    cs = ax.contourf(gu, gv, sigma, levels=20, cmap="viridis")
-    ax.contour(gu, gv, sigma, levels=8, colors="k", linewidths=0.4)
+    # Logarithmic levels: the centre (well covered) and the corners (extrapolated) differ by orders of magnitude.
+    lo, hi = max(float(sigma.min()), 1e-12), max(float(sigma.max()), 1e-12)
+    levels = np.geomspace(lo, hi * 1.0001, 21) if hi > lo * 1.01 else np.linspace(lo * 0.99, hi * 1.01 + 1e-12, 21)
+    norm = matplotlib.colors.LogNorm(vmin=levels[0], vmax=levels[-1])
+    cs = ax.contourf(gu, gv, sigma, levels=levels, cmap="viridis", norm=norm)
+    ax.contour(gu, gv, sigma, levels=levels[::4], colors="k", linewidths=0.4)
     ax.set_xlim(0, w - 1)
     ax.set_ylim(h - 1, 0)
     ax.set_aspect("equal")
     ax.set_xlabel("u [px]")
     ax.set_ylabel("v [px]")
-    fig.colorbar(cs, ax=ax, label="sigma per axis [px]")
+    cb = fig.colorbar(cs, ax=ax, label="sigma per axis [px]")
+    cb.set_ticks(levels[::4])
+    cb.set_ticklabels(["%.3g" % v for v in levels[::4]])
+    cb.minorticks_off()
     ax.set_title("Projection uncertainty from the intrinsics covariance")
     rep.figure(fig, "projection_uncertainty.png",
                "1-sigma projection uncertainty per axis of a ray fixed in the camera frame (intrinsics covariance "
@@ -538,7 +546,9 @@ def comparison_section(rep, folder):
         for off, key, lab, color in ((-0.15, "a", label_a, "tab:blue"), (0.15, "b", label_b, "tab:orange")):
             err = np.array([v[key + "_error"] * s if v[key + "_error"] is not None else np.nan for _, s, v in items])
             sig = np.array([v[key + "_sigma"] * s if v[key + "_sigma"] is not None else 0.0 for _, s, v in items])
-            ax.errorbar(err, y + off, xerr=sig, fmt="o", ms=4, capsize=3, color=color, label=lab)
+            ok = np.isfinite(err)
+            if ok.any():
+                ax.errorbar(err[ok], (y + off)[ok], xerr=sig[ok], fmt="o", ms=4, capsize=3, color=color, label=lab)
         ax.axvline(0, color="k", lw=0.6)
         ax.set_yticks(y)
         ax.set_yticklabels([nm for nm, _, _ in items], fontsize=8)

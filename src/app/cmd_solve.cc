@@ -10,6 +10,7 @@
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
 #include "rigcal/solver/joint_solver.h"
+#include "rigcal/solver/static_problems.h"
 
 namespace rigcal {
 
@@ -44,6 +45,16 @@ int RunSolve(const Args& args) {
   if (!p.Parse(args)) return p.exit_code();
   const std::string problem = p.positional()[0];
   const std::string config_file = p.Given("--config") ? p.Get("--config") : std::string();
+  // Partial problems on discrete images (camera only, hand-eye at stations): the static-pose engine.
+  if (!config_file.empty() && IsStaticProblemConfig(config_file)) {
+    const Dataset d = LoadDataset(problem);
+    OutputDir out(p.Get("--out"), {problem, config_file, d.dir + "/" + d.camera.detections_file});
+    const Result r = SolveStaticProblem(d, config_file, p.Flag("--quiet"));
+    WriteResult(r, out.Path("result.yaml"));
+    out.Commit();
+    if (!p.Flag("--quiet")) PrintEstimates(r);
+    return kExitOk;
+  }
   // Without --config: configs/joint.yaml when run from the source tree, else the same built-in defaults.
   JointConfig config = LoadJointConfig(
       !config_file.empty() ? config_file : std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml" : "");

@@ -6,5 +6,5 @@ add_library(rigcal_stepwise
   stepwise.cc)
 add_library(rigcal::stepwise ALIAS rigcal_stepwise)
 target_include_directories(rigcal_stepwise PUBLIC ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(rigcal_stepwise PUBLIC rigcal::core rigcal::io Eigen3::Eigen yaml-cpp
+target_link_libraries(rigcal_stepwise PUBLIC rigcal::core rigcal::io rigcal::solver Eigen3::Eigen yaml-cpp
   PRIVATE opencv_core opencv_calib3d)

@@ -1,6 +1,10 @@
 // Comparison of two results against the truth (conventions in compare.h).
 #include "rigcal/stepwise/compare.h"
 
+#include "rigcal/io/dataset.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/joint_solver.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -313,12 +317,44 @@ std::string ComparisonToCsv(const Comparison& c) {
   return s;
 }
 
-// ======================================================================================
-// HOOK (solver engineer): residual RMS per sensor with the trajectory re-fitted, for both
-// parameter sets (see compare.h). Not implemented yet: returns "".
-// ======================================================================================
-std::string ResidualSectionHook(const Result& /*a*/, const Result& /*b*/, const std::string& /*problem_yaml*/) {
-  return "";
+// Residual RMS per sensor that each parameter set achieves on the same data: the trajectory is
+// re-fitted to the robot poses alone with the set's calibration held (the same for both), then every
+// camera, gyro, accelerometer and robot residual is evaluated without robust losses. What a result
+// lacks (e.g. the protocol's IMU scale and biases) stays at its nominal value (identity, zero).
+std::string ResidualSectionHook(const Result& a, const Result& b, const std::string& problem_yaml) {
+  const std::string problem = !problem_yaml.empty() ? problem_yaml : a.dataset.empty() ? b.dataset : a.dataset;
+  if (problem.empty()) return "";
+  const Dataset d = LoadDataset(problem);
+  if (!d.has_robot()) return "";
+  const JointConfig config = LoadJointConfig("");
+  auto stats = [&](const Result& r) {
+    CalibState s = StateFromResult(r, d);
+    RefitTrajectory(d, config, &s);
+    return EvaluateResiduals(d, s, config);
+  };
+  const auto sa = stats(a), sb = stats(b);
+  std::string out = "## Residuals on the same data\n\nRMS per component, the trajectory re-fitted to the robot poses with each "
+                    "parameter set held; no robust loss. Data: " + problem + "\n\n";
+  out += "| sensor | unit | " + a.method + " | " + b.method + " | " + a.method + " / noise | " + b.method + " / noise |\n";
+  out += "| --- | --- | ---: | ---: | ---: | ---: |\n";
+  char buf[256];
+  for (const char* k : {"camera", "gyro", "accel", "robot_position", "robot_rotation"}) {
+    const auto ia = sa.find(k), ib = sb.find(k);
+    if (ia == sa.end() && ib == sb.end()) continue;
+    auto cell = [](const std::map<std::string, SensorResiduals>::const_iterator& it,
+                   const std::map<std::string, SensorResiduals>& m, bool normalized) {
+      char c[64];
+      if (it == m.end()) return std::string("-");
+      std::snprintf(c, sizeof c, "%.4g", normalized ? it->second.normalized_rms : it->second.rms);
+      return std::string(c);
+    };
+    const std::string unit = ia != sa.end() ? ia->second.unit : ib->second.unit;
+    std::snprintf(buf, sizeof buf, "| %s | %s | %s | %s | %s | %s |\n", k, unit.c_str(), cell(ia, sa, false).c_str(),
+                  cell(ib, sb, false).c_str(), cell(ia, sa, true).c_str(), cell(ib, sb, true).c_str());
+    out += buf;
+  }
+  out += "\n(\"/ noise\": RMS of the residuals whitened by the dataset's noise figures; 1 is what the noise alone gives.)\n";
+  return out;
 }
 
 }  // namespace stepwise

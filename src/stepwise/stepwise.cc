@@ -175,7 +175,7 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
   if (!ds.has_imu()) throw InputError(file, "key imu", "the stepwise protocol needs IMU data");
   Result res;
   res.method = "stepwise";
-  res.dataset = ds.name;
+  res.dataset = ds.problem_file;
   YAML::Node diag;
   const std::vector<std::string> order = {"target_from_marks", "zhang", "clock_offset",
                                           "camera_in_tool",    "imu_axes", "lever_arm"};

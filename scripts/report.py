@@ -471,6 +471,36 @@ def imu_residuals_section(rep, res, path):
             rep.figure(fig, "hist_%s.png" % sensor, "Normalised %s residuals against the unit Gaussian" % sensor)
 
 
+def clock_alignment_section(rep, res, path):
+    """|gyro| measured vs predicted on the robot clock, before (stamps taken as robot time: offset 0) and after
+    the clock alignment (t_robot = t_pc + clock.offset)."""
+    est = {e["name"]: e for e in res.get("estimates") or []}
+    if "clock.offset" not in est:
+        return
+    offset = float(est["clock.offset"]["value"])
+    rows = read_csv(path, ["stamp_ns", "gyro_meas_x", "gyro_meas_y", "gyro_meas_z", "gyro_pred_x", "gyro_pred_y",
+                           "gyro_pred_z"])
+    if not rows:
+        return
+    t_pc = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64) * 1e-9
+    meas = np.linalg.norm(np.stack([column(rows, "gyro_meas_" + a, path) for a in "xyz"]), axis=0)
+    pred = np.linalg.norm(np.stack([column(rows, "gyro_pred_" + a, path) for a in "xyz"]), axis=0)
+    t_robot = t_pc + offset
+    fig, axs = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
+    axs[0].plot(t_pc, meas, lw=0.6, label="measured, stamps taken as robot time (offset 0)")
+    axs[0].plot(t_robot, pred, lw=0.6, label="predicted from the robot trajectory")
+    axs[0].set_title("before the clock alignment")
+    axs[1].plot(t_robot, meas, lw=0.6, label="measured, t_robot = t_pc + %.6f s" % offset)
+    axs[1].plot(t_robot, pred, lw=0.6, label="predicted from the robot trajectory")
+    axs[1].set_title("after the clock alignment")
+    for ax in axs:
+        ax.set_ylabel("|gyro| [rad/s]")
+        ax.legend(fontsize=7, loc="upper right")
+    axs[1].set_xlabel("robot time [s]")
+    rep.figure(fig, "clock_alignment.png", "Angular speed measured by the gyro and predicted from the robot, before "
+               "and after the estimated clock offset of %.6f s is applied" % offset)
+
+
 def clock_section(rep, res, path):
     rep.h(2, "Clock offset initialisation")
     rows = read_csv(path, ["offset_s", "correlation"])
@@ -618,6 +648,7 @@ def main(argv):
                     camera_residuals_section(rep, res, p, size)
                 elif name == "residuals_imu.csv":
                     imu_residuals_section(rep, res, p)
+                    clock_alignment_section(rep, res, p)
                 else:
                     clock_section(rep, res, p)
             solver_section(rep, res)

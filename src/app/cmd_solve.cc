@@ -64,6 +64,7 @@ int RunSolve(const Args& args) {
                                  d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file});
   const JointOutput jo = SolveJoint(d, config);
   WriteResult(jo.result, out.Path("result.yaml"));
+  WriteResidualFiles(d, jo, out.Path(""));
   out.Commit();
   if (!config.quiet) {
     PrintEstimates(jo.result);

@@ -20,14 +20,14 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
-    {"report", rigcal::RunReport, "HTML report with plots of a result or comparison folder"},
-    {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp) as a dataset"},
-    {"export", rigcal::RunExport, "write a result as OpenCV, Kalibr, ROS camera_info or mrcal file"},
+    {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
+    {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
     {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},
     {"stepwise", rigcal::RunStepwise, "calibrate step by step as the seed's protocol does"},
     {"compare", rigcal::RunCompare, "compare two results side by side (and against the truth)"},
-    {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
-    {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
+    {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp) as a dataset"},
+    {"export", rigcal::RunExport, "write a result as OpenCV, Kalibr, ROS camera_info or mrcal file"},
+    {"report", rigcal::RunReport, "HTML report with plots of a result or comparison folder"},
 };
 
 void PrintHelp() {

@@ -280,8 +280,9 @@ Result ReadResult(const std::string& path) {
       r.residuals[sensor] = sr;
     }
   }
-  r.solver = root.Raw("solver");
-  if (r.solver && r.solver.IsNull()) r.solver = YAML::Node();
+  // An absent key must not leave an invalid (zombie) node behind.
+  if (root.Has("solver")) r.solver = YAML::Clone(root.Raw("solver"));
+  else root.Ignore("solver");
 
   YAML::Node extra(YAML::NodeType::Map);
   bool any_extra = false;
@@ -290,7 +291,7 @@ Result ReadResult(const std::string& path) {
       root.Ignore(k);
       continue;
     }
-    extra[k] = root.Raw(k);
+    extra[k] = YAML::Clone(root.Raw(k));
     any_extra = true;
   }
   if (any_extra) r.extra = extra;

@@ -11,22 +11,30 @@ Pose MakePose(const double* q, const double* p) {
   return Pose(QuatFromArray(q), Eigen::Vector3d(p[0], p[1], p[2]));
 }
 void Add(std::vector<Estimate>* out, const std::string& name, double value, const char* unit) {
+  AppendEstimate(out, name, value, unit);
+}
+void AddPose(std::vector<Estimate>* out, const std::string& prefix, const Pose& T) {
+  AppendPoseEstimates(out, prefix, T);
+}
+}  // namespace
+
+void AppendEstimate(std::vector<Estimate>* out, const std::string& name, double value, const char* unit) {
   Estimate e;
   e.name = name;
   e.value = value;
   e.unit = unit;
   out->push_back(e);
 }
-void AddPose(std::vector<Estimate>* out, const std::string& prefix, const Pose& T) {
+
+void AppendPoseEstimates(std::vector<Estimate>* out, const std::string& prefix, const Pose& T) {
   const Eigen::Vector3d r = T.RotVec();
-  Add(out, prefix + ".tx", T.p.x(), "m");
-  Add(out, prefix + ".ty", T.p.y(), "m");
-  Add(out, prefix + ".tz", T.p.z(), "m");
-  Add(out, prefix + ".rx", r.x(), "rad");
-  Add(out, prefix + ".ry", r.y(), "rad");
-  Add(out, prefix + ".rz", r.z(), "rad");
+  AppendEstimate(out, prefix + ".tx", T.p.x(), "m");
+  AppendEstimate(out, prefix + ".ty", T.p.y(), "m");
+  AppendEstimate(out, prefix + ".tz", T.p.z(), "m");
+  AppendEstimate(out, prefix + ".rx", r.x(), "rad");
+  AppendEstimate(out, prefix + ".ry", r.y(), "rad");
+  AppendEstimate(out, prefix + ".rz", r.z(), "rad");
 }
-}  // namespace
 
 Pose CalibState::T_tool_cam() const { return MakePose(q_tool_cam, p_tool_cam); }
 Pose CalibState::T_base_target() const { return MakePose(q_base_target, p_base_target); }

@@ -273,33 +273,42 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
   if (tool.size() < 3)
     throw SolveError("hand-eye initialisation: fewer than 3 time-aligned images with distinct tool orientations (" +
                      std::to_string(tool.size()) + ")");
+  Pose T_base_target, T_tool_cam;
+  RobotWorldHandEye(tool, cam, &T_base_target, &T_tool_cam);
+  if (!have_bt) s->SetPose(T_base_target, s->q_base_target, s->p_base_target);
+  if (!have_tc) s->SetPose(T_tool_cam, s->q_tool_cam, s->p_tool_cam);
+}
+
+void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<Pose>& T_cam_target,
+                       Pose* T_base_target, Pose* T_tool_cam) {
   std::vector<cv::Mat> R_w2c, t_w2c, R_b2g, t_b2g;
-  for (size_t k = 0; k < tool.size(); ++k) {
+  for (size_t k = 0; k < T_base_tool.size(); ++k) {
     cv::Mat R, t;
-    cv::eigen2cv(Eigen::Matrix3d(cam[k].R()), R);
-    cv::eigen2cv(Eigen::Vector3d(cam[k].p), t);
+    cv::eigen2cv(Eigen::Matrix3d(T_cam_target[k].R()), R);
+    cv::eigen2cv(Eigen::Vector3d(T_cam_target[k].p), t);
     R_w2c.push_back(R.clone());
     t_w2c.push_back(t.clone());
-    const Pose inv = tool[k].Inverse();  // T_tool_base
+    const Pose inv = T_base_tool[k].Inverse();  // T_tool_base
     cv::eigen2cv(Eigen::Matrix3d(inv.R()), R);
     cv::eigen2cv(Eigen::Vector3d(inv.p), t);
     R_b2g.push_back(R.clone());
     t_b2g.push_back(t.clone());
   }
   cv::Mat R_b2w, t_b2w, R_g2c, t_g2c;
-  cv::calibrateRobotWorldHandEye(R_w2c, t_w2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c,
-                                 cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+  try {
+    cv::calibrateRobotWorldHandEye(R_w2c, t_w2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c,
+                                   cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+  } catch (const cv::Exception& e) {
+    throw SolveError(std::string("hand-eye initialisation failed: ") + e.what());
+  }
   Eigen::Matrix3d Rbw, Rgc;
   Eigen::Vector3d tbw, tgc;
   cv::cv2eigen(R_b2w, Rbw);
   cv::cv2eigen(t_b2w, tbw);
   cv::cv2eigen(R_g2c, Rgc);
   cv::cv2eigen(t_g2c, tgc);
-  // base2world = T_target_base, gripper2cam = T_cam_tool.
-  const Pose T_target_base(Eigen::Quaterniond(Rbw).normalized(), tbw);
-  const Pose T_cam_tool(Eigen::Quaterniond(Rgc).normalized(), tgc);
-  if (!have_bt) s->SetPose(T_target_base.Inverse(), s->q_base_target, s->p_base_target);
-  if (!have_tc) s->SetPose(T_cam_tool.Inverse(), s->q_tool_cam, s->p_tool_cam);
+  *T_base_target = Pose(Eigen::Quaterniond(Rbw).normalized(), tbw).Inverse();
+  *T_tool_cam = Pose(Eigen::Quaterniond(Rgc).normalized(), tgc).Inverse();
 }
 
 void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report) {

@@ -52,6 +52,21 @@ RobustLoss ParseLoss(const YamlMap& losses, const std::string& key, RobustLoss d
 
 }  // namespace
 
+std::vector<std::string> ReadFixedIntrinsics(const YamlMap& root) {
+  if (!root.Has("fixed_intrinsics")) {
+    root.Ignore("fixed_intrinsics");
+    return {};
+  }
+  const std::vector<std::string> names = root.GetStringList("fixed_intrinsics");
+  static const char* kNames[] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4"};
+  for (const auto& n : names) {
+    bool ok = false;
+    for (const char* k : kNames) ok = ok || n == k;
+    if (!ok) root.Fail("fixed_intrinsics", "unknown intrinsic '" + n + "' (fx fy cx cy k1 k2 p1 p2 k3 k4)");
+  }
+  return names;
+}
+
 JointConfig LoadJointConfig(const std::string& path) {
   JointConfig c;
   // The defaults: a level-headed full joint calibration.
@@ -85,17 +100,7 @@ JointConfig LoadJointConfig(const std::string& path) {
                                "imu.gyro.bias, gravity, clock.offset, clock.drift, clock.camera_latency)");
     }
   }
-  if (root.Has("fixed_intrinsics")) {
-    c.blocks.fixed_intrinsics = root.GetStringList("fixed_intrinsics");
-    for (const auto& n : c.blocks.fixed_intrinsics) {
-      static const char* kNames[] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4"};
-      bool ok = false;
-      for (const char* k : kNames) ok = ok || n == k;
-      if (!ok) root.Fail("fixed_intrinsics", "unknown intrinsic '" + n + "'");
-    }
-  } else {
-    root.Ignore("fixed_intrinsics");
-  }
+  c.blocks.fixed_intrinsics = ReadFixedIntrinsics(root);
   for (const char* section : {"nominal", "priors"}) {
     auto m = root.GetOptionalMap(section);
     if (!m) continue;

@@ -9,9 +9,11 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <functional>
 #include <thread>
 
 #include "rigcal/core/error.h"
+#include "rigcal/core/output.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/models/imu_model.h"
 #include "rigcal/residuals/image_residual.h"
@@ -598,10 +600,18 @@ Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blo
 
 // ---------------------------------------------------------------------------
 
-std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s,
-                                                         const JointConfig& c) {
-  std::map<std::string, SensorResiduals> out;
-  const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
+namespace {
+
+// Calls back with the raw (unwhitened, no robust loss) residual of every measurement inside the
+// spline's span: camera (image index, corner index, du, dv in px), IMU (sample index, predicted
+// gyro and accel), robot (pose index, position error m, rotation error rad).
+struct ResidualVisitor {
+  std::function<void(int, int, double, double)> corner;
+  std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> imu;
+  std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> robot;
+};
+
+void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor& v) {
   const PoseSpline& sp = s.spline;
   auto knots = [&](int seg, const double* q[4], const double* p[4]) {
     for (int k = 0; k < 4; ++k) {
@@ -609,24 +619,9 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
       p[k] = sp.p[seg + k].data();
     }
   };
-  struct Acc {
-    double ss = 0, ssw = 0, mx = 0;
-    long n = 0, comps = 0, outl = 0;
-  };
-  auto finish = [&](const std::string& name, const Acc& a, const char* unit) {
-    if (a.n == 0) return;
-    SensorResiduals r;
-    r.count = a.n;
-    r.rms = std::sqrt(a.ss / a.comps);
-    r.max = a.mx;
-    r.outliers = a.outl;
-    r.unit = unit;
-    r.normalized_rms = std::sqrt(a.ssw / a.comps);
-    out[name] = r;
-  };
-  if (d.has_camera()) {
-    Acc a;
-    for (const auto& im : d.images) {
+  if (v.corner && d.has_camera()) {
+    for (int i = 0; i < static_cast<int>(d.images.size()); ++i) {
+      const ImageObs& im = d.images[i];
       const double t_pc = s.PcTime(im.stamp_ns);
       int seg;
       double u;
@@ -640,21 +635,12 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
       if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_base_target,
              s.p_base_target, s.intrinsics, s.clock, r.data()))
         continue;
-      for (size_t j = 0; j < pts.size(); ++j) {
-        const double e2 = r[2 * j] * r[2 * j] + r[2 * j + 1] * r[2 * j + 1];
-        a.ss += e2;
-        a.ssw += e2 / (noise.corner_px * noise.corner_px);
-        a.comps += 2;
-        a.mx = std::max(a.mx, std::sqrt(e2));
-        a.n += 1;
-        if (c.camera_loss.IsOutlier(e2 / (noise.corner_px * noise.corner_px))) ++a.outl;
-      }
+      for (size_t j = 0; j < pts.size(); ++j) v.corner(i, static_cast<int>(j), r[2 * j], r[2 * j + 1]);
     }
-    finish("camera", a, "px");
   }
-  if (d.has_imu()) {
-    Acc g, ac;
-    for (const auto& m : d.imu) {
+  if (v.imu && d.has_imu()) {
+    for (int i = 0; i < static_cast<int>(d.imu.size()); ++i) {
+      const ImuSample& m = d.imu[i];
       const double t_pc = s.PcTime(m.stamp_ns);
       int seg;
       double u;
@@ -666,49 +652,104 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
       double r[6];
       f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_cam_imu, s.p_cam_imu,
         s.gyro_M, s.gyro_bias, s.accel_M, s.accel_bias, s.gravity_tilt, s.clock, r);
-      const double eg = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-      const double ea = r[3] * r[3] + r[4] * r[4] + r[5] * r[5];
-      g.ss += eg;
-      g.ssw += eg / (noise.gyro * noise.gyro);
-      g.comps += 3;
-      g.n += 1;
-      g.mx = std::max(g.mx, std::sqrt(eg));
-      if (c.gyro_loss.IsOutlier(eg / (noise.gyro * noise.gyro))) ++g.outl;
-      ac.ss += ea;
-      ac.ssw += ea / (noise.accel * noise.accel);
-      ac.comps += 3;
-      ac.n += 1;
-      ac.mx = std::max(ac.mx, std::sqrt(ea));
-      if (c.accel_loss.IsOutlier(ea / (noise.accel * noise.accel))) ++ac.outl;
+      v.imu(i, m.gyro + Eigen::Vector3d(r[0], r[1], r[2]), m.accel + Eigen::Vector3d(r[3], r[4], r[5]));
     }
-    finish("gyro", g, "rad/s");
-    finish("accel", ac, "m/s^2");
   }
-  if (d.has_robot()) {
-    Acc pp, rr;
-    for (const auto& rp : d.robot) {
+  if (v.robot && d.has_robot()) {
+    for (int i = 0; i < static_cast<int>(d.robot.size()); ++i) {
+      const RobotPose& rp = d.robot[i];
       const double t = s.RobotTime(rp.stamp_ns);
       int seg;
       double u;
       if (!sp.Locate(t, &seg, &u)) continue;
       const Pose T = sp.PoseAt(t);
-      const double ep = (T.p - rp.T_base_tool.p).squaredNorm();
-      const double er = LogQ(Eigen::Quaterniond(rp.T_base_tool.q.conjugate() * T.q)).squaredNorm();
-      pp.ss += ep;
-      pp.ssw += ep / (noise.robot_pos * noise.robot_pos);
-      pp.comps += 3;
-      pp.n += 1;
-      pp.mx = std::max(pp.mx, std::sqrt(ep));
-      rr.ss += er;
-      rr.ssw += er / (noise.robot_rot * noise.robot_rot);
-      rr.comps += 3;
-      rr.n += 1;
-      rr.mx = std::max(rr.mx, std::sqrt(er));
+      v.robot(i, T.p - rp.T_base_tool.p, LogQ(Eigen::Quaterniond(rp.T_base_tool.q.conjugate() * T.q)));
     }
-    finish("robot_position", pp, "m");
-    finish("robot_rotation", rr, "rad");
   }
+}
+
+// Accumulates one sensor's statistics.
+struct StatAcc {
+  double ss = 0, ssw = 0, mx = 0;
+  long n = 0, comps = 0, outl = 0;
+  void Add(double e2, int comps_in, double sigma, const RobustLoss* loss) {
+    ss += e2;
+    ssw += e2 / (sigma * sigma);
+    comps += comps_in;
+    n += 1;
+    mx = std::max(mx, std::sqrt(e2));
+    if (loss && loss->IsOutlier(e2 / (sigma * sigma))) ++outl;
+  }
+  void Finish(const std::string& name, const char* unit, std::map<std::string, SensorResiduals>* out) const {
+    if (n == 0) return;
+    SensorResiduals r;
+    r.count = n;
+    r.rms = std::sqrt(ss / comps);
+    r.max = mx;
+    r.outliers = outl;
+    r.unit = unit;
+    r.normalized_rms = std::sqrt(ssw / comps);
+    (*out)[name] = r;
+  }
+};
+
+}  // namespace
+
+std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s,
+                                                         const JointConfig& c) {
+  const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
+  StatAcc cam, gyro, accel, rpos, rrot;
+  ResidualVisitor v;
+  v.corner = [&](int, int, double du, double dv) { cam.Add(du * du + dv * dv, 2, noise.corner_px, &c.camera_loss); };
+  v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
+    gyro.Add((w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, &c.gyro_loss);
+    accel.Add((a_pred - d.imu[i].accel).squaredNorm(), 3, noise.accel, &c.accel_loss);
+  };
+  v.robot = [&](int, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    rpos.Add(dp.squaredNorm(), 3, noise.robot_pos, nullptr);
+    rrot.Add(dr.squaredNorm(), 3, noise.robot_rot, nullptr);
+  };
+  VisitResiduals(d, s, v);
+  std::map<std::string, SensorResiduals> out;
+  cam.Finish("camera", "px", &out);
+  gyro.Finish("gyro", "rad/s", &out);
+  accel.Finish("accel", "m/s^2", &out);
+  rpos.Finish("robot_position", "m", &out);
+  rrot.Finish("robot_rotation", "rad", &out);
   return out;
+}
+
+void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::string& dir) {
+  const CalibState& s = jo.state;
+  std::string cam = "stamp_ns,corner_id,u,v,du,dv\n", imu;
+  imu = "stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,"
+        "accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z\n";
+  char buf[512];
+  ResidualVisitor v;
+  v.corner = [&](int i, int j, double du, double dv) {
+    const ImageObs& im = d.images[i];
+    std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f\n", static_cast<long long>(im.stamp_ns), im.ids[j],
+                  im.uv[j].x(), im.uv[j].y(), du, dv);
+    cam += buf;
+  };
+  v.imu = [&](int i, const Eigen::Vector3d& w, const Eigen::Vector3d& a) {
+    const ImuSample& m = d.imu[i];
+    std::snprintf(buf, sizeof buf, "%lld,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g\n",
+                  static_cast<long long>(m.stamp_ns), m.gyro.x(), m.gyro.y(), m.gyro.z(), w.x(), w.y(), w.z(),
+                  m.accel.x(), m.accel.y(), m.accel.z(), a.x(), a.y(), a.z());
+    imu += buf;
+  };
+  VisitResiduals(d, s, v);
+  if (d.has_camera()) WriteFileAtomic(dir + "/residuals_camera.csv", cam);
+  if (d.has_imu()) WriteFileAtomic(dir + "/residuals_imu.csv", imu);
+  if (!jo.init.clock.lags.empty()) {
+    std::string cc = "offset_s,correlation\n";
+    for (size_t k = 0; k < jo.init.clock.lags.size(); ++k) {
+      std::snprintf(buf, sizeof buf, "%.6f,%.6f\n", jo.init.clock.lags[k], jo.init.clock.corr[k]);
+      cc += buf;
+    }
+    WriteFileAtomic(dir + "/clock_correlation.csv", cc);
+  }
 }
 
 void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {

@@ -1,5 +1,8 @@
 // Static-pose problems: camera_only and hand_eye (conventions in rigcal/solver/static_problems.h).
 #include "rigcal/solver/static_problems.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/init.h"
+#include "rigcal/solver/joint_config.h"
 
 #include <ceres/ceres.h>
 #include <yaml-cpp/yaml.h>
@@ -435,22 +438,10 @@ RobustLoss ParseLoss(const YamlMap& root) {
 }
 
 void AddEstimate(Result* r, const std::string& name, double v, const char* unit) {
-  Estimate e;
-  e.name = name;
-  e.value = v;
-  e.unit = unit;
-  r->estimates.push_back(e);
+  AppendEstimate(&r->estimates, name, v, unit);
 }
 
-void AddPoseEstimates(Result* r, const std::string& pre, const Pose& T) {
-  const Eigen::Vector3d rv = T.RotVec();
-  AddEstimate(r, pre + ".tx", T.p.x(), "m");
-  AddEstimate(r, pre + ".ty", T.p.y(), "m");
-  AddEstimate(r, pre + ".tz", T.p.z(), "m");
-  AddEstimate(r, pre + ".rx", rv.x(), "rad");
-  AddEstimate(r, pre + ".ry", rv.y(), "rad");
-  AddEstimate(r, pre + ".rz", rv.z(), "rad");
-}
+void AddPoseEstimates(Result* r, const std::string& pre, const Pose& T) { AppendPoseEstimates(&r->estimates, pre, T); }
 
 YAML::Node PoseNode(const Pose& T) {
   YAML::Node n;
@@ -490,17 +481,7 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     root.Fail("format", "expected '" + std::string(kCameraOnlyFormat) + "' or '" + kHandEyeFormat + "', got '" +
                             format + "'");
   }
-  if (root.Has("fixed_intrinsics")) {
-    c.fixed_intrinsics = root.GetStringList("fixed_intrinsics");
-    for (const auto& n : c.fixed_intrinsics) {
-      static const char* kNames[] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4"};
-      bool ok = false;
-      for (const char* k : kNames) ok = ok || n == k;
-      if (!ok) root.Fail("fixed_intrinsics", "unknown intrinsic '" + n + "' (fx fy cx cy k1 k2 p1 p2 k3 k4)");
-    }
-  } else {
-    root.Ignore("fixed_intrinsics");
-  }
+  c.fixed_intrinsics = ReadFixedIntrinsics(root);
   if (auto nm = root.GetOptionalMap("nominal")) {
     if (nm->Has("camera.intrinsics")) c.nominal_intrinsics = nm->GetVector("camera.intrinsics", 9);
     else nm->Ignore("camera.intrinsics");
@@ -615,36 +596,10 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
   for (size_t i = 0; i < ims.size(); ++i) SetPose(T_ct[i], s.q[i].data(), s.p[i].data());
   int hand_eye_frames = 0;
   if (c.kind == StaticKind::kHandEye) {
-    // calibrateRobotWorldHandEye: world = target, gripper = tool; inputs T_cam_target and T_tool_base,
-    // outputs T_target_base (base2world) and T_cam_tool (gripper2cam).
-    std::vector<cv::Mat> R_w2c, t_w2c, R_b2g, t_b2g;
-    for (size_t i = 0; i < ims.size(); ++i) {
-      cv::Mat R, t;
-      cv::eigen2cv(Eigen::Matrix3d(T_ct[i].R()), R);
-      cv::eigen2cv(Eigen::Vector3d(T_ct[i].p), t);
-      R_w2c.push_back(R.clone());
-      t_w2c.push_back(t.clone());
-      const Pose inv = stations[i].Inverse();
-      cv::eigen2cv(Eigen::Matrix3d(inv.R()), R);
-      cv::eigen2cv(Eigen::Vector3d(inv.p), t);
-      R_b2g.push_back(R.clone());
-      t_b2g.push_back(t.clone());
-    }
-    cv::Mat R_b2w, t_b2w, R_g2c, t_g2c;
-    try {
-      cv::calibrateRobotWorldHandEye(R_w2c, t_w2c, R_b2g, t_b2g, R_b2w, t_b2w, R_g2c, t_g2c,
-                                     cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
-    } catch (const cv::Exception& e) {
-      throw SolveError(std::string("hand-eye initialisation failed: ") + e.what());
-    }
-    Eigen::Matrix3d Rbw, Rgc;
-    Eigen::Vector3d tbw, tgc;
-    cv::cv2eigen(R_b2w, Rbw);
-    cv::cv2eigen(t_b2w, tbw);
-    cv::cv2eigen(R_g2c, Rgc);
-    cv::cv2eigen(t_g2c, tgc);
-    SetPose(Pose(Eigen::Quaterniond(Rbw).normalized(), tbw).Inverse(), s.q_bg, s.p_bg);
-    SetPose(Pose(Eigen::Quaterniond(Rgc).normalized(), tgc).Inverse(), s.q_tc, s.p_tc);
+    Pose T_base_target, T_tool_cam;
+    RobotWorldHandEye(stations, T_ct, &T_base_target, &T_tool_cam);
+    SetPose(T_base_target, s.q_bg, s.p_bg);
+    SetPose(T_tool_cam, s.q_tc, s.p_tc);
     hand_eye_frames = static_cast<int>(ims.size());
     if (!c.quiet)
       std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d stations: T_tool_cam t = (%.4f %.4f %.4f) m\n",

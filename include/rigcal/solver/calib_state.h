@@ -47,6 +47,10 @@ struct CalibState {
   Eigen::Vector3d GravityBase() const;
 };
 
+// Appends one named scalar / the six scalars (tx ty tz [m], rx ry rz [rad, rotation vector]) of a pose.
+void AppendEstimate(std::vector<Estimate>* out, const std::string& name, double value, const char* unit);
+void AppendPoseEstimates(std::vector<Estimate>* out, const std::string& prefix, const Pose& T);
+
 // The DESIGN.md scalars of a state (values only; the solver adds sigmas).
 std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool with_imu, bool with_robot);
 

@@ -43,6 +43,12 @@ void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report);
 void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& noise, CalibState* s,
                       InitReport* report);
 
+// cv::calibrateRobotWorldHandEye (Shah) on pairs (T_base_tool_i, T_cam_target_i): world = target,
+// gripper = tool, so OpenCV's base2world is T_target_base and gripper2cam is T_cam_tool. Throws
+// SolveError when OpenCV fails.
+void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<Pose>& T_cam_target,
+                       Pose* T_base_target, Pose* T_tool_cam);
+
 // A camera pose from one image's corners with the state's intrinsics (solvePnP); false when it fails.
 bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target);
 

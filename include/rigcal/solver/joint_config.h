@@ -82,6 +82,11 @@ struct JointConfig {
   bool quiet = false;
 };
 
+class YamlMap;
+// `fixed_intrinsics:` of a configuration: a list of intrinsic names (fx fy cx cy k1 k2 p1 p2 k3 k4),
+// empty when absent; InputError naming the key on an unknown name.
+std::vector<std::string> ReadFixedIntrinsics(const YamlMap& root);
+
 // Defaults when path is empty; otherwise the strict reader (InputError with file, line and key).
 JointConfig LoadJointConfig(const std::string& path);
 

@@ -31,6 +31,12 @@ JointOutput SolveJoint(const Dataset& dataset, const JointConfig& config);
 std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& dataset, const CalibState& state,
                                                          const JointConfig& config);
 
+// Per-measurement residuals beside result.yaml, for plots (rigcal report):
+// residuals_camera.csv (stamp_ns, corner_id, u, v, du, dv [px]; du = predicted - measured),
+// residuals_imu.csv (stamp_ns, measured and predicted gyro [rad/s] and accel [m/s^2]),
+// clock_correlation.csv (offset_s, correlation of the clock initialisation).
+void WriteResidualFiles(const Dataset& dataset, const JointOutput& output, const std::string& dir);
+
 // The trajectory alone re-fitted to the robot poses (the calibration blocks held).
 void RefitTrajectory(const Dataset& dataset, const JointConfig& config, CalibState* state);
 

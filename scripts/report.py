@@ -497,6 +497,11 @@ def clock_alignment_section(rep, res, path):
         ax.set_ylabel("|gyro| [rad/s]")
         ax.legend(fontsize=7, loc="upper right")
     axs[1].set_xlabel("robot time [s]")
+    # Zoom on the start of the first rotation, where a shift of the clock shows.
+    moving = np.nonzero(pred > 0.3 * pred.max())[0]
+    if moving.size:
+        t0 = t_robot[moving[0]]
+        axs[1].set_xlim(t0 - 4.0 - abs(offset), t0 + 12.0 + abs(offset))
     rep.figure(fig, "clock_alignment.png", "Angular speed measured by the gyro and predicted from the robot, before "
                "and after the estimated clock offset of %.6f s is applied" % offset)
 

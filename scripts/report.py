@@ -471,6 +471,24 @@ def imu_residuals_section(rep, res, path):
             rep.figure(fig, "hist_%s.png" % sensor, "Normalised %s residuals against the unit Gaussian" % sensor)
 
 
+def robot_residuals_section(rep, res, path):
+    rep.h(2, "Robot pose residuals")
+    cols = ["stamp_ns"] + ["dp_" + a for a in "xyz"] + ["dr_" + a for a in "xyz"]
+    rows = read_csv(path, cols)
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    for sensor, key, unit in (("robot_position", "dp", "m"), ("robot_rotation", "dr", "rad")):
+        sig = sensor_sigma(res, sensor)
+        if not sig:
+            continue
+        z = np.concatenate([column(rows, "%s_%s" % (key, a), path) for a in "xyz"]) / sig
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        gaussian_hist(ax, z, "%s (sigma %.3g %s)" % (sensor, sig, unit))
+        rep.figure(fig, "hist_%s.png" % sensor, "Normalised %s residuals (spline - measured) against the unit "
+                   "Gaussian" % sensor)
+
+
 def clock_alignment_section(rep, res, path):
     """|gyro| measured vs predicted on the robot clock, before (stamps taken as robot time: offset 0) and after
     the clock alignment (t_robot = t_pc + clock.offset)."""
@@ -608,6 +626,7 @@ OPTIONAL_FILES = [
     ("residuals_imu.csv", "stamp_ns,gyro_{meas,pred}_{x,y,z},accel_{meas,pred}_{x,y,z}",
      "gyro/accel measured vs predicted, IMU residual histograms"),
     ("clock_correlation.csv", "offset_s,correlation", "clock cross-correlation curve"),
+    ("residuals_robot.csv", "stamp_ns,dp_{x,y,z},dr_{x,y,z}", "robot pose residual histograms"),
 ]
 
 
@@ -654,6 +673,8 @@ def main(argv):
                 elif name == "residuals_imu.csv":
                     imu_residuals_section(rep, res, p)
                     clock_alignment_section(rep, res, p)
+                elif name == "residuals_robot.csv":
+                    robot_residuals_section(rep, res, p)
                 else:
                     clock_section(rep, res, p)
             solver_section(rep, res)

@@ -17,5 +17,6 @@ int RunCompare(const Args& args);
 int RunExport(const Args& args);
 int RunReport(const Args& args);
 int RunImport(const Args& args);
+int RunMontecarlo(const Args& args);
 
 }  // namespace rigcal

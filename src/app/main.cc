@@ -20,6 +20,7 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"montecarlo", rigcal::RunMontecarlo, "check the sigmas and covariance over N noise seeds (Monte Carlo)"},
     {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
     {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
     {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},

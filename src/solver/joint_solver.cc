@@ -739,8 +739,15 @@ void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::stri
                   m.accel.x(), m.accel.y(), m.accel.z(), a.x(), a.y(), a.z());
     imu += buf;
   };
+  std::string robot = "stamp_ns,dp_x,dp_y,dp_z,dr_x,dr_y,dr_z\n";
+  v.robot = [&](int i, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    std::snprintf(buf, sizeof buf, "%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", static_cast<long long>(d.robot[i].stamp_ns),
+                  dp.x(), dp.y(), dp.z(), dr.x(), dr.y(), dr.z());
+    robot += buf;
+  };
   VisitResiduals(d, s, v);
   if (d.has_camera()) WriteFileAtomic(dir + "/residuals_camera.csv", cam);
+  if (d.has_robot()) WriteFileAtomic(dir + "/residuals_robot.csv", robot);
   if (d.has_imu()) WriteFileAtomic(dir + "/residuals_imu.csv", imu);
   if (!jo.init.clock.lags.empty()) {
     std::string cc = "offset_s,correlation\n";

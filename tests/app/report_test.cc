@@ -112,6 +112,13 @@ void WriteOptionalInputs(const std::string& dir) {
     clk += std::to_string(o) + "," + std::to_string(std::exp(-std::pow(o + 3.7, 2)) * 0.99 + 0.1 * std::cos(o)) + "\n";
   }
   WriteText(dir + "/clock_correlation.csv", clk);
+  std::string robot = "stamp_ns,dp_x,dp_y,dp_z,dr_x,dr_y,dr_z\n";
+  for (int i = 0; i < 500; ++i) {
+    robot += std::to_string(i * 10'000'000LL);
+    for (int k = 0; k < 6; ++k) robot += "," + std::to_string(1e-4 * g(rng));
+    robot += "\n";
+  }
+  WriteText(dir + "/residuals_robot.csv", robot);
 }
 
 // The images report.html references; each must exist and decode.
@@ -148,7 +155,7 @@ TEST(Report, SolveFolderWithAllInputsRendersEveryPlotAndEveryImageDecodes) {
   for (const char* expected :
        {"correlation.png", "observability_eigenvalues.png", "projection_uncertainty.png", "reprojection_scatter.png",
         "reprojection_residuals.png", "reprojection_rms_per_image.png", "hist_camera.png", "imu_gyro.png",
-        "imu_accel.png", "hist_gyro.png", "hist_accel.png", "clock_correlation.png"})
+        "imu_accel.png", "hist_gyro.png", "hist_accel.png", "clock_correlation.png", "clock_alignment.png"})
     EXPECT_TRUE(images.count(expected)) << expected << " missing; report said:\n" << out;
   const std::string html = ReadText(dir + "/report.html");
   EXPECT_NE(html.find("camera.fx"), std::string::npos);  // the parameter table
@@ -157,6 +164,30 @@ TEST(Report, SolveFolderWithAllInputsRendersEveryPlotAndEveryImageDecodes) {
   // A second run replaces the report as a whole.
   ASSERT_EQ(RunRigcal("report " + dir, &out), 0) << out;
   EXPECT_EQ(CheckImages(dir), images);
+}
+
+// The real pipeline: simulate the tiny seed experiment, solve it, report: every plot of the issue is drawn from
+// the files solve writes, and every image decodes.
+TEST(Report, ReportOfARealSolveDrawsEveryPlot) {
+  const std::string dir = MakeTempDir();
+  const std::string cfg = std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny.yaml";
+  std::string out;
+  ASSERT_EQ(RunRigcal("simulate " + cfg + " --out " + dir + "/data --quiet", &out), 0) << out;
+  ASSERT_EQ(RunRigcal("solve " + dir + "/data/problem.yaml --config " + std::string(RIGCAL_SOURCE_DIR) +
+                          "/configs/joint.yaml --out " + dir + "/joint --quiet",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(RunRigcal("report " + dir + "/joint", &out), 0) << out;
+  const std::set<std::string> images = CheckImages(dir + "/joint");
+  for (const char* expected :
+       {"correlation.png", "observability_eigenvalues.png", "projection_uncertainty.png", "reprojection_scatter.png",
+        "reprojection_rms_per_image.png", "hist_camera.png", "imu_gyro.png", "imu_accel.png", "hist_gyro.png",
+        "hist_accel.png", "hist_robot_position.png", "hist_robot_rotation.png", "clock_correlation.png",
+        "clock_alignment.png"})
+    EXPECT_TRUE(images.count(expected)) << expected << " missing; report said:\n" << out;
+  EXPECT_EQ(ReadText(dir + "/joint/report.html").find("Plots not drawn"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST(Report, MissingResidualFilesAreListedAndTheirPlotsSkipped) {

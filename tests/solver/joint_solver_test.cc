@@ -104,6 +104,25 @@ TEST(JointSolver, FindsClockOffsetsOfTensOfSecondsWithoutAGuess) {
   }
 }
 
+TEST(JointSolver, EstimatesCameraLatencyAndClockDriftWhenSelected) {
+  SimConfig sc = TinyConfig(9);
+  sc.truth_overrides.push_back({"clock.camera_latency", 0.013});
+  sc.truth_overrides.push_back({"clock.drift", 2e-5});
+  const SimOutput sim = Simulate(sc);
+  JointConfig c = QuietConfig();
+  c.blocks.clock_camera_latency.mode = BlockMode::kEstimate;
+  c.blocks.clock_drift.mode = BlockMode::kEstimate;
+  const JointOutput out = SolveJoint(sim.dataset, c);
+  const auto err = Errors(out.result, TruthMap(sim.truth));
+  for (const char* n : {"clock.offset", "clock.drift", "clock.camera_latency"}) {
+    const Estimate* e = out.result.Find(n);
+    ASSERT_TRUE(e && e->sigma) << n;
+    EXPECT_LT(std::abs(err.at(n)), 4.5 * *e->sigma) << n << " err " << err.at(n) << " sigma " << *e->sigma;
+  }
+  EXPECT_LT(std::abs(err.at("clock.camera_latency")), 0.5e-3);
+  EXPECT_LT(std::abs(err.at("clock.offset")), 0.5e-3);
+}
+
 TEST(JointSolver, SchurCovarianceMatchesCeresCovariance) {
   SimConfig sc = TinyConfig(11);
   sc.trajectory.experiment_duration = 4.0;

@@ -34,6 +34,7 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& dataset,
 // Per-measurement residuals beside result.yaml, for plots (rigcal report):
 // residuals_camera.csv (stamp_ns, corner_id, u, v, du, dv [px]; du = predicted - measured),
 // residuals_imu.csv (stamp_ns, measured and predicted gyro [rad/s] and accel [m/s^2]),
+// residuals_robot.csv (stamp_ns, spline - measured position [m] and rotation vector Log(R_meas^T R) [rad]),
 // clock_correlation.csv (offset_s, correlation of the clock initialisation).
 void WriteResidualFiles(const Dataset& dataset, const JointOutput& output, const std::string& dir);
 

@@ -22,7 +22,7 @@ const std::string kSrc = RIGCAL_SOURCE_DIR;
 const std::string kTiny = kSrc + "/configs/sim/seed_protocol_tiny.yaml";
 const std::string kJoint = kSrc + "/configs/joint.yaml";
 
-int Run(const std::string& args) {
+int RunMc(const std::string& args) {
   const std::string cmd = std::string(RIGCAL_BINARY) + " montecarlo " + args + " > /dev/null 2>&1";
   const int s = std::system(cmd.c_str());
   return WIFEXITED(s) ? WEXITSTATUS(s) : -1;
@@ -60,7 +60,7 @@ void ExpectOnly(const fs::path& parent, const std::vector<std::string>& keep) {
 TEST(Montecarlo, FourRunsOfTheTinyExperimentWriteConsistentTables) {
   const fs::path tmp = TempDir("four");
   const fs::path out = tmp / "mc";
-  ASSERT_EQ(Run(kTiny + " --runs 4 --jobs 2 --first-seed 21 --config " + kJoint + " --keep-results --quiet --out " +
+  ASSERT_EQ(RunMc(kTiny + " --runs 4 --jobs 2 --first-seed 21 --config " + kJoint + " --keep-results --quiet --out " +
                 out.string()),
             0);
   const auto mc = ReadCsv((out / "montecarlo.csv").string());
@@ -126,13 +126,13 @@ TEST(Montecarlo, BadInputExitsTwoAndWritesNothing) {
     o << in.rdbuf() << "\nnot_a_key: 3\n";
   }
   const std::string out = (tmp / "mc").string();
-  EXPECT_EQ(Run(bad_sim + " --runs 2 --config " + kJoint + " --out " + out), 2);
-  EXPECT_EQ(Run(kTiny + " --runs 0 --config " + kJoint + " --out " + out), 2);
-  EXPECT_EQ(Run(kTiny + " --runs 2 --jobs 0 --config " + kJoint + " --out " + out), 2);
-  EXPECT_EQ(Run(kTiny + " --runs two --config " + kJoint + " --out " + out), 2);
-  EXPECT_EQ(Run(kTiny + " --runs 2 --config " + (tmp / "missing.yaml").string() + " --out " + out), 2);
-  EXPECT_EQ(Run((tmp / "missing_sim.yaml").string() + " --runs 2 --config " + kJoint + " --out " + out), 2);
-  EXPECT_EQ(Run(kTiny + " --runs 2 --config " + kJoint), 2);  // --out missing
+  EXPECT_EQ(RunMc(bad_sim + " --runs 2 --config " + kJoint + " --out " + out), 2);
+  EXPECT_EQ(RunMc(kTiny + " --runs 0 --config " + kJoint + " --out " + out), 2);
+  EXPECT_EQ(RunMc(kTiny + " --runs 2 --jobs 0 --config " + kJoint + " --out " + out), 2);
+  EXPECT_EQ(RunMc(kTiny + " --runs two --config " + kJoint + " --out " + out), 2);
+  EXPECT_EQ(RunMc(kTiny + " --runs 2 --config " + (tmp / "missing.yaml").string() + " --out " + out), 2);
+  EXPECT_EQ(RunMc((tmp / "missing_sim.yaml").string() + " --runs 2 --config " + kJoint + " --out " + out), 2);
+  EXPECT_EQ(RunMc(kTiny + " --runs 2 --config " + kJoint), 2);  // --out missing
   ExpectOnly(tmp, {"bad_sim.yaml"});
   fs::remove_all(tmp);
 }

@@ -238,6 +238,12 @@ def observability_section(rep, res):
         rep.table(["eigenvalue", "direction"], rows)
     un = obs.get("unobservable") or []
     rep.p("Unobservable: " + (html.escape(", ".join(str(u) for u in un)) if un else "none"))
+    prm = obs.get("parameters") or []
+    if prm:
+        rep.p("Status of each parameter (weak: sigma beyond what a calibration is for; the motion that would help):")
+        rep.table(["parameter", "status", "sigma (SI)", "reason", "motion that helps"],
+                  [[html.escape(str(q.get("name"))), html.escape(str(q.get("status"))), fmt(q.get("sigma"), 3),
+                    html.escape(str(q.get("reason") or "")), html.escape(str(q.get("motion") or ""))] for q in prm])
 
 
 def residual_section(rep, res):

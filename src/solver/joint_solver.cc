@@ -94,7 +94,7 @@ class JointProblem {
   int skipped_imu() const { return skipped_imu_; }
   int num_calib_tangent() const { return nc_; }
 
-  // True when every image/IMU residual still lies in the segment it was built for.
+  // How many image/IMU residuals no longer lie in the spline segment they were built for.
   int SegmentChanges() const {
     int changed = 0;
     for (const auto& r : records_) {
@@ -272,7 +272,6 @@ class JointProblem {
       else cf = new VectorPrior(mean, sigma);
       AddRecord(cf, {b.data}, Kind::kPrior, -1, -1);
     }
-    for (const double* clk : {s_->clock}) (void)clk;
     // Clock priors for offset/drift/latency (scalars inside the clock block).
     {
       const BlockChoice* cc[3] = {&c_.blocks.clock_offset, &c_.blocks.clock_drift, &c_.blocks.clock_camera_latency};
@@ -533,6 +532,40 @@ struct Marginal {
   YAML::Node observability;
 };
 
+// What "weak" means per parameter (sigma in SI units) and the motion that determines it.
+struct ParameterAdvice {
+  double weak_sigma;
+  const char* unit;
+  const char* motion;
+};
+
+ParameterAdvice Advice(const std::string& name) {
+  auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
+  const bool rot = name.size() > 3 && name[name.size() - 2] == 'r' && name[name.size() - 3] == '.';
+  if (starts("camera.f") || starts("camera.c"))
+    return {1.0, "px", "views of the target filling the whole image, tilted by 30 deg or more in several directions"};
+  if (starts("camera.")) return {0.01, "1", "target corners near the image borders and corners"};
+  if (starts("T_tool_cam"))
+    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "robot rotations about at least two non-parallel axes"};
+  if (starts("T_base_target"))
+    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "views of the target from robot poses spread in position and orientation"};
+  if (starts("T_cam_imu") && rot) return {0.0087, "rad", "rotation about at least two axes"};
+  if (starts("T_cam_imu"))
+    return {0.005, "m", "rotation about at least two axes with angular acceleration (the lever arm acts through "
+                        "alpha x r and w x (w x r))"};
+  if (starts("imu.gyro.M")) return {0.01, "1", "rotation about all three axes, at different rates"};
+  if (starts("imu.gyro.bias")) return {0.01, "rad/s", "a few seconds still, or rotation about all axes"};
+  if (starts("imu.accel.M") || starts("imu.accel.bias"))
+    return {starts("imu.accel.M") ? 0.01 : 0.1, starts("imu.accel.M") ? "1" : "m/s^2",
+            "the IMU held in several orientations against gravity, and accelerations along all axes"};
+  if (starts("gravity")) return {0.01, "rad", "the IMU in several orientations (tilts) while still"};
+  if (name == "clock.offset") return {1e-3, "s", "changes of angular rate: starts and stops of rotations"};
+  if (name == "clock.drift") return {1e-4, "1", "changes of angular rate at both ends of a long recording"};
+  if (name == "clock.camera_latency")
+    return {1e-3, "s", "fast motion of the camera against the target while the IMU sees it too"};
+  return {1e300, "", ""};
+}
+
 Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
   Marginal m;
   for (const auto& b : blocks)
@@ -593,6 +626,28 @@ Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blo
   m.cov = Eigen::MatrixXd::Zero(n, n);
   for (size_t i = 0; i < keep.size(); ++i)
     for (size_t j = 0; j < keep.size(); ++j) m.cov(keep[i], keep[j]) = ck(i, j);
+  // Per parameter: ok, weak (sigma beyond what a calibration is for) or unobservable, with the motion that helps.
+  YAML::Node params;
+  for (int k = 0; k < n; ++k) {
+    const ParameterAdvice a = Advice(m.tangent_names[k]);
+    YAML::Node p;
+    p["name"] = m.tangent_names[k];
+    const double sigma = m.observable[k] ? std::sqrt(std::max(0.0, m.cov(k, k))) : 0.0;
+    if (!m.observable[k]) {
+      p["status"] = "unobservable";
+      p["reason"] = "lies in a direction of the information the data do not determine";
+    } else if (sigma > a.weak_sigma) {
+      p["status"] = "weak";
+      p["reason"] = "sigma " + std::to_string(sigma) + " above " + std::to_string(a.weak_sigma) + " (" + a.unit + ")";
+    } else {
+      p["status"] = "ok";
+    }
+    if (!m.observable[k]) p["sigma"] = YAML::Node(YAML::NodeType::Null);
+    else p["sigma"] = sigma;
+    if (p["status"].as<std::string>() != "ok") p["motion"] = a.motion;
+    params.push_back(p);
+  }
+  m.observability["parameters"] = params;
   return m;
 }
 
@@ -884,6 +939,12 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
       c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
   const Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
   const double t_cov = WallSeconds() - t_cov0;
+  for (const auto& p : marg.observability["parameters"]) {
+    const std::string st = p["status"].as<std::string>();
+    if (st != "ok")
+      std::fprintf(stderr, "warning: %s is %s (%s); it needs %s\n", p["name"].as<std::string>().c_str(), st.c_str(),
+                   p["reason"].as<std::string>().c_str(), p["motion"].as<std::string>().c_str());
+  }
 
   // Result: the named scalars with sigma, and their joint covariance.
   Result& res = out.result;
@@ -939,7 +1000,6 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
       e.sigma = std::sqrt(std::max(0.0, res.covariance(i, i)));
     }
   }
-  // Priors on the clock block name the absolute offset.
   res.residuals = EvaluateResiduals(d, s, c);
   const long dof = info.num_residuals - nt - 6L * s.spline.num_knots();
   res.variance_factor = dof > 0 ? info.chi2 / dof : 0.0;

@@ -159,11 +159,7 @@ JointConfig LoadJointConfig(const std::string& path) {
     if (!(c.clock_rate > 0)) i->Fail("clock_rate", "must be > 0 (Hz)");
   }
   if (auto s = root.GetOptionalMap("solver")) {
-    c.max_iterations = s->GetInt("max_iterations", c.max_iterations);
-    c.threads = s->GetInt("threads", c.threads);
-    c.function_tolerance = s->GetDouble("function_tolerance", c.function_tolerance);
-    c.gradient_tolerance = s->GetDouble("gradient_tolerance", c.gradient_tolerance);
-    c.parameter_tolerance = s->GetDouble("parameter_tolerance", c.parameter_tolerance);
+    ReadSolverKeys(*s, &c);
     c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
   }
   if (auto s = root.GetOptionalMap("covariance")) {

@@ -506,13 +506,7 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     if (c.init_max_images < 3) i->Fail("max_images", "must be >= 3");
   }
   if (auto s = root.GetOptionalMap("solver")) {
-    c.max_iterations = s->GetInt("max_iterations", c.max_iterations);
-    c.threads = s->GetInt("threads", c.threads);
-    c.function_tolerance = s->GetDouble("function_tolerance", c.function_tolerance);
-    c.gradient_tolerance = s->GetDouble("gradient_tolerance", c.gradient_tolerance);
-    c.parameter_tolerance = s->GetDouble("parameter_tolerance", c.parameter_tolerance);
-    if (c.max_iterations < 1) s->Fail("max_iterations", "must be >= 1");
-    if (c.threads < 1) s->Fail("threads", "must be >= 1");
+    ReadSolverKeys(*s, &c);
   }
   root.Finish();
   return c;

@@ -87,6 +87,19 @@ class YamlMap;
 // empty when absent; InputError naming the key on an unknown name.
 std::vector<std::string> ReadFixedIntrinsics(const YamlMap& root);
 
+// The common keys of a `solver:` section (max_iterations >= 1, threads >= 1, the three tolerances) into any
+// configuration with fields of those names (JointConfig, the static problems' configuration).
+template <class Config, class Map>
+void ReadSolverKeys(const Map& s, Config* c) {
+  c->max_iterations = s.GetInt("max_iterations", c->max_iterations);
+  c->threads = s.GetInt("threads", c->threads);
+  c->function_tolerance = s.GetDouble("function_tolerance", c->function_tolerance);
+  c->gradient_tolerance = s.GetDouble("gradient_tolerance", c->gradient_tolerance);
+  c->parameter_tolerance = s.GetDouble("parameter_tolerance", c->parameter_tolerance);
+  if (c->max_iterations < 1) s.Fail("max_iterations", "must be >= 1");
+  if (c->threads < 1) s.Fail("threads", "must be >= 1");
+}
+
 // Defaults when path is empty; otherwise the strict reader (InputError with file, line and key).
 JointConfig LoadJointConfig(const std::string& path);
 

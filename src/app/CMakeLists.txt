@@ -1,6 +1,7 @@
 add_executable(rigcal
   main.cc
   # COMMAND SOURCES (one line each; keep this marker)
+  cmd_export_dataset.cc
   cmd_montecarlo.cc
   cmd_report.cc
   cmd_import.cc

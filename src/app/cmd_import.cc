@@ -35,6 +35,17 @@ int RunImport(const Args& args) {
               "           stamps = index in the sorted file list * 1 s (PC clock)\n"
               "  visp     SRC = ViSP's eye-in-hand folder (franka_image-N.png, franka_pose_rPe_N.yaml theta-u,\n"
               "           chessboard-data.txt); robot stations, stamps = N * 1 s on both clocks\n"
+              "  euroc-april SRC = ../shared/data/euroc_imu_april (AprilGrid detections, imu0.csv, config.yaml):\n"
+              "           target points (id = tag_id * 4 + corner_idx), camera + IMU, no robot; stamps as recorded\n"
+              "           (PC clock); writes DIR/euroc_reference.yaml (EuRoC's cam0 intrinsics as nominal\n"
+              "           camera.intrinsics, and EuRoC's T_imu_cam0) and prints the intrinsics\n"
+              "  euroc    SRC = a EuRoC/ASL folder: mav0/imu0/data.csv, mav0/cam0/data.csv (+ data/ images, chessboard\n"
+              "           detected as for images) or mav0/cam0/corners.csv (cached detections, used instead of\n"
+              "           the images), optional mav0/robot0/data.csv (T_base_tool, robot clock), target.yaml\n"
+              "           (Kalibr checkerboard) and rigcal.yaml; written by rigcal export-dataset --format euroc\n"
+              "  vnl      SRC = mrcal's corners.vnl (or its folder), with --board COLSxROWS --spacing METERS (the\n"
+              "           corner grid); rows in mrcal's row-major order = rigcal ids; '-' = not detected;\n"
+              "           stamps = image index in file order * 1 s (PC clock); --size WxH if no image is found\n"
               "Detections are cached in DIR/cam0_corners.csv; skipped images and their reasons in DIR/import_log.yaml.",
               2, 2);
   p.AddOption("--out", "DIR", "", "output dataset folder (created; replaced only when the import succeeds)", true);
@@ -46,6 +57,9 @@ int RunImport(const Args& args) {
   p.AddOption("--model", "NAME", "pinhole-radtan", "camera model written into problem.yaml: pinhole-radtan | equidistant");
   p.AddOption("--size", "WxH", "", "bouguet: image size when no image lies beside corners.csv");
   p.AddOption("--name", "NAME", "", "dataset name (default: the source folder's name)");
+  p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
+  p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
+  p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");
   if (!p.Parse(args)) return p.exit_code();
   const std::string format = p.positional()[0];
@@ -62,12 +76,20 @@ int RunImport(const Args& args) {
     throw InputError("command line", "--detector", "expected classic or sb, got '" + o.board.detector + "'");
   if (p.Given("--chessboard")) ParseSize(p.Get("--chessboard"), "--chessboard", &o.board.cols, &o.board.rows);
   if (p.Given("--square")) o.board.square = p.GetDouble("--square");
+  if (p.Given("--board")) ParseSize(p.Get("--board"), "--board", &o.board.cols, &o.board.rows);
+  if (p.Given("--spacing")) o.board.square = p.GetDouble("--spacing");
+  o.camera_shift_s = p.GetDouble("--camera-shift");
   if (p.Given("--size")) ParseSize(p.Get("--size"), "--size", &o.width, &o.height);
   ImportOutput imp;
   if (format == "bouguet") imp = ImportBouguet(src, o);
   else if (format == "images") imp = ImportImages(src, o);
   else if (format == "visp") imp = ImportVisp(src, o);
-  else throw InputError("command line", "FORMAT", "unknown format '" + format + "' (bouguet, images, visp)");
+  else if (format == "euroc-april") imp = ImportEurocApril(src, o);
+  else if (format == "euroc") imp = ImportEuroc(src, o);
+  else if (format == "vnl") imp = ImportVnl(src, o);
+  else
+    throw InputError("command line", "FORMAT",
+                     "unknown format '" + format + "' (bouguet, images, visp, ethz, euroc-april, euroc, vnl)");
   WriteImport(imp, p.Get("--out"));
   if (!o.quiet) {
     int used = 0;
@@ -76,6 +98,9 @@ int RunImport(const Args& args) {
                 imp.dataset.robot.size());
     for (const auto& e : imp.log)
       if (e.status != "used") std::printf("  skipped %s: %s\n", e.file.c_str(), e.reason.c_str());
+    for (const auto& n : imp.notes) std::printf("  note: %s\n", n.c_str());
+    for (const auto& [name, text] : imp.extra_files)
+      std::printf("wrote %s/%s:\n%s", p.Get("--out").c_str(), name.c_str(), text.c_str());
     std::printf("dataset: %s/problem.yaml (check it with rigcal validate)\n", p.Get("--out").c_str());
   }
   return kExitOk;

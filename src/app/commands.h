@@ -18,5 +18,6 @@ int RunExport(const Args& args);
 int RunReport(const Args& args);
 int RunImport(const Args& args);
 int RunMontecarlo(const Args& args);
+int RunExportDataset(const Args& args);
 
 }  // namespace rigcal

@@ -26,7 +26,8 @@ const std::vector<Command> kCommands = {
     {"solve", rigcal::RunSolve, "joint calibration of all blocks with covariance"},
     {"stepwise", rigcal::RunStepwise, "calibrate step by step as the seed's protocol does"},
     {"compare", rigcal::RunCompare, "compare two results side by side (and against the truth)"},
-    {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp) as a dataset"},
+    {"import", rigcal::RunImport, "import other tools' data (bouguet, images, visp, euroc, ...) as a dataset"},
+    {"export-dataset", rigcal::RunExportDataset, "write a dataset in another tool's layout (EuRoC/ASL)"},
     {"export", rigcal::RunExport, "write a result as OpenCV, Kalibr, ROS camera_info or mrcal file"},
     {"report", rigcal::RunReport, "HTML report with plots of a result or comparison folder"},
 };

@@ -87,10 +87,12 @@ void FillTarget(Dataset* d, const ChessboardOptions& b) {
   MakeCheckerboardPoints(&d->target);
 }
 
+}  // namespace
+
 // Detects the chessboard in `files` (stamps given), fills d->images and the log; the image size is the first
 // readable image's (an image of another size is skipped with the reason).
-void DetectAll(const std::vector<std::string>& files, const std::vector<int64_t>& stamps, const ImportOptions& o,
-               ImportOutput* out) {
+void DetectChessboardImages(const std::vector<std::string>& files, const std::vector<int64_t>& stamps,
+                            const ImportOptions& o, ImportOutput* out) {
   Dataset& d = out->dataset;
   std::vector<ChessboardDetection> dets(files.size());
   Progress prog("detecting " + std::to_string(o.board.cols) + "x" + std::to_string(o.board.rows) + " chessboard",
@@ -145,7 +147,6 @@ void DetectAll(const std::vector<std::string>& files, const std::vector<int64_t>
   d.camera.detections_file = "cam0_corners.csv";
 }
 
-}  // namespace
 
 bool GlobMatch(const std::string& pattern, const std::string& name) {
   // Iterative matcher with backtracking on the last '*'.
@@ -353,7 +354,7 @@ ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
   }
   out.dataset.name = o.name.empty() ? DefaultName(src) : o.name;
   FillTarget(&out.dataset, o.board);
-  DetectAll(files, stamps, o, &out);
+  DetectChessboardImages(files, stamps, o, &out);
   return out;
 }
 
@@ -439,7 +440,7 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   d.robot_file = "robot_poses.csv";
   ImportOptions oo = o;
   oo.board = board;
-  DetectAll(files, stamps, oo, &out);
+  DetectChessboardImages(files, stamps, oo, &out);
   return out;
 }
 
@@ -451,10 +452,15 @@ void WriteImport(const ImportOutput& imp, const std::string& out_dir) {
   std::string log = "# rigcal import: what was read and why an image was skipped\n";
   log += "format: " + imp.format + "\n";
   log += "source: \"" + imp.source + "\"\n";
-  log += "stamps: \"" + std::string(imp.format == "visp" ? "station index N * 1 s on the PC and the robot clock"
-                                    : imp.format == "bouguet" ? "image number N of ImageN * 1 s (PC clock)"
-                                                              : "index k of the sorted image list * 1 s (PC clock)") +
-         "\"\n";
+  const std::string stamps = !imp.stamps_note.empty()  ? imp.stamps_note
+                             : imp.format == "visp"    ? "station index N * 1 s on the PC and the robot clock"
+                             : imp.format == "bouguet" ? "image number N of ImageN * 1 s (PC clock)"
+                                                       : "index k of the sorted image list * 1 s (PC clock)";
+  log += "stamps: \"" + stamps + "\"\n";
+  if (!imp.notes.empty()) {
+    log += "notes:\n";
+    for (const auto& n : imp.notes) log += "  - \"" + n + "\"\n";
+  }
   int used = 0;
   for (const auto& e : imp.log) used += e.status == "used";
   log += "images: " + std::to_string(imp.log.size()) + "\n";
@@ -467,6 +473,7 @@ void WriteImport(const ImportOutput& imp, const std::string& out_dir) {
     log += "}\n";
   }
   WriteFileAtomic(out.Path("import_log.yaml"), log);
+  for (const auto& [name, text] : imp.extra_files) WriteFileAtomic(out.Path(name), text);
   // Validate what was written, in the staging folder, before it is committed.
   LoadDataset(out.Path("problem.yaml"));
   out.Commit();

@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -62,8 +63,12 @@ struct ImportOutput {
   Dataset dataset;
   std::vector<ImportLogEntry> log;
   std::vector<std::string> inputs;  // files read (protected from the output folder)
-  std::string format;               // bouguet, images, visp
+  std::string format;               // bouguet, images, visp, euroc-april, euroc, vnl
   std::string source;
+  std::string stamps_note;          // how the stamps were made, for import_log.yaml ("" = the format's default)
+  std::vector<std::string> notes;   // further facts for import_log.yaml (noise figures assumed, shifts applied)
+  // Further files written beside problem.yaml: (file name, text).
+  std::vector<std::pair<std::string, std::string>> extra_files;
 };
 
 struct ImportOptions {
@@ -73,11 +78,55 @@ struct ImportOptions {
   std::string model = "pinhole-radtan";      // camera model written into problem.yaml
   int width = 0, height = 0;                 // bouguet: image size when no image can be read
   bool quiet = false;
+  double camera_shift_s = 0.0;               // euroc-april, euroc: s added to every camera stamp
 };
 
 ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o);
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o);
 ImportOutput ImportVisp(const std::string& src, const ImportOptions& o);
+
+// euroc-april: the folder ../shared/data/euroc_imu_april (its README.md): cam0_detections.csv
+//   (ts_ns, tag_id, corner_idx, u_px, v_px, x_m, y_m, z_m), cam0_frames.csv (every frame's stamp), imu0.csv
+//   (ts ns, w rad/s, a m/s^2), config.yaml (Kalibr/yac settings). Target type points: corner id =
+//   tag_id * 4 + corner_idx at (x, y, z) m (every detection of an id must agree within 1e-9 m). Camera and IMU
+//   stamps as given (PC clock), camera stamps + camera_shift_s. Camera pinhole-radtan with config.yaml's
+//   cam0.resolution; noise from imu0.sigma_g_c, sigma_a_c, sigma_gw_c, sigma_aw_c; gravity from imu0.g;
+//   corner_px 0.5 (config.yaml has no corner noise). No robot. Frames without detections are logged. Writes
+//   euroc_reference.yaml beside problem.yaml: EuRoC's cam0 intrinsics as nominal camera.intrinsics
+//   [fx, fy, cx, cy, k1, k2, p1, p2, 0] and EuRoC's published T_imu_cam0 (T_BS).
+ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o);
+
+// euroc: the EuRoC/ASL folder layout, SRC/mav0/...:
+//   imu0/data.csv  "#timestamp [ns],w_RS_S_x [rad s^-1],...,a_RS_S_z [m s^-2]" (PC clock); imu0/sensor.yaml
+//     (optional) gyroscope_noise_density, gyroscope_random_walk, accelerometer_noise_density, accelerometer_random_walk;
+//   cam0/data.csv  "#timestamp [ns],filename" (PC clock), images in cam0/data/; cam0/sensor.yaml resolution
+//     [w, h] and distortion_model (radial-tangential | equidistant); cam0/corners.csv (rigcal's cam0_corners.csv
+//     format), when present, holds the detections and the images are not read (the cache);
+//   robot0/data.csv (optional) "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],
+//     q_RS_z []" = T_base_tool (R = base, S = tool), robot clock; same columns as EuRoC's vicon0/data.csv.
+//   SRC/target.yaml: Kalibr's checkerboard target (targetCols, targetRows, rowSpacingMeters, colSpacingMeters)
+//     or "target_type: points" with points_file (rigcal's target_points.csv); absent: --chessboard and --square.
+//   SRC/rigcal.yaml (optional, written by WriteEurocFolder): name, gravity, camera model, corner_px, robot noise,
+//     robot_discrete, calibration_marks, protocol, ground_truth (copied).
+// Stamps as recorded; camera stamps + camera_shift_s.
+ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o);
+
+// Writes `d` in the layout ImportEuroc reads (no images: the detections in mav0/cam0/corners.csv, data.csv names
+// <stamp>.png), numbers %.17g, through an OutputDir (nothing written on failure; never over one of `inputs`).
+// ImportEuroc of the folder gives back `d` (stamps and values exact).
+void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::vector<std::string>& inputs = {});
+
+// vnl: mrcal's corners.vnl (SRC = the file or its folder), board o.board.cols x rows corners at o.board.square
+//   (--board, --spacing): rows "filename x y [level]", per image COLS * ROWS rows in row-major order (x fastest) =
+//   rigcal ids, or one "filename - -" row (no board); x, y or level '-' or < 0: corner not detected. Images with
+//   3 or fewer valid corners are skipped (as mrcal does). Stamps: image k in file order * 1 s (PC clock). Image
+//   size from the first readable listed image, else o.width x o.height (--size).
+ImportOutput ImportVnl(const std::string& src, const ImportOptions& o);
+
+// Detects the chessboard o.board in `files` (stamps given, PC clock) with progress, fills out->dataset.images,
+// camera size (the first readable image's; other sizes skipped with the reason), model and out->log.
+void DetectChessboardImages(const std::vector<std::string>& files, const std::vector<int64_t>& stamps,
+                            const ImportOptions& o, ImportOutput* out);
 
 // Writes the dataset (WriteDataset) and import_log.yaml into an OutputDir at out_dir, validates it with
 // LoadDataset in the staging folder, then commits (nothing is written on failure).

@@ -24,6 +24,7 @@ using import_internal::LineRef;
 using import_internal::ParseInt64;
 using import_internal::ParseNumber;
 using import_internal::ReadCsvRows;
+using import_internal::Shortest;
 
 namespace {
 
@@ -246,7 +247,9 @@ std::string Slurp(const std::string& path) {
   return ss.str();
 }
 
-std::string Vec3Text(const Eigen::Vector3d& v) { return "[" + G17(v.x()) + ", " + G17(v.y()) + ", " + G17(v.z()) + "]"; }
+std::string Vec3Text(const Eigen::Vector3d& v) {
+  return "[" + Shortest(v.x()) + ", " + Shortest(v.y()) + ", " + Shortest(v.z()) + "]";
+}
 
 }  // namespace
 
@@ -322,14 +325,14 @@ void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::v
   std::string y = "# rigcal facts the EuRoC layout has no place for (rigcal export-dataset --format euroc)\n";
   y += "format: rigcal-euroc-extra-1\n";
   y += "name: \"" + d.name + "\"\n";
-  y += "gravity: " + G17(d.gravity_magnitude) + "   # m/s^2\n";
+  y += "gravity: " + Shortest(d.gravity_magnitude) + "   # m/s^2\n";
   y += "camera_model: " + d.camera.model + "\n";
-  y += "corner_px: " + G17(n.corner_px) + "   # px\n";
-  y += "robot_position_m: " + G17(n.robot_position_m) + "\n";
-  y += "robot_rotation_rad: " + G17(n.robot_rotation_rad) + "\n";
+  y += "corner_px: " + Shortest(n.corner_px) + "   # px\n";
+  y += "robot_position_m: " + Shortest(n.robot_position_m) + "\n";
+  y += "robot_rotation_rad: " + Shortest(n.robot_rotation_rad) + "\n";
   y += std::string("robot_discrete: ") + (d.robot_discrete ? "true" : "false") + "\n";
   if (!d.marks.empty()) {
-    y += "calibration_marks:\n  sigma: " + G17(d.marks_sigma) + "\n  marks:\n";
+    y += "calibration_marks:\n  sigma: " + Shortest(d.marks_sigma) + "\n  marks:\n";
     for (const auto& m : d.marks)
       y += "    - {name: \"" + m.name + "\", point_in_target: " + Vec3Text(m.point_in_target) +
            ", measured_in_base: " + Vec3Text(m.measured_in_base) + "}\n";
@@ -337,8 +340,8 @@ void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::v
   if (!d.protocol.empty()) {
     y += "protocol:\n";
     for (const auto& p : d.protocol)
-      y += "  - {kind: " + p.kind + ", axis: \"" + p.axis + "\", start: " + G17(p.start) + ", duration: " +
-           G17(p.duration) + ", frequency: " + G17(p.frequency) + ", amplitude: " + G17(p.amplitude) + "}\n";
+      y += "  - {kind: " + p.kind + ", axis: \"" + p.axis + "\", start: " + Shortest(p.start) + ", duration: " +
+           Shortest(p.duration) + ", frequency: " + Shortest(p.frequency) + ", amplitude: " + Shortest(p.amplitude) + "}\n";
   }
   if (!d.ground_truth_file.empty()) {
     const fs::path gt = fs::path(d.ground_truth_file).is_absolute() ? fs::path(d.ground_truth_file)

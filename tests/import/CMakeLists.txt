@@ -1,3 +1,4 @@
 # Importers (euroc-april, euroc, vnl, ChArUco); real-data tests skip when their data is absent.
 rigcal_add_test(import_euroc_test SOURCES euroc_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_vnl_test SOURCES vnl_test.cc LIBS rigcal::import rigcal::io rigcal::core)
+rigcal_add_test(import_euroc_csv_test SOURCES euroc_csv_test.cc LIBS rigcal::import rigcal::io rigcal::core)

@@ -10,7 +10,7 @@ endif()
 
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED COMPONENTS SuiteSparse EigenSparse LAPACK Multithreading)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs aruco)  # aruco: libopencv-contrib-dev
 find_package(yaml-cpp REQUIRED)
 find_package(glog REQUIRED)
 find_package(GTest REQUIRED)

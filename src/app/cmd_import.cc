@@ -31,7 +31,8 @@ int RunImport(const Args& args) {
               "it is written. FORMAT:\n"
               "  bouguet  SRC = the Camera Calibration Toolbox's corners.csv (or its folder): clicked corners,\n"
               "           board mm -> m; stamps = image number N of ImageN * 1 s (PC clock)\n"
-              "  images   SRC = a folder of images: chessboard corners detected (needs --chessboard, --square);\n"
+              "  images   SRC = a folder of images: chessboard corners detected (needs --chessboard, --square), or\n"
+              "           ChArUco corners (--charuco SXxSY squares, --square, --marker, --dictionary);\n"
               "           stamps = index in the sorted file list * 1 s (PC clock)\n"
               "  visp     SRC = ViSP's eye-in-hand folder (franka_image-N.png, franka_pose_rPe_N.yaml theta-u,\n"
               "           chessboard-data.txt); robot stations, stamps = N * 1 s on both clocks\n"
@@ -57,6 +58,10 @@ int RunImport(const Args& args) {
   p.AddOption("--model", "NAME", "pinhole-radtan", "camera model written into problem.yaml: pinhole-radtan | equidistant");
   p.AddOption("--size", "WxH", "", "bouguet: image size when no image lies beside corners.csv");
   p.AddOption("--name", "NAME", "", "dataset name (default: the source folder's name)");
+  p.AddOption("--charuco", "SQUARESXxSQUARESY", "",
+              "images: a ChArUco board of that many squares (OpenCV's squaresX x squaresY) instead of a chessboard");
+  p.AddOption("--marker", "METERS", "", "images, --charuco: marker side, m");
+  p.AddOption("--dictionary", "NAME", "DICT_4X4_50", "images, --charuco: OpenCV's predefined ArUco dictionary");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
@@ -76,6 +81,16 @@ int RunImport(const Args& args) {
     throw InputError("command line", "--detector", "expected classic or sb, got '" + o.board.detector + "'");
   if (p.Given("--chessboard")) ParseSize(p.Get("--chessboard"), "--chessboard", &o.board.cols, &o.board.rows);
   if (p.Given("--square")) o.board.square = p.GetDouble("--square");
+  if (p.Given("--charuco")) {
+    if (p.Given("--chessboard")) throw InputError("command line", "--charuco", "give --chessboard or --charuco, not both");
+    int sx = 0, sy = 0;
+    ParseSize(p.Get("--charuco"), "--charuco", &sx, &sy);
+    o.board.type = "charuco";
+    o.board.cols = sx - 1;  // inner corners
+    o.board.rows = sy - 1;
+    if (p.Given("--marker")) o.board.marker = p.GetDouble("--marker");
+    o.board.dictionary = p.Get("--dictionary");
+  }
   if (p.Given("--board")) ParseSize(p.Get("--board"), "--board", &o.board.cols, &o.board.rows);
   if (p.Given("--spacing")) o.board.square = p.GetDouble("--spacing");
   o.camera_shift_s = p.GetDouble("--camera-shift");

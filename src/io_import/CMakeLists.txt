@@ -2,6 +2,7 @@ add_library(rigcal_import
   chessboard.cc
   importers.cc
   euroc.cc
+  charuco.cc
   vnl.cc)
 add_library(rigcal::import ALIAS rigcal_import)
 target_include_directories(rigcal_import PUBLIC ${PROJECT_SOURCE_DIR}/include)

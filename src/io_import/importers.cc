@@ -95,10 +95,12 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
                             const ImportOptions& o, ImportOutput* out) {
   Dataset& d = out->dataset;
   std::vector<ChessboardDetection> dets(files.size());
-  Progress prog("detecting " + std::to_string(o.board.cols) + "x" + std::to_string(o.board.rows) + " chessboard",
+  const bool charuco = o.board.type == "charuco";
+  Progress prog("detecting " + std::to_string(o.board.cols) + "x" + std::to_string(o.board.rows) +
+                    (charuco ? " ChArUco corners" : " chessboard"),
                 static_cast<long>(files.size()), o.quiet);
   for (size_t i = 0; i < files.size(); ++i) {
-    dets[i] = DetectChessboardFile(files[i], o.board);
+    dets[i] = charuco ? DetectCharucoFile(files[i], o.board) : DetectChessboardFile(files[i], o.board);
     prog.Update(static_cast<long>(i + 1));
   }
   prog.Done();
@@ -116,7 +118,7 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
   }
   std::vector<ChessboardDetection*> ptrs;
   for (auto& x : dets) ptrs.push_back(&x);
-  const int reversed = ConsistentOrientation(ptrs, o.board.cols, o.board.rows);
+  const int reversed = charuco ? 0 : ConsistentOrientation(ptrs, o.board.cols, o.board.rows);
   (void)reversed;
   for (size_t i = 0; i < files.size(); ++i) {
     ImportLogEntry e;
@@ -126,7 +128,7 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
       ImageObs im;
       im.stamp_ns = stamps[i];
       for (size_t k = 0; k < dets[i].corners.size(); ++k) {
-        im.ids.push_back(static_cast<int>(k));
+        im.ids.push_back(dets[i].ids.empty() ? static_cast<int>(k) : dets[i].ids[k]);
         im.uv.push_back(dets[i].corners[k]);
       }
       d.images.push_back(im);
@@ -142,7 +144,7 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
   if (d.camera.width == 0) throw InputError(out->source, "", "no readable image");
   if (d.images.empty())
     throw InputError(out->source, "", "the chessboard was found in none of the " + std::to_string(files.size()) +
-                                          " images (see --chessboard COLSxROWS: inner corners)");
+                                          " images (see --chessboard COLSxROWS: inner corners; --charuco: squares)");
   d.camera.model = o.model;
   d.camera.detections_file = "cam0_corners.csv";
 }
@@ -330,7 +332,12 @@ ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
   out.format = "images";
   out.source = src;
   RequireFolder(src);
-  if (o.board.cols < 2 || o.board.rows < 2) throw InputError("command line", "--chessboard", "COLSxROWS (inner corners, each >= 2) is required");
+  if (o.board.cols < 2 || o.board.rows < 2)
+    throw InputError("command line", o.board.type == "charuco" ? "--charuco" : "--chessboard",
+                     o.board.type == "charuco" ? "SQUARESXxSQUARESY (each >= 3) is required"
+                                               : "COLSxROWS (inner corners, each >= 2) is required");
+  if (o.board.type == "charuco" && !(o.board.marker > 0 && o.board.marker < o.board.square))
+    throw InputError("command line", "--marker", "the ChArUco marker side in m (0 < marker < square) is required");
   if (!(o.board.square > 0)) throw InputError("command line", "--square", "the square size in m (> 0) is required");
   std::vector<std::string> patterns;
   for (const auto& p : Split(o.glob, ',')) if (!Trim(p).empty()) patterns.push_back(Trim(p));
@@ -372,6 +379,7 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   if (!cin) throw InputError(cfile, "", "cannot open (the board: 'COLS x ROWS' and 'square size: S m')");
   out.inputs.push_back(cfile);
   ChessboardOptions board = o.board;
+  board.type = "chessboard";
   board.cols = board.rows = 0;
   board.square = 0;
   std::string line;

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "rigcal/io/dataset.h"
 
@@ -30,6 +31,11 @@ struct ChessboardOptions {
   int rows = 0;                      // inner corners along target y
   double square = 0.0;               // m
   std::string detector = "classic";  // classic (findChessboardCorners + cornerSubPix) | sb (findChessboardCornersSB)
+  // ChArUco (OpenCV aruco): the board has (cols + 1) x (rows + 1) squares of `square` m; markers of `marker` m
+  // from `dictionary` (an OpenCV predefined name, e.g. DICT_4X4_50).
+  std::string type = "chessboard";   // chessboard | charuco
+  double marker = 0.0;               // m, ChArUco marker side
+  std::string dictionary = "DICT_4X4_50";
 };
 
 struct ChessboardDetection {
@@ -37,6 +43,7 @@ struct ChessboardDetection {
   std::string reason;                    // why not found
   int width = 0, height = 0;             // px, of the image
   std::vector<Eigen::Vector2d> corners;  // id = row * cols + col order, px, (0,0) = centre of upper-left pixel
+  std::vector<int> ids;                  // ChArUco (partial boards): the id of each corner; empty: id = index
   // The square between corners 0, 1, cols, cols + 1 is darker than its neighbour along x: tells the two
   // orderings of a board whose cols + rows is odd apart (see ConsistentOrientation).
   bool first_square_dark = false;
@@ -50,6 +57,14 @@ int ConsistentOrientation(std::vector<ChessboardDetection*>& dets, int cols, int
 
 // Reads one image (grey) and detects the chessboard; an unreadable file is a reason, not an exception.
 ChessboardDetection DetectChessboardFile(const std::string& path, const ChessboardOptions& o);
+
+// ChArUco: cv::aruco::detectMarkers (default parameters) + cv::aruco::interpolateCornersCharuco (no camera
+// model: local homographies + cornerSubPix) on a board made by cv::aruco::CharucoBoard::create(cols + 1,
+// rows + 1, square, marker, dictionary). OpenCV's chessboard corner i = y * cols + x at ((x + 1) * square,
+// (y + 1) * square) is rigcal's corner id i at (x * square, y * square, 0) (the target origin at corner 0).
+// Found with at least 4 corners; otherwise the reason.
+ChessboardDetection DetectCharuco(const cv::Mat& gray, const ChessboardOptions& o);
+ChessboardDetection DetectCharucoFile(const std::string& path, const ChessboardOptions& o);
 
 struct ImportLogEntry {
   std::string file;

@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "rigcal/core/args.h"
 #include "rigcal/core/error.h"
+#include "rigcal/import/ethz.h"
 #include "rigcal/import/import.h"
 
 namespace rigcal {
@@ -36,6 +37,7 @@ int RunImport(const Args& args) {
               "           stamps = index in the sorted file list * 1 s (PC clock)\n"
               "  visp     SRC = ViSP's eye-in-hand folder (franka_image-N.png, franka_pose_rPe_N.yaml theta-u,\n"
               "           chessboard-data.txt); robot stations, stamps = N * 1 s on both clocks\n"
+              "  ethz     SRC = ../shared/data/ethz_robot_arm: hinge poses -> robot poses, target_ir -> T_cam_target\n"
               "  euroc-april SRC = ../shared/data/euroc_imu_april (AprilGrid detections, imu0.csv, config.yaml):\n"
               "           target points (id = tag_id * 4 + corner_idx), camera + IMU, no robot; stamps as recorded\n"
               "           (PC clock); writes DIR/euroc_reference.yaml (EuRoC's cam0 intrinsics as nominal\n"
@@ -102,6 +104,7 @@ int RunImport(const Args& args) {
   else if (format == "euroc-april") imp = ImportEurocApril(src, o);
   else if (format == "euroc") imp = ImportEuroc(src, o);
   else if (format == "vnl") imp = ImportVnl(src, o);
+  else if (format == "ethz") imp = ImportEthz(src, o);
   else
     throw InputError("command line", "FORMAT",
                      "unknown format '" + format + "' (bouguet, images, visp, ethz, euroc-april, euroc, vnl)");

@@ -108,6 +108,37 @@ void ReadImu(const std::string& path, const std::string& origin, std::vector<Imu
 // q must be a unit quaternion within kQuaternionNormTolerance; it is then
 // normalised (left as is when already unit to double precision, so a
 // written dataset reads back bit for bit).
+Eigen::Quaterniond ReadUnitQuaternion(const CsvReader& csv) {
+  Eigen::Quaterniond q(csv.Double(7), csv.Double(4), csv.Double(5), csv.Double(6));
+  const double norm = q.norm();
+  if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.9g", norm);
+    csv.Fail(std::string("quaternion norm ") + buf + " is not 1 within the tolerance 1e-6");
+  }
+  if (std::abs(q.squaredNorm() - 1.0) > 1e-15) q.normalize();
+  return q;
+}
+
+// cam0_target_poses.csv: T_cam_target per line (same columns and checks as robot_poses.csv), PC clock.
+void ReadTargetPoses(const std::string& path, const std::string& origin, std::vector<TargetPoseObs>* out) {
+  CsvReader csv(path, kRobotHeader, origin);
+  out->reserve(csv.RemainingLines());
+  bool first = true;
+  int64_t prev = 0;
+  while (csv.Next()) {
+    TargetPoseObs o;
+    o.stamp_ns = csv.Int(0);
+    CheckStamp(csv, first, prev, o.stamp_ns);
+    for (int i = 0; i < 3; ++i) o.T_cam_target.p[i] = csv.Double(1 + i);
+    o.T_cam_target.q = ReadUnitQuaternion(csv);
+    out->push_back(o);
+    prev = o.stamp_ns;
+    first = false;
+  }
+  RequireRecords(csv);
+}
+
 void ReadRobot(const std::string& path, const std::string& origin, std::vector<RobotPose>* out) {
   CsvReader csv(path, kRobotHeader, origin);
   out->reserve(csv.RemainingLines());
@@ -118,15 +149,7 @@ void ReadRobot(const std::string& path, const std::string& origin, std::vector<R
     r.stamp_ns = csv.Int(0);
     CheckStamp(csv, first, prev, r.stamp_ns);
     for (int i = 0; i < 3; ++i) r.T_base_tool.p[i] = csv.Double(1 + i);
-    Eigen::Quaterniond q(csv.Double(7), csv.Double(4), csv.Double(5), csv.Double(6));
-    const double norm = q.norm();
-    if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
-      char buf[64];
-      std::snprintf(buf, sizeof(buf), "%.9g", norm);
-      csv.Fail(std::string("quaternion norm ") + buf + " is not 1 within the tolerance 1e-6");
-    }
-    if (std::abs(q.squaredNorm() - 1.0) > 1e-15) q.normalize();
-    r.T_base_tool.q = q;
+    r.T_base_tool.q = ReadUnitQuaternion(csv);
     out->push_back(r);
     prev = r.stamp_ns;
     first = false;
@@ -197,18 +220,24 @@ Dataset LoadDataset(const std::string& problem_yaml) {
   if (format != "rigcal-problem-1") root.Fail("format", "expected 'rigcal-problem-1', got '" + format + "'");
   d.name = root.GetString("name");
 
-  const YamlMap target = root.GetMap("target");
-  d.target.type = RequiredEnum(target, "type", {"checkerboard", "points"});
-  if (d.target.type == "checkerboard") {
-    d.target.rows = PositiveInt(target, "rows");
-    d.target.cols = PositiveInt(target, "cols");
-    d.target.square = Positive(target, "square");
+  // The target is required with camera corners; a dataset of robot and target poses alone may omit it
+  // (d.target.type is then "").
+  const auto camera = root.GetOptionalMap("camera");
+  if (root.Has("target") || camera) {
+    const YamlMap target = root.GetMap("target");
+    d.target.type = RequiredEnum(target, "type", {"checkerboard", "points"});
+    if (d.target.type == "checkerboard") {
+      d.target.rows = PositiveInt(target, "rows");
+      d.target.cols = PositiveInt(target, "cols");
+      d.target.square = Positive(target, "square");
+    } else {
+      d.target.points_file = GetPath(target, "points_file");
+      if (target.Has("square")) d.target.square = Positive(target, "square");
+    }
   } else {
-    d.target.points_file = GetPath(target, "points_file");
-    if (target.Has("square")) d.target.square = Positive(target, "square");
+    d.target.type = "";
   }
 
-  const auto camera = root.GetOptionalMap("camera");
   if (camera) {
     d.camera.model = RequiredEnum(*camera, "model", {"pinhole-radtan", "equidistant"});
     d.camera.width = PositiveInt(*camera, "width");
@@ -220,6 +249,7 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.robot_file = GetPath(*robot, "file");
     d.robot_discrete = robot->GetBool("discrete", false);
   }
+  if (const auto tp = root.GetOptionalMap("target_poses")) d.target_poses_file = GetPath(*tp, "file");
   d.gravity_magnitude = root.GetDouble("gravity", 9.81);
   if (!(d.gravity_magnitude > 0)) root.Fail("gravity", "must be > 0, got " + Num(d.gravity_magnitude));
 
@@ -268,7 +298,7 @@ Dataset LoadDataset(const std::string& problem_yaml) {
   // Files named by problem.yaml.
   if (d.target.type == "checkerboard") {
     MakeCheckerboardPoints(&d.target);
-  } else {
+  } else if (d.target.type == "points") {
     ReadPoints(Resolve(d.dir, d.target.points_file), problem_yaml + " key target.points_file", &d.target.points);
   }
   if (camera)
@@ -276,6 +306,8 @@ Dataset LoadDataset(const std::string& problem_yaml) {
                 d.target.points.size(), &d.images);
   if (!d.imu_file.empty()) ReadImu(Resolve(d.dir, d.imu_file), problem_yaml + " key imu.file", &d.imu);
   if (!d.robot_file.empty()) ReadRobot(Resolve(d.dir, d.robot_file), problem_yaml + " key robot.file", &d.robot);
+  if (!d.target_poses_file.empty())
+    ReadTargetPoses(Resolve(d.dir, d.target_poses_file), problem_yaml + " key target_poses.file", &d.target_poses);
   if (!d.ground_truth_file.empty()) {
     const std::string gt = Resolve(d.dir, d.ground_truth_file);
     if (!fs::exists(gt)) root.Fail("ground_truth", "file '" + gt + "' does not exist");

@@ -32,6 +32,7 @@ constexpr const char* kImuFile = "imu0.csv";
 constexpr const char* kRobotFile = "robot_poses.csv";
 constexpr const char* kCornersFile = "cam0_corners.csv";
 constexpr const char* kPointsFile = "target_points.csv";
+constexpr const char* kTargetPosesFile = "cam0_target_poses.csv";
 
 void AppendInt(std::string* out, long long v) {
   char buf[32];
@@ -48,11 +49,14 @@ std::string ProblemYaml(const Dataset& d) {
   y += "# rigcal dataset (format: problems/README.md)\n";
   y += "format: rigcal-problem-1\n";
   y += "name: " + YamlString(d.name) + "\n";
-  y += "target:\n";
-  y += "  type: " + YamlString(d.target.type) + "\n";
+  // No target section for a dataset of robot and camera-from-target poses only (target.type "").
+  if (!d.target.type.empty()) {
+    y += "target:\n";
+    y += "  type: " + YamlString(d.target.type) + "\n";
+  }
   if (d.target.type == "points") {
     y += "  points_file: " + std::string(kPointsFile) + "\n";
-  } else {
+  } else if (d.target.type == "checkerboard") {
     y += "  rows: " + std::to_string(d.target.rows) + "        # inner corners along target y\n";
     y += "  cols: " + std::to_string(d.target.cols) + "        # inner corners along target x\n";
     y += "  square: " + ShortestDouble(d.target.square) + "   # m\n";
@@ -72,6 +76,10 @@ std::string ProblemYaml(const Dataset& d) {
     y += "robot:\n";
     y += "  file: " + std::string(kRobotFile) + "\n";
     y += std::string("  discrete: ") + (d.robot_discrete ? "true" : "false") + "\n";
+  }
+  if (d.has_target_poses()) {
+    y += "target_poses:   # T_cam_target from the camera's target tracker, PC clock\n";
+    y += "  file: " + std::string(kTargetPosesFile) + "\n";
   }
   y += "gravity: " + ShortestDouble(d.gravity_magnitude) + "   # m/s^2\n";
   const NoiseSpec& n = d.noise;
@@ -129,6 +137,20 @@ std::string RobotCsv(const Dataset& d) {
   return s;
 }
 
+// T_cam_target per line, the robot poses' columns.
+std::string TargetPosesCsv(const Dataset& d) {
+  std::string s = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_x [],q_y [],q_z [],q_w []\n";
+  s.reserve(s.size() + d.target_poses.size() * 180);
+  for (const auto& o : d.target_poses) {
+    AppendInt(&s, o.stamp_ns);
+    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, o.T_cam_target.p[i]);
+    const auto& q = o.T_cam_target.q;
+    for (const double c : {q.x(), q.y(), q.z(), q.w()}) s += ',', AppendG17(&s, c);
+    s += '\n';
+  }
+  return s;
+}
+
 // One line per corner; images in stamp order (the order of the file).
 std::string CornersCsv(const Dataset& d) {
   std::vector<size_t> order(d.images.size());
@@ -175,6 +197,7 @@ void WriteDataset(const Dataset& dataset, const std::string& dir) {
   if (dataset.has_imu()) WriteFileAtomic(path(kImuFile), ImuCsv(dataset));
   if (dataset.has_robot()) WriteFileAtomic(path(kRobotFile), RobotCsv(dataset));
   if (dataset.has_camera()) WriteFileAtomic(path(kCornersFile), CornersCsv(dataset));
+  if (dataset.has_target_poses()) WriteFileAtomic(path(kTargetPosesFile), TargetPosesCsv(dataset));
   WriteFileAtomic(path("problem.yaml"), ProblemYaml(dataset));
 }
 

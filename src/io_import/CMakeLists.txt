@@ -1,5 +1,6 @@
 add_library(rigcal_import
   chessboard.cc
+  ethz.cc
   importers.cc
   euroc.cc
   charuco.cc

@@ -1,5 +1,6 @@
 add_library(rigcal_solver
   calib_state.cc
+  pose_only.cc
   init.cc
   joint_config.cc
   joint_solver.cc

@@ -53,6 +53,13 @@ struct RobotPose {
   Pose T_base_tool;
 };
 
+// A camera-from-target pose from the camera's own target tracker (the pose_only problem's measurement;
+// problems/README.md, cam0_target_poses.csv): p_cam = T_cam_target * p_target.
+struct TargetPoseObs {
+  int64_t stamp_ns = 0;                // PC clock
+  Pose T_cam_target;
+};
+
 // Noise figures of the sensors (datasheet-like; the solver's configuration may override).
 struct NoiseSpec {
   double corner_px = 0.5;                 // px, std of each corner coordinate
@@ -90,6 +97,7 @@ struct Dataset {
   std::vector<ImageObs> images;
   std::vector<ImuSample> imu;
   std::vector<RobotPose> robot;
+  std::vector<TargetPoseObs> target_poses;  // optional: camera-from-target poses (PC clock)
   bool robot_discrete = false;    // robot poses are discrete stations (no continuous motion)
   NoiseSpec noise;
   double gravity_magnitude = 9.81;  // m/s^2
@@ -98,11 +106,13 @@ struct Dataset {
   std::vector<ProtocolSegment> protocol;
   std::string imu_file;             // paths (relative to dir) as written in problem.yaml
   std::string robot_file;
+  std::string target_poses_file;    // "" when none
   std::string ground_truth_file;    // "" when none
 
   bool has_camera() const { return !images.empty(); }
   bool has_imu() const { return !imu.empty(); }
   bool has_robot() const { return !robot.empty(); }
+  bool has_target_poses() const { return !target_poses.empty(); }
 };
 
 // Fills target.points from rows, cols, square (checkerboard).
@@ -114,7 +124,8 @@ Dataset LoadDataset(const std::string& problem_yaml);
 
 // Writes problem.yaml and the CSV files into `dir` (an existing folder,
 // normally an OutputDir's staging folder). File names: problem.yaml,
-// imu0.csv, robot_poses.csv, cam0_corners.csv.
+// imu0.csv, robot_poses.csv, cam0_corners.csv, cam0_target_poses.csv. A dataset without
+// a target (target.type "", only robot and target poses) is written without a target section.
 void WriteDataset(const Dataset& dataset, const std::string& dir);
 
 }  // namespace rigcal

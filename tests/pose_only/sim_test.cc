@@ -1,0 +1,123 @@
+// End to end on simulated data with ground truth (pose_only_sim.h): the solver, which never sees the truth,
+// recovers T_tool_cam, T_base_target and clock.offset within 3 sigma, and over a small Monte Carlo (10 seeds)
+// the RMS error is about the mean sigma (ratio within [0.6, 1.6]), per block and pooled.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "pose_only_sim.h"
+#include "rigcal/solver/pose_only.h"
+
+namespace rigcal {
+namespace {
+
+using testing_pose::MakeSimDataset;
+using testing_pose::SimTruth;
+
+// The truth's scalars in the result's names. Rotation errors are the left-perturbation phi
+// (R_true = Exp(phi) R_est), whose covariance the result states.
+std::map<std::string, double> Errors(const Result& r, const SimTruth& t) {
+  std::map<std::string, double> e;
+  auto pose = [&](const std::string& name, const Pose& truth) {
+    Eigen::Vector3d rv(r.Find(name + ".rx")->value, r.Find(name + ".ry")->value, r.Find(name + ".rz")->value);
+    const Eigen::Vector3d phi = RotationErrorLeft(truth.q, ExpQ(rv));
+    const char* ax[3] = {"x", "y", "z"};
+    for (int k = 0; k < 3; ++k) {
+      e[name + ".t" + ax[k]] = r.Find(name + ".t" + ax[k])->value - truth.p[k];
+      e[name + ".r" + ax[k]] = phi[k];
+    }
+  };
+  pose("T_tool_cam", t.T_tool_cam);
+  pose("T_base_target", t.T_base_target);
+  e["clock.offset"] = r.Find("clock.offset")->value - t.offset;
+  return e;
+}
+
+PoseOnlyConfig QuietConfig() {
+  PoseOnlyConfig c;
+  c.quiet = true;
+  return c;
+}
+
+TEST(PoseOnlySim, RecoversHandEyeTargetAndOffsetWithin3Sigma) {
+  const SimTruth truth;
+  const Dataset d = MakeSimDataset(truth, 1);
+  const Result r = SolvePoseOnly(d, QuietConfig());
+  EXPECT_EQ(r.method, "pose_only");
+  for (const auto& [name, err] : Errors(r, truth)) {
+    const Estimate* e = r.Find(name);
+    ASSERT_TRUE(e && e->sigma) << name;
+    EXPECT_GT(*e->sigma, 0.0) << name;
+    EXPECT_LT(std::abs(err), 3 * *e->sigma) << name << " error " << err << " sigma " << *e->sigma;
+  }
+  // The a-posteriori noise is the simulated one (per axis, 900 poses: within 10 %).
+  const auto& noise = r.extra["noise"];
+  for (const char* ax : {"x", "y", "z"}) {
+    EXPECT_NEAR(noise[std::string("rotation_rad_") + ax].as<double>(), truth.rot_sigma, 0.1 * truth.rot_sigma);
+    EXPECT_NEAR(noise[std::string("position_m_") + ax].as<double>(), truth.pos_sigma, 0.1 * truth.pos_sigma);
+  }
+  EXPECT_EQ(r.Find("clock.drift")->status, "fixed");
+  std::printf("sim: clock.offset %.4f ms (truth %.1f ms) sigma %.4f ms; T_tool_cam.tx err %.4f mm sigma %.4f mm\n",
+              r.Find("clock.offset")->value * 1e3, truth.offset * 1e3, *r.Find("clock.offset")->sigma * 1e3,
+              Errors(r, truth)["T_tool_cam.tx"] * 1e3, *r.Find("T_tool_cam.tx")->sigma * 1e3);
+}
+
+TEST(PoseOnlySim, MonteCarloErrorsMatchSigmas) {
+  const SimTruth truth;
+  std::map<std::string, double> se, ss;  // block -> sum of squared errors / sum of sigmas
+  std::map<std::string, int> n;
+  double pooled_se = 0, pooled_ss = 0;
+  int pooled_n = 0;
+  const int kSeeds = 10;
+  for (int seed = 0; seed < kSeeds; ++seed) {
+    const Dataset d = MakeSimDataset(truth, 100 + seed);
+    const Result r = SolvePoseOnly(d, QuietConfig());
+    for (const auto& [name, err] : Errors(r, truth)) {
+      const double sig = *r.Find(name)->sigma;
+      // Blocks: T_tool_cam.t, T_tool_cam.r, T_base_target.t, T_base_target.r, clock.offset.
+      const std::string block = name.rfind("clock.", 0) == 0 ? name : name.substr(0, name.size() - 1);
+      se[block] += err * err;
+      ss[block] += sig;
+      ++n[block];
+      pooled_se += (err / sig) * (err / sig);
+      pooled_ss += 1;
+      ++pooled_n;
+    }
+  }
+  for (const auto& [block, s2] : se) {
+    const double ratio = std::sqrt(s2 / n[block]) / (ss[block] / n[block]);
+    std::printf("monte carlo (%d seeds): %-16s rms error / mean sigma = %.3f\n", kSeeds, block.c_str(), ratio);
+    EXPECT_GT(ratio, 0.6) << block;
+    EXPECT_LT(ratio, 1.6) << block;
+  }
+  const double pooled = std::sqrt(pooled_se / pooled_n);
+  std::printf("monte carlo: rms of error/sigma over all %d scalars = %.3f\n", pooled_n, pooled);
+  EXPECT_GT(pooled, 0.8);
+  EXPECT_LT(pooled, 1.25);
+}
+
+TEST(PoseOnlySim, EstimatesDriftWhenSelected) {
+  SimTruth truth;
+  Dataset d = MakeSimDataset(truth, 2);
+  // A drift of 1e-4: t_robot = t_pc + offset + drift * t_pc (t_pc from the first camera pose); re-stamp the
+  // camera poses so the same physical instants carry drifted PC stamps.
+  const double drift = 1e-4;
+  const int64_t pc0 = d.target_poses.front().stamp_ns;
+  for (auto& o : d.target_poses) {
+    const double t = (o.stamp_ns - pc0) * 1e-9;  // t_robot - offset for the undrifted clock
+    o.stamp_ns = pc0 + static_cast<int64_t>(std::llround(t / (1.0 + drift) * 1e9));
+  }
+  PoseOnlyConfig c = QuietConfig();
+  c.estimate_drift = true;
+  const Result r = SolvePoseOnly(d, c);
+  const Estimate* e = r.Find("clock.drift");
+  ASSERT_TRUE(e && e->sigma);
+  EXPECT_EQ(e->status, "estimated");
+  EXPECT_LT(std::abs(e->value - drift), 3 * *e->sigma) << e->value << " +- " << *e->sigma;
+  EXPECT_LT(std::abs(r.Find("clock.offset")->value - truth.offset), 3 * *r.Find("clock.offset")->sigma);
+}
+
+}  // namespace
+}  // namespace rigcal

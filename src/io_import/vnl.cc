@@ -158,6 +158,8 @@ ImportOutput ImportVnl(const std::string& src, const ImportOptions& o) {
   }
   if (d.images.empty()) throw InputError(file, "", "no image with more than 3 valid corners");
   out.stamps_note = "index k of the image in corners.vnl (file order) * 1 s (PC clock)";
+  out.notes.push_back("corners of decimation level > 0 (mrcal weight 2^-level) kept at full weight: rigcal has one "
+                      "corner noise, noise.corner_px");
   return out;
 }
 

@@ -17,6 +17,11 @@ noise:
   # corner_px: 0.5                # px; default the dataset's noise.corner_px
   estimate_from_residuals: true   # sigma_px = sqrt(sum |e|^2 / (2 N - n)) (stated in result.yaml noise:)
 
+# Projection uncertainty (mrcal's definition, mean-frames propagation through the board poses): worst-direction
+# stdev of the re-projected pixel on a grid; summary in result.yaml projection_uncertainty:, the grid in
+# DIR/projection_uncertainty.csv.
+projection_uncertainty: {enabled: true, range: infinity, grid: [16, 12]}   # range: m along the ray, or infinity
+
 init:
   max_images: 60                  # images for Zhang's method (spread over the set)
 

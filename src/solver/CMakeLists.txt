@@ -5,6 +5,7 @@ add_library(rigcal_solver
   joint_config.cc
   joint_solver.cc
   montecarlo.cc
+  projection_uncertainty.cc
   static_problems.cc
   split_costs.cc)
 add_library(rigcal::solver ALIAS rigcal_solver)

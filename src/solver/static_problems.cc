@@ -2,6 +2,7 @@
 #include "rigcal/solver/static_problems.h"
 #include "rigcal/solver/calib_state.h"
 #include "rigcal/solver/init.h"
+#include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/solver/joint_config.h"
 
 #include <ceres/ceres.h>
@@ -12,6 +13,8 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <map>
 #include <memory>
 #include <opencv2/calib3d.hpp>
@@ -332,7 +335,11 @@ Eigen::MatrixXd TangentJacobian(const double* x, const double* ja, int m, int am
 
 // Information of the global tangent coordinates with the per-image poses marginalised:
 //   S = sum_i (J_gi^T J_gi - J_gi^T J_li (J_li^T J_li)^-1 J_li^T J_gi)     (whitened, robust-weighted residuals).
-Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const LeftQuaternionManifold& qm) {
+// camera_only also returns each image's blocks H_ii (6x6, pose tangent [phi, dp]) and H_gi (global x 6) when
+// asked (for the projection uncertainty through the board poses).
+Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const LeftQuaternionManifold& qm,
+                                    std::vector<Eigen::Matrix<double, 6, 6>>* h_ll = nullptr,
+                                    std::vector<Eigen::MatrixXd>* h_gl = nullptr) {
   const int ng = b.n_global;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(ng, ng);
   std::map<const double*, const Block*> gmap;
@@ -365,9 +372,52 @@ Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const
       const Eigen::Matrix<double, 6, 6> Hll = Jl.transpose() * Jl;
       const Eigen::MatrixXd Hgl = Jg.transpose() * Jl;
       S -= Hgl * Hll.ldlt().solve(Hgl.transpose());
+      if (h_ll) h_ll->push_back(Hll);
+      if (h_gl) h_gl->push_back(Hgl);
     }
   }
   return 0.5 * (S + S.transpose());
+}
+
+// Var(q) as mrcal 2.2 computes it for a camera at the reference (camera_only): the state b = [intrinsics (free
+// entries), board poses T_cam_target_i (left tangent [phi_i, dp_i])], Var(b) = sigma^2 H^-1 (H = J^T J of the
+// pixel residuals, no regularisation), and the query point p_cam is mapped into every board frame with the
+// estimate, p_i = T_i^-1 p_cam, and back through the perturbed poses and averaged ("mean frames"):
+//   p_cam(b) = (1/N) sum_i T_i(b) p_i,  dp_cam/d[phi_i, dp_i] = (1/N) [-[p_cam - p_cam_target_i]_x, I]
+// (at infinity only rotations act on the direction v: (1/N) [-[v]_x, 0]). With F = dq/db = [F_g, F_1 .. F_N]:
+//   Y_i = H_ii^-1 F_i^T,  rhs = F_g^T - sum_i H_gi Y_i,  Var(q) = sigma^2 (rhs^T S^-1 rhs + sum_i F_i Y_i),
+// the block elimination of F H^-1 F^T with S the Schur complement (S^-1 = cov / sigma^2 as computed).
+PixelCovarianceFn MeanFramesCovariance(LensModel lens, const double* intr, const std::vector<int>& free,
+                                       const Eigen::MatrixXd& cov_g, const std::vector<Eigen::Matrix<double, 6, 6>>& h_ll,
+                                       const std::vector<Eigen::MatrixXd>& h_gl, const std::vector<Eigen::Vector3d>& p_ct,
+                                       double sigma2_scale) {
+  std::array<double, 9> in;
+  std::copy(intr, intr + 9, in.begin());
+  std::vector<Eigen::Matrix<double, 6, 6>> h_inv;
+  for (const auto& H : h_ll) h_inv.push_back(H.inverse());
+  const Eigen::MatrixXd s_inv = cov_g / sigma2_scale;
+  return [=](const Eigen::Vector3d& p, bool at_infinity) -> Eigen::Matrix2d {
+    Eigen::Matrix<double, 2, 9> Ji;
+    Eigen::Matrix<double, 2, 3> Jp;
+    if (!ProjectionJacobians(lens, in.data(), p, &Ji, &Jp)) return Eigen::Matrix2d::Constant(NAN).eval();
+    const int ng = static_cast<int>(free.size());
+    const double invn = 1.0 / static_cast<double>(h_ll.size());
+    Eigen::MatrixXd rhs(ng, 2);
+    for (int k = 0; k < ng; ++k) rhs.row(k) = Ji.col(free[k]).transpose();
+    Eigen::Matrix2d local = Eigen::Matrix2d::Zero();
+    for (size_t i = 0; i < h_ll.size(); ++i) {
+      Eigen::Matrix<double, 3, 6> dp = Eigen::Matrix<double, 3, 6>::Zero();
+      const Eigen::Vector3d a = at_infinity ? p : Eigen::Vector3d(p - p_ct[i]);
+      dp.leftCols(3) << 0, a.z(), -a.y(), -a.z(), 0, a.x(), a.y(), -a.x(), 0;  // -[a]_x
+      if (!at_infinity) dp.rightCols(3).setIdentity();
+      const Eigen::Matrix<double, 2, 6> Fi = invn * Jp * dp;
+      const Eigen::Matrix<double, 6, 2> Y = h_inv[i] * Fi.transpose();
+      rhs -= h_gl[i] * Y;
+      local += Fi * Y;
+    }
+    const Eigen::Matrix2d V = rhs.transpose() * s_inv * rhs + local;
+    return (sigma2_scale * 0.5 * (V + V.transpose())).eval();
+  };
 }
 
 // Pixel residual statistics at the current state: sum of squared pixel errors, max corner error, and per image
@@ -508,6 +558,35 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   if (auto s = root.GetOptionalMap("solver")) {
     ReadSolverKeys(*s, &c);
   }
+  if (auto pu = root.GetOptionalMap("projection_uncertainty")) {
+    if (!pu->GetBool("enabled", true)) {
+      c.projection_uncertainty.reset();
+      pu->Ignore("range");
+      pu->Ignore("grid");
+    } else {
+      ProjectionUncertaintyOptions o;
+      if (pu->Has("range")) {
+        const std::string rs = pu->GetString("range");
+        if (rs == "inf" || rs == "infinity" || rs == ".inf") {
+          o.range_m = std::numeric_limits<double>::infinity();
+        } else {
+          char* end = nullptr;
+          o.range_m = std::strtod(rs.c_str(), &end);
+          if (end == rs.c_str() || *end != 0 || !(o.range_m > 0) || !std::isfinite(o.range_m))
+            pu->Fail("range", "must be a distance > 0 (m) or 'infinity', got '" + rs + "'");
+        }
+      }
+      if (pu->Has("grid")) {
+        const Eigen::VectorXd gr = pu->GetVector("grid", 2);
+        if (gr[0] < 2 || gr[1] < 2 || gr[0] != std::floor(gr[0]) || gr[1] != std::floor(gr[1]) || gr[0] > 1000 ||
+            gr[1] > 1000)
+          pu->Fail("grid", "must be two integers in [2, 1000]: [columns, rows]");
+        o.grid_width = static_cast<int>(gr[0]);
+        o.grid_height = static_cast<int>(gr[1]);
+      }
+      c.projection_uncertainty = o;
+    }
+  }
   root.Finish();
   return c;
 }
@@ -636,7 +715,9 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
 
   // Covariance: the last problem was built with weight 1 / sigma_built; rescaled to the noise stated.
   const double t_cov0 = WallSeconds();
-  const Eigen::MatrixXd S = MarginalInformation(b, c, qm);
+  std::vector<Eigen::Matrix<double, 6, 6>> h_ll;
+  std::vector<Eigen::MatrixXd> h_gl;
+  const Eigen::MatrixXd S = MarginalInformation(b, c, qm, &h_ll, &h_gl);
   const double sigma_used = c.estimate_noise ? sigma_hat : sigma_cfg;
   const double scale2 = (sigma_used / sigma_built) * (sigma_used / sigma_built);
   const int ng = b.n_global;
@@ -715,6 +796,32 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
     images.push_back(n);
   }
   r.extra["images"] = images;
+  // Projection uncertainty (camera_only): mrcal's mean-frames propagation, and beside it the intrinsics-only
+  // figure of the same grid.
+  if (c.kind == StaticKind::kCameraOnly && c.projection_uncertainty && !b.global.empty()) {
+    const double t_pu0 = WallSeconds();
+    std::vector<Eigen::Vector3d> p_ct;
+    for (size_t i = 0; i < ims.size(); ++i) p_ct.emplace_back(s.p[i][0], s.p[i][1], s.p[i][2]);
+    const Eigen::MatrixXd cov_g = cov.topLeftCorner(b.global[0].free.size(), b.global[0].free.size());
+    const ProjectionUncertaintyGrid g = ComputeProjectionUncertainty(
+        s.lens, s.intr, d.camera.width, d.camera.height, *c.projection_uncertainty,
+        MeanFramesCovariance(s.lens, s.intr, b.global[0].free, cov_g, h_ll, h_gl, p_ct, scale2),
+        "intrinsics and every board pose, sigma_px = noise.corner_px; the point mapped through the mean of the "
+        "board-pose perturbations (mrcal 2.2's method)");
+    const ProjectionUncertaintyGrid gi = ComputeProjectionUncertainty(
+        s.lens, s.intr, d.camera.width, d.camera.height, *c.projection_uncertainty,
+        IntrinsicsOnlyCovariance(s.lens, s.intr, tnames, cov), "intrinsics only");
+    YAML::Node pu = ProjectionUncertaintySummary(g, "");
+    YAML::Node io;
+    io["centre"] = gi.centre;
+    io["mean"] = gi.mean;
+    io["worst"] = gi.max;
+    io["note"] = "the point held fixed in the camera frame, intrinsics covariance alone (what a joint result gives)";
+    pu["intrinsics_only"] = io;
+    pu["time_s"] = WallSeconds() - t_pu0;
+    pu["grid_rows"] = ProjectionUncertaintyGridNode(g);
+    r.extra["projection_uncertainty"] = pu;
+  }
   YAML::Node solver;
   solver["problem"] = method;
   solver["lens_model"] = LensModelName(s.lens);

@@ -21,6 +21,10 @@
 // Schur complement over their 6x6 blocks:
 //   S = H_gg - sum_i H_gi H_ii^-1 H_ig,   Cov = S^-1   (tangent space; rotation sigma = that of phi in
 //   R = Exp(phi) R_hat, DESIGN.md).
+//
+// camera_only also reports the projection uncertainty (projection_uncertainty.h) over a grid, propagated as
+// mrcal 2.2 does through the intrinsics AND every board pose (the point mapped through the mean of the board-pose
+// perturbations), with the intrinsics-only figure beside it.
 #pragma once
 
 #include <optional>
@@ -32,6 +36,7 @@
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
 #include "rigcal/residuals/robust.h"
+#include "rigcal/solver/projection_uncertainty.h"
 
 namespace rigcal {
 
@@ -53,6 +58,9 @@ struct StaticConfig {
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   bool quiet = false;
+  // camera_only: projection uncertainty over a grid (projection_uncertainty.h), key projection_uncertainty:
+  // {enabled: true, range: infinity | m, grid: [16, 12]}; unset = not computed.
+  std::optional<ProjectionUncertaintyOptions> projection_uncertainty = ProjectionUncertaintyOptions{};
 };
 
 // True when `config_path` is a static-problem configuration (its `format:` is rigcal-camera-only-1 or

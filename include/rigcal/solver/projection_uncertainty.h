@@ -1,0 +1,105 @@
+// Projection uncertainty as mrcal defines it (mrcal 2.2, mrcal.projection_uncertainty(); see
+// http://mrcal.secretsauce.net/uncertainty.html):
+//
+// For a pixel q0 of a grid over the image: unproject q0 to the unit ray v (camera frame), the point
+//   p_cam = range * v          (range = distance from the camera centre in m, along the ray; as mrcal's
+//                               `distance * unproject(q, normalize=True)`),
+// or, at infinity, the direction v alone. The calibration's parameter estimate b has covariance Var(b); the
+// re-projected pixel q(b) = project(intrinsics(b), p_cam(b)) has, to first order,
+//   Var(q) = (dq/db) Var(b) (dq/db)^T         (2x2, px^2),
+// and the reported figure is mrcal's default summary `what='worstdirection-stdev'`:
+//   sigma_q = sqrt(largest eigenvalue of Var(q)) = sqrt((a+c)/2 + sqrt((a-c)^2/4 + b^2)),  Var(q) = [a b; b c].
+// (`rms-stdev` = sqrt(trace/2) is written beside it.)
+//
+// What b contains is up to the caller (the PixelCovarianceFn): the intrinsics alone (p_cam fixed in the camera
+// frame; IntrinsicsOnlyCovariance), or, as mrcal does, the intrinsics and every board pose, with p_cam mapped
+// through the mean of the board-pose perturbations (camera_only: static_problems.cc).
+//
+// Grid: nx x ny pixels u = linspace(0, width - 1, nx), v = linspace(0, height - 1, ny) (mrcal.sample_imager's
+// layout; pixel centre convention (0,0) = centre of the upper-left pixel); the centre is evaluated separately
+// at ((width - 1) / 2, (height - 1) / 2).
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <yaml-cpp/yaml.h>
+
+#include "rigcal/io/result.h"
+#include "rigcal/models/camera.h"
+
+namespace rigcal {
+
+struct ProjectionUncertaintyOptions {
+  double range_m = std::numeric_limits<double>::infinity();  // m along the ray; infinity: direction only
+  int grid_width = 16;                                       // nx >= 2
+  int grid_height = 12;                                      // ny >= 2
+};
+
+struct ProjectionUncertaintyGrid {
+  double range_m = 0;
+  int nx = 0, ny = 0;
+  int width = 0, height = 0;                 // image size, px
+  std::vector<Eigen::Vector2d> q;            // grid pixels, row-major (v outer, u inner), px
+  std::vector<double> worst;                 // worst-direction stdev per grid pixel, px
+  std::vector<double> rms;                   // sqrt(trace / 2) per grid pixel, px
+  std::vector<bool> valid;                   // false where q could not be unprojected
+  double centre = 0, mean = 0, max = 0;      // worst-direction stdev at the centre; mean and max over the grid, px
+  std::string covariance;                    // which covariance was propagated (stated in result.yaml)
+};
+
+// Var(q) (px^2) of the re-projection of p_cam (m, camera frame; with at_infinity, a unit direction whose
+// translation-dependence is dropped) through the calibration's uncertain parameters.
+using PixelCovarianceFn = std::function<Eigen::Matrix2d(const Eigen::Vector3d& p_cam, bool at_infinity)>;
+
+// sqrt of the larger eigenvalue of a 2x2 covariance (mrcal.worst_direction_stdev).
+double WorstDirectionStdev(const Eigen::Matrix2d& cov);
+
+// dq/d(intrinsics) (2x9, models/camera.h layout) and dq/dp_cam (2x3) at p_cam; false when p_cam is behind the
+// camera. By forward-mode automatic differentiation of Project().
+bool ProjectionJacobians(LensModel lens, const double* intr, const Eigen::Vector3d& p_cam,
+                         Eigen::Matrix<double, 2, 9>* dq_dintr, Eigen::Matrix<double, 2, 3>* dq_dp);
+
+// Unit ray v (camera frame, z > 0) with Project(intr, v) = q: Newton iterations on the normalised image
+// coordinates, started at the undistorted guess. False when it does not converge to 1e-10 px.
+bool Unproject(LensModel lens, const double* intr, const Eigen::Vector2d& q, Eigen::Vector3d* ray);
+
+// The grid over a width x height image; `covariance` describes Var(b) for result.yaml.
+ProjectionUncertaintyGrid ComputeProjectionUncertainty(LensModel lens, const double* intr, int width, int height,
+                                                       const ProjectionUncertaintyOptions& o,
+                                                       const PixelCovarianceFn& var_q, const std::string& covariance);
+
+// Var(q) from the covariance of the intrinsics alone: Var(q) = J Cov J^T with J = dq/d(intrinsics)[:, free].
+// `names` are the covariance's rows as in result.yaml (camera.fx, ...); rows that are not intrinsics are ignored
+// (so a joint result's whole covariance can be passed). Intrinsics not listed are treated as exact.
+PixelCovarianceFn IntrinsicsOnlyCovariance(LensModel lens, const double* intr, const std::vector<std::string>& names,
+                                           const Eigen::MatrixXd& cov);
+
+// Convenience for a solved result (joint or static): reads camera.* values from r.estimates and the covariance
+// rows of the intrinsics, and computes the grid with IntrinsicsOnlyCovariance. Throws std::invalid_argument when
+// the result has no camera.
+ProjectionUncertaintyGrid ProjectionUncertaintyOfResult(const Result& r, LensModel lens, int width, int height,
+                                                        const ProjectionUncertaintyOptions& o);
+
+// result.yaml section `projection_uncertainty:` (range, grid size, centre, mean, worst, unit, covariance, and
+// the file name of the grid) -- put it in Result::extra["projection_uncertainty"].
+YAML::Node ProjectionUncertaintySummary(const ProjectionUncertaintyGrid& g, const std::string& grid_file);
+
+// The grid as CSV: `#u [px],v [px],worst_stdev [px],rms_stdev [px]` (%.17g; invalid pixels written as nan).
+void WriteProjectionUncertaintyCsv(const ProjectionUncertaintyGrid& g, const std::string& path);
+
+// Name of the grid file beside result.yaml.
+constexpr const char* kProjectionUncertaintyFile = "projection_uncertainty.csv";
+
+// For `rigcal solve`: when the result carries a projection-uncertainty grid (Result::extra
+// ["projection_uncertainty"]["grid_rows"], a list of [u, v, worst, rms] rows put there by the solver), writes it to
+// DIR/projection_uncertainty.csv and removes the list from the result (the summary stays). No-op otherwise.
+void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir);
+
+// The grid as the YAML list Result::extra["projection_uncertainty"]["grid_rows"] expects.
+YAML::Node ProjectionUncertaintyGridNode(const ProjectionUncertaintyGrid& g);
+
+}  // namespace rigcal

@@ -10,6 +10,7 @@
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
 #include "rigcal/solver/joint_solver.h"
+#include "rigcal/solver/pose_only.h"
 #include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/solver/static_problems.h"
 
@@ -55,6 +56,19 @@ int RunSolve(const Args& args) {
     WriteResult(r, out.Path("result.yaml"));
     out.Commit();
     if (!p.Flag("--quiet")) PrintEstimates(r);
+    return kExitOk;
+  }
+  // Hand-eye and clock offset from robot poses and camera-from-target poses (configs/pose_only.yaml).
+  if (!config_file.empty() && IsPoseOnlyConfig(config_file)) {
+    PoseOnlyConfig pc = LoadPoseOnlyConfig(config_file);
+    pc.quiet = p.Flag("--quiet");
+    const Dataset d = LoadDataset(problem);
+    OutputDir out(p.Get("--out"), {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
+                                   d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
+    const Result r = SolvePoseOnly(d, pc);
+    WriteResult(r, out.Path("result.yaml"));
+    out.Commit();
+    if (!pc.quiet) PrintEstimates(r);
     return kExitOk;
   }
   // Without --config: configs/joint.yaml when run from the source tree, else the same built-in defaults.

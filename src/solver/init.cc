@@ -9,6 +9,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "rigcal/core/error.h"
+#include "rigcal/models/camera.h"
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/residuals/robot_pose_residual.h"
 
@@ -410,6 +411,71 @@ void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& n
   }
   report->spline_fit_rms_m = std::sqrt(se_p / std::max(1, n));
   report->spline_fit_rms_rad = std::sqrt(se_r / std::max(1, n));
+}
+
+Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report) {
+  Dataset out = d;
+  out.robot.clear();
+  out.robot_discrete = false;
+  out.noise.robot_position_m = 1e-3;
+  out.noise.robot_rotation_rad = 1e-3;
+  int rejected = 0;
+  for (const ImageObs& im : d.images) {
+    Pose T_ct;
+    if (!ImagePose(d, im, s, &T_ct)) {
+      ++rejected;
+      continue;
+    }
+    double se = 0;
+    for (size_t j = 0; j < im.ids.size(); ++j) {
+      const Eigen::Vector3d X = T_ct.q * d.target.points[im.ids[j]] + T_ct.p;
+      double uv_p[2];
+      if (!Project<double>(s.lens, s.intrinsics, X, uv_p)) {
+        se = 1e30;
+        break;
+      }
+      se += (Eigen::Vector2d(uv_p[0], uv_p[1]) - im.uv[j]).squaredNorm();
+    }
+    if (!(std::sqrt(se / im.ids.size()) <= 3.0) || !T_ct.p.allFinite() || !T_ct.q.coeffs().allFinite()) {
+      ++rejected;
+      continue;
+    }
+    RobotPose rp;
+    rp.stamp_ns = im.stamp_ns;
+    rp.T_base_tool = T_ct.Inverse();
+    if (!out.robot.empty() && rp.T_base_tool.q.dot(out.robot.back().T_base_tool.q) < 0)
+      rp.T_base_tool.q.coeffs() = -rp.T_base_tool.q.coeffs();
+    out.robot.push_back(rp);
+  }
+  report->hand_eye_frames = static_cast<int>(out.robot.size());
+  if (out.robot.size() < 10)
+    throw SolveError("initialisation: only " + std::to_string(out.robot.size()) + " of " +
+                     std::to_string(d.images.size()) + " images give a camera pose (solvePnP); " +
+                     std::to_string(rejected) + " rejected");
+  return out;
+}
+
+void InitGravity(const Dataset& d, CalibState* s) {
+  const Eigen::Matrix3d R_ti = s->T_tool_cam().R() * s->T_cam_imu().R();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const ImuSample& m : d.imu) {
+    const double t = s->PcTime(m.stamp_ns) + s->clock[0];
+    int seg;
+    double u;
+    if (!s->spline.Locate(t, &seg, &u)) continue;
+    sum += s->spline.PoseAt(t).q * (R_ti * m.accel);
+    ++n;
+  }
+  if (n == 0) return;
+  const Eigen::Vector3d g = -(sum / n).normalized();
+  // tilt (x, y, 0) with Exp(tilt) (0, 0, -1) = g: axis (0, 0, -1) x g (in the x-y plane), angle acos(-g_z).
+  const Eigen::Vector3d down(0, 0, -1);
+  const Eigen::Vector3d axis = down.cross(g);
+  const double angle = std::atan2(axis.norm(), down.dot(g));
+  const Eigen::Vector3d tilt = axis.norm() > 1e-12 ? Eigen::Vector3d(axis.normalized() * angle) : Eigen::Vector3d::Zero();
+  s->gravity_tilt[0] = tilt.x();
+  s->gravity_tilt[1] = tilt.y();
 }
 
 }  // namespace rigcal

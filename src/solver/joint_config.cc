@@ -77,6 +77,7 @@ JointConfig LoadJointConfig(const std::string& path) {
   const YamlMap root = YamlMap::LoadFile(path);
   const std::string format = root.GetString("format");
   if (format != "rigcal-joint-1") root.Fail("format", "expected 'rigcal-joint-1', got '" + format + "'");
+  c.rig = root.GetEnum("rig", {"robot", "camera_imu"}, c.rig);
   if (auto s = root.GetOptionalMap("sensors")) {
     c.use_camera = s->GetBool("camera", true);
     c.use_imu = s->GetBool("imu", true);

@@ -819,24 +819,39 @@ void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
   FitSplineToRobot(d, c, EffectiveNoise(d.noise, c), s, &r);
 }
 
-JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
+JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   JointOutput out;
   CalibState& s = out.state;
   const double t_start = WallSeconds();
-  const bool use_camera = c.use_camera && d.has_camera();
-  const bool use_imu = c.use_imu && d.has_imu();
-  if (!d.has_robot() || !c.use_robot)
-    throw InputError(d.problem_file, "key robot", "the joint solver needs robot poses (camera-IMU without a robot "
-                                                  "is not available yet)");
-  if (!use_camera && !use_imu) throw InputError(d.problem_file, "", "neither camera nor IMU data to calibrate");
-  const NoiseSpec noise_spec = EffectiveNoise(d.noise, c);
-  const NoiseStd noise = Whitening(d, noise_spec);
-  s.gravity_magnitude = d.gravity_magnitude;
-  s.robot_ref_ns = d.robot.front().stamp_ns;
+  const bool camera_imu = c_in.rig == "camera_imu";
+  JointConfig c = c_in;
+  const bool use_camera = c.use_camera && d_in.has_camera();
+  const bool use_imu = c.use_imu && d_in.has_imu();
+  if (camera_imu) {
+    if (!use_camera || !use_imu)
+      throw InputError(d_in.problem_file, "", "rig camera_imu needs both camera detections and IMU samples");
+    // base = target, tool = camera: the two robot transforms are the identity, held; no robot residuals and no
+    // robot clock.
+    c.use_robot = false;
+    for (BlockChoice* b : {&c.blocks.tool_cam_rotation, &c.blocks.tool_cam_translation, &c.blocks.base_target_rotation,
+                           &c.blocks.base_target_translation, &c.blocks.clock_offset}) {
+      b->mode = BlockMode::kFixed;
+      b->nominal.reset();
+    }
+  } else if (!d_in.has_robot() || !c.use_robot) {
+    throw InputError(d_in.problem_file, "key robot",
+                     "the joint solver (rig: robot) needs robot poses; for a camera and an IMU without a robot use "
+                     "configs/camera_imu.yaml (rig: camera_imu)");
+  }
+  if (!use_camera && !use_imu) throw InputError(d_in.problem_file, "", "neither camera nor IMU data to calibrate");
+  const NoiseSpec noise_spec = EffectiveNoise(d_in.noise, c);
+  const NoiseStd noise = Whitening(d_in, noise_spec);
+  s.gravity_magnitude = d_in.gravity_magnitude;
   s.pc_ref_ns = INT64_MAX;
-  if (use_imu) s.pc_ref_ns = std::min(s.pc_ref_ns, d.imu.front().stamp_ns);
-  if (use_camera) s.pc_ref_ns = std::min(s.pc_ref_ns, d.images.front().stamp_ns);
-  s.lens = LensModelFromString(d.camera.model);
+  if (use_imu) s.pc_ref_ns = std::min(s.pc_ref_ns, d_in.imu.front().stamp_ns);
+  if (use_camera) s.pc_ref_ns = std::min(s.pc_ref_ns, d_in.images.front().stamp_ns);
+  s.robot_ref_ns = camera_imu ? s.pc_ref_ns : d_in.robot.front().stamp_ns;
+  s.lens = LensModelFromString(d_in.camera.model);
 
   // Nominal values from the configuration.
   auto set_vec = [](const BlockChoice& b, double* dst, int n) {
@@ -858,8 +873,39 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
 
   // 1-5: initialisation.
   const double t_init0 = WallSeconds();
+  // Without a robot, the camera's poses from the images (solvePnP) play the robot's part in the
+  // initialisation: a pseudo-robot stream T_base_tool := T_target_cam on the PC clock.
+  Dataset pseudo;
+  if (camera_imu) {
+    InitIntrinsics(d_in, c, &s, &out.init);
+    if (!c.quiet)
+      std::fprintf(stderr, "init: intrinsics %s: fx %.2f fy %.2f cx %.2f cy %.2f\n",
+                   c.blocks.intrinsics.nominal ? "from the configuration" : "by Zhang's method", s.intrinsics[0],
+                   s.intrinsics[1], s.intrinsics[2], s.intrinsics[3]);
+    pseudo = CameraPoseDataset(d_in, s, &out.init);
+    if (!c.quiet)
+      std::fprintf(stderr, "init: %zu camera poses from the images (solvePnP) stand in for the robot's\n",
+                   pseudo.robot.size());
+    if (!c.blocks.clock_camera_latency.nominal && c.blocks.clock_camera_latency.mode != BlockMode::kFixed) {
+      // The cross-correlation of gyro and camera angular speeds: its "offset" is the camera latency.
+      JointConfig cc = c;
+      cc.clock_window = std::min(c.clock_window, 1.0);
+      out.init.clock = InitClockOffset(pseudo, cc, s);
+      s.clock[2] = out.init.clock.offset;
+      if (!c.quiet)
+        std::fprintf(stderr, "init: camera latency %.3f ms from the angular-speed cross-correlation (peak %.3f)\n",
+                     s.clock[2] * 1e3, out.init.clock.peak);
+      out.init.clock.lags.clear();
+      out.init.clock.corr.clear();
+    }
+    const int64_t shift = static_cast<int64_t>(std::llround(s.clock[2] * 1e9));
+    for (auto& rp : pseudo.robot) rp.stamp_ns -= shift;
+  }
+  const Dataset& d = camera_imu ? pseudo : d_in;
   if (c.blocks.clock_offset.nominal) {
     s.SetAbsoluteOffset((*c.blocks.clock_offset.nominal)[0]);
+  } else if (camera_imu) {
+    s.clock[0] = 0.0;
   } else if (use_imu) {
     out.init.clock = InitClockOffset(d, c, s);
     s.clock[0] = out.init.clock.offset;
@@ -869,7 +915,9 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
   } else {
     s.SetAbsoluteOffset(c.clock_center);
   }
-  if (use_camera) {
+  if (camera_imu) {
+    // T_tool_cam = T_base_target = identity (the state's default).
+  } else if (use_camera) {
     InitIntrinsics(d, c, &s, &out.init);
     if (!c.quiet)
       std::fprintf(stderr, "init: intrinsics by Zhang's method on %d images (RMS %.3f px): fx %.2f fy %.2f cx %.2f cy %.2f\n",
@@ -884,11 +932,19 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
     InitHandEye(d, c, &s, &out.init);
   }
   if (use_imu && !c.blocks.cam_imu_rotation.nominal) InitCamImuRotation(d, &s, &out.init);
-  FitSplineToRobot(d, c, noise_spec, &s, &out.init);
+  FitSplineToRobot(d, c, camera_imu ? d.noise : noise_spec, &s, &out.init);
   if (!c.quiet)
-    std::fprintf(stderr, "init: spline with %d knots (%.3f s) fitted to %zu robot poses (RMS %.2e m, %.2e rad)\n",
-                 s.spline.num_knots(), s.spline.dt, d.robot.size(), out.init.spline_fit_rms_m,
-                 out.init.spline_fit_rms_rad);
+    std::fprintf(stderr, "init: spline with %d knots (%.3f s) fitted to %zu %s poses (RMS %.2e m, %.2e rad)\n",
+                 s.spline.num_knots(), s.spline.dt, d.robot.size(), camera_imu ? "camera" : "robot",
+                 out.init.spline_fit_rms_m, out.init.spline_fit_rms_rad);
+  if (camera_imu && !c.blocks.gravity.nominal) {
+    InitGravity(d_in, &s);
+    if (!c.quiet) {
+      const Eigen::Vector3d g = s.GravityBase();
+      std::fprintf(stderr, "init: gravity in the target frame (%.3f %.3f %.3f) m/s^2 from the mean specific force\n",
+                   g.x(), g.y(), g.z());
+    }
+  }
   const double t_init = WallSeconds() - t_init0;
 
   // Solve, rebuilding when a measurement's spline segment changed with the clock.
@@ -949,8 +1005,12 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
   // Result: the named scalars with sigma, and their joint covariance.
   Result& res = out.result;
   res.method = "joint";
-  res.dataset = d.problem_file;
-  res.estimates = StateEstimates(s, use_camera, use_imu, true);
+  res.dataset = d_in.problem_file;
+  res.estimates = StateEstimates(s, use_camera, use_imu, !camera_imu);
+  if (camera_imu)
+    res.estimates.erase(std::remove_if(res.estimates.begin(), res.estimates.end(),
+                                       [](const Estimate& e) { return e.name == "clock.offset"; }),
+                        res.estimates.end());
   std::map<std::string, int> tidx;
   for (size_t k = 0; k < marg.tangent_names.size(); ++k) tidx[marg.tangent_names[k]] = static_cast<int>(k);
   const int nt = static_cast<int>(marg.tangent_names.size());
@@ -1000,7 +1060,7 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
       e.sigma = std::sqrt(std::max(0.0, res.covariance(i, i)));
     }
   }
-  res.residuals = EvaluateResiduals(d, s, c);
+  res.residuals = EvaluateResiduals(d_in, s, c);
   const long dof = info.num_residuals - nt - 6L * s.spline.num_knots();
   res.variance_factor = dof > 0 ? info.chi2 / dof : 0.0;
   YAML::Node solver;
@@ -1050,6 +1110,14 @@ JointOutput SolveJoint(const Dataset& d, const JointConfig& c) {
   refs["pc_reference_ns"] = s.pc_ref_ns;
   refs["note"] = "clock.drift scales PC time measured from pc_reference_ns";
   res.extra["time_references"] = refs;
+  if (camera_imu) {
+    YAML::Node rig;
+    rig["rig"] = "camera_imu";
+    rig["frames"] = "no robot: base = target, tool = camera; gravity.* is gravity in the target frame; the "
+                    "trajectory is T_target_cam on the PC clock; clock.camera_latency: t_true = t_cam_stamp - latency";
+    rig["camera_poses_for_init"] = out.init.hand_eye_frames;
+    res.extra["rig"] = rig;
+  }
   return out;
 }
 

@@ -49,6 +49,18 @@ void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& n
 void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<Pose>& T_cam_target,
                        Pose* T_base_target, Pose* T_tool_cam);
 
+// Camera-IMU rigs without a robot (rig: camera_imu): a copy of the dataset whose "robot" stream is the camera's
+// pose in the target frame from every image (T_base_tool := T_target_cam = T_cam_target^-1 by solvePnP with the
+// state's intrinsics, stamped with the image's PC stamp), so that the robot-driven initialisation steps serve.
+// Images whose pose fails or reprojects worse than 3 px RMS are left out (counted in report->hand_eye_frames'
+// place: report->images_zhang keeps Zhang's count). Robot noise figures: 1 mm and 1 mrad (fit weights only).
+Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report);
+
+// Gravity in the spline's base frame (the target, rig camera_imu) from the mean specific force:
+// f = R_base_imu^T (a - g), and over a recording of bounded velocity mean(a) ~ 0, so
+// g ~ -mean(R_base_imu(t) f(t)), R_base_imu = R_spline(t) R_tool_cam R_cam_imu. Sets s->gravity_tilt.
+void InitGravity(const Dataset& d, CalibState* s);
+
 // A camera pose from one image's corners with the state's intrinsics (solvePnP); false when it fails.
 bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target);
 

@@ -53,6 +53,11 @@ struct JointConfig {
   bool use_camera = true;
   bool use_imu = true;
   bool use_robot = true;
+  // "robot": the arm carries the camera and the IMU; the spline is T_base_tool (robot clock).
+  // "camera_imu": no robot (configs/camera_imu.yaml); the spline is T_target_cam on the PC clock, base = target
+  // and tool = camera (T_base_target = T_tool_cam = identity, held), gravity is estimated in the target frame
+  // and clock.offset is meaningless (held at 0); the camera-IMU time offset is clock.camera_latency.
+  std::string rig = "robot";
   BlockSelection blocks;
   double knot_spacing = 0.04;  // s
   RobustLoss camera_loss{LossType::kHuber, 3.0};

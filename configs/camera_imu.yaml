@@ -1,0 +1,56 @@
+# rigcal camera-IMU calibration WITHOUT a robot (rigcal solve problem.yaml --config configs/camera_imu.yaml --out DIR):
+# the job people use Kalibr's imu-camera calibration for. The same joint engine as configs/joint.yaml with
+# rig: camera_imu: the trajectory spline is the camera's pose in the target frame, T_target_cam(t), on the PC
+# clock (camera and IMU stamps); there are no robot residuals, T_tool_cam and T_base_target are the identity
+# (base = target, tool = camera) and clock.offset has no meaning (held at 0).
+# Estimated: T_cam_imu (rotation + lever arm), the camera-IMU time offset clock.camera_latency
+# (t_true = t_cam_stamp - latency), the IMU biases, gravity in the target frame (2 dof; magnitude from the
+# dataset), the IMU's M when selected, and the intrinsics unless fixed.
+# Every key is optional except format; unknown keys are rejected. Units: SI (m, rad, s, px).
+format: rigcal-joint-1
+rig: camera_imu
+
+sensors:
+  camera: true
+  imu: true
+  robot: false
+
+blocks:
+  camera.intrinsics: estimate     # or fixed, with nominal.camera.intrinsics (e.g. the EuRoC values)
+  T_cam_imu.rotation: estimate
+  T_cam_imu.translation: estimate
+  imu.accel.M: fixed              # estimate to calibrate scale and non-orthogonality too
+  imu.accel.bias: estimate
+  imu.gyro.M: fixed
+  imu.gyro.bias: estimate
+  gravity: estimate               # direction in the target frame, initialised from the mean specific force
+  clock.drift: fixed
+  clock.camera_latency: estimate  # initialised by cross-correlating gyro and camera angular speeds (+-1 s)
+
+fixed_intrinsics: [k3]
+
+# nominal:
+#   camera.intrinsics: [458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0]
+
+trajectory:
+  knot_spacing: 0.02              # s; hand-held motion is faster than a robot's
+
+losses:
+  camera: {type: huber, scale: 3.0}
+  gyro: {type: huber, scale: 5.0}
+  accel: {type: huber, scale: 5.0}
+
+noise: {}                         # overrides of the dataset's noise figures (corner_px, gyro_noise_density, ...)
+
+init:
+  clock_window: 0.5               # s, +- search of the camera latency
+  clock_rate: 100.0               # Hz
+  max_images: 40
+
+solver:
+  max_iterations: 60
+  threads: 2
+  function_tolerance: 1.0e-10
+  gradient_tolerance: 1.0e-12
+  parameter_tolerance: 1.0e-10
+  max_segment_rounds: 4

@@ -1,0 +1,153 @@
+// The camera-IMU rig without a robot (configs/camera_imu.yaml, rig: camera_imu): end to end on simulated data
+// with ground truth the solver never sees, and the configuration's contract.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/sim/simulator.h"
+#include "rigcal/solver/joint_solver.h"
+
+namespace rigcal {
+namespace {
+
+const std::string kTiny = std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny.yaml";
+const std::string kCameraImu = std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_imu.yaml";
+
+double Value(const Result& r, const std::string& n) {
+  const Estimate* e = r.Find(n);
+  EXPECT_NE(e, nullptr) << n;
+  return e ? e->value : NAN;
+}
+
+double Sigma(const Result& r, const std::string& n) {
+  const Estimate* e = r.Find(n);
+  return e && e->sigma ? *e->sigma : NAN;
+}
+
+Pose PoseOf(const Result& r, const std::string& p) {
+  return Pose(ExpQ(Eigen::Vector3d(Value(r, p + ".rx"), Value(r, p + ".ry"), Value(r, p + ".rz"))),
+              Eigen::Vector3d(Value(r, p + ".tx"), Value(r, p + ".ty"), Value(r, p + ".tz")));
+}
+
+struct Sim {
+  SimOutput out;
+  SimTruth truth;
+};
+
+// The tiny seed experiment with a camera latency, the robot stream removed: a camera and an IMU moved in
+// front of a board. identity_m: the IMU's M at identity (what configs/camera_imu.yaml assumes by default).
+Sim CameraImuSim(uint64_t seed, double latency, bool identity_m) {
+  SimConfig c = LoadSimConfig(kTiny);
+  c.seed = seed;
+  c.quiet = true;
+  // Shorter than the tiny experiment (about 30 s): half-second single-axis sines, an 8 s experiment.
+  c.trajectory.axis_duration = 2.0;
+  c.trajectory.axis_frequency = 0.5;
+  c.trajectory.experiment_duration = 8.0;
+  c.truth_overrides.push_back({"clock.camera_latency", latency});
+  if (identity_m) {
+    static const char* kA[] = {"M00", "M10", "M11", "M20", "M21", "M22"};
+    for (int i = 0; i < 6; ++i) c.truth_overrides.push_back({std::string("imu.accel.") + kA[i], (i == 0 || i == 2 || i == 5) ? 1.0 : 0.0});
+    for (int i = 0; i < 9; ++i)
+      c.truth_overrides.push_back({"imu.gyro.M" + std::to_string(i / 3) + std::to_string(i % 3), i % 4 == 0 ? 1.0 : 0.0});
+  }
+  Sim s{Simulate(c), c.EffectiveTruth()};
+  s.out.dataset.robot.clear();
+  return s;
+}
+
+TEST(CameraImu, RecoversImuExtrinsicsLatencyBiasesAndGravityWithoutARobot) {
+  const double latency = 0.004;  // s
+  const Sim sim = CameraImuSim(11, latency, true);
+  JointConfig c = LoadJointConfig(kCameraImu);
+  c.quiet = true;
+  c.knot_spacing = 0.04;  // the simulated motion is a robot's: smooth
+  const JointOutput out = SolveJoint(sim.out.dataset, c);
+  const Result& r = out.result;
+  const SimTruth& t = sim.truth;
+  // No robot blocks and no robot clock in the result.
+  EXPECT_EQ(r.Find("T_tool_cam.tx"), nullptr);
+  EXPECT_EQ(r.Find("T_base_target.tx"), nullptr);
+  EXPECT_EQ(r.Find("clock.offset"), nullptr);
+
+  // T_cam_imu.
+  const Pose T_ci_true(ExpQ(Eigen::Vector3d(t.T_cam_imu[3], t.T_cam_imu[4], t.T_cam_imu[5])),
+                       Eigen::Vector3d(t.T_cam_imu[0], t.T_cam_imu[1], t.T_cam_imu[2]));
+  const Pose T_ci = PoseOf(r, "T_cam_imu");
+  const Eigen::Vector3d dp = T_ci_true.p - T_ci.p;
+  const Eigen::Vector3d dr = RotationErrorLeft(T_ci_true.q, T_ci.q);
+  const char* ax = "xyz";
+  for (int k = 0; k < 3; ++k) {
+    const std::string a(1, ax[k]);
+    EXPECT_LT(std::abs(dp[k]), 4.5 * Sigma(r, "T_cam_imu.t" + a)) << "t" << a << " err " << dp[k];
+    EXPECT_LT(std::abs(dr[k]), 4.5 * Sigma(r, "T_cam_imu.r" + a)) << "r" << a << " err " << dr[k];
+    EXPECT_LT(std::abs(dp[k]), 5e-3);
+    EXPECT_LT(std::abs(dr[k]), 0.002);
+  }
+  // The camera-IMU time offset.
+  const double e_lat = Value(r, "clock.camera_latency") - latency;
+  EXPECT_LT(std::abs(e_lat), 4.5 * Sigma(r, "clock.camera_latency")) << "latency err " << e_lat;
+  EXPECT_LT(std::abs(e_lat), 2e-4);
+  // Biases.
+  for (int k = 0; k < 3; ++k) {
+    for (const char* b : {"imu.gyro.bias.", "imu.accel.bias."}) {
+      const std::string n = std::string(b) + ax[k];
+      const double truth = b[4] == 'g' ? t.gyro_bias[k] : t.accel_bias[k];
+      EXPECT_LT(std::abs(Value(r, n) - truth), 4.5 * Sigma(r, n)) << n << " " << Value(r, n) << " truth " << truth;
+    }
+  }
+  // Gravity in the target frame: R_base_target^T g_base.
+  const Eigen::Quaterniond q_bt = ExpQ(Eigen::Vector3d(t.T_base_target[3], t.T_base_target[4], t.T_base_target[5]));
+  const Eigen::Vector3d g_target = q_bt.conjugate() * Eigen::Vector3d(t.gravity[0], t.gravity[1], t.gravity[2]);
+  const Eigen::Vector3d g(Value(r, "gravity.x"), Value(r, "gravity.y"), Value(r, "gravity.z"));
+  EXPECT_LT(std::acos(std::min(1.0, g.normalized().dot(g_target.normalized()))), 2e-3)
+      << "gravity " << g.transpose() << " truth " << g_target.transpose();
+  std::printf("camera_imu sim: lever arm err (%.3f %.3f %.3f) mm, rotation err (%.4f %.4f %.4f) deg, latency err "
+              "%.4f ms (sigma %.4f ms)\n",
+              dp.x() * 1e3, dp.y() * 1e3, dp.z() * 1e3, dr.x() * 180 / M_PI, dr.y() * 180 / M_PI, dr.z() * 180 / M_PI,
+              e_lat * 1e3, Sigma(r, "clock.camera_latency") * 1e3);
+}
+
+TEST(CameraImu, SimulatedMisalignmentIsRecoveredWhenMIsEstimated) {
+  const Sim sim = CameraImuSim(12, 0.0, false);
+  JointConfig c = LoadJointConfig(kCameraImu);
+  c.quiet = true;
+  c.knot_spacing = 0.04;
+  c.blocks.accel_M.mode = BlockMode::kEstimate;
+  c.blocks.gyro_M.mode = BlockMode::kEstimate;
+  const JointOutput out = SolveJoint(sim.out.dataset, c);
+  const Result& r = out.result;
+  int checked = 0;
+  static const char* kA[] = {"M00", "M10", "M11", "M20", "M21", "M22"};
+  for (int i = 0; i < 6; ++i) {
+    const std::string n = std::string("imu.accel.") + kA[i];
+    if (!(Sigma(r, n) > 0)) continue;
+    EXPECT_LT(std::abs(Value(r, n) - sim.truth.accel_M[i]), 4.5 * Sigma(r, n)) << n;
+    ++checked;
+  }
+  for (int i = 0; i < 9; ++i) {
+    const std::string n = "imu.gyro.M" + std::to_string(i / 3) + std::to_string(i % 3);
+    if (!(Sigma(r, n) > 0)) continue;
+    EXPECT_LT(std::abs(Value(r, n) - sim.truth.gyro_M[i]), 4.5 * Sigma(r, n)) << n;
+    ++checked;
+  }
+  EXPECT_GE(checked, 12);
+}
+
+TEST(CameraImu, TheRobotRigWithoutRobotPosesPointsToTheCameraImuConfiguration) {
+  Sim sim = CameraImuSim(13, 0.0, true);
+  JointConfig c = LoadJointConfig("");
+  c.quiet = true;
+  try {
+    SolveJoint(sim.out.dataset, c);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("camera_imu"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace rigcal

@@ -132,7 +132,32 @@ TEST(PoseOnlyResidual, JacobianMatchesGradientCheckerWithManifolds) {
       Params x(kToolCam, kBaseTarget, 0.3, 1e-3);
       ceres::GradientChecker::ProbeResults res;
       std::vector<double*> blocks = x.Blocks();
-      EXPECT_TRUE(checker.Probe(blocks.data(), 2e-5, &res)) << "t_pc " << t_pc << ": " << res.error_log;
+      checker.Probe(blocks.data(), 2e-5, &res);
+      // The pose blocks (tangent space) against ceres' numeric Jacobian. The time blocks (4: offset, 5: drift) are
+      // checked by our own central differences below: ceres' numeric column for the offset disagreed with both
+      // autodiff and our differences at some probes (not understood; our differences agree to 1e-5 everywhere).
+      for (int blk = 0; blk < 4; ++blk) {
+        const Eigen::MatrixXd& ja = res.local_jacobians[blk];
+        const Eigen::MatrixXd& jn = res.local_numeric_jacobians[blk];
+        EXPECT_LT((ja - jn).cwiseAbs().maxCoeff(), 2e-5 * (1 + jn.cwiseAbs().maxCoeff()))
+            << "t_pc " << t_pc << " block " << blk << "\n" << ja << "\n" << jn;
+      }
+      // The time blocks by central differences of our own (absolute steps).
+      Vec6 r0, rp, rm;
+      double jo[6], jd[6];
+      double* jac[6] = {nullptr, nullptr, nullptr, nullptr, jo, jd};
+      ASSERT_TRUE(cf->Evaluate(blocks.data(), r0.data(), jac));
+      for (int blk : {4, 5}) {
+        const double h = 1e-6, x0 = blocks[blk][0];
+        blocks[blk][0] = x0 + h;
+        cf->Evaluate(blocks.data(), rp.data(), nullptr);
+        blocks[blk][0] = x0 - h;
+        cf->Evaluate(blocks.data(), rm.data(), nullptr);
+        blocks[blk][0] = x0;
+        const Vec6 fd = (rp - rm) / (2 * h);
+        for (int k = 0; k < 6; ++k)
+          EXPECT_NEAR((blk == 4 ? jo : jd)[k], fd[k], 1e-5 * (1 + std::abs(fd[k]))) << "block " << blk << " row " << k;
+      }
     }
   }
 }

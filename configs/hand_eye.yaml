@@ -10,6 +10,12 @@ fixed_intrinsics: [k3]            # held at their start value when estimated
 # nominal:
 #   camera.intrinsics: [607.5931, 607.5750, 323.4628, 243.2553, 0, 0, 0, 0, 0]   # fx fy cx cy k1 k2 p1 p2 k3
 
+# robot_poses: exact (the stations' T_base_tool as constants) | estimated (a pose variable per station, measured
+# with noise robot_noise; estimate_from_residuals: the pixel and robot noise as variance components, iterated).
+# ViSP's eye-in-hand data needs estimated: its stations disagree with the images by ~3 mm / 0.3 deg.
+robot_poses: exact
+# robot_noise: {rotation_rad: 1.0e-3, position_m: 1.0e-3, estimate_from_residuals: true}   # start values
+
 loss: {type: none, scale: 3.0}
 
 noise:

@@ -96,6 +96,38 @@ struct StationCost {
   RobustLoss loss_;
 };
 
+// hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a
+// variable (parameters 0, 1) measured by the controller with noise sigma_rot (rad), sigma_pos (m):
+//   corners as StationCost with T_base_tool_i, then the robot residual (DESIGN.md)
+//   r = [Log(R_meas^T R_i) / sigma_rot; (p_i - p_meas) / sigma_pos]   (6 rows after the 2 m corner rows).
+struct NoisyStationCost {
+  NoisyStationCost(LensModel lens, const ImageData* im, const Pose& T_base_tool, double w, double w_rot,
+                   double w_pos, RobustLoss loss)
+      : lens_(lens), im_(im), T_meas_(T_base_tool), w_(w), w_rot_(w_rot), w_pos_(w_pos), loss_(loss) {}
+  template <typename T>
+  bool operator()(const T* q_bt, const T* p_bt, const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg,
+                  const T* intr, T* r) const {
+    const Quat<T> qbt = QuatFromArray(q_bt);
+    const Vec3<T> pbt(p_bt[0], p_bt[1], p_bt[2]);
+    const Quat<T> q_bc = qbt * QuatFromArray(q_tc);
+    const Vec3<T> p_bc = qbt * Vec3<T>(p_tc[0], p_tc[1], p_tc[2]) + pbt;
+    const Quat<T> q_cb = q_bc.conjugate();
+    const Quat<T> q_cg = q_cb * QuatFromArray(q_bg);
+    const Vec3<T> p_cg = q_cb * (Vec3<T>(p_bg[0], p_bg[1], p_bg[2]) - p_bc);
+    if (!ProjectCorners(lens_, im_->X, im_->uv, w_, loss_, q_cg, p_cg, intr, r)) return false;
+    T* rr = r + 2 * im_->X.size();
+    const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * qbt));
+    for (int k = 0; k < 3; ++k) rr[k] = e_rot[k] * T(w_rot_);
+    for (int k = 0; k < 3; ++k) rr[3 + k] = (pbt[k] - T(T_meas_.p[k])) * T(w_pos_);
+    return true;
+  }
+  LensModel lens_;
+  const ImageData* im_;
+  Pose T_meas_;
+  double w_, w_rot_, w_pos_;
+  RobustLoss loss_;
+};
+
 // ---------------------------------------------------------------------------
 // Initialisation helpers.
 
@@ -200,6 +232,10 @@ double ZhangInit(LensModel lens, const std::vector<ImageData>& ims, int width, i
 // ---------------------------------------------------------------------------
 // The problem: global blocks (intrinsics, T_tool_cam, T_base_target) and per-image local poses.
 
+// Problems with a 6-dof variable per image (parameters 0 and 1 of its cost): the board poses of camera_only,
+// the station poses of hand_eye with robot_poses: estimated.
+bool HasLocalPoses(const StaticConfig& c) { return c.kind == StaticKind::kCameraOnly || c.robot_poses_estimated; }
+
 struct Block {
   std::string name;
   double* data = nullptr;
@@ -239,9 +275,12 @@ struct Built {
 };
 
 // Builds the Ceres problem with weight w = 1 / sigma_px.
+// With the robot poses estimated, the stations' poses are s->q, s->p (T_base_tool_i) and sigma_rot (rad),
+// sigma_pos (m) weight their measurement residuals.
 Built BuildProblem(const StaticConfig& c, const std::vector<ImageData>& ims, const std::vector<Pose>& stations,
                    double sigma_px, StaticState* s, LeftQuaternionManifold* qm,
-                   std::vector<std::unique_ptr<ceres::Manifold>>* owned) {
+                   std::vector<std::unique_ptr<ceres::Manifold>>* owned, double sigma_rot = 1.0,
+                   double sigma_pos = 1.0) {
   Built b;
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -255,6 +294,10 @@ Built BuildProblem(const StaticConfig& c, const std::vector<ImageData>& ims, con
       r.cost = new ceres::AutoDiffCostFunction<PerImageCost, ceres::DYNAMIC, 4, 3, 9>(
           new PerImageCost(s->lens, &ims[i], w, c.loss), m);
       r.params = {s->q[i].data(), s->p[i].data(), s->intr};
+    } else if (c.robot_poses_estimated) {
+      r.cost = new ceres::AutoDiffCostFunction<NoisyStationCost, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9>(
+          new NoisyStationCost(s->lens, &ims[i], stations[i], w, 1.0 / sigma_rot, 1.0 / sigma_pos, c.loss), m + 6);
+      r.params = {s->q[i].data(), s->p[i].data(), s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr};
     } else {
       r.cost = new ceres::AutoDiffCostFunction<StationCost, ceres::DYNAMIC, 4, 3, 4, 3, 9>(
           new StationCost(s->lens, &ims[i], stations[i], w, c.loss), m);
@@ -263,7 +306,7 @@ Built BuildProblem(const StaticConfig& c, const std::vector<ImageData>& ims, con
     b.problem->AddResidualBlock(r.cost, nullptr, r.params);
     b.records.push_back(r);
   }
-  if (c.kind == StaticKind::kCameraOnly)
+  if (HasLocalPoses(c))
     for (size_t i = 0; i < ims.size(); ++i) b.problem->SetManifold(s->q[i].data(), qm);
   // Global blocks.
   Block in;
@@ -337,9 +380,16 @@ Eigen::MatrixXd TangentJacobian(const double* x, const double* ja, int m, int am
 //   S = sum_i (J_gi^T J_gi - J_gi^T J_li (J_li^T J_li)^-1 J_li^T J_gi)     (whitened, robust-weighted residuals).
 // camera_only also returns each image's blocks H_ii (6x6, pose tangent [phi, dp]) and H_gi (global x 6) when
 // asked (for the projection uncertainty through the board poses).
+// Whitened residuals and tangent Jacobians of one record (global columns, local pose columns).
+struct RecordJacobian {
+  Eigen::VectorXd res;
+  Eigen::MatrixXd jg, jl;
+};
+
 Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const LeftQuaternionManifold& qm,
                                     std::vector<Eigen::Matrix<double, 6, 6>>* h_ll = nullptr,
-                                    std::vector<Eigen::MatrixXd>* h_gl = nullptr) {
+                                    std::vector<Eigen::MatrixXd>* h_gl = nullptr,
+                                    std::vector<RecordJacobian>* rec = nullptr) {
   const int ng = b.n_global;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(ng, ng);
   std::map<const double*, const Block*> gmap;
@@ -365,7 +415,7 @@ Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const
           TangentJacobian(r.params[k], jac[k].data(), m, sizes[k], g.quat, g.free, qm);
     }
     S += Jg.transpose() * Jg;
-    if (c.kind == StaticKind::kCameraOnly) {
+    if (HasLocalPoses(c)) {
       Eigen::MatrixXd Jl(m, 6);
       Jl.leftCols(3) = TangentJacobian(r.params[0], jac[0].data(), m, 4, true, {0, 1, 2}, qm);
       Jl.rightCols(3) = TangentJacobian(r.params[1], jac[1].data(), m, 3, false, {0, 1, 2}, qm);
@@ -374,9 +424,44 @@ Eigen::MatrixXd MarginalInformation(const Built& b, const StaticConfig& c, const
       S -= Hgl * Hll.ldlt().solve(Hgl.transpose());
       if (h_ll) h_ll->push_back(Hll);
       if (h_gl) h_gl->push_back(Hgl);
+      if (rec) rec->push_back({Eigen::Map<Eigen::VectorXd>(res.data(), m), Jg, Jl});
     }
   }
   return 0.5 * (S + S.transpose());
+}
+
+// Variance components (Helmert / Foerstner) of the hand_eye problem with estimated robot poses: per group k
+// (corner pixels, robot rotation, robot position) the whitened sum of squares ss_k and the redundancy
+//   red_k = sum over the group's rows of (1 - [J H^-1 J^T]_rr),   sum_k red_k = rows - parameters,
+// with H^-1 by blocks from the Schur complement (S^-1 = s_inv):
+//   C_gg = S^-1, C_gl = -S^-1 H_gl H_ll^-1, C_ll = H_ll^-1 + H_ll^-1 H_gl^T S^-1 H_gl H_ll^-1.
+// The update sigma_k <- sigma_k sqrt(ss_k / red_k) is iterated to its fixed point by the caller.
+struct GroupStats {
+  double ss[3] = {0, 0, 0};
+  double red[3] = {0, 0, 0};
+};
+
+GroupStats VarianceComponents(const std::vector<RecordJacobian>& rec, const std::vector<Eigen::Matrix<double, 6, 6>>& h_ll,
+                              const std::vector<Eigen::MatrixXd>& h_gl, const Eigen::MatrixXd& s_inv) {
+  GroupStats g;
+  const int ng = static_cast<int>(s_inv.rows());
+  for (size_t i = 0; i < rec.size(); ++i) {
+    const Eigen::Matrix<double, 6, 6> hi = h_ll[i].inverse();
+    const Eigen::MatrixXd cgl = -s_inv * h_gl[i] * hi;
+    const Eigen::Matrix<double, 6, 6> cll = hi + hi * h_gl[i].transpose() * s_inv * h_gl[i] * hi;
+    const int m = static_cast<int>(rec[i].res.size());
+    Eigen::MatrixXd A(m, ng + 6);
+    A << rec[i].jg, rec[i].jl;
+    Eigen::MatrixXd C(ng + 6, ng + 6);
+    C << s_inv, cgl, cgl.transpose(), cll;
+    const Eigen::VectorXd p = ((A * C).cwiseProduct(A)).rowwise().sum();
+    for (int r = 0; r < m; ++r) {
+      const int k = r < m - 6 ? 0 : r < m - 3 ? 1 : 2;
+      g.ss[k] += rec[i].res[r] * rec[i].res[r];
+      g.red[k] += 1.0 - p[r];
+    }
+  }
+  return g;
 }
 
 // Var(q) as mrcal 2.2 computes it for a camera at the reference (camera_only): the state b = [intrinsics (free
@@ -438,7 +523,8 @@ PixelStats Pixels(const Built& b, const std::vector<ImageData>& ims, double sigm
     if (c.kind == StaticKind::kCameraOnly) {
       T = GetPose(s.q[r.image].data(), s.p[r.image].data());
     } else {
-      T = (stations[r.image] * GetPose(s.q_tc, s.p_tc)).Inverse() * GetPose(s.q_bg, s.p_bg);
+      const Pose T_bt = c.robot_poses_estimated ? GetPose(s.q[r.image].data(), s.p[r.image].data()) : stations[r.image];
+      T = (T_bt * GetPose(s.q_tc, s.p_tc)).Inverse() * GetPose(s.q_bg, s.p_bg);
     }
     double iss = 0;
     for (size_t j = 0; j < im.X.size(); ++j) {
@@ -459,7 +545,7 @@ PixelStats Pixels(const Built& b, const std::vector<ImageData>& ims, double sigm
 // One LM solve; returns the summary.
 ceres::Solver::Summary RunSolver(Built* b, const StaticConfig& c) {
   ceres::Solver::Options so;
-  so.linear_solver_type = c.kind == StaticKind::kCameraOnly ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
+  so.linear_solver_type = HasLocalPoses(c) ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = c.max_iterations;
   so.function_tolerance = c.function_tolerance;
   so.gradient_tolerance = c.gradient_tolerance;
@@ -527,6 +613,21 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   } else if (format == kHandEyeFormat) {
     c.kind = StaticKind::kHandEye;
     c.estimate_intrinsics = root.GetEnum("intrinsics", {"estimate", "fixed"}, "estimate") == "estimate";
+    c.robot_poses_estimated = root.GetEnum("robot_poses", {"exact", "estimated"}, "exact") == "estimated";
+    if (auto rn = root.GetOptionalMap("robot_noise")) {
+      for (const char* k : {"rotation_rad", "position_m"}) {
+        if (!rn->Has(k)) {
+          rn->Ignore(k);
+          continue;
+        }
+        const double v = rn->GetDouble(k);
+        if (!(v > 0)) rn->Fail(k, std::string("must be > 0 (") + (k[0] == 'r' ? "rad)" : "m)"));
+        (k[0] == 'r' ? c.robot_rotation_rad : c.robot_position_m) = v;
+      }
+      c.estimate_robot_noise = rn->GetBool("estimate_from_residuals", c.estimate_robot_noise);
+      c.max_variance_iterations = rn->GetInt("max_iterations", c.max_variance_iterations);
+      if (c.max_variance_iterations < 1) rn->Fail("max_iterations", "must be >= 1");
+    }
   } else {
     root.Fail("format", "expected '" + std::string(kCameraOnlyFormat) + "' or '" + kHandEyeFormat + "', got '" +
                             format + "'");
@@ -674,6 +775,8 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
     SetPose(T_base_target, s.q_bg, s.p_bg);
     SetPose(T_tool_cam, s.q_tc, s.p_tc);
     hand_eye_frames = static_cast<int>(ims.size());
+    if (c.robot_poses_estimated)
+      for (size_t i = 0; i < ims.size(); ++i) SetPose(stations[i], s.q[i].data(), s.p[i].data());
     if (!c.quiet)
       std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d stations: T_tool_cam t = (%.4f %.4f %.4f) m\n",
                    hand_eye_frames, s.p_tc[0], s.p_tc[1], s.p_tc[2]);
@@ -694,7 +797,15 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
   double sigma_hat = sigma_cfg;
   PixelStats px;
   double sigma_built = sigma;
-  for (int pass = 0; pass < passes; ++pass) {
+  // Robot poses estimated: noise of the robot measurements from the configuration or the dataset.
+  double sigma_rot = c.robot_rotation_rad ? *c.robot_rotation_rad : d.noise.robot_rotation_rad;
+  double sigma_pos = c.robot_position_m ? *c.robot_position_m : d.noise.robot_position_m;
+  const double sigma_rot_cfg = sigma_rot, sigma_pos_cfg = sigma_pos;
+  int vce_iterations = 0;
+  GroupStats vce;
+  if (c.robot_poses_estimated && !(sigma_rot > 0 && sigma_pos > 0))
+    throw InputError(cfg, "key robot_noise", "robot_poses: estimated needs robot noise > 0 (rotation_rad, position_m)");
+  for (int pass = 0; pass < (c.robot_poses_estimated ? 0 : passes); ++pass) {
     owned.clear();
     sigma_built = sigma;
     b = BuildProblem(c, ims, stations, sigma, &s, &qm, &owned);
@@ -711,14 +822,51 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
     sigma_hat = std::sqrt(px.ss / dof);
     if (c.estimate_noise) sigma = sigma_hat;
   }
-  const long dof = 2 * px.corners - n_params;
+  // Robot poses estimated: iterate solve + variance components to their fixed point (every group whose noise is
+  // estimated: pixels with noise.estimate_from_residuals, the robot's two with robot_noise.estimate_from_residuals).
+  if (c.robot_poses_estimated) {
+    for (int it = 0; it < c.max_variance_iterations; ++it) {
+      owned.clear();
+      sigma_built = sigma;
+      b = BuildProblem(c, ims, stations, sigma, &s, &qm, &owned, sigma_rot, sigma_pos);
+      sum = RunSolver(&b, c);
+      iterations += static_cast<int>(sum.iterations.size()) - 1;
+      ++vce_iterations;
+      std::vector<Eigen::Matrix<double, 6, 6>> hl;
+      std::vector<Eigen::MatrixXd> hg;
+      std::vector<RecordJacobian> rec;
+      const Eigen::MatrixXd S0 = MarginalInformation(b, c, qm, &hl, &hg, &rec);
+      vce = VarianceComponents(rec, hl, hg, S0.ldlt().solve(Eigen::MatrixXd::Identity(S0.rows(), S0.cols())));
+      double f[3];
+      for (int k = 0; k < 3; ++k) f[k] = vce.red[k] > 0.5 ? std::sqrt(vce.ss[k] / vce.red[k]) : 1.0;
+      if (!c.estimate_noise) f[0] = 1.0;
+      if (!c.estimate_robot_noise) f[1] = f[2] = 1.0;
+      if (!c.quiet)
+        std::fprintf(stderr,
+                     "solve: hand_eye (robot poses estimated) iteration %d: %d LM iterations; sigma_px %.4f px, robot "
+                     "%.4f deg %.3f mm; redundancy %.1f %.1f %.1f\n",
+                     it + 1, static_cast<int>(sum.iterations.size()) - 1, sigma, sigma_rot * 180 / M_PI, sigma_pos * 1e3,
+                     vce.red[0], vce.red[1], vce.red[2]);
+      if (std::abs(f[0] - 1) < 1e-6 && std::abs(f[1] - 1) < 1e-6 && std::abs(f[2] - 1) < 1e-6) break;
+      if (it + 1 == c.max_variance_iterations)
+        throw SolveError("hand_eye: the variance components did not converge within " +
+                         std::to_string(c.max_variance_iterations) + " iterations");
+      sigma *= f[0];
+      sigma_rot *= f[1];
+      sigma_pos *= f[2];
+    }
+    px = Pixels(b, ims, sigma, c.loss, c, s, stations);
+    n_params = b.n_global + 6L * static_cast<long>(ims.size());
+    sigma_hat = sigma;
+  }
+  const long dof = 2 * px.corners + (c.robot_poses_estimated ? 6L * static_cast<long>(ims.size()) : 0L) - n_params;
 
   // Covariance: the last problem was built with weight 1 / sigma_built; rescaled to the noise stated.
   const double t_cov0 = WallSeconds();
   std::vector<Eigen::Matrix<double, 6, 6>> h_ll;
   std::vector<Eigen::MatrixXd> h_gl;
   const Eigen::MatrixXd S = MarginalInformation(b, c, qm, &h_ll, &h_gl);
-  const double sigma_used = c.estimate_noise ? sigma_hat : sigma_cfg;
+  const double sigma_used = c.robot_poses_estimated ? sigma_built : c.estimate_noise ? sigma_hat : sigma_cfg;
   const double scale2 = (sigma_used / sigma_built) * (sigma_used / sigma_built);
   const int ng = b.n_global;
   Eigen::VectorXd dsc(ng);
@@ -775,7 +923,9 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
 
   YAML::Node noise;
   noise["corner_px"] = sigma_used;
-  noise["source"] = c.estimate_noise ? "estimated from the residuals: sqrt(sum |e|^2 / (2 N - n))"
+  noise["source"] = c.robot_poses_estimated && c.estimate_noise
+                        ? "variance component with the robot's (sigma^2 = ss / redundancy, iterated)"
+                    : c.estimate_noise ? "estimated from the residuals: sqrt(sum |e|^2 / (2 N - n))"
                                      : (c.corner_px ? "configured (noise.corner_px of the configuration)"
                                                     : "configured (noise.corner_px of the dataset)");
   noise["corner_px_estimated"] = sigma_hat;
@@ -785,6 +935,42 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
   noise["degrees_of_freedom"] = dof;
   noise["note"] = "sigma of every estimate = sqrt(diag((J^T J)^-1)) * corner_px, per-image poses marginalised; "
                   "the toolbox's *_error values are about 3 of these";
+  if (c.robot_poses_estimated) {
+    YAML::Node rn;
+    rn["rotation_rad"] = sigma_rot;
+    rn["position_m"] = sigma_pos;
+    rn["rotation_rad_configured"] = sigma_rot_cfg;
+    rn["position_m_configured"] = sigma_pos_cfg;
+    rn["source"] = c.estimate_robot_noise ? "variance components (Helmert): sigma_k^2 = ss_k / redundancy_k, iterated"
+                                          : "configured";
+    rn["redundancy"] = YAML::Node(YAML::NodeType::Sequence);
+    for (double v : vce.red) rn["redundancy"].push_back(v);
+    rn["redundancy"].SetStyle(YAML::EmitterStyle::Flow);
+    rn["redundancy_groups"] = "[corner pixels, robot rotation, robot position]";
+    rn["iterations"] = vce_iterations;
+    noise["robot"] = rn;
+    noise["note"] = "sigma of every estimate = sqrt(diag(H^-1)) of the residuals whitened by the noise figures above "
+                    "(station poses marginalised)";
+    // Robot residuals (estimated station pose against the measured one).
+    SensorResiduals rr;
+    double ssr = 0, ssp = 0, mx = 0;
+    for (size_t i = 0; i < ims.size(); ++i) {
+      const Pose Ti = GetPose(s.q[i].data(), s.p[i].data());
+      const Eigen::Vector3d er = LogQ(Eigen::Quaterniond(stations[i].q.conjugate() * Ti.q));
+      ssr += er.squaredNorm();
+      ssp += (Ti.p - stations[i].p).squaredNorm();
+      mx = std::max(mx, (Ti.p - stations[i].p).norm());
+    }
+    rr.count = static_cast<long>(ims.size());
+    rr.rms = std::sqrt(ssp / (3.0 * ims.size()));
+    rr.max = mx;
+    rr.unit = "m";
+    rr.normalized_rms = std::sqrt((ssp / (sigma_pos * sigma_pos) + ssr / (sigma_rot * sigma_rot)) / (6.0 * ims.size()));
+    r.residuals["robot"] = rr;
+    YAML::Node rot;
+    rot["rms_rad"] = std::sqrt(ssr / (3.0 * ims.size()));
+    r.extra["robot_rotation_residuals"] = rot;
+  }
   r.extra["noise"] = noise;
   YAML::Node images;
   for (size_t i = 0; i < ims.size(); ++i) {
@@ -834,12 +1020,15 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
   solver["final_cost"] = sum.final_cost;
   solver["loss"] = LossName(c.loss.type);
   solver["loss_scale_sigmas"] = c.loss.scale;
-  solver["robot_poses"] = c.kind == StaticKind::kHandEye ? "taken as exact (stations)" : "not used";
+  solver["robot_poses"] = c.kind != StaticKind::kHandEye ? "not used"
+                          : c.robot_poses_estimated ? "estimated per station (measurements with noise robot_noise)"
+                                                    : "taken as exact (stations)";
   solver["init_intrinsics"] = c.nominal_intrinsics ? "nominal (configuration)" : "Zhang (cv::calibrateCamera)";
   solver["zhang_images"] = zhang_images;
   solver["zhang_rms_px"] = zhang_rms;
   solver["hand_eye_init_stations"] = hand_eye_frames;
-  solver["covariance_method"] = "dense Schur complement over the 6x6 per-image pose blocks";
+  solver["covariance_method"] = HasLocalPoses(c) ? "dense Schur complement over the 6x6 per-image pose blocks"
+                                                  : "dense inverse of the information";
   solver["information_condition_scaled"] = emax / emin;
   YAML::Node times;
   times["initialisation_s"] = t_init;

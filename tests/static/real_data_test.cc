@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "rigcal/import/import.h"
+#include "rigcal/core/lie.h"
 #include "rigcal/models/camera.h"
 #include "static_test_util.h"
 
@@ -235,12 +236,15 @@ TEST(RealData, VispEyeInHandPixelOptimumReprojectsBetterThanViSPsAnswerAndLiesNe
   }
 }
 
-// The acceptance figure (T_tool_cam within 2 mm and 0.2 deg of eMc, T_base_target within 3 mm of rMo)
-// is NOT met yet: with the robot poses taken as exact the pixel optimum lies 5.3 mm / 3.35 deg from eMc
-// (reprojection RMS 3.2 px against 4.4 px for ViSP's answer: the robot poses disagree with the images at the
-// 0.5 deg / 5 mm level, ViSP's own per-image rMo scatter). Matching ViSP needs per-station robot poses with a
-// noise model (errors in variables); until then this test is disabled rather than weakened.
-TEST(RealData, DISABLED_VispEyeInHandWithinTwoMillimetresOfEMc) {
+// The acceptance figure: T_tool_cam within 2 mm and 0.2 deg of ViSP's eMc, T_base_target within 3 mm of
+// its rMo, with ViSP's intrinsics fixed. Conventions checked first: cv::calibrateHandEye on solvePnP poses from
+// the same corners (gripper2base = the robot poses, target2cam = T_cam_target) reproduces eMc to a fraction of a
+// millimetre with Park's and Tsai's methods, so eMc is T_tool_cam (not its inverse), theta-u is the rotation
+// vector and the board frame is the same (rMo = mean of the per-image T_base_tool T_tool_cam T_cam_target).
+// With the robot poses taken as exact the pixel optimum lies 5.3 mm / 3.3 deg from eMc: the stations disagree
+// with the images by about 3 mm / 0.3 deg (ViSP's own scatter of the per-image rMo: 5.4 mm / 0.46 deg), so they
+// are measurements: robot_poses: estimated, with the pixel and robot noise as variance components.
+TEST(RealData, VispEyeInHandWithRobotPoseNoiseWithinTwoMillimetresOfEMc) {
   const std::string dir = rigcal_test::SharedData("visp_eye_in_hand");
   if (!fs::exists(dir + "/chessboard-data.txt")) GTEST_SKIP() << dir << " absent";
   rigcal::ImportOptions o;
@@ -248,17 +252,101 @@ TEST(RealData, DISABLED_VispEyeInHandWithinTwoMillimetresOfEMc) {
   const Dataset d = WriteAndLoad(rigcal::ImportVisp(dir, o), "visp2");
   double nominal[9] = {0};
   ASSERT_TRUE(ReadVispIntrinsics(dir + "/franka_camera.xml", nominal));
-  rigcal::StaticConfig c;
-  c.kind = rigcal::StaticKind::kHandEye;
-  c.estimate_intrinsics = false;
-  c.nominal_intrinsics = Eigen::Map<Eigen::VectorXd>(nominal, 9);
-  c.quiet = true;
-  const rigcal::Result r = rigcal::SolveStatic(d, c);
   const Pose eMc = Pose::FromRotVec(Eigen::Vector3d(0.001783530191, 0.009173747947, 1.581782359),
                                     Eigen::Vector3d(0.05771519632, -0.03392488515, -0.04227690244));
-  const Pose tc = rigcal_test::PoseOf(r, "T_tool_cam");
-  EXPECT_LT((tc.p - eMc.p).norm(), 2e-3);
-  EXPECT_LT(rigcal::RotationErrorLeft(eMc.q, tc.q).norm() * 180 / M_PI, 0.2);
+  const Pose rMo = Pose::FromRotVec(Eigen::Vector3d(2.22636085, -2.213916548, 0.02071766945),
+                                    Eigen::Vector3d(0.5364858483, 0.123945742, 0.09155742609));
+  auto deg = [](const Pose& a, const Pose& b) { return rigcal::RotationErrorLeft(a.q, b.q).norm() * 180 / M_PI; };
+  // cv::calibrateHandEye, every method, on solvePnP poses with ViSP's intrinsics.
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << nominal[0], 0, nominal[2], 0, nominal[1], nominal[3], 0, 0, 1);
+  std::vector<cv::Mat> Rg, tg, Rc, tc;
+  std::vector<Pose> T_ct;
+  for (size_t i = 0; i < d.images.size(); ++i) {
+    std::vector<cv::Point3d> obj;
+    std::vector<cv::Point2d> pix;
+    for (size_t j = 0; j < d.images[i].ids.size(); ++j) {
+      const Eigen::Vector3d& X = d.target.points[d.images[i].ids[j]];
+      obj.emplace_back(X.x(), X.y(), X.z());
+      pix.emplace_back(d.images[i].uv[j].x(), d.images[i].uv[j].y());
+    }
+    cv::Mat rv, tv;
+    ASSERT_TRUE(cv::solvePnP(obj, pix, K, cv::Mat(), rv, tv));
+    cv::Mat R;
+    cv::Rodrigues(rv, R);
+    Rc.push_back(R);
+    tc.push_back(tv);
+    T_ct.push_back(Pose::FromRotVec(Eigen::Vector3d(rv.at<double>(0), rv.at<double>(1), rv.at<double>(2)),
+                                    Eigen::Vector3d(tv.at<double>(0), tv.at<double>(1), tv.at<double>(2))));
+    const Eigen::Matrix3d Re = d.robot[i].T_base_tool.q.toRotationMatrix();
+    cv::Mat Rm(3, 3, CV_64F), tm(3, 1, CV_64F);
+    for (int a = 0; a < 3; ++a) {
+      tm.at<double>(a) = d.robot[i].T_base_tool.p[a];
+      for (int b = 0; b < 3; ++b) Rm.at<double>(a, b) = Re(a, b);
+    }
+    Rg.push_back(Rm);
+    tg.push_back(tm);
+  }
+  const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
+      {"Tsai", cv::CALIB_HAND_EYE_TSAI}, {"Park", cv::CALIB_HAND_EYE_PARK}, {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF}, {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  for (const auto& [name, m] : methods) {
+    cv::Mat R, t;
+    cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, m);
+    Eigen::Matrix3d Re;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) Re(a, b) = R.at<double>(a, b);
+    const Pose X(Eigen::Quaterniond(Re).normalized(), Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
+    Eigen::Vector3d mean_p = Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < T_ct.size(); ++i) mean_p += (d.robot[i].T_base_tool * X * T_ct[i]).p / T_ct.size();
+    std::printf("cv::calibrateHandEye %-10s: - eMc %.3f mm %.4f deg; mean rMo - rMo %.3f mm\n", name,
+                1e3 * (X.p - eMc.p).norm(), deg(eMc, X), 1e3 * (mean_p - rMo.p).norm());
+    if (std::string(name) == "Park") {  // the conventions check
+      EXPECT_LT((X.p - eMc.p).norm(), 1e-3);
+      EXPECT_LT(deg(eMc, X), 0.1);
+    }
+  }
+  for (bool fixed : {true, false}) {
+    rigcal::StaticConfig c;
+    c.kind = rigcal::StaticKind::kHandEye;
+    c.estimate_intrinsics = !fixed;
+    c.nominal_intrinsics = Eigen::Map<Eigen::VectorXd>(nominal, 9);
+    c.fixed_intrinsics = {"k3"};
+    c.robot_poses_estimated = true;
+    c.robot_rotation_rad = 1e-3;  // start values of the variance components
+    c.robot_position_m = 1e-3;
+    c.quiet = true;
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    const Pose tcp = rigcal_test::PoseOf(r, "T_tool_cam"), btp = rigcal_test::PoseOf(r, "T_base_target");
+    const YAML::Node rn = r.extra["noise"]["robot"];
+    std::printf("robot poses estimated, intrinsics %s: T_tool_cam - eMc %.3f mm %.4f deg; T_base_target - rMo %.3f mm "
+                "%.4f deg; noise: pixels %.4f px, robot %.4f deg %.3f mm (variance components)\n",
+                fixed ? "fixed (ViSP's)" : "estimated", 1e3 * (tcp.p - eMc.p).norm(), deg(eMc, tcp),
+                1e3 * (btp.p - rMo.p).norm(), deg(rMo, btp), r.extra["noise"]["corner_px"].as<double>(),
+                rn["rotation_rad"].as<double>() * 180 / M_PI, 1e3 * rn["position_m"].as<double>());
+    for (const char* pre : {"T_tool_cam", "T_base_target"})
+      std::printf("  %s sigma: t (%.3f %.3f %.3f) mm, r (%.4f %.4f %.4f) deg\n", pre,
+                  1e3 * Sigma(r, std::string(pre) + ".tx"), 1e3 * Sigma(r, std::string(pre) + ".ty"),
+                  1e3 * Sigma(r, std::string(pre) + ".tz"), Sigma(r, std::string(pre) + ".rx") * 180 / M_PI,
+                  Sigma(r, std::string(pre) + ".ry") * 180 / M_PI, Sigma(r, std::string(pre) + ".rz") * 180 / M_PI);
+    if (fixed) {
+      EXPECT_LT((tcp.p - eMc.p).norm(), 2e-3);
+      EXPECT_LT(deg(eMc, tcp), 0.2);
+      EXPECT_LT((btp.p - rMo.p).norm(), 3e-3);
+      // The redundancies add up to rows - parameters.
+      double red = 0;
+      for (const auto& v : rn["redundancy"]) red += v.as<double>();
+      EXPECT_NEAR(red, 2.0 * 432 + 6 * 8 - 60, 1e-6);
+    } else {
+      const char* names[4] = {"fx", "fy", "cx", "cy"};
+      for (int k = 0; k < 4; ++k)
+        std::printf("  camera.%s %.3f sigma %.3f (ViSP %.3f)\n", names[k], Get(r, std::string("camera.") + names[k]).value,
+                    Sigma(r, std::string("camera.") + names[k]), nominal[k]);
+      for (const char* n : {"k1", "k2", "p1", "p2"})
+        std::printf("  camera.%s %.5f sigma %.5f\n", n, Get(r, std::string("camera.") + n).value,
+                    Sigma(r, std::string("camera.") + n));
+      EXPECT_EQ(Get(r, "camera.fx").status, "estimated");
+    }
+  }
 }
 
 }  // namespace

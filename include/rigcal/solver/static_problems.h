@@ -7,7 +7,9 @@
 //  hand_eye (configs/hand_eye.yaml, format rigcal-hand-eye-1):
 //    the dataset's robot poses are stations (robot.discrete: true); image i is paired with the robot pose of
 //    the same stamp (the importers write the station index on both clocks). Unknowns: T_tool_cam,
-//    T_base_target and optionally the intrinsics; the robot poses are taken as exact:
+//    T_base_target and optionally the intrinsics; the robot poses are taken as exact (robot_poses: exact) or
+//    are measurements of a per-station pose variable (robot_poses: estimated, noise from robot_noise: or
+//    estimated as variance components):
 //    T_cam_target_i = (T_base_tool_i T_tool_cam)^-1 T_base_target.
 //
 // Residual of each corner: (u_pred - u_meas) / sigma_px, robust loss per corner (default none).
@@ -58,6 +60,16 @@ struct StaticConfig {
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   bool quiet = false;
+  // hand_eye: robot_poses: exact (default; T_base_tool_i constants) | estimated (a 6-dof variable per station with
+  // the measurement residual r = [Log(R_meas^T R_i) / rotation_rad; (p_i - p_meas) / position_m]). Noise from
+  // robot_noise: {rotation_rad, position_m} or the dataset's noise.robot_*; with estimate_from_residuals (default
+  // true) the pixel and the two robot noise figures are variance components iterated to their fixed point
+  // (sigma_k <- sigma_k sqrt(ss_k / redundancy_k)).
+  bool robot_poses_estimated = false;
+  std::optional<double> robot_rotation_rad;  // rad
+  std::optional<double> robot_position_m;    // m
+  bool estimate_robot_noise = true;
+  int max_variance_iterations = 100;
   // camera_only: projection uncertainty over a grid (projection_uncertainty.h), key projection_uncertainty:
   // {enabled: true, range: infinity | m, grid: [16, 12]}; unset = not computed.
   std::optional<ProjectionUncertaintyOptions> projection_uncertainty = ProjectionUncertaintyOptions{};

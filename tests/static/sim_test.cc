@@ -139,6 +139,62 @@ TEST(HandEye, RecoversSimulatedStationsWithinTheirSigmas) {
   }
 }
 
+// robot_poses: estimated on stations whose measured T_base_tool carries Gaussian noise (2 mm per axis, 0.2 deg
+// per axis, left perturbation): over 8 seeds the variance components recover both robot noise figures and the
+// pixel noise, and the hand-eye errors normalised by their sigmas have an RMS near 1 (the covariance is right).
+TEST(HandEye, EstimatedRobotPosesRecoverTheRobotNoiseAndConsistentSigmas) {
+  const Pose T_tool_cam = Pose::FromRotVec(Eigen::Vector3d(0.01, 0.02, 1.57), Eigen::Vector3d(0.05, -0.03, 0.04));
+  const Pose T_base_target = Pose::FromRotVec(Eigen::Vector3d(3.0, 0.1, 0.05), Eigen::Vector3d(0.5, 0.1, 0.02));
+  const double sp = 2e-3, sr = 0.2 * M_PI / 180;
+  double ss = 0;
+  int n = 0;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    std::vector<Pose> T_ct;
+    Dataset d = MakeStatic(20, 0.3, 100 + seed, &T_ct);
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> N(0.0, 1.0);
+    for (size_t i = 0; i < T_ct.size(); ++i) {
+      rigcal::RobotPose rp;
+      rp.stamp_ns = d.images[i].stamp_ns;
+      const Pose T = T_base_target * T_ct[i].Inverse() * T_tool_cam.Inverse();
+      const Eigen::Vector3d dr(sr * N(rng), sr * N(rng), sr * N(rng)), dp(sp * N(rng), sp * N(rng), sp * N(rng));
+      rp.T_base_tool = Pose(rigcal::ExpQ(dr) * T.q, T.p + dp);
+      d.robot.push_back(rp);
+    }
+    d.robot_discrete = true;
+    rigcal::StaticConfig c = Config(rigcal::StaticKind::kHandEye);
+    c.estimate_intrinsics = false;
+    c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
+    c.robot_poses_estimated = true;
+    c.robot_rotation_rad = 1e-3;
+    c.robot_position_m = 1e-3;
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    const double est_p = r.extra["noise"]["robot"]["position_m"].as<double>();
+    const double est_r = r.extra["noise"]["robot"]["rotation_rad"].as<double>();
+    const double est_px = r.extra["noise"]["corner_px"].as<double>();
+    std::printf("seed %u: robot noise %.3f mm %.4f deg (simulated 2 mm 0.2 deg), pixels %.4f px (0.3)\n", seed,
+                1e3 * est_p, est_r * 180 / M_PI, est_px);
+    EXPECT_NEAR(est_p / sp, 1.0, 0.4);
+    EXPECT_NEAR(est_r / sr, 1.0, 0.4);
+    EXPECT_NEAR(est_px / 0.3, 1.0, 0.1);
+    for (const auto& [pre, T] : {std::pair<std::string, Pose>{"T_tool_cam", T_tool_cam}, {"T_base_target", T_base_target}}) {
+      const Pose E = rigcal_test::PoseOf(r, pre);
+      const Eigen::Vector3d dt = E.p - T.p, dr = rigcal::RotationErrorLeft(T.q, E.q);
+      for (int k = 0; k < 3; ++k) {
+        const double zt = dt[k] / Sigma(r, pre + ".t" + "xyz"[k]), zr = dr[k] / Sigma(r, pre + ".r" + "xyz"[k]);
+        EXPECT_LT(std::abs(zt), 4.5);
+        EXPECT_LT(std::abs(zr), 4.5);
+        ss += zt * zt + zr * zr;
+        n += 2;
+      }
+    }
+  }
+  const double rms_z = std::sqrt(ss / n);
+  std::printf("RMS of error / sigma over %d scalars: %.3f\n", n, rms_z);
+  EXPECT_GT(rms_z, 0.7);
+  EXPECT_LT(rms_z, 1.4);
+}
+
 TEST(HandEye, RejectsContinuousRobotRecordings) {
   Dataset d = MakeStatic(5, 0.3, 3, nullptr);
   for (const auto& im : d.images) d.robot.push_back({im.stamp_ns, Pose()});

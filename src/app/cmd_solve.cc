@@ -78,7 +78,8 @@ int RunSolve(const Args& args) {
   const Dataset d = LoadDataset(problem);
   OutputDir out(p.Get("--out"), {problem, config.file, d.imu_file.empty() ? "" : d.dir + "/" + d.imu_file,
                                  d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file});
-  const JointOutput jo = SolveJoint(d, config);
+  JointOutput jo = SolveJoint(d, config);
+  MoveProjectionUncertaintyGridToFile(&jo.result, out.Path(""));
   WriteResult(jo.result, out.Path("result.yaml"));
   WriteResidualFiles(d, jo, out.Path(""));
   out.Commit();

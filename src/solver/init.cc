@@ -58,12 +58,20 @@ std::vector<double> Bin(const std::vector<double>& t, const std::vector<double>&
   }
   std::vector<double> out(n);
   for (int b = 0; b < n; ++b) out[b] = cnt[b] > 0 ? sum[b] / cnt[b] : std::nan("");
-  // Fill empty bins by the previous value (gaps in the streams).
-  double last = 0.0;
+  // Empty bins (a stream sparser than the grid, or gaps): linear interpolation between the nearest filled
+  // bins, constant beyond the ends. (Holding the previous value would delay a 20 Hz stream on a 100 Hz grid
+  // by about half its period.)
+  int prev = -1;
   for (int b = 0; b < n; ++b) {
-    if (std::isnan(out[b])) out[b] = last;
-    else last = out[b];
+    if (std::isnan(out[b])) continue;
+    if (prev < 0) {
+      for (int k = 0; k < b; ++k) out[k] = out[b];
+    } else {
+      for (int k = prev + 1; k < b; ++k) out[k] = out[prev] + (out[b] - out[prev]) * (k - prev) / double(b - prev);
+    }
+    prev = b;
   }
+  for (int k = prev + 1; k < n; ++k) out[k] = prev >= 0 ? out[prev] : 0.0;
   return out;
 }
 
@@ -180,8 +188,12 @@ ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibSta
   // Robot grid time r0 + i h  <->  gyro grid index j = i + m at solver offset L_m = r0 - g0 - m h
   // (t_robot = t_pc + offset). Search L within clock_center +- window (absolute offsets).
   const double center = c.clock_center - s.RefDifference();
-  const int m_lo = static_cast<int>(std::floor((r0 - g0 - (center + c.clock_window)) / h));
-  const int m_hi = static_cast<int>(std::ceil((r0 - g0 - (center - c.clock_window)) / h));
+  // In double first: streams whose stamps are on unrelated epochs (robot from 0, PC since 1970) give lags far
+  // beyond an int; only lags with an overlap of the two grids are tried.
+  const double m_lo_d = std::floor((r0 - g0 - (center + c.clock_window)) / h);
+  const double m_hi_d = std::ceil((r0 - g0 - (center - c.clock_window)) / h);
+  const int m_lo = static_cast<int>(std::max(m_lo_d, -static_cast<double>(nr)));
+  const int m_hi = static_cast<int>(std::min(m_hi_d, static_cast<double>(ng)));
   const int min_overlap = std::max(20, static_cast<int>(std::min(nr, ng) * 0.3));
   int best_m = 0;
   double best = -2.0;
@@ -420,7 +432,15 @@ Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* rep
   out.noise.robot_position_m = 1e-3;
   out.noise.robot_rotation_rad = 1e-3;
   int rejected = 0;
+  // Only images inside the IMU's span: beyond it a stretch of the spline would rest on the images alone,
+  // one pose per image period, fewer constraints than knots.
+  const int64_t imu_first = d.imu.empty() ? INT64_MIN : d.imu.front().stamp_ns;
+  const int64_t imu_last = d.imu.empty() ? INT64_MAX : d.imu.back().stamp_ns;
   for (const ImageObs& im : d.images) {
+    if (im.stamp_ns < imu_first || im.stamp_ns > imu_last) {
+      ++rejected;
+      continue;
+    }
     Pose T_ct;
     if (!ImagePose(d, im, s, &T_ct)) {
       ++rejected;

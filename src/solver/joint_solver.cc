@@ -21,6 +21,7 @@
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/residuals/prior_residual.h"
 #include "rigcal/residuals/robot_pose_residual.h"
+#include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/residuals/split_costs.h"
 
 namespace rigcal {
@@ -932,7 +933,33 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     InitHandEye(d, c, &s, &out.init);
   }
   if (use_imu && !c.blocks.cam_imu_rotation.nominal) InitCamImuRotation(d, &s, &out.init);
-  FitSplineToRobot(d, c, camera_imu ? d.noise : noise_spec, &s, &out.init);
+  if (camera_imu) {
+    // The image poses are noisy and sparser than the knots: fitted directly they would give the spline wild
+    // angular rates between images. Fit a smooth spline first (knots at 0.1 s, or the configured spacing if
+    // coarser), then the configured one to 200 Hz samples of it.
+    JointConfig coarse = c;
+    coarse.knot_spacing = std::max(0.1, c.knot_spacing);
+    FitSplineToRobot(d, coarse, d.noise, &s, &out.init);
+    if (coarse.knot_spacing > c.knot_spacing) {
+      const PoseSpline smooth = s.spline;
+      const int64_t t_first = pseudo.robot.front().stamp_ns, t_last = pseudo.robot.back().stamp_ns;
+      std::vector<RobotPose> samples;
+      for (int64_t t = t_first; t <= t_last; t += 5000000) {
+        RobotPose rp;
+        rp.stamp_ns = t;
+        rp.T_base_tool = smooth.PoseAt(s.RobotTime(t));
+        samples.push_back(rp);
+      }
+      if (samples.back().stamp_ns != t_last) samples.push_back({t_last, smooth.PoseAt(s.RobotTime(t_last))});
+      const std::vector<RobotPose> images = std::move(pseudo.robot);
+      pseudo.robot = std::move(samples);
+      InitReport fine;
+      FitSplineToRobot(pseudo, c, pseudo.noise, &s, &fine);
+      pseudo.robot = images;
+    }
+  } else {
+    FitSplineToRobot(d, c, noise_spec, &s, &out.init);
+  }
   if (!c.quiet)
     std::fprintf(stderr, "init: spline with %d knots (%.3f s) fitted to %zu %s poses (RMS %.2e m, %.2e rad)\n",
                  s.spline.num_knots(), s.spline.dt, d.robot.size(), camera_imu ? "camera" : "robot",
@@ -1110,6 +1137,15 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   refs["pc_reference_ns"] = s.pc_ref_ns;
   refs["note"] = "clock.drift scales PC time measured from pc_reference_ns";
   res.extra["time_references"] = refs;
+  // Projection uncertainty (mrcal's definition, worst-direction stdev over a 16 x 12 grid, point at infinity)
+  // from the marginal covariance of the intrinsics alone: the point is held in the camera frame.
+  if (use_camera && res.Find("camera.fx") && res.Find("camera.fx")->sigma) {
+    const ProjectionUncertaintyGrid g =
+        ProjectionUncertaintyOfResult(res, s.lens, d_in.camera.width, d_in.camera.height, ProjectionUncertaintyOptions{});
+    YAML::Node pu = ProjectionUncertaintySummary(g, kProjectionUncertaintyFile);
+    pu["grid_rows"] = ProjectionUncertaintyGridNode(g);
+    res.extra["projection_uncertainty"] = pu;
+  }
   if (camera_imu) {
     YAML::Node rig;
     rig["rig"] = "camera_imu";

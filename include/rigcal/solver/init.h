@@ -51,9 +51,10 @@ void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<P
 
 // Camera-IMU rigs without a robot (rig: camera_imu): a copy of the dataset whose "robot" stream is the camera's
 // pose in the target frame from every image (T_base_tool := T_target_cam = T_cam_target^-1 by solvePnP with the
-// state's intrinsics, stamped with the image's PC stamp), so that the robot-driven initialisation steps serve.
-// Images whose pose fails or reprojects worse than 3 px RMS are left out (counted in report->hand_eye_frames'
-// place: report->images_zhang keeps Zhang's count). Robot noise figures: 1 mm and 1 mrad (fit weights only).
+// state's intrinsics, stamped with the image's PC stamp), so that the robot-driven initialisation steps serve;
+// the spline then spans these poses. Images outside the IMU's span, whose pose fails, or that reproject worse
+// than 3 px RMS are left out; report->hand_eye_frames counts the poses kept. Robot noise figures: 1 mm and
+// 1 mrad (fit weights only).
 Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report);
 
 // Gravity in the spline's base frame (the target, rig camera_imu) from the mean specific force:

@@ -27,8 +27,11 @@ noise:
   position_m: 1.0e-3              # m
 
 covariance:
-  method: white                   # white: (J^T J)^-1 | hac: Newey-West sandwich for time-correlated errors
-  hac_lag_s: 1.0                  # s, Bartlett window of hac (both sigmas are written to result.yaml)
+  method: white                   # white: (J^T J)^-1 | hac: Newey-West sandwich for time-correlated errors |
+                                  # block_jackknife: delete one time block, re-solve; also covers errors that
+                                  # depend on the trajectory (pose-dependent tracker/robot errors)
+  hac_lag_s: 1.0                  # s, Bartlett window of hac (white and hac sigmas are written to result.yaml)
+  block_jackknife_s: 4.0          # s, block length of block_jackknife (longer than the residuals' correlation)
 
 init:
   clock_window: 60.0              # s, search clock.offset within clock_center +- clock_window

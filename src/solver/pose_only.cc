@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <memory>
 #include <vector>
 
@@ -131,8 +132,11 @@ PoseOnlyConfig LoadPoseOnlyConfig(const std::string& path) {
     c.position_m = PositiveKey(*n, "position_m", c.position_m);
   }
   if (const auto cv = root.GetOptionalMap("covariance")) {
-    c.hac_covariance = cv->GetEnum("method", {"white", "hac"}, "white") == "hac";
+    const std::string m = cv->GetEnum("method", {"white", "hac", "block_jackknife"}, "white");
+    c.hac_covariance = m == "hac";
+    c.jackknife_covariance = m == "block_jackknife";
     c.hac_lag_s = PositiveKey(*cv, "hac_lag_s", c.hac_lag_s);
+    c.jackknife_block_s = PositiveKey(*cv, "block_jackknife_s", c.jackknife_block_s);
   }
   if (const auto in = root.GetOptionalMap("init")) {
     c.clock_window = PositiveKey(*in, "clock_window", c.clock_window);
@@ -268,22 +272,25 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
   std::unique_ptr<ceres::Problem> problem;
   const int max_passes = c.estimate_noise ? 6 : 1;
   Eigen::Matrix<double, 6, 1> sigma_built = sigma;  // the weights of the last problem (= the stated noise)
-  for (int pass = 0; pass < max_passes; ++pass) {
-    sigma_built = sigma;
+  // Builds the whitened problem of the camera poses `subset` (indices into d.target_poses) at weights `sg` on
+  // the blocks `bb` and solves it from their current values.
+  auto build_and_solve = [&](const std::vector<int>& subset, const Eigen::Matrix<double, 6, 1>& sg, Blocks* bb,
+                             std::unique_ptr<ceres::Problem>* pr, ceres::Solver::Summary* smry) {
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem = std::make_unique<ceres::Problem>(po);
-    problem->AddParameterBlock(b.q_tc, 4, &qm);
-    problem->AddParameterBlock(b.q_bt, 4, &qm);
-    problem->AddParameterBlock(b.p_tc, 3);
-    problem->AddParameterBlock(b.p_bt, 3);
-    problem->AddParameterBlock(&b.offset, 1);
-    problem->AddParameterBlock(&b.drift, 1);
-    if (!c.estimate_drift) problem->SetParameterBlockConstant(&b.drift);
-    for (int i : used) {
+    *pr = std::make_unique<ceres::Problem>(po);
+    ceres::Problem& P = **pr;
+    P.AddParameterBlock(bb->q_tc, 4, &qm);
+    P.AddParameterBlock(bb->q_bt, 4, &qm);
+    P.AddParameterBlock(bb->p_tc, 3);
+    P.AddParameterBlock(bb->p_bt, 3);
+    P.AddParameterBlock(&bb->offset, 1);
+    P.AddParameterBlock(&bb->drift, 1);
+    if (!c.estimate_drift) P.SetParameterBlockConstant(&bb->drift);
+    for (int i : subset) {
       const TargetPoseObs& o = d.target_poses[i];
-      problem->AddResidualBlock(PoseOnlyResidual::Create(&sp, o.T_cam_target, t_pc(o), sigma, c.loss), nullptr,
-                                b.q_tc, b.p_tc, b.q_bt, b.p_bt, &b.offset, &b.drift);
+      P.AddResidualBlock(PoseOnlyResidual::Create(&sp, o.T_cam_target, t_pc(o), sg, c.loss), nullptr, bb->q_tc,
+                         bb->p_tc, bb->q_bt, bb->p_bt, &bb->offset, &bb->drift);
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
@@ -293,7 +300,11 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
     so.gradient_tolerance = c.gradient_tolerance;
     so.parameter_tolerance = c.parameter_tolerance;
     so.logging_type = ceres::SILENT;
-    ceres::Solve(so, problem.get(), &sum);
+    ceres::Solve(so, &P, smry);
+  };
+  for (int pass = 0; pass < max_passes; ++pass) {
+    sigma_built = sigma;
+    build_and_solve(used, sigma, &b, &problem, &sum);
     iterations += static_cast<int>(sum.iterations.size()) - 1;
     ++passes;
     if (!sum.IsSolutionUsable()) throw SolveError("pose_only: the solver failed: " + sum.message);
@@ -377,8 +388,55 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
     // H^-1 = C (the white covariance, whitened problem), so Cov_hac = C Omega C.
     C_hac = C * Omega * C;
   }
+  // Block jackknife (covariance.method: block_jackknife): the used poses cut by PC time into blocks of
+  // covariance.block_jackknife_s; theta_k = the solution without block k (same weights, started at the solution),
+  // as tangent-space differences to the full solution (rotation: phi_k = Log(R_k R_hat^T));
+  //   Cov = (n - 1) / n * sum_k (theta_k - mean)(theta_k - mean)^T.
+  // Unlike the two above it needs no model of the errors' correlation: a slowly varying, trajectory-dependent
+  // error (a tracker or robot error that depends on the pose) enters as the spread of the delete-a-block
+  // solutions, provided the blocks are longer than the errors' correlation time.
+  Eigen::MatrixXd C_jack;
+  int jack_blocks = 0;
+  if (c.jackknife_covariance) {
+    std::vector<std::vector<int>> groups;
+    const double t_first = t_pc(d.target_poses[used.front()]);
+    for (int i : used) {
+      const size_t g = static_cast<size_t>(std::floor((t_pc(d.target_poses[i]) - t_first) / c.jackknife_block_s));
+      if (groups.size() <= g) groups.resize(g + 1);
+      groups[g].push_back(i);
+    }
+    groups.erase(std::remove_if(groups.begin(), groups.end(), [](const std::vector<int>& g) { return g.empty(); }),
+                 groups.end());
+    jack_blocks = static_cast<int>(groups.size());
+    if (jack_blocks < 3)
+      throw SolveError("pose_only: block_jackknife needs at least 3 blocks of covariance.block_jackknife_s (" +
+                       std::to_string(c.jackknife_block_s) + " s) in the recording, got " +
+                       std::to_string(jack_blocks));
+    std::vector<Eigen::VectorXd> th;
+    for (const auto& g : groups) {
+      std::vector<int> subset;
+      std::set_difference(used.begin(), used.end(), g.begin(), g.end(), std::back_inserter(subset));
+      Blocks bk = b;
+      std::unique_ptr<ceres::Problem> pk;
+      ceres::Solver::Summary sk;
+      build_and_solve(subset, sigma, &bk, &pk, &sk);
+      if (!sk.IsSolutionUsable()) throw SolveError("pose_only: a block-jackknife solve failed: " + sk.message);
+      Eigen::VectorXd t(np);
+      for (int k = 0; k < 3; ++k) t[k] = bk.p_tc[k] - b.p_tc[k], t[6 + k] = bk.p_bt[k] - b.p_bt[k];
+      t.segment<3>(3) = LogQ(Eigen::Quaterniond(QuatFromArray(bk.q_tc) * QuatFromArray(b.q_tc).conjugate()));
+      t.segment<3>(9) = LogQ(Eigen::Quaterniond(QuatFromArray(bk.q_bt) * QuatFromArray(b.q_bt).conjugate()));
+      t[12] = bk.offset - b.offset;
+      if (np > 13) t[13] = bk.drift - b.drift;
+      th.push_back(t);
+    }
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(np);
+    for (const auto& t : th) mean += t / static_cast<double>(th.size());
+    C_jack = Eigen::MatrixXd::Zero(np, np);
+    for (const auto& t : th) C_jack += (t - mean) * (t - mean).transpose();
+    C_jack *= (jack_blocks - 1.0) / jack_blocks;
+  }
   const double t_cov = WallSeconds() - t_cov0;
-  const Eigen::MatrixXd& C_used = c.hac_covariance ? C_hac : C;
+  const Eigen::MatrixXd& C_used = c.jackknife_covariance ? C_jack : c.hac_covariance ? C_hac : C;
 
   // Residual statistics at the solution.
   double ss_rot = 0, ss_pos = 0, max_rot = 0, max_pos = 0, ss_white = 0;
@@ -454,14 +512,17 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
   noise["camera_poses"] = N;
   noise["parameters"] = n_params;
   noise["degrees_of_freedom"] = 6 * N - n_params;
-  noise["covariance_method"] = c.hac_covariance ? "hac" : "white";
+  noise["covariance_method"] = c.jackknife_covariance ? "block_jackknife" : c.hac_covariance ? "hac" : "white";
   noise["hac_lag_poses"] = hac_lag;
+  if (c.jackknife_covariance) noise["block_jackknife_blocks"] = jack_blocks;
   out.extra["noise"] = noise;
   YAML::Node other;
-  other["method"] = c.hac_covariance ? "white: (J^T J)^-1 of the whitened residuals"
-                                     : "hac: Newey-West sandwich (Bartlett kernel) over covariance.hac_lag_s";
+  // The other of white / hac (hac when the chosen method is block_jackknife).
+  const bool other_white = c.hac_covariance && !c.jackknife_covariance;
+  other["method"] = other_white ? "white: (J^T J)^-1 of the whitened residuals"
+                                : "hac: Newey-West sandwich (Bartlett kernel) over covariance.hac_lag_s";
   for (int k = 0; k < np; ++k) {
-    const Eigen::MatrixXd& Co = c.hac_covariance ? C : C_hac;
+    const Eigen::MatrixXd& Co = other_white ? C : C_hac;
     other["sigma"][out.covariance_names[k]] = std::sqrt(std::max(0.0, Co(k, k)));
   }
   out.extra["covariance_other"] = other;

@@ -1,8 +1,13 @@
 // ETH robot arm (../shared/data/ethz_robot_arm, real): the clock offset and the hand-eye transform from poses
 // alone, with sigmas; the first and second half of the recording solved separately agree within their combined
-// 3 sigma (sqrt(s1^2 + s2^2)) for clock.offset and the T_tool_cam rotation (the translation does not: see below). Also the direction of the target
-// poses: as T_cam_target (the importer's inversion) T_base_target is constant to small residuals; taken as
-// given, not. Figures printed. Skips when the data folder is absent.
+// 3 sigma (sqrt(s1^2 + s2^2)) for clock.offset and every T_tool_cam entry (the acceptance of issue 6).
+// The sigmas are the block jackknife's (covariance.method: block_jackknife, 4 s blocks): the recording's errors
+// depend on the trajectory (the T_tool_cam translation from successive quarters scatters by ~6 mm against
+// Newey-West sigmas of ~1 mm, while interleaved halves with the same pose coverage agree), which a Newey-West
+// (HAC) sigma treats as noise correlated over 1 s and underestimates 2-3x; with the HAC sigmas the halves'
+// ty and tz differ by 6.4 and 4.3 sigma (printed, marked as not meeting the acceptance).
+// Also the direction of the target poses: as T_cam_target (the importer's inversion) T_base_target is constant
+// to small residuals; taken as given, not. Figures printed. Skips when the data folder is absent.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,12 +25,14 @@ namespace fs = std::filesystem;
 
 std::string DataDir() { return std::string(RIGCAL_SHARED_DATA_DIR) + "/ethz_robot_arm"; }
 
-PoseOnlyConfig Config() {
+PoseOnlyConfig Config(bool jackknife = true) {
   PoseOnlyConfig c = LoadPoseOnlyConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/pose_only.yaml");
   c.quiet = true;
-  // The tracker's errors are correlated over about a second (white-noise sigmas are ~3.5x smaller than the
-  // Newey-West ones): the comparison of the halves uses the HAC covariance (both are printed).
+  // The residuals stay correlated for ~3 s (autocorrelation of the position residuals 0.4 at 1 s, 0.2-0.3 at 3 s,
+  // ~0 at 5-10 s): blocks of 4 s. The HAC sigmas (1 s window) are in covariance_other.
   c.hac_covariance = true;
+  c.jackknife_covariance = jackknife;
+  c.jackknife_block_s = 4.0;
   return c;
 }
 
@@ -75,26 +82,30 @@ TEST_F(Ethz, HalvesAgreeWithinCombined3Sigma) {
   t0 = WallSeconds();
   const Result h2 = SolvePoseOnly(Slice(d, mid, b), Config());
   Print("second half", h2, WallSeconds() - t0);
+  auto hac = [](const Result& r, const char* n) { return r.extra["covariance_other"]["sigma"][n].as<double>(); };
+  ASSERT_EQ(h1.extra["noise"]["covariance_method"].as<std::string>(), "block_jackknife");
+  ASSERT_EQ(h1.extra["covariance_other"]["method"].as<std::string>().rfind("hac", 0), 0u);
   for (const char* n : {"clock.offset", "T_tool_cam.tx", "T_tool_cam.ty", "T_tool_cam.tz", "T_tool_cam.rx",
                         "T_tool_cam.ry", "T_tool_cam.rz"}) {
     const Estimate *e1 = h1.Find(n), *e2 = h2.Find(n), *ef = full.Find(n);
     ASSERT_TRUE(e1 && e2 && ef && e1->sigma && e2->sigma && ef->sigma) << n;
+    const double diff = std::abs(e1->value - e2->value);
     const double comb = std::hypot(*e1->sigma, *e2->sigma);
-    std::printf("  %-14s half 1 %.6g +- %.3g, half 2 %.6g +- %.3g: |difference| = %.2f combined sigma\n", n,
-                e1->value, *e1->sigma, e2->value, *e2->sigma, std::abs(e1->value - e2->value) / comb);
-    // Measured: clock.offset and the rotation agree within 3 combined (HAC) sigma; the translation's ty and tz
-    // do NOT (7.2 mm = 6.4 sigma, 5.5 mm = 4.3 sigma): a systematic error that differs between the halves'
-    // motions (open, see the report). The translation is held to a 1 cm sanity bound only, so that this test
-    // keeps guarding the rest; it prints the sigma ratio for every entry.
-    if (std::string(n).rfind("T_tool_cam.t", 0) == 0) EXPECT_LT(std::abs(e1->value - e2->value), 0.01) << n;
-    else EXPECT_LT(std::abs(e1->value - e2->value), 3 * comb) << n;
+    const double comb_hac = std::hypot(hac(h1, n), hac(h2, n));
+    std::printf("  %-14s half 1 %.6g +- %.3g, half 2 %.6g +- %.3g (jackknife): |difference| = %.2f combined sigma; "
+                "with the HAC sigmas (%.3g, %.3g) %.2f%s\n", n, e1->value, *e1->sigma, e2->value, *e2->sigma,
+                diff / comb, hac(h1, n), hac(h2, n), diff / comb_hac,
+                diff > 3 * comb_hac ? "  <-- HAC: NOT within 3 sigma" : "");
+    // The acceptance: within the combined 3 sigma of the halves' own (jackknife) sigmas.
+    EXPECT_LT(diff, 3 * comb) << n;
     EXPECT_GT(*ef->sigma, 0.0) << n;
+    // The jackknife covers more than the HAC window: it is not smaller for any entry of the full solve by more
+    // than the jackknife's own sampling scatter (14 blocks: ~20 %).
+    EXPECT_GT(*ef->sigma, 0.7 * hac(full, n)) << n;
   }
-  // The white-noise sigmas for comparison (result.yaml covariance_other).
-  for (const char* n : {"clock.offset", "T_tool_cam.tx", "T_tool_cam.rx"})
-    std::printf("  %-14s full: sigma %.3g (%s), other method %.3g\n", n, *full.Find(n)->sigma,
-                full.extra["noise"]["covariance_method"].as<std::string>().c_str(),
-                full.extra["covariance_other"]["sigma"][n].as<double>());
+  for (const char* n : {"clock.offset", "T_tool_cam.tx", "T_tool_cam.ty", "T_tool_cam.tz", "T_tool_cam.rx"})
+    std::printf("  %-14s full: sigma %.3g (block jackknife, %d blocks), hac %.3g\n", n, *full.Find(n)->sigma,
+                full.extra["noise"]["block_jackknife_blocks"].as<int>(), hac(full, n));
   // Sanity: a few ms of offset, a hand-eye of a few cm, residuals of about a degree and a few mm.
   EXPECT_LT(std::abs(full.Find("clock.offset")->value), 0.2);
   EXPECT_LT(full.residuals.at("target_pose_rotation").rms, 2.0 * M_PI / 180);
@@ -104,8 +115,8 @@ TEST_F(Ethz, HalvesAgreeWithinCombined3Sigma) {
 TEST_F(Ethz, TargetPosesAreTargetFromCameraInTheFiles) {
   ImportOptions o;
   o.quiet = true;
-  const Result inverted = SolvePoseOnly(ImportEthz(DataDir(), o, true).dataset, Config());
-  const Result as_given = SolvePoseOnly(ImportEthz(DataDir(), o, false).dataset, Config());
+  const Result inverted = SolvePoseOnly(ImportEthz(DataDir(), o, true).dataset, Config(false));
+  const Result as_given = SolvePoseOnly(ImportEthz(DataDir(), o, false).dataset, Config(false));
   const double ri = inverted.residuals.at("target_pose_rotation").rms;
   const double pi = inverted.residuals.at("target_pose_position").rms;
   const double rg = as_given.residuals.at("target_pose_rotation").rms;

@@ -29,7 +29,12 @@
 //   Cov = H^-1 Omega H^-1,  H = J^T J,  g_i = J_i^T r_i (whitened, pose i),
 //   Omega = sum_i g_i g_i^T + sum_{l=1..L} (1 - l/(L+1)) sum_i (g_i g_{i-l}^T + g_{i-l} g_i^T),
 // L = covariance.hac_lag_s / (median camera period). Both are written to result.yaml (the chosen one in
-// estimates, the other under covariance_other).
+// estimates, the other under covariance_other). covariance.method: block_jackknife instead deletes one block
+// of covariance.block_jackknife_s of camera poses at a time and re-solves (same weights):
+//   Cov = (n-1)/n sum_k (theta_k - mean)(theta_k - mean)^T  (theta_k: tangent-space difference to the solution);
+// it also covers an error that depends on the trajectory (pose-dependent tracker or robot errors), which the
+// two above treat as noise of the wrong correlation (ETH: the halves' T_tool_cam translation differs by 5-6 HAC
+// sigma but by < 3 jackknife sigma, see tests/pose_only/ethz_test.cc).
 // Initialisation: clock offset by cross-correlating the angular speed norms of the two streams (init.h
 // InitClockOffset, with the camera's angular velocity over init.speed_baseline in the place of the gyro; the
 // speed norm is the same in every frame of a rigid body); T_tool_cam and T_base_target by
@@ -64,6 +69,8 @@ struct PoseOnlyConfig {
   double position_m = 1e-3;                // m
   bool hac_covariance = false;             // covariance.method: white | hac
   double hac_lag_s = 1.0;                  // s, Newey-West window
+  bool jackknife_covariance = false;       // covariance.method: block_jackknife (overrides hac_covariance)
+  double jackknife_block_s = 4.0;          // s, covariance.block_jackknife_s
   // Initialisation.
   double clock_window = 60.0;              // s, +- around clock_center
   double clock_center = 0.0;               // s

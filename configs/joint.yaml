@@ -59,5 +59,11 @@ solver:
   parameter_tolerance: 1.0e-10
   max_segment_rounds: 4           # rebuilds when the clock moves measurements to other spline segments
 
+degenerate:                       # motion that cannot determine some parameters (pure translation, one rotation
+  action: fix                     # axis, no motion): before solving, each direction the information at the start
+  prior_scale: 1.0                # leaves undetermined is held: fix (at its start value) | prior (Gaussian, sigma =
+                                  # prior_scale x the parameter's "weak" threshold) | none (left free); warned
+  ratio: 1.0e-7                   # undetermined: scaled eigenvalue / largest below this (full experiment: ~5e-5)
+
 covariance:
   unobservable_ratio: 1.0e-10     # scaled eigenvalue / largest below which a direction is unobservable

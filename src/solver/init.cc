@@ -156,9 +156,15 @@ void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitR
   report->zhang_rms_px = rms;
 }
 
+namespace {
+
+ClockInit CorrelateClock(const std::vector<double>& tr, const std::vector<double>& wr, const std::vector<double>& tg,
+                         const std::vector<double>& wg, const JointConfig& c, const CalibState& s,
+                         const std::string& what);
+
+}  // namespace
+
 ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s) {
-  ClockInit out;
-  const double h = 1.0 / c.clock_rate;
   // Robot angular speed at the midpoints of consecutive poses.
   std::vector<double> tr, wr;
   for (size_t k = 0; k + 1 < d.robot.size(); ++k) {
@@ -172,6 +178,41 @@ ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibSta
     tg.push_back(s.PcTime(smp.stamp_ns));
     wg.push_back(smp.gyro.norm());
   }
+  return CorrelateClock(tr, wr, tg, wg, c, s, "angular speed");
+}
+
+ClockInit InitClockOffsetFromAccel(const Dataset& d, const JointConfig& c, const CalibState& s) {
+  // |f| = |a - g| is the same in every frame: the robot's from second differences of its positions over
+  // +-0.1 s (robot noise averaged), g = (0, 0, -g) in base (a tilt of the base changes |f| only to second order).
+  const double hh = 0.1;
+  std::vector<double> tr, fr;
+  const Eigen::Vector3d g(0, 0, -d.gravity_magnitude);
+  if (d.robot.size() < 3) throw SolveError("clock initialisation: too few robot poses");
+  const double t_first = s.RobotTime(d.robot.front().stamp_ns), t_last = s.RobotTime(d.robot.back().stamp_ns);
+  for (double t = t_first + hh; t <= t_last - hh; t += 1.0 / c.clock_rate) {
+    Pose a, b, m;
+    if (!InterpolateRobot(d.robot, s, t - hh, &a) || !InterpolateRobot(d.robot, s, t, &m) ||
+        !InterpolateRobot(d.robot, s, t + hh, &b))
+      continue;
+    const Eigen::Vector3d acc = (a.p - 2 * m.p + b.p) / (hh * hh);
+    tr.push_back(t);
+    fr.push_back((acc - g).norm());
+  }
+  std::vector<double> tg, fg;
+  for (const auto& smp : d.imu) {
+    tg.push_back(s.PcTime(smp.stamp_ns));
+    fg.push_back(smp.accel.norm());
+  }
+  return CorrelateClock(tr, fr, tg, fg, c, s, "specific force");
+}
+
+namespace {
+
+ClockInit CorrelateClock(const std::vector<double>& tr, const std::vector<double>& wr, const std::vector<double>& tg,
+                         const std::vector<double>& wg, const JointConfig& c, const CalibState& s,
+                         const std::string& what) {
+  ClockInit out;
+  const double h = 1.0 / c.clock_rate;
   if (tr.size() < 10 || tg.size() < 10) throw SolveError("clock initialisation: too few robot poses or IMU samples");
   const double r0 = tr.front(), g0 = tg.front();
   const int nr = static_cast<int>((tr.back() - r0) / h) + 1;
@@ -217,10 +258,10 @@ ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibSta
     }
   }
   if (ms.empty() || best < 0.3)
-    throw SolveError("clock initialisation: no correlation between the gyro's and the robot's angular speed within "
-                     "+-" + std::to_string(c.clock_window) + " s of " + std::to_string(c.clock_center) +
-                     " s (best " + std::to_string(best) + "); is there rotation in the recording? "
-                     "set init.clock_center / init.clock_window");
+    throw SolveError("clock initialisation: no correlation between the IMU's and the robot's " + what + " within +-" +
+                     std::to_string(c.clock_window) + " s of " + std::to_string(c.clock_center) + " s (best " +
+                     std::to_string(best) + "); is there motion in the recording? set init.clock_center / "
+                     "init.clock_window");
   // Sub-sample refinement: parabola through the peak and its neighbours.
   double frac = 0.0;
   const auto it = std::find(ms.begin(), ms.end(), best_m);
@@ -240,6 +281,8 @@ ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibSta
   }
   return out;
 }
+
+}  // namespace
 
 void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report) {
   const bool have_tc = c.blocks.tool_cam_rotation.nominal && c.blocks.tool_cam_translation.nominal;
@@ -283,9 +326,61 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
     if (static_cast<int>(tool.size()) >= c.init_hand_eye_images) break;
   }
   report->hand_eye_frames = static_cast<int>(tool.size());
-  if (tool.size() < 3)
-    throw SolveError("hand-eye initialisation: fewer than 3 time-aligned images with distinct tool orientations (" +
-                     std::to_string(tool.size()) + ")");
+  if (tool.size() < 3) {
+    // Too little rotation for AX = ZB (pure translation, no motion): from the translations,
+    //   p_base_tool_i + R_base_tool p_tool_cam = R_base_target c_i + p_base_target,  c_i = camera centre in target,
+    // differences give R_base_target (Kabsch on mean-removed positions, when they span two directions), then
+    // R_tool_cam = R_base_tool^T R_base_target R_target_cam (mean over images); p_tool_cam stays at its nominal
+    // value (it needs rotation) and p_base_target is the mean of the rest.
+    std::vector<Pose> tl, tc;
+    for (int i : Spread(static_cast<int>(d.images.size()), 200)) {
+      const ImageObs& im = d.images[i];
+      Pose Tbt, Tct;
+      if (im.ids.size() < 8 || !InterpolateRobot(d.robot, *s, s->PcTime(im.stamp_ns) - s->clock[2] + s->clock[0], &Tbt) ||
+          !ImagePose(d, im, *s, &Tct))
+        continue;
+      tl.push_back(Tbt);
+      tc.push_back(Tct.Inverse());  // T_target_cam
+    }
+    if (tl.empty()) throw SolveError("hand-eye initialisation: no image gives a camera pose");
+    std::fprintf(stderr, "warning: hand-eye initialisation: only %zu images with distinct tool orientations; "
+                 "initialising from the translations of %zu images (the hand-eye rotation needs rotation)\n",
+                 tool.size(), tl.size());
+    Eigen::Vector3d mp = Eigen::Vector3d::Zero(), mc = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < tl.size(); ++k) mp += tl[k].p, mc += tc[k].p;
+    mp /= tl.size();
+    mc /= tl.size();
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (size_t k = 0; k < tl.size(); ++k) H += (tc[k].p - mc) * (tl[k].p - mp).transpose();
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d R_bt_target;
+    const Eigen::Matrix3d R_tc_nom = s->T_tool_cam().R();
+    if (!have_bt && svd.singularValues()[1] > 1e-3 * std::max(1e-12, svd.singularValues()[0]) &&
+        svd.singularValues()[0] > 1e-6) {
+      Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+      D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+      R_bt_target = svd.matrixV() * D * svd.matrixU().transpose();
+    } else {
+      R_bt_target = have_bt ? s->T_base_target().R() : tl[0].R() * R_tc_nom * tc[0].R().transpose();
+    }
+    if (!have_tc) {
+      Eigen::Matrix3d acc = Eigen::Matrix3d::Zero();
+      for (size_t k = 0; k < tl.size(); ++k) acc += tl[k].R().transpose() * R_bt_target * tc[k].R();
+      Eigen::JacobiSVD<Eigen::Matrix3d> s2(acc, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+      D(2, 2) = (s2.matrixU() * s2.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+      Pose T = s->T_tool_cam();
+      T.q = Eigen::Quaterniond(s2.matrixU() * D * s2.matrixV().transpose()).normalized();
+      s->SetPose(T, s->q_tool_cam, s->p_tool_cam);
+    }
+    if (!have_bt) {
+      Eigen::Vector3d pb = Eigen::Vector3d::Zero();
+      for (size_t k = 0; k < tl.size(); ++k) pb += tl[k].p + tl[k].R() * s->T_tool_cam().p - R_bt_target * tc[k].p;
+      s->SetPose(Pose(Eigen::Quaterniond(R_bt_target).normalized(), pb / tl.size()), s->q_base_target,
+                 s->p_base_target);
+    }
+    return;
+  }
   Pose T_base_target, T_tool_cam;
   RobotWorldHandEye(tool, cam, &T_base_target, &T_tool_cam);
   if (!have_bt) s->SetPose(T_base_target, s->q_base_target, s->p_base_target);

@@ -163,6 +163,13 @@ JointConfig LoadJointConfig(const std::string& path) {
     ReadSolverKeys(*s, &c);
     c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
   }
+  if (auto s = root.GetOptionalMap("degenerate")) {
+    c.degenerate_action = s->GetEnum("action", {"fix", "prior", "none"}, c.degenerate_action);
+    c.degenerate_prior_scale = s->GetDouble("prior_scale", c.degenerate_prior_scale);
+    c.degenerate_ratio = s->GetDouble("ratio", c.degenerate_ratio);
+    if (!(c.degenerate_ratio > 0 && c.degenerate_ratio < 1)) s->Fail("ratio", "must be in (0, 1)");
+    if (!(c.degenerate_prior_scale > 0)) s->Fail("prior_scale", "must be > 0");
+  }
   if (auto s = root.GetOptionalMap("covariance")) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
     c.covariance_method = s->GetEnum("method", {"schur", "ceres"}, c.covariance_method);

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <memory>
 #include <functional>
+#include <map>
 #include <thread>
 
 #include "rigcal/core/error.h"
@@ -54,6 +55,7 @@ struct CalibBlock {
   int tangent = 0;        // free tangent size
   int offset = -1;        // column in the calibration part of H, -1 if constant or unused
   bool used = false;
+  std::vector<std::pair<int, double>> held_sigma;  // tangent index, prior sigma (degenerate-motion holds)
 };
 
 enum class Kind { kImage, kImu, kRobot, kPrior };
@@ -78,8 +80,12 @@ NoiseStd Whitening(const Dataset& d, const NoiseSpec& n) {
 
 class JointProblem {
  public:
-  JointProblem(const Dataset& d, const JointConfig& c, const NoiseStd& noise, CalibState* s)
-      : d_(d), c_(c), noise_(noise), s_(s) {
+  // holds: tangent names held because the motion cannot determine them (degenerate.action): sigma 0 = fixed at
+  // the current value (vector entries by a SubsetManifold, rotation axes by a stiff prior of 1e-9 rad), sigma > 0
+  // = a Gaussian prior at the current value.
+  JointProblem(const Dataset& d, const JointConfig& c, const NoiseStd& noise, CalibState* s,
+               const std::map<std::string, double>& holds = {})
+      : d_(d), c_(c), noise_(noise), s_(s), holds_(holds) {
     ceres::Problem::Options po;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -174,8 +180,18 @@ class JointProblem {
       // Without a robot clock the offset has no meaning: hold it.
       if (std::find(clk.fixed.begin(), clk.fixed.end(), 0) == clk.fixed.end()) clk.fixed.push_back(0);
     }
-    std::sort(clk.fixed.begin(), clk.fixed.end());
-    clk.fixed.erase(std::unique(clk.fixed.begin(), clk.fixed.end()), clk.fixed.end());
+    // Degenerate-motion holds.
+    for (auto& b : blocks_) {
+      const int tangent_full = b.quaternion ? 3 : b.size;
+      for (int i = 0; i < tangent_full && i < static_cast<int>(b.tangent_names.size()); ++i) {
+        const auto it = holds_.find(b.tangent_names[i]);
+        if (it == holds_.end()) continue;
+        if (it->second == 0.0 && !b.quaternion) b.fixed.push_back(i);
+        else b.held_sigma.push_back({i, it->second == 0.0 ? 1e-9 : it->second});
+      }
+      std::sort(b.fixed.begin(), b.fixed.end());
+      b.fixed.erase(std::unique(b.fixed.begin(), b.fixed.end()), b.fixed.end());
+    }
   }
 
   CalibBlock* Find(double* data) {
@@ -273,6 +289,17 @@ class JointProblem {
       else cf = new VectorPrior(mean, sigma);
       AddRecord(cf, {b.data}, Kind::kPrior, -1, -1);
     }
+    // Degenerate-motion holds as priors at the current value (free axes get no weight).
+    for (auto& b : blocks_) {
+      if (!b.used || b.held_sigma.empty()) continue;
+      const int tangent_full = b.quaternion ? 3 : b.size;
+      Eigen::VectorXd sigma = Eigen::VectorXd::Constant(tangent_full, 1e12);
+      for (const auto& [i, sg] : b.held_sigma) sigma[i] = sg;
+      ceres::CostFunction* cf;
+      if (b.quaternion) cf = RotationPrior::Create(QuatFromArray(b.data), Eigen::Vector3d(sigma.head<3>()));
+      else cf = new VectorPrior(Eigen::Map<const Eigen::VectorXd>(b.data, b.size), sigma);
+      AddRecord(cf, {b.data}, Kind::kPrior, -1, -1);
+    }
     // Clock priors for offset/drift/latency (scalars inside the clock block).
     {
       const BlockChoice* cc[3] = {&c_.blocks.clock_offset, &c_.blocks.clock_drift, &c_.blocks.clock_camera_latency};
@@ -321,6 +348,7 @@ class JointProblem {
   std::vector<std::unique_ptr<ceres::SubsetManifold>> subsets_;
   std::vector<CalibBlock> blocks_;
   std::vector<ResidualRecord> records_;
+  std::map<std::string, double> holds_;
   int skipped_images_ = 0, skipped_imu_ = 0;
   int nc_ = 0;
 };
@@ -652,6 +680,121 @@ Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blo
   return m;
 }
 
+// A parameter the motion cannot determine, held before the solve (degenerate.action).
+struct Hold {
+  std::string name;                    // tangent name
+  double value = 0.0;                  // start value (tangent coordinate: rotation axes 0)
+  double eigenvalue = 0.0;             // of the scaled information, relative to the largest
+  std::vector<std::string> direction;  // the parameters of the undetermined direction (|weight| > 0.3)
+};
+
+// The undetermined directions of the information at the start (scaled to unit diagonal; eigenvalue below
+// ratio x largest, or a parameter without any information): per direction, the parameter with the largest
+// weight not yet held is held. Removing one coordinate per null direction leaves the rest determined.
+std::vector<Hold> ChooseHolds(const Information& info, const std::vector<CalibBlock>& blocks, double ratio,
+                              bool quiet) {
+  std::vector<std::string> names;
+  for (const auto& b : blocks)
+    if (b.used && b.offset >= 0)
+      for (const auto& n : b.tangent_names) names.push_back(n);
+  const int n = static_cast<int>(names.size());
+  std::vector<Hold> holds;
+  if (n == 0) return holds;
+  std::vector<bool> held(n, false);
+  Eigen::VectorXd dscale(n);
+  for (int i = 0; i < n; ++i) dscale[i] = info.S(i, i) > 0 ? 1.0 / std::sqrt(info.S(i, i)) : 0.0;
+  for (int i = 0; i < n; ++i) {
+    if (dscale[i] != 0.0) continue;
+    held[i] = true;
+    holds.push_back({names[i], 0.0, 0.0, {names[i]}});
+  }
+  const Eigen::MatrixXd Sn = dscale.asDiagonal() * info.S * dscale.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
+  const Eigen::VectorXd ev = es.eigenvalues();
+  const double lmax = ev.maxCoeff();
+  if (!quiet) {
+    std::fprintf(stderr, "init: observability at the start: smallest eigenvalues of the scaled information / largest:");
+    for (int i = 0; i < std::min(n, 6); ++i) std::fprintf(stderr, " %.1e", ev[i] / lmax);
+    std::fprintf(stderr, " (held below %.0e)\n", ratio);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!(ev[i] < ratio * lmax)) continue;
+    const Eigen::VectorXd v = es.eigenvectors().col(i);
+    int best = -1;
+    for (int k = 0; k < n; ++k)
+      if (!held[k] && dscale[k] != 0.0 && (best < 0 || std::abs(v[k]) > std::abs(v[best]))) best = k;
+    if (best < 0 || std::abs(v[best]) < 1e-6) continue;
+    Hold h{names[best], 0.0, ev[i] / lmax, {}};
+    for (int k = 0; k < n; ++k)
+      if (std::abs(v[k]) > 0.3) h.direction.push_back(names[k]);
+    held[best] = true;
+    holds.push_back(h);
+  }
+  return holds;
+}
+
+// What the robot's motion excites, from its poses: the spread of the tool's angular velocity (singular values of
+// the stacked body rates, rad/s RMS per principal axis) and of its position (m RMS per principal axis).
+struct MotionSummary {
+  Eigen::Vector3d rotation_rms = Eigen::Vector3d::Zero();     // rad/s, descending
+  Eigen::Vector3d translation_rms = Eigen::Vector3d::Zero();  // m, descending
+  std::string kind;     // full | no_translation | pure_translation | single_axis_rotation | static
+  std::string message;  // "" for full
+};
+
+MotionSummary SummariseMotion(const Dataset& d) {
+  MotionSummary m;
+  const size_t n = d.robot.size();
+  if (n < 3) return m;
+  Eigen::Matrix3d W = Eigen::Matrix3d::Zero(), P = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& r : d.robot) mean += r.T_base_tool.p;
+  mean /= n;
+  // Body rates over about 0.1 s (robot noise averaged away).
+  const int step = std::max<int>(1, static_cast<int>(std::round(
+      0.1 / std::max(1e-6, static_cast<double>(d.robot.back().stamp_ns - d.robot.front().stamp_ns) * 1e-9 / (n - 1)))));
+  int count = 0;
+  for (size_t k = 0; k + step < n; k += step) {
+    const double dt = static_cast<double>(d.robot[k + step].stamp_ns - d.robot[k].stamp_ns) * 1e-9;
+    if (!(dt > 0)) continue;
+    const Eigen::Vector3d w =
+        LogQ(Eigen::Quaterniond(d.robot[k].T_base_tool.q.conjugate() * d.robot[k + step].T_base_tool.q)) / dt;
+    W += w * w.transpose();
+    ++count;
+  }
+  for (const auto& r : d.robot) P += (r.T_base_tool.p - mean) * (r.T_base_tool.p - mean).transpose();
+  W /= std::max(1, count);
+  P /= n;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ew(W), ep(P);
+  for (int i = 0; i < 3; ++i) {
+    m.rotation_rms[i] = std::sqrt(std::max(0.0, ew.eigenvalues()[2 - i]));
+    m.translation_rms[i] = std::sqrt(std::max(0.0, ep.eigenvalues()[2 - i]));
+  }
+  // Thresholds: 0.01 rad/s RMS of rate (robot noise gives ~1e-3) and 2 mm RMS of position.
+  const int rot_axes = (m.rotation_rms.array() > 0.01).count();
+  const bool moves = m.translation_rms[0] > 0.002;
+  if (rot_axes == 0 && !moves) {
+    m.kind = "static";
+    m.message = "the rig did not move: nothing that needs motion can be determined (clock offset, hand-eye, IMU "
+                "extrinsics and misalignment)";
+  } else if (rot_axes == 0) {
+    m.kind = "pure_translation";
+    m.message = "the tool only translated: the rotation parts of the hand-eye, the IMU lever arm and the gyro's "
+                "misalignment need rotation";
+  } else if (rot_axes == 1) {
+    m.kind = "single_axis_rotation";
+    m.message = "the tool rotated about one axis only: translations along that axis (hand-eye, lever arm) and "
+                "the parameters that need rotation about a second axis cannot be determined";
+  } else if (!moves || m.translation_rms[0] < 0.01) {
+    m.kind = "no_translation";
+    m.message = "the tool hardly translated: the accelerometer's scale and the lever arm rest on rotation and "
+                "gravity alone";
+  } else {
+    m.kind = "full";
+  }
+  return m;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -908,11 +1051,28 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   } else if (camera_imu) {
     s.clock[0] = 0.0;
   } else if (use_imu) {
-    out.init.clock = InitClockOffset(d, c, s);
+    // Angular speed first; for motion without rotation the specific force; without either, the offset stays at
+    // init.clock_center (the degenerate-motion check then holds it when the data cannot determine it).
+    const char* source = "angular-speed";
+    try {
+      out.init.clock = InitClockOffset(d, c, s);
+    } catch (const SolveError& e) {
+      std::fprintf(stderr, "warning: %s; trying the specific force\n", e.what());
+      source = "specific-force";
+      try {
+        out.init.clock = InitClockOffsetFromAccel(d, c, s);
+      } catch (const SolveError& e2) {
+        std::fprintf(stderr, "warning: %s; the clock offset starts at init.clock_center = %g s\n", e2.what(),
+                     c.clock_center);
+        source = nullptr;
+        out.init.clock = ClockInit{};
+        out.init.clock.offset = c.clock_center - s.RefDifference();
+      }
+    }
     s.clock[0] = out.init.clock.offset;
-    if (!c.quiet)
-      std::fprintf(stderr, "init: clock offset %.6f s from the angular-speed cross-correlation (peak %.3f, next %.3f)\n",
-                   s.AbsoluteOffset(), out.init.clock.peak, out.init.clock.second);
+    if (!c.quiet && source)
+      std::fprintf(stderr, "init: clock offset %.6f s from the %s cross-correlation (peak %.3f, next %.3f)\n",
+                   s.AbsoluteOffset(), source, out.init.clock.peak, out.init.clock.second);
   } else {
     s.SetAbsoluteOffset(c.clock_center);
   }
@@ -974,6 +1134,40 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   }
   const double t_init = WallSeconds() - t_init0;
 
+  // Degenerate motion: what the robot excited, and the directions the information at the start leaves
+  // undetermined; each is held (degenerate.action) and said so.
+  MotionSummary motion;
+  if (!camera_imu) {
+    motion = SummariseMotion(d);
+    if (!motion.message.empty())
+      std::fprintf(stderr, "warning: motion %s: %s (tool rate RMS per principal axis %.3g %.3g %.3g rad/s, position "
+                   "RMS %.3g %.3g %.3g m)\n", motion.kind.c_str(), motion.message.c_str(), motion.rotation_rms[0],
+                   motion.rotation_rms[1], motion.rotation_rms[2], motion.translation_rms[0],
+                   motion.translation_rms[1], motion.translation_rms[2]);
+  }
+  std::vector<Hold> hold_list;
+  std::map<std::string, double> holds;
+  if (c.degenerate_action != "none") {
+    try {
+      JointProblem probe(d, c, noise, &s);
+      const Information info0 = ComputeSchurInformation(probe, s, c.threads);
+      hold_list = ChooseHolds(info0, probe.blocks(), c.degenerate_ratio, c.quiet);
+    } catch (const SolveError& e) {
+      std::fprintf(stderr, "warning: the observability check at the start failed (%s); nothing held\n", e.what());
+    }
+    for (const Hold& h : hold_list) {
+      const ParameterAdvice a = Advice(h.name);
+      holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
+      std::string dir;
+      for (const auto& n : h.direction) dir += (dir.empty() ? "" : ", ") + n;
+      std::fprintf(stderr, "warning: %s cannot be determined from this data (with: %s; relative information %.1e); "
+                   "%s; it needs %s\n", h.name.c_str(), dir.c_str(), h.eigenvalue,
+                   c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
+                                                : "held by a prior at its start value (degenerate.action: prior)",
+                   a.motion);
+    }
+  }
+
   // Solve, rebuilding when a measurement's spline segment changed with the clock.
   const double t_solve0 = WallSeconds();
   std::unique_ptr<JointProblem> jp;
@@ -981,7 +1175,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   int total_iterations = 0, rounds = 0;
   YAML::Node round_log;
   for (rounds = 1; rounds <= c.max_segment_rounds; ++rounds) {
-    jp = std::make_unique<JointProblem>(d, c, noise, &s);
+    jp = std::make_unique<JointProblem>(d, c, noise, &s, holds);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
@@ -1011,9 +1205,23 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     if (changed == 0) break;
     if (!c.quiet) std::fprintf(stderr, "solve: %d measurements moved to another spline segment; rebuilding\n", changed);
   }
-  if (summary.termination_type == ceres::NO_CONVERGENCE)
-    throw SolveError("no convergence within " + std::to_string(c.max_iterations) +
-                     " iterations (solver.max_iterations); final cost " + std::to_string(summary.final_cost));
+  if (summary.termination_type == ceres::NO_CONVERGENCE) {
+    // Stopped by the iteration limit: acceptable when the cost has settled (the last successful step changed it
+    // by less than 1e-5 relative; a weakly determined direction may still be moving, which the observability
+    // report names), an error otherwise.
+    double last_rel = 1.0;
+    for (auto it = summary.iterations.rbegin(); it != summary.iterations.rend(); ++it) {
+      if (!it->step_is_successful || it->iteration == 0) continue;
+      last_rel = std::abs(it->cost_change) / std::max(1e-300, it->cost + it->cost_change);
+      break;
+    }
+    if (!(last_rel < 1e-5))
+      throw SolveError("no convergence within " + std::to_string(c.max_iterations) +
+                       " iterations (solver.max_iterations); final cost " + std::to_string(summary.final_cost));
+    std::fprintf(stderr, "warning: stopped at solver.max_iterations = %d with the cost settled (last relative "
+                 "decrease %.1e); weakly determined parameters may not have settled (see the observability "
+                 "warnings)\n", c.max_iterations, last_rel);
+  }
   const double t_solve = WallSeconds() - t_solve0;
 
   // Covariance.
@@ -1047,6 +1255,10 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   for (auto& e : res.estimates) {
     Eigen::VectorXd g = Eigen::VectorXd::Zero(nt);
     bool has = false, observable = true;
+    if (holds.count(e.name) && c.degenerate_action == "fix") {
+      e.status = "held";
+      continue;
+    }
     if (e.name.rfind("gravity.", 0) == 0) {
       const int axis = e.name.back() - 'x';
       for (int k = 0; k < 2; ++k) {
@@ -1132,6 +1344,31 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   init["spline_fit_rms_rad"] = out.init.spline_fit_rms_rad;
   res.extra["initialisation"] = init;
   res.extra["observability"] = marg.observability;
+  {
+    YAML::Node held(YAML::NodeType::Sequence);
+    for (const Hold& h : hold_list) {
+      YAML::Node n;
+      n["name"] = h.name;
+      n["action"] = c.degenerate_action == "fix" ? "held at its start value"
+                                                 : "prior at its start value, sigma " + std::to_string(holds[h.name]);
+      YAML::Node dir(YAML::NodeType::Sequence);
+      for (const auto& x : h.direction) dir.push_back(x);
+      n["undetermined_direction"] = dir;
+      n["relative_information"] = h.eigenvalue;
+      n["motion"] = Advice(h.name).motion;
+      held.push_back(n);
+    }
+    res.extra["observability"]["held"] = held;
+    if (!camera_imu) {
+      YAML::Node m;
+      m["kind"] = motion.kind;
+      m["message"] = motion.message;
+      m["tool_rate_rms_rad_s"] = std::vector<double>{motion.rotation_rms[0], motion.rotation_rms[1], motion.rotation_rms[2]};
+      m["tool_position_rms_m"] =
+          std::vector<double>{motion.translation_rms[0], motion.translation_rms[1], motion.translation_rms[2]};
+      res.extra["observability"]["motion"] = m;
+    }
+  }
   YAML::Node refs;
   refs["robot_reference_ns"] = s.robot_ref_ns;
   refs["pc_reference_ns"] = s.pc_ref_ns;

@@ -37,6 +37,9 @@ struct InitReport {
 
 void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
 ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s);
+// The same from the specific force |a - g| (accelerometer norm against the robot's second differences):
+// for motion without rotation. Throws SolveError when nothing correlates.
+ClockInit InitClockOffsetFromAccel(const Dataset& d, const JointConfig& c, const CalibState& s);
 void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
 void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report);
 // Knots at spacing c.knot_spacing over the robot recording, fitted to the poses.

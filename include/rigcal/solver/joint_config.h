@@ -81,6 +81,18 @@ struct JointConfig {
   int max_segment_rounds = 4;
   // Covariance / observability.
   double unobservable_ratio = 1e-10;  // eigenvalue / largest, scaled units
+  // Degenerate motion (`degenerate:` in joint.yaml): before solving, the information at the initial estimate is
+  // checked; for every direction the data cannot determine, the parameter with the largest part in it is
+  //   "fix":   held at its start value (nominal or initialisation), status "held", no sigma (default);
+  //   "prior": held by a Gaussian prior at its start value with sigma degenerate_prior_scale x the parameter's
+  //            "weak" threshold (its sigma is then the prior's);
+  //   "none":  left free (the solver may wander along the null direction).
+  std::string degenerate_action = "fix";
+  double degenerate_prior_scale = 1.0;
+  // A direction is undetermined when its eigenvalue of the scaled information (unit diagonal) is below
+  // degenerate_ratio x the largest. The full seed experiment's smallest is ~5e-5; motion that cannot determine a
+  // parameter gives ~1e-9 and below (noise alone).
+  double degenerate_ratio = 1e-7;
   // "schur": Schur complement over the trajectory with CHOLMOD (default);
   // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.
   std::string covariance_method = "schur";

@@ -15,6 +15,7 @@
 #include "rigcal/import/ethz.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
+#include "rigcal/solver/pose_only.h"
 
 namespace rigcal {
 namespace {
@@ -170,6 +171,34 @@ TEST(PoseOnlyCommand, SolveWritesResultAndPrintsEstimates) {
   EXPECT_FALSE(fs::exists(dir2 + "/out"));
   fs::remove_all(dir);
   fs::remove_all(dir2);
+}
+
+
+// covariance.method: block_jackknife and its block length are read; a non-positive block length is an InputError
+// naming the key.
+TEST(PoseOnlyConfigFile, ReadsBlockJackknifeAndRejectsABadBlockLength) {
+  const std::string dir = (fs::temp_directory_path() / "rigcal_pose_only_cfg").string();
+  fs::create_directories(dir);
+  const std::string f = dir + "/c.yaml";
+  {
+    std::ofstream out(f);
+    out << "format: rigcal-pose-only-1\ncovariance:\n  method: block_jackknife\n  block_jackknife_s: 2.5\n";
+  }
+  const PoseOnlyConfig c = LoadPoseOnlyConfig(f);
+  EXPECT_TRUE(c.jackknife_covariance);
+  EXPECT_FALSE(c.hac_covariance);
+  EXPECT_DOUBLE_EQ(c.jackknife_block_s, 2.5);
+  {
+    std::ofstream out(f);
+    out << "format: rigcal-pose-only-1\ncovariance:\n  method: block_jackknife\n  block_jackknife_s: 0\n";
+  }
+  try {
+    LoadPoseOnlyConfig(f);
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("block_jackknife_s"), std::string::npos) << e.what();
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace

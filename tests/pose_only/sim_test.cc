@@ -119,5 +119,37 @@ TEST(PoseOnlySim, EstimatesDriftWhenSelected) {
   EXPECT_LT(std::abs(r.Find("clock.offset")->value - truth.offset), 3 * *r.Find("clock.offset")->sigma);
 }
 
+// covariance.method block_jackknife on white noise: the delete-a-block spread (2 s blocks, 15 blocks) equals the
+// white (J^T J)^-1 sigma up to the jackknife's sampling scatter (~1/sqrt(2 (n-1)) = 19 %): every ratio within
+// [0.5, 1.6], their RMS within [0.75, 1.3]; the estimates are the same solve's.
+TEST(PoseOnlySim, BlockJackknifeSigmasMatchWhiteSigmasOnWhiteNoise) {
+  const SimTruth truth;
+  const Dataset d = MakeSimDataset(truth, 3);
+  PoseOnlyConfig c = QuietConfig();
+  const Result white = SolvePoseOnly(d, c);
+  c.jackknife_covariance = true;
+  c.jackknife_block_s = 2.0;
+  const Result jack = SolvePoseOnly(d, c);
+  ASSERT_EQ(jack.extra["noise"]["covariance_method"].as<std::string>(), "block_jackknife");
+  EXPECT_EQ(jack.extra["noise"]["block_jackknife_blocks"].as<int>(), 15);
+  double ss = 0;
+  int n = 0;
+  for (const auto& [name, err] : Errors(jack, truth)) {
+    const Estimate *j = jack.Find(name), *w = white.Find(name);
+    ASSERT_TRUE(j && j->sigma && w && w->sigma) << name;
+    EXPECT_DOUBLE_EQ(j->value, w->value) << name;
+    const double ratio = *j->sigma / *w->sigma;
+    std::printf("jackknife/white sigma %-18s %.3f\n", name.c_str(), ratio);
+    EXPECT_GT(ratio, 0.5) << name;
+    EXPECT_LT(ratio, 1.6) << name;
+    ss += ratio * ratio;
+    ++n;
+  }
+  const double rms = std::sqrt(ss / n);
+  std::printf("jackknife/white sigma RMS over %d: %.3f\n", n, rms);
+  EXPECT_GT(rms, 0.75);
+  EXPECT_LT(rms, 1.3);
+}
+
 }  // namespace
 }  // namespace rigcal

@@ -33,8 +33,8 @@
 // of covariance.block_jackknife_s of camera poses at a time and re-solves (same weights):
 //   Cov = (n-1)/n sum_k (theta_k - mean)(theta_k - mean)^T  (theta_k: tangent-space difference to the solution);
 // it also covers an error that depends on the trajectory (pose-dependent tracker or robot errors), which the
-// two above treat as noise of the wrong correlation (ETH: the halves' T_tool_cam translation differs by 5-6 HAC
-// sigma but by < 3 jackknife sigma, see tests/pose_only/ethz_test.cc).
+// two above treat as noise of the wrong correlation (ETH: the halves' T_tool_cam ty and tz differ by 6.4 and 4.3
+// HAC sigma but by 2.2 and 1.8 jackknife sigma, see tests/pose_only/ethz_test.cc).
 // Initialisation: clock offset by cross-correlating the angular speed norms of the two streams (init.h
 // InitClockOffset, with the camera's angular velocity over init.speed_baseline in the place of the gyro; the
 // speed norm is the same in every frame of a rigid body); T_tool_cam and T_base_target by

@@ -63,7 +63,7 @@ degenerate:                       # motion that cannot determine some parameters
   action: fix                     # axis, no motion): before solving, each direction the information at the start
   prior_scale: 1.0                # leaves undetermined is held: fix (at its start value) | prior (Gaussian, sigma =
                                   # prior_scale x the parameter's "weak" threshold) | none (left free); warned
-  ratio: 1.0e-7                   # undetermined: scaled eigenvalue / largest below this (full experiment: ~5e-5)
+  ratio: 1.0e-6                   # undetermined: scaled eigenvalue / largest below this (full experiment: ~5e-5)
 
 covariance:
   unobservable_ratio: 1.0e-10     # scaled eigenvalue / largest below which a direction is unobservable

@@ -1155,6 +1155,11 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     } catch (const SolveError& e) {
       std::fprintf(stderr, "warning: the observability check at the start failed (%s); nothing held\n", e.what());
     }
+    // Without motion the Gauss-Newton information about the clock offset comes only from the trajectory's fit to
+    // robot noise (its velocity is noise): not information about the offset. Held whatever the eigenvalues say.
+    if (motion.kind == "static" && c.blocks.clock_offset.mode != BlockMode::kFixed &&
+        std::none_of(hold_list.begin(), hold_list.end(), [](const Hold& h) { return h.name == "clock.offset"; }))
+      hold_list.push_back({"clock.offset", 0.0, 0.0, {"clock.offset"}});
     for (const Hold& h : hold_list) {
       const ParameterAdvice a = Advice(h.name);
       holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;

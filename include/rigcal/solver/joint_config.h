@@ -91,8 +91,8 @@ struct JointConfig {
   double degenerate_prior_scale = 1.0;
   // A direction is undetermined when its eigenvalue of the scaled information (unit diagonal) is below
   // degenerate_ratio x the largest. The full seed experiment's smallest is ~5e-5; motion that cannot determine a
-  // parameter gives ~1e-9 and below (noise alone).
-  double degenerate_ratio = 1e-7;
+  // parameter gives ~1e-7 and below (noise alone); a rotation-only recording ~6e-6.
+  double degenerate_ratio = 1e-6;
   // "schur": Schur complement over the trajectory with CHOLMOD (default);
   // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.
   std::string covariance_method = "schur";

@@ -219,4 +219,15 @@ void YamlMap::Finish() const {
   }
 }
 
+std::string PeekFormat(const std::string& path) {
+  if (path.empty()) return "";
+  try {
+    const YAML::Node n = YAML::LoadFile(path);
+    if (!n.IsMap() || !n["format"] || !n["format"].IsScalar()) return "";
+    return n["format"].as<std::string>();
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
 }  // namespace rigcal

@@ -120,41 +120,33 @@ Eigen::Quaterniond ReadUnitQuaternion(const CsvReader& csv) {
   return q;
 }
 
-// cam0_target_poses.csv: T_cam_target per line (same columns and checks as robot_poses.csv), PC clock.
-void ReadTargetPoses(const std::string& path, const std::string& origin, std::vector<TargetPoseObs>* out) {
+// A stamped pose stream (robot_poses.csv: T_base_tool, robot clock; cam0_target_poses.csv: T_cam_target, PC
+// clock): strictly increasing stamps, unit quaternions, at least one record. `pose` names the record's Pose member.
+template <class Record>
+void ReadPoseStream(const std::string& path, const std::string& origin, Pose Record::*pose, std::vector<Record>* out) {
   CsvReader csv(path, kRobotHeader, origin);
   out->reserve(csv.RemainingLines());
   bool first = true;
   int64_t prev = 0;
   while (csv.Next()) {
-    TargetPoseObs o;
-    o.stamp_ns = csv.Int(0);
-    CheckStamp(csv, first, prev, o.stamp_ns);
-    for (int i = 0; i < 3; ++i) o.T_cam_target.p[i] = csv.Double(1 + i);
-    o.T_cam_target.q = ReadUnitQuaternion(csv);
-    out->push_back(o);
-    prev = o.stamp_ns;
-    first = false;
-  }
-  RequireRecords(csv);
-}
-
-void ReadRobot(const std::string& path, const std::string& origin, std::vector<RobotPose>* out) {
-  CsvReader csv(path, kRobotHeader, origin);
-  out->reserve(csv.RemainingLines());
-  bool first = true;
-  int64_t prev = 0;
-  while (csv.Next()) {
-    RobotPose r;
+    Record r;
     r.stamp_ns = csv.Int(0);
     CheckStamp(csv, first, prev, r.stamp_ns);
-    for (int i = 0; i < 3; ++i) r.T_base_tool.p[i] = csv.Double(1 + i);
-    r.T_base_tool.q = ReadUnitQuaternion(csv);
+    for (int i = 0; i < 3; ++i) (r.*pose).p[i] = csv.Double(1 + i);
+    (r.*pose).q = ReadUnitQuaternion(csv);
     out->push_back(r);
     prev = r.stamp_ns;
     first = false;
   }
   RequireRecords(csv);
+}
+
+void ReadTargetPoses(const std::string& path, const std::string& origin, std::vector<TargetPoseObs>* out) {
+  ReadPoseStream(path, origin, &TargetPoseObs::T_cam_target, out);
+}
+
+void ReadRobot(const std::string& path, const std::string& origin, std::vector<RobotPose>* out) {
+  ReadPoseStream(path, origin, &RobotPose::T_base_tool, out);
 }
 
 // One line per corner; the lines of an image are contiguous and share its stamp.

@@ -86,15 +86,7 @@ Eigen::Matrix<double, 6, 1> RawResidual(const PoseSpline& sp, const TargetPoseOb
 
 }  // namespace
 
-bool IsPoseOnlyConfig(const std::string& config_path) {
-  if (config_path.empty()) return false;
-  try {
-    const YAML::Node n = YAML::LoadFile(config_path);
-    return n.IsMap() && n["format"] && n["format"].IsScalar() && n["format"].as<std::string>() == kPoseOnlyFormat;
-  } catch (const std::exception&) {
-    return false;
-  }
-}
+bool IsPoseOnlyConfig(const std::string& config_path) { return PeekFormat(config_path) == kPoseOnlyFormat; }
 
 PoseOnlyConfig LoadPoseOnlyConfig(const std::string& path) {
   PoseOnlyConfig c;

@@ -592,15 +592,8 @@ YAML::Node PoseNode(const Pose& T) {
 // ---------------------------------------------------------------------------
 
 bool IsStaticProblemConfig(const std::string& config_path) {
-  if (config_path.empty()) return false;
-  try {
-    const YAML::Node n = YAML::LoadFile(config_path);
-    if (!n.IsMap() || !n["format"] || !n["format"].IsScalar()) return false;
-    const std::string f = n["format"].as<std::string>();
-    return f == kCameraOnlyFormat || f == kHandEyeFormat;
-  } catch (const std::exception&) {
-    return false;
-  }
+  const std::string f = PeekFormat(config_path);
+  return f == kCameraOnlyFormat || f == kHandEyeFormat;
 }
 
 StaticConfig LoadStaticConfig(const std::string& path) {

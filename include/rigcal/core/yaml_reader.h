@@ -79,4 +79,8 @@ class YamlMap {
   std::string prefix_;
 };
 
+// The top-level `format:` of a configuration file, "" when the file cannot be read or has none (for choosing the
+// reader; the chosen reader then reports any problem with file, line and key).
+std::string PeekFormat(const std::string& path);
+
 }  // namespace rigcal

@@ -40,7 +40,10 @@ int RunSolve(const Args& args) {
   ArgParser p("solve", "problem.yaml",
               "Jointly calibrates camera intrinsics, hand-eye (T_tool_cam), target pose (T_base_target), the IMU\n"
               "(T_cam_imu, M, biases), gravity and the robot-PC clock offset in one Ceres problem, and writes\n"
-              "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).");
+              "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).\n"
+              "The configuration chooses the problem: configs/joint.yaml (robot + camera + IMU), configs/camera_imu.yaml\n"
+              "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
+              "images), configs/pose_only.yaml (robot poses + camera-from-target poses).");
   p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
   p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
   p.AddFlag("--quiet", "no progress output");

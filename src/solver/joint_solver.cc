@@ -23,6 +23,7 @@
 #include "rigcal/residuals/prior_residual.h"
 #include "rigcal/residuals/robot_pose_residual.h"
 #include "rigcal/solver/projection_uncertainty.h"
+#include "rigcal/solver/solver_options.h"
 #include "rigcal/residuals/split_costs.h"
 
 namespace rigcal {
@@ -595,18 +596,41 @@ ParameterAdvice Advice(const std::string& name) {
   return {1e300, "", ""};
 }
 
-Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
-  Marginal m;
+// Names of the free calibration coordinates, in the columns of the information.
+std::vector<std::string> CalibTangentNames(const std::vector<CalibBlock>& blocks) {
+  std::vector<std::string> names;
   for (const auto& b : blocks)
     if (b.used && b.offset >= 0)
-      for (const auto& n : b.tangent_names) m.tangent_names.push_back(n);
+      for (const auto& n : b.tangent_names) names.push_back(n);
+  return names;
+}
+
+// The information scaled to unit diagonal (correlation form), D S D with D = diag(1 / sqrt(S_ii)) (0 for a
+// coordinate without information), and its eigen-decomposition: near-null directions are what the data leave
+// undetermined.
+struct ScaledInformation {
+  Eigen::VectorXd dscale;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
+};
+
+ScaledInformation ScaleInformation(const Eigen::MatrixXd& S) {
+  ScaledInformation si;
+  const int n = static_cast<int>(S.rows());
+  si.dscale.resize(n);
+  for (int i = 0; i < n; ++i) si.dscale[i] = S(i, i) > 0 ? 1.0 / std::sqrt(S(i, i)) : 0.0;
+  si.es.compute(si.dscale.asDiagonal() * S * si.dscale.asDiagonal());
+  return si;
+}
+
+Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
+  Marginal m;
+  m.tangent_names = CalibTangentNames(blocks);
   const int n = static_cast<int>(m.tangent_names.size());
   m.observable.assign(n, true);
   // Scale to unit diagonal, then look for (near-)null directions.
-  Eigen::VectorXd dscale(n);
-  for (int i = 0; i < n; ++i) dscale[i] = info.S(i, i) > 0 ? 1.0 / std::sqrt(info.S(i, i)) : 0.0;
-  const Eigen::MatrixXd Sn = dscale.asDiagonal() * info.S * dscale.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
+  const ScaledInformation si = ScaleInformation(info.S);
+  const Eigen::VectorXd& dscale = si.dscale;
+  const auto& es = si.es;
   const Eigen::VectorXd ev = es.eigenvalues();
   const double lmax = ev.size() ? ev.maxCoeff() : 1.0;
   YAML::Node obs;
@@ -693,23 +717,19 @@ struct Hold {
 // weight not yet held is held. Removing one coordinate per null direction leaves the rest determined.
 std::vector<Hold> ChooseHolds(const Information& info, const std::vector<CalibBlock>& blocks, double ratio,
                               bool quiet) {
-  std::vector<std::string> names;
-  for (const auto& b : blocks)
-    if (b.used && b.offset >= 0)
-      for (const auto& n : b.tangent_names) names.push_back(n);
+  const std::vector<std::string> names = CalibTangentNames(blocks);
   const int n = static_cast<int>(names.size());
   std::vector<Hold> holds;
   if (n == 0) return holds;
   std::vector<bool> held(n, false);
-  Eigen::VectorXd dscale(n);
-  for (int i = 0; i < n; ++i) dscale[i] = info.S(i, i) > 0 ? 1.0 / std::sqrt(info.S(i, i)) : 0.0;
+  const ScaledInformation si = ScaleInformation(info.S);
+  const Eigen::VectorXd& dscale = si.dscale;
   for (int i = 0; i < n; ++i) {
     if (dscale[i] != 0.0) continue;
     held[i] = true;
     holds.push_back({names[i], 0.0, 0.0, {names[i]}});
   }
-  const Eigen::MatrixXd Sn = dscale.asDiagonal() * info.S * dscale.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
+  const auto& es = si.es;
   const Eigen::VectorXd ev = es.eigenvalues();
   const double lmax = ev.maxCoeff();
   if (!quiet) {
@@ -1184,12 +1204,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    so.num_threads = c.threads;
-    so.max_num_iterations = c.max_iterations;
-    so.function_tolerance = c.function_tolerance;
-    so.gradient_tolerance = c.gradient_tolerance;
-    so.parameter_tolerance = c.parameter_tolerance;
-    so.logging_type = ceres::SILENT;
+    ApplySolverKeys(c, &so);
     ProgressCallback cb(c.quiet);
     so.callbacks.push_back(&cb);
     if (!c.quiet)

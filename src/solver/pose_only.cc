@@ -14,6 +14,7 @@
 #include "rigcal/core/error.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/core/yaml_reader.h"
+#include "rigcal/solver/solver_options.h"
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/solver/calib_state.h"
 #include "rigcal/solver/init.h"
@@ -286,12 +287,7 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = c.max_iterations;
-    so.num_threads = c.threads;
-    so.function_tolerance = c.function_tolerance;
-    so.gradient_tolerance = c.gradient_tolerance;
-    so.parameter_tolerance = c.parameter_tolerance;
-    so.logging_type = ceres::SILENT;
+    ApplySolverKeys(c, &so);
     ceres::Solve(so, &P, smry);
   };
   for (int pass = 0; pass < max_passes; ++pass) {

@@ -24,6 +24,7 @@
 #include "rigcal/core/pose.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/core/yaml_reader.h"
+#include "rigcal/solver/solver_options.h"
 #include "rigcal/models/camera.h"
 #include "rigcal/residuals/manifolds.h"
 
@@ -546,12 +547,7 @@ PixelStats Pixels(const Built& b, const std::vector<ImageData>& ims, double sigm
 ceres::Solver::Summary RunSolver(Built* b, const StaticConfig& c) {
   ceres::Solver::Options so;
   so.linear_solver_type = HasLocalPoses(c) ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
-  so.max_num_iterations = c.max_iterations;
-  so.function_tolerance = c.function_tolerance;
-  so.gradient_tolerance = c.gradient_tolerance;
-  so.parameter_tolerance = c.parameter_tolerance;
-  so.num_threads = std::max(1, c.threads);
-  so.logging_type = ceres::SILENT;
+  ApplySolverKeys(c, &so);
   ceres::Solver::Summary sum;
   ceres::Solve(so, b->problem.get(), &sum);
   if (sum.termination_type == ceres::FAILURE || !std::isfinite(sum.final_cost))

@@ -64,6 +64,8 @@ degenerate:                       # motion that cannot determine some parameters
   prior_scale: 1.0                # leaves undetermined is held: fix (at its start value) | prior (Gaussian, sigma =
                                   # prior_scale x the parameter's "weak" threshold) | none (left free); warned
   ratio: 1.0e-6                   # undetermined: scaled eigenvalue / largest below this (full experiment: ~5e-5)
+  weak_factor: 3.0                # then held too, weakest first: sigma at the start above weak_factor x the
+                                  # parameter's weak threshold (observability); 0 = off
 
 covariance:
   unobservable_ratio: 1.0e-10     # scaled eigenvalue / largest below which a direction is unobservable

@@ -4,6 +4,7 @@ add_library(rigcal_solver
   init.cc
   joint_config.cc
   joint_solver.cc
+  degenerate.cc
   montecarlo.cc
   projection_uncertainty.cc
   static_problems.cc

@@ -449,8 +449,12 @@ void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report) {
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
   const Eigen::Matrix3d R_ci = svd.matrixV() * D * svd.matrixU().transpose();
-  // Only a rotation that the data determine: the singular values must show rotation about >= 2 axes.
-  if (svd.singularValues()[1] < 1e-3 * svd.singularValues()[0]) return;
+  // Only a rotation that the data determine: the camera must have rotated about >= 2 axes, each by more than robot
+  // noise (second principal RMS rate above 0.02 rad/s; noise gives ~1e-3), else the start stays nominal.
+  Eigen::Matrix3d W = Eigen::Matrix3d::Zero();
+  for (size_t k = 0; k < wc.size(); ++k) W += (wc[k] - mc) * (wc[k] - mc).transpose();
+  const Eigen::Vector3d wev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(W / wc.size()).eigenvalues();
+  if (svd.singularValues()[1] < 1e-3 * svd.singularValues()[0] || !(std::sqrt(std::max(0.0, wev[1])) > 0.02)) return;
   Pose T = s->T_cam_imu();
   T.q = Eigen::Quaterniond(R_ci).normalized();
   s->SetPose(T, s->q_cam_imu, s->p_cam_imu);

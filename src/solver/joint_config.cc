@@ -169,6 +169,8 @@ JointConfig LoadJointConfig(const std::string& path) {
     c.degenerate_ratio = s->GetDouble("ratio", c.degenerate_ratio);
     if (!(c.degenerate_ratio > 0 && c.degenerate_ratio < 1)) s->Fail("ratio", "must be in (0, 1)");
     if (!(c.degenerate_prior_scale > 0)) s->Fail("prior_scale", "must be > 0");
+    c.degenerate_weak_factor = s->GetDouble("weak_factor", c.degenerate_weak_factor);
+    if (!(c.degenerate_weak_factor >= 0)) s->Fail("weak_factor", "must be >= 0 (0: weak parameters are not held)");
   }
   if (auto s = root.GetOptionalMap("covariance")) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);

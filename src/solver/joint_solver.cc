@@ -1,4 +1,5 @@
 #include "rigcal/solver/joint_solver.h"
+#include "rigcal/solver/degenerate.h"
 
 #include <ceres/ceres.h>
 
@@ -562,40 +563,6 @@ struct Marginal {
   YAML::Node observability;
 };
 
-// What "weak" means per parameter (sigma in SI units) and the motion that determines it.
-struct ParameterAdvice {
-  double weak_sigma;
-  const char* unit;
-  const char* motion;
-};
-
-ParameterAdvice Advice(const std::string& name) {
-  auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
-  const bool rot = name.size() > 3 && name[name.size() - 2] == 'r' && name[name.size() - 3] == '.';
-  if (starts("camera.f") || starts("camera.c"))
-    return {1.0, "px", "views of the target filling the whole image, tilted by 30 deg or more in several directions"};
-  if (starts("camera.")) return {0.01, "1", "target corners near the image borders and corners"};
-  if (starts("T_tool_cam"))
-    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "robot rotations about at least two non-parallel axes"};
-  if (starts("T_base_target"))
-    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "views of the target from robot poses spread in position and orientation"};
-  if (starts("T_cam_imu") && rot) return {0.0087, "rad", "rotation about at least two axes"};
-  if (starts("T_cam_imu"))
-    return {0.005, "m", "rotation about at least two axes with angular acceleration (the lever arm acts through "
-                        "alpha x r and w x (w x r))"};
-  if (starts("imu.gyro.M")) return {0.01, "1", "rotation about all three axes, at different rates"};
-  if (starts("imu.gyro.bias")) return {0.01, "rad/s", "a few seconds still, or rotation about all axes"};
-  if (starts("imu.accel.M") || starts("imu.accel.bias"))
-    return {starts("imu.accel.M") ? 0.01 : 0.1, starts("imu.accel.M") ? "1" : "m/s^2",
-            "the IMU held in several orientations against gravity, and accelerations along all axes"};
-  if (starts("gravity")) return {0.01, "rad", "the IMU in several orientations (tilts) while still"};
-  if (name == "clock.offset") return {1e-3, "s", "changes of angular rate: starts and stops of rotations"};
-  if (name == "clock.drift") return {1e-4, "1", "changes of angular rate at both ends of a long recording"};
-  if (name == "clock.camera_latency")
-    return {1e-3, "s", "fast motion of the camera against the target while the IMU sees it too"};
-  return {1e300, "", ""};
-}
-
 // Names of the free calibration coordinates, in the columns of the information.
 std::vector<std::string> CalibTangentNames(const std::vector<CalibBlock>& blocks) {
   std::vector<std::string> names;
@@ -603,23 +570,6 @@ std::vector<std::string> CalibTangentNames(const std::vector<CalibBlock>& blocks
     if (b.used && b.offset >= 0)
       for (const auto& n : b.tangent_names) names.push_back(n);
   return names;
-}
-
-// The information scaled to unit diagonal (correlation form), D S D with D = diag(1 / sqrt(S_ii)) (0 for a
-// coordinate without information), and its eigen-decomposition: near-null directions are what the data leave
-// undetermined.
-struct ScaledInformation {
-  Eigen::VectorXd dscale;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es;
-};
-
-ScaledInformation ScaleInformation(const Eigen::MatrixXd& S) {
-  ScaledInformation si;
-  const int n = static_cast<int>(S.rows());
-  si.dscale.resize(n);
-  for (int i = 0; i < n; ++i) si.dscale[i] = S(i, i) > 0 ? 1.0 / std::sqrt(S(i, i)) : 0.0;
-  si.es.compute(si.dscale.asDiagonal() * S * si.dscale.asDiagonal());
-  return si;
 }
 
 Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
@@ -702,55 +652,6 @@ Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blo
   }
   m.observability["parameters"] = params;
   return m;
-}
-
-// A parameter the motion cannot determine, held before the solve (degenerate.action).
-struct Hold {
-  std::string name;                    // tangent name
-  double value = 0.0;                  // start value (tangent coordinate: rotation axes 0)
-  double eigenvalue = 0.0;             // of the scaled information, relative to the largest
-  std::vector<std::string> direction;  // the parameters of the undetermined direction (|weight| > 0.3)
-};
-
-// The undetermined directions of the information at the start (scaled to unit diagonal; eigenvalue below
-// ratio x largest, or a parameter without any information): per direction, the parameter with the largest
-// weight not yet held is held. Removing one coordinate per null direction leaves the rest determined.
-std::vector<Hold> ChooseHolds(const Information& info, const std::vector<CalibBlock>& blocks, double ratio,
-                              bool quiet) {
-  const std::vector<std::string> names = CalibTangentNames(blocks);
-  const int n = static_cast<int>(names.size());
-  std::vector<Hold> holds;
-  if (n == 0) return holds;
-  std::vector<bool> held(n, false);
-  const ScaledInformation si = ScaleInformation(info.S);
-  const Eigen::VectorXd& dscale = si.dscale;
-  for (int i = 0; i < n; ++i) {
-    if (dscale[i] != 0.0) continue;
-    held[i] = true;
-    holds.push_back({names[i], 0.0, 0.0, {names[i]}});
-  }
-  const auto& es = si.es;
-  const Eigen::VectorXd ev = es.eigenvalues();
-  const double lmax = ev.maxCoeff();
-  if (!quiet) {
-    std::fprintf(stderr, "init: observability at the start: smallest eigenvalues of the scaled information / largest:");
-    for (int i = 0; i < std::min(n, 6); ++i) std::fprintf(stderr, " %.1e", ev[i] / lmax);
-    std::fprintf(stderr, " (held below %.0e)\n", ratio);
-  }
-  for (int i = 0; i < n; ++i) {
-    if (!(ev[i] < ratio * lmax)) continue;
-    const Eigen::VectorXd v = es.eigenvectors().col(i);
-    int best = -1;
-    for (int k = 0; k < n; ++k)
-      if (!held[k] && dscale[k] != 0.0 && (best < 0 || std::abs(v[k]) > std::abs(v[best]))) best = k;
-    if (best < 0 || std::abs(v[best]) < 1e-6) continue;
-    Hold h{names[best], 0.0, ev[i] / lmax, {}};
-    for (int k = 0; k < n; ++k)
-      if (std::abs(v[k]) > 0.3) h.direction.push_back(names[k]);
-    held[best] = true;
-    holds.push_back(h);
-  }
-  return holds;
 }
 
 // What the robot's motion excites, from its poses: the spread of the tool's angular velocity (singular values of
@@ -1168,25 +1069,25 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   std::vector<Hold> hold_list;
   std::map<std::string, double> holds;
   if (c.degenerate_action != "none") {
+    // Without motion the Gauss-Newton information about the clock offset comes only from the trajectory's fit to
+    // robot noise (its velocity is noise): not information about the offset. Held whatever the eigenvalues say.
+    std::vector<std::pair<std::string, std::string>> forced;
+    if (motion.kind == "static" && c.blocks.clock_offset.mode != BlockMode::kFixed)
+      forced.push_back({"clock.offset", "no motion: its apparent information is the trajectory fitting robot noise"});
     try {
       JointProblem probe(d, c, noise, &s);
       const Information info0 = ComputeSchurInformation(probe, s, c.threads);
-      hold_list = ChooseHolds(info0, probe.blocks(), c.degenerate_ratio, c.quiet);
+      hold_list = ChooseHolds(info0.S, CalibTangentNames(probe.blocks()), c.degenerate_ratio, c.degenerate_weak_factor, forced, c.quiet);
     } catch (const SolveError& e) {
       std::fprintf(stderr, "warning: the observability check at the start failed (%s); nothing held\n", e.what());
     }
-    // Without motion the Gauss-Newton information about the clock offset comes only from the trajectory's fit to
-    // robot noise (its velocity is noise): not information about the offset. Held whatever the eigenvalues say.
-    if (motion.kind == "static" && c.blocks.clock_offset.mode != BlockMode::kFixed &&
-        std::none_of(hold_list.begin(), hold_list.end(), [](const Hold& h) { return h.name == "clock.offset"; }))
-      hold_list.push_back({"clock.offset", 0.0, 0.0, {"clock.offset"}});
     for (const Hold& h : hold_list) {
       const ParameterAdvice a = Advice(h.name);
       holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
       std::string dir;
       for (const auto& n : h.direction) dir += (dir.empty() ? "" : ", ") + n;
-      std::fprintf(stderr, "warning: %s cannot be determined from this data (with: %s; relative information %.1e); "
-                   "%s; it needs %s\n", h.name.c_str(), dir.c_str(), h.eigenvalue,
+      std::fprintf(stderr, "warning: %s cannot be determined from this data (%s; with: %s; relative information "
+                   "%.1e); %s; it needs %s\n", h.name.c_str(), h.reason.c_str(), dir.c_str(), h.eigenvalue,
                    c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
                                                 : "held by a prior at its start value (degenerate.action: prior)",
                    a.motion);
@@ -1199,56 +1100,129 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   ceres::Solver::Summary summary;
   int total_iterations = 0, rounds = 0;
   YAML::Node round_log;
-  for (rounds = 1; rounds <= c.max_segment_rounds; ++rounds) {
-    jp = std::make_unique<JointProblem>(d, c, noise, &s, holds);
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    ApplySolverKeys(c, &so);
-    ProgressCallback cb(c.quiet);
-    so.callbacks.push_back(&cb);
-    if (!c.quiet)
-      std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
-                   rounds, jp->problem().NumResidualBlocks(), jp->num_calib_tangent(), 6 * s.spline.num_knots());
-    ceres::Solve(so, &jp->problem(), &summary);
-    total_iterations += static_cast<int>(summary.iterations.size()) - 1;
-    YAML::Node rl;
-    rl["round"] = rounds;
-    rl["iterations"] = static_cast<int>(summary.iterations.size()) - 1;
-    rl["initial_cost"] = summary.initial_cost;
-    rl["final_cost"] = summary.final_cost;
-    rl["termination"] = ceres::TerminationTypeToString(summary.termination_type);
-    round_log.push_back(rl);
-    if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost))
-      throw SolveError("the solver failed: " + summary.message);
-    const int changed = jp->SegmentChanges();
-    if (changed == 0) break;
-    if (!c.quiet) std::fprintf(stderr, "solve: %d measurements moved to another spline segment; rebuilding\n", changed);
-  }
-  if (summary.termination_type == ceres::NO_CONVERGENCE) {
-    // Stopped by the iteration limit: acceptable when the cost has settled (the last successful step changed it
-    // by less than 1e-5 relative; a weakly determined direction may still be moving, which the observability
-    // report names), an error otherwise.
-    double last_rel = 1.0;
-    for (auto it = summary.iterations.rbegin(); it != summary.iterations.rend(); ++it) {
-      if (!it->step_is_successful || it->iteration == 0) continue;
-      last_rel = std::abs(it->cost_change) / std::max(1e-300, it->cost + it->cost_change);
-      break;
+  auto solve = [&] {
+    for (rounds = 1; rounds <= c.max_segment_rounds; ++rounds) {
+      jp = std::make_unique<JointProblem>(d, c, noise, &s, holds);
+      ceres::Solver::Options so;
+      so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+      so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+      ApplySolverKeys(c, &so);
+      ProgressCallback cb(c.quiet);
+      so.callbacks.push_back(&cb);
+      if (!c.quiet)
+        std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
+                     rounds, jp->problem().NumResidualBlocks(), jp->num_calib_tangent(), 6 * s.spline.num_knots());
+      ceres::Solve(so, &jp->problem(), &summary);
+      total_iterations += static_cast<int>(summary.iterations.size()) - 1;
+      YAML::Node rl;
+      rl["round"] = rounds;
+      rl["iterations"] = static_cast<int>(summary.iterations.size()) - 1;
+      rl["initial_cost"] = summary.initial_cost;
+      rl["final_cost"] = summary.final_cost;
+      rl["termination"] = ceres::TerminationTypeToString(summary.termination_type);
+      round_log.push_back(rl);
+      if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost))
+        throw SolveError("the solver failed: " + summary.message);
+      const int changed = jp->SegmentChanges();
+      if (changed == 0) break;
+      if (!c.quiet) std::fprintf(stderr, "solve: %d measurements moved to another spline segment; rebuilding\n", changed);
     }
-    if (!(last_rel < 1e-5))
-      throw SolveError("no convergence within " + std::to_string(c.max_iterations) +
-                       " iterations (solver.max_iterations); final cost " + std::to_string(summary.final_cost));
-    std::fprintf(stderr, "warning: stopped at solver.max_iterations = %d with the cost settled (last relative "
-                 "decrease %.1e); weakly determined parameters may not have settled (see the observability "
-                 "warnings)\n", c.max_iterations, last_rel);
-  }
-  const double t_solve = WallSeconds() - t_solve0;
+    if (summary.termination_type == ceres::NO_CONVERGENCE) {
+      // Stopped by the iteration limit: acceptable when the cost has settled (the last successful step changed it
+      // by less than 1e-5 relative; a weakly determined direction may still be moving, which the observability
+      // report names), an error otherwise.
+      double last_rel = 1.0;
+      for (auto it = summary.iterations.rbegin(); it != summary.iterations.rend(); ++it) {
+        if (!it->step_is_successful || it->iteration == 0) continue;
+        last_rel = std::abs(it->cost_change) / std::max(1e-300, it->cost + it->cost_change);
+        break;
+      }
+      if (!(last_rel < 1e-5))
+        throw SolveError("no convergence within " + std::to_string(c.max_iterations) +
+                         " iterations (solver.max_iterations); final cost " + std::to_string(summary.final_cost));
+      std::fprintf(stderr, "warning: stopped at solver.max_iterations = %d with the cost settled (last relative "
+                   "decrease %.1e); weakly determined parameters may not have settled (see the observability "
+                   "warnings)\n", c.max_iterations, last_rel);
+    }
+  };
+  const CalibState s_start = s;
+  solve();
+  double t_solve = WallSeconds() - t_solve0;
 
   // Covariance.
   const double t_cov0 = WallSeconds();
-  const Information info =
+  Information info =
       c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
-  const Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+  Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+  // The check at the start used the information at the initial estimate, which a degenerate initialisation can
+  // misrepresent. When the solution shows a parameter unobservable or weaker than degenerate.weak_factor x its weak
+  // threshold, the hold choice is redone there (the first holds kept) and the problem solved again from the start.
+  if (c.degenerate_action != "none" && c.degenerate_weak_factor > 0) {
+    bool recheck = false;
+    for (const auto& p : marg.observability["parameters"]) {
+      const std::string st = p["status"].as<std::string>();
+      if (st == "unobservable" ||
+          (st == "weak" && p["sigma"].as<double>() > c.degenerate_weak_factor * Advice(p["name"].as<std::string>()).weak_sigma))
+        recheck = true;
+    }
+    if (recheck) {
+      std::vector<Hold> more;
+      try {
+        JointProblem probe(d, c, noise, &s);
+        std::vector<std::pair<std::string, std::string>> forced;
+        for (const Hold& h : hold_list) forced.push_back({h.name, h.reason});
+        more = ChooseHolds(ComputeSchurInformation(probe, s, c.threads).S, CalibTangentNames(probe.blocks()),
+                           c.degenerate_ratio, c.degenerate_weak_factor, forced, true);
+      } catch (const SolveError& e) {
+        std::fprintf(stderr, "warning: the observability check at the solution failed (%s)\n", e.what());
+      }
+      if (more.size() > hold_list.size()) {
+        for (size_t k = hold_list.size(); k < more.size(); ++k) {
+          Hold h = more[k];
+          h.reason = "at the solution: " + h.reason;
+          const ParameterAdvice a = Advice(h.name);
+          holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
+          std::fprintf(stderr, "warning: %s cannot be determined from this data (%s); %s; it needs %s\n",
+                       h.name.c_str(), h.reason.c_str(),
+                       c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
+                                                    : "held by a prior at its start value (degenerate.action: prior)",
+                       a.motion);
+          hold_list.push_back(h);
+        }
+        if (!c.quiet) std::fprintf(stderr, "solve: solving again from the start with %zu parameters held\n",
+                                   hold_list.size());
+        s = s_start;
+        const double t_resolve0 = WallSeconds();
+        solve();
+        t_solve += WallSeconds() - t_resolve0;
+        info = c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
+        marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+      }
+    }
+  }
+  std::vector<Tie> ties;
+  if (!hold_list.empty()) {
+    // What the held values carry with them, from the information at the solution with nothing held.
+    try {
+      JointProblem probe(d, c, noise, &s);
+      ties = FindTies(ComputeSchurInformation(probe, s, c.threads).S, CalibTangentNames(probe.blocks()),
+                      c.degenerate_ratio, c.degenerate_weak_factor, hold_list);
+    } catch (const SolveError& e) {
+      std::fprintf(stderr, "warning: the tie analysis of the held parameters failed (%s)\n", e.what());
+    }
+    if (!ties.empty()) {
+      std::string list;
+      for (const Tie& t : ties) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%s%s (sigma %.3g -> %.3g)", list.empty() ? "" : ", ", t.name.c_str(), t.sigma,
+                      t.sigma_released);
+        list += buf;
+      }
+      std::fprintf(stderr, "warning: these estimates rest on the held values (their sigmas are conditional on them; "
+                   "with each held value free within %.3g x its weak threshold they grow as shown): %s\n",
+                   std::max(1.0, c.degenerate_weak_factor), list.c_str());
+    }
+  }
   const double t_cov = WallSeconds() - t_cov0;
   for (const auto& p : marg.observability["parameters"]) {
     const std::string st = p["status"].as<std::string>();
@@ -1374,11 +1348,25 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
       YAML::Node dir(YAML::NodeType::Sequence);
       for (const auto& x : h.direction) dir.push_back(x);
       n["undetermined_direction"] = dir;
+      n["reason"] = h.reason;
       n["relative_information"] = h.eigenvalue;
       n["motion"] = Advice(h.name).motion;
       held.push_back(n);
     }
     res.extra["observability"]["held"] = held;
+    YAML::Node tied(YAML::NodeType::Sequence);
+    for (const Tie& t : ties) {
+      YAML::Node n;
+      n["name"] = t.name;
+      n["sigma"] = t.sigma;
+      n["sigma_held_released"] = t.sigma_released;
+      tied.push_back(n);
+    }
+    res.extra["observability"]["tied_to_held"] = tied;
+    res.extra["observability"]["tied_to_held_note"] =
+        "estimated parameters whose sigma (conditional on the held values) at least doubles in variance when each "
+        "held value is free within degenerate.weak_factor x its weak threshold: they are only as right as the held "
+        "values";
     if (!camera_imu) {
       YAML::Node m;
       m["kind"] = motion.kind;

@@ -57,14 +57,16 @@ std::set<std::string> Flagged(const Result& r) {
   return f;
 }
 
-// The other parameters -- not held, not in a held parameter's undetermined direction, not unobservable or weak --
-// within 4.5 sigma of the truth (rotations as left perturbations).
+// The other parameters -- not held, not in a held parameter's undetermined direction, not resting on the held values
+// (observability.tied_to_held), not unobservable or weak -- within 4.5 sigma of the truth (rotations as left
+// perturbations). Returns how many were checked (printed).
 int CheckWithinSigma(const Case& c) {
   std::set<std::string> excluded;
   for (const auto& h : c.out.result.extra["observability"]["held"]) {
     excluded.insert(h["name"].as<std::string>());
     for (const auto& n : h["undetermined_direction"]) excluded.insert(n.as<std::string>());
   }
+  for (const auto& t : c.out.result.extra["observability"]["tied_to_held"]) excluded.insert(t["name"].as<std::string>());
   for (const auto& p : c.out.result.extra["observability"]["parameters"])
     if (p["status"].as<std::string>() != "ok") excluded.insert(p["name"].as<std::string>());
   std::map<std::string, double> truth;
@@ -86,22 +88,9 @@ int CheckWithinSigma(const Case& c) {
     EXPECT_LT(std::abs(err), 4.5 * *e.sigma) << e.name << " err " << err << " sigma " << *e.sigma;
     ++checked;
   }
+  std::printf("degenerate: %d parameters checked against the truth, %zu named (held, undetermined, resting on held "
+              "values, weak or unobservable)\n", checked, excluded.size());
   return checked;
-}
-
-// The same comparison, printed only.
-void ReportWithinSigma(const Case& c) {
-  std::map<std::string, double> truth;
-  for (const auto& t : c.sim.truth) truth[t.name] = t.value;
-  int n = 0, out = 0;
-  for (const auto& e : c.out.result.estimates) {
-    if (!e.sigma || !truth.count(e.name) || e.name.rfind("gravity.", 0) == 0) continue;
-    const std::string comp = e.name.substr(e.name.rfind('.') + 1);
-    if (comp == "rx" || comp == "ry" || comp == "rz") continue;
-    ++n;
-    if (std::abs(truth.at(e.name) - e.value) > 4.5 * *e.sigma) ++out;
-  }
-  std::printf("degenerate: %d of %d estimated (non-rotation) parameters beyond 4.5 sigma of the truth\n", out, n);
 }
 
 bool AnyFlagged(const std::set<std::string>& f, const std::string& prefix) {
@@ -128,9 +117,12 @@ TEST(Degenerate, SingleAxisRotationNamesTheTranslationsAlongTheAxisAndWhatNeedsA
   const auto f = Flagged(r);
   EXPECT_TRUE(AnyFlagged(f, "T_tool_cam.t")) << "the hand-eye translation along the axis";
   EXPECT_TRUE(AnyFlagged(f, "T_cam_imu.t")) << "the lever arm along the axis";
-  // Not asserted (issue 5 not met here): the held values come from a hand-eye initialisation (Shah) that is itself
-  // degenerate for one rotation axis, so the parameters tied to them are off by more than their conditional sigma.
-  ReportWithinSigma(c);
+  // The rotation about the axis is a gauge of hand-eye and target: the target's position across the axis rests on
+  // the held rotation.
+  std::set<std::string> tied;
+  for (const auto& t : r.extra["observability"]["tied_to_held"]) tied.insert(t["name"].as<std::string>());
+  EXPECT_TRUE(tied.count("T_base_target.tx") || tied.count("T_base_target.ty"));
+  EXPECT_GT(CheckWithinSigma(c), 12);
 }
 
 TEST(Degenerate, NoTranslationWarnsAndStillDeterminesEverythingFromRotation) {
@@ -149,8 +141,8 @@ TEST(Degenerate, AStaticRigHoldsWhatNeedsMotionAndReturnsTheRest) {
   EXPECT_TRUE(AnyFlagged(f, "T_tool_cam")) << "the hand-eye needs motion";
   EXPECT_TRUE(AnyFlagged(f, "T_cam_imu")) << "the IMU extrinsics need motion";
   EXPECT_TRUE(f.count("clock.offset")) << "the clock offset needs motion";
-  // Not asserted (issue 5 not met here), as for one rotation axis: held values from a degenerate initialisation.
-  ReportWithinSigma(c);
+  EXPECT_TRUE(AnyFlagged(f, "imu.gyro.M")) << "the gyro's misalignment needs rotation";
+  EXPECT_GT(CheckWithinSigma(c), 8);
 }
 
 }  // namespace

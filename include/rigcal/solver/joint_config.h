@@ -93,6 +93,11 @@ struct JointConfig {
   // degenerate_ratio x the largest. The full seed experiment's smallest is ~5e-5; motion that cannot determine a
   // parameter gives ~1e-7 and below (noise alone); a rotation-only recording ~6e-6.
   double degenerate_ratio = 1e-6;
+  // Then, weakest first, a free parameter whose conditional sigma at the start exceeds degenerate_weak_factor x its
+  // "weak" threshold (observability) is held too: the data add less than a prior would, and left free it wanders
+  // and drags what is correlated with it. 0 turns this off. The tiny and short seed experiments' largest multiple is
+  // 0.2 (T_cam_imu.tx). After the solve the choice is made again at the solution (see README, Degenerate motion).
+  double degenerate_weak_factor = 3.0;
   // "schur": Schur complement over the trajectory with CHOLMOD (default);
   // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.
   std::string covariance_method = "schur";

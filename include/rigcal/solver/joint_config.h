@@ -95,8 +95,9 @@ struct JointConfig {
   double degenerate_ratio = 1e-6;
   // Then, weakest first, a free parameter whose conditional sigma at the start exceeds degenerate_weak_factor x its
   // "weak" threshold (observability) is held too: the data add less than a prior would, and left free it wanders
-  // and drags what is correlated with it. 0 turns this off. The tiny and short seed experiments' largest multiple is
-  // 0.2 (T_cam_imu.tx). After the solve the choice is made again at the solution (see README, Degenerate motion).
+  // and drags what is correlated with it. 0 turns this off. The largest multiple on the full seed experiment is 0.11,
+  // on the short 0.17, on the tiny 0.21 (T_cam_imu.tx). After the solve the choice is made again at the solution
+  // (README, Degenerate motion).
   double degenerate_weak_factor = 3.0;
   // "schur": Schur complement over the trajectory with CHOLMOD (default);
   // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.

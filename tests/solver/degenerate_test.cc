@@ -25,7 +25,7 @@ struct Case {
 
 // motion: the simulator's motion mode; intrinsics_prior: the intrinsics from an earlier camera calibration as a
 // prior (truth + N(0, sigma), sigma 0.5 px / 1e-3 / 1e-4), for motion that cannot calibrate the camera.
-Case RunCase(const std::string& motion, bool intrinsics_prior) {
+Case RunCase(const std::string& motion, bool intrinsics_prior, const std::string& action = "fix") {
   SimConfig sc = LoadSimConfig(kTiny);
   sc.seed = 21;
   sc.quiet = true;
@@ -34,6 +34,7 @@ Case RunCase(const std::string& motion, bool intrinsics_prior) {
   JointConfig jc = LoadJointConfig("");
   jc.quiet = true;
   jc.max_iterations = 200;  // weakly determined directions settle slowly
+  jc.degenerate_action = action;
   if (intrinsics_prior) {
     std::mt19937 rng(5);
     std::normal_distribution<double> n01;
@@ -142,6 +143,28 @@ TEST(Degenerate, AStaticRigHoldsWhatNeedsMotionAndReturnsTheRest) {
   EXPECT_TRUE(AnyFlagged(f, "T_cam_imu")) << "the IMU extrinsics need motion";
   EXPECT_TRUE(f.count("clock.offset")) << "the clock offset needs motion";
   EXPECT_TRUE(AnyFlagged(f, "imu.gyro.M")) << "the gyro's misalignment needs rotation";
+  EXPECT_GT(CheckWithinSigma(c), 8);
+}
+
+TEST(Degenerate, HeldAsPriorsTheUndeterminedParametersGetThePriorsSigma) {
+  const Case c = RunCase("static", true, "prior");
+  const Result& r = c.out.result;
+  ASSERT_GT(r.extra["observability"]["held"].size(), 5u);
+  for (const auto& h : r.extra["observability"]["held"]) {
+    const std::string name = h["name"].as<std::string>();
+    EXPECT_NE(h["action"].as<std::string>().find("prior"), std::string::npos) << name;
+    const auto* e = r.Find(name);
+    // Rotation axes (held on the tangent, reported as rotation vectors) and gravity tilts (reported as a vector)
+    // have no entry of their own to compare.
+    const std::string comp = name.substr(name.rfind('.') + 1);
+    if (!e || comp == "rx" || comp == "ry" || comp == "rz") continue;
+    ASSERT_TRUE(e->sigma.has_value()) << name << " held by a prior has a sigma";
+    // The posterior sigma of a held coordinate is at most the prior's (prior_scale 1 x the weak threshold),
+    // and the data, which cannot determine it, make it hardly smaller.
+    const double prior = std::stod(h["action"].as<std::string>().substr(h["action"].as<std::string>().rfind(' ')));
+    EXPECT_LE(*e->sigma, prior * 1.0001) << name;
+    EXPECT_GT(*e->sigma, 0.5 * prior) << name;
+  }
   EXPECT_GT(CheckWithinSigma(c), 8);
 }
 

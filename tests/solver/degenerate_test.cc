@@ -25,7 +25,8 @@ struct Case {
 
 // motion: the simulator's motion mode; intrinsics_prior: the intrinsics from an earlier camera calibration as a
 // prior (truth + N(0, sigma), sigma 0.5 px / 1e-3 / 1e-4), for motion that cannot calibrate the camera.
-Case RunCase(const std::string& motion, bool intrinsics_prior, const std::string& action = "fix") {
+Case RunCase(const std::string& motion, bool intrinsics_prior, const std::string& action = "fix",
+             const std::function<void(const SimTruth&, JointConfig*)>& configure = nullptr) {
   SimConfig sc = LoadSimConfig(kTiny);
   sc.seed = 21;
   sc.quiet = true;
@@ -45,6 +46,7 @@ Case RunCase(const std::string& motion, bool intrinsics_prior, const std::string
     jc.blocks.intrinsics.nominal = mean;
     jc.blocks.intrinsics.prior_sigma = sigma;
   }
+  if (configure) configure(sc.EffectiveTruth(), &jc);
   c.out = SolveJoint(c.sim.dataset, jc);
   return c;
 }
@@ -124,6 +126,50 @@ TEST(Degenerate, SingleAxisRotationNamesTheTranslationsAlongTheAxisAndWhatNeedsA
   for (const auto& t : r.extra["observability"]["tied_to_held"]) tied.insert(t["name"].as<std::string>());
   EXPECT_TRUE(tied.count("T_base_target.tx") || tied.count("T_base_target.ty"));
   EXPECT_GT(CheckWithinSigma(c), 12);
+}
+
+// The remedy the warnings name: nominal values with priors (CAD drawings, the IMU's datasheet) for what one rotation
+// axis cannot determine. The priors' means are the truth plus noise of their sigma; the solver starts from them.
+// Nothing is then undetermined, nothing is held, and every parameter is within its (marginal) sigma of the truth.
+TEST(Degenerate, SingleAxisRotationWithNominalPriorsDeterminesEverythingWithinSigma) {
+  auto configure = [](const SimTruth& t, JointConfig* jc) {
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n01;
+    auto prior = [&](BlockChoice* b, const Eigen::VectorXd& truth, const Eigen::VectorXd& sigma) {
+      Eigen::VectorXd mean = truth;
+      for (int i = 0; i < mean.size(); ++i) mean[i] += sigma[i] * n01(rng);
+      b->mode = BlockMode::kPrior;
+      b->nominal = mean;
+      b->prior_sigma = sigma;
+    };
+    auto v3 = [](const double* p) { return Eigen::Vector3d(p[0], p[1], p[2]); };
+    const Eigen::Vector3d mm1 = Eigen::Vector3d::Constant(1e-3), mm2 = Eigen::Vector3d::Constant(2e-3),
+                          mm5 = Eigen::Vector3d::Constant(5e-3), deg03 = Eigen::Vector3d::Constant(0.3 * M_PI / 180),
+                          deg1 = Eigen::Vector3d::Constant(M_PI / 180);
+    prior(&jc->blocks.tool_cam_translation, v3(t.T_tool_cam), mm1);          // hand-eye from CAD
+    prior(&jc->blocks.tool_cam_rotation, v3(t.T_tool_cam + 3), deg03);
+    prior(&jc->blocks.base_target_translation, v3(t.T_base_target), mm5);    // target placement, measured
+    prior(&jc->blocks.base_target_rotation, v3(t.T_base_target + 3), deg1);
+    prior(&jc->blocks.cam_imu_translation, v3(t.T_cam_imu), mm2);            // IMU mounting from CAD
+    prior(&jc->blocks.cam_imu_rotation, v3(t.T_cam_imu + 3), deg03);
+    // The IMU's datasheet: unit scale, no misalignment, bias zero (means not drawn around the truth: nominal).
+    Eigen::VectorXd ma(6), mg(9);
+    ma << 1, 0, 1, 0, 0, 1;
+    mg << 1, 0, 0, 0, 1, 0, 0, 0, 1;
+    for (auto [b, m] : {std::pair{&jc->blocks.accel_M, ma}, std::pair{&jc->blocks.gyro_M, mg}}) {
+      b->mode = BlockMode::kPrior;
+      b->nominal = m;
+      b->prior_sigma = Eigen::VectorXd::Constant(m.size(), 0.005);
+    }
+    jc->blocks.accel_bias.mode = BlockMode::kPrior;
+    jc->blocks.accel_bias.nominal = Eigen::Vector3d::Zero();
+    jc->blocks.accel_bias.prior_sigma = Eigen::Vector3d::Constant(0.1);
+  };
+  const Case c = RunCase("single_axis_rotation", true, "fix", configure);
+  const Result& r = c.out.result;
+  EXPECT_EQ(r.extra["observability"]["motion"]["kind"].as<std::string>(), "single_axis_rotation");
+  EXPECT_EQ(r.extra["observability"]["held"].size(), 0u) << "the priors determine what the motion cannot";
+  EXPECT_GT(CheckWithinSigma(c), 45);
 }
 
 TEST(Degenerate, NoTranslationWarnsAndStillDeterminesEverythingFromRotation) {

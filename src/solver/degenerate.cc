@@ -49,10 +49,7 @@ ScaledInformation ScaleInformation(const Eigen::MatrixXd& S) {
 Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S, const std::vector<int>& keep, double ratio,
                                       std::vector<Eigen::VectorXd>* null) {
   const int m = static_cast<int>(keep.size());
-  Eigen::MatrixXd Sk(m, m);
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < m; ++j) Sk(i, j) = S(keep[i], keep[j]);
-  const ScaledInformation si = ScaleInformation(Sk);
+  const ScaledInformation si = ScaleInformation(S(keep, keep));
   const Eigen::VectorXd ev = si.es.eigenvalues();
   const double lmax = m ? ev.maxCoeff() : 1.0;
   Eigen::VectorXd inv = Eigen::VectorXd::Zero(m);
@@ -85,22 +82,19 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S, const std::vector<std::s
     const auto it = std::find(names.begin(), names.end(), name);
     if (it == names.end()) continue;
     held[it - names.begin()] = true;
-    holds.push_back({name, 0.0, 0.0, {name}, why});
+    holds.push_back({name, 0.0, {name}, why});
   }
   // 1. On the coordinates not forced (a forced hold already covers its direction).
   std::vector<int> keep;
   for (int k = 0; k < n; ++k)
     if (!held[k]) keep.push_back(k);
   const int m = static_cast<int>(keep.size());
-  Eigen::MatrixXd Sk(m, m);
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < m; ++j) Sk(i, j) = S(keep[i], keep[j]);
-  const ScaledInformation si = ScaleInformation(Sk);
+  const ScaledInformation si = ScaleInformation(S(keep, keep));
   const Eigen::VectorXd& dscale = si.dscale;
   for (int i = 0; i < m; ++i) {
     if (dscale[i] != 0.0) continue;
     held[keep[i]] = true;
-    holds.push_back({names[keep[i]], 0.0, 0.0, {names[keep[i]]}, "undetermined (no information)"});
+    holds.push_back({names[keep[i]], 0.0, {names[keep[i]]}, "undetermined (no information)"});
   }
   const auto& es = si.es;
   const Eigen::VectorXd ev = es.eigenvalues();
@@ -117,7 +111,7 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S, const std::vector<std::s
     for (int k = 0; k < m; ++k)
       if (!held[keep[k]] && dscale[k] != 0.0 && (best < 0 || std::abs(v[k]) > std::abs(v[best]))) best = k;
     if (best < 0 || std::abs(v[best]) < 1e-6) continue;
-    Hold h{names[keep[best]], 0.0, ev[i] / lmax, {}, "undetermined"};
+    Hold h{names[keep[best]], ev[i] / lmax, {}, "undetermined"};
     for (int k = 0; k < m; ++k)
       if (std::abs(v[k]) > 0.3) h.direction.push_back(names[keep[k]]);
     held[keep[best]] = true;
@@ -165,7 +159,7 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S, const std::vector<std::s
       std::snprintf(reason, sizeof reason, "weak: sigma %.3g %s is %.1f x its weak threshold %.3g (weak_factor %.3g)",
                     std::sqrt(cov(best, best)), a.unit, best_ratio, a.weak_sigma, weak_factor);
     held[k] = true;
-    holds.push_back({names[k], 0.0, 0.0, {names[k]}, reason});
+    holds.push_back({names[k], 0.0, {names[k]}, reason});
   }
   if (!quiet && weak_factor > 0 && !worst_name.empty())
     std::fprintf(stderr, "init: the largest sigma / weak threshold left free at the start: %.2f (%s; held above %.3g)\n",

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <functional>
 #include <map>
 #include <thread>
@@ -622,13 +623,10 @@ Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blo
   std::vector<int> keep;
   for (int k = 0; k < n; ++k)
     if (m.observable[k]) keep.push_back(k);
-  Eigen::MatrixXd Sk(keep.size(), keep.size());
-  for (size_t i = 0; i < keep.size(); ++i)
-    for (size_t j = 0; j < keep.size(); ++j) Sk(i, j) = info.S(keep[i], keep[j]);
-  Eigen::MatrixXd ck = Sk.ldlt().solve(Eigen::MatrixXd::Identity(keep.size(), keep.size()));
+  const Eigen::MatrixXd Sk = info.S(keep, keep);
   m.cov = Eigen::MatrixXd::Zero(n, n);
-  for (size_t i = 0; i < keep.size(); ++i)
-    for (size_t j = 0; j < keep.size(); ++j) m.cov(keep[i], keep[j]) = ck(i, j);
+  const Eigen::MatrixXd ck = Sk.ldlt().solve(Eigen::MatrixXd::Identity(keep.size(), keep.size()));
+  m.cov(keep, keep) = ck;
   // Per parameter: ok, weak (sigma beyond what a calibration is for) or unobservable, with the motion that helps.
   YAML::Node params;
   for (int k = 0; k < n; ++k) {
@@ -1068,6 +1066,23 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   }
   std::vector<Hold> hold_list;
   std::map<std::string, double> holds;
+  // A hold enters `holds` (prior sigma, 0 = fixed) and is warned with its reason and the motion that would help.
+  auto announce_hold = [&](const Hold& h) {
+    const ParameterAdvice a = Advice(h.name);
+    holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
+    std::string with;
+    if (h.eigenvalue > 0) {
+      for (const auto& n : h.direction) with += (with.empty() ? "; with: " : ", ") + n;
+      char rel[64];
+      std::snprintf(rel, sizeof rel, "; relative information %.1e", h.eigenvalue);
+      with += rel;
+    }
+    std::fprintf(stderr, "warning: %s cannot be determined from this data (%s%s); %s; it needs %s\n", h.name.c_str(),
+                 h.reason.c_str(), with.c_str(),
+                 c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
+                                              : "held by a prior at its start value (degenerate.action: prior)",
+                 a.motion);
+  };
   if (c.degenerate_action != "none") {
     // Without motion the Gauss-Newton information about the clock offset comes only from the trajectory's fit to
     // robot noise (its velocity is noise): not information about the offset. Held whatever the eigenvalues say.
@@ -1081,17 +1096,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     } catch (const SolveError& e) {
       std::fprintf(stderr, "warning: the observability check at the start failed (%s); nothing held\n", e.what());
     }
-    for (const Hold& h : hold_list) {
-      const ParameterAdvice a = Advice(h.name);
-      holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
-      std::string dir;
-      for (const auto& n : h.direction) dir += (dir.empty() ? "" : ", ") + n;
-      std::fprintf(stderr, "warning: %s cannot be determined from this data (%s; with: %s; relative information "
-                   "%.1e); %s; it needs %s\n", h.name.c_str(), h.reason.c_str(), dir.c_str(), h.eigenvalue,
-                   c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
-                                                : "held by a prior at its start value (degenerate.action: prior)",
-                   a.motion);
-    }
+    for (const Hold& h : hold_list) announce_hold(h);
   }
 
   // Solve, rebuilding when a measurement's spline segment changed with the clock.
@@ -1154,6 +1159,20 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   Information info =
       c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
   Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+  // The information at the solution with nothing held (the hold check and the tie analysis), computed once per
+  // solution.
+  struct FreeInformation {
+    Eigen::MatrixXd S;
+    std::vector<std::string> names;
+  };
+  std::optional<FreeInformation> free_info;
+  auto free_information = [&]() -> const FreeInformation& {
+    if (!free_info) {
+      JointProblem probe(d, c, noise, &s);
+      free_info = FreeInformation{ComputeSchurInformation(probe, s, c.threads).S, CalibTangentNames(probe.blocks())};
+    }
+    return *free_info;
+  };
   // The check at the start used the information at the initial estimate, which a degenerate initialisation can
   // misrepresent. When the solution shows a parameter unobservable or weaker than degenerate.weak_factor x its weak
   // threshold, the hold choice is redone there (the first holds kept) and the problem solved again from the start.
@@ -1168,11 +1187,10 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
     if (recheck) {
       std::vector<Hold> more;
       try {
-        JointProblem probe(d, c, noise, &s);
         std::vector<std::pair<std::string, std::string>> forced;
         for (const Hold& h : hold_list) forced.push_back({h.name, h.reason});
-        more = ChooseHolds(ComputeSchurInformation(probe, s, c.threads).S, CalibTangentNames(probe.blocks()),
-                           c.degenerate_ratio, c.degenerate_weak_factor, forced, true);
+        const FreeInformation& fi = free_information();
+        more = ChooseHolds(fi.S, fi.names, c.degenerate_ratio, c.degenerate_weak_factor, forced, true);
       } catch (const SolveError& e) {
         std::fprintf(stderr, "warning: the observability check at the solution failed (%s)\n", e.what());
       }
@@ -1180,18 +1198,13 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
         for (size_t k = hold_list.size(); k < more.size(); ++k) {
           Hold h = more[k];
           h.reason = "at the solution: " + h.reason;
-          const ParameterAdvice a = Advice(h.name);
-          holds[h.name] = c.degenerate_action == "fix" ? 0.0 : c.degenerate_prior_scale * a.weak_sigma;
-          std::fprintf(stderr, "warning: %s cannot be determined from this data (%s); %s; it needs %s\n",
-                       h.name.c_str(), h.reason.c_str(),
-                       c.degenerate_action == "fix" ? "held at its start value (degenerate.action: fix)"
-                                                    : "held by a prior at its start value (degenerate.action: prior)",
-                       a.motion);
+          announce_hold(h);
           hold_list.push_back(h);
         }
         if (!c.quiet) std::fprintf(stderr, "solve: solving again from the start with %zu parameters held\n",
                                    hold_list.size());
         s = s_start;
+        free_info.reset();
         const double t_resolve0 = WallSeconds();
         solve();
         t_solve += WallSeconds() - t_resolve0;
@@ -1204,9 +1217,8 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   if (!hold_list.empty()) {
     // What the held values carry with them, from the information at the solution with nothing held.
     try {
-      JointProblem probe(d, c, noise, &s);
-      ties = FindTies(ComputeSchurInformation(probe, s, c.threads).S, CalibTangentNames(probe.blocks()),
-                      c.degenerate_ratio, c.degenerate_weak_factor, hold_list);
+      const FreeInformation& fi = free_information();
+      ties = FindTies(fi.S, fi.names, c.degenerate_ratio, c.degenerate_weak_factor, hold_list);
     } catch (const SolveError& e) {
       std::fprintf(stderr, "warning: the tie analysis of the held parameters failed (%s)\n", e.what());
     }
@@ -1345,6 +1357,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
       n["name"] = h.name;
       n["action"] = c.degenerate_action == "fix" ? "held at its start value"
                                                  : "prior at its start value, sigma " + std::to_string(holds[h.name]);
+      if (c.degenerate_action != "fix") n["prior_sigma"] = holds[h.name];
       YAML::Node dir(YAML::NodeType::Sequence);
       for (const auto& x : h.direction) dir.push_back(x);
       n["undetermined_direction"] = dir;

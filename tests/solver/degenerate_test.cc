@@ -207,7 +207,7 @@ TEST(Degenerate, HeldAsPriorsTheUndeterminedParametersGetThePriorsSigma) {
     ASSERT_TRUE(e->sigma.has_value()) << name << " held by a prior has a sigma";
     // The posterior sigma of a held coordinate is at most the prior's (prior_scale 1 x the weak threshold),
     // and the data, which cannot determine it, make it hardly smaller.
-    const double prior = std::stod(h["action"].as<std::string>().substr(h["action"].as<std::string>().rfind(' ')));
+    const double prior = h["prior_sigma"].as<double>();
     EXPECT_LE(*e->sigma, prior * 1.0001) << name;
     EXPECT_GT(*e->sigma, 0.5 * prior) << name;
   }

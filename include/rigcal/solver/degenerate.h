@@ -32,7 +32,6 @@ ScaledInformation ScaleInformation(const Eigen::MatrixXd& S);
 // A parameter the motion cannot determine, held before the solve (degenerate.action).
 struct Hold {
   std::string name;                    // tangent name
-  double value = 0.0;                  // start value (tangent coordinate: rotation axes 0)
   double eigenvalue = 0.0;             // of the scaled information, relative to the largest (null directions)
   std::vector<std::string> direction;  // the parameters of the undetermined direction (|weight| > 0.3)
   std::string reason;                  // "undetermined" (a null direction) or "weak: sigma ..." (weak_factor)

@@ -310,15 +310,7 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
     const double t = s->PcTime(im.stamp_ns) - s->clock[2] + s->clock[0];
     Pose Tbt;
     if (!InterpolateRobot(d.robot, *s, t, &Tbt)) continue;
-    bool distinct = true;
-    for (const auto& k : tool) {
-      const double ang = LogQ(Eigen::Quaterniond(k.q.conjugate() * Tbt.q)).norm();
-      if (ang < min_rot || ang > M_PI * 175.0 / 180.0) {
-        distinct = false;
-        break;
-      }
-    }
-    if (!distinct) continue;
+    if (!DistinctToolRotation(tool, Tbt.q, min_rot)) continue;
     Pose Tct;
     if (!ImagePose(d, im, *s, &Tct)) continue;
     tool.push_back(Tbt);
@@ -385,6 +377,14 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
   RobotWorldHandEye(tool, cam, &T_base_target, &T_tool_cam);
   if (!have_bt) s->SetPose(T_base_target, s->q_base_target, s->p_base_target);
   if (!have_tc) s->SetPose(T_tool_cam, s->q_tool_cam, s->p_tool_cam);
+}
+
+bool DistinctToolRotation(const std::vector<Pose>& kept, const Eigen::Quaterniond& q, double min_rotation_rad) {
+  for (const auto& k : kept) {
+    const double ang = LogQ(Eigen::Quaterniond(k.q.conjugate() * q)).norm();
+    if (ang < min_rotation_rad || ang > M_PI * 175.0 / 180.0) return false;
+  }
+  return true;
 }
 
 void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<Pose>& T_cam_target,

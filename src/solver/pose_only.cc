@@ -226,15 +226,7 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
     for (size_t k = 0; k < used.size() && static_cast<int>(tool.size()) < c.hand_eye_pairs; k += stride) {
       const TargetPoseObs& o = d.target_poses[used[k]];
       const Pose Tbt = sp.PoseAt(t_pc(o) + b.offset);
-      bool distinct = true;
-      for (const auto& T : tool) {
-        const double ang = LogQ(Eigen::Quaterniond(T.q.conjugate() * Tbt.q)).norm();
-        if (ang < min_rot || ang > M_PI * 175.0 / 180.0) {
-          distinct = false;
-          break;
-        }
-      }
-      if (!distinct) continue;
+      if (!DistinctToolRotation(tool, Tbt.q, min_rot)) continue;
       tool.push_back(Tbt);
       cam.push_back(o.T_cam_target);
     }

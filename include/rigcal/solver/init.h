@@ -46,6 +46,10 @@ void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report);
 void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& noise, CalibState* s,
                       InitReport* report);
 
+// For choosing hand-eye pairs: true when the tool orientation q differs from every kept one by more than
+// min_rotation_rad and by less than 175 deg (pairs near 0 or 180 deg are degenerate for AX = ZB).
+bool DistinctToolRotation(const std::vector<Pose>& kept, const Eigen::Quaterniond& q, double min_rotation_rad);
+
 // cv::calibrateRobotWorldHandEye (Shah) on pairs (T_base_tool_i, T_cam_target_i): world = target,
 // gripper = tool, so OpenCV's base2world is T_target_base and gripper2cam is T_cam_tool. Throws
 // SolveError when OpenCV fails.

@@ -9,6 +9,7 @@
 #include "rigcal/core/lie.h"
 #include "rigcal/sim/simulator.h"
 #include "rigcal/solver/joint_solver.h"
+#include "../static/static_test_util.h"
 
 namespace rigcal {
 namespace {
@@ -16,21 +17,9 @@ namespace {
 const std::string kTiny = std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny.yaml";
 const std::string kCameraImu = std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_imu.yaml";
 
-double Value(const Result& r, const std::string& n) {
-  const Estimate* e = r.Find(n);
-  EXPECT_NE(e, nullptr) << n;
-  return e ? e->value : NAN;
-}
-
-double Sigma(const Result& r, const std::string& n) {
-  const Estimate* e = r.Find(n);
-  return e && e->sigma ? *e->sigma : NAN;
-}
-
-Pose PoseOf(const Result& r, const std::string& p) {
-  return Pose(ExpQ(Eigen::Vector3d(Value(r, p + ".rx"), Value(r, p + ".ry"), Value(r, p + ".rz"))),
-              Eigen::Vector3d(Value(r, p + ".tx"), Value(r, p + ".ty"), Value(r, p + ".tz")));
-}
+using rigcal_test::PoseOf;
+using rigcal_test::Sigma;
+using rigcal_test::Value;
 
 struct Sim {
   SimOutput out;

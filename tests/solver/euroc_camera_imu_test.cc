@@ -12,6 +12,7 @@
 #include "rigcal/core/lie.h"
 #include "rigcal/import/import.h"
 #include "rigcal/solver/joint_solver.h"
+#include "../static/static_test_util.h"
 
 namespace rigcal {
 namespace {
@@ -39,21 +40,10 @@ Pose BasaltTImuCam() {
               Eigen::Vector3d(-0.016775, -0.068939, 0.005139));
 }
 
-double Value(const Result& r, const std::string& n) {
-  const Estimate* e = r.Find(n);
-  EXPECT_NE(e, nullptr) << n;
-  return e ? e->value : NAN;
-}
-double Sigma(const Result& r, const std::string& n) {
-  const Estimate* e = r.Find(n);
-  return e && e->sigma ? *e->sigma : NAN;
-}
+using rigcal_test::Sigma;
+using rigcal_test::Value;
 
-Pose ImuCam(const Result& r) {
-  const Pose T_ci(ExpQ(Eigen::Vector3d(Value(r, "T_cam_imu.rx"), Value(r, "T_cam_imu.ry"), Value(r, "T_cam_imu.rz"))),
-                  Eigen::Vector3d(Value(r, "T_cam_imu.tx"), Value(r, "T_cam_imu.ty"), Value(r, "T_cam_imu.tz")));
-  return T_ci.Inverse();
-}
+Pose ImuCam(const Result& r) { return rigcal_test::PoseOf(r, "T_cam_imu").Inverse(); }
 
 // Distance of two poses: translation (m) and rotation angle (deg).
 void Distance(const Pose& a, const Pose& b, double* dt_m, double* dr_deg) {

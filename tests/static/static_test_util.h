@@ -1,4 +1,4 @@
-// Helpers of the static-problem tests: temporary folders, running the rigcal binary, estimates by name.
+// Helpers of the static-problem and solver tests: temporary folders, running the rigcal binary, estimates by name.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -43,6 +43,9 @@ inline const rigcal::Estimate& Get(const rigcal::Result& r, const std::string& n
   return *e;
 }
 
+inline double Value(const rigcal::Result& r, const std::string& name) { return Get(r, name).value; }
+
+// The estimate's sigma, -1 when it has none (held or fixed).
 inline double Sigma(const rigcal::Result& r, const std::string& name) {
   const auto& e = Get(r, name);
   return e.sigma ? *e.sigma : -1.0;

@@ -162,6 +162,25 @@ bool ReadVispIntrinsics(const std::string& file, double* in) {
   return true;
 }
 
+// The ViSP hand-eye configuration: ViSP's intrinsics (`nominal`) fixed or as the start, k3 held.
+rigcal::StaticConfig VispHandEyeConfig(const double* nominal, bool fixed) {
+  rigcal::StaticConfig c;
+  c.kind = rigcal::StaticKind::kHandEye;
+  c.estimate_intrinsics = !fixed;
+  c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(nominal, 9);
+  c.fixed_intrinsics = {"k3"};
+  c.quiet = true;
+  return c;
+}
+
+void PrintPoseSigmas(const rigcal::Result& r) {
+  for (const char* pre : {"T_tool_cam", "T_base_target"})
+    std::printf("  %s sigma: t (%.3f %.3f %.3f) mm, r (%.4f %.4f %.4f) deg\n", pre,
+                1e3 * Sigma(r, std::string(pre) + ".tx"), 1e3 * Sigma(r, std::string(pre) + ".ty"),
+                1e3 * Sigma(r, std::string(pre) + ".tz"), Sigma(r, std::string(pre) + ".rx") * 180 / M_PI,
+                Sigma(r, std::string(pre) + ".ry") * 180 / M_PI, Sigma(r, std::string(pre) + ".rz") * 180 / M_PI);
+}
+
 TEST(RealData, VispEyeInHandPixelOptimumReprojectsBetterThanViSPsAnswerAndLiesNearIt) {
   const std::string dir = rigcal_test::SharedData("visp_eye_in_hand");
   if (!fs::exists(dir + "/chessboard-data.txt")) GTEST_SKIP() << dir << " absent (../shared/data not beside the checkout)";
@@ -180,13 +199,7 @@ TEST(RealData, VispEyeInHandPixelOptimumReprojectsBetterThanViSPsAnswerAndLiesNe
   const Pose rMo = Pose::FromRotVec(Eigen::Vector3d(2.22636085, -2.213916548, 0.02071766945),
                                     Eigen::Vector3d(0.5364858483, 0.123945742, 0.09155742609));
   for (bool fixed : {true, false}) {
-    rigcal::StaticConfig c;
-    c.kind = rigcal::StaticKind::kHandEye;
-    c.estimate_intrinsics = !fixed;
-    c.nominal_intrinsics = Eigen::Map<Eigen::VectorXd>(nominal, 9);
-    c.fixed_intrinsics = {"k3"};
-    c.quiet = true;
-    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    const rigcal::Result r = rigcal::SolveStatic(d, VispHandEyeConfig(nominal, fixed));
     const Pose tc = rigcal_test::PoseOf(r, "T_tool_cam"), bt = rigcal_test::PoseOf(r, "T_base_target");
     const double dt_tc = (tc.p - eMc.p).norm(), dr_tc = rigcal::RotationErrorLeft(eMc.q, tc.q).norm() * 180 / M_PI;
     const double dt_bt = (bt.p - rMo.p).norm(), dr_bt = rigcal::RotationErrorLeft(rMo.q, bt.q).norm() * 180 / M_PI;
@@ -194,12 +207,7 @@ TEST(RealData, VispEyeInHandPixelOptimumReprojectsBetterThanViSPsAnswerAndLiesNe
                 "sigma_px %.4f, RMS %.4f px\n",
                 fixed ? "fixed (ViSP's)" : "estimated", 1e3 * dt_tc, dr_tc, 1e3 * dt_bt, dr_bt,
                 r.extra["noise"]["corner_px"].as<double>(), r.residuals.at("camera").rms);
-    for (const char* pre : {"T_tool_cam", "T_base_target"}) {
-      std::printf("  %s sigma: t (%.3f %.3f %.3f) mm, r (%.4f %.4f %.4f) deg\n", pre,
-                  1e3 * Sigma(r, std::string(pre) + ".tx"), 1e3 * Sigma(r, std::string(pre) + ".ty"),
-                  1e3 * Sigma(r, std::string(pre) + ".tz"), Sigma(r, std::string(pre) + ".rx") * 180 / M_PI,
-                  Sigma(r, std::string(pre) + ".ry") * 180 / M_PI, Sigma(r, std::string(pre) + ".rz") * 180 / M_PI);
-    }
+    PrintPoseSigmas(r);
     if (fixed) {
       // rigcal minimises the reprojection error with the robot poses taken as exact; ViSP's VVS minimises
       // pose-level AX = XB errors. On ViSP's corners rigcal's answer must reproject better than ViSP's (it is
@@ -306,15 +314,10 @@ TEST(RealData, VispEyeInHandWithRobotPoseNoiseWithinTwoMillimetresOfEMc) {
     }
   }
   for (bool fixed : {true, false}) {
-    rigcal::StaticConfig c;
-    c.kind = rigcal::StaticKind::kHandEye;
-    c.estimate_intrinsics = !fixed;
-    c.nominal_intrinsics = Eigen::Map<Eigen::VectorXd>(nominal, 9);
-    c.fixed_intrinsics = {"k3"};
+    rigcal::StaticConfig c = VispHandEyeConfig(nominal, fixed);
     c.robot_poses_estimated = true;
     c.robot_rotation_rad = 1e-3;  // start values of the variance components
     c.robot_position_m = 1e-3;
-    c.quiet = true;
     const rigcal::Result r = rigcal::SolveStatic(d, c);
     const Pose tcp = rigcal_test::PoseOf(r, "T_tool_cam"), btp = rigcal_test::PoseOf(r, "T_base_target");
     const YAML::Node rn = r.extra["noise"]["robot"];
@@ -323,11 +326,7 @@ TEST(RealData, VispEyeInHandWithRobotPoseNoiseWithinTwoMillimetresOfEMc) {
                 fixed ? "fixed (ViSP's)" : "estimated", 1e3 * (tcp.p - eMc.p).norm(), deg(eMc, tcp),
                 1e3 * (btp.p - rMo.p).norm(), deg(rMo, btp), r.extra["noise"]["corner_px"].as<double>(),
                 rn["rotation_rad"].as<double>() * 180 / M_PI, 1e3 * rn["position_m"].as<double>());
-    for (const char* pre : {"T_tool_cam", "T_base_target"})
-      std::printf("  %s sigma: t (%.3f %.3f %.3f) mm, r (%.4f %.4f %.4f) deg\n", pre,
-                  1e3 * Sigma(r, std::string(pre) + ".tx"), 1e3 * Sigma(r, std::string(pre) + ".ty"),
-                  1e3 * Sigma(r, std::string(pre) + ".tz"), Sigma(r, std::string(pre) + ".rx") * 180 / M_PI,
-                  Sigma(r, std::string(pre) + ".ry") * 180 / M_PI, Sigma(r, std::string(pre) + ".rz") * 180 / M_PI);
+    PrintPoseSigmas(r);
     if (fixed) {
       EXPECT_LT((tcp.p - eMc.p).norm(), 2e-3);
       EXPECT_LT(deg(eMc, tcp), 0.2);

@@ -124,31 +124,29 @@ std::string ImuCsv(const Dataset& d) {
   return s;
 }
 
-std::string RobotCsv(const Dataset& d) {
+// A stream of stamped poses (robot poses, camera-from-target poses): one file layout, read back by the one
+// ReadPoseStream. pose(row) gives the row's pose.
+template <class Row, class PoseOfRow>
+std::string PoseStreamCsv(const std::vector<Row>& rows, PoseOfRow pose) {
   std::string s = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_x [],q_y [],q_z [],q_w []\n";
-  s.reserve(s.size() + d.robot.size() * 180);
-  for (const auto& r : d.robot) {
+  s.reserve(s.size() + rows.size() * 180);
+  for (const auto& r : rows) {
     AppendInt(&s, r.stamp_ns);
-    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, r.T_base_tool.p[i]);
-    const auto& q = r.T_base_tool.q;
-    for (const double c : {q.x(), q.y(), q.z(), q.w()}) s += ',', AppendG17(&s, c);
+    const Pose& T = pose(r);
+    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, T.p[i]);
+    for (const double c : {T.q.x(), T.q.y(), T.q.z(), T.q.w()}) s += ',', AppendG17(&s, c);
     s += '\n';
   }
   return s;
 }
 
+std::string RobotCsv(const Dataset& d) {
+  return PoseStreamCsv(d.robot, [](const RobotPose& r) -> const Pose& { return r.T_base_tool; });
+}
+
 // T_cam_target per line, the robot poses' columns.
 std::string TargetPosesCsv(const Dataset& d) {
-  std::string s = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_x [],q_y [],q_z [],q_w []\n";
-  s.reserve(s.size() + d.target_poses.size() * 180);
-  for (const auto& o : d.target_poses) {
-    AppendInt(&s, o.stamp_ns);
-    for (int i = 0; i < 3; ++i) s += ',', AppendG17(&s, o.T_cam_target.p[i]);
-    const auto& q = o.T_cam_target.q;
-    for (const double c : {q.x(), q.y(), q.z(), q.w()}) s += ',', AppendG17(&s, c);
-    s += '\n';
-  }
-  return s;
+  return PoseStreamCsv(d.target_poses, [](const TargetPoseObs& o) -> const Pose& { return o.T_cam_target; });
 }
 
 // One line per corner; images in stamp order (the order of the file).

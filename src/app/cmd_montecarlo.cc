@@ -1,7 +1,7 @@
 // rigcal montecarlo configs/sim/<name>.yaml --runs N --out DIR [--config configs/joint.yaml] [--jobs J]
 //                   [--first-seed S] [--keep-results]
 // Re-simulates the experiment with seeds S .. S+N-1 (same truth), solves each jointly and checks the reported
-// sigmas and covariance against the actual errors (rigcal/solver/montecarlo.h for the statistics).
+// sigmas and covariance against the actual errors (rigcal/montecarlo/montecarlo.h for the statistics).
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
@@ -16,7 +16,7 @@
 #include "rigcal/io/result.h"
 #include "rigcal/sim/simulator.h"
 #include "rigcal/solver/joint_config.h"
-#include "rigcal/solver/montecarlo.h"
+#include "rigcal/montecarlo/montecarlo.h"
 
 namespace rigcal {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "rigcal/solver/montecarlo.h"
+#include "rigcal/montecarlo/montecarlo.h"
 
 namespace rigcal {
 namespace {

@@ -1,5 +1,5 @@
 // Monte Carlo consistency of the joint solver's uncertainty (montecarlo.h).
-#include "rigcal/solver/montecarlo.h"
+#include "rigcal/montecarlo/montecarlo.h"
 
 #include <Eigen/Dense>
 #include <algorithm>

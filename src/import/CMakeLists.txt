@@ -5,5 +5,6 @@ rigcal_add_module(import
     importers.cc
     euroc.cc
     charuco.cc
+    aprilgrid.cc
     vnl.cc
   PUBLIC rigcal::io rigcal::core ${OpenCV_LIBS})

@@ -74,21 +74,31 @@ YamlMap Section(const YamlMap& m, const std::string& key) {
   return YamlMap::LoadString("{}", m.file());
 }
 
-double Positive(const YamlMap& m, const std::string& key, double def) {
-  const double v = m.GetDouble(key, def);
-  if (!(v > 0.0)) m.Fail(key, "must be > 0");
-  return v;
+// The admissible range of a scalar key.
+enum class Range { kAny, kPositive, kNonNegative, kFraction, kAmplitudeRad };
+
+// One optional scalar key of a section: read into *value (its default on entry), checked against its range.
+struct ScalarKey {
+  const char* key;
+  double* value;
+  Range range;
+};
+
+void ReadScalars(const YamlMap& m, std::initializer_list<ScalarKey> keys) {
+  for (const ScalarKey& k : keys) {
+    const double v = m.GetDouble(k.key, *k.value);
+    if (k.range == Range::kPositive && !(v > 0.0)) m.Fail(k.key, "must be > 0");
+    if ((k.range == Range::kNonNegative || k.range == Range::kAmplitudeRad) && !(v >= 0.0)) m.Fail(k.key, "must be >= 0");
+    if (k.range == Range::kFraction && !(v >= 0.0 && v <= 1.0)) m.Fail(k.key, "must be in [0, 1]");
+    if (k.range == Range::kAmplitudeRad && v > 1.5) m.Fail(k.key, "must be <= 1.5 rad");
+    *k.value = v;
+  }
 }
 
-double NonNegative(const YamlMap& m, const std::string& key, double def) {
-  const double v = m.GetDouble(key, def);
-  if (!(v >= 0.0)) m.Fail(key, "must be >= 0");
-  return v;
-}
-
-double Fraction(const YamlMap& m, const std::string& key, double def) {
-  const double v = m.GetDouble(key, def);
-  if (!(v >= 0.0 && v <= 1.0)) m.Fail(key, "must be in [0, 1]");
+// An optional integer key of at least `min` (`what`: the message otherwise).
+int IntAtLeast(const YamlMap& m, const std::string& key, int def, int min, const char* what) {
+  const int v = m.GetInt(key, def);
+  if (v < min) m.Fail(key, what);
   return v;
 }
 
@@ -104,6 +114,128 @@ void ReadPose(const YamlMap& root, const std::string& key, double* pose6) {
   ReadVector(m, "rotation", pose6 + 3, 3);
 }
 
+void ParseTrajectory(const YamlMap& y, SimConfig* c) {
+  TrajectoryOptions& o = c->trajectory;
+  const YamlMap tr = Section(y, "trajectory");
+  ReadScalars(tr, {{"ramp", &o.ramp, Range::kNonNegative}, {"home_height", &c->home_height, Range::kPositive}});
+  const YamlMap ts = Section(tr, "time_sync");
+  ReadScalars(ts, {{"amplitude", &o.sync_amplitude, Range::kNonNegative},
+                   {"frequency", &o.sync_frequency, Range::kPositive}});
+  o.sync_cycles = IntAtLeast(ts, "cycles", o.sync_cycles, 0, "must be >= 0");
+  ReadScalars(ts, {{"still", &o.sync_still, Range::kNonNegative}});
+  ReadScalars(Section(tr, "axes"), {{"translation_amplitude", &o.axis_translation_amplitude, Range::kNonNegative},
+                                    {"rotation_amplitude", &o.axis_rotation_amplitude, Range::kAmplitudeRad},
+                                    {"frequency", &o.axis_frequency, Range::kPositive},
+                                    {"duration", &o.axis_duration, Range::kNonNegative},
+                                    {"gap", &o.axis_gap, Range::kNonNegative}});
+  ReadScalars(Section(tr, "experiment"),
+              {{"duration", &o.experiment_duration, Range::kNonNegative},
+               {"translation_amplitude", &o.experiment_translation_amplitude, Range::kNonNegative},
+               {"rotation_amplitude", &o.experiment_rotation_amplitude, Range::kAmplitudeRad},
+               {"max_frequency", &o.experiment_max_frequency, Range::kPositive},
+               {"ramp", &o.experiment_ramp, Range::kNonNegative}});
+}
+
+void ParseCameraAndTarget(const YamlMap& y, SimConfig* c) {
+  SimTruth& t = c->nominal;
+  const YamlMap cam = Section(y, "camera");
+  c->lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
+  c->width = IntAtLeast(cam, "width", c->width, 1, "must be > 0");
+  c->height = IntAtLeast(cam, "height", c->height, 1, "must be > 0");
+  ReadScalars(cam, {{"fx", &t.intrinsics[0], Range::kPositive},
+                    {"fy", &t.intrinsics[1], Range::kPositive},
+                    {"cx", &t.intrinsics[2], Range::kAny},
+                    {"cy", &t.intrinsics[3], Range::kAny}});
+  if (c->lens == LensModel::kEquidistant) {
+    double d[4] = {0.0, 0.0, 0.0, 0.0};
+    ReadVector(cam, "distortion", d, 4);
+    for (int i = 0; i < 4; ++i) t.intrinsics[4 + i] = d[i];
+    t.intrinsics[8] = 0.0;
+  } else {
+    ReadVector(cam, "distortion", t.intrinsics + 4, 5);
+  }
+  ReadScalars(cam, {{"corner_noise", &c->corner_px, Range::kNonNegative}});
+  c->min_corners = IntAtLeast(cam, "min_corners", c->min_corners, 1, "must be >= 1");
+
+  const YamlMap tg = Section(y, "target");
+  c->target_rows = IntAtLeast(tg, "rows", c->target_rows, 1, "must be > 0");
+  c->target_cols = IntAtLeast(tg, "cols", c->target_cols, 1, "must be > 0");
+  ReadScalars(tg, {{"square", &c->target_square, Range::kPositive}});
+}
+
+void ParseImuAndGravity(const YamlMap& y, SimConfig* c) {
+  SimTruth& t = c->nominal;
+  const YamlMap imu = Section(y, "imu");
+  ReadScalars(imu, {{"gyro_noise_density", &c->gyro_noise_density, Range::kNonNegative},
+                    {"accel_noise_density", &c->accel_noise_density, Range::kNonNegative},
+                    {"gyro_bias_random_walk", &c->gyro_bias_random_walk, Range::kNonNegative},
+                    {"accel_bias_random_walk", &c->accel_bias_random_walk, Range::kNonNegative}});
+  ReadVector(imu, "accel_M", t.accel_M, 6);
+  ReadVector(imu, "gyro_M", t.gyro_M, 9);
+  ReadVector(imu, "accel_bias", t.accel_bias, 3);
+  ReadVector(imu, "gyro_bias", t.gyro_bias, 3);
+
+  const YamlMap g = Section(y, "gravity");
+  ReadScalars(g, {{"magnitude", &c->gravity_magnitude, Range::kPositive}});
+  ReadVector(g, "tilt", c->gravity_tilt, 2);
+  const Eigen::Vector3d gv = GravityFromTilt(c->gravity_tilt, c->gravity_magnitude);
+  for (int i = 0; i < 3; ++i) t.gravity[i] = gv[i];
+}
+
+void ParseClockRobotMarks(const YamlMap& y, SimConfig* c) {
+  SimTruth& t = c->nominal;
+  const YamlMap clk = Section(y, "clock");
+  ReadScalars(clk, {{"offset", &t.clock_offset, Range::kAny}, {"drift", &t.clock_drift, Range::kAny}});
+  if (std::abs(t.clock_drift) >= 0.01) clk.Fail("drift", "must be within +-0.01");
+  ReadScalars(clk, {{"camera_latency", &t.camera_latency, Range::kAny}});
+
+  ReadScalars(Section(y, "robot"), {{"position_noise", &c->robot_position_noise, Range::kNonNegative},
+                                    {"rotation_noise", &c->robot_rotation_noise, Range::kNonNegative}});
+
+  const YamlMap mk = Section(y, "marks");
+  ReadScalars(mk, {{"sigma", &c->marks_sigma, Range::kNonNegative}});
+  if (mk.Has("points")) {
+    c->marks.clear();
+    for (const YamlMap& p : mk.GetMapList("points")) {
+      SimMark m;
+      m.name = p.GetString("name");
+      const Eigen::VectorXd v = p.GetVector("point_in_target", 3);
+      m.point_in_target = v;
+      c->marks.push_back(m);
+    }
+  } else {
+    mk.Ignore("points");
+  }
+}
+
+void ParseOutliers(const YamlMap& y, SimConfig* c) {
+  const YamlMap out = Section(y, "outliers");
+  ReadScalars(out, {{"corner_fraction", &c->corner_outlier_fraction, Range::kFraction},
+                    {"corner_min_px", &c->corner_outlier_min_px, Range::kPositive},
+                    {"corner_max_px", &c->corner_outlier_max_px, Range::kPositive}});
+  if (c->corner_outlier_max_px < c->corner_outlier_min_px) out.Fail("corner_max_px", "must be >= corner_min_px");
+  ReadScalars(out, {{"imu_fraction", &c->imu_outlier_fraction, Range::kFraction},
+                    {"gyro_spike", &c->imu_gyro_spike, Range::kNonNegative},
+                    {"accel_spike", &c->imu_accel_spike, Range::kNonNegative}});
+}
+
+// Ground-truth overrides by DESIGN.md name.
+void ParseTruthOverrides(const YamlMap& y, SimConfig* c) {
+  const YamlMap tm = Section(y, "truth");
+  SimTruth scratch;
+  const auto bindings = BindTruth(&scratch, c->lens);
+  for (const std::string& key : tm.Keys()) {
+    const bool known =
+        std::any_of(bindings.begin(), bindings.end(), [&](const TruthBinding& b) { return b.name == key; });
+    if (!known)
+      tm.Fail(key, "unknown ground-truth name (DESIGN.md scalar names, e.g. clock.offset, T_cam_imu.tz, camera.fx)");
+    const double v = tm.GetDouble(key);
+    if (key == "clock.drift" && std::abs(v) >= 0.01) tm.Fail(key, "must be within +-0.01");
+    if ((key == "camera.fx" || key == "camera.fy") && !(v > 0.0)) tm.Fail(key, "must be > 0");
+    c->truth_overrides.emplace_back(key, v);
+  }
+}
+
 }  // namespace
 
 SimConfig ParseSimConfig(const YamlMap& y) {
@@ -115,139 +247,20 @@ SimConfig ParseSimConfig(const YamlMap& y) {
   c.name = y.GetString("name", c.name);
   if (c.name.empty()) y.Fail("name", "must not be empty");
   c.trajectory.motion = MotionKindFromString(y.GetEnum("motion", MotionKindNames(), "full"));
-
-  const YamlMap rates = Section(y, "rates");
-  c.camera_rate = Positive(rates, "camera", c.camera_rate);
-  c.imu_rate = Positive(rates, "imu", c.imu_rate);
-  c.robot_rate = Positive(rates, "robot", c.robot_rate);
-
-  const YamlMap log = Section(y, "logging");
-  c.pc_lead = NonNegative(log, "pc_lead", c.pc_lead);
-  c.pc_tail = NonNegative(log, "pc_tail", c.pc_tail);
-
-  TrajectoryOptions& o = c.trajectory;
-  const YamlMap tr = Section(y, "trajectory");
-  o.ramp = NonNegative(tr, "ramp", o.ramp);
-  c.home_height = Positive(tr, "home_height", c.home_height);
-  const YamlMap ts = Section(tr, "time_sync");
-  o.sync_amplitude = NonNegative(ts, "amplitude", o.sync_amplitude);
-  o.sync_frequency = Positive(ts, "frequency", o.sync_frequency);
-  o.sync_cycles = ts.GetInt("cycles", o.sync_cycles);
-  if (o.sync_cycles < 0) ts.Fail("cycles", "must be >= 0");
-  o.sync_still = NonNegative(ts, "still", o.sync_still);
-  const YamlMap ax = Section(tr, "axes");
-  o.axis_translation_amplitude = NonNegative(ax, "translation_amplitude", o.axis_translation_amplitude);
-  o.axis_rotation_amplitude = NonNegative(ax, "rotation_amplitude", o.axis_rotation_amplitude);
-  if (o.axis_rotation_amplitude > 1.5) ax.Fail("rotation_amplitude", "must be <= 1.5 rad");
-  o.axis_frequency = Positive(ax, "frequency", o.axis_frequency);
-  o.axis_duration = NonNegative(ax, "duration", o.axis_duration);
-  o.axis_gap = NonNegative(ax, "gap", o.axis_gap);
-  const YamlMap ex = Section(tr, "experiment");
-  o.experiment_duration = NonNegative(ex, "duration", o.experiment_duration);
-  o.experiment_translation_amplitude = NonNegative(ex, "translation_amplitude", o.experiment_translation_amplitude);
-  o.experiment_rotation_amplitude = NonNegative(ex, "rotation_amplitude", o.experiment_rotation_amplitude);
-  if (o.experiment_rotation_amplitude > 1.5) ex.Fail("rotation_amplitude", "must be <= 1.5 rad");
-  o.experiment_max_frequency = Positive(ex, "max_frequency", o.experiment_max_frequency);
-  o.experiment_ramp = NonNegative(ex, "ramp", o.experiment_ramp);
-
-  SimTruth& t = c.nominal;
-  const YamlMap cam = Section(y, "camera");
-  c.lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
-  c.width = cam.GetInt("width", c.width);
-  if (c.width <= 0) cam.Fail("width", "must be > 0");
-  c.height = cam.GetInt("height", c.height);
-  if (c.height <= 0) cam.Fail("height", "must be > 0");
-  t.intrinsics[0] = Positive(cam, "fx", t.intrinsics[0]);
-  t.intrinsics[1] = Positive(cam, "fy", t.intrinsics[1]);
-  t.intrinsics[2] = cam.GetDouble("cx", t.intrinsics[2]);
-  t.intrinsics[3] = cam.GetDouble("cy", t.intrinsics[3]);
-  if (c.lens == LensModel::kEquidistant) {
-    double d[4] = {0.0, 0.0, 0.0, 0.0};
-    ReadVector(cam, "distortion", d, 4);
-    for (int i = 0; i < 4; ++i) t.intrinsics[4 + i] = d[i];
-    t.intrinsics[8] = 0.0;
-  } else {
-    ReadVector(cam, "distortion", t.intrinsics + 4, 5);
-  }
-  c.corner_px = NonNegative(cam, "corner_noise", c.corner_px);
-  c.min_corners = cam.GetInt("min_corners", c.min_corners);
-  if (c.min_corners < 1) cam.Fail("min_corners", "must be >= 1");
-
-  const YamlMap tg = Section(y, "target");
-  c.target_rows = tg.GetInt("rows", c.target_rows);
-  if (c.target_rows <= 0) tg.Fail("rows", "must be > 0");
-  c.target_cols = tg.GetInt("cols", c.target_cols);
-  if (c.target_cols <= 0) tg.Fail("cols", "must be > 0");
-  c.target_square = Positive(tg, "square", c.target_square);
-
-  const YamlMap imu = Section(y, "imu");
-  c.gyro_noise_density = NonNegative(imu, "gyro_noise_density", c.gyro_noise_density);
-  c.accel_noise_density = NonNegative(imu, "accel_noise_density", c.accel_noise_density);
-  c.gyro_bias_random_walk = NonNegative(imu, "gyro_bias_random_walk", c.gyro_bias_random_walk);
-  c.accel_bias_random_walk = NonNegative(imu, "accel_bias_random_walk", c.accel_bias_random_walk);
-  ReadVector(imu, "accel_M", t.accel_M, 6);
-  ReadVector(imu, "gyro_M", t.gyro_M, 9);
-  ReadVector(imu, "accel_bias", t.accel_bias, 3);
-  ReadVector(imu, "gyro_bias", t.gyro_bias, 3);
-
-  const YamlMap g = Section(y, "gravity");
-  c.gravity_magnitude = Positive(g, "magnitude", c.gravity_magnitude);
-  ReadVector(g, "tilt", c.gravity_tilt, 2);
-  const Eigen::Vector3d gv = GravityFromTilt(c.gravity_tilt, c.gravity_magnitude);
-  for (int i = 0; i < 3; ++i) t.gravity[i] = gv[i];
-
-  ReadPose(y, "T_tool_cam", t.T_tool_cam);
-  ReadPose(y, "T_base_target", t.T_base_target);
-  ReadPose(y, "T_cam_imu", t.T_cam_imu);
-
-  const YamlMap clk = Section(y, "clock");
-  t.clock_offset = clk.GetDouble("offset", t.clock_offset);
-  t.clock_drift = clk.GetDouble("drift", t.clock_drift);
-  if (std::abs(t.clock_drift) >= 0.01) clk.Fail("drift", "must be within +-0.01");
-  t.camera_latency = clk.GetDouble("camera_latency", t.camera_latency);
-
-  const YamlMap rb = Section(y, "robot");
-  c.robot_position_noise = NonNegative(rb, "position_noise", c.robot_position_noise);
-  c.robot_rotation_noise = NonNegative(rb, "rotation_noise", c.robot_rotation_noise);
-
-  const YamlMap mk = Section(y, "marks");
-  c.marks_sigma = NonNegative(mk, "sigma", c.marks_sigma);
-  if (mk.Has("points")) {
-    c.marks.clear();
-    for (const YamlMap& p : mk.GetMapList("points")) {
-      SimMark m;
-      m.name = p.GetString("name");
-      const Eigen::VectorXd v = p.GetVector("point_in_target", 3);
-      m.point_in_target = v;
-      c.marks.push_back(m);
-    }
-  } else {
-    mk.Ignore("points");
-  }
-
-  const YamlMap out = Section(y, "outliers");
-  c.corner_outlier_fraction = Fraction(out, "corner_fraction", c.corner_outlier_fraction);
-  c.corner_outlier_min_px = Positive(out, "corner_min_px", c.corner_outlier_min_px);
-  c.corner_outlier_max_px = Positive(out, "corner_max_px", c.corner_outlier_max_px);
-  if (c.corner_outlier_max_px < c.corner_outlier_min_px) out.Fail("corner_max_px", "must be >= corner_min_px");
-  c.imu_outlier_fraction = Fraction(out, "imu_fraction", c.imu_outlier_fraction);
-  c.imu_gyro_spike = NonNegative(out, "gyro_spike", c.imu_gyro_spike);
-  c.imu_accel_spike = NonNegative(out, "accel_spike", c.imu_accel_spike);
-
-  // Ground-truth overrides by DESIGN.md name.
-  const YamlMap tm = Section(y, "truth");
-  SimTruth scratch;
-  const auto bindings = BindTruth(&scratch, c.lens);
-  for (const std::string& key : tm.Keys()) {
-    const bool known =
-        std::any_of(bindings.begin(), bindings.end(), [&](const TruthBinding& b) { return b.name == key; });
-    if (!known)
-      tm.Fail(key, "unknown ground-truth name (DESIGN.md scalar names, e.g. clock.offset, T_cam_imu.tz, camera.fx)");
-    const double v = tm.GetDouble(key);
-    if (key == "clock.drift" && std::abs(v) >= 0.01) tm.Fail(key, "must be within +-0.01");
-    if ((key == "camera.fx" || key == "camera.fy") && !(v > 0.0)) tm.Fail(key, "must be > 0");
-    c.truth_overrides.emplace_back(key, v);
-  }
+  ReadScalars(Section(y, "rates"), {{"camera", &c.camera_rate, Range::kPositive},
+                                    {"imu", &c.imu_rate, Range::kPositive},
+                                    {"robot", &c.robot_rate, Range::kPositive}});
+  ReadScalars(Section(y, "logging"),
+              {{"pc_lead", &c.pc_lead, Range::kNonNegative}, {"pc_tail", &c.pc_tail, Range::kNonNegative}});
+  ParseTrajectory(y, &c);
+  ParseCameraAndTarget(y, &c);
+  ParseImuAndGravity(y, &c);
+  ReadPose(y, "T_tool_cam", c.nominal.T_tool_cam);
+  ReadPose(y, "T_base_target", c.nominal.T_base_target);
+  ReadPose(y, "T_cam_imu", c.nominal.T_cam_imu);
+  ParseClockRobotMarks(y, &c);
+  ParseOutliers(y, &c);
+  ParseTruthOverrides(y, &c);
   y.Finish();
   return c;
 }
@@ -422,167 +435,210 @@ Pose HomePose(const SimConfig& c, const SimTruth& truth) {
   return Pose(q_home, cam_home - q_home * T_tool_cam.p);
 }
 
+namespace {
+
+// The clocks of one simulation and the stream counts (README "Conventions").
+// t_robot = t_pc + offset + drift (t_pc - t_pc_first): the drift scales PC time from the first PC stamp (the
+// solver's reference instant), so clock.offset is the offset there. The PC logging starts pc_lead before the
+// robot's motion: t_robot(t_pc_first) = -pc_lead.
+struct SimClocks {
+  double offset = 0.0, drift = 0.0, latency = 0.0, pc_first = 0.0;
+  int64_t pc_start_ns = 0, robot_count = 0, imu_count = 0, cam_count = 0;
+  double RobotTime(double t_pc) const { return t_pc + offset + drift * (t_pc - pc_first); }
+};
+
+// Robot: stamps k / rate from 0 to the motion's end. PC: pc_lead before to pc_tail after.
+SimClocks MakeClocks(const SimConfig& c, const SimTruth& truth, double duration) {
+  SimClocks k;
+  k.offset = truth.clock_offset;
+  k.drift = truth.clock_drift;
+  k.latency = truth.camera_latency;
+  k.pc_first = -c.pc_lead - k.offset;
+  const double pc_end = k.pc_first + (duration + c.pc_tail + c.pc_lead) / (1.0 + k.drift);
+  k.pc_start_ns = std::llround(k.pc_first * 1e9);
+  const double pc_span = pc_end - k.pc_first;
+  k.robot_count = static_cast<int64_t>(std::floor(duration * c.robot_rate + 1e-9)) + 1;
+  k.imu_count = static_cast<int64_t>(std::floor(pc_span * c.imu_rate + 1e-9)) + 1;
+  k.cam_count = static_cast<int64_t>(std::floor(pc_span * c.camera_rate + 1e-9)) + 1;
+  return k;
+}
+
+void DescribeDataset(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, Dataset* ds) {
+  ds->name = c.name;
+  ds->target.type = "checkerboard";
+  ds->target.rows = c.target_rows;
+  ds->target.cols = c.target_cols;
+  ds->target.square = c.target_square;
+  MakeCheckerboardPoints(&ds->target);
+  ds->camera.model = LensModelName(c.lens);
+  ds->camera.width = c.width;
+  ds->camera.height = c.height;
+  ds->camera.detections_file = "cam0_corners.csv";
+  ds->imu_file = "imu0.csv";
+  ds->robot_file = "robot_poses.csv";
+  ds->ground_truth_file = "ground_truth.yaml";
+  ds->robot_discrete = false;
+  ds->noise.corner_px = c.corner_px;
+  ds->noise.gyro_noise_density = c.gyro_noise_density;
+  ds->noise.accel_noise_density = c.accel_noise_density;
+  ds->noise.gyro_bias_random_walk = c.gyro_bias_random_walk;
+  ds->noise.accel_bias_random_walk = c.accel_bias_random_walk;
+  ds->noise.robot_position_m = c.robot_position_noise;
+  ds->noise.robot_rotation_rad = c.robot_rotation_noise;
+  ds->gravity_magnitude = Eigen::Vector3d(truth.gravity[0], truth.gravity[1], truth.gravity[2]).norm();
+  ds->marks_sigma = c.marks_sigma;
+  ds->protocol = traj.protocol();
+}
+
+// The progress count and the random deviates shared by the sensors. One normal distribution serves every
+// sensor's stream in turn, as it always has: it caches the second deviate of each pair it draws, which carries
+// over from one sensor to the next (a distribution per sensor would change every simulated dataset).
+struct SimDraws {
+  Progress& progress;
+  long done = 0;
+  std::normal_distribution<double> normal{0.0, 1.0};
+  std::uniform_real_distribution<double> uniform{0.0, 1.0};
+  void Tick(long every) {
+    if (++done % every == 0) progress.Update(done);
+  }
+};
+
+// Robot poses: p_meas = p + n_p, R_meas = Exp(n_r) R.
+void SimulateRobot(const SimConfig& c, const SimTrajectory& traj, const SimClocks& k, SimDraws& draw, Dataset* ds) {
+  std::mt19937_64 rng = Engine(c.seed, 1);
+  ds->robot.reserve(k.robot_count);
+  for (int64_t i = 0; i < k.robot_count; ++i) {
+    RobotPose rp;
+    rp.stamp_ns = std::llround(i * 1e9 / c.robot_rate);
+    const Pose T = traj.Evaluate(rp.stamp_ns * 1e-9).T_base_tool;
+    const Eigen::Vector3d np = c.robot_position_noise * Gauss3(rng, draw.normal);
+    const Eigen::Vector3d nr = c.robot_rotation_noise * Gauss3(rng, draw.normal);
+    rp.T_base_tool = Pose(ExpQ(nr) * T.q, T.p + np);
+    ds->robot.push_back(rp);
+    draw.Tick(4096);
+  }
+}
+
+// IMU: PredictImu from the exact tool state, + bias (+ random walk) + white noise (+ spikes).
+void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, const SimClocks& k, SimDraws& draw,
+                 Dataset* ds) {
+  std::mt19937_64 rng = Engine(c.seed, 2);
+  std::normal_distribution<double>& normal = draw.normal;
+  std::uniform_real_distribution<double>& uniform = draw.uniform;
+  const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_cam_imu = PoseFrom6(truth.T_cam_imu);
+  const Eigen::Matrix3d R_tool_cam = T_tool_cam.R(), R_cam_imu = T_cam_imu.R();
+  const Eigen::Matrix3d M_g = GyroMatrix(truth.gyro_M), M_a = AccelMatrix(truth.accel_M);
+  const Eigen::Vector3d g_base(truth.gravity[0], truth.gravity[1], truth.gravity[2]);
+  Eigen::Vector3d b_g(truth.gyro_bias), b_a(truth.accel_bias);
+  const double dt = 1.0 / c.imu_rate;
+  const double sigma_g = c.gyro_noise_density * std::sqrt(c.imu_rate);
+  const double sigma_a = c.accel_noise_density * std::sqrt(c.imu_rate);
+  const double walk_g = c.gyro_bias_random_walk * std::sqrt(dt);
+  const double walk_a = c.accel_bias_random_walk * std::sqrt(dt);
+  ds->imu.reserve(k.imu_count);
+  for (int64_t i = 0; i < k.imu_count; ++i) {
+    ImuSample s;
+    s.stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.imu_rate);
+    const ToolState st = traj.Evaluate(k.RobotTime(s.stamp_ns * 1e-9));
+    PredictImu(st.T_base_tool.R(), st.a_base, st.w_tool, st.alpha_tool, R_tool_cam, T_tool_cam.p, R_cam_imu,
+               T_cam_imu.p, M_g, b_g, M_a, b_a, g_base, &s.gyro, &s.accel);
+    s.gyro += sigma_g * Gauss3(rng, normal);
+    s.accel += sigma_a * Gauss3(rng, normal);
+    if (c.imu_outlier_fraction > 0.0 && uniform(rng) < c.imu_outlier_fraction) {
+      for (int a = 0; a < 3; ++a) {
+        s.gyro[a] += (uniform(rng) < 0.5 ? -1.0 : 1.0) * c.imu_gyro_spike;
+        s.accel[a] += (uniform(rng) < 0.5 ? -1.0 : 1.0) * c.imu_accel_spike;
+      }
+    }
+    if (walk_g > 0.0) b_g += walk_g * Gauss3(rng, normal);
+    if (walk_a > 0.0) b_a += walk_a * Gauss3(rng, normal);
+    ds->imu.push_back(s);
+    draw.Tick(4096);
+  }
+}
+
+// The measured corners of one image: exact projection with distortion, + noise (+ gross outliers); corners
+// outside the image, behind the camera or beyond the lens mapping's monotone range dropped.
+ImageObs ProjectCorners(const SimConfig& c, const SimTruth& truth, const Pose& T_cam_target, double r_limit,
+                        const std::vector<Eigen::Vector3d>& points, std::mt19937_64& rng, SimDraws& draw) {
+  std::normal_distribution<double>& normal = draw.normal;
+  std::uniform_real_distribution<double>& uniform = draw.uniform;
+  const double umax = c.width - 1.0, vmax = c.height - 1.0;
+  auto inside = [&](const Eigen::Vector2d& uv) {
+    return uv.x() >= 0.0 && uv.x() <= umax && uv.y() >= 0.0 && uv.y() <= vmax;
+  };
+  ImageObs im;
+  for (size_t j = 0; j < points.size(); ++j) {
+    const Eigen::Vector3d X = T_cam_target * points[j];
+    if (X.z() <= 1e-6) continue;
+    const double rn = std::hypot(X.x(), X.y()) / X.z();
+    if ((c.lens == LensModel::kEquidistant ? std::atan(rn) : rn) > r_limit) continue;
+    Eigen::Vector2d uv;
+    if (!Project(c.lens, truth.intrinsics, X, uv.data())) continue;
+    // Noise is drawn for every projected corner, so the noise of one corner does not depend on others.
+    const double nu = normal(rng);
+    const double nv = normal(rng);
+    Eigen::Vector2d meas = uv + c.corner_px * Eigen::Vector2d(nu, nv);
+    if (c.corner_outlier_fraction > 0.0 && uniform(rng) < c.corner_outlier_fraction) {
+      for (int attempt = 0; attempt < 32; ++attempt) {
+        const double d = c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
+        const double a = 2.0 * M_PI * uniform(rng);
+        const Eigen::Vector2d cand = uv + d * Eigen::Vector2d(std::cos(a), std::sin(a));
+        if (inside(cand)) {
+          meas = cand;
+          break;
+        }
+      }
+    }
+    if (!inside(meas)) continue;
+    im.ids.push_back(static_cast<int>(j));
+    im.uv.push_back(meas);
+  }
+  return im;
+}
+
+void SimulateCamera(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, const SimClocks& k,
+                    SimDraws& draw, Dataset* ds) {
+  std::mt19937_64 rng = Engine(c.seed, 3);
+  const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_base_target = PoseFrom6(truth.T_base_target);
+  const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);
+  for (int64_t i = 0; i < k.cam_count; ++i) {
+    const int64_t stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
+    const double t = k.RobotTime(stamp_ns * 1e-9 - k.latency);
+    const Pose T_cam_target = (traj.Evaluate(t).T_base_tool * T_tool_cam).Inverse() * T_base_target;
+    ImageObs im = ProjectCorners(c, truth, T_cam_target, r_limit, ds->target.points, rng, draw);
+    im.stamp_ns = stamp_ns;
+    if (static_cast<int>(im.ids.size()) >= c.min_corners) ds->images.push_back(std::move(im));
+    draw.Tick(1024);
+  }
+}
+
+// Calibration marks touched with the tool tip.
+void SimulateMarks(const SimConfig& c, const SimTruth& truth, SimDraws& draw, Dataset* ds) {
+  std::mt19937_64 rng = Engine(c.seed, 4);
+  const Pose T_base_target = PoseFrom6(truth.T_base_target);
+  for (const SimMark& m : c.marks) {
+    CalibrationMark cm;
+    cm.name = m.name;
+    cm.point_in_target = m.point_in_target;
+    cm.measured_in_base = T_base_target * m.point_in_target + c.marks_sigma * Gauss3(rng, draw.normal);
+    ds->marks.push_back(cm);
+  }
+}
+
+}  // namespace
+
 SimOutput Simulate(const SimConfig& c) {
   const SimTruth truth = c.EffectiveTruth();
   SimOutput out{Dataset(), TruthList(truth, c.lens), SimTrajectory(c.trajectory, HomePose(c, truth)), truth};
-  const SimTrajectory& traj = out.trajectory;
-  Dataset& ds = out.dataset;
-
-  const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam);
-  const Pose T_base_target = PoseFrom6(truth.T_base_target);
-  const Pose T_cam_imu = PoseFrom6(truth.T_cam_imu);
-  const double offset = truth.clock_offset, drift = truth.clock_drift, latency = truth.camera_latency;
-  // t_robot = t_pc + offset + drift (t_pc - t_pc_first): the drift scales PC time from the first PC
-  // stamp (the solver's reference instant, README "Conventions"), so clock.offset is the offset there.
-  // The PC logging starts pc_lead before the robot's motion: t_robot(t_pc_first) = -pc_lead.
-  const double pc_first = -c.pc_lead - offset;
-  auto robot_time = [&](double t_pc) { return t_pc + offset + drift * (t_pc - pc_first); };
-
-  // Dataset description.
-  ds.name = c.name;
-  ds.target.type = "checkerboard";
-  ds.target.rows = c.target_rows;
-  ds.target.cols = c.target_cols;
-  ds.target.square = c.target_square;
-  MakeCheckerboardPoints(&ds.target);
-  ds.camera.model = LensModelName(c.lens);
-  ds.camera.width = c.width;
-  ds.camera.height = c.height;
-  ds.camera.detections_file = "cam0_corners.csv";
-  ds.imu_file = "imu0.csv";
-  ds.robot_file = "robot_poses.csv";
-  ds.ground_truth_file = "ground_truth.yaml";
-  ds.robot_discrete = false;
-  ds.noise.corner_px = c.corner_px;
-  ds.noise.gyro_noise_density = c.gyro_noise_density;
-  ds.noise.accel_noise_density = c.accel_noise_density;
-  ds.noise.gyro_bias_random_walk = c.gyro_bias_random_walk;
-  ds.noise.accel_bias_random_walk = c.accel_bias_random_walk;
-  ds.noise.robot_position_m = c.robot_position_noise;
-  ds.noise.robot_rotation_rad = c.robot_rotation_noise;
-  const Eigen::Vector3d g_base(truth.gravity[0], truth.gravity[1], truth.gravity[2]);
-  ds.gravity_magnitude = g_base.norm();
-  ds.marks_sigma = c.marks_sigma;
-  ds.protocol = traj.protocol();
-
-  // Stream time spans. Robot: stamps k / rate from 0 to the motion's end. PC: pc_lead before to pc_tail after.
-  const int64_t robot_count = static_cast<int64_t>(std::floor(traj.duration() * c.robot_rate + 1e-9)) + 1;
-  const double pc_start = pc_first;
-  const double pc_end = pc_first + (traj.duration() + c.pc_tail + c.pc_lead) / (1.0 + drift);
-  const int64_t pc_start_ns = std::llround(pc_start * 1e9);
-  const double pc_span = pc_end - pc_start;
-  const int64_t imu_count = static_cast<int64_t>(std::floor(pc_span * c.imu_rate + 1e-9)) + 1;
-  const int64_t cam_count = static_cast<int64_t>(std::floor(pc_span * c.camera_rate + 1e-9)) + 1;
-  Progress progress("simulate", robot_count + imu_count + cam_count, c.quiet);
-  long done = 0;
-  std::normal_distribution<double> normal(0.0, 1.0);
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
-
-  // Robot poses: p_meas = p + n_p, R_meas = Exp(n_r) R.
-  {
-    std::mt19937_64 rng = Engine(c.seed, 1);
-    ds.robot.reserve(robot_count);
-    for (int64_t k = 0; k < robot_count; ++k) {
-      RobotPose rp;
-      rp.stamp_ns = std::llround(k * 1e9 / c.robot_rate);
-      const Pose T = traj.Evaluate(rp.stamp_ns * 1e-9).T_base_tool;
-      const Eigen::Vector3d np = c.robot_position_noise * Gauss3(rng, normal);
-      const Eigen::Vector3d nr = c.robot_rotation_noise * Gauss3(rng, normal);
-      rp.T_base_tool = Pose(ExpQ(nr) * T.q, T.p + np);
-      ds.robot.push_back(rp);
-      if (++done % 4096 == 0) progress.Update(done);
-    }
-  }
-
-  // IMU: PredictImu from the exact tool state, + bias (+ random walk) + white noise (+ spikes).
-  {
-    std::mt19937_64 rng = Engine(c.seed, 2);
-    const Eigen::Matrix3d R_tool_cam = T_tool_cam.R(), R_cam_imu = T_cam_imu.R();
-    const Eigen::Matrix3d M_g = GyroMatrix(truth.gyro_M), M_a = AccelMatrix(truth.accel_M);
-    Eigen::Vector3d b_g(truth.gyro_bias), b_a(truth.accel_bias);
-    const double dt = 1.0 / c.imu_rate;
-    const double sigma_g = c.gyro_noise_density * std::sqrt(c.imu_rate);
-    const double sigma_a = c.accel_noise_density * std::sqrt(c.imu_rate);
-    const double walk_g = c.gyro_bias_random_walk * std::sqrt(dt);
-    const double walk_a = c.accel_bias_random_walk * std::sqrt(dt);
-    ds.imu.reserve(imu_count);
-    for (int64_t i = 0; i < imu_count; ++i) {
-      ImuSample s;
-      s.stamp_ns = pc_start_ns + std::llround(i * 1e9 / c.imu_rate);
-      const ToolState st = traj.Evaluate(robot_time(s.stamp_ns * 1e-9));
-      PredictImu(st.T_base_tool.R(), st.a_base, st.w_tool, st.alpha_tool, R_tool_cam, T_tool_cam.p, R_cam_imu,
-                 T_cam_imu.p, M_g, b_g, M_a, b_a, g_base, &s.gyro, &s.accel);
-      s.gyro += sigma_g * Gauss3(rng, normal);
-      s.accel += sigma_a * Gauss3(rng, normal);
-      if (c.imu_outlier_fraction > 0.0 && uniform(rng) < c.imu_outlier_fraction) {
-        for (int k = 0; k < 3; ++k) {
-          s.gyro[k] += (uniform(rng) < 0.5 ? -1.0 : 1.0) * c.imu_gyro_spike;
-          s.accel[k] += (uniform(rng) < 0.5 ? -1.0 : 1.0) * c.imu_accel_spike;
-        }
-      }
-      if (walk_g > 0.0) b_g += walk_g * Gauss3(rng, normal);
-      if (walk_a > 0.0) b_a += walk_a * Gauss3(rng, normal);
-      ds.imu.push_back(s);
-      if (++done % 4096 == 0) progress.Update(done);
-    }
-  }
-
-  // Camera: exact projection with distortion, + noise; corners outside the image or behind the camera dropped.
-  {
-    std::mt19937_64 rng = Engine(c.seed, 3);
-    const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);
-    const double umax = c.width - 1.0, vmax = c.height - 1.0;
-    auto inside = [&](const Eigen::Vector2d& uv) {
-      return uv.x() >= 0.0 && uv.x() <= umax && uv.y() >= 0.0 && uv.y() <= vmax;
-    };
-    for (int64_t i = 0; i < cam_count; ++i) {
-      ImageObs im;
-      im.stamp_ns = pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
-      const double t = robot_time(im.stamp_ns * 1e-9 - latency);
-      const Pose T_cam_target = (traj.Evaluate(t).T_base_tool * T_tool_cam).Inverse() * T_base_target;
-      for (size_t j = 0; j < ds.target.points.size(); ++j) {
-        const Eigen::Vector3d X = T_cam_target * ds.target.points[j];
-        if (X.z() <= 1e-6) continue;
-        const double rn = std::hypot(X.x(), X.y()) / X.z();
-        if ((c.lens == LensModel::kEquidistant ? std::atan(rn) : rn) > r_limit) continue;
-        Eigen::Vector2d uv;
-        if (!Project(c.lens, truth.intrinsics, X, uv.data())) continue;
-        // Noise is drawn for every projected corner, so the noise of one corner does not depend on others.
-        const double nu = normal(rng);
-        const double nv = normal(rng);
-        Eigen::Vector2d meas = uv + c.corner_px * Eigen::Vector2d(nu, nv);
-        if (c.corner_outlier_fraction > 0.0 && uniform(rng) < c.corner_outlier_fraction) {
-          for (int attempt = 0; attempt < 32; ++attempt) {
-            const double d =
-                c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
-            const double a = 2.0 * M_PI * uniform(rng);
-            const Eigen::Vector2d cand = uv + d * Eigen::Vector2d(std::cos(a), std::sin(a));
-            if (inside(cand)) {
-              meas = cand;
-              break;
-            }
-          }
-        }
-        if (!inside(meas)) continue;
-        im.ids.push_back(static_cast<int>(j));
-        im.uv.push_back(meas);
-      }
-      if (static_cast<int>(im.ids.size()) >= c.min_corners) ds.images.push_back(std::move(im));
-      if (++done % 1024 == 0) progress.Update(done);
-    }
-  }
-
-  // Calibration marks touched with the tool tip.
-  {
-    std::mt19937_64 rng = Engine(c.seed, 4);
-    for (const SimMark& m : c.marks) {
-      CalibrationMark cm;
-      cm.name = m.name;
-      cm.point_in_target = m.point_in_target;
-      cm.measured_in_base = T_base_target * m.point_in_target + c.marks_sigma * Gauss3(rng, normal);
-      ds.marks.push_back(cm);
-    }
-  }
+  DescribeDataset(c, truth, out.trajectory, &out.dataset);
+  const SimClocks k = MakeClocks(c, truth, out.trajectory.duration());
+  Progress progress("simulate", k.robot_count + k.imu_count + k.cam_count, c.quiet);
+  SimDraws draw{progress};
+  SimulateRobot(c, out.trajectory, k, draw, &out.dataset);
+  SimulateImu(c, truth, out.trajectory, k, draw, &out.dataset);
+  SimulateCamera(c, truth, out.trajectory, k, draw, &out.dataset);
+  SimulateMarks(c, truth, draw, &out.dataset);
   progress.Done();
   return out;
 }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -519,10 +520,13 @@ void SimulateRobot(const SimConfig& c, const SimTrajectory& traj, const SimClock
   }
 }
 
-// IMU: PredictImu from the exact tool state, + bias (+ random walk) + white noise (+ spikes).
+// IMU: PredictImu from the exact tool state, + bias + white noise (+ spikes). With a random-walk density the
+// bias of sample i + 1 is b_i + rw sqrt(dt) n_i, drawn from a stream of its own (the white noise and the
+// spikes are those of the same seed without the walk); the bias at every sample goes to *path.
 void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, const SimClocks& k, SimDraws& draw,
-                 Dataset* ds) {
-  std::mt19937_64 rng = Engine(c.seed, 2);
+                 Dataset* ds, std::vector<ImuBiasSample>* path) {
+  std::mt19937_64 rng = Engine(c.seed, 2), walk_rng = Engine(c.seed, 5);
+  std::normal_distribution<double> walk_normal(0.0, 1.0);  // its own: the shared one's cache stays untouched
   std::normal_distribution<double>& normal = draw.normal;
   std::uniform_real_distribution<double>& uniform = draw.uniform;
   const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_cam_imu = PoseFrom6(truth.T_cam_imu);
@@ -535,6 +539,7 @@ void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory&
   const double sigma_a = c.accel_noise_density * std::sqrt(c.imu_rate);
   const double walk_g = c.gyro_bias_random_walk * std::sqrt(dt);
   const double walk_a = c.accel_bias_random_walk * std::sqrt(dt);
+  const bool walk = walk_g > 0.0 || walk_a > 0.0;
   ds->imu.reserve(k.imu_count);
   for (int64_t i = 0; i < k.imu_count; ++i) {
     ImuSample s;
@@ -550,8 +555,11 @@ void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory&
         s.accel[a] += (uniform(rng) < 0.5 ? -1.0 : 1.0) * c.imu_accel_spike;
       }
     }
-    if (walk_g > 0.0) b_g += walk_g * Gauss3(rng, normal);
-    if (walk_a > 0.0) b_a += walk_a * Gauss3(rng, normal);
+    if (walk) {
+      path->push_back({s.stamp_ns, b_g, b_a});
+      b_g += walk_g * Gauss3(walk_rng, walk_normal);
+      b_a += walk_a * Gauss3(walk_rng, walk_normal);
+    }
     ds->imu.push_back(s);
     draw.Tick(4096);
   }
@@ -630,17 +638,30 @@ void SimulateMarks(const SimConfig& c, const SimTruth& truth, SimDraws& draw, Da
 
 SimOutput Simulate(const SimConfig& c) {
   const SimTruth truth = c.EffectiveTruth();
-  SimOutput out{Dataset(), TruthList(truth, c.lens), SimTrajectory(c.trajectory, HomePose(c, truth)), truth};
+  SimOutput out{Dataset(), TruthList(truth, c.lens), SimTrajectory(c.trajectory, HomePose(c, truth)), truth, {}};
   DescribeDataset(c, truth, out.trajectory, &out.dataset);
   const SimClocks k = MakeClocks(c, truth, out.trajectory.duration());
   Progress progress("simulate", k.robot_count + k.imu_count + k.cam_count, c.quiet);
   SimDraws draw{progress};
   SimulateRobot(c, out.trajectory, k, draw, &out.dataset);
-  SimulateImu(c, truth, out.trajectory, k, draw, &out.dataset);
+  SimulateImu(c, truth, out.trajectory, k, draw, &out.dataset, &out.bias_path);
   SimulateCamera(c, truth, out.trajectory, k, draw, &out.dataset);
   SimulateMarks(c, truth, draw, &out.dataset);
   progress.Done();
   return out;
+}
+
+std::string BiasPathCsv(const std::vector<ImuBiasSample>& path) {
+  std::string s =
+      "#timestamp [ns],bg_x [rad s^-1],bg_y [rad s^-1],bg_z [rad s^-1],ba_x [m s^-2],ba_y [m s^-2],ba_z [m s^-2]\n";
+  char line[256];
+  for (const ImuBiasSample& b : path) {
+    std::snprintf(line, sizeof line, "%lld,%.12e,%.12e,%.12e,%.12e,%.12e,%.12e\n", static_cast<long long>(b.stamp_ns),
+                  b.gyro_bias.x(), b.gyro_bias.y(), b.gyro_bias.z(), b.accel_bias.x(), b.accel_bias.y(),
+                  b.accel_bias.z());
+    s += line;
+  }
+  return s;
 }
 
 }  // namespace rigcal

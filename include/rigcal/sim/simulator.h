@@ -8,7 +8,10 @@
 //              p_meas = p(t) + n_p, R_meas = Exp(n_r) R(t), n ~ N(0, sigma^2 I) per axis.
 //   IMU        sample at PC stamp t_i, t = t_robot(t_i): PredictImu() (models/imu_model.h) from the trajectory's
 //              analytic ToolState, + white noise of std density * sqrt(imu_rate) per axis, + bias
-//              (b(t) = b0 + random walk of std rw * sqrt(dt) per step when configured; truth = b0).
+//              b_i: b_0 from the truth; with a random-walk density rw (imu.gyro_bias_random_walk in
+//              rad/s^2/sqrt(Hz), imu.accel_bias_random_walk in m/s^3/sqrt(Hz)) b_{i+1} = b_i + rw sqrt(dt) n_i,
+//              n_i ~ N(0, I) from a random stream of its own. The truth's bias is b_0, the value at the first PC
+//              stamp (DESIGN.md); the path b_i is SimOutput::bias_path (kBiasPathFile beside ground_truth.yaml).
 //   camera     image at PC stamp t_c, t = t_robot(t_c - latency):
 //              T_cam_target = (T_base_tool(t) T_tool_cam)^-1 T_base_target, u = Project(intrinsics, T_cam_target X)
 //              + N(0, corner_px^2) per coordinate; corners behind the camera or outside [0, width-1] x
@@ -123,12 +126,25 @@ SimConfig ParseSimConfig(const YamlMap& yaml);
 // The effective configuration as YAML (readable by LoadSimConfig; every key written out).
 std::string SimConfigToYaml(const SimConfig& config);
 
+// The IMU biases in force at one IMU sample (the random walk's path).
+struct ImuBiasSample {
+  int64_t stamp_ns = 0;                                   // PC clock, the IMU sample's stamp
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();   // rad/s
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  // m/s^2
+};
+
 struct SimOutput {
   Dataset dataset;
   std::vector<TruthValue> truth;
   SimTrajectory trajectory;
   SimTruth truth_model;
+  std::vector<ImuBiasSample> bias_path;  // one per IMU sample with a random walk configured, else empty
 };
+
+// The bias path's file in the dataset folder, beside ground_truth.yaml (written when the path is not empty),
+// and its CSV text: stamp [ns], gyro bias x, y, z [rad/s], accelerometer bias x, y, z [m/s^2].
+constexpr char kBiasPathFile[] = "ground_truth_imu_bias.csv";
+std::string BiasPathCsv(const std::vector<ImuBiasSample>& path);
 
 // The tool's rest pose for a truth (camera home_height above the board centre, looking down).
 Pose HomePose(const SimConfig& config, const SimTruth& truth);

@@ -43,6 +43,7 @@ int RunSimulate(const Args& args) {
   const SimOutput sim = Simulate(config);
   WriteDataset(sim.dataset, out.Path(""));
   WriteFileAtomic(out.Path(sim.dataset.ground_truth_file), TruthToYaml(sim.truth));
+  if (!sim.bias_path.empty()) WriteFileAtomic(out.Path(kBiasPathFile), BiasPathCsv(sim.bias_path));  // random walk
   WriteFileAtomic(out.Path("simulation.yaml"), SimConfigToYaml(config));
   out.Commit();
   size_t corners = 0;

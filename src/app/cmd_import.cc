@@ -8,6 +8,7 @@
 #include "rigcal/core/args.h"
 #include "rigcal/core/error.h"
 #include "rigcal/import/ethz.h"
+#include "rigcal/import/moveit.h"
 #include "rigcal/import/import.h"
 
 namespace rigcal {
@@ -49,6 +50,9 @@ int RunImport(const Args& args) {
               "  vnl      SRC = mrcal's corners.vnl (or its folder), with --board COLSxROWS --spacing METERS (the\n"
               "           corner grid); rows in mrcal's row-major order = rigcal ids; '-' = not detected;\n"
               "           stamps = image index in file order * 1 s (PC clock); --size WxH if no image is found\n"
+              "  moveit   SRC = MoveIt Calibration's pose samples (pose_samples.json or its folder): pairs of\n"
+              "           eef_wrt_world (T_base_tool) and obj_wrt_sensor (T_cam_target) at stations, with --rig;\n"
+              "           solve with configs/pose_pairs.yaml\n"
               "Detections are cached in DIR/cam0_corners.csv; skipped images and their reasons in DIR/import_log.yaml.",
               2, 2);
   p.AddOption("--out", "DIR", "", "output dataset folder (created; replaced only when the import succeeds)", true);
@@ -66,6 +70,7 @@ int RunImport(const Args& args) {
   p.AddOption("--dictionary", "NAME", "DICT_4X4_50", "images, --charuco: OpenCV's predefined ArUco dictionary");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
+  p.AddOption("--rig", "NAME", "", "moveit: eye_to_hand (camera fixed, target on the tool) | eye_in_hand (camera on the tool)");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");
   if (!p.Parse(args)) return p.exit_code();
@@ -105,9 +110,10 @@ int RunImport(const Args& args) {
   else if (format == "euroc") imp = ImportEuroc(src, o);
   else if (format == "vnl") imp = ImportVnl(src, o);
   else if (format == "ethz") imp = ImportEthz(src, o);
+  else if (format == "moveit") imp = ImportMoveit(src, o, p.Given("--rig") ? p.Get("--rig") : "");
   else
     throw InputError("command line", "FORMAT",
-                     "unknown format '" + format + "' (bouguet, images, visp, ethz, euroc-april, euroc, vnl)");
+                     "unknown format '" + format + "' (bouguet, images, visp, ethz, euroc-april, euroc, vnl, moveit)");
   WriteImport(imp, p.Get("--out"));
   if (!o.quiet) {
     int used = 0;

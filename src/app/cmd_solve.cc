@@ -11,6 +11,7 @@
 #include "rigcal/io/result.h"
 #include "rigcal/solver/joint_solver.h"
 #include "rigcal/solver/pose_only.h"
+#include "rigcal/solver/pose_pairs.h"
 #include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/solver/static_problems.h"
 
@@ -43,7 +44,8 @@ int RunSolve(const Args& args) {
               "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).\n"
               "The configuration chooses the problem: configs/joint.yaml (robot + camera + IMU), configs/camera_imu.yaml\n"
               "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
-              "images), configs/pose_only.yaml (robot poses + camera-from-target poses).");
+              "images), configs/pose_only.yaml (robot poses + camera-from-target poses), configs/pose_pairs.yaml\n"
+              "(robot stations + camera-from-target poses, eye-in-hand or eye-to-hand).");
   p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
   p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
   p.AddFlag("--quiet", "no progress output");
@@ -69,6 +71,19 @@ int RunSolve(const Args& args) {
     OutputDir out(p.Get("--out"), {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
                                    d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
     const Result r = SolvePoseOnly(d, pc);
+    WriteResult(r, out.Path("result.yaml"));
+    out.Commit();
+    if (!pc.quiet) PrintEstimates(r);
+    return kExitOk;
+  }
+  // Hand-eye from pose pairs at robot stations (configs/pose_pairs.yaml; MoveIt / easy_handeye samples).
+  if (!config_file.empty() && IsPosePairsConfig(config_file)) {
+    PosePairsConfig pc = LoadPosePairsConfig(config_file);
+    pc.quiet = p.Flag("--quiet");
+    const Dataset d = LoadDataset(problem);
+    OutputDir out(p.Get("--out"), {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
+                                   d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
+    const Result r = SolvePosePairs(d, pc);
     WriteResult(r, out.Path("result.yaml"));
     out.Commit();
     if (!pc.quiet) PrintEstimates(r);

@@ -6,5 +6,6 @@ rigcal_add_module(import
     euroc.cc
     charuco.cc
     aprilgrid.cc
+    moveit.cc
     vnl.cc
   PUBLIC rigcal::io rigcal::core ${OpenCV_LIBS})

@@ -211,6 +211,7 @@ Dataset LoadDataset(const std::string& problem_yaml) {
   const std::string format = root.GetString("format");
   if (format != "rigcal-problem-1") root.Fail("format", "expected 'rigcal-problem-1', got '" + format + "'");
   d.name = root.GetString("name");
+  d.rig = root.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand");
 
   // The target is required with camera corners; a dataset of robot and target poses alone may omit it
   // (d.target.type is then "").

@@ -49,6 +49,7 @@ std::string ProblemYaml(const Dataset& d) {
   y += "# rigcal dataset (format: problems/README.md)\n";
   y += "format: rigcal-problem-1\n";
   y += "name: " + YamlString(d.name) + "\n";
+  if (d.rig != "eye_in_hand") y += "rig: " + d.rig + "   # the camera fixed in the cell, the target on the tool\n";
   // No target section for a dataset of robot and camera-from-target poses only (target.type "").
   if (!d.target.type.empty()) {
     y += "target:\n";

@@ -2,6 +2,7 @@ rigcal_add_module(solver
   SOURCES
     calib_state.cc
     pose_only.cc
+    pose_pairs.cc
     init.cc
     joint_config.cc
     joint_solver.cc

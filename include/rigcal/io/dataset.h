@@ -99,6 +99,9 @@ struct Dataset {
   std::vector<RobotPose> robot;
   std::vector<TargetPoseObs> target_poses;  // optional: camera-from-target poses (PC clock)
   bool robot_discrete = false;    // robot poses are discrete stations (no continuous motion)
+  // eye_in_hand: the camera rides on the tool (T_tool_cam, T_base_target); eye_to_hand: the camera is fixed in the
+  // cell and the target rides on the tool (T_base_cam, T_tool_target). problem.yaml `rig:`, default eye_in_hand.
+  std::string rig = "eye_in_hand";
   NoiseSpec noise;
   double gravity_magnitude = 9.81;  // m/s^2
   std::vector<CalibrationMark> marks;

@@ -5,9 +5,8 @@ rigcal_add_module(solver
     init.cc
     joint_config.cc
     joint_solver.cc
-    degenerate.cc
     projection_uncertainty.cc
     static_problems.cc
     split_costs.cc
-  PUBLIC rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)
+  PUBLIC rigcal::problem rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)
 target_include_directories(rigcal_solver PRIVATE /usr/include/suitesparse)

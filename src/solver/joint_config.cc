@@ -2,52 +2,15 @@
 
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
+#include "rigcal/problem/common.h"
 
 namespace rigcal {
 
 namespace {
 
-struct BlockRef {
-  const char* name;
-  int size;
-  BlockChoice* choice;
-};
-
-std::vector<BlockRef> BlockRefs(BlockSelection* b) {
-  return {{"camera.intrinsics", 9, &b->intrinsics},
-          {"T_tool_cam.rotation", 3, &b->tool_cam_rotation},
-          {"T_tool_cam.translation", 3, &b->tool_cam_translation},
-          {"T_base_target.rotation", 3, &b->base_target_rotation},
-          {"T_base_target.translation", 3, &b->base_target_translation},
-          {"T_cam_imu.rotation", 3, &b->cam_imu_rotation},
-          {"T_cam_imu.translation", 3, &b->cam_imu_translation},
-          {"imu.accel.M", 6, &b->accel_M},
-          {"imu.accel.bias", 3, &b->accel_bias},
-          {"imu.gyro.M", 9, &b->gyro_M},
-          {"imu.gyro.bias", 3, &b->gyro_bias},
-          {"gravity", 2, &b->gravity},
-          {"clock.offset", 1, &b->clock_offset},
-          {"clock.drift", 1, &b->clock_drift},
-          {"clock.camera_latency", 1, &b->clock_camera_latency}};
-}
-
 BlockMode ParseMode(const YamlMap& m, const std::string& key) {
   const std::string v = m.GetEnum(key, {"estimate", "fixed", "prior"}, "estimate");
   return v == "fixed" ? BlockMode::kFixed : v == "prior" ? BlockMode::kPrior : BlockMode::kEstimate;
-}
-
-RobustLoss ParseLoss(const YamlMap& losses, const std::string& key, RobustLoss def) {
-  if (!losses.Has(key)) {
-    losses.Ignore(key);
-    return def;
-  }
-  const YamlMap m = losses.GetMap(key);
-  const std::string type = m.GetEnum("type", {"none", "huber", "cauchy"}, LossName(def.type));
-  RobustLoss l;
-  l.type = type == "huber" ? LossType::kHuber : type == "cauchy" ? LossType::kCauchy : LossType::kNone;
-  l.scale = m.GetDouble("scale", def.scale);
-  if (l.scale <= 0) m.Fail("scale", "must be > 0 (in sigmas)");
-  return l;
 }
 
 }  // namespace
@@ -83,7 +46,7 @@ JointConfig LoadJointConfig(const std::string& path) {
     c.use_imu = s->GetBool("imu", true);
     c.use_robot = s->GetBool("robot", true);
   }
-  auto refs = BlockRefs(&c.blocks);
+  auto refs = c.blocks.Entries();
   if (auto b = root.GetOptionalMap("blocks")) {
     for (const auto& key : b->Keys()) {
       bool found = false;
@@ -106,7 +69,7 @@ JointConfig LoadJointConfig(const std::string& path) {
     auto m = root.GetOptionalMap(section);
     if (!m) continue;
     for (const auto& key : m->Keys()) {
-      BlockRef* ref = nullptr;
+      BlockSelection::Entry* ref = nullptr;
       for (auto& r : refs)
         if (key == r.name) ref = &r;
       if (!ref) m->Fail(key, "unknown block");
@@ -132,10 +95,10 @@ JointConfig LoadJointConfig(const std::string& path) {
     if (!(c.knot_spacing > 0)) t->Fail("knot_spacing", "must be > 0 (s)");
   }
   if (auto l = root.GetOptionalMap("losses")) {
-    c.camera_loss = ParseLoss(*l, "camera", c.camera_loss);
-    c.gyro_loss = ParseLoss(*l, "gyro", c.gyro_loss);
-    c.accel_loss = ParseLoss(*l, "accel", c.accel_loss);
-    c.robot_loss = ParseLoss(*l, "robot", c.robot_loss);
+    c.camera_loss = ReadLoss(*l, "camera", c.camera_loss);
+    c.gyro_loss = ReadLoss(*l, "gyro", c.gyro_loss);
+    c.accel_loss = ReadLoss(*l, "accel", c.accel_loss);
+    c.robot_loss = ReadLoss(*l, "robot", c.robot_loss);
   }
   if (auto n = root.GetOptionalMap("noise")) {
     for (const char* k : {"corner_px", "gyro_noise_density", "accel_noise_density", "robot_position_m",

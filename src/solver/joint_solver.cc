@@ -1,5 +1,5 @@
 #include "rigcal/solver/joint_solver.h"
-#include "rigcal/solver/degenerate.h"
+#include "rigcal/problem/observability.h"
 
 #include <ceres/ceres.h>
 
@@ -556,14 +556,6 @@ Information ComputeCeresInformation(JointProblem& jp) {
   return info;
 }
 
-// Named scalars: the tangent coordinates, except gravity (x, y, z from the tilt).
-struct Marginal {
-  std::vector<std::string> tangent_names;
-  Eigen::MatrixXd cov;                       // over the observable tangent coordinates
-  std::vector<bool> observable;              // per tangent coordinate
-  YAML::Node observability;
-};
-
 // Names of the free calibration coordinates, in the columns of the information.
 std::vector<std::string> CalibTangentNames(const std::vector<CalibBlock>& blocks) {
   std::vector<std::string> names;
@@ -571,85 +563,6 @@ std::vector<std::string> CalibTangentNames(const std::vector<CalibBlock>& blocks
     if (b.used && b.offset >= 0)
       for (const auto& n : b.tangent_names) names.push_back(n);
   return names;
-}
-
-Marginal Marginalise(const Information& info, const std::vector<CalibBlock>& blocks, double ratio) {
-  Marginal m;
-  m.tangent_names = CalibTangentNames(blocks);
-  const int n = static_cast<int>(m.tangent_names.size());
-  m.observable.assign(n, true);
-  // Scale to unit diagonal, then look for (near-)null directions.
-  const ScaledInformation si = ScaleInformation(info.S);
-  const Eigen::VectorXd& dscale = si.dscale;
-  const auto& es = si.es;
-  const Eigen::VectorXd ev = es.eigenvalues();
-  const double lmax = ev.size() ? ev.maxCoeff() : 1.0;
-  YAML::Node obs;
-  YAML::Node eig;
-  for (int i = 0; i < ev.size(); ++i) eig.push_back(ev[i]);
-  obs["eigenvalues_scaled"] = eig;
-  obs["eigenvalues_note"] = "eigenvalues of the marginal information with unit diagonal (correlation form); "
-                            "near 0 = a combination the data cannot determine";
-  YAML::Node weak;
-  for (int i = 0; i < std::min<int>(3, ev.size()); ++i) {
-    YAML::Node dir;
-    dir["eigenvalue"] = ev[i];
-    std::vector<std::pair<double, int>> comp;
-    for (int k = 0; k < n; ++k) comp.push_back({std::abs(es.eigenvectors()(k, i)), k});
-    std::sort(comp.rbegin(), comp.rend());
-    YAML::Node terms;
-    for (int k = 0; k < std::min(4, n); ++k) {
-      YAML::Node t;
-      t["name"] = m.tangent_names[comp[k].second];
-      t["weight"] = es.eigenvectors()(comp[k].second, i);
-      terms.push_back(t);
-    }
-    dir["direction"] = terms;
-    weak.push_back(dir);
-    if (ev[i] < ratio * lmax || dscale[comp[0].second] == 0.0) {
-      for (int k = 0; k < n; ++k)
-        if (std::abs(es.eigenvectors()(k, i)) > 0.3) m.observable[k] = false;
-    }
-  }
-  for (int k = 0; k < n; ++k)
-    if (dscale[k] == 0.0) m.observable[k] = false;
-  obs["weakest_directions"] = weak;
-  YAML::Node unobs;
-  for (int k = 0; k < n; ++k)
-    if (!m.observable[k]) unobs.push_back(m.tangent_names[k]);
-  obs["unobservable"] = unobs.size() ? unobs : YAML::Node(YAML::NodeType::Sequence);
-  m.observability = obs;
-  // Covariance of the observable coordinates (the others held at their values).
-  std::vector<int> keep;
-  for (int k = 0; k < n; ++k)
-    if (m.observable[k]) keep.push_back(k);
-  const Eigen::MatrixXd Sk = info.S(keep, keep);
-  m.cov = Eigen::MatrixXd::Zero(n, n);
-  const Eigen::MatrixXd ck = Sk.ldlt().solve(Eigen::MatrixXd::Identity(keep.size(), keep.size()));
-  m.cov(keep, keep) = ck;
-  // Per parameter: ok, weak (sigma beyond what a calibration is for) or unobservable, with the motion that helps.
-  YAML::Node params;
-  for (int k = 0; k < n; ++k) {
-    const ParameterAdvice a = Advice(m.tangent_names[k]);
-    YAML::Node p;
-    p["name"] = m.tangent_names[k];
-    const double sigma = m.observable[k] ? std::sqrt(std::max(0.0, m.cov(k, k))) : 0.0;
-    if (!m.observable[k]) {
-      p["status"] = "unobservable";
-      p["reason"] = "lies in a direction of the information the data do not determine";
-    } else if (sigma > a.weak_sigma) {
-      p["status"] = "weak";
-      p["reason"] = "sigma " + std::to_string(sigma) + " above " + std::to_string(a.weak_sigma) + " (" + a.unit + ")";
-    } else {
-      p["status"] = "ok";
-    }
-    if (!m.observable[k]) p["sigma"] = YAML::Node(YAML::NodeType::Null);
-    else p["sigma"] = sigma;
-    if (p["status"].as<std::string>() != "ok") p["motion"] = a.motion;
-    params.push_back(p);
-  }
-  m.observability["parameters"] = params;
-  return m;
 }
 
 // What the robot's motion excites, from its poses: the spread of the tool's angular velocity (singular values of
@@ -1158,7 +1071,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   const double t_cov0 = WallSeconds();
   Information info =
       c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
-  Marginal marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+  Marginal marg = Marginalise(info.S, CalibTangentNames(jp->blocks()), c.unobservable_ratio);
   // The information at the solution with nothing held (the hold check and the tie analysis), computed once per
   // solution.
   struct FreeInformation {
@@ -1209,7 +1122,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
         solve();
         t_solve += WallSeconds() - t_resolve0;
         info = c.covariance_method == "ceres" ? ComputeCeresInformation(*jp) : ComputeSchurInformation(*jp, s, c.threads);
-        marg = Marginalise(info, jp->blocks(), c.unobservable_ratio);
+        marg = Marginalise(info.S, CalibTangentNames(jp->blocks()), c.unobservable_ratio);
       }
     }
   }

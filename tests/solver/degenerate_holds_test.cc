@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "rigcal/solver/degenerate.h"
+#include "rigcal/problem/observability.h"
 
 namespace rigcal {
 namespace {

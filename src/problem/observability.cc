@@ -1,4 +1,4 @@
-#include "rigcal/solver/degenerate.h"
+#include "rigcal/problem/observability.h"
 
 #include <algorithm>
 #include <cmath>
@@ -16,11 +16,13 @@ ParameterAdvice Advice(const std::string& name) {
   if (starts("T_tool_cam"))
     return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "robot rotations about at least two non-parallel axes"};
   if (starts("T_base_target"))
-    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "views of the target from robot poses spread in position and orientation"};
+    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m",
+            "views of the target from robot poses spread in position and orientation"};
   if (starts("T_cam_imu") && rot) return {0.0087, "rad", "rotation about at least two axes"};
   if (starts("T_cam_imu"))
-    return {0.005, "m", "rotation about at least two axes with angular acceleration (the lever arm acts through "
-                        "alpha x r and w x (w x r))"};
+    return {0.005, "m",
+            "rotation about at least two axes with angular acceleration (the lever arm acts through "
+            "alpha x r and w x (w x r))"};
   if (starts("imu.gyro.M")) return {0.01, "1", "rotation about all three axes, at different rates"};
   if (starts("imu.gyro.bias")) return {0.01, "rad/s", "a few seconds still, or rotation about all axes"};
   if (starts("imu.accel.M") || starts("imu.accel.bias"))
@@ -46,7 +48,9 @@ ScaledInformation ScaleInformation(const Eigen::MatrixXd& S) {
 // Conditional covariance of the coordinates `keep` (the others held) from the information S, through the scaled
 // eigen-decomposition; directions below ratio x the largest eigenvalue are left out (reported in *null, the
 // eigenvectors as columns over `keep`).
-Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S, const std::vector<int>& keep, double ratio,
+Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S,
+                                      const std::vector<int>& keep,
+                                      double ratio,
                                       std::vector<Eigen::VectorXd>* null) {
   const int m = static_cast<int>(keep.size());
   const ScaledInformation si = ScaleInformation(S(keep, keep));
@@ -71,8 +75,11 @@ Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S, const std::vecto
 //     while that multiple exceeds weak_factor: the data add nothing a prior would not give, and left free it
 //     wanders along its weak direction and drags what is correlated with it (weak_factor <= 0: step skipped);
 //  0. `forced` (name, reason) first: parameters whose apparent information is known not to be information.
-std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S, const std::vector<std::string>& names, double ratio,
-                              double weak_factor, const std::vector<std::pair<std::string, std::string>>& forced,
+std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S,
+                              const std::vector<std::string>& names,
+                              double ratio,
+                              double weak_factor,
+                              const std::vector<std::pair<std::string, std::string>>& forced,
                               bool quiet) {
   const int n = static_cast<int>(names.size());
   std::vector<Hold> holds;
@@ -162,18 +169,21 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S, const std::vector<std::s
     holds.push_back({names[k], 0.0, {names[k]}, reason});
   }
   if (!quiet && weak_factor > 0 && !worst_name.empty())
-    std::fprintf(stderr, "init: the largest sigma / weak threshold left free at the start: %.2f (%s; held above %.3g)\n",
+    std::fprintf(stderr,
+                 "init: the largest sigma / weak threshold left free at the start: %.2f (%s; held above %.3g)\n",
                  worst_left, worst_name.c_str(), weak_factor);
   return holds;
 }
-
 
 // The free parameters tied to the held ones, from the information S at the solution with nothing held: released,
 // each held coordinate h gets a prior of sigma weak_factor x its weak threshold (what a held value may well be off
 // by: it was held because the data cannot pin it down to that), C = (S + P)^-1; free k is tied when sqrt(C_kk)
 // exceeds sqrt(2) x its conditional sigma, i.e. the freedom of the held values moves it by more than its sigma.
-std::vector<Tie> FindTies(const Eigen::MatrixXd& S, const std::vector<std::string>& names, double ratio,
-                          double weak_factor, const std::vector<Hold>& holds) {
+std::vector<Tie> FindTies(const Eigen::MatrixXd& S,
+                          const std::vector<std::string>& names,
+                          double ratio,
+                          double weak_factor,
+                          const std::vector<Hold>& holds) {
   std::vector<Tie> ties;
   const int n = static_cast<int>(names.size());
   if (holds.empty() || n != S.rows()) return ties;
@@ -200,6 +210,188 @@ std::vector<Tie> FindTies(const Eigen::MatrixXd& S, const std::vector<std::strin
     if (sc > 0 && sr > std::sqrt(2.0) * sc) ties.push_back({names[f[i]], sc, sr});
   }
   return ties;
+}
+
+namespace {
+
+// The three weakest directions of the scaled information (observability.weakest_directions); marks the
+// coordinates of an undetermined one (below ratio x the largest, or led by a coordinate without information).
+YAML::Node WeakestDirections(const ScaledInformation& si,
+                             const std::vector<std::string>& names,
+                             double ratio,
+                             std::vector<bool>* observable) {
+  const int n = static_cast<int>(names.size());
+  const auto& es = si.es;
+  const Eigen::VectorXd ev = es.eigenvalues();
+  const double lmax = ev.size() ? ev.maxCoeff() : 1.0;
+  YAML::Node weak;
+  for (int i = 0; i < std::min<int>(3, ev.size()); ++i) {
+    YAML::Node dir;
+    dir["eigenvalue"] = ev[i];
+    std::vector<std::pair<double, int>> comp;
+    for (int k = 0; k < n; ++k) comp.push_back({std::abs(es.eigenvectors()(k, i)), k});
+    std::sort(comp.rbegin(), comp.rend());
+    YAML::Node terms;
+    for (int k = 0; k < std::min(4, n); ++k) {
+      YAML::Node t;
+      t["name"] = names[comp[k].second];
+      t["weight"] = es.eigenvectors()(comp[k].second, i);
+      terms.push_back(t);
+    }
+    dir["direction"] = terms;
+    weak.push_back(dir);
+    if (ev[i] < ratio * lmax || si.dscale[comp[0].second] == 0.0) {
+      for (int k = 0; k < n; ++k)
+        if (std::abs(es.eigenvectors()(k, i)) > 0.3) (*observable)[k] = false;
+    }
+  }
+  return weak;
+}
+
+// observability.parameters: status ok / weak / unobservable per coordinate, with its sigma and the motion.
+YAML::Node ParameterStatuses(const Marginal& m) {
+  YAML::Node params;
+  for (size_t k = 0; k < m.tangent_names.size(); ++k) {
+    const ParameterAdvice a = Advice(m.tangent_names[k]);
+    YAML::Node p;
+    p["name"] = m.tangent_names[k];
+    const double sigma = m.observable[k] ? std::sqrt(std::max(0.0, m.cov(k, k))) : 0.0;
+    if (!m.observable[k]) {
+      p["status"] = "unobservable";
+      p["reason"] = "lies in a direction of the information the data do not determine";
+    } else if (sigma > a.weak_sigma) {
+      p["status"] = "weak";
+      p["reason"] = "sigma " + std::to_string(sigma) + " above " + std::to_string(a.weak_sigma) + " (" + a.unit + ")";
+    } else {
+      p["status"] = "ok";
+    }
+    if (!m.observable[k])
+      p["sigma"] = YAML::Node(YAML::NodeType::Null);
+    else
+      p["sigma"] = sigma;
+    if (p["status"].as<std::string>() != "ok") p["motion"] = a.motion;
+    params.push_back(p);
+  }
+  return params;
+}
+
+}  // namespace
+
+Marginal Marginalise(const Eigen::MatrixXd& S, const std::vector<std::string>& names, double ratio) {
+  Marginal m;
+  m.tangent_names = names;
+  const int n = static_cast<int>(names.size());
+  m.observable.assign(n, true);
+  const ScaledInformation si = ScaleInformation(S);
+  YAML::Node obs;
+  YAML::Node eig;
+  for (int i = 0; i < si.es.eigenvalues().size(); ++i) eig.push_back(si.es.eigenvalues()[i]);
+  obs["eigenvalues_scaled"] = eig;
+  obs["eigenvalues_note"] =
+      "eigenvalues of the marginal information with unit diagonal (correlation form); "
+      "near 0 = a combination the data cannot determine";
+  obs["weakest_directions"] = WeakestDirections(si, names, ratio, &m.observable);
+  for (int k = 0; k < n; ++k)
+    if (si.dscale[k] == 0.0) m.observable[k] = false;
+  YAML::Node unobs;
+  for (int k = 0; k < n; ++k)
+    if (!m.observable[k]) unobs.push_back(names[k]);
+  obs["unobservable"] = unobs.size() ? unobs : YAML::Node(YAML::NodeType::Sequence);
+  m.observability = obs;
+  // Covariance of the observable coordinates (the others held at their values).
+  std::vector<int> keep;
+  for (int k = 0; k < n; ++k)
+    if (m.observable[k]) keep.push_back(k);
+  const Eigen::MatrixXd Sk = S(keep, keep);
+  m.cov = Eigen::MatrixXd::Zero(n, n);
+  const Eigen::MatrixXd ck = Sk.ldlt().solve(Eigen::MatrixXd::Identity(keep.size(), keep.size()));
+  m.cov(keep, keep) = ck;
+  m.observability["parameters"] = ParameterStatuses(m);
+  return m;
+}
+
+void WarnObservability(const Marginal& m) {
+  for (const auto& p : m.observability["parameters"]) {
+    const std::string st = p["status"].as<std::string>();
+    if (st != "ok")
+      std::fprintf(stderr, "warning: %s is %s (%s); it needs %s\n", p["name"].as<std::string>().c_str(), st.c_str(),
+                   p["reason"].as<std::string>().c_str(), p["motion"].as<std::string>().c_str());
+  }
+}
+
+bool NeedsHoldRecheck(const Marginal& m, double weak_factor) {
+  for (const auto& p : m.observability["parameters"]) {
+    const std::string st = p["status"].as<std::string>();
+    if (st == "unobservable" ||
+        (st == "weak" && p["sigma"].as<double>() > weak_factor * Advice(p["name"].as<std::string>()).weak_sigma))
+      return true;
+  }
+  return false;
+}
+
+void HoldSet::Add(const Hold& h) {
+  const ParameterAdvice a = Advice(h.name);
+  sigmas_[h.name] = action_ == "fix" ? 0.0 : prior_scale_ * a.weak_sigma;
+  list_.push_back(h);
+  std::string with;
+  if (h.eigenvalue > 0) {
+    for (const auto& n : h.direction) with += (with.empty() ? "; with: " : ", ") + n;
+    char rel[64];
+    std::snprintf(rel, sizeof rel, "; relative information %.1e", h.eigenvalue);
+    with += rel;
+  }
+  std::fprintf(stderr, "warning: %s cannot be determined from this data (%s%s); %s; it needs %s\n", h.name.c_str(),
+               h.reason.c_str(), with.c_str(),
+               action_ == "fix" ? "held at its start value (degenerate.action: fix)"
+                                : "held by a prior at its start value (degenerate.action: prior)",
+               a.motion);
+}
+
+YAML::Node HoldSet::ToYaml() const {
+  YAML::Node held(YAML::NodeType::Sequence);
+  for (const Hold& h : list_) {
+    YAML::Node n;
+    const double sigma = sigmas_.at(h.name);
+    n["name"] = h.name;
+    n["action"] =
+        action_ == "fix" ? "held at its start value" : "prior at its start value, sigma " + std::to_string(sigma);
+    if (action_ != "fix") n["prior_sigma"] = sigma;
+    YAML::Node dir(YAML::NodeType::Sequence);
+    for (const auto& x : h.direction) dir.push_back(x);
+    n["undetermined_direction"] = dir;
+    n["reason"] = h.reason;
+    n["relative_information"] = h.eigenvalue;
+    n["motion"] = Advice(h.name).motion;
+    held.push_back(n);
+  }
+  return held;
+}
+
+void WarnTies(const std::vector<Tie>& ties, double weak_factor) {
+  if (ties.empty()) return;
+  std::string list;
+  for (const Tie& t : ties) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s%s (sigma %.3g -> %.3g)", list.empty() ? "" : ", ", t.name.c_str(), t.sigma,
+                  t.sigma_released);
+    list += buf;
+  }
+  std::fprintf(stderr,
+               "warning: these estimates rest on the held values (their sigmas are conditional on them; "
+               "with each held value free within %.3g x its weak threshold they grow as shown): %s\n",
+               std::max(1.0, weak_factor), list.c_str());
+}
+
+YAML::Node TiesToYaml(const std::vector<Tie>& ties) {
+  YAML::Node tied(YAML::NodeType::Sequence);
+  for (const Tie& t : ties) {
+    YAML::Node n;
+    n["name"] = t.name;
+    n["sigma"] = t.sigma;
+    n["sigma_held_released"] = t.sigma_released;
+    tied.push_back(n);
+  }
+  return tied;
 }
 
 }  // namespace rigcal

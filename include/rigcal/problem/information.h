@@ -1,0 +1,73 @@
+// The one information and marginalisation path of every problem.
+//
+// Gauss-Newton information of the whitened residuals (robust losses applied inside the functors) in the tangent
+// space of the block table: H = J^T J with J the tangent Jacobian (ambient Jacobian x PlusJacobian, fixed entries
+// dropped). The nuisance blocks (table role kNuisance) are eliminated by the Schur complement
+//   S = H_cc - H_cn H_nn^-1 H_nc        (calibration x calibration, the columns of BlockTable::CalibrationNames)
+// with H_nn
+//   kBanded:        banded (every residual touches nuisance columns within `band` of each other: the spline's four
+//                   consecutive knots, 24 columns, band 48), factored by CHOLMOD (supernodal LLT);
+//   kBlockDiagonal: block diagonal (`block` x `block`, 6 for a pose per image or station), each block by LDLT;
+//   kNone:          no nuisance blocks: S = H_cc.
+// Accumulated record by record (J is never stored), over `threads` threads (records split round-robin, the
+// partial sums added in thread order).
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "rigcal/problem/problem.h"
+
+namespace rigcal {
+
+enum class Elimination { kNone, kBanded, kBlockDiagonal };
+
+// One record's whitened residuals and tangent Jacobians (for variance components and influence figures).
+struct RecordJacobian {
+  int record = -1;                                  // index into Problem::records()
+  Eigen::VectorXd res;                              // m
+  Eigen::MatrixXd jc;                               // m x num_calibration
+  std::vector<std::pair<int, Eigen::MatrixXd>> jn;  // (first nuisance column, m x free tangent) per block
+};
+
+struct InformationOptions {
+  Elimination elimination = Elimination::kBanded;
+  int band = 48;  // kBanded: rows col .. col + band - 1 of H_nn are kept (lower band)
+  int block = 6;  // kBlockDiagonal: size of the diagonal blocks
+  int threads = 1;
+  // A record Ceres cannot evaluate (a corner behind the camera): left out (false, the joint's choice) or a
+  // SolveError (true, the static problems').
+  bool throw_on_failed_evaluation = false;
+  // Keep H_cn and the diagonal blocks of H_nn in the result (projection uncertainty through the board poses).
+  bool keep_blocks = false;
+  // Called for every record (then on one thread).
+  std::function<void(const RecordJacobian&)> visit;
+};
+
+struct Information {
+  Eigen::MatrixXd S;       // num_calibration x num_calibration, symmetrised
+  double chi2 = 0;         // sum of squared whitened (robust) residuals
+  long num_residuals = 0;  // rows evaluated
+  std::map<Family, double> chi2_by_family;
+  std::map<Family, long> rows_by_family;
+  int num_calibration = 0, num_nuisance = 0;
+  Eigen::MatrixXd h_cn;                      // keep_blocks: num_calibration x num_nuisance
+  std::vector<Eigen::MatrixXd> h_nn_blocks;  // keep_blocks and kBlockDiagonal: every diagonal block
+};
+
+// The information of a finalised problem at its current values. SolveError when H_nn is not positive definite.
+Information ComputeInformation(const Problem& problem, const InformationOptions& options);
+
+// The reference: ceres::Covariance (SPARSE_QR, SuiteSparse, losses applied) over the calibration blocks, inverted
+// back to the information form (tests/problem compares it with ComputeInformation). SolveError when rank deficient.
+Information ComputeCeresInformation(Problem& problem);
+
+// Tangent Jacobian (m x free.size()) of one block from its ambient Jacobian `ja` (row-major m x ambient) at x:
+// ja x PlusJacobian(x) for a quaternion, ja for a vector, then the columns `free`.
+Eigen::MatrixXd TangentJacobian(
+    const double* x, const double* ja, int m, int ambient, ManifoldKind manifold, const std::vector<int>& free);
+
+}  // namespace rigcal

@@ -1,0 +1,12 @@
+rigcal_add_module(problem
+  SOURCES
+    blocks.cc
+    common.cc
+    convergence.cc
+    information.cc
+    observability.cc
+    problem.cc
+    result_builder.cc
+    selection.cc
+  PUBLIC rigcal::io rigcal::core Ceres::ceres cholmod)
+target_include_directories(rigcal_problem PRIVATE /usr/include/suitesparse)

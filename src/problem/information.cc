@@ -1,0 +1,260 @@
+#include "rigcal/problem/information.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Sparse>
+#include <algorithm>
+#include <exception>
+#include <thread>
+
+#include "rigcal/core/error.h"
+
+namespace rigcal {
+
+Eigen::MatrixXd TangentJacobian(
+    const double* x, const double* ja, int m, int ambient, ManifoldKind manifold, const std::vector<int>& free) {
+  Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Ja(ja, m, ambient);
+  Eigen::MatrixXd Jt;
+  if (manifold == ManifoldKind::kQuaternion) {
+    Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
+    LeftQuaternionManifold().PlusJacobian(x, P.data());
+    Jt = Ja * P;
+  } else {
+    Jt = Ja;
+  }
+  if (static_cast<int>(free.size()) == Jt.cols()) return Jt;
+  Eigen::MatrixXd out(m, free.size());
+  for (size_t k = 0; k < free.size(); ++k) out.col(k) = Jt.col(free[k]);
+  return out;
+}
+
+namespace {
+
+// One thread's partial sums: H_cc, H_cn and the lower band of H_nn (band[col * width + (row - col)]).
+struct Accumulator {
+  Eigen::MatrixXd Hcc, Hcn;
+  std::vector<double> band;
+  double chi2 = 0;
+  long m = 0;
+  std::map<Family, double> chi2_by_family;
+  std::map<Family, long> rows_by_family;
+};
+
+int BandWidth(const InformationOptions& o) {
+  return o.elimination == Elimination::kBanded ? o.band : o.elimination == Elimination::kBlockDiagonal ? o.block : 0;
+}
+
+// The tangent Jacobians of one record: (column, m x free) for calibration blocks (column >= 0) and nuisance
+// blocks (encoded as -(column + 1)); constant blocks are left out. False when Ceres cannot evaluate it.
+bool RecordTangents(const BlockTable& table,
+                    const ResidualRecord& r,
+                    std::vector<double>* res,
+                    std::vector<std::pair<int, Eigen::MatrixXd>>* tj) {
+  const int m = r.cost->num_residuals();
+  res->resize(m);
+  const auto& sizes = r.cost->parameter_block_sizes();
+  std::vector<std::vector<double>> jac(sizes.size());
+  std::vector<double*> ptrs(sizes.size());
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    jac[b].resize(static_cast<size_t>(m) * sizes[b]);
+    ptrs[b] = jac[b].data();
+  }
+  if (!r.cost->Evaluate(r.params.data(), res->data(), ptrs.data())) return false;
+  tj->clear();
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    const ParamBlock* blk = table.Find(r.params[b]);
+    if (!blk || blk->offset < 0) continue;
+    Eigen::MatrixXd Jt = TangentJacobian(r.params[b], jac[b].data(), m, sizes[b], blk->manifold, blk->FreeEntries());
+    tj->push_back({blk->role == BlockRole::kCalibration ? blk->offset : -(blk->offset + 1), std::move(Jt)});
+  }
+  return true;
+}
+
+void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj, int width, Accumulator* a) {
+  for (size_t x = 0; x < tj.size(); ++x) {
+    for (size_t y = 0; y < tj.size(); ++y) {
+      const int cx = tj[x].first, cy = tj[y].first;
+      const Eigen::MatrixXd blockH = tj[x].second.transpose() * tj[y].second;
+      if (cx >= 0 && cy >= 0) {
+        a->Hcc.block(cx, cy, blockH.rows(), blockH.cols()) += blockH;
+      } else if (cx >= 0 && cy < 0) {
+        a->Hcn.block(cx, -cy - 1, blockH.rows(), blockH.cols()) += blockH;
+      } else if (cx < 0 && cy < 0) {
+        const int rx = -cx - 1, ry = -cy - 1;
+        for (int i = 0; i < blockH.rows(); ++i)
+          for (int j = 0; j < blockH.cols(); ++j) {
+            const int row = rx + i, col = ry + j;
+            if (row < col) continue;
+            if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
+            a->band[static_cast<size_t>(col) * width + (row - col)] += blockH(i, j);
+          }
+      }
+    }
+  }
+}
+
+RecordJacobian MakeRecordJacobian(int index,
+                                  const std::vector<double>& res,
+                                  const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
+                                  int nc) {
+  RecordJacobian rj;
+  rj.record = index;
+  rj.res = Eigen::Map<const Eigen::VectorXd>(res.data(), res.size());
+  rj.jc = Eigen::MatrixXd::Zero(res.size(), nc);
+  for (const auto& [col, J] : tj) {
+    if (col >= 0)
+      rj.jc.middleCols(col, J.cols()) = J;
+    else
+      rj.jn.push_back({-col - 1, J});
+  }
+  return rj;
+}
+
+// Accumulates the records tid, tid + n, ... into a.
+void AccumulateRecords(const Problem& p, const InformationOptions& o, int tid, int n, Accumulator* a) {
+  const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
+  a->Hcc = Eigen::MatrixXd::Zero(nc, nc);
+  a->Hcn = Eigen::MatrixXd::Zero(nc, nn);
+  a->band.assign(static_cast<size_t>(nn) * width, 0.0);
+  std::vector<double> res;
+  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+  const auto& recs = p.records();
+  for (size_t ri = tid; ri < recs.size(); ri += n) {
+    if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
+      if (o.throw_on_failed_evaluation)
+        throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
+      continue;
+    }
+    double chi2 = 0;
+    for (double v : res) chi2 += v * v;
+    a->chi2 += chi2;
+    a->m += static_cast<long>(res.size());
+    a->chi2_by_family[recs[ri].family] += chi2;
+    a->rows_by_family[recs[ri].family] += static_cast<long>(res.size());
+    AddRecord(tj, width, a);
+    if (o.visit) o.visit(MakeRecordJacobian(static_cast<int>(ri), res, tj, nc));
+  }
+}
+
+Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
+  const int n = o.visit ? 1 : std::max(1, o.threads);
+  std::vector<Accumulator> acc(n);
+  std::vector<std::exception_ptr> failure(n);
+  auto work = [&](int t) {
+    try {
+      AccumulateRecords(p, o, t, n, &acc[t]);
+    } catch (...) {
+      failure[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& t : pool) t.join();
+  for (const auto& f : failure)
+    if (f) std::rethrow_exception(f);
+  for (int t = 1; t < n; ++t) {
+    acc[0].Hcc += acc[t].Hcc;
+    acc[0].Hcn += acc[t].Hcn;
+    for (size_t i = 0; i < acc[0].band.size(); ++i) acc[0].band[i] += acc[t].band[i];
+    acc[0].chi2 += acc[t].chi2;
+    acc[0].m += acc[t].m;
+    for (const auto& [f, v] : acc[t].chi2_by_family) acc[0].chi2_by_family[f] += v;
+    for (const auto& [f, v] : acc[t].rows_by_family) acc[0].rows_by_family[f] += v;
+  }
+  return std::move(acc[0]);
+}
+
+// S = H_cc - H_cn H_nn^-1 H_nc with the banded H_nn factored by CHOLMOD.
+Eigen::MatrixXd SchurBanded(const Accumulator& A, int nn, int width) {
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(nn) * width);
+  for (int col = 0; col < nn; ++col)
+    for (int off = 0; off < width && col + off < nn; ++off) {
+      const double v = A.band[static_cast<size_t>(col) * width + off];
+      if (v != 0.0) trip.emplace_back(col + off, col, v);
+    }
+  Eigen::SparseMatrix<double> Hnn(nn, nn);
+  Hnn.setFromTriplets(trip.begin(), trip.end());
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  chol.compute(Hnn);
+  if (chol.info() != Eigen::Success)
+    throw SolveError(
+        "covariance: the trajectory's information matrix is not positive definite "
+        "(a stretch of the trajectory without measurements?)");
+  const Eigen::MatrixXd X = chol.solve(Eigen::MatrixXd(A.Hcn.transpose()));  // nn x nc
+  return A.Hcc - A.Hcn * X;
+}
+
+// The diagonal block at column c0 of the band (block x block, symmetric).
+Eigen::MatrixXd DiagonalBlock(const Accumulator& A, int c0, int block) {
+  Eigen::MatrixXd H(block, block);
+  for (int j = 0; j < block; ++j)
+    for (int i = j; i < block; ++i) H(i, j) = H(j, i) = A.band[static_cast<size_t>(c0 + j) * block + (i - j)];
+  return H;
+}
+
+}  // namespace
+
+Information ComputeInformation(const Problem& p, const InformationOptions& o) {
+  const int nc = p.num_calibration(), nn = p.num_nuisance();
+  if (nn > 0 && o.elimination == Elimination::kNone)
+    throw SolveError("information: nuisance blocks need an elimination (banded or block diagonal)");
+  if (o.elimination == Elimination::kBlockDiagonal && nn % o.block != 0)
+    throw SolveError("information: the nuisance columns are not a whole number of diagonal blocks");
+  Accumulator A = Accumulate(p, o);
+  Information info;
+  info.num_calibration = nc;
+  info.num_nuisance = nn;
+  if (nn == 0) {
+    info.S = A.Hcc;
+  } else if (o.elimination == Elimination::kBanded) {
+    info.S = SchurBanded(A, nn, o.band);
+  } else {
+    info.S = A.Hcc;
+    for (int c0 = 0; c0 < nn; c0 += o.block) {
+      const Eigen::MatrixXd Hbb = DiagonalBlock(A, c0, o.block);
+      const Eigen::MatrixXd Hcb = A.Hcn.middleCols(c0, o.block);
+      info.S -= Hcb * Hbb.ldlt().solve(Hcb.transpose());
+      if (o.keep_blocks) info.h_nn_blocks.push_back(Hbb);
+    }
+  }
+  info.S = 0.5 * (info.S + info.S.transpose());
+  info.chi2 = A.chi2;
+  info.num_residuals = A.m;
+  info.chi2_by_family = A.chi2_by_family;
+  info.rows_by_family = A.rows_by_family;
+  if (o.keep_blocks) info.h_cn = std::move(A.Hcn);
+  return info;
+}
+
+Information ComputeCeresInformation(Problem& p) {
+  std::vector<const double*> blocks;
+  for (const auto& b : p.table().blocks())
+    if (b.role == BlockRole::kCalibration && b.used && b.offset >= 0) blocks.push_back(b.data);
+  ceres::Covariance::Options o;
+  o.algorithm_type = ceres::SPARSE_QR;
+  o.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  o.apply_loss_function = true;
+  ceres::Covariance cov(o);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < blocks.size(); ++i)
+    for (size_t j = i; j < blocks.size(); ++j) pairs.push_back({blocks[i], blocks[j]});
+  if (!cov.Compute(pairs, &p.ceres())) throw SolveError("ceres::Covariance failed (rank-deficient problem?)");
+  const int n = p.num_calibration();
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
+  cov.GetCovarianceMatrixInTangentSpace(blocks, C.data());
+  Information info;
+  info.S = Eigen::MatrixXd(C).inverse();
+  info.S = 0.5 * (info.S + info.S.transpose());
+  double cost = 0;
+  p.ceres().Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  info.chi2 = 2 * cost;
+  info.num_residuals = p.ceres().NumResiduals();
+  info.num_calibration = n;
+  info.num_nuisance = p.num_nuisance();
+  return info;
+}
+
+}  // namespace rigcal

@@ -1,0 +1,216 @@
+// The information path of the problem layer (problem/information.h) against ceres::Covariance, the reference:
+// small problems with calibration blocks (a quaternion and a vector with a fixed entry) and nuisance blocks that
+// are either one pose per "image" (block diagonal) or a chain of states (banded).
+#include "rigcal/problem/information.h"
+
+#include <ceres/ceres.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <random>
+
+#include "rigcal/core/error.h"
+
+namespace rigcal {
+namespace {
+
+// Points X_j seen from pose i: r = (q_i * (q_c * (k .* X_j)) + p_i - y_ij) / sigma. Blocks q_i, p_i, q_c, k.
+struct PoseObservation {
+  Eigen::Vector3d X, y;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* qi, const T* pi, const T* qc, const T* k, T* r) const {
+    const Vec3<T> s(k[0] * T(X.x()), k[1] * T(X.y()), k[2] * T(X.z()));
+    const Vec3<T> e = QuatFromArray(qi) * (QuatFromArray(qc) * s) + Vec3<T>(pi[0], pi[1], pi[2]);
+    for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(y[a])) / T(sigma);
+    return true;
+  }
+};
+
+// q_c seen directly: r = (q_c * Z - w) / sigma (fixes the gauge between q_c and the poses).
+struct DirectObservation {
+  Eigen::Vector3d Z, w;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* qc, T* r) const {
+    const Vec3<T> e = QuatFromArray(qc) * Z.cast<T>();
+    for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(w[a])) / T(sigma);
+    return true;
+  }
+};
+
+// A chain of states: r = (x_{k+1} - x_k - v) / sigma and r = (q_c * x_k - y_k) / sigma.
+struct Step {
+  double sigma;
+  template <typename T>
+  bool operator()(const T* x0, const T* x1, const T* v, T* r) const {
+    for (int a = 0; a < 3; ++a) r[a] = (x1[a] - x0[a] - v[a]) / T(sigma);
+    return true;
+  }
+};
+struct StateObservation {
+  Eigen::Vector3d y;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* x, const T* qc, T* r) const {
+    const Vec3<T> e = QuatFromArray(qc) * Vec3<T>(x[0], x[1], x[2]);
+    for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(y[a])) / T(sigma);
+    return true;
+  }
+};
+
+// f(q) = q * X.
+struct Rot {
+  Eigen::Vector3d X;
+  template <typename T>
+  bool operator()(const T* qq, T* r) const {
+    const Vec3<T> e = QuatFromArray(qq) * X.cast<T>();
+    for (int a = 0; a < 3; ++a) r[a] = e[a];
+    return true;
+  }
+};
+
+void SetQuat(const Eigen::Quaterniond& q, double* d) { d[0] = q.x(), d[1] = q.y(), d[2] = q.z(), d[3] = q.w(); }
+
+Eigen::Quaterniond RandomRotation(std::mt19937* rng) {
+  std::normal_distribution<double> n(0.0, 0.5);
+  return ExpQ(Eigen::Vector3d(n(*rng), n(*rng), n(*rng)));
+}
+
+// Relative agreement of two information matrices through their inverses (the covariances).
+double RelativeCovarianceError(const Eigen::MatrixXd& S, const Eigen::MatrixXd& R) {
+  const Eigen::MatrixXd a = S.inverse(), b = R.inverse();
+  return (a - b).norm() / b.norm();
+}
+
+struct PoseProblem {
+  std::vector<std::array<double, 4>> q;
+  std::vector<std::array<double, 3>> p;
+  double qc[4], k[3] = {1.1, 0.9, 1.05};
+  Problem problem;
+  explicit PoseProblem(bool fix_k2) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n(0.0, 1.0);
+    const int images = 6, points = 5;
+    q.resize(images);
+    p.resize(images);
+    SetQuat(RandomRotation(&rng), qc);
+    for (int i = 0; i < images; ++i) {
+      SetQuat(RandomRotation(&rng), q[i].data());
+      for (int a = 0; a < 3; ++a) p[i][a] = n(rng);
+      problem.AddNuisance("pose_" + std::to_string(i) + ".rotation", q[i].data(), 4, ManifoldKind::kQuaternion);
+      problem.AddNuisance("pose_" + std::to_string(i) + ".translation", p[i].data(), 3, ManifoldKind::kVector);
+    }
+    problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
+    ParamBlock& kb = problem.AddCalibration("k", k, 3, ManifoldKind::kVector, {"k.x", "k.y", "k.z"});
+    if (fix_k2) problem.table().Fix(&kb, 2);
+    for (int i = 0; i < images; ++i)
+      for (int j = 0; j < points; ++j) {
+        // Measurements off the model by noise, so that the residuals are not zero.
+        auto* f =
+            new PoseObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.1};
+        problem.AddResidual(new ceres::AutoDiffCostFunction<PoseObservation, 3, 4, 3, 4, 3>(f),
+                            {q[i].data(), p[i].data(), qc, k}, Family::kCorners, i);
+      }
+    for (int j = 0; j < 4; ++j) {
+      auto* f =
+          new DirectObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.3};
+      problem.AddResidual(new ceres::AutoDiffCostFunction<DirectObservation, 3, 4>(f), {qc}, Family::kPrior);
+    }
+    problem.Finalize();
+  }
+};
+
+TEST(Information, BlockDiagonalMatchesCeresCovariance) {
+  PoseProblem pp(true);
+  EXPECT_EQ(pp.problem.num_calibration(), 5);  // qc 3 + k 2 (k.z fixed)
+  EXPECT_EQ(pp.problem.num_nuisance(), 36);
+  InformationOptions o;
+  o.elimination = Elimination::kBlockDiagonal;
+  o.keep_blocks = true;
+  const Information info = ComputeInformation(pp.problem, o);
+  const Information ref = ComputeCeresInformation(pp.problem);
+  EXPECT_LT(RelativeCovarianceError(info.S, ref.S), 1e-8);
+  EXPECT_NEAR(info.chi2, ref.chi2, 1e-9 * ref.chi2);
+  EXPECT_EQ(info.num_residuals, 6 * 5 * 3 + 4 * 3);
+  EXPECT_EQ(info.rows_by_family.at(Family::kCorners), 90);
+  EXPECT_NEAR(info.chi2_by_family.at(Family::kCorners) + info.chi2_by_family.at(Family::kPrior), info.chi2, 1e-9);
+  ASSERT_EQ(info.h_nn_blocks.size(), 6u);
+  EXPECT_EQ(info.h_cn.cols(), 36);
+  EXPECT_EQ(pp.problem.table().CalibrationNames(), (std::vector<std::string>{"qc.rx", "qc.ry", "qc.rz", "k.x", "k.y"}));
+}
+
+TEST(Information, BandedEliminationEqualsBlockDiagonalOnPoses) {
+  // The same block-diagonal H_nn through CHOLMOD (a band of 6 holds every 6x6 block) and through the LDLT of
+  // each block: the two paths of one interface agree.
+  PoseProblem pp(false);
+  InformationOptions bd, band;
+  bd.elimination = Elimination::kBlockDiagonal;
+  band.elimination = Elimination::kBanded;
+  band.band = 6;
+  band.threads = 2;
+  const Information a = ComputeInformation(pp.problem, bd), b = ComputeInformation(pp.problem, band);
+  EXPECT_LT((a.S - b.S).norm(), 1e-9 * a.S.norm());
+  EXPECT_NEAR(a.chi2, b.chi2, 1e-12 * a.chi2);
+}
+
+TEST(Information, BandedChainMatchesCeresCovariance) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int K = 40;
+  std::vector<std::array<double, 3>> x(K);
+  double qc[4], v[3] = {0.1, -0.2, 0.3};
+  SetQuat(RandomRotation(&rng), qc);
+  Problem problem;
+  for (int k = 0; k < K; ++k) {
+    for (int a = 0; a < 3; ++a) x[k][a] = n(rng);
+    problem.AddNuisance("x" + std::to_string(k), x[k].data(), 3, ManifoldKind::kVector);
+  }
+  problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
+  problem.AddCalibration("v", v, 3, ManifoldKind::kVector, {"v.x", "v.y", "v.z"});
+  for (int k = 0; k < K; ++k) {
+    auto* f = new StateObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.5};
+    problem.AddResidual(new ceres::AutoDiffCostFunction<StateObservation, 3, 3, 4>(f), {x[k].data(), qc},
+                        Family::kRobotPose, k);
+    if (k + 1 < K)
+      problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.05}),
+                          {x[k].data(), x[k + 1].data(), v}, Family::kImu, k);
+  }
+  problem.Finalize();
+  InformationOptions o;
+  o.elimination = Elimination::kBanded;
+  o.band = 6;
+  o.threads = 2;
+  const Information info = ComputeInformation(problem, o);
+  const Information ref = ComputeCeresInformation(problem);
+  EXPECT_LT(RelativeCovarianceError(info.S, ref.S), 1e-8);
+  // A band too narrow for the chain is an error, not a silent truncation.
+  o.band = 3;
+  EXPECT_THROW(ComputeInformation(problem, o), SolveError);
+}
+
+TEST(Information, TangentJacobianOfQuaternionIsTheLeftPerturbation) {
+  // d/dphi of f(Exp(phi) q) at 0 from the ambient Jacobian equals central differences.
+  const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(0.3, -0.2, 0.5));
+  double x[4];
+  SetQuat(q, x);
+  const Eigen::Vector3d X(0.4, 1.0, -0.7);
+  ceres::AutoDiffCostFunction<Rot, 3, 4> cf(new Rot{X});
+  double r[3], ja[12];
+  const double* params[1] = {x};
+  double* jacs[1] = {ja};
+  ASSERT_TRUE(cf.Evaluate(params, r, jacs));
+  const Eigen::MatrixXd Jt = TangentJacobian(x, ja, 3, 4, ManifoldKind::kQuaternion, {0, 1, 2});
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    d[k] = 1e-6;
+    const Eigen::Vector3d fp = ExpQ(d) * q * X, fm = ExpQ(Eigen::Vector3d(-d)) * q * X;
+    EXPECT_LT((Jt.col(k) - (fp - fm) / 2e-6).norm(), 1e-8);
+  }
+  // Selected columns.
+  const Eigen::MatrixXd J2 = TangentJacobian(x, ja, 3, 4, ManifoldKind::kQuaternion, {0, 2});
+  EXPECT_LT((J2.col(1) - Jt.col(2)).norm(), 1e-15);
+}
+
+}  // namespace
+}  // namespace rigcal

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <random>
 
+#include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"

@@ -33,12 +33,12 @@ cv::Mat CameraMatrix(const double* in) {
   return (cv::Mat_<double>(3, 3) << in[0], 0, in[2], 0, in[1], in[3], 0, 0, 1);
 }
 
-cv::Mat DistCoeffs(const CalibState& s) {
-  if (s.lens == LensModel::kEquidistant)
-    return (cv::Mat_<double>(4, 1) << s.intrinsics[4], s.intrinsics[5], s.intrinsics[6], s.intrinsics[7]);
-  return (cv::Mat_<double>(5, 1) << s.intrinsics[4], s.intrinsics[5], s.intrinsics[6], s.intrinsics[7],
-          s.intrinsics[8]);
+cv::Mat DistCoeffs(LensModel lens, const double* in) {
+  if (lens == LensModel::kEquidistant) return (cv::Mat_<double>(4, 1) << in[4], in[5], in[6], in[7]);
+  return (cv::Mat_<double>(5, 1) << in[4], in[5], in[6], in[7], in[8]);
 }
+
+bool Has(const std::vector<std::string>& v, const char* s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 
 Pose PoseFromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   const Eigen::Vector3d r(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
@@ -77,28 +77,100 @@ std::vector<double> Bin(const std::vector<double>& t, const std::vector<double>&
 
 }  // namespace
 
-bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target) {
-  if (img.ids.size() < 4) return false;
+TargetView ImageView(const Dataset& d, const ImageObs& img) {
+  TargetView v;
+  v.points.reserve(img.ids.size());
+  for (size_t j = 0; j < img.ids.size(); ++j) v.points.push_back(d.target.points[img.ids[j]]);
+  v.uv = img.uv;
+  return v;
+}
+
+bool PoseFromView(LensModel lens, const double* intrinsics, const TargetView& v, Pose* T_cam_target) {
+  if (v.points.size() < 4) return false;
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> pix;
-  for (size_t j = 0; j < img.ids.size(); ++j) {
-    const Eigen::Vector3d& X = d.target.points[img.ids[j]];
-    obj.emplace_back(X.x(), X.y(), X.z());
-    pix.emplace_back(img.uv[j].x(), img.uv[j].y());
+  for (size_t j = 0; j < v.points.size(); ++j) {
+    obj.emplace_back(v.points[j].x(), v.points[j].y(), v.points[j].z());
+    pix.emplace_back(v.uv[j].x(), v.uv[j].y());
   }
   cv::Mat rvec, tvec;
   bool ok;
-  if (s.lens == LensModel::kEquidistant) {
+  if (lens == LensModel::kEquidistant) {
     std::vector<cv::Point2d> und;
-    cv::fisheye::undistortPoints(pix, und, CameraMatrix(s.intrinsics), DistCoeffs(s));
+    cv::fisheye::undistortPoints(pix, und, CameraMatrix(intrinsics), DistCoeffs(lens, intrinsics));
     ok = cv::solvePnP(obj, und, cv::Mat::eye(3, 3, CV_64F), cv::Mat(), rvec, tvec, false, cv::SOLVEPNP_ITERATIVE);
   } else {
-    ok = cv::solvePnP(obj, pix, CameraMatrix(s.intrinsics), DistCoeffs(s), rvec, tvec, false,
+    ok = cv::solvePnP(obj, pix, CameraMatrix(intrinsics), DistCoeffs(lens, intrinsics), rvec, tvec, false,
                       cv::SOLVEPNP_ITERATIVE);
   }
   if (!ok) return false;
   *T_cam_target = PoseFromRvecTvec(rvec, tvec);
   return T_cam_target->p.z() > 0;
+}
+
+bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose* T_cam_target) {
+  if (img.ids.size() < 4) return false;
+  return PoseFromView(s.lens, s.intrinsics, ImageView(d, img), T_cam_target);
+}
+
+std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o) {
+  size_t most = 0;
+  for (size_t n : corner_counts) most = std::max(most, n);
+  // floor(fraction * most): for 1/2 and 3/4 the integer divisions most / 2 and (3 most) / 4 exactly.
+  const size_t threshold = std::max<size_t>(6, static_cast<size_t>(std::floor(o.min_corner_fraction * most)));
+  std::vector<int> good;
+  for (int i = 0; i < static_cast<int>(corner_counts.size()); ++i)
+    if (corner_counts[i] >= threshold) good.push_back(i);
+  std::vector<int> pick;
+  for (int k : Spread(static_cast<int>(good.size()), o.max_images)) pick.push_back(good[k]);
+  return pick;
+}
+
+double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& views, int width, int height,
+                       const std::vector<std::string>& fixed, double* intrinsics) {
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> pix;
+  for (const TargetView* v : views) {
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> p;
+    for (size_t j = 0; j < v->points.size(); ++j) {
+      o.emplace_back(v->points[j].x(), v->points[j].y(), v->points[j].z());
+      p.emplace_back(v->uv[j].x(), v->uv[j].y());
+    }
+    obj.push_back(o);
+    pix.push_back(p);
+  }
+  const cv::Size size(width, height);
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  double rms = 0;
+  try {
+    if (lens == LensModel::kEquidistant) {
+      int flags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW;
+      if (Has(fixed, "k1")) flags |= cv::fisheye::CALIB_FIX_K1;
+      if (Has(fixed, "k2")) flags |= cv::fisheye::CALIB_FIX_K2;
+      if (Has(fixed, "k3")) flags |= cv::fisheye::CALIB_FIX_K3;
+      if (Has(fixed, "k4")) flags |= cv::fisheye::CALIB_FIX_K4;
+      rms = cv::fisheye::calibrate(obj, pix, size, K, dist, rvecs, tvecs, flags);
+      for (int i = 0; i < 4; ++i) intrinsics[4 + i] = dist.at<double>(i);
+      intrinsics[8] = 0;
+    } else {
+      int flags = 0;
+      if (Has(fixed, "k1")) flags |= cv::CALIB_FIX_K1;
+      if (Has(fixed, "k2")) flags |= cv::CALIB_FIX_K2;
+      if (Has(fixed, "k3")) flags |= cv::CALIB_FIX_K3;
+      if (Has(fixed, "p1") && Has(fixed, "p2")) flags |= cv::CALIB_ZERO_TANGENT_DIST;
+      rms = cv::calibrateCamera(obj, pix, size, K, dist, rvecs, tvecs, flags);
+      for (int i = 0; i < 5; ++i) intrinsics[4 + i] = dist.at<double>(i);
+    }
+  } catch (const cv::Exception& e) {
+    throw SolveError(std::string("initialisation: Zhang's method failed: ") + e.what());
+  }
+  intrinsics[0] = K.at<double>(0, 0);
+  intrinsics[1] = K.at<double>(1, 1);
+  intrinsics[2] = K.at<double>(0, 2);
+  intrinsics[3] = K.at<double>(1, 2);
+  return rms;
 }
 
 void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report) {
@@ -110,50 +182,22 @@ void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitR
   if (c.blocks.intrinsics.mode == BlockMode::kFixed)
     throw InputError(c.file.empty() ? "joint configuration" : c.file, "key nominal.camera.intrinsics",
                      "camera.intrinsics is fixed but no nominal value is given");
-  // Zhang's method needs many corners per view: keep images with most of the board.
-  size_t max_corners = 0;
-  for (const auto& im : d.images) max_corners = std::max(max_corners, im.ids.size());
-  std::vector<int> good;
-  for (int i = 0; i < static_cast<int>(d.images.size()); ++i)
-    if (d.images[i].ids.size() >= std::max<size_t>(6, (max_corners * 3) / 4)) good.push_back(i);
-  const std::vector<int> pick = Spread(static_cast<int>(good.size()), c.init_max_images);
+  // Zhang's method needs many corners per view: images with most (3/4) of the board; OpenCV holds only k3
+  // (pinhole) at 0 (ZhangOptions).
+  ZhangOptions zo;
+  zo.min_corner_fraction = 0.75;
+  zo.max_images = c.init_max_images;
+  if (s->lens != LensModel::kEquidistant && Has(c.blocks.fixed_intrinsics, "k3")) zo.fixed = {"k3"};
+  std::vector<size_t> counts;
+  for (const auto& im : d.images) counts.push_back(im.ids.size());
+  const std::vector<int> pick = ZhangImages(counts, zo);
   if (pick.size() < 3) throw SolveError("initialisation: fewer than 3 images show most of the target");
-  std::vector<std::vector<cv::Point3f>> obj;
-  std::vector<std::vector<cv::Point2f>> pix;
-  for (int k : pick) {
-    const ImageObs& im = d.images[good[k]];
-    std::vector<cv::Point3f> o;
-    std::vector<cv::Point2f> p;
-    for (size_t j = 0; j < im.ids.size(); ++j) {
-      const Eigen::Vector3d& X = d.target.points[im.ids[j]];
-      o.emplace_back(X.x(), X.y(), X.z());
-      p.emplace_back(im.uv[j].x(), im.uv[j].y());
-    }
-    obj.push_back(o);
-    pix.push_back(p);
-  }
-  const cv::Size size(d.camera.width, d.camera.height);
-  cv::Mat K, dist;
-  std::vector<cv::Mat> rvecs, tvecs;
-  double rms;
-  if (s->lens == LensModel::kEquidistant) {
-    rms = cv::fisheye::calibrate(obj, pix, size, K, dist, rvecs, tvecs,
-                                 cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW);
-    for (int i = 0; i < 4; ++i) s->intrinsics[4 + i] = dist.at<double>(i);
-    s->intrinsics[8] = 0;
-  } else {
-    int flags = 0;
-    for (const auto& f : c.blocks.fixed_intrinsics)
-      if (f == "k3") flags |= cv::CALIB_FIX_K3;
-    rms = cv::calibrateCamera(obj, pix, size, K, dist, rvecs, tvecs, flags);
-    for (int i = 0; i < 5; ++i) s->intrinsics[4 + i] = dist.at<double>(i);
-  }
-  s->intrinsics[0] = K.at<double>(0, 0);
-  s->intrinsics[1] = K.at<double>(1, 1);
-  s->intrinsics[2] = K.at<double>(0, 2);
-  s->intrinsics[3] = K.at<double>(1, 2);
+  std::vector<TargetView> views;
+  for (int k : pick) views.push_back(ImageView(d, d.images[k]));
+  std::vector<const TargetView*> vp;
+  for (const auto& v : views) vp.push_back(&v);
+  report->zhang_rms_px = ZhangIntrinsics(s->lens, vp, d.camera.width, d.camera.height, zo.fixed, s->intrinsics);
   report->images_zhang = static_cast<int>(pick.size());
-  report->zhang_rms_px = rms;
 }
 
 namespace {

@@ -11,7 +11,10 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "rigcal/io/dataset.h"
+#include "rigcal/models/camera.h"
 #include "rigcal/solver/calib_state.h"
 #include "rigcal/solver/joint_config.h"
 
@@ -34,6 +37,38 @@ struct InitReport {
   double spline_fit_rms_m = 0.0;
   double spline_fit_rms_rad = 0.0;
 };
+
+// One view of the target: its points (target frame, m) and where the camera saw them (px).
+struct TargetView {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> uv;
+};
+// The view of one image of the dataset (its corners' ids looked up in the target).
+TargetView ImageView(const Dataset& d, const ImageObs& img);
+
+// Zhang's method (cv::calibrateCamera, or cv::fisheye::calibrate for the equidistant model), shared by the
+// joint's and the static problems' initialisation. The callers differ in what they hand it, and keep doing so:
+//  - which images: those with >= max(6, floor(min_corner_fraction * most)) corners, `most` the largest count of
+//    any image, spread evenly up to max_images (ZhangImages). The joint uses 3/4 (it wants most of the board in
+//    every view), the static problems 1/2 (Bouguet's and OpenCV's sample sets have partial views);
+//  - which distortion entries OpenCV holds at 0 (`fixed`: k1 k2 k3 k4 each by its CALIB_FIX_K* flag, p1 with p2
+//    by CALIB_ZERO_TANGENT_DIST). The static problems pass their fixed_intrinsics; the joint only k3 of the
+//    pinhole model (the other entries it holds are held at Zhang's value by the solve).
+struct ZhangOptions {
+  double min_corner_fraction = 0.75;
+  int max_images = 40;
+  std::vector<std::string> fixed;
+};
+// Indices (into corner_counts) of the images Zhang's method uses.
+std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o);
+// Intrinsics (models/camera.h layout, 9) from the views; returns OpenCV's RMS reprojection error (px).
+// SolveError when OpenCV throws.
+double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& views, int width, int height,
+                       const std::vector<std::string>& fixed, double* intrinsics);
+
+// T_cam_target of one view by cv::solvePnP (iterative) with the given intrinsics (equidistant: the pixels are
+// undistorted first); false when it fails, with fewer than 4 points, or with the target behind the camera.
+bool PoseFromView(LensModel lens, const double* intrinsics, const TargetView& v, Pose* T_cam_target);
 
 void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
 ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s);

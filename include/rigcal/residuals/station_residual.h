@@ -1,0 +1,198 @@
+// Corner residuals of the static problems (camera_only, hand_eye): one residual block per image, all of the
+// image's corners projected from one camera-from-target pose.
+//
+// Parameter layouts: a pose T_a_b as two blocks q (x y z w, Eigen's order) and p (m); intrinsics[0..8] in the layout
+// of models/camera.h (pinhole + radial-tangential: fx fy cx cy k1 k2 p1 p2 k3; equidistant: fx fy cx cy k1..k4, 0).
+//
+// Corner j of the image, seen at uv_j, target point X_j (target frame, m):
+//   u_j = Project(intrinsics, R_cam_target X_j + p_cam_target),
+//   r_j = (u_j - uv_j) / sigma_px   (2 rows), then the robust loss on each corner's 2-vector (robust.h).
+#pragma once
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <utility>
+#include <vector>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/core/pose.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/residuals/camera_from_target.h"
+#include "rigcal/residuals/robust.h"
+
+namespace rigcal {
+
+// The whitened corner rows above from a camera-from-target pose (q_ct, p_ct); false when a point does not
+// project (behind the camera).
+template <typename T>
+bool ProjectTargetCorners(LensModel lens,
+                          const std::vector<Eigen::Vector3d>& points,
+                          const std::vector<Eigen::Vector2d>& uv,
+                          double inv_sigma_px,
+                          const RobustLoss& loss,
+                          const Quat<T>& q_ct,
+                          const Vec3<T>& p_ct,
+                          const T* intrinsics,
+                          T* r) {
+  for (size_t j = 0; j < points.size(); ++j) {
+    const Vec3<T> x_cam = q_ct * points[j].cast<T>() + p_ct;
+    T uvp[2];
+    if (!Project(lens, intrinsics, x_cam, uvp)) return false;
+    r[2 * j] = (uvp[0] - T(uv[j].x())) * T(inv_sigma_px);
+    r[2 * j + 1] = (uvp[1] - T(uv[j].y())) * T(inv_sigma_px);
+    loss.Apply(r + 2 * j, 2);
+  }
+  return true;
+}
+
+// camera_only: the image's own board pose T_cam_target_i is the unknown.
+// Parameters: q_cam_target (4), p_cam_target (3), intrinsics (9). Residuals: 2 per corner.
+struct BoardPoseResidual {
+  BoardPoseResidual(LensModel lens,
+                    std::vector<Eigen::Vector3d> points,
+                    std::vector<Eigen::Vector2d> uv,
+                    double sigma_px,
+                    RobustLoss loss)
+      : lens_(lens), points_(std::move(points)), uv_(std::move(uv)), inv_sigma_(1.0 / sigma_px), loss_(loss) {}
+
+  template <typename T>
+  bool operator()(const T* q_ct, const T* p_ct, const T* intrinsics, T* r) const {
+    return ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, QuatFromArray(q_ct),
+                                Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r);
+  }
+
+  static ceres::CostFunction* Create(LensModel lens,
+                                     std::vector<Eigen::Vector3d> points,
+                                     std::vector<Eigen::Vector2d> uv,
+                                     double sigma_px,
+                                     RobustLoss loss) {
+    const int m = 2 * static_cast<int>(points.size());
+    return new ceres::AutoDiffCostFunction<BoardPoseResidual, ceres::DYNAMIC, 4, 3, 9>(
+        new BoardPoseResidual(lens, std::move(points), std::move(uv), sigma_px, loss), m);
+  }
+
+  LensModel lens_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector2d> uv_;
+  double inv_sigma_;
+  RobustLoss loss_;
+};
+
+// hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
+//   T_cam_target = (T_base_tool T_tool_cam)^-1 T_base_target   (camera_from_target.h).
+// Parameters: q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics. Residuals: 2 per corner.
+struct StationResidual {
+  StationResidual(LensModel lens,
+                  std::vector<Eigen::Vector3d> points,
+                  std::vector<Eigen::Vector2d> uv,
+                  const Pose& T_base_tool,
+                  double sigma_px,
+                  RobustLoss loss)
+      : lens_(lens),
+        points_(std::move(points)),
+        uv_(std::move(uv)),
+        T_base_tool_(T_base_tool),
+        inv_sigma_(1.0 / sigma_px),
+        loss_(loss) {}
+
+  template <typename T>
+  bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, T* r) const {
+    Quat<T> q_ct;
+    Vec3<T> p_ct;
+    CameraFromTarget<T>(T_base_tool_.q.cast<T>(), T_base_tool_.p.cast<T>(), QuatFromArray(q_tc),
+                        Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg), Vec3<T>(p_bg[0], p_bg[1], p_bg[2]),
+                        &q_ct, &p_ct);
+    return ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, q_ct, p_ct, intrinsics, r);
+  }
+
+  static ceres::CostFunction* Create(LensModel lens,
+                                     std::vector<Eigen::Vector3d> points,
+                                     std::vector<Eigen::Vector2d> uv,
+                                     const Pose& T_base_tool,
+                                     double sigma_px,
+                                     RobustLoss loss) {
+    const int m = 2 * static_cast<int>(points.size());
+    return new ceres::AutoDiffCostFunction<StationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9>(
+        new StationResidual(lens, std::move(points), std::move(uv), T_base_tool, sigma_px, loss), m);
+  }
+
+  LensModel lens_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector2d> uv_;
+  Pose T_base_tool_;
+  double inv_sigma_;
+  RobustLoss loss_;
+};
+
+// hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a
+// variable measured by the controller (T_meas) with noise sigma_rot (rad) and sigma_pos (m). The corner rows as
+// StationResidual with T_base_tool_i, then the robot pose residual (DESIGN.md):
+//   r_rot = Log(R_meas^T R_i) / sigma_rot,   r_pos = (p_i - p_meas) / sigma_pos   (6 rows after the 2 m corner
+// rows, no robust loss).
+// Parameters: q_base_tool_i, p_base_tool_i, q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics.
+struct MeasuredStationResidual {
+  MeasuredStationResidual(LensModel lens,
+                          std::vector<Eigen::Vector3d> points,
+                          std::vector<Eigen::Vector2d> uv,
+                          const Pose& T_base_tool_meas,
+                          double sigma_px,
+                          double sigma_rot,
+                          double sigma_pos,
+                          RobustLoss loss)
+      : lens_(lens),
+        points_(std::move(points)),
+        uv_(std::move(uv)),
+        T_meas_(T_base_tool_meas),
+        inv_sigma_(1.0 / sigma_px),
+        inv_sigma_rot_(1.0 / sigma_rot),
+        inv_sigma_pos_(1.0 / sigma_pos),
+        loss_(loss) {}
+
+  template <typename T>
+  bool operator()(const T* q_bt,
+                  const T* p_bt,
+                  const T* q_tc,
+                  const T* p_tc,
+                  const T* q_bg,
+                  const T* p_bg,
+                  const T* intrinsics,
+                  T* r) const {
+    const Quat<T> qbt = QuatFromArray(q_bt);
+    const Vec3<T> pbt(p_bt[0], p_bt[1], p_bt[2]);
+    Quat<T> q_ct;
+    Vec3<T> p_ct;
+    CameraFromTarget<T>(qbt, pbt, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
+                        Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
+    if (!ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, q_ct, p_ct, intrinsics, r)) return false;
+    T* rr = r + 2 * points_.size();
+    const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * qbt));
+    for (int k = 0; k < 3; ++k) rr[k] = e_rot[k] * T(inv_sigma_rot_);
+    for (int k = 0; k < 3; ++k) rr[3 + k] = (pbt[k] - T(T_meas_.p[k])) * T(inv_sigma_pos_);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(LensModel lens,
+                                     std::vector<Eigen::Vector3d> points,
+                                     std::vector<Eigen::Vector2d> uv,
+                                     const Pose& T_base_tool_meas,
+                                     double sigma_px,
+                                     double sigma_rot,
+                                     double sigma_pos,
+                                     RobustLoss loss) {
+    const int m = 2 * static_cast<int>(points.size()) + 6;
+    return new ceres::AutoDiffCostFunction<MeasuredStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9>(
+        new MeasuredStationResidual(lens, std::move(points), std::move(uv), T_base_tool_meas, sigma_px, sigma_rot,
+                                    sigma_pos, loss),
+        m);
+  }
+
+  LensModel lens_;
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector2d> uv_;
+  Pose T_meas_;
+  double inv_sigma_, inv_sigma_rot_, inv_sigma_pos_;
+  RobustLoss loss_;
+};
+
+}  // namespace rigcal

@@ -1,0 +1,288 @@
+// Tests of the static problems' corner residuals (include/rigcal/residuals/station_residual.h):
+//  (a) known values: the prediction written independently here (Pose algebra and OpenCV's projectPoints for the
+//      pinhole model) plus a known pixel offset gives offset / sigma; the robot rows of MeasuredStationResidual
+//      give a known rotation and translation error over their sigmas;
+//  (b) the Jacobian of every parameter block in its tangent space (LeftQuaternionManifold on quaternions)
+//      against central differences of Evaluate, and ceres::GradientChecker's probe.
+#include "rigcal/residuals/station_residual.h"
+
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <vector>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/core/pose.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/residuals/manifolds.h"
+
+namespace rigcal {
+namespace {
+
+constexpr double kSigmaPx = 0.5;
+const double kIntrinsics[9] = {610.0, 605.0, 318.0, 242.0, -0.12, 0.05, 0.001, -0.0007, 0.01};
+
+std::vector<Eigen::Vector3d> BoardPoints() {
+  std::vector<Eigen::Vector3d> pts;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) pts.emplace_back(0.03 * c, 0.03 * r, 0.0);
+  return pts;
+}
+
+// OpenCV's projection of the board through T_cam_target with kIntrinsics (independent of models/camera.h).
+std::vector<Eigen::Vector2d> OpenCvPixels(const std::vector<Eigen::Vector3d>& pts, const Pose& T_ct) {
+  std::vector<cv::Point3d> obj;
+  for (const auto& p : pts) obj.emplace_back(p.x(), p.y(), p.z());
+  const Eigen::Vector3d rv = T_ct.RotVec();
+  const cv::Mat rvec = (cv::Mat_<double>(3, 1) << rv.x(), rv.y(), rv.z());
+  const cv::Mat tvec = (cv::Mat_<double>(3, 1) << T_ct.p.x(), T_ct.p.y(), T_ct.p.z());
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << kIntrinsics[0], 0, kIntrinsics[2], 0, kIntrinsics[1], kIntrinsics[3], 0, 0, 1);
+  const cv::Mat dist =
+      (cv::Mat_<double>(5, 1) << kIntrinsics[4], kIntrinsics[5], kIntrinsics[6], kIntrinsics[7], kIntrinsics[8]);
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(obj, rvec, tvec, K, dist, px);
+  std::vector<Eigen::Vector2d> out;
+  for (const auto& p : px) out.emplace_back(p.x, p.y);
+  return out;
+}
+
+// A known offset per corner (px): corner j is measured (0.3 j, -0.2 j) / 10 px away from the prediction.
+Eigen::Vector2d Offset(size_t j) { return Eigen::Vector2d(0.03 * j, -0.02 * j); }
+
+// Parameter blocks of one cost function and their manifolds.
+struct Params {
+  std::vector<std::vector<double>> values;
+  std::vector<bool> quaternion;
+  void AddPose(const Pose& T) {
+    values.push_back({T.q.x(), T.q.y(), T.q.z(), T.q.w()});
+    quaternion.push_back(true);
+    values.push_back({T.p.x(), T.p.y(), T.p.z()});
+    quaternion.push_back(false);
+  }
+  void AddIntrinsics() {
+    values.emplace_back(kIntrinsics, kIntrinsics + 9);
+    quaternion.push_back(false);
+  }
+  std::vector<double*> Pointers() {
+    std::vector<double*> out;
+    for (auto& v : values) out.push_back(v.data());
+    return out;
+  }
+};
+
+Eigen::VectorXd Residual(const ceres::CostFunction& cf, Params* p) {
+  Eigen::VectorXd r(cf.num_residuals());
+  const std::vector<double*> ptr = p->Pointers();
+  EXPECT_TRUE(cf.Evaluate(ptr.data(), r.data(), nullptr));
+  return r;
+}
+
+// Tangent-space Jacobians (analytic by autodiff, through PlusJacobian on quaternions) against central
+// differences of Evaluate with Plus(x, +-h e_k): |J - J_num| <= tol (1 + |J_num|) per entry.
+void ExpectTangentJacobiansMatch(const ceres::CostFunction& cf, Params* p, double tol) {
+  const LeftQuaternionManifold qm;
+  const int m = cf.num_residuals();
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jac(p->values.size());
+  std::vector<double*> jp;
+  for (size_t k = 0; k < p->values.size(); ++k) {
+    jac[k].resize(m, p->values[k].size());
+    jp.push_back(jac[k].data());
+  }
+  Eigen::VectorXd r(m);
+  std::vector<double*> ptr = p->Pointers();
+  ASSERT_TRUE(cf.Evaluate(ptr.data(), r.data(), jp.data()));
+  for (size_t k = 0; k < p->values.size(); ++k) {
+    Eigen::MatrixXd J = jac[k];
+    const int n = p->quaternion[k] ? 3 : static_cast<int>(p->values[k].size());
+    if (p->quaternion[k]) {
+      Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
+      qm.PlusJacobian(p->values[k].data(), P.data());
+      J = J * P;
+    }
+    const std::vector<double> x0 = p->values[k];
+    for (int i = 0; i < n; ++i) {
+      const double h = p->quaternion[k] ? 1e-6 : 1e-6 * std::max(1.0, std::abs(x0[i]));
+      Eigen::VectorXd rp, rm;
+      for (int sgn : {1, -1}) {
+        if (p->quaternion[k]) {
+          Eigen::Vector3d d = Eigen::Vector3d::Zero();
+          d[i] = sgn * h;
+          qm.Plus(x0.data(), d.data(), p->values[k].data());
+        } else {
+          p->values[k][i] = x0[i] + sgn * h;
+        }
+        (sgn > 0 ? rp : rm) = Residual(cf, p);
+        p->values[k] = x0;
+      }
+      const Eigen::VectorXd num = (rp - rm) / (2 * h);
+      const double worst = ((J.col(i) - num).array().abs() / (1.0 + num.array().abs())).maxCoeff();
+      Eigen::Index row;
+      ((J.col(i) - num).array().abs() / (1.0 + num.array().abs())).maxCoeff(&row);
+      EXPECT_LT(worst, tol) << "block " << k << " coordinate " << i << " row " << row << ": " << J(row, i) << " vs "
+                            << num[row] << " r " << r[row];
+    }
+  }
+  // GradientChecker's probe with the same manifolds must evaluate and report its numeric Jacobians.
+  std::vector<const ceres::Manifold*> manifolds;
+  for (bool q : p->quaternion) manifolds.push_back(q ? &qm : nullptr);
+  ceres::NumericDiffOptions nd;
+  nd.ridders_relative_initial_step_size = 1e-6;
+  ceres::GradientChecker checker(&cf, &manifolds, nd);
+  ceres::GradientChecker::ProbeResults res;
+  checker.Probe(ptr.data(), 1e-5, &res);
+  ASSERT_TRUE(res.return_value) << res.error_log;
+  for (size_t k = 0; k < res.local_jacobians.size(); ++k) {
+    const ceres::Matrix& A = res.local_jacobians[k];
+    const ceres::Matrix& N = res.local_numeric_jacobians[k];
+    EXPECT_LT(((A - N).array().abs() / (1.0 + N.array().abs())).maxCoeff(), tol) << "GradientChecker block " << k;
+  }
+}
+
+const Pose kBaseTool = Pose::FromRotVec(Eigen::Vector3d(2.9, 0.2, -0.1), Eigen::Vector3d(0.45, -0.1, 0.62));
+const Pose kToolCam = Pose::FromRotVec(Eigen::Vector3d(0.05, -0.03, 0.4), Eigen::Vector3d(0.02, -0.05, 0.08));
+// The target about 0.5 m in front of the camera.
+Pose BaseTarget() {
+  const Pose T_cam_target = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  return kBaseTool * kToolCam * T_cam_target;
+}
+
+TEST(BoardPoseResidual, KnownOffsetGivesOffsetOverSigma) {
+  const auto pts = BoardPoints();
+  const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= Offset(j);
+  std::unique_ptr<ceres::CostFunction> cf(
+      BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
+  ASSERT_EQ(cf->num_residuals(), 2 * static_cast<int>(pts.size()));
+  Params p;
+  p.AddPose(T_ct);
+  p.AddIntrinsics();
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  for (size_t j = 0; j < pts.size(); ++j) {
+    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-9) << j;
+    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-9) << j;
+  }
+}
+
+TEST(BoardPoseResidual, HuberScalesOnlyTheCornerBeyondItsScale) {
+  const auto pts = BoardPoints();
+  const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, T_ct);
+  uv[7] -= Eigen::Vector2d(4.0 * kSigmaPx, 0.0);  // 4 sigma, beyond Huber's 3
+  std::unique_ptr<ceres::CostFunction> cf(
+      BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{LossType::kHuber, 3.0}));
+  Params p;
+  p.AddPose(T_ct);
+  p.AddIntrinsics();
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  // Huber: |r'|^2 = 2 c |r| - c^2 = 2 * 3 * 4 - 9 = 15.
+  EXPECT_NEAR(r.segment<2>(14).squaredNorm(), 15.0, 1e-9);
+  for (size_t j = 0; j < pts.size(); ++j)
+    if (j != 7) EXPECT_LT(r.segment<2>(2 * j).norm(), 1e-9) << j;
+}
+
+TEST(StationResidual, KnownOffsetThroughTheHandEyeChain) {
+  const auto pts = BoardPoints();
+  const Pose T_bg = BaseTarget();
+  const Pose T_ct = (kBaseTool * kToolCam).Inverse() * T_bg;
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= Offset(j);
+  std::unique_ptr<ceres::CostFunction> cf(
+      StationResidual::Create(LensModel::kPinholeRadTan, pts, uv, kBaseTool, kSigmaPx, RobustLoss{}));
+  Params p;
+  p.AddPose(kToolCam);
+  p.AddPose(T_bg);
+  p.AddIntrinsics();
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  for (size_t j = 0; j < pts.size(); ++j) {
+    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
+    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
+  }
+}
+
+TEST(MeasuredStationResidual, RobotRowsAreTheMeasurementErrorOverSigma) {
+  const auto pts = BoardPoints();
+  const Pose T_bg = BaseTarget();
+  const std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, (kBaseTool * kToolCam).Inverse() * T_bg);
+  // The controller reports R_meas = R_i Exp(-phi), p_meas = p_i - dp: then Log(R_meas^T R_i) = phi.
+  const Eigen::Vector3d phi(0.004, -0.002, 0.003), dp(0.001, 0.002, -0.0015);
+  const Pose meas(kBaseTool.q * ExpQ(Eigen::Vector3d(-phi)), kBaseTool.p - dp);
+  const double s_rot = 0.002, s_pos = 0.0005;
+  std::unique_ptr<ceres::CostFunction> cf(
+      MeasuredStationResidual::Create(LensModel::kPinholeRadTan, pts, uv, meas, kSigmaPx, s_rot, s_pos, RobustLoss{}));
+  ASSERT_EQ(cf->num_residuals(), 2 * static_cast<int>(pts.size()) + 6);
+  Params p;
+  p.AddPose(kBaseTool);
+  p.AddPose(kToolCam);
+  p.AddPose(T_bg);
+  p.AddIntrinsics();
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  const int m = 2 * static_cast<int>(pts.size());
+  EXPECT_LT(r.head(m).cwiseAbs().maxCoeff(), 1e-8);  // the corners fit exactly
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r[m + k], phi[k] / s_rot, 1e-9) << k;
+    EXPECT_NEAR(r[m + 3 + k], dp[k] / s_pos, 1e-9) << k;
+  }
+}
+
+TEST(StationResiduals, JacobiansMatchCentralDifferencesInTheTangentSpaces) {
+  const auto pts = BoardPoints();
+  const Pose T_bg = BaseTarget();
+  // Corners 0 .. 9 measured within 1 sigma (whitened |r| <= 0.65), 10 .. 19 about 7 sigma off: with Huber at 1 sigma
+  // the loss acts on the second half, away from its kink (near |r| = c the third derivative of the rescaled residual
+  // is large and central differences lose their accuracy, not the Jacobian).
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, (kBaseTool * kToolCam).Inverse() * T_bg);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  const Pose meas(kBaseTool.q * ExpQ(Eigen::Vector3d(0.003, 0.001, -0.002)), kBaseTool.p + Eigen::Vector3d(1e-3, 0, 0));
+  for (LossType loss : {LossType::kNone, LossType::kHuber}) {
+    SCOPED_TRACE(LossName(loss));
+    const RobustLoss l{loss, 1.0};
+    {
+      std::unique_ptr<ceres::CostFunction> cf(
+          BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, l));
+      Params p;
+      p.AddPose((kBaseTool * kToolCam).Inverse() * T_bg);
+      p.AddIntrinsics();
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+    {
+      std::unique_ptr<ceres::CostFunction> cf(
+          StationResidual::Create(LensModel::kPinholeRadTan, pts, uv, kBaseTool, kSigmaPx, l));
+      Params p;
+      p.AddPose(kToolCam);
+      p.AddPose(T_bg);
+      p.AddIntrinsics();
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+    {
+      std::unique_ptr<ceres::CostFunction> cf(
+          MeasuredStationResidual::Create(LensModel::kPinholeRadTan, pts, uv, meas, kSigmaPx, 0.002, 0.0005, l));
+      Params p;
+      p.AddPose(kBaseTool);
+      p.AddPose(kToolCam);
+      p.AddPose(T_bg);
+      p.AddIntrinsics();
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+  }
+}
+
+TEST(StationResiduals, EquidistantModelJacobianMatches) {
+  const auto pts = BoardPoints();
+  const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  std::vector<Eigen::Vector2d> uv(pts.size(), Eigen::Vector2d(320, 240));
+  std::unique_ptr<ceres::CostFunction> cf(
+      BoardPoseResidual::Create(LensModel::kEquidistant, pts, uv, kSigmaPx, RobustLoss{}));
+  Params p;
+  p.AddPose(T_ct);
+  p.values.push_back({380.0, 381.0, 320.0, 240.0, 0.02, -0.01, 0.003, -0.001, 0.0});
+  p.quaternion.push_back(false);
+  ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+}
+
+}  // namespace
+}  // namespace rigcal

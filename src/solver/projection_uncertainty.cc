@@ -219,4 +219,39 @@ void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir) {
   pu["grid_file"] = kProjectionUncertaintyFile;
 }
 
+// Mean-frames propagation: see the header.
+PixelCovarianceFn MeanFramesCovariance(LensModel lens, const double* intr, const std::vector<int>& free,
+                                       const Eigen::MatrixXd& cov_g,
+                                       const std::vector<Eigen::Matrix<double, 6, 6>>& h_ll,
+                                       const std::vector<Eigen::MatrixXd>& h_gl,
+                                       const std::vector<Eigen::Vector3d>& p_ct, double sigma2_scale) {
+  std::array<double, 9> in;
+  std::copy(intr, intr + 9, in.begin());
+  std::vector<Eigen::Matrix<double, 6, 6>> h_inv;
+  for (const auto& H : h_ll) h_inv.push_back(H.inverse());
+  const Eigen::MatrixXd s_inv = cov_g / sigma2_scale;
+  return [=](const Eigen::Vector3d& p, bool at_infinity) -> Eigen::Matrix2d {
+    Eigen::Matrix<double, 2, 9> Ji;
+    Eigen::Matrix<double, 2, 3> Jp;
+    if (!ProjectionJacobians(lens, in.data(), p, &Ji, &Jp)) return Eigen::Matrix2d::Constant(NAN).eval();
+    const int ng = static_cast<int>(free.size());
+    const double invn = 1.0 / static_cast<double>(h_ll.size());
+    Eigen::MatrixXd rhs(ng, 2);
+    for (int k = 0; k < ng; ++k) rhs.row(k) = Ji.col(free[k]).transpose();
+    Eigen::Matrix2d local = Eigen::Matrix2d::Zero();
+    for (size_t i = 0; i < h_ll.size(); ++i) {
+      Eigen::Matrix<double, 3, 6> dp = Eigen::Matrix<double, 3, 6>::Zero();
+      const Eigen::Vector3d a = at_infinity ? p : Eigen::Vector3d(p - p_ct[i]);
+      dp.leftCols(3) << 0, a.z(), -a.y(), -a.z(), 0, a.x(), a.y(), -a.x(), 0;  // -[a]_x
+      if (!at_infinity) dp.rightCols(3).setIdentity();
+      const Eigen::Matrix<double, 2, 6> Fi = invn * Jp * dp;
+      const Eigen::Matrix<double, 6, 2> Y = h_inv[i] * Fi.transpose();
+      rhs -= h_gl[i] * Y;
+      local += Fi * Y;
+    }
+    const Eigen::Matrix2d V = rhs.transpose() * s_inv * rhs + local;
+    return (sigma2_scale * 0.5 * (V + V.transpose())).eval();
+  };
+}
+
 }  // namespace rigcal

@@ -2,6 +2,7 @@
 // configuration reader's strictness.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -20,9 +21,10 @@ using rigcal_test::Sigma;
 
 const double kTruth[9] = {800.0, 805.0, 640.0, 480.0, -0.2, 0.05, 1e-3, -5e-4, 0.0};
 
-// A 10x8 board (40 mm) seen from n poses at 0.6..1.0 m with tilts up to ~0.5 rad; corners outside the
-// 1280x960 image dropped; Gaussian pixel noise sigma_px (seeded).
-Dataset MakeStatic(int n, double sigma_px, unsigned seed, std::vector<Pose>* T_cam_target) {
+// A 10x8 board (40 mm) seen from n poses at 0.6..1.0 m with tilts up to `tilt` rad (default ~0.5; 0: every view
+// parallel to the image plane, turned about the optical axis only); corners outside the 1280x960 image dropped;
+// Gaussian pixel noise sigma_px (seeded).
+Dataset MakeStatic(int n, double sigma_px, unsigned seed, std::vector<Pose>* T_cam_target, double tilt = 0.5) {
   Dataset d;
   d.name = "sim_static";
   d.problem_file = "sim_static/problem.yaml";
@@ -41,8 +43,8 @@ Dataset MakeStatic(int n, double sigma_px, unsigned seed, std::vector<Pose>* T_c
   std::normal_distribution<double> N(0.0, sigma_px);
   const Eigen::Vector3d centre(0.18, 0.14, 0.0);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d tilt(0.5 * U(rng), 0.5 * U(rng), 0.3 * U(rng));
-    const Eigen::Quaterniond q = rigcal::ExpQ(tilt);
+    const double tx = tilt * U(rng), ty = tilt * U(rng);
+    const Eigen::Quaterniond q = rigcal::ExpQ(Eigen::Vector3d(tx, ty, 0.3 * U(rng)));
     const Eigen::Vector3d at(0.15 * U(rng), 0.1 * U(rng), 0.8 + 0.2 * U(rng));
     const Pose T(q, at - q * centre);
     rigcal::ImageObs im;
@@ -87,6 +89,38 @@ TEST(CameraOnly, RecoversSimulatedIntrinsicsWithinTheirSigmas) {
   const double sigma_hat = r.extra["noise"]["corner_px"].as<double>();
   EXPECT_NEAR(sigma_hat, 0.3, 0.03);
   EXPECT_NEAR(r.residuals.at("camera").rms, 0.3, 0.03);
+}
+
+// Views all parallel to the image plane cannot separate the focal length from the board's distance (f and every
+// z scale together, k1 .. p2 with them): the solve reports fx and fy unobservable (no sigma) instead of stopping.
+// cx, cy trade against the boards' x, y positions except through the distortion, so they are estimated, weakly
+// (sigma ~5 px here against ~1 px with tilted views), and within 4 of those sigmas.
+TEST(CameraOnly, ParallelViewsReportTheFocalLengthUnobservableInsteadOfThrowing) {
+  const Dataset d = MakeStatic(12, 0.3, 7, nullptr, 0.0);
+  rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+  Eigen::VectorXd nominal(9);
+  // Zhang's method cannot start from parallel views; a nominal value within 0.5 % (a datasheet's) does.
+  nominal << 796.0, 801.0, 645.0, 476.0, -0.18, 0.04, 0.0, 0.0, 0.0;
+  c.nominal_intrinsics = nominal;
+  c.projection_uncertainty.reset();
+  rigcal::Result r;
+  ASSERT_NO_THROW(r = rigcal::SolveStatic(d, c));
+  for (const char* n : {"camera.fx", "camera.fy"}) {
+    EXPECT_EQ(Get(r, n).status, "unobservable") << n;
+    EXPECT_FALSE(Get(r, n).sigma.has_value()) << n;
+  }
+  const YAML::Node unobs = r.extra["observability"]["unobservable"];
+  ASSERT_TRUE(unobs.IsSequence());
+  std::vector<std::string> names;
+  for (const auto& u : unobs) names.push_back(u.as<std::string>());
+  EXPECT_NE(std::find(names.begin(), names.end(), "camera.fx"), names.end());
+  for (int k : {2, 3}) {
+    const std::string n = std::string("camera.") + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+    ASSERT_EQ(Get(r, n).status, "estimated") << n;
+    const double err = Get(r, n).value - kTruth[k];
+    std::printf("%-10s error %+.3e  sigma %.3e\n", n.c_str(), err, Sigma(r, n));
+    EXPECT_LT(std::abs(err), 4.0 * Sigma(r, n)) << n;
+  }
 }
 
 TEST(CameraOnly, ConfiguredNoiseScalesSigmaAndEstimatedNoiseDoesNot) {

@@ -99,6 +99,23 @@ constexpr const char* kProjectionUncertaintyFile = "projection_uncertainty.csv";
 // DIR/projection_uncertainty.csv and removes the list from the result (the summary stays). No-op otherwise.
 void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir);
 
+// The pixel covariance Var(q) as mrcal 2.2 computes it for a camera at the reference (camera_only): the state b = [intrinsics (free
+// entries), board poses T_cam_target_i (left tangent [phi_i, dp_i])], Var(b) = sigma^2 H^-1 (H = J^T J of the
+// pixel residuals, no regularisation), and the query point p_cam is mapped into every board frame with the
+// estimate, p_i = T_i^-1 p_cam, and back through the perturbed poses and averaged ("mean frames"):
+//   p_cam(b) = (1/N) sum_i T_i(b) p_i,  dp_cam/d[phi_i, dp_i] = (1/N) [-[p_cam - p_cam_target_i]_x, I]
+// (at infinity only rotations act on the direction v: (1/N) [-[v]_x, 0]). With F = dq/db = [F_g, F_1 .. F_N]:
+//   Y_i = H_ii^-1 F_i^T,  rhs = F_g^T - sum_i H_gi Y_i,  Var(q) = sigma^2 (rhs^T S^-1 rhs + sum_i F_i Y_i),
+// the block elimination of F H^-1 F^T with S the Schur complement (S^-1 = cov / sigma^2 as computed).
+// free: the intrinsics entries estimated (cov_g's order), h_ll / h_gl: per board pose its 6x6 information block and
+// its (free intrinsics x 6) coupling, p_ct: the board origins in the camera frame, sigma2_scale: the factor that
+// turns S^-1 into cov_g (cov_g = sigma2_scale S^-1).
+PixelCovarianceFn MeanFramesCovariance(LensModel lens, const double* intr, const std::vector<int>& free,
+                                       const Eigen::MatrixXd& cov_g,
+                                       const std::vector<Eigen::Matrix<double, 6, 6>>& h_ll,
+                                       const std::vector<Eigen::MatrixXd>& h_gl,
+                                       const std::vector<Eigen::Vector3d>& p_ct, double sigma2_scale);
+
 // The grid as the YAML list Result::extra["projection_uncertainty"]["grid_rows"] expects.
 YAML::Node ProjectionUncertaintyGridNode(const ProjectionUncertaintyGrid& g);
 

@@ -18,12 +18,15 @@
 //
 // Pixel noise: the configured corner_px, or (noise.estimate_from_residuals: true) the a-posteriori
 //   sigma_px = sqrt(sum |u_pred - u_meas|^2 / (2 N - n)),
-// N corners, n free parameters (intrinsics + 6 per image pose, or the hand-eye blocks). Covariance of the
-// calibration blocks: (J^T J)^-1 of the whitened residuals with the per-image poses marginalised by a dense
-// Schur complement over their 6x6 blocks:
+// N corners, n free parameters (intrinsics + 6 per image pose, or the hand-eye blocks). The problem is built on the
+// problem layer (include/rigcal/problem/): covariance of the calibration blocks = S^-1 of the whitened residuals
+// with the per-image (or per-station) poses eliminated block-diagonally (6x6 blocks):
 //   S = H_gg - sum_i H_gi H_ii^-1 H_ig,   Cov = S^-1   (tangent space; rotation sigma = that of phi in
 //   R = Exp(phi) R_hat, DESIGN.md).
-//
+// Where S is singular (a direction below 1e-12 of the largest eigenvalue, unit diagonal) the parameters of that
+// direction are reported `unobservable` (no sigma; result.yaml observability:) and the others are estimated with
+// them held at their values, as the joint problem does. Residuals under the layer's keys (camera; robot_rotation and
+// robot_position for robot_poses: estimated); variance_factor = chi2 / (rows - parameters) at the weights solved.
 // camera_only also reports the projection uncertainty (projection_uncertainty.h) over a grid, propagated as
 // mrcal 2.2 does through the intrinsics AND every board pose (the point mapped through the mean of the board-pose
 // perturbations), with the intrinsics-only figure beside it.

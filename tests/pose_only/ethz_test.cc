@@ -30,8 +30,7 @@ PoseOnlyConfig Config(bool jackknife = true) {
   c.quiet = true;
   // The residuals stay correlated for ~3 s (autocorrelation of the position residuals 0.4 at 1 s, 0.2-0.3 at 3 s,
   // ~0 at 5-10 s): blocks of 4 s. The HAC sigmas (1 s window) are in covariance_other.
-  c.hac_covariance = true;
-  c.jackknife_covariance = jackknife;
+  c.covariance = jackknife ? rigcal::PoseCovariance::kBlockJackknife : rigcal::PoseCovariance::kHac;
   c.jackknife_block_s = 4.0;
   return c;
 }

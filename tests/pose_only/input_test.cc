@@ -185,8 +185,7 @@ TEST(PoseOnlyConfigFile, ReadsBlockJackknifeAndRejectsABadBlockLength) {
     out << "format: rigcal-pose-only-1\ncovariance:\n  method: block_jackknife\n  block_jackknife_s: 2.5\n";
   }
   const PoseOnlyConfig c = LoadPoseOnlyConfig(f);
-  EXPECT_TRUE(c.jackknife_covariance);
-  EXPECT_FALSE(c.hac_covariance);
+  EXPECT_EQ(c.covariance, rigcal::PoseCovariance::kBlockJackknife);
   EXPECT_DOUBLE_EQ(c.jackknife_block_s, 2.5);
   {
     std::ofstream out(f);

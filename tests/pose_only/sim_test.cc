@@ -127,7 +127,7 @@ TEST(PoseOnlySim, BlockJackknifeSigmasMatchWhiteSigmasOnWhiteNoise) {
   const Dataset d = MakeSimDataset(truth, 3);
   PoseOnlyConfig c = QuietConfig();
   const Result white = SolvePoseOnly(d, c);
-  c.jackknife_covariance = true;
+  c.covariance = rigcal::PoseCovariance::kBlockJackknife;
   c.jackknife_block_s = 2.0;
   const Result jack = SolvePoseOnly(d, c);
   ASSERT_EQ(jack.extra["noise"]["covariance_method"].as<std::string>(), "block_jackknife");

@@ -3,3 +3,4 @@ rigcal_add_test(manifold_test SOURCES manifold_test.cc LIBS Ceres::ceres rigcal:
 rigcal_add_test(robust_test SOURCES robust_test.cc LIBS Ceres::ceres rigcal::core)
 rigcal_add_test(residuals_test SOURCES residuals_test.cc LIBS Ceres::ceres rigcal::core ${OpenCV_LIBS})
 rigcal_add_test(station_residual_test SOURCES station_residual_test.cc LIBS Ceres::ceres rigcal::core ${OpenCV_LIBS})
+rigcal_add_test(pose_pair_residual_test SOURCES pose_pair_residual_test.cc LIBS Ceres::ceres rigcal::core)

@@ -13,7 +13,8 @@
 // at every evaluation), and with knots at twice the robot's sample period it follows the robot's poses to
 // their noise while smoothing it (a piecewise slerp would be only C0 in t and its offset derivative would
 // jump at every robot sample).
-// Residual of camera pose i (6-vector, camera frame), whitened per component by sigma_k:
+// Residual of camera pose i (residuals/pose_pair_residual.h), a 6-vector in the camera frame whitened per
+// component by sigma_k:
 //   r_rot = Log(R_pred * R_meas^T)   [rad]   (R_meas = Exp(r_rot)^-1 R_pred: left perturbation, camera frame)
 //   r_pos = p_pred - p_meas          [m]     (camera frame)
 //   r_k / sigma_k, then the robust loss (optional) on the whitened 6-vector.
@@ -41,8 +42,6 @@
 // cv::calibrateRobotWorldHandEye (init.h RobotWorldHandEye) on time-aligned pairs with distinct rotations.
 #pragma once
 
-#include <ceres/ceres.h>
-
 #include <Eigen/Core>
 #include <optional>
 #include <string>
@@ -50,10 +49,13 @@
 #include "rigcal/core/pose.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
-#include "rigcal/models/spline.h"
+#include "rigcal/residuals/pose_pair_residual.h"
 #include "rigcal/residuals/robust.h"
 
 namespace rigcal {
+
+// covariance.method: white ((J^T J)^-1 of the whitened residuals), hac (Newey-West sandwich) or block_jackknife.
+enum class PoseCovariance { kWhite, kHac, kBlockJackknife };
 
 struct PoseOnlyConfig {
   std::string file;                        // where it was read from ("" = defaults)
@@ -67,9 +69,8 @@ struct PoseOnlyConfig {
   bool estimate_noise = true;              // a-posteriori sigmas from the residuals
   double rotation_rad = 1e-3;              // rad: configured sigma (start value when estimated)
   double position_m = 1e-3;                // m
-  bool hac_covariance = false;             // covariance.method: white | hac
+  PoseCovariance covariance = PoseCovariance::kWhite;  // covariance.method
   double hac_lag_s = 1.0;                  // s, Newey-West window
-  bool jackknife_covariance = false;       // covariance.method: block_jackknife (overrides hac_covariance)
   double jackknife_block_s = 4.0;          // s, covariance.block_jackknife_s
   // Initialisation.
   double clock_window = 60.0;              // s, +- around clock_center
@@ -95,91 +96,5 @@ PoseOnlyConfig LoadPoseOnlyConfig(const std::string& path);
 // Solves; result.yaml content with method pose_only. InputError when the dataset lacks robot or target
 // poses, SolveError when the initialisation or the solve fails.
 Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c);
-
-// Interpolated T_base_tool at robot time t (s, the spline's time) for any scalar: the segment is chosen from
-// the scalar part of t (clamped to the spline's range; outside it the end segment's polynomial is extended).
-template <typename T>
-void SplinePoseAt(const PoseSpline& sp, const T& t, Quat<T>* q, Vec3<T>* p);
-
-// The residual above for one camera pose. Parameter blocks: q_tool_cam (4, x y z w), p_tool_cam (3),
-// q_base_target (4), p_base_target (3), offset (1, s, relative to the solver's time references), drift (1).
-struct PoseOnlyResidual {
-  PoseOnlyResidual(const PoseSpline* spline, const Pose& T_cam_target_meas, double t_pc,
-                   const Eigen::Matrix<double, 6, 1>& sigma, RobustLoss loss)
-      : spline_(spline), meas_(T_cam_target_meas), t_pc_(t_pc), inv_sigma_(sigma.cwiseInverse()), loss_(loss) {}
-
-  template <typename T>
-  bool operator()(const T* q_tc, const T* p_tc, const T* q_bt, const T* p_bt, const T* offset, const T* drift,
-                  T* r) const;
-
-  static ceres::CostFunction* Create(const PoseSpline* spline, const Pose& T_cam_target_meas, double t_pc,
-                                     const Eigen::Matrix<double, 6, 1>& sigma, RobustLoss loss) {
-    return new ceres::AutoDiffCostFunction<PoseOnlyResidual, 6, 4, 3, 4, 3, 1, 1>(
-        new PoseOnlyResidual(spline, T_cam_target_meas, t_pc, sigma, loss));
-  }
-
-  const PoseSpline* spline_;
-  Pose meas_;
-  double t_pc_;
-  Eigen::Matrix<double, 6, 1> inv_sigma_;
-  RobustLoss loss_;
-};
-
-// ---- implementation of the templates ----
-
-namespace pose_only_internal {
-inline double Scalar(double x) { return x; }
-template <typename T, int N>
-double Scalar(const ceres::Jet<T, N>& x) {
-  return x.a;
-}
-}  // namespace pose_only_internal
-
-template <typename T>
-void SplinePoseAt(const PoseSpline& sp, const T& t, Quat<T>* q, Vec3<T>* p) {
-  const T s = (t - T(sp.t0)) / T(sp.dt);
-  int i = static_cast<int>(std::floor(pose_only_internal::Scalar(s)));
-  i = std::max(0, std::min(i, sp.num_segments() - 1));
-  const T u = s - T(static_cast<double>(i));
-  T qk[4][4], pk[4][3];
-  const T* qs[4];
-  const T* ps[4];
-  for (int k = 0; k < 4; ++k) {
-    for (int m = 0; m < 4; ++m) qk[k][m] = T(sp.q[i + k][m]);
-    for (int m = 0; m < 3; ++m) pk[k][m] = T(sp.p[i + k][m]);
-    qs[k] = qk[k];
-    ps[k] = pk[k];
-  }
-  SplineSample<T> smp;
-  EvaluateSplineSegment(qs, ps, u, 1.0 / sp.dt, 0, &smp);
-  *q = smp.q;
-  *p = smp.p;
-}
-
-template <typename T>
-bool PoseOnlyResidual::operator()(const T* q_tc, const T* p_tc, const T* q_bt, const T* p_bt, const T* offset,
-                                  const T* drift, T* r) const {
-  const T t_robot = T(t_pc_) + offset[0] + drift[0] * T(t_pc_);
-  Quat<T> q_b_tool;
-  Vec3<T> p_b_tool;
-  SplinePoseAt(*spline_, t_robot, &q_b_tool, &p_b_tool);
-  const Quat<T> Q_tc = QuatFromArray(q_tc), Q_bt = QuatFromArray(q_bt);
-  const Eigen::Map<const Vec3<T>> P_tc(p_tc), P_bt(p_bt);
-  // T_base_cam = T_base_tool * T_tool_cam; T_cam_target = T_base_cam^-1 * T_base_target.
-  const Quat<T> q_b_cam = q_b_tool * Q_tc;
-  const Vec3<T> p_b_cam = q_b_tool * P_tc + p_b_tool;
-  const Quat<T> q_cam_b = q_b_cam.conjugate();
-  const Quat<T> q_pred = q_cam_b * Q_bt;
-  const Vec3<T> p_pred = q_cam_b * (P_bt - p_b_cam);
-  const Quat<T> q_meas_inv = meas_.q.conjugate().cast<T>();
-  const Vec3<T> e_rot = LogQ(Quat<T>(q_pred * q_meas_inv));
-  const Vec3<T> e_pos = p_pred - meas_.p.cast<T>();
-  for (int k = 0; k < 3; ++k) {
-    r[k] = e_rot[k] * T(inv_sigma_[k]);
-    r[3 + k] = e_pos[k] * T(inv_sigma_[3 + k]);
-  }
-  loss_.Apply(r, 6);
-  return true;
-}
 
 }  // namespace rigcal

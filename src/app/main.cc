@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "rigcal/core/error.h"
+#include "rigcal/core/interrupt.h"
 
 namespace {
 
@@ -57,11 +58,16 @@ int main(int argc, char** argv) {
     std::printf("rigcal %s\n", RIGCAL_VERSION);
     return rigcal::kExitOk;
   }
+  rigcal::InstallInterruptHandlers();
   const rigcal::Args args(argv + 2, argv + argc);
   for (const auto& c : kCommands) {
     if (cmd != c.name) continue;
     try {
       return c.run(args);
+    } catch (const rigcal::Interrupted& e) {
+      std::fprintf(stderr, "rigcal %s: %s; nothing was written (the staging folder was removed, a previous output "
+                   "is unchanged)\n", c.name, e.what());
+      return e.exit_code();
     } catch (const rigcal::InputError& e) {
       std::fprintf(stderr, "rigcal %s: error: %s\n", c.name, e.what());
       return rigcal::kExitBadInput;

@@ -1,6 +1,7 @@
 rigcal_add_module(core
   SOURCES
     args.cc
+    interrupt.cc
     output.cc
     progress.cc
     yaml_reader.cc

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "rigcal/core/error.h"
+#include "rigcal/core/interrupt.h"
 
 namespace fs = std::filesystem;
 
@@ -52,8 +53,13 @@ OutputDir::OutputDir(const std::string& dir, const std::vector<std::string>& inp
   fs::create_directories(parent, ec);
   if (ec) throw InputError(dir, "", "cannot create the parent folder: " + ec.message());
   staging_ = (parent / ("." + out.filename().string() + ".partial-" + UniqueSuffix())).string();
+  // Registered before it exists: a second SIGINT / SIGTERM removes it from the signal handler.
+  cleanup_slot_ = RegisterCleanupPath(staging_);
   fs::create_directory(staging_, ec);
-  if (ec) throw InputError(dir, "", "cannot create a staging folder: " + ec.message());
+  if (ec) {
+    UnregisterCleanupPath(cleanup_slot_);
+    throw InputError(dir, "", "cannot create a staging folder: " + ec.message());
+  }
 }
 
 OutputDir::~OutputDir() {
@@ -61,11 +67,14 @@ OutputDir::~OutputDir() {
     std::error_code ec;
     fs::remove_all(staging_, ec);
   }
+  UnregisterCleanupPath(cleanup_slot_);
 }
 
 std::string OutputDir::Path(const std::string& name) const { return (fs::path(staging_) / name).string(); }
 
 void OutputDir::Commit() {
+  ThrowIfInterrupted("moving the output into place");
+  const CommitGuard guard;  // a second signal waits for the renames (a few system calls)
   const fs::path out = Canonical(dir_);
   std::error_code ec;
   fs::path old;
@@ -80,6 +89,8 @@ void OutputDir::Commit() {
     throw InputError(dir_, "", "cannot move the output into place: " + ec.message());
   }
   committed_ = true;
+  UnregisterCleanupPath(cleanup_slot_);
+  cleanup_slot_ = -1;
   if (!old.empty()) fs::remove_all(old, ec);
 }
 
@@ -88,18 +99,29 @@ void WriteFileAtomic(const std::string& path, const std::string& text, const std
   for (const auto& in : inputs)
     if (!in.empty() && Canonical(in) == target) throw InputError(path, "", "refusing to write over an input file");
   const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp-" + UniqueSuffix());
+  // The temporary file is removed on every way out but the rename, and by a second signal's handler.
+  struct Temporary {
+    fs::path path;
+    int slot;
+    bool renamed = false;
+    ~Temporary() {
+      std::error_code ec;
+      if (!renamed) fs::remove(path, ec);
+      UnregisterCleanupPath(slot);
+    }
+  } temporary{tmp, RegisterCleanupPath(tmp.string())};
   {
     std::ofstream out(tmp);
     if (!out) throw InputError(path, "", "cannot write (folder missing or not writable)");
     out << text;
     if (!out) throw InputError(path, "", "write failed");
   }
+  ThrowIfInterrupted("writing " + path);
+  const CommitGuard guard;
   std::error_code ec;
   fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw InputError(path, "", "cannot move the file into place");
-  }
+  if (ec) throw InputError(path, "", "cannot move the file into place");
+  temporary.renamed = true;
 }
 
 }  // namespace rigcal

@@ -100,6 +100,7 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
                     (charuco ? " ChArUco corners" : " chessboard"),
                 static_cast<long>(files.size()), o.quiet);
   for (size_t i = 0; i < files.size(); ++i) {
+    ThrowIfInterrupted("detecting the target in " + files[i] + " (image " + std::to_string(i + 1) + ")");
     dets[i] = charuco ? DetectCharucoFile(files[i], o.board) : DetectChessboardFile(files[i], o.board);
     prog.Update(static_cast<long>(i + 1));
   }

@@ -202,7 +202,7 @@ MonteCarloSummary RunMonteCarlo(const SimConfig& sim, const JointConfig& joint, 
   auto worker = [&]() {
     for (;;) {
       const int i = next.fetch_add(1);
-      if (i >= options.runs) return;
+      if (i >= options.runs || InterruptRequested()) return;
       {
         std::lock_guard<std::mutex> lock(mutex);
         if (input_error) return;
@@ -247,6 +247,7 @@ MonteCarloSummary RunMonteCarlo(const SimConfig& sim, const JointConfig& joint, 
   std::vector<std::thread> pool;
   for (int j = 0; j < jobs; ++j) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
+  ThrowIfInterrupted("running Monte Carlo runs, " + std::to_string(done) + " of " + std::to_string(options.runs) + " done");
   if (input_error) std::rethrow_exception(input_error);
   progress.Done();
 

@@ -1118,6 +1118,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
         std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
                      rounds, jp->problem().NumResidualBlocks(), jp->num_calib_tangent(), 6 * s.spline.num_knots());
       ceres::Solve(so, &jp->problem(), &summary);
+      ThrowIfInterrupted("the joint solve, round " + std::to_string(rounds));
       total_iterations += static_cast<int>(summary.iterations.size()) - 1;
       YAML::Node rl;
       rl["round"] = rounds;

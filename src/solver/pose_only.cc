@@ -281,6 +281,7 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
     so.linear_solver_type = ceres::DENSE_QR;
     ApplySolverKeys(c, &so);
     ceres::Solve(so, &P, smry);
+    ThrowIfInterrupted("the pose-only solve");
   };
   for (int pass = 0; pass < max_passes; ++pass) {
     sigma_built = sigma;

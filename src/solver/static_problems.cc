@@ -550,6 +550,7 @@ ceres::Solver::Summary RunSolver(Built* b, const StaticConfig& c) {
   ApplySolverKeys(c, &so);
   ceres::Solver::Summary sum;
   ceres::Solve(so, b->problem.get(), &sum);
+  ThrowIfInterrupted("the solve");
   if (sum.termination_type == ceres::FAILURE || !std::isfinite(sum.final_cost))
     throw SolveError("the solver failed: " + sum.message);
   if (sum.termination_type == ceres::NO_CONVERGENCE)

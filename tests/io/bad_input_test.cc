@@ -3,7 +3,6 @@
 // status 2, a message naming the file and the line (CSV) or the dotted key
 // (YAML), and that the folder's files are exactly as before (nothing written).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +13,7 @@
 
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
+#include "rigcal_run.h"
 #include "test_dataset.h"
 
 namespace rigcal {
@@ -23,67 +23,12 @@ namespace fs = std::filesystem;
 using testing_io::ReadText;
 using testing_io::WriteText;
 
-// The folder's content: relative path -> bytes ("<dir>" for a folder).
-std::map<std::string, std::string> Snapshot(const std::string& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    const std::string rel = fs::relative(e.path(), dir).string();
-    files[rel] = e.is_directory() ? "<dir>" : ReadText(e.path().string());
-  }
-  return files;
-}
+using testing_run::RunOutput;
+using testing_run::SetField;
+using testing_run::Snapshot;
+using testing_run::TextFile;
 
-struct RunOutput {
-  int status = -1;
-  std::string err;
-};
-
-// Runs `rigcal validate <yaml>` and returns its exit status and stderr.
-RunOutput RunValidate(const std::string& yaml) {
-  const std::string cmd = std::string("'") + RIGCAL_BINARY + "' validate '" + yaml + "' 2>&1 1>/dev/null";
-  RunOutput out;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) out.err.append(buf, n);
-  const int st = pclose(p);
-  out.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
-}
-
-// Lines of a text file (1-based access through Line(i)).
-struct TextFile {
-  std::string path;
-  std::vector<std::string> lines;
-  explicit TextFile(std::string p) : path(std::move(p)) {
-    std::stringstream ss(ReadText(path));
-    for (std::string l; std::getline(ss, l);) lines.push_back(l);
-  }
-  std::string& Line(int i) { return lines.at(i - 1); }
-  // The first line starting with `prefix` (1-based), or 0.
-  int Find(const std::string& prefix) const {
-    for (size_t i = 0; i < lines.size(); ++i)
-      if (lines[i].rfind(prefix, 0) == 0) return static_cast<int>(i) + 1;
-    return 0;
-  }
-  void Save() const {
-    std::string s;
-    for (const auto& l : lines) s += l + "\n";
-    WriteText(path, s);
-  }
-};
-
-// Field `f` (0-based) of CSV line `i` replaced by `value`.
-void SetField(TextFile* t, int i, int f, const std::string& value) {
-  std::vector<std::string> fields;
-  std::stringstream ss(t->Line(i));
-  for (std::string x; std::getline(ss, x, ',');) fields.push_back(x);
-  fields.at(f) = value;
-  std::string line;
-  for (size_t k = 0; k < fields.size(); ++k) line += (k ? "," : "") + fields[k];
-  t->Line(i) = line;
-}
+RunOutput RunValidate(const std::string& yaml) { return testing_run::RunRigcal({"validate", yaml}); }
 
 class BadInput : public ::testing::Test {
  protected:

@@ -31,6 +31,7 @@ class OutputDir {
   std::string dir_;
   std::string staging_;
   bool committed_ = false;
+  int cleanup_slot_ = -1;  // RegisterCleanupPath's slot of staging_
 };
 
 // Writes `text` to `path` through a temporary file renamed into place.

@@ -1,9 +1,12 @@
-// Progress of long work: a bar on a terminal, plain periodic lines otherwise.
+// Progress of long work: a bar on a terminal, plain periodic lines otherwise. The loops that report progress
+// are the ones with interruption safe points, so this header brings ThrowIfInterrupted along (interrupt.h).
 #pragma once
 
 #include <chrono>
 #include <cstdio>
 #include <string>
+
+#include "rigcal/core/interrupt.h"
 
 namespace rigcal {
 

@@ -730,7 +730,9 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c) {
     }
     ims.push_back(std::move(im));
   }
-  if (ims.size() < 3) throw SolveError(std::string(method) + ": fewer than 3 images with >= 4 corners");
+  if (ims.size() < 3)
+    throw InputError(d.dir + "/" + d.camera.detections_file, "",
+                     std::string(method) + ": needs at least 3 images with >= 4 corners, has " + std::to_string(ims.size()));
 
   // Intrinsics: nominal, or Zhang's method; fixed entries without a nominal value are held at 0 (distortion).
   double zhang_rms = -1;

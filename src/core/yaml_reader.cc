@@ -1,6 +1,7 @@
 #include "rigcal/core/yaml_reader.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -24,6 +25,12 @@ YamlMap::YamlMap(std::shared_ptr<Shared> shared, YAML::Node node, std::string fi
 static YamlMap ParseRoot(const std::string& text, const std::string& name);
 
 YamlMap YamlMap::LoadFile(const std::string& path) {
+  // Checked before opening: opening a FIFO for reading blocks until a writer comes; a folder opens but reads empty.
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::is_directory(st)) throw InputError(path, "", "is a folder, not a YAML file");
+  if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw InputError(path, "", "not a regular file (a FIFO, socket or device), not a YAML file");
   std::ifstream in(path);
   if (!in) throw InputError(path, "", "cannot open file (missing or unreadable)");
   std::stringstream ss;
@@ -38,6 +45,7 @@ YamlMap YamlMap::LoadString(const std::string& text, const std::string& name) {
   } catch (const YAML::Exception& e) {
     throw InputError(name, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
   }
+  if (root.IsNull()) throw InputError(name, "", "the file is empty (expected a YAML mapping at the top level)");
   if (!root.IsMap()) throw InputError(name, "", "expected a YAML mapping at the top level");
   return YamlMap(std::make_shared<Shared>(), root, name, "");
 }

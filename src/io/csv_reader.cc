@@ -32,6 +32,12 @@ std::string_view Trim(std::string_view s) {
 
 CsvReader::CsvReader(const std::string& path, const std::string& expected_header, const std::string& origin)
     : path_(path) {
+  // Checked before opening: opening a FIFO for reading blocks until a writer comes.
+  struct stat pre;
+  if (stat(path.c_str(), &pre) == 0 && !S_ISREG(pre.st_mode))
+    throw InputError(path, "",
+                     std::string("cannot read the file: ") + (S_ISDIR(pre.st_mode) ? "is a folder" : "not a regular file") +
+                         " (named in " + origin + ")");
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw InputError(path, "", "cannot open file (missing or unreadable; named in " + origin + ")");
   struct stat st;
@@ -79,6 +85,11 @@ bool CsvReader::Next() {
   const char* end = nl ? nl : text_.data() + text_.size();
   pos_ = nl ? (nl - text_.data()) + 1 : text_.size();
   std::string_view rec(begin, end - begin);
+  // A record of rigcal's CSV files is under 200 bytes; a line beyond 64 kB is a corrupt or binary file.
+  constexpr size_t kMaxLineBytes = 65536;
+  if (rec.size() > kMaxLineBytes)
+    Fail("a line of " + std::to_string(rec.size()) + " bytes (at most " + std::to_string(kMaxLineBytes) +
+         "): a corrupt or binary file?");
   if (!rec.empty() && rec.back() == '\r') rec.remove_suffix(1);
   if (Trim(rec).empty()) Fail("blank line (no blank lines are allowed inside a CSV file)");
   fields_.clear();

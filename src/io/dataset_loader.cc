@@ -24,6 +24,14 @@ namespace fs = std::filesystem;
 
 // Tolerance on the norm of a robot quaternion (stated in problems/README.md).
 constexpr double kQuaternionNormTolerance = 1e-6;
+// Plausibility bounds (problems/README.md): values beyond them are unit errors or corrupt files, and would
+// overflow the solver (a spline over a gap of years needs billions of knots, 1e308 m squares to infinity).
+constexpr int64_t kMaxStampGapNs = 86'400'000'000'000LL;  // one day between two samples of a stream
+constexpr int64_t kMinImuSpacingNs = 20'000;              // a mean IMU rate above 50 kHz: stamps not in ns
+constexpr double kMaxPositionM = 1e4;                     // robot and target positions
+constexpr double kMaxRateRadS = 1e4;                      // gyro samples
+constexpr double kMaxAccelMS2 = 1e5;                      // accelerometer samples
+constexpr int kMaxImageSide = 100'000;                    // px
 
 const char* const kImuHeader =
     "#timestamp [ns],w_x [rad s^-1],w_y [rad s^-1],w_z [rad s^-1],a_x [m s^-2],a_y [m s^-2],a_z [m s^-2]";
@@ -80,6 +88,15 @@ void CheckStamp(const CsvReader& csv, bool first, int64_t prev, int64_t stamp) {
   if (stamp < prev)
     csv.Fail("stamp " + std::to_string(stamp) + " ns is before the previous " + std::to_string(prev) +
              " ns (stamps must be strictly increasing)");
+  const uint64_t gap = static_cast<uint64_t>(stamp) - static_cast<uint64_t>(prev);  // stamp > prev: no overflow
+  if (gap > static_cast<uint64_t>(kMaxStampGapNs))
+    csv.Fail("stamp " + std::to_string(stamp) + " ns is " + Num(static_cast<double>(gap) * 1e-9 / 86400.0) +
+             " days after the previous: a gap of more than a day in one recording (a clock reset or a wrong unit?)");
+}
+
+// |v_i| <= bound for a value read from the current line.
+void CheckMagnitude(const CsvReader& csv, double v, double bound, const char* what) {
+  if (std::abs(v) > bound) csv.Fail(std::string(what) + " " + Num(v) + " is beyond " + Num(bound) + " (a unit error?)");
 }
 
 void RequireRecords(const CsvReader& csv) {
@@ -96,13 +113,20 @@ void ReadImu(const std::string& path, const std::string& origin, std::vector<Imu
     ImuSample s;
     s.stamp_ns = csv.Int(0);
     CheckStamp(csv, first, prev, s.stamp_ns);
-    for (int i = 0; i < 3; ++i) s.gyro[i] = csv.Double(1 + i);
-    for (int i = 0; i < 3; ++i) s.accel[i] = csv.Double(4 + i);
+    for (int i = 0; i < 3; ++i) CheckMagnitude(csv, s.gyro[i] = csv.Double(1 + i), kMaxRateRadS, "rate (rad/s)");
+    for (int i = 0; i < 3; ++i) CheckMagnitude(csv, s.accel[i] = csv.Double(4 + i), kMaxAccelMS2, "acceleration (m/s^2)");
     out->push_back(s);
     prev = s.stamp_ns;
     first = false;
   }
   RequireRecords(csv);
+  const size_t n = out->size();
+  const double spacing =
+      n < 2 ? 0.0 : (static_cast<double>(out->back().stamp_ns) - static_cast<double>(out->front().stamp_ns)) / (n - 1);
+  if (n >= 2 && spacing < kMinImuSpacingNs)
+    throw InputError(path, "line 2",
+                     "the mean spacing of the stamps is " + Num(spacing) +
+                         " ns, an IMU rate above 50 kHz: stamps in microseconds instead of nanoseconds?");
 }
 
 // q must be a unit quaternion within kQuaternionNormTolerance; it is then
@@ -132,7 +156,7 @@ void ReadPoseStream(const std::string& path, const std::string& origin, Pose Rec
     Record r;
     r.stamp_ns = csv.Int(0);
     CheckStamp(csv, first, prev, r.stamp_ns);
-    for (int i = 0; i < 3; ++i) (r.*pose).p[i] = csv.Double(1 + i);
+    for (int i = 0; i < 3; ++i) CheckMagnitude(csv, (r.*pose).p[i] = csv.Double(1 + i), kMaxPositionM, "position (m)");
     (r.*pose).q = ReadUnitQuaternion(csv);
     out->push_back(r);
     prev = r.stamp_ns;
@@ -234,6 +258,10 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.camera.model = RequiredEnum(*camera, "model", {"pinhole-radtan", "equidistant"});
     d.camera.width = PositiveInt(*camera, "width");
     d.camera.height = PositiveInt(*camera, "height");
+    for (const char* side : {"width", "height"})
+      if (camera->GetInt(side) > kMaxImageSide)
+        camera->Fail(side, "must be at most " + std::to_string(kMaxImageSide) + " px, got " +
+                               std::to_string(camera->GetInt(side)));
     d.camera.detections_file = GetPath(*camera, "detections");
   }
   if (const auto imu = root.GetOptionalMap("imu")) d.imu_file = GetPath(*imu, "file");

@@ -38,6 +38,22 @@ void Progress::Done() {
   else std::fprintf(stderr, "%s: done in %.1f s\n", label_.c_str(), el);
 }
 
+std::string MemoryText() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return "";
+  char line[256];
+  long rss_kb = -1, hwm_kb = -1;
+  while (std::fgets(line, sizeof line, f)) {
+    std::sscanf(line, "VmRSS: %ld kB", &rss_kb);
+    std::sscanf(line, "VmHWM: %ld kB", &hwm_kb);
+  }
+  std::fclose(f);
+  if (rss_kb < 0 || hwm_kb < 0) return "";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "VmRSS %.1f MB, peak (VmHWM) %.1f MB", rss_kb / 1024.0, hwm_kb / 1024.0);
+  return buf;
+}
+
 double WallSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }

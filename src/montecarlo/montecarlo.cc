@@ -242,12 +242,14 @@ MonteCarloSummary RunMonteCarlo(const SimConfig& sim, const JointConfig& joint, 
       std::lock_guard<std::mutex> lock(mutex);
       summary.runs[i] = std::move(run);
       progress.Update(++done);
+      if (done % 50 == 0 && !options.quiet)
+        std::fprintf(stderr, "montecarlo: %ld runs: %s\n", done, MemoryText().c_str());
     }
   };
   std::vector<std::thread> pool;
   for (int j = 0; j < jobs; ++j) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  ThrowIfInterrupted("running Monte Carlo runs, " + std::to_string(done) + " of " + std::to_string(options.runs) + " done");
+  ThrowIfInterrupted("Monte Carlo runs, " + std::to_string(done) + " of " + std::to_string(options.runs) + " done");
   if (input_error) std::rethrow_exception(input_error);
   progress.Done();
 

@@ -136,7 +136,7 @@ TEST_F(Interrupt, SecondSigintStopsAtOnceAndLeavesNothing) {
 TEST_F(Interrupt, SigtermDuringMonteCarloExits143) {
   Interrupted({"montecarlo", kSource + "/configs/sim/seed_protocol_tiny.yaml", "--config",
                kSource + "/configs/joint.yaml", "--runs", "10", "--jobs", "1", "--out", out_},
-              "", 2.0, SIGTERM, "running Monte Carlo runs");
+              "", 2.0, SIGTERM, "Monte Carlo runs");
 }
 
 // The OpenCV sample chessboards (9x6 inner corners), each linked many times so that the detection lasts.

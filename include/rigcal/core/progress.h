@@ -30,4 +30,7 @@ class Progress {
 // Seconds since an arbitrary start, for phase timings.
 double WallSeconds();
 
+// The process's memory from /proc/self/status: "VmRSS 123.4 MB, peak (VmHWM) 130.2 MB" ("" where unavailable).
+std::string MemoryText();
+
 }  // namespace rigcal

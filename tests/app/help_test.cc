@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -104,9 +105,12 @@ TEST(Help, EveryOptionACommandReadsIsInItsHelp) {
   const std::regex literal(R"re("(--[a-z][a-z0-9-]*)")re");
   int checked = 0;
   for (const std::string& cmd : Commands()) {
-    const std::string src = std::string(RIGCAL_SOURCE_DIR) + "/src/app/cmd_" + cmd + ".cc";
+    std::string file = cmd;  // export-dataset -> cmd_export_dataset.cc
+    std::replace(file.begin(), file.end(), '-', '_');
+    const std::string src = std::string(RIGCAL_SOURCE_DIR) + "/src/app/cmd_" + file + ".cc";
     std::ifstream in(src);
-    if (!in) continue;  // a command implemented elsewhere
+    EXPECT_TRUE(in.good()) << "no source " << src << " for the command " << cmd;
+    if (!in) continue;
     std::stringstream ss;
     ss << in.rdbuf();
     const std::string code = ss.str();

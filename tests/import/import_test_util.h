@@ -2,6 +2,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -34,10 +35,15 @@ inline std::string ReadText(const std::string& path) {
 
 // Exit status of `rigcal ARGS`; stdout + stderr into *output when given.
 inline int RunRigcal(const std::string& args, std::string* output = nullptr) {
-  const std::string log = std::filesystem::path(testing::TempDir()) / "rigcal_import_cmd.log";
+  // One file per process and test: ctest -j2 runs two of these tests at once.
+  const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string log = std::filesystem::path(testing::TempDir()) /
+                          ("rigcal_import_cmd_" + std::to_string(getpid()) + "_" +
+                           (t ? std::string(t->test_suite_name()) + "." + t->name() : std::string("none")) + ".log");
   const std::string cmd = std::string(RIGCAL_BINARY) + " " + args + " > " + log + " 2>&1";
   const int rc = std::system(cmd.c_str());
   if (output) *output = ReadText(log);
+  std::filesystem::remove(log);
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 

@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstring>
 #include <sstream>
 #include <filesystem>
@@ -179,7 +178,9 @@ TEST_F(DatasetRoundTrip, QuaternionWithinToleranceIsNormalised) {
   EXPECT_NEAR(l.robot[0].T_base_tool.q.angularDistance(d.robot[0].T_base_tool.q), 0.0, 1e-12);
 }
 
-TEST_F(DatasetRoundTrip, LoadingThreeHundredThousandCornerLinesIsFast) {
+// 300k corner lines (a long recording) load completely and exactly. Their speed is measured by scripts/bench, not
+// asserted here: a wall-clock bound fails on a busy machine and passes a slow reader on a fast one.
+TEST_F(DatasetRoundTrip, ThreeHundredThousandCornerLinesLoadExactly) {
   Dataset d = MakeSmallDataset();
   d.target.rows = 10;
   d.target.cols = 10;
@@ -195,12 +196,16 @@ TEST_F(DatasetRoundTrip, LoadingThreeHundredThousandCornerLinesIsFast) {
     d.images.push_back(im);
   }
   WriteDataset(d, dir_);
-  const auto start = std::chrono::steady_clock::now();
   const Dataset l = LoadDataset(dir_ + "/problem.yaml");
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_EQ(l.images.size(), 3000u);
-  // 300k lines; the budget for 1M lines is a couple of seconds, so 300k get 1 s (generous on a busy machine).
-  EXPECT_LT(seconds, 1.0);
+  ASSERT_EQ(l.images.size(), 3000u);
+  long mismatches = 0, corners = 0;
+  for (size_t i = 0; i < d.images.size(); ++i) {
+    mismatches += l.images[i].stamp_ns != d.images[i].stamp_ns || l.images[i].ids != d.images[i].ids;
+    ASSERT_EQ(l.images[i].uv.size(), d.images[i].uv.size()) << i;
+    for (size_t k = 0; k < d.images[i].uv.size(); ++k, ++corners) mismatches += l.images[i].uv[k] != d.images[i].uv[k];
+  }
+  EXPECT_EQ(corners, 300000);
+  EXPECT_EQ(mismatches, 0) << "values or ids changed in the round trip";
 }
 
 }  // namespace

@@ -57,6 +57,13 @@ void ExpectOnly(const fs::path& parent, const std::vector<std::string>& keep) {
   }
 }
 
+// The chi-square quantile for the standard normal quantile z and k degrees of freedom, by Wilson and Hilferty
+// (1931): k (1 - 2 / (9k) + z sqrt(2 / (9k)))^3.
+double WilsonHilfertyChi2(double z, double k) {
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
 TEST(Montecarlo, FourRunsOfTheTinyExperimentWriteConsistentTables) {
   const fs::path tmp = TempDir("four");
   const fs::path out = tmp / "mc";
@@ -98,9 +105,10 @@ TEST(Montecarlo, FourRunsOfTheTinyExperimentWriteConsistentTables) {
     const int dim = std::stoi(nees[i][2]);
     EXPECT_TRUE(std::isfinite(n) && n > 0) << nees[i][1];
     EXPECT_GT(dim, 45);
-    // Far outside chi2(dim) would mean broken covariances: 99.99 % bounds for ~55 dof are about 20 and 110.
-    EXPECT_LT(n, 4.0 * dim);
-    EXPECT_GT(n, 0.2 * dim);
+    // With consistent covariances a run's NEES is chi2(dim): inside its central 99.9 % interval (about [26, 99]
+    // for 55 dof; the old bounds 0.2 and 4 x dim let a covariance 2.5 times too small or too large pass).
+    EXPECT_GT(n, WilsonHilfertyChi2(-3.290527, dim)) << "seed " << nees[i][0] << ": covariances too large";
+    EXPECT_LT(n, WilsonHilfertyChi2(3.290527, dim)) << "seed " << nees[i][0] << ": covariances too small";
     sum += n;
   }
   const auto summary = ReadCsv((out / "nees_summary.csv").string());
@@ -109,9 +117,13 @@ TEST(Montecarlo, FourRunsOfTheTinyExperimentWriteConsistentTables) {
                                                   "inside"}));
   EXPECT_EQ(summary[1][0], "4");
   EXPECT_NEAR(std::stod(summary[1][3]), sum / 4, 1e-6 * sum);
-  const double lo = std::stod(summary[1][4]), hi = std::stod(summary[1][5]), dim = std::stod(summary[1][2]) / 4;
-  EXPECT_LT(lo, dim);  // the interval of the mean NEES brackets its expectation dim
-  EXPECT_GT(hi, dim);
+  // The interval is chi2inv(0.025 / 0.975, D) / N for D = total_dim (an independent computation: the
+  // Wilson-Hilferty approximation, within 0.2 % for D > 100), and `inside` says whether the mean lies in it.
+  const double lo = std::stod(summary[1][4]), hi = std::stod(summary[1][5]), total = std::stod(summary[1][2]);
+  EXPECT_NEAR(lo, WilsonHilfertyChi2(-1.959964, total) / 4, 2e-3 * lo);
+  EXPECT_NEAR(hi, WilsonHilfertyChi2(1.959964, total) / 4, 2e-3 * hi);
+  const double mean = std::stod(summary[1][3]);
+  EXPECT_EQ(summary[1][6], mean >= lo && mean <= hi ? "1" : "0");
   EXPECT_TRUE(fs::exists(out / "montecarlo.png"));
   for (int s = 21; s <= 24; ++s) EXPECT_TRUE(fs::exists(out / "runs" / std::to_string(s) / "result.yaml")) << s;
   fs::remove_all(tmp);

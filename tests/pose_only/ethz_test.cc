@@ -106,8 +106,13 @@ TEST_F(Ethz, HalvesAgreeWithinCombined3Sigma) {
   for (const char* n : {"clock.offset", "T_tool_cam.tx", "T_tool_cam.ty", "T_tool_cam.tz", "T_tool_cam.rx"})
     std::printf("  %-14s full: sigma %.3g (block jackknife, %d blocks), hac %.3g\n", n, *full.Find(n)->sigma,
                 full.extra["noise"]["block_jackknife_blocks"].as<int>(), hac(full, n));
-  // Sanity: a few ms of offset, a hand-eye of a few cm, residuals of about a degree and a few mm.
-  EXPECT_LT(std::abs(full.Find("clock.offset")->value), 0.2);
+  // The clock offset of README's table, -15.9 +- 0.6 ms (block-jackknife sigma): the estimate may move by less
+  // than 3 of its own sigmas (1.8 ms; a larger change is a regression, or a change to explain and to record in the
+  // table), and its sigma stays within a factor 2 of 0.6 ms. Residuals of about a degree and a few mm.
+  const Estimate* offset = full.Find("clock.offset");
+  EXPECT_NEAR(offset->value, -15.9e-3, 3 * *offset->sigma);
+  EXPECT_GT(*offset->sigma, 0.3e-3);
+  EXPECT_LT(*offset->sigma, 1.2e-3);
   EXPECT_LT(full.residuals.at("target_pose_rotation").rms, 2.0 * M_PI / 180);
   EXPECT_LT(full.residuals.at("target_pose_position").rms, 0.01);
 }

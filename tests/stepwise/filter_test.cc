@@ -1,9 +1,12 @@
 // Butterworth design and filtfilt against scipy.signal (run through /usr/bin/python3).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <complex>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <sstream>
 #include <string>
@@ -15,21 +18,32 @@ namespace rigcal {
 namespace stepwise {
 namespace {
 
-// Runs a python snippet, returns its stdout ("" when python is missing).
-std::string RunPython(const std::string& script) {
-  const std::string path = testing::TempDir() + "/rigcal_filter_test.py";
+struct PythonRun {
+  int status = -1;  // exit status of /usr/bin/python3
+  std::string out;  // stdout + stderr
+};
+
+// Runs a python snippet through /usr/bin/python3.
+PythonRun RunPython(const std::string& script) {
+  PythonRun r;
+  const std::string path = testing::TempDir() + "/rigcal_filter_test_" + std::to_string(getpid()) + ".py";
   FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) return "";
+  if (!f) return r;
   std::fputs(script.c_str(), f);
   std::fclose(f);
   FILE* p = popen(("/usr/bin/python3 " + path + " 2>&1").c_str(), "r");
-  if (!p) return "";
-  std::string out;
+  if (!p) return r;
   char buf[4096];
-  while (size_t n = std::fread(buf, 1, sizeof(buf), p)) out.append(buf, n);
-  pclose(p);
-  return out;
+  while (size_t n = std::fread(buf, 1, sizeof(buf), p)) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  std::remove(path.c_str());
+  return r;
 }
+
+// The only reason to skip: /usr/bin/python3 or its numpy / scipy.signal is missing. A script that fails once they
+// are there is a test failure.
+bool ScipyAvailable() { return std::system("/usr/bin/python3 -c 'import numpy, scipy.signal' >/dev/null 2>&1") == 0; }
 
 std::vector<double> ParseNumbers(const std::string& s) {
   std::vector<double> v;
@@ -83,9 +97,11 @@ TEST(Butterworth, MatchesScipyButterAndFiltfilt) {
       "b, a = signal.butter(" + std::to_string(order) + ", " + std::to_string(fc / (fs / 2)) + ")\n"
       "y = signal.filtfilt(b, a, x)\n"
       "print(' '.join('%.17g' % v for v in np.concatenate([b, a, y])))\n";
-  const std::vector<double> ref = ParseNumbers(RunPython(script));
-  if (ref.empty()) GTEST_SKIP() << "/usr/bin/python3 with scipy not available";
-  ASSERT_EQ(ref.size(), b.size() + a.size() + y.size());
+  if (!ScipyAvailable()) GTEST_SKIP() << "/usr/bin/python3 with numpy and scipy.signal is not installed";
+  const PythonRun py = RunPython(script);
+  ASSERT_EQ(py.status, 0) << "the scipy reference script failed:\n" << py.out;
+  const std::vector<double> ref = ParseNumbers(py.out);
+  ASSERT_EQ(ref.size(), b.size() + a.size() + y.size()) << py.out;
   for (size_t k = 0; k < b.size(); ++k) EXPECT_NEAR(b[k], ref[k], 1e-12 * std::max(1.0, std::abs(ref[k])));
   for (size_t k = 0; k < a.size(); ++k)
     EXPECT_NEAR(a[k], ref[b.size() + k], 1e-12 * std::max(1.0, std::abs(ref[b.size() + k])));

@@ -1,0 +1,1 @@
+solver: {max_iterations: 5}

@@ -1,0 +1,32 @@
+// problem.yaml with its CSV streams (LoadDataset, as solve, stepwise, validate and export-dataset read them): the
+// first byte picks the file that the rest of the input replaces in a small valid dataset.
+#include <filesystem>
+
+#include "../io/test_dataset.h"
+#include "fuzz_util.h"
+#include "rigcal/io/dataset.h"
+
+namespace {
+
+rigcal::fuzz::Folder* MakeFolder() {
+  const std::string src = rigcal::fuzz::ScratchPath("dataset_seed");
+  rigcal::Dataset d = rigcal::testing_io::MakeSmallDataset();
+  d.ground_truth_file = "ground_truth.yaml";
+  rigcal::WriteDataset(d, src);
+  rigcal::fuzz::WriteText(src + "/ground_truth.yaml",
+                          rigcal::TruthToYaml({{"camera.fx", 600.0, "px"}, {"clock.offset", -2.5, "s"}}));
+  std::vector<std::pair<std::string, std::string>> files;
+  for (const char* n : {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml"})
+    files.emplace_back(n, rigcal::testing_io::ReadText(src + "/" + n));
+  std::filesystem::remove_all(src);
+  return new rigcal::fuzz::Folder("dataset", files);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static rigcal::fuzz::Folder* folder = MakeFolder();
+  const size_t k = rigcal::fuzz::Select(&data, &size, folder->size());
+  folder->With(k, data, size, [&] { rigcal::LoadDataset(folder->dir() + "/problem.yaml"); });
+  return 0;
+}

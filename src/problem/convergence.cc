@@ -5,10 +5,14 @@
 #include <string>
 
 #include "rigcal/core/error.h"
+#include "rigcal/core/interrupt.h"
 
 namespace rigcal {
 
 void ThrowOnFailure(const ceres::Solver::Summary& summary) {
+  // A SIGINT / SIGTERM aborts the solve at the next iteration (solver_options.h): that is an interruption, not a
+  // failure (exit 130 / 143, core/interrupt.h).
+  ThrowIfInterrupted(LastActivity().empty() ? "the solve" : LastActivity());
   if (summary.termination_type == ceres::FAILURE || summary.termination_type == ceres::USER_FAILURE ||
       !std::isfinite(summary.final_cost))
     throw SolveError("the solver failed: " + summary.message);

@@ -11,7 +11,8 @@
 
 namespace rigcal {
 
-// SolveError on FAILURE / USER_FAILURE / a non-finite final cost (call after every solve).
+// Interrupted when a signal stopped the solve (core/interrupt.h); SolveError on FAILURE / USER_FAILURE / a
+// non-finite final cost (call after every solve).
 void ThrowOnFailure(const ceres::Solver::Summary& summary);
 
 // The relative cost change of the last successful step (1 when there is none).

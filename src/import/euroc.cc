@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <fstream>
 #include <sstream>
@@ -115,6 +116,10 @@ ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
   d.camera.width = static_cast<int>(res[0]);
   d.camera.height = static_cast<int>(res[1]);
   d.camera.detections_file = "cam0_corners.csv";
+  NominalIntrinsics nominal;
+  nominal.values << proj[0], proj[1], proj[2], proj[3], dist[0], dist[1], dist[2], dist[3], 0.0;
+  nominal.source = "config.yaml cam0: EuRoC's calibration (pinhole, radtan4; k3 = 0)";
+  d.camera.nominal_intrinsics = nominal;
   const int64_t shift = ShiftNs(o.camera_shift_s);
 
   // Detections: ts_ns, tag_id, corner_idx, u_px, v_px, x_m, y_m, z_m; the lines of a frame contiguous.
@@ -247,8 +252,42 @@ std::string Slurp(const std::string& path) {
   return ss.str();
 }
 
+// sensor.yaml's intrinsics and distortion_coefficients of the nominal intrinsics ("" when there are none).
+std::string SensorIntrinsicsText(const CameraSpec& c) {
+  if (!c.nominal_intrinsics) return "";
+  const auto& v = c.nominal_intrinsics->values;
+  const int nd = c.model == "equidistant" || v[8] == 0.0 ? 4 : 5;
+  std::string s = "intrinsics: [" + G17(v[0]) + ", " + G17(v[1]) + ", " + G17(v[2]) + ", " + G17(v[3]) + "]\n";
+  s += "distortion_coefficients: [";
+  for (int i = 0; i < nd; ++i) s += (i ? ", " : "") + G17(v[4 + i]);
+  return s + "]\n";
+}
+
 std::string Vec3Text(const Eigen::Vector3d& v) {
   return "[" + Shortest(v.x()) + ", " + Shortest(v.y()) + ", " + Shortest(v.z()) + "]";
+}
+
+// EuRoC's camera sensor.yaml intrinsics [fu, fv, cu, cv] and distortion_coefficients (radial-tangential
+// k1 k2 p1 p2 [k3]; equidistant k1 k2 k3 k4), both optional together: the published calibration as nominal
+// intrinsics of `model`.
+std::optional<NominalIntrinsics> ReadSensorIntrinsics(const YamlMap& y, const std::string& model) {
+  if (!y.Has("intrinsics") && !y.Has("distortion_coefficients")) {
+    y.Ignore("intrinsics");
+    y.Ignore("distortion_coefficients");
+    return std::nullopt;
+  }
+  NominalIntrinsics n;
+  n.model = model;
+  const Eigen::VectorXd k = y.GetVector("intrinsics", 4);
+  if (!(k[0] > 0 && k[1] > 0)) y.Fail("intrinsics", "fu and fv must be > 0 (px)");
+  const Eigen::VectorXd dist = y.GetVector("distortion_coefficients");
+  const bool equi = model == "equidistant";
+  if (dist.size() != 4 && (equi || dist.size() != 5))
+    y.Fail("distortion_coefficients", equi ? "expected 4 numbers (k1 k2 k3 k4)" : "expected 4 or 5 numbers (k1 k2 p1 p2 [k3])");
+  n.values.head(4) = k;
+  n.values.segment(4, dist.size()) = dist;
+  n.source = "mav0/cam0/sensor.yaml intrinsics, distortion_coefficients";
+  return n;
 }
 
 }  // namespace
@@ -294,7 +333,7 @@ void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::v
           "resolution: [" + std::to_string(d.camera.width) + ", " + std::to_string(d.camera.height) + "]   # px\n"
           "camera_model: pinhole\n"
           "distortion_model: " + std::string(d.camera.model == "equidistant" ? "equidistant" : "radial-tangential") +
-          "\n");
+          "\n" + SensorIntrinsicsText(d.camera));
   }
   if (d.has_robot()) {
     std::string s = std::string(kAslPoseHeader) + "\n";
@@ -331,6 +370,8 @@ void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::v
   y += "robot_position_m: " + Shortest(n.robot_position_m) + "\n";
   y += "robot_rotation_rad: " + Shortest(n.robot_rotation_rad) + "\n";
   y += std::string("robot_discrete: ") + (d.robot_discrete ? "true" : "false") + "\n";
+  if (d.camera.nominal_intrinsics)
+    y += "nominal_intrinsics_source: \"" + d.camera.nominal_intrinsics->source + "\"   # of mav0/cam0/sensor.yaml's\n";
   if (!d.marks.empty()) {
     y += "calibration_marks:\n  sigma: " + Shortest(d.marks_sigma) + "\n  marks:\n";
     for (const auto& m : d.marks)
@@ -361,6 +402,7 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
   const fs::path mav = fs::path(src) / "mav0";
   Dataset& d = out.dataset;
   const int64_t shift = ShiftNs(o.camera_shift_s);
+  std::string nominal_source;  // rigcal.yaml's name for the source of sensor.yaml's intrinsics
   // rigcal.yaml (optional): what the layout has no place for.
   const std::string extra = (fs::path(src) / "rigcal.yaml").string();
   if (fs::exists(extra)) {
@@ -375,6 +417,7 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
     d.noise.robot_position_m = y.GetDouble("robot_position_m", d.noise.robot_position_m);
     d.noise.robot_rotation_rad = y.GetDouble("robot_rotation_rad", d.noise.robot_rotation_rad);
     d.robot_discrete = y.GetBool("robot_discrete", false);
+    nominal_source = y.GetString("nominal_intrinsics_source", "");
     if (const auto cm = y.GetOptionalMap("calibration_marks")) {
       d.marks_sigma = cm->GetDouble("sigma", d.marks_sigma);
       for (const YamlMap& m : cm->GetMapList("marks")) {
@@ -475,8 +518,7 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
   const std::string cam_yaml = (cam / "sensor.yaml").string();
   if (fs::exists(cam_yaml)) {
     const YamlMap y = YamlMap::LoadFile(cam_yaml);
-    for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type", "intrinsics", "distortion_coefficients"})
-      y.Ignore(k);
+    for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type"}) y.Ignore(k);
     const Eigen::VectorXd res = y.GetVector("resolution", 2);
     d.camera.width = static_cast<int>(res[0]);
     d.camera.height = static_cast<int>(res[1]);
@@ -485,6 +527,8 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
     if (y.GetString("camera_model", "pinhole") != "pinhole") y.Fail("camera_model", "only pinhole is read");
     const std::string dm = y.GetEnum("distortion_model", {"radial-tangential", "radtan", "equidistant"}, "");
     if (!fs::exists(extra) && !dm.empty()) d.camera.model = dm == "equidistant" ? "equidistant" : "pinhole-radtan";
+    d.camera.nominal_intrinsics = ReadSensorIntrinsics(y, d.camera.model);
+    if (d.camera.nominal_intrinsics && !nominal_source.empty()) d.camera.nominal_intrinsics->source = nominal_source;
     y.Finish();
   }
   // The frame list: stamp -> file name.

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
@@ -85,6 +86,63 @@ void FillTarget(Dataset* d, const ChessboardOptions& b) {
   d->target.rows = b.rows;
   d->target.square = b.square;
   MakeCheckerboardPoints(&d->target);
+}
+
+// The text of the first <tag>...</tag> in `xml`, trimmed; nullopt when absent.
+std::optional<std::string> XmlValue(const std::string& xml, const std::string& tag) {
+  const size_t a = xml.find("<" + tag + ">");
+  if (a == std::string::npos) return std::nullopt;
+  const size_t b = xml.find("</" + tag + ">", a);
+  if (b == std::string::npos) return std::nullopt;
+  const size_t begin = a + tag.size() + 2;
+  return Trim(xml.substr(begin, b - begin));
+}
+
+// ViSP's camera file (vpXmlParserCamera: <camera> with image_width, image_height and a <model> of type
+// perspectiveProjWithDistortion or perspectiveProjWithoutDistortion: px, py, u0, v0, kud): the first camera of
+// the given size as nominal pinhole-radtan intrinsics, k1 = kud (ViSP's u = u0 + px x (1 + kud r^2) on the
+// undistorted normalised point, OpenCV's k1), the other entries 0. nullopt (with a note) when no camera of that
+// size is in the file; InputError when a value is missing or not a number.
+std::optional<NominalIntrinsics> ReadVispCamera(const std::string& file, int width, int height,
+                                                std::vector<std::string>* notes) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "", "cannot open (ViSP's camera parameters)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string xml = ss.str();
+  auto number = [&](const std::string& block, const std::string& tag, bool required) {
+    const auto v = XmlValue(block, tag);
+    if (!v) {
+      if (required) throw InputError(file, "<" + tag + ">", "missing in a <camera>");
+      return 0.0;
+    }
+    char* end = nullptr;
+    const double x = std::strtod(v->c_str(), &end);
+    if (v->empty() || *end != '\0' || !std::isfinite(x))
+      throw InputError(file, "<" + tag + ">", "not a finite number: '" + *v + "'");
+    return x;
+  };
+  for (size_t pos = xml.find("<camera>"); pos != std::string::npos; pos = xml.find("<camera>", pos + 1)) {
+    const size_t end = xml.find("</camera>", pos);
+    if (end == std::string::npos) throw InputError(file, "<camera>", "not closed");
+    const std::string cam = xml.substr(pos, end - pos);
+    if (number(cam, "image_width", true) != width || number(cam, "image_height", true) != height) continue;
+    const std::string type = XmlValue(cam, "type").value_or("");
+    if (type != "perspectiveProjWithDistortion" && type != "perspectiveProjWithoutDistortion")
+      throw InputError(file, "<type>", "expected perspectiveProjWithDistortion or perspectiveProjWithoutDistortion");
+    NominalIntrinsics n;
+    n.values[0] = number(cam, "px", true);
+    n.values[1] = number(cam, "py", true);
+    n.values[2] = number(cam, "u0", true);
+    n.values[3] = number(cam, "v0", true);
+    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true);
+    if (!(n.values[0] > 0 && n.values[1] > 0)) throw InputError(file, "<px>", "px and py must be > 0");
+    n.source = fs::path(file).filename().string() + ": ViSP's camera parameters (px, py, u0, v0; kud as k1)";
+    return n;
+  }
+  notes->push_back(fs::path(file).filename().string() + " holds no camera of " + std::to_string(width) + "x" +
+                   std::to_string(height) + " px: no nominal intrinsics");
+  return std::nullopt;
 }
 
 }  // namespace
@@ -449,6 +507,11 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   ImportOptions oo = o;
   oo.board = board;
   DetectChessboardImages(files, stamps, oo, &out);
+  const std::string camera_file = (fs::path(src) / "franka_camera.xml").string();
+  if (fs::is_regular_file(camera_file)) {
+    out.inputs.push_back(camera_file);
+    d.camera.nominal_intrinsics = ReadVispCamera(camera_file, d.camera.width, d.camera.height, &out.notes);
+  }
   return out;
 }
 

@@ -199,6 +199,23 @@ void ReadPoints(const std::string& path, const std::string& origin, std::vector<
   RequireRecords(csv);
 }
 
+// camera.nominal_intrinsics: {model, values, source}; the model must be the camera's, values its entries in the
+// camera.intrinsics block order (9 for pinhole-radtan, 8 for equidistant), fx and fy > 0.
+NominalIntrinsics ReadNominalIntrinsics(const YamlMap& m, const CameraSpec& cam) {
+  NominalIntrinsics n;
+  n.model = RequiredEnum(m, "model", {"pinhole-radtan", "equidistant"});
+  if (n.model != cam.model)
+    m.Fail("model", "'" + n.model + "' differs from camera.model '" + cam.model +
+                        "' (nominal intrinsics must be of the camera's lens model)");
+  const int size = n.model == "equidistant" ? 8 : 9;
+  const Eigen::VectorXd v = m.GetVector("values", size);
+  if (!(v[0] > 0 && v[1] > 0)) m.Fail("values", "fx and fy must be > 0 (px), got " + Num(v[0]) + ", " + Num(v[1]));
+  n.values.head(size) = v;
+  n.source = m.GetString("source");
+  if (n.source.empty()) m.Fail("source", "empty: say where the intrinsics come from");
+  return n;
+}
+
 }  // namespace
 
 Dataset LoadDataset(const std::string& problem_yaml) {
@@ -235,6 +252,8 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.camera.width = PositiveInt(*camera, "width");
     d.camera.height = PositiveInt(*camera, "height");
     d.camera.detections_file = GetPath(*camera, "detections");
+    if (const auto ni = camera->GetOptionalMap("nominal_intrinsics"))
+      d.camera.nominal_intrinsics = ReadNominalIntrinsics(*ni, d.camera);
   }
   if (const auto imu = root.GetOptionalMap("imu")) d.imu_file = GetPath(*imu, "file");
   if (const auto robot = root.GetOptionalMap("robot")) {

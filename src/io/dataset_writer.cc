@@ -67,6 +67,16 @@ std::string ProblemYaml(const Dataset& d) {
     y += "  width: " + std::to_string(d.camera.width) + "    # px\n";
     y += "  height: " + std::to_string(d.camera.height) + "   # px\n";
     y += "  detections: " + std::string(kCornersFile) + "\n";
+    if (const auto& ni = d.camera.nominal_intrinsics) {
+      const int size = ni->model == "equidistant" ? 8 : 9;
+      y += "  nominal_intrinsics:   # published with the source data (" +
+           std::string(size == 9 ? "fx fy cx cy k1 k2 p1 p2 k3" : "fx fy cx cy k1 k2 k3 k4") + ")\n";
+      y += "    model: " + YamlString(ni->model) + "\n";
+      y += "    values: [";
+      for (int i = 0; i < size; ++i) y += (i ? ", " : "") + ShortestDouble(ni->values[i]);
+      y += "]\n";
+      y += "    source: " + YamlString(ni->source) + "\n";
+    }
   }
   if (d.has_imu()) {
     y += "imu:\n";

@@ -3,3 +3,4 @@ rigcal_add_test(import_euroc_test SOURCES euroc_test.cc LIBS rigcal::import rigc
 rigcal_add_test(import_vnl_test SOURCES vnl_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_euroc_csv_test SOURCES euroc_csv_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_charuco_test SOURCES charuco_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+rigcal_add_test(import_nominal_intrinsics_test SOURCES nominal_intrinsics_test.cc LIBS rigcal::import rigcal::io rigcal::core)

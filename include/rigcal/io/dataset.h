@@ -28,11 +28,22 @@ struct TargetSpec {
   std::vector<Eigen::Vector3d> points;
 };
 
+// Intrinsics published with the source data (the camera maker's or the dataset's own calibration), for a solver
+// to hold or to use as a prior (problem.yaml camera.nominal_intrinsics). Not an estimate of rigcal's.
+struct NominalIntrinsics {
+  std::string model = "pinhole-radtan";  // lens model of `values`; always the camera's model
+  // The camera.intrinsics block layout, 9 entries: pinhole-radtan fx fy cx cy (px) k1 k2 p1 p2 k3;
+  // equidistant fx fy cx cy (px) k1 k2 k3 k4 and a 0 (problem.yaml lists 8 values for it).
+  Eigen::Matrix<double, 9, 1> values = Eigen::Matrix<double, 9, 1>::Zero();
+  std::string source;  // where they come from (file and key), for the reader and the report
+};
+
 struct CameraSpec {
   std::string model = "pinhole-radtan";  // or "equidistant"
   int width = 0;                         // px
   int height = 0;                        // px
   std::string detections_file;           // CSV, one line per corner
+  std::optional<NominalIntrinsics> nominal_intrinsics;  // absent: the source carries none
 };
 
 // All target corners seen in one image.

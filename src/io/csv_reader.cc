@@ -4,6 +4,7 @@
 
 #include <cctype>
 #include <charconv>
+#include <type_traits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -99,29 +100,32 @@ bool CsvReader::Next() {
   return true;
 }
 
-int64_t CsvReader::Int(int i) const {
-  const std::string_view f = fields_[i];
-  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
-  int64_t v = 0;
+namespace {
+
+// Field i (text f) as a T by std::from_chars, a leading '+' allowed; csv.Fail names the field otherwise
+// (`kind`: what it must be).
+template <class T>
+T ParseField(const CsvReader& csv, std::string_view f, int i, const char* kind) {
+  const std::string field = "field " + std::to_string(i + 1);
+  if (f.empty()) csv.Fail(field + " is empty");
+  T v = 0;
   const char* b = f.data();
   if (*b == '+') ++b;
   const auto res = std::from_chars(b, f.data() + f.size(), v);
-  if (res.ec == std::errc::result_out_of_range) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is out of the int64 range");
-  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
-    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not an integer");
+  if (std::is_integral_v<T> && res.ec == std::errc::result_out_of_range)
+    csv.Fail(field + " '" + std::string(f) + "' is out of the int64 range");
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size()) csv.Fail(field + " '" + std::string(f) + "' is not " + kind);
   return v;
 }
 
+}  // namespace
+
+int64_t CsvReader::Int(int i) const { return ParseField<int64_t>(*this, fields_[i], i, "an integer"); }
+
 double CsvReader::Double(int i) const {
-  const std::string_view f = fields_[i];
-  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
-  double v = 0;
-  const char* b = f.data();
-  if (*b == '+') ++b;
-  const auto res = std::from_chars(b, f.data() + f.size(), v);
-  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
-    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not a number");
-  if (!std::isfinite(v)) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not finite (NaN/Inf)");
+  const double v = ParseField<double>(*this, fields_[i], i, "a number");
+  if (!std::isfinite(v))
+    Fail("field " + std::to_string(i + 1) + " '" + std::string(fields_[i]) + "' is not finite (NaN/Inf)");
   return v;
 }
 

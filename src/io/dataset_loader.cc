@@ -12,6 +12,7 @@
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
 #include "rigcal/io/dataset.h"
+#include "rigcal/io/dataset_sections.h"
 #include "rigcal/io/result.h"
 
 namespace rigcal {
@@ -87,22 +88,31 @@ void RequireRecords(const CsvReader& csv) {
     throw InputError(csv.path(), "line 2", "no records after the header (empty stream)");
 }
 
-void ReadImu(const std::string& path, const std::string& origin, std::vector<ImuSample>* out) {
-  CsvReader csv(path, kImuHeader, origin);
+// Every record of `csv` into `out`: the stamp (field 0) strictly increasing, then fill(csv, &record) reads the
+// rest of the record; at least one record.
+template <class Record, class Fill>
+void ReadStampedRecords(CsvReader& csv, Fill fill, std::vector<Record>* out) {
   out->reserve(csv.RemainingLines());
   bool first = true;
   int64_t prev = 0;
   while (csv.Next()) {
-    ImuSample s;
-    s.stamp_ns = csv.Int(0);
-    CheckStamp(csv, first, prev, s.stamp_ns);
-    for (int i = 0; i < 3; ++i) s.gyro[i] = csv.Double(1 + i);
-    for (int i = 0; i < 3; ++i) s.accel[i] = csv.Double(4 + i);
-    out->push_back(s);
-    prev = s.stamp_ns;
+    Record r;
+    r.stamp_ns = csv.Int(0);
+    CheckStamp(csv, first, prev, r.stamp_ns);
+    fill(csv, &r);
+    out->push_back(r);
+    prev = r.stamp_ns;
     first = false;
   }
   RequireRecords(csv);
+}
+
+void ReadImu(const std::string& path, const std::string& origin, std::vector<ImuSample>* out) {
+  CsvReader csv(path, kImuHeader, origin);
+  ReadStampedRecords(csv, [](const CsvReader& c, ImuSample* s) {
+    for (int i = 0; i < 3; ++i) s->gyro[i] = c.Double(1 + i);
+    for (int i = 0; i < 3; ++i) s->accel[i] = c.Double(4 + i);
+  }, out);
 }
 
 // q must be a unit quaternion within kQuaternionNormTolerance; it is then
@@ -125,20 +135,10 @@ Eigen::Quaterniond ReadUnitQuaternion(const CsvReader& csv) {
 template <class Record>
 void ReadPoseStream(const std::string& path, const std::string& origin, Pose Record::*pose, std::vector<Record>* out) {
   CsvReader csv(path, kRobotHeader, origin);
-  out->reserve(csv.RemainingLines());
-  bool first = true;
-  int64_t prev = 0;
-  while (csv.Next()) {
-    Record r;
-    r.stamp_ns = csv.Int(0);
-    CheckStamp(csv, first, prev, r.stamp_ns);
-    for (int i = 0; i < 3; ++i) (r.*pose).p[i] = csv.Double(1 + i);
-    (r.*pose).q = ReadUnitQuaternion(csv);
-    out->push_back(r);
-    prev = r.stamp_ns;
-    first = false;
-  }
-  RequireRecords(csv);
+  ReadStampedRecords(csv, [pose](const CsvReader& c, Record* r) {
+    for (int i = 0; i < 3; ++i) (r->*pose).p[i] = c.Double(1 + i);
+    (r->*pose).q = ReadUnitQuaternion(c);
+  }, out);
 }
 
 void ReadTargetPoses(const std::string& path, const std::string& origin, std::vector<TargetPoseObs>* out) {
@@ -218,6 +218,39 @@ NominalIntrinsics ReadNominalIntrinsics(const YamlMap& m, const CameraSpec& cam)
 
 }  // namespace
 
+void ReadCalibrationMarks(const YamlMap& section, Dataset* d) {
+  d->marks_sigma = NonNegative(section, "sigma", d->marks_sigma);
+  std::set<std::string> names;
+  for (const YamlMap& m : section.GetMapList("marks")) {
+    CalibrationMark cm;
+    cm.name = m.GetString("name");
+    if (!names.insert(cm.name).second) m.Fail("name", "duplicate mark name '" + cm.name + "'");
+    cm.point_in_target = m.GetVector("point_in_target", 3);
+    cm.measured_in_base = m.GetVector("measured_in_base", 3);
+    d->marks.push_back(cm);
+  }
+}
+
+std::vector<ProtocolSegment> ReadProtocol(const YamlMap& parent) {
+  std::vector<ProtocolSegment> out;
+  if (!parent.Has("protocol")) {
+    parent.Ignore("protocol");
+    return out;
+  }
+  for (const YamlMap& s : parent.GetMapList("protocol")) {
+    ProtocolSegment seg;
+    seg.kind = RequiredEnum(s, "kind", {"time_sync", "still", "axis", "experiment"});
+    seg.axis = s.GetEnum("axis", {"", "x", "y", "z", "roll", "pitch", "yaw"}, "");
+    seg.start = s.GetDouble("start");
+    seg.duration = s.GetDouble("duration");
+    if (seg.duration < 0) s.Fail("duration", "must be >= 0");
+    seg.frequency = NonNegative(s, "frequency", 0.0);
+    seg.amplitude = s.GetDouble("amplitude", 0.0);
+    out.push_back(seg);
+  }
+  return out;
+}
+
 Dataset LoadDataset(const std::string& problem_yaml) {
   const YamlMap root = YamlMap::LoadFile(problem_yaml);
   Dataset d;
@@ -275,34 +308,8 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     n.robot_rotation_rad = NonNegative(*noise, "robot_rotation_rad", n.robot_rotation_rad);
   }
 
-  if (const auto marks = root.GetOptionalMap("calibration_marks")) {
-    d.marks_sigma = NonNegative(*marks, "sigma", d.marks_sigma);
-    std::set<std::string> names;
-    for (const YamlMap& m : marks->GetMapList("marks")) {
-      CalibrationMark cm;
-      cm.name = m.GetString("name");
-      if (!names.insert(cm.name).second) m.Fail("name", "duplicate mark name '" + cm.name + "'");
-      cm.point_in_target = m.GetVector("point_in_target", 3);
-      cm.measured_in_base = m.GetVector("measured_in_base", 3);
-      d.marks.push_back(cm);
-    }
-  }
-
-  if (root.Has("protocol")) {
-    for (const YamlMap& s : root.GetMapList("protocol")) {
-      ProtocolSegment seg;
-      seg.kind = RequiredEnum(s, "kind", {"time_sync", "still", "axis", "experiment"});
-      seg.axis = s.GetEnum("axis", {"", "x", "y", "z", "roll", "pitch", "yaw"}, "");
-      seg.start = s.GetDouble("start");
-      seg.duration = s.GetDouble("duration");
-      if (seg.duration < 0) s.Fail("duration", "must be >= 0");
-      seg.frequency = NonNegative(s, "frequency", 0.0);
-      seg.amplitude = s.GetDouble("amplitude", 0.0);
-      d.protocol.push_back(seg);
-    }
-  } else {
-    root.Ignore("protocol");
-  }
+  if (const auto marks = root.GetOptionalMap("calibration_marks")) ReadCalibrationMarks(*marks, &d);
+  d.protocol = ReadProtocol(root);
   d.ground_truth_file = root.GetString("ground_truth", "");
   root.Finish();  // unknown keys, before any other file is read
 

@@ -212,6 +212,18 @@ bool IsDerivedKey(const std::string& k, const std::set<std::string>& groups) {
 
 }  // namespace
 
+namespace {
+
+// The name of one entry of a list of scalars: non-empty and not yet in *seen (`what`: the entry, for messages).
+std::string UniqueName(const YamlMap& e, const std::string& what, std::set<std::string>* seen) {
+  const std::string name = e.GetString("name");
+  if (name.empty()) e.Fail("name", "empty " + what + " name");
+  if (!seen->insert(name).second) e.Fail("name", "duplicate " + what + " '" + name + "'");
+  return name;
+}
+
+}  // namespace
+
 Result ReadResult(const std::string& path) {
   const YamlMap root = YamlMap::LoadFile(path);
   Result r;
@@ -226,9 +238,7 @@ Result ReadResult(const std::string& path) {
   std::set<std::string> seen;
   for (const YamlMap& e : root.GetMapList("estimates")) {
     Estimate est;
-    est.name = e.GetString("name");
-    if (est.name.empty()) e.Fail("name", "empty estimate name");
-    if (!seen.insert(est.name).second) e.Fail("name", "duplicate estimate '" + est.name + "'");
+    est.name = UniqueName(e, "estimate", &seen);
     est.value = e.GetDouble("value");
     if (e.Has("sigma")) {
       est.sigma = e.GetDouble("sigma");
@@ -316,9 +326,7 @@ std::vector<TruthValue> ReadTruth(const std::string& path) {
   std::set<std::string> seen;
   for (const YamlMap& e : root.GetMapList("truth")) {
     TruthValue t;
-    t.name = e.GetString("name");
-    if (t.name.empty()) e.Fail("name", "empty name");
-    if (!seen.insert(t.name).second) e.Fail("name", "duplicate name '" + t.name + "'");
+    t.name = UniqueName(e, "truth value", &seen);
     t.value = e.GetDouble("value");
     t.unit = e.GetString("unit", "");
     out.push_back(t);

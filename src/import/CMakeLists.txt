@@ -4,6 +4,7 @@ rigcal_add_module(import
     ethz.cc
     importers.cc
     euroc.cc
+    euroc_april.cc
     charuco.cc
     vnl.cc
   PUBLIC rigcal::io rigcal::core ${OpenCV_LIBS})

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <vector>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 
 namespace rigcal {
@@ -115,9 +116,7 @@ ImportOutput ImportEthz(const std::string& src, const ImportOptions& o, bool tar
   if (!fs::is_directory(src)) throw InputError(src, "SRC", "expected the folder of the ETH robot-arm CSV files");
   const std::string hinge = FindBySuffix(src, kHingeSuffix);
   const std::string target = FindBySuffix(src, kTargetSuffix);
-  ImportOutput out;
-  out.format = "ethz";
-  out.source = src;
+  ImportOutput out = import_internal::NewImport("ethz", src);
   out.inputs = {hinge, target};
   Dataset& d = out.dataset;
   d.name = !o.name.empty() ? o.name : fs::path(src).lexically_normal().filename().string();

@@ -1,4 +1,5 @@
-// EuRoC importers (formats and conventions in rigcal/import/import.h).
+// euroc: the EuRoC/ASL folder layout, read (ImportEuroc) and written (WriteEurocFolder); formats and conventions
+// in rigcal/import/import.h.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +16,7 @@
 #include "rigcal/core/output.h"
 #include "rigcal/core/yaml_reader.h"
 #include "rigcal/import/import.h"
+#include "rigcal/io/dataset_sections.h"
 
 namespace fs = std::filesystem;
 
@@ -25,210 +27,8 @@ using import_internal::LineRef;
 using import_internal::ParseInt64;
 using import_internal::ParseNumber;
 using import_internal::ReadCsvRows;
+using import_internal::ReadImu7;
 using import_internal::Shortest;
-
-namespace {
-
-// Nanoseconds of a shift given in s, rounded to the nearest ns.
-int64_t ShiftNs(double seconds) { return static_cast<int64_t>(std::llround(seconds * 1e9)); }
-
-std::string Join(const Eigen::VectorXd& v) {
-  std::string s;
-  for (int i = 0; i < v.size(); ++i) s += (i ? ", " : "") + import_internal::Shortest(v[i]);
-  return s;
-}
-
-// IMU CSV with 7 columns: stamp ns, w (rad/s) x y z, a (m/s^2) x y z; strictly increasing stamps.
-std::vector<ImuSample> ReadImu7(const std::string& file) {
-  std::vector<ImuSample> imu;
-  ReadCsvRows(file, 7, [&](const std::vector<std::string>& f, int ln) {
-    ImuSample s;
-    s.stamp_ns = ParseInt64(f[0], file, ln, "timestamp (ns)");
-    for (int k = 0; k < 3; ++k) s.gyro[k] = ParseNumber(f[1 + k], file, ln, "angular rate (rad/s)");
-    for (int k = 0; k < 3; ++k) s.accel[k] = ParseNumber(f[4 + k], file, ln, "acceleration (m/s^2)");
-    if (!imu.empty() && s.stamp_ns <= imu.back().stamp_ns)
-      throw InputError(file, LineRef(ln), "stamp " + std::to_string(s.stamp_ns) +
-                                              " ns is not after the previous one (stamps must strictly increase)");
-    imu.push_back(s);
-  });
-  if (imu.empty()) throw InputError(file, LineRef(2), "no IMU samples");
-  return imu;
-}
-
-}  // namespace
-
-// ---------------------------------------------------------------------------
-// euroc-april
-
-ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "euroc-april";
-  out.source = src;
-  if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
-  const std::string cfg_file = (fs::path(src) / "config.yaml").string();
-  const std::string det_file = (fs::path(src) / "cam0_detections.csv").string();
-  const std::string frames_file = (fs::path(src) / "cam0_frames.csv").string();
-  const std::string imu_file = (fs::path(src) / "imu0.csv").string();
-  out.inputs = {cfg_file, det_file, frames_file, imu_file};
-  Dataset& d = out.dataset;
-  d.name = o.name;
-  if (d.name.empty()) {
-    fs::path p = fs::absolute(fs::path(src)).lexically_normal();
-    if (p.filename().empty()) p = p.parent_path();
-    d.name = p.filename().string();
-  }
-
-  // config.yaml (yac's settings): the keys used are read strictly, the rest is marked as known.
-  const YamlMap cfg = YamlMap::LoadFile(cfg_file);
-  cfg.Ignore("settings");
-  cfg.Ignore("cam1");
-  cfg.Ignore("T_cam0_cam1");
-  const YamlMap tgt = cfg.GetMap("calib_target");
-  if (tgt.GetString("target_type") != "aprilgrid") tgt.Fail("target_type", "expected 'aprilgrid'");
-  const int tag_rows = tgt.GetInt("tag_rows"), tag_cols = tgt.GetInt("tag_cols");
-  if (tag_rows <= 0 || tag_cols <= 0) tgt.Fail("tag_rows", "tag_rows and tag_cols must be > 0");
-  tgt.Ignore("tag_size");
-  tgt.Ignore("tag_spacing");
-  const YamlMap imu0 = cfg.GetMap("imu0");
-  imu0.Ignore("rate");
-  auto nonneg = [](const YamlMap& m, const std::string& k) {
-    const double v = m.GetDouble(k);
-    if (!(v >= 0)) m.Fail(k, "must be >= 0");
-    return v;
-  };
-  d.noise.accel_noise_density = nonneg(imu0, "sigma_a_c");
-  d.noise.gyro_noise_density = nonneg(imu0, "sigma_g_c");
-  d.noise.accel_bias_random_walk = nonneg(imu0, "sigma_aw_c");
-  d.noise.gyro_bias_random_walk = nonneg(imu0, "sigma_gw_c");
-  d.gravity_magnitude = imu0.GetDouble("g");
-  if (!(d.gravity_magnitude > 0)) imu0.Fail("g", "must be > 0");
-  d.noise.corner_px = 0.5;  // config.yaml gives none
-  const YamlMap cam0 = cfg.GetMap("cam0");
-  const Eigen::VectorXd res = cam0.GetVector("resolution", 2);
-  if (cam0.GetString("proj_model") != "pinhole") cam0.Fail("proj_model", "expected 'pinhole'");
-  if (cam0.GetString("dist_model") != "radtan4") cam0.Fail("dist_model", "expected 'radtan4'");
-  const Eigen::VectorXd proj = cam0.GetVector("proj_params", 4);
-  const Eigen::VectorXd dist = cam0.GetVector("dist_params", 4);
-  if (!(res[0] >= 1 && res[1] >= 1 && res[0] == std::floor(res[0]) && res[1] == std::floor(res[1])))
-    cam0.Fail("resolution", "expected [width, height] in px, positive integers");
-  cfg.Finish();
-  d.camera.model = "pinhole-radtan";
-  d.camera.width = static_cast<int>(res[0]);
-  d.camera.height = static_cast<int>(res[1]);
-  d.camera.detections_file = "cam0_corners.csv";
-  NominalIntrinsics nominal;
-  nominal.values << proj[0], proj[1], proj[2], proj[3], dist[0], dist[1], dist[2], dist[3], 0.0;
-  nominal.source = "config.yaml cam0: EuRoC's calibration (pinhole, radtan4; k3 = 0)";
-  d.camera.nominal_intrinsics = nominal;
-  const int64_t shift = ShiftNs(o.camera_shift_s);
-
-  // Detections: ts_ns, tag_id, corner_idx, u_px, v_px, x_m, y_m, z_m; the lines of a frame contiguous.
-  const int num_ids = tag_rows * tag_cols * 4;
-  std::vector<Eigen::Vector3d> points(num_ids);
-  std::vector<int> point_line(num_ids, 0);
-  std::set<int64_t> frames_with;
-  ReadCsvRows(det_file, 8, [&](const std::vector<std::string>& f, int ln) {
-    const int64_t stamp = ParseInt64(f[0], det_file, ln, "ts_ns");
-    const int64_t tag = ParseInt64(f[1], det_file, ln, "tag_id");
-    const int64_t corner = ParseInt64(f[2], det_file, ln, "corner_idx");
-    if (tag < 0 || tag >= tag_rows * tag_cols)
-      throw InputError(det_file, LineRef(ln), "tag_id " + std::to_string(tag) + " outside the " +
-                                                  std::to_string(tag_cols) + "x" + std::to_string(tag_rows) + " grid");
-    if (corner < 0 || corner > 3) throw InputError(det_file, LineRef(ln), "corner_idx must be 0..3");
-    const int id = static_cast<int>(tag * 4 + corner);
-    Eigen::Vector2d uv(ParseNumber(f[3], det_file, ln, "u_px"), ParseNumber(f[4], det_file, ln, "v_px"));
-    const Eigen::Vector3d X(ParseNumber(f[5], det_file, ln, "x_m"), ParseNumber(f[6], det_file, ln, "y_m"),
-                            ParseNumber(f[7], det_file, ln, "z_m"));
-    if (point_line[id] == 0) {
-      points[id] = X;
-      point_line[id] = ln;
-    } else if ((points[id] - X).cwiseAbs().maxCoeff() > 1e-9) {
-      throw InputError(det_file, LineRef(ln), "corner id " + std::to_string(id) + " (tag " + std::to_string(tag) +
-                                                  ", corner " + std::to_string(corner) +
-                                                  ") lies elsewhere on the target than on line " +
-                                                  std::to_string(point_line[id]));
-    }
-    if (uv.x() < 0 || uv.y() < 0 || uv.x() > d.camera.width - 1 || uv.y() > d.camera.height - 1)
-      throw InputError(det_file, LineRef(ln), "corner outside the " + std::to_string(d.camera.width) + "x" +
-                                                  std::to_string(d.camera.height) + " image");
-    if (d.images.empty() || d.images.back().stamp_ns != stamp + shift) {
-      if (frames_with.count(stamp))
-        throw InputError(det_file, LineRef(ln), "the lines of frame " + std::to_string(stamp) + " are not contiguous");
-      if (!d.images.empty() && stamp + shift < d.images.back().stamp_ns)
-        throw InputError(det_file, LineRef(ln), "frame stamps must increase");
-      frames_with.insert(stamp);
-      d.images.emplace_back();
-      d.images.back().stamp_ns = stamp + shift;
-    }
-    ImageObs& im = d.images.back();
-    if (std::find(im.ids.begin(), im.ids.end(), id) != im.ids.end())
-      throw InputError(det_file, LineRef(ln), "corner id " + std::to_string(id) + " twice in one frame");
-    im.ids.push_back(id);
-    im.uv.push_back(uv);
-  });
-  if (d.images.empty()) throw InputError(det_file, "", "no detections");
-  for (int id = 0; id < num_ids; ++id)
-    if (point_line[id] == 0)
-      throw InputError(det_file, "", "corner id " + std::to_string(id) +
-                                         " is never detected: its position on the target is unknown");
-  d.target.type = "points";
-  d.target.points_file = "target_points.csv";
-  d.target.points = points;
-
-  // Every frame: used (with its corner count) or skipped (no detections).
-  std::map<int64_t, int> corners_of;
-  for (const auto& im : d.images) corners_of[im.stamp_ns - shift] = static_cast<int>(im.ids.size());
-  std::set<int64_t> listed;
-  ReadCsvRows(frames_file, 1, [&](const std::vector<std::string>& f, int ln) {
-    const int64_t stamp = ParseInt64(f[0], frames_file, ln, "ts_ns");
-    if (!listed.insert(stamp).second) throw InputError(frames_file, LineRef(ln), "duplicate frame stamp");
-    ImportLogEntry e;
-    e.file = "cam0 frame " + std::to_string(stamp);
-    e.stamp_ns = stamp + shift;
-    const auto it = corners_of.find(stamp);
-    if (it != corners_of.end()) {
-      e.status = "used";
-      e.corners = it->second;
-    } else {
-      e.status = "skipped";
-      e.reason = "no AprilGrid corners detected in this frame";
-    }
-    out.log.push_back(e);
-  });
-  for (const int64_t s : frames_with)
-    if (!listed.count(s))
-      throw InputError(frames_file, "", "frame " + std::to_string(s) + " has detections but is not listed");
-
-  d.imu = ReadImu7(imu_file);
-  d.imu_file = "imu0.csv";
-  int outside = 0;
-  for (const auto& im : d.images) outside += im.stamp_ns < d.imu.front().stamp_ns || im.stamp_ns > d.imu.back().stamp_ns;
-
-  out.stamps_note = "as recorded (ns, PC clock: camera and IMU hardware-synchronised)" +
-                    std::string(shift != 0 ? "; camera stamps + " + std::to_string(shift) + " ns (--camera-shift)" : "");
-  out.notes.push_back("corner id = tag_id * 4 + corner_idx; target points from the detections' x, y, z (m)");
-  out.notes.push_back("noise.corner_px 0.5 px assumed (config.yaml gives no corner noise)");
-  out.notes.push_back("IMU noise from config.yaml imu0.sigma_g_c, sigma_a_c, sigma_gw_c, sigma_aw_c; gravity imu0.g");
-  out.notes.push_back(std::to_string(outside) + " frames with detections lie outside the IMU's time span");
-  // EuRoC's own calibration, for a camera_imu configuration (nominal camera.intrinsics, with intrinsics fixed).
-  Eigen::VectorXd intr(9);
-  intr << proj[0], proj[1], proj[2], proj[3], dist[0], dist[1], dist[2], dist[3], 0.0;
-  std::string ref;
-  ref += "# EuRoC's published calibration of cam0 (config.yaml cam0, pinhole + radtan4; k3 = 0), for a camera_imu\n";
-  ref += "# configuration: copy 'nominal' into it and fix the intrinsics. OpenCV order fx fy cx cy (px) k1 k2 p1 p2 k3.\n";
-  ref += "nominal:\n";
-  ref += "  camera.intrinsics: [" + Join(intr) + "]\n";
-  ref += "# EuRoC's published T_BS = T_imu_cam0 (mav0/cam0/sensor.yaml; rows of the 4x4 matrix, m), for comparison\n";
-  ref += "reference_T_imu_cam0: [[0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975],\n";
-  ref += "                       [0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768],\n";
-  ref += "                       [-0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949],\n";
-  ref += "                       [0, 0, 0, 1]]\n";
-  out.extra_files.emplace_back("euroc_reference.yaml", ref);
-  return out;
-}
-
-// ---------------------------------------------------------------------------
-// euroc (EuRoC/ASL folder layout)
 
 namespace {
 
@@ -394,74 +194,50 @@ void WriteEurocFolder(const Dataset& d, const std::string& out_dir, const std::v
   out.Commit();
 }
 
-ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "euroc";
-  out.source = src;
-  if (!fs::is_directory(fs::path(src) / "mav0")) throw InputError(src, "", "no mav0 folder (EuRoC/ASL layout)");
-  const fs::path mav = fs::path(src) / "mav0";
-  Dataset& d = out.dataset;
-  const int64_t shift = ShiftNs(o.camera_shift_s);
-  std::string nominal_source;  // rigcal.yaml's name for the source of sensor.yaml's intrinsics
-  // rigcal.yaml (optional): what the layout has no place for.
-  const std::string extra = (fs::path(src) / "rigcal.yaml").string();
-  if (fs::exists(extra)) {
-    out.inputs.push_back(extra);
-    const YamlMap y = YamlMap::LoadFile(extra);
-    if (y.GetString("format") != "rigcal-euroc-extra-1") y.Fail("format", "expected rigcal-euroc-extra-1");
-    d.name = y.GetString("name", "");
-    d.gravity_magnitude = y.GetDouble("gravity", d.gravity_magnitude);
-    if (!(d.gravity_magnitude > 0)) y.Fail("gravity", "must be > 0");
-    d.camera.model = y.GetEnum("camera_model", {"pinhole-radtan", "equidistant"}, o.model);
-    d.noise.corner_px = y.GetDouble("corner_px", d.noise.corner_px);
-    d.noise.robot_position_m = y.GetDouble("robot_position_m", d.noise.robot_position_m);
-    d.noise.robot_rotation_rad = y.GetDouble("robot_rotation_rad", d.noise.robot_rotation_rad);
-    d.robot_discrete = y.GetBool("robot_discrete", false);
-    nominal_source = y.GetString("nominal_intrinsics_source", "");
-    if (const auto cm = y.GetOptionalMap("calibration_marks")) {
-      d.marks_sigma = cm->GetDouble("sigma", d.marks_sigma);
-      for (const YamlMap& m : cm->GetMapList("marks")) {
-        CalibrationMark k;
-        k.name = m.GetString("name");
-        k.point_in_target = m.GetVector("point_in_target", 3);
-        k.measured_in_base = m.GetVector("measured_in_base", 3);
-        d.marks.push_back(k);
-      }
-    }
-    if (y.Has("protocol")) {
-      for (const YamlMap& m : y.GetMapList("protocol")) {
-        ProtocolSegment p;
-        p.kind = m.GetEnum("kind", {"time_sync", "still", "axis", "experiment"}, "");
-        p.axis = m.GetEnum("axis", {"", "x", "y", "z", "roll", "pitch", "yaw"}, "");
-        p.start = m.GetDouble("start");
-        p.duration = m.GetDouble("duration");
-        p.frequency = m.GetDouble("frequency", 0.0);
-        p.amplitude = m.GetDouble("amplitude", 0.0);
-        d.protocol.push_back(p);
-      }
-    }
-    const std::string gt = y.GetString("ground_truth", "");
-    y.Finish();
-    if (!gt.empty()) {
-      const std::string gt_path = (fs::path(src) / gt).string();
-      out.inputs.push_back(gt_path);
-      out.extra_files.emplace_back("ground_truth.yaml", Slurp(gt_path));
-      d.ground_truth_file = "ground_truth.yaml";
-    }
-  } else {
-    d.camera.model = o.model;
-  }
-  if (d.name.empty()) {
-    fs::path p = fs::absolute(fs::path(src)).lexically_normal();
-    if (p.filename().empty()) p = p.parent_path();
-    d.name = p.filename().string();
-  }
+namespace {
 
-  // Target: target.yaml (Kalibr checkerboard, or rigcal's point list) or --chessboard / --square.
+// rigcal.yaml (optional, written by WriteEurocFolder): what the layout has no place for. Returns the source of
+// sensor.yaml's intrinsics that it names ("" when none).
+std::string ReadRigcalExtra(const std::string& src, const ImportOptions& o, ImportOutput* out) {
+  Dataset& d = out->dataset;
+  const std::string extra = (fs::path(src) / "rigcal.yaml").string();
+  if (!fs::exists(extra)) {
+    d.camera.model = o.model;
+    return "";
+  }
+  out->inputs.push_back(extra);
+  const YamlMap y = YamlMap::LoadFile(extra);
+  if (y.GetString("format") != "rigcal-euroc-extra-1") y.Fail("format", "expected rigcal-euroc-extra-1");
+  d.name = y.GetString("name", "");
+  d.gravity_magnitude = y.GetDouble("gravity", d.gravity_magnitude);
+  if (!(d.gravity_magnitude > 0)) y.Fail("gravity", "must be > 0");
+  d.camera.model = y.GetEnum("camera_model", {"pinhole-radtan", "equidistant"}, o.model);
+  d.noise.corner_px = y.GetDouble("corner_px", d.noise.corner_px);
+  d.noise.robot_position_m = y.GetDouble("robot_position_m", d.noise.robot_position_m);
+  d.noise.robot_rotation_rad = y.GetDouble("robot_rotation_rad", d.noise.robot_rotation_rad);
+  d.robot_discrete = y.GetBool("robot_discrete", false);
+  const std::string nominal_source = y.GetString("nominal_intrinsics_source", "");
+  if (const auto cm = y.GetOptionalMap("calibration_marks")) ReadCalibrationMarks(*cm, &d);
+  d.protocol = ReadProtocol(y);
+  const std::string gt = y.GetString("ground_truth", "");
+  y.Finish();
+  if (!gt.empty()) {
+    const std::string gt_path = (fs::path(src) / gt).string();
+    out->inputs.push_back(gt_path);
+    out->extra_files.emplace_back("ground_truth.yaml", Slurp(gt_path));
+    d.ground_truth_file = "ground_truth.yaml";
+  }
+  return nominal_source;
+}
+
+// target.yaml (Kalibr checkerboard, or rigcal's point list) or --chessboard / --square: fills the dataset's
+// target and returns the board (for detecting it in images).
+ChessboardOptions ReadAslTarget(const std::string& src, const ImportOptions& o, ImportOutput* out) {
+  Dataset& d = out->dataset;
   ChessboardOptions board = o.board;
   const std::string tfile = (fs::path(src) / "target.yaml").string();
   if (fs::exists(tfile)) {
-    out.inputs.push_back(tfile);
+    out->inputs.push_back(tfile);
     const YamlMap t = YamlMap::LoadFile(tfile);
     const std::string type = t.GetEnum("target_type", {"checkerboard", "points"}, "");
     if (type == "checkerboard") {
@@ -473,7 +249,7 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
       if (board.cols < 2 || board.rows < 2 || !(board.square > 0)) t.Fail("targetCols", "board must be >= 2x2, spacing > 0");
     } else {
       const std::string pf = (fs::path(src) / t.GetString("points_file")).string();
-      out.inputs.push_back(pf);
+      out->inputs.push_back(pf);
       d.target.type = "points";
       d.target.points_file = "target_points.csv";
       ReadCsvRows(pf, 4, [&](const std::vector<std::string>& f, int ln) {
@@ -493,141 +269,192 @@ ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
     d.target.square = board.square;
     MakeCheckerboardPoints(&d.target);
   }
+  return board;
+}
 
-  // IMU.
+// mav0/imu0/data.csv and its sensor.yaml's noise figures (both optional).
+void ReadAslImu(const fs::path& mav, ImportOutput* out) {
+  Dataset& d = out->dataset;
   const std::string imu_csv = (mav / "imu0" / "data.csv").string();
-  if (fs::exists(imu_csv)) {
-    out.inputs.push_back(imu_csv);
-    d.imu = ReadImu7(imu_csv);
-    d.imu_file = "imu0.csv";
-    const std::string sy = (mav / "imu0" / "sensor.yaml").string();
-    if (fs::exists(sy)) {
-      const YamlMap y = YamlMap::LoadFile(sy);
-      for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type"}) y.Ignore(k);
-      d.noise.gyro_noise_density = y.GetDouble("gyroscope_noise_density", d.noise.gyro_noise_density);
-      d.noise.gyro_bias_random_walk = y.GetDouble("gyroscope_random_walk", d.noise.gyro_bias_random_walk);
-      d.noise.accel_noise_density = y.GetDouble("accelerometer_noise_density", d.noise.accel_noise_density);
-      d.noise.accel_bias_random_walk = y.GetDouble("accelerometer_random_walk", d.noise.accel_bias_random_walk);
-      y.Finish();
+  if (!fs::exists(imu_csv)) return;
+  out->inputs.push_back(imu_csv);
+  d.imu = ReadImu7(imu_csv);
+  d.imu_file = "imu0.csv";
+  const std::string sy = (mav / "imu0" / "sensor.yaml").string();
+  if (!fs::exists(sy)) return;
+  const YamlMap y = YamlMap::LoadFile(sy);
+  for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type"}) y.Ignore(k);
+  d.noise.gyro_noise_density = y.GetDouble("gyroscope_noise_density", d.noise.gyro_noise_density);
+  d.noise.gyro_bias_random_walk = y.GetDouble("gyroscope_random_walk", d.noise.gyro_bias_random_walk);
+  d.noise.accel_noise_density = y.GetDouble("accelerometer_noise_density", d.noise.accel_noise_density);
+  d.noise.accel_bias_random_walk = y.GetDouble("accelerometer_random_walk", d.noise.accel_bias_random_walk);
+  y.Finish();
+}
+
+// mav0/cam0/sensor.yaml (optional): resolution, the lens model (unless rigcal.yaml names it) and the published
+// intrinsics.
+void ReadAslCameraYaml(const std::string& cam_yaml, bool model_from_extra, const std::string& nominal_source,
+                       Dataset* d) {
+  if (!fs::exists(cam_yaml)) return;
+  const YamlMap y = YamlMap::LoadFile(cam_yaml);
+  for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type"}) y.Ignore(k);
+  const Eigen::VectorXd res = y.GetVector("resolution", 2);
+  d->camera.width = static_cast<int>(res[0]);
+  d->camera.height = static_cast<int>(res[1]);
+  if (d->camera.width != res[0] || d->camera.height != res[1] || d->camera.width <= 0 || d->camera.height <= 0)
+    y.Fail("resolution", "expected [width, height], positive integers (px)");
+  if (y.GetString("camera_model", "pinhole") != "pinhole") y.Fail("camera_model", "only pinhole is read");
+  const std::string dm = y.GetEnum("distortion_model", {"radial-tangential", "radtan", "equidistant"}, "");
+  if (!model_from_extra && !dm.empty()) d->camera.model = dm == "equidistant" ? "equidistant" : "pinhole-radtan";
+  d->camera.nominal_intrinsics = ReadSensorIntrinsics(y, d->camera.model);
+  if (d->camera.nominal_intrinsics && !nominal_source.empty()) d->camera.nominal_intrinsics->source = nominal_source;
+  y.Finish();
+}
+
+// mav0/cam0/data.csv (optional): stamp -> file name, stamps strictly increasing.
+std::vector<std::pair<int64_t, std::string>> ReadAslFrameList(const std::string& cam_list, ImportOutput* out) {
+  std::vector<std::pair<int64_t, std::string>> frames;
+  if (!fs::exists(cam_list)) return frames;
+  out->inputs.push_back(cam_list);
+  ReadCsvRows(cam_list, 2, [&](const std::vector<std::string>& f, int ln) {
+    const int64_t s = ParseInt64(f[0], cam_list, ln, "timestamp (ns)");
+    if (!frames.empty() && s <= frames.back().first)
+      throw InputError(cam_list, LineRef(ln), "stamps must strictly increase");
+    frames.emplace_back(s, import_internal::Trim(f[1]));
+  });
+  return frames;
+}
+
+// mav0/cam0/corners.csv, the cached detections (rigcal's cam0_corners.csv format; stamps + shift).
+void ReadAslCorners(const std::string& corners_csv, const std::string& cam_yaml, int64_t shift, Dataset* d) {
+  if (d->camera.width <= 0) throw InputError(cam_yaml, "", "needed with corners.csv: resolution: [width, height]");
+  const double umax = d->camera.width - 1.0, vmax = d->camera.height - 1.0;
+  const int64_t npts = static_cast<int64_t>(d->target.points.size());
+  ReadCsvRows(corners_csv, 4, [&](const std::vector<std::string>& f, int ln) {
+    const int64_t s = ParseInt64(f[0], corners_csv, ln, "timestamp (ns)") + shift;
+    const int64_t id = ParseInt64(f[1], corners_csv, ln, "corner_id");
+    const Eigen::Vector2d uv(ParseNumber(f[2], corners_csv, ln, "u (px)"), ParseNumber(f[3], corners_csv, ln, "v (px)"));
+    if (id < 0 || id >= npts) throw InputError(corners_csv, LineRef(ln), "corner id out of the target's range");
+    if (!(uv.x() >= 0 && uv.x() <= umax && uv.y() >= 0 && uv.y() <= vmax))
+      throw InputError(corners_csv, LineRef(ln), "corner outside the image");
+    if (d->images.empty() || d->images.back().stamp_ns != s) {
+      if (!d->images.empty() && s < d->images.back().stamp_ns)
+        throw InputError(corners_csv, LineRef(ln), "image stamps must increase, the lines of an image contiguous");
+      d->images.emplace_back();
+      d->images.back().stamp_ns = s;
     }
+    auto& im = d->images.back();
+    if (std::find(im.ids.begin(), im.ids.end(), static_cast<int>(id)) != im.ids.end())
+      throw InputError(corners_csv, LineRef(ln), "corner id twice in one image");
+    im.ids.push_back(static_cast<int>(id));
+    im.uv.push_back(uv);
+  });
+}
+
+// The import log of cached detections: every listed frame used or skipped; every image with corners listed
+// (when there is a list).
+void LogAslCorners(const std::vector<std::pair<int64_t, std::string>>& frames, const std::string& corners_csv,
+                   int64_t shift, ImportOutput* out) {
+  const Dataset& d = out->dataset;
+  std::set<int64_t> with;
+  for (const auto& im : d.images) with.insert(im.stamp_ns - shift);
+  std::map<int64_t, int> count;
+  for (const auto& im : d.images) count[im.stamp_ns - shift] = static_cast<int>(im.ids.size());
+  for (const auto& [s, name] : frames) {
+    ImportLogEntry e;
+    e.file = name;
+    e.stamp_ns = s + shift;
+    if (count.count(s)) {
+      e.status = "used";
+      e.corners = count[s];
+      with.erase(s);
+    } else {
+      e.status = "skipped";
+      e.reason = "no corners in mav0/cam0/corners.csv (the cached detections)";
+    }
+    out->log.push_back(e);
   }
+  if (!frames.empty() && !with.empty())
+    throw InputError(corners_csv, "", "image stamp " + std::to_string(*with.begin()) + " is not in mav0/cam0/data.csv");
+  if (frames.empty())
+    for (const auto& im : d.images) out->log.push_back({"", im.stamp_ns, static_cast<int>(im.ids.size()), "used", ""});
+}
+
+// The images of data.csv (mav0/cam0/data/), chessboard detected as `rigcal import images` does.
+void DetectAslImages(const std::vector<std::pair<int64_t, std::string>>& frames, const fs::path& cam,
+                     const std::string& src, const ChessboardOptions& board, int64_t shift, const ImportOptions& o,
+                     ImportOutput* out) {
+  Dataset& d = out->dataset;
+  const std::string tfile = (fs::path(src) / "target.yaml").string();
+  if (d.target.type != "checkerboard") throw InputError(tfile, "", "images can only be read for a checkerboard");
+  std::vector<std::string> files;
+  std::vector<int64_t> stamps;
+  for (const auto& [s, name] : frames) {
+    files.push_back((cam / "data" / name).string());
+    stamps.push_back(s + shift);
+  }
+  const int w = d.camera.width, h = d.camera.height;
+  ImportOptions oo = o;
+  oo.board = board;
+  oo.model = d.camera.model;
+  DetectChessboardImages(files, stamps, oo, out);
+  if (w > 0 && (w != d.camera.width || h != d.camera.height))
+    throw InputError((cam / "sensor.yaml").string(), "", "resolution differs from the images' size");
+}
+
+// mav0/robot0/data.csv (optional): T_base_tool = T_R_S, robot clock, quaternion w x y z.
+void ReadAslRobot(const std::string& pose_csv, ImportOutput* out) {
+  Dataset& d = out->dataset;
+  if (!fs::exists(pose_csv)) return;
+  out->inputs.push_back(pose_csv);
+  ReadCsvRows(pose_csv, 8, [&](const std::vector<std::string>& f, int ln) {
+    RobotPose r;
+    r.stamp_ns = ParseInt64(f[0], pose_csv, ln, "timestamp (ns)");
+    if (!d.robot.empty() && r.stamp_ns <= d.robot.back().stamp_ns)
+      throw InputError(pose_csv, LineRef(ln), "stamps must strictly increase");
+    for (int k = 0; k < 3; ++k) r.T_base_tool.p[k] = ParseNumber(f[1 + k], pose_csv, ln, "position (m)");
+    Eigen::Quaterniond q(ParseNumber(f[4], pose_csv, ln, "q_w"), ParseNumber(f[5], pose_csv, ln, "q_x"),
+                         ParseNumber(f[6], pose_csv, ln, "q_y"), ParseNumber(f[7], pose_csv, ln, "q_z"));
+    if (std::abs(q.norm() - 1.0) > 1e-6) throw InputError(pose_csv, LineRef(ln), "quaternion norm not 1 within 1e-6");
+    if (std::abs(q.squaredNorm() - 1.0) > 1e-15) q.normalize();
+    r.T_base_tool.q = q;
+    d.robot.push_back(r);
+  });
+  d.robot_file = "robot_poses.csv";
+}
+
+}  // namespace
+
+ImportOutput ImportEuroc(const std::string& src, const ImportOptions& o) {
+  ImportOutput out = import_internal::NewImport("euroc", src);
+  if (!fs::is_directory(fs::path(src) / "mav0")) throw InputError(src, "", "no mav0 folder (EuRoC/ASL layout)");
+  const fs::path mav = fs::path(src) / "mav0";
+  Dataset& d = out.dataset;
+  const int64_t shift = import_internal::ShiftNs(o.camera_shift_s);
+  const bool has_extra = fs::exists(fs::path(src) / "rigcal.yaml");
+  const std::string nominal_source = ReadRigcalExtra(src, o, &out);
+  if (d.name.empty()) d.name = import_internal::DefaultName(src);
+  const ChessboardOptions board = ReadAslTarget(src, o, &out);
+  ReadAslImu(mav, &out);
   // Camera: sensor.yaml resolution; corners.csv (cached detections) or the images of data.csv.
   const fs::path cam = mav / "cam0";
-  const std::string cam_list = (cam / "data.csv").string();
   const std::string corners_csv = (cam / "corners.csv").string();
   const std::string cam_yaml = (cam / "sensor.yaml").string();
-  if (fs::exists(cam_yaml)) {
-    const YamlMap y = YamlMap::LoadFile(cam_yaml);
-    for (const char* k : {"comment", "T_BS", "rate_hz", "sensor_type"}) y.Ignore(k);
-    const Eigen::VectorXd res = y.GetVector("resolution", 2);
-    d.camera.width = static_cast<int>(res[0]);
-    d.camera.height = static_cast<int>(res[1]);
-    if (d.camera.width != res[0] || d.camera.height != res[1] || d.camera.width <= 0 || d.camera.height <= 0)
-      y.Fail("resolution", "expected [width, height], positive integers (px)");
-    if (y.GetString("camera_model", "pinhole") != "pinhole") y.Fail("camera_model", "only pinhole is read");
-    const std::string dm = y.GetEnum("distortion_model", {"radial-tangential", "radtan", "equidistant"}, "");
-    if (!fs::exists(extra) && !dm.empty()) d.camera.model = dm == "equidistant" ? "equidistant" : "pinhole-radtan";
-    d.camera.nominal_intrinsics = ReadSensorIntrinsics(y, d.camera.model);
-    if (d.camera.nominal_intrinsics && !nominal_source.empty()) d.camera.nominal_intrinsics->source = nominal_source;
-    y.Finish();
-  }
-  // The frame list: stamp -> file name.
-  std::vector<std::pair<int64_t, std::string>> frames;
-  if (fs::exists(cam_list)) {
-    out.inputs.push_back(cam_list);
-    ReadCsvRows(cam_list, 2, [&](const std::vector<std::string>& f, int ln) {
-      const int64_t s = ParseInt64(f[0], cam_list, ln, "timestamp (ns)");
-      if (!frames.empty() && s <= frames.back().first)
-        throw InputError(cam_list, LineRef(ln), "stamps must strictly increase");
-      frames.emplace_back(s, import_internal::Trim(f[1]));
-    });
-  }
+  ReadAslCameraYaml(cam_yaml, has_extra, nominal_source, &d);
+  const auto frames = ReadAslFrameList((cam / "data.csv").string(), &out);
   if (fs::exists(corners_csv)) {
     out.inputs.push_back(corners_csv);
-    if (d.camera.width <= 0) throw InputError(cam_yaml, "", "needed with corners.csv: resolution: [width, height]");
-    const double umax = d.camera.width - 1.0, vmax = d.camera.height - 1.0;
-    const int64_t npts = static_cast<int64_t>(d.target.points.size());
-    ReadCsvRows(corners_csv, 4, [&](const std::vector<std::string>& f, int ln) {
-      const int64_t s = ParseInt64(f[0], corners_csv, ln, "timestamp (ns)") + shift;
-      const int64_t id = ParseInt64(f[1], corners_csv, ln, "corner_id");
-      const Eigen::Vector2d uv(ParseNumber(f[2], corners_csv, ln, "u (px)"), ParseNumber(f[3], corners_csv, ln, "v (px)"));
-      if (id < 0 || id >= npts) throw InputError(corners_csv, LineRef(ln), "corner id out of the target's range");
-      if (!(uv.x() >= 0 && uv.x() <= umax && uv.y() >= 0 && uv.y() <= vmax))
-        throw InputError(corners_csv, LineRef(ln), "corner outside the image");
-      if (d.images.empty() || d.images.back().stamp_ns != s) {
-        if (!d.images.empty() && s < d.images.back().stamp_ns)
-          throw InputError(corners_csv, LineRef(ln), "image stamps must increase, the lines of an image contiguous");
-        d.images.emplace_back();
-        d.images.back().stamp_ns = s;
-      }
-      auto& im = d.images.back();
-      if (std::find(im.ids.begin(), im.ids.end(), static_cast<int>(id)) != im.ids.end())
-        throw InputError(corners_csv, LineRef(ln), "corner id twice in one image");
-      im.ids.push_back(static_cast<int>(id));
-      im.uv.push_back(uv);
-    });
-    std::set<int64_t> with;
-    for (const auto& im : d.images) with.insert(im.stamp_ns - shift);
-    std::map<int64_t, int> count;
-    for (const auto& im : d.images) count[im.stamp_ns - shift] = static_cast<int>(im.ids.size());
-    for (const auto& [s, name] : frames) {
-      ImportLogEntry e;
-      e.file = name;
-      e.stamp_ns = s + shift;
-      if (count.count(s)) {
-        e.status = "used";
-        e.corners = count[s];
-        with.erase(s);
-      } else {
-        e.status = "skipped";
-        e.reason = "no corners in mav0/cam0/corners.csv (the cached detections)";
-      }
-      out.log.push_back(e);
-    }
-    if (!frames.empty() && !with.empty())
-      throw InputError(corners_csv, "", "image stamp " + std::to_string(*with.begin()) + " is not in mav0/cam0/data.csv");
-    if (frames.empty())
-      for (const auto& im : d.images) out.log.push_back({"", im.stamp_ns, static_cast<int>(im.ids.size()), "used", ""});
+    ReadAslCorners(corners_csv, cam_yaml, shift, &d);
+    LogAslCorners(frames, corners_csv, shift, &out);
     d.camera.detections_file = "cam0_corners.csv";
     out.stamps_note = "as recorded (ns; camera and IMU: PC clock, robot0: robot clock); detections from "
                       "mav0/cam0/corners.csv";
   } else if (!frames.empty()) {
-    if (d.target.type != "checkerboard") throw InputError(tfile, "", "images can only be read for a checkerboard");
-    std::vector<std::string> files;
-    std::vector<int64_t> stamps;
-    for (const auto& [s, name] : frames) {
-      files.push_back((cam / "data" / name).string());
-      stamps.push_back(s + shift);
-    }
-    const int w = d.camera.width, h = d.camera.height;
-    ImportOptions oo = o;
-    oo.board = board;
-    oo.model = d.camera.model;
-    DetectChessboardImages(files, stamps, oo, &out);
-    if (w > 0 && (w != d.camera.width || h != d.camera.height))
-      throw InputError(cam_yaml, "", "resolution differs from the images' size");
+    DetectAslImages(frames, cam, src, board, shift, o, &out);
     out.stamps_note = "as recorded (ns; camera and IMU: PC clock, robot0: robot clock); chessboard detected in the images";
   }
   if (shift != 0) out.notes.push_back("camera stamps + " + std::to_string(shift) + " ns (--camera-shift)");
-  // Robot poses (T_base_tool = T_R_S), robot clock.
-  const std::string pose_csv = (mav / "robot0" / "data.csv").string();
-  if (fs::exists(pose_csv)) {
-    out.inputs.push_back(pose_csv);
-    ReadCsvRows(pose_csv, 8, [&](const std::vector<std::string>& f, int ln) {
-      RobotPose r;
-      r.stamp_ns = ParseInt64(f[0], pose_csv, ln, "timestamp (ns)");
-      if (!d.robot.empty() && r.stamp_ns <= d.robot.back().stamp_ns)
-        throw InputError(pose_csv, LineRef(ln), "stamps must strictly increase");
-      for (int k = 0; k < 3; ++k) r.T_base_tool.p[k] = ParseNumber(f[1 + k], pose_csv, ln, "position (m)");
-      Eigen::Quaterniond q(ParseNumber(f[4], pose_csv, ln, "q_w"), ParseNumber(f[5], pose_csv, ln, "q_x"),
-                           ParseNumber(f[6], pose_csv, ln, "q_y"), ParseNumber(f[7], pose_csv, ln, "q_z"));
-      if (std::abs(q.norm() - 1.0) > 1e-6) throw InputError(pose_csv, LineRef(ln), "quaternion norm not 1 within 1e-6");
-      if (std::abs(q.squaredNorm() - 1.0) > 1e-15) q.normalize();
-      r.T_base_tool.q = q;
-      d.robot.push_back(r);
-    });
-    d.robot_file = "robot_poses.csv";
-  }
+  ReadAslRobot((mav / "robot0" / "data.csv").string(), &out);
   if (!d.has_camera() && !d.has_imu() && !d.has_robot())
     throw InputError(src, "", "nothing to import: no mav0/imu0/data.csv, mav0/cam0 detections or mav0/robot0/data.csv");
   return out;

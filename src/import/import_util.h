@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "rigcal/core/error.h"
+#include "rigcal/import/import.h"
 
 namespace rigcal {
 namespace import_internal {
@@ -106,6 +108,43 @@ inline std::string Shortest(double v) {
     if (std::strtod(buf, nullptr) == v) break;
   }
   return buf;
+}
+
+// An empty import of `format` from `src` (the start of every importer).
+inline ImportOutput NewImport(const std::string& format, const std::string& src) {
+  ImportOutput out;
+  out.format = format;
+  out.source = src;
+  return out;
+}
+
+// The dataset's default name: the source folder's (or, for a file, its folder's) name.
+inline std::string DefaultName(const std::string& src) {
+  namespace fs = std::filesystem;
+  fs::path p = fs::absolute(fs::path(src)).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  if (fs::is_regular_file(p)) p = p.parent_path();
+  return p.filename().string();
+}
+
+// Nanoseconds of a shift given in s, rounded to the nearest ns.
+inline int64_t ShiftNs(double seconds) { return static_cast<int64_t>(std::llround(seconds * 1e9)); }
+
+// IMU CSV with 7 columns: stamp ns, w (rad/s) x y z, a (m/s^2) x y z; strictly increasing stamps.
+inline std::vector<ImuSample> ReadImu7(const std::string& file) {
+  std::vector<ImuSample> imu;
+  ReadCsvRows(file, 7, [&](const std::vector<std::string>& f, int ln) {
+    ImuSample s;
+    s.stamp_ns = ParseInt64(f[0], file, ln, "timestamp (ns)");
+    for (int k = 0; k < 3; ++k) s.gyro[k] = ParseNumber(f[1 + k], file, ln, "angular rate (rad/s)");
+    for (int k = 0; k < 3; ++k) s.accel[k] = ParseNumber(f[4 + k], file, ln, "acceleration (m/s^2)");
+    if (!imu.empty() && s.stamp_ns <= imu.back().stamp_ns)
+      throw InputError(file, LineRef(ln), "stamp " + std::to_string(s.stamp_ns) +
+                                              " ns is not after the previous one (stamps must strictly increase)");
+    imu.push_back(s);
+  });
+  if (imu.empty()) throw InputError(file, LineRef(2), "no IMU samples");
+  return imu;
 }
 
 }  // namespace import_internal

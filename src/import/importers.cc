@@ -10,6 +10,7 @@
 #include <regex>
 #include <sstream>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/core/output.h"
@@ -21,33 +22,15 @@ namespace fs = std::filesystem;
 
 namespace rigcal {
 
+using import_internal::DefaultName;
+using import_internal::kSecond;
+using import_internal::LineRef;
+using import_internal::NewImport;
+using import_internal::ParseNumber;
+using import_internal::Split;
+using import_internal::Trim;
+
 namespace {
-
-constexpr int64_t kSecond = 1000000000LL;
-
-std::vector<std::string> Split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  std::istringstream in(s);
-  while (std::getline(in, cur, sep)) out.push_back(cur);
-  return out;
-}
-
-std::string Trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(" \t\r\n");
-  if (a == std::string::npos) return "";
-  const size_t b = s.find_last_not_of(" \t\r\n");
-  return s.substr(a, b - a + 1);
-}
-
-double ParseNumber(const std::string& text, const std::string& file, int line, const std::string& what) {
-  const std::string t = Trim(text);
-  char* end = nullptr;
-  const double v = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end != '\0' || !std::isfinite(v))
-    throw InputError(file, "line " + std::to_string(line), what + ": not a finite number: '" + t + "'");
-  return v;
-}
 
 // Natural order: "Image2" before "Image10".
 bool NaturalLess(const std::string& a, const std::string& b) {
@@ -67,13 +50,6 @@ bool NaturalLess(const std::string& a, const std::string& b) {
     }
   }
   return a.size() - i < b.size() - j;
-}
-
-std::string DefaultName(const std::string& src) {
-  fs::path p = fs::absolute(fs::path(src)).lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();
-  if (fs::is_regular_file(p)) p = p.parent_path();
-  return p.filename().string();
 }
 
 void RequireFolder(const std::string& src) {
@@ -231,41 +207,39 @@ bool GlobMatch(const std::string& pattern, const std::string& name) {
 // ---------------------------------------------------------------------------
 // bouguet
 
-ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "bouguet";
-  out.source = src;
-  const std::string dir = fs::is_directory(src) ? src : fs::path(src).parent_path().string();
-  const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.csv").string() : src;
+namespace {
+
+struct BouguetRow {
+  std::string image;
+  int point = 0;
+  Eigen::Vector3d X;  // m
+  Eigen::Vector2d uv;
+  int line = 0;
+};
+
+// corners.csv: image,point,X_mm,Y_mm,Z_mm,u_px,v_px per line, an optional '#' header first; board mm -> m.
+std::vector<BouguetRow> ReadBouguetRows(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file, "", "cannot open (the toolbox's corners as text: image,point,X_mm,Y_mm,Z_mm,u_px,v_px)");
-  out.inputs.push_back(file);
   std::string line;
   int ln = 0;
-  struct Row {
-    std::string image;
-    int point;
-    Eigen::Vector3d X;
-    Eigen::Vector2d uv;
-    int line;
-  };
-  std::vector<Row> rows;
+  std::vector<BouguetRow> rows;
   while (std::getline(in, line)) {
     ++ln;
     const std::string t = Trim(line);
     if (t.empty()) continue;
     if (t[0] == '#') {
-      if (ln != 1) throw InputError(file, "line " + std::to_string(ln), "a header line is only allowed first");
+      if (ln != 1) throw InputError(file, LineRef(ln), "a header line is only allowed first");
       continue;
     }
     const auto f = Split(t, ',');
     if (f.size() != 7)
-      throw InputError(file, "line " + std::to_string(ln), "expected 7 fields (image,point,X_mm,Y_mm,Z_mm,u_px,v_px), got " +
-                                                              std::to_string(f.size()));
-    Row r;
+      throw InputError(file, LineRef(ln), "expected 7 fields (image,point,X_mm,Y_mm,Z_mm,u_px,v_px), got " +
+                                              std::to_string(f.size()));
+    BouguetRow r;
     r.image = Trim(f[0]);
     const double pt = ParseNumber(f[1], file, ln, "point");
-    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, "line " + std::to_string(ln), "point: not an index >= 0");
+    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, LineRef(ln), "point: not an index >= 0");
     r.point = static_cast<int>(pt);
     for (int k = 0; k < 3; ++k) r.X[k] = 1e-3 * ParseNumber(f[2 + k], file, ln, "board coordinate (mm)");
     for (int k = 0; k < 2; ++k) r.uv[k] = ParseNumber(f[5 + k], file, ln, "image coordinate (px)");
@@ -273,18 +247,28 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
     rows.push_back(r);
   }
   if (rows.empty()) throw InputError(file, "", "no corners");
-  // Board points: one position per point index, the same in every image.
+  return rows;
+}
+
+// Board points: one position per point index, the same in every image; indices 0..N-1.
+std::map<int, Eigen::Vector3d> BouguetBoard(const std::vector<BouguetRow>& rows, const std::string& file) {
   std::map<int, Eigen::Vector3d> board;
   for (const auto& r : rows) {
     auto it = board.find(r.point);
     if (it == board.end()) board[r.point] = r.X;
     else if ((it->second - r.X).norm() > 1e-9)
-      throw InputError(file, "line " + std::to_string(r.line),
+      throw InputError(file, LineRef(r.line),
                        "point " + std::to_string(r.point) + " has another board position than in an earlier image");
   }
   const int np = static_cast<int>(board.size());
   if (board.rbegin()->first != np - 1) throw InputError(file, "", "point indices are not 0..N-1");
-  // A regular grid? x = col * s, y = row * s (any order of the indices): then a checkerboard.
+  return board;
+}
+
+// The target: a checkerboard when the points form a regular grid x = col * s, y = row * s (any order of the
+// indices), a point list otherwise. Returns the corner id of every point index.
+std::vector<int> BouguetTarget(std::map<int, Eigen::Vector3d>& board, TargetSpec* target) {
+  const int np = static_cast<int>(board.size());
   double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
   for (const auto& [k, X] : board) {
     xmin = std::min(xmin, X.x()), xmax = std::max(xmax, X.x());
@@ -310,24 +294,27 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
     id_of[k] = static_cast<int>(r * cols + c);
     taken[id_of[k]] = true;
   }
-  Dataset& d = out.dataset;
-  d.name = o.name.empty() ? DefaultName(src) : o.name;
   if (grid) {
-    d.target.type = "checkerboard";
-    d.target.cols = cols;
-    d.target.rows = rws;
-    d.target.square = s;
-    MakeCheckerboardPoints(&d.target);
+    target->type = "checkerboard";
+    target->cols = cols;
+    target->rows = rws;
+    target->square = s;
+    MakeCheckerboardPoints(target);
   } else {
-    d.target.type = "points";
-    d.target.points_file = "target_points.csv";
+    target->type = "points";
+    target->points_file = "target_points.csv";
     for (int k = 0; k < np; ++k) {
       id_of[k] = k;
-      d.target.points.push_back(board[k]);
+      target->points.push_back(board[k]);
     }
   }
-  // Images in the order of their number; stamp = number * 1 s.
-  std::map<std::string, std::vector<const Row*>> per_image;
+  return id_of;
+}
+
+// The images in the order of their number, stamp = number * 1 s, each logged as used. Returns the names.
+std::vector<std::string> AddBouguetImages(const std::vector<BouguetRow>& rows, const std::vector<int>& id_of,
+                                          const std::string& file, ImportOutput* out) {
+  std::map<std::string, std::vector<const BouguetRow*>> per_image;
   for (const auto& r : rows) per_image[r.image].push_back(&r);
   std::vector<std::string> names;
   for (const auto& [n, v] : per_image) names.push_back(n);
@@ -337,30 +324,46 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   for (const auto& n : names) {
     std::smatch m;
     if (!std::regex_search(n, m, number_re))
-      throw InputError(file, "line " + std::to_string(per_image[n].front()->line),
+      throw InputError(file, LineRef(per_image[n].front()->line),
                        "image name '" + n + "' carries no number (stamps are the image number * 1 s)");
     const int64_t stamp = std::stoll(m[1].str()) * kSecond;
     if (stamp == last)
-      throw InputError(file, "line " + std::to_string(per_image[n].front()->line), "two images with the number of '" + n + "'");
+      throw InputError(file, LineRef(per_image[n].front()->line), "two images with the number of '" + n + "'");
     last = stamp;
     ImageObs im;
     im.stamp_ns = stamp;
-    std::vector<bool> seen(np, false);
-    for (const Row* r : per_image[n]) {
+    std::vector<bool> seen(id_of.size(), false);
+    for (const BouguetRow* r : per_image[n]) {
       if (seen[r->point])
-        throw InputError(file, "line " + std::to_string(r->line), "point " + std::to_string(r->point) + " twice in " + n);
+        throw InputError(file, LineRef(r->line), "point " + std::to_string(r->point) + " twice in " + n);
       seen[r->point] = true;
       im.ids.push_back(id_of[r->point]);
       im.uv.push_back(r->uv);
     }
-    d.images.push_back(im);
+    out->dataset.images.push_back(im);
     ImportLogEntry e;
     e.file = n;
     e.stamp_ns = stamp;
     e.corners = static_cast<int>(im.ids.size());
     e.status = "used";
-    out.log.push_back(e);
+    out->log.push_back(e);
   }
+  return names;
+}
+
+}  // namespace
+
+ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
+  ImportOutput out = NewImport("bouguet", src);
+  const std::string dir = fs::is_directory(src) ? src : fs::path(src).parent_path().string();
+  const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.csv").string() : src;
+  const std::vector<BouguetRow> rows = ReadBouguetRows(file);
+  out.inputs.push_back(file);
+  std::map<int, Eigen::Vector3d> board = BouguetBoard(rows, file);
+  Dataset& d = out.dataset;
+  d.name = o.name.empty() ? DefaultName(src) : o.name;
+  const std::vector<int> id_of = BouguetTarget(board, &d.target);
+  const std::vector<std::string> names = AddBouguetImages(rows, id_of, file, &out);
   // Image size: from the first image that can be read, else the options.
   for (const auto& n : names) {
     const std::string path = (fs::path(dir) / n).string();
@@ -386,9 +389,7 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
 // images
 
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "images";
-  out.source = src;
+  ImportOutput out = NewImport("images", src);
   RequireFolder(src);
   if (o.board.cols < 2 || o.board.rows < 2)
     throw InputError("command line", o.board.type == "charuco" ? "--charuco" : "--chessboard",
@@ -427,9 +428,7 @@ ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
 // visp
 
 ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "visp";
-  out.source = src;
+  ImportOutput out = NewImport("visp", src);
   RequireFolder(src);
   // chessboard-data.txt: "Chessboard", "9 x 6", "square size: 0.0236 m".
   const std::string cfile = (fs::path(src) / "chessboard-data.txt").string();

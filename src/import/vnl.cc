@@ -47,9 +47,7 @@ struct VnlImage {
 // Stamps: image k in file order * 1 s (PC clock). Image size: of the first listed image found beside the vnl file
 // (or by its path as written), else --size.
 ImportOutput ImportVnl(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "vnl";
-  out.source = src;
+  ImportOutput out = import_internal::NewImport("vnl", src);
   const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.vnl").string() : src;
   const int W = o.board.cols, H = o.board.rows;
   if (W < 2 || H < 2) throw InputError("command line", "--board", "COLSxROWS (corners of the grid, each >= 2) is required");

@@ -32,6 +32,12 @@ std::string WriteTiny(const std::string& name, const std::string& camera_tail) {
   return dir + "/problem.yaml";
 }
 
+rigcal::ImportOptions QuietOptions() {
+  rigcal::ImportOptions o;
+  o.quiet = true;
+  return o;
+}
+
 // The InputError's message of LoadDataset(path), "" when it loads.
 std::string LoadError(const std::string& path) {
   try {
@@ -103,8 +109,7 @@ TEST(NominalIntrinsics, WrittenAndReadBackBitForBit) {
 TEST(NominalIntrinsics, EurocAprilCarriesEurocsCam0Calibration) {
   const std::string src = SharedData("euroc_imu_april");
   if (!fs::exists(src + "/cam0_detections.csv")) GTEST_SKIP() << src << " absent";
-  rigcal::ImportOptions o;
-  o.quiet = true;
+  const rigcal::ImportOptions o = QuietOptions();
   const rigcal::ImportOutput imp = rigcal::ImportEurocApril(src, o);
   const std::string out = FreshDir("ni_euroc_april");
   rigcal::WriteImport(imp, out);
@@ -119,8 +124,7 @@ TEST(NominalIntrinsics, EurocAprilCarriesEurocsCam0Calibration) {
 TEST(NominalIntrinsics, VispCarriesTheFactoryIntrinsicsOfFrankaCameraXml) {
   const std::string src = SharedData("visp_eye_in_hand");
   if (!fs::exists(src + "/franka_camera.xml")) GTEST_SKIP() << src << " absent";
-  rigcal::ImportOptions o;
-  o.quiet = true;
+  const rigcal::ImportOptions o = QuietOptions();
   const rigcal::ImportOutput imp = rigcal::ImportVisp(src, o);
   ASSERT_TRUE(imp.dataset.camera.nominal_intrinsics.has_value());
   const auto& v = imp.dataset.camera.nominal_intrinsics->values;
@@ -156,8 +160,7 @@ TEST(NominalIntrinsics, EurocLayoutSensorYamlIntrinsicsSurviveExportAndImport) {
   const std::string folder = FreshDir("ni_asl");
   rigcal::WriteEurocFolder(d, folder);
   EXPECT_NE(ReadText(folder + "/mav0/cam0/sensor.yaml").find("intrinsics: [458.654"), std::string::npos);
-  rigcal::ImportOptions o;
-  o.quiet = true;
+  const rigcal::ImportOptions o = QuietOptions();
   const rigcal::ImportOutput back = rigcal::ImportEuroc(folder, o);
   ASSERT_TRUE(back.dataset.camera.nominal_intrinsics.has_value());
   EXPECT_EQ(back.dataset.camera.nominal_intrinsics->source, n.source);

@@ -286,10 +286,8 @@ std::string ExportKalibr(const Result& r, const std::string& path, const Camera&
 }  // namespace
 
 ExportFormat ParseExportFormat(const std::string& name) {
-  if (name == "opencv") return ExportFormat::kOpenCv;
-  if (name == "kalibr") return ExportFormat::kKalibr;
-  if (name == "ros") return ExportFormat::kRos;
-  if (name == "mrcal") return ExportFormat::kMrcal;
+  for (const ExportFormat f : {ExportFormat::kOpenCv, ExportFormat::kKalibr, ExportFormat::kRos, ExportFormat::kMrcal})
+    if (name == ExportFormatName(f)) return f;
   throw InputError("command line", "option --format", "expected opencv, kalibr, ros or mrcal, got '" + name + "'");
 }
 

@@ -121,10 +121,56 @@ std::optional<NominalIntrinsics> ReadVispCamera(const std::string& file, int wid
   return std::nullopt;
 }
 
+// The dataset's image size: the size that most images with the target have (a tie: the earliest image's).
+// False when no image has the target.
+bool ChooseImageSize(const std::vector<ChessboardDetection>& dets, CameraSpec* cam) {
+  std::map<std::pair<int, int>, int> count;
+  for (const auto& det : dets)
+    if (det.found) ++count[{det.width, det.height}];
+  int best = 0;
+  for (const auto& det : dets) {
+    if (!det.found || count[{det.width, det.height}] <= best) continue;
+    best = count[{det.width, det.height}];
+    cam->width = det.width;
+    cam->height = det.height;
+  }
+  return best > 0;
+}
+
+// The error when no image shows the target: how many were unreadable and how many showed no target, with the
+// first reason of each kind.
+std::string NoTargetMessage(const std::vector<std::string>& files, const std::vector<ChessboardDetection>& dets,
+                            const ChessboardOptions& board) {
+  int unreadable = 0;
+  std::string first_unreadable, first_without;
+  for (size_t i = 0; i < dets.size(); ++i) {
+    const std::string what = fs::path(files[i]).filename().string() + ": " + dets[i].reason;
+    if (dets[i].width <= 0) {
+      ++unreadable;
+      if (first_unreadable.empty()) first_unreadable = what;
+    } else if (first_without.empty()) {
+      first_without = what;
+    }
+  }
+  const int without = static_cast<int>(dets.size()) - unreadable;
+  const std::string target = board.type == "charuco"
+                                 ? "ChArUco board of " + std::to_string(board.cols + 1) + "x" +
+                                       std::to_string(board.rows + 1) + " squares (--charuco)"
+                                 : std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+                                       " chessboard (--chessboard COLSxROWS counts inner corners)";
+  std::string m = "no image shows the " + target + ": of " + std::to_string(dets.size()) + " images, " +
+                  std::to_string(without) + " readable without the target";
+  if (!first_without.empty()) m += " (first: " + first_without + ")";
+  m += ", " + std::to_string(unreadable) + " unreadable";
+  if (!first_unreadable.empty()) m += " (first: " + first_unreadable + ")";
+  return m;
+}
+
 }  // namespace
 
-// Detects the chessboard in `files` (stamps given), fills d->images and the log; the image size is the first
-// readable image's (an image of another size is skipped with the reason).
+// Detects the chessboard in `files` (stamps given), fills d->images and the log. The image size is the one most
+// images with the target have; an image of another size, an unreadable one and one without the target are
+// skipped, each with its reason in the log.
 void DetectChessboardImages(const std::vector<std::string>& files, const std::vector<int64_t>& stamps,
                             const ImportOptions& o, ImportOutput* out) {
   Dataset& d = out->dataset;
@@ -138,17 +184,15 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
     prog.Update(static_cast<long>(i + 1));
   }
   prog.Done();
-  for (size_t i = 0; i < files.size(); ++i) {
-    if (dets[i].width > 0 && d.camera.width == 0) {
-      d.camera.width = dets[i].width;
-      d.camera.height = dets[i].height;
-    }
-    if (dets[i].found && (dets[i].width != d.camera.width || dets[i].height != d.camera.height)) {
-      dets[i].found = false;
-      dets[i].reason = "image size " + std::to_string(dets[i].width) + "x" + std::to_string(dets[i].height) +
-                       " differs from the first image's " + std::to_string(d.camera.width) + "x" +
-                       std::to_string(d.camera.height);
-    }
+  if (!ChooseImageSize(dets, &d.camera)) throw InputError(out->source, "", NoTargetMessage(files, dets, o.board));
+  for (auto& det : dets) {
+    if (det.width <= 0 || (det.width == d.camera.width && det.height == d.camera.height))
+      continue;
+    const std::string size = "image size " + std::to_string(det.width) + "x" + std::to_string(det.height) +
+                             " differs from the dataset's " + std::to_string(d.camera.width) + "x" +
+                             std::to_string(d.camera.height) + " (the size of most images with the target)";
+    det.reason = det.found ? size : det.reason + "; " + size;
+    det.found = false;
   }
   std::vector<ChessboardDetection*> ptrs;
   for (auto& x : dets) ptrs.push_back(&x);
@@ -175,10 +219,6 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
     out->log.push_back(e);
     out->inputs.push_back(files[i]);
   }
-  if (d.camera.width == 0) throw InputError(out->source, "", "no readable image");
-  if (d.images.empty())
-    throw InputError(out->source, "", "the chessboard was found in none of the " + std::to_string(files.size()) +
-                                          " images (see --chessboard COLSxROWS: inner corners; --charuco: squares)");
   d.camera.model = o.model;
   d.camera.detections_file = "cam0_corners.csv";
 }

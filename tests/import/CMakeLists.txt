@@ -5,3 +5,4 @@ rigcal_add_test(import_euroc_csv_test SOURCES euroc_csv_test.cc LIBS rigcal::imp
 rigcal_add_test(import_charuco_test SOURCES charuco_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
 rigcal_add_test(import_nominal_intrinsics_test SOURCES nominal_intrinsics_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_aprilgrid_test SOURCES aprilgrid_test.cc LIBS rigcal::import ${OpenCV_LIBS})
+rigcal_add_test(import_images_test SOURCES images_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})

@@ -122,15 +122,21 @@ bool SplitNeedsClock(const Dataset& d) {
   return d.has_robot() && !d.robot_discrete && (d.has_camera() || d.has_imu() || d.has_target_poses());
 }
 
-HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesOptions& o) {
+int64_t CutInstant(const Dataset& d, const HalvesOptions& o) {
   if (!(o.margin_s >= 0.0)) throw InputError("command line", "--margin", "must be >= 0");
   const auto [first, last] = PcSpan(d);
-  HalvesSplit s;
-  s.margin_s = Continuous(d) ? o.margin_s : 0.0;
-  s.cut_pc_ns = o.cut_s ? first + std::llround(*o.cut_s * 1e9) : DefaultCut(d, first, last);
-  if (s.cut_pc_ns <= first || s.cut_pc_ns > last)
+  const int64_t cut = o.cut_s ? first + std::llround(*o.cut_s * 1e9) : DefaultCut(d, first, last);
+  if (cut <= first || cut > last)
     throw InputError("command line", "--cut", "the cut must lie inside the PC recording (0, " +
                                                   std::to_string((last - first) * 1e-9) + "] s");
+  return cut;
+}
+
+HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesOptions& o) {
+  const int64_t first = PcSpan(d).first;
+  HalvesSplit s;
+  s.margin_s = Continuous(d) ? o.margin_s : 0.0;
+  s.cut_pc_ns = CutInstant(d, o);
   const double robot_shift = SplitNeedsClock(d) ? clock.offset + clock.drift * (s.cut_pc_ns - first) * 1e-9 : 0.0;
   s.cut_robot_ns = s.cut_pc_ns + std::llround(robot_shift * 1e9);
   const int64_t margin_ns = std::llround(s.margin_s * 1e9);

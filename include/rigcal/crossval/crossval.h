@@ -67,7 +67,10 @@ struct HalvesSplit {
 
 // True when the dataset's robot stream is continuous and beside PC streams, so that the cut needs the clock.
 bool SplitNeedsClock(const Dataset& d);
-// InputError ("command line", "--cut" / "--margin") when a half would be empty.
+// The cut on the PC clock (ns); InputError ("command line", "--cut" / "--margin") when it lies outside the PC
+// recording or the margin is negative.
+int64_t CutInstant(const Dataset& d, const HalvesOptions& options);
+// InputError ("command line", "--cut" / "--margin") as CutInstant, and when a half would be empty.
 HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesOptions& options);
 
 struct HalvesRow {

@@ -1,6 +1,7 @@
 add_executable(rigcal
   main.cc
   # COMMAND SOURCES (one line each; keep this marker)
+  cmd_crossval.cc
   cmd_export_dataset.cc
   cmd_montecarlo.cc
   cmd_report.cc
@@ -16,6 +17,7 @@ target_compile_definitions(rigcal PRIVATE RIGCAL_VERSION="${PROJECT_VERSION}")
 target_compile_definitions(rigcal PRIVATE RIGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # rigcal report finds scripts/report.py
 target_link_libraries(rigcal PRIVATE rigcal::core)
 # LINK (one line each; keep this marker)
+target_link_libraries(rigcal PRIVATE rigcal::crossval)
 target_link_libraries(rigcal PRIVATE rigcal::import)
 target_link_libraries(rigcal PRIVATE rigcal::export)
 target_link_libraries(rigcal PRIVATE rigcal::solver)

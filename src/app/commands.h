@@ -19,5 +19,6 @@ int RunReport(const Args& args);
 int RunImport(const Args& args);
 int RunMontecarlo(const Args& args);
 int RunExportDataset(const Args& args);
+int RunCrossval(const Args& args);
 
 }  // namespace rigcal

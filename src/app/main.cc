@@ -20,6 +20,7 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"crossval", rigcal::RunCrossval, "check the sigmas by the data's own consistency (halves, jackknife)"},
     {"montecarlo", rigcal::RunMontecarlo, "check the sigmas and covariance over N noise seeds (Monte Carlo)"},
     {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
     {"validate", rigcal::RunValidate, "check a dataset and summarise it"},

@@ -94,8 +94,10 @@ int RunCrossval(const Args& args) {
   const std::string problem = p.positional()[0];
   const std::string config = EffectiveConfigFile(p.Given("--config") ? p.Get("--config") : "");
   const Dataset d = LoadDataset(problem);
-  if (o.split == SplitKind::kJackknife) Stations(d);  // bad input before anything is solved
-  else CutInstant(d, o.halves);
+  if (o.split == SplitKind::kJackknife)
+    Stations(d);  // bad input before anything is solved
+  else
+    CutInstant(d, o.halves);
   auto in_dir = [&](const std::string& f) { return f.empty() ? std::string() : d.dir + "/" + f; };
   OutputDir out(p.Get("--out"), {problem, config, in_dir(d.imu_file), in_dir(d.robot_file),
                                  in_dir(d.camera.detections_file), in_dir(d.target_poses_file)});

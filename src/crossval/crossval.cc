@@ -99,8 +99,8 @@ std::vector<T> Select(const std::vector<T>& all, Stamp stamp, Keep keep) {
 
 void CheckHalf(const Dataset& d, const Dataset& half, const char* which) {
   auto fail = [&](const std::string& stream) {
-    throw InputError("command line", "--cut", std::string("the ") + which + " half has no " + stream +
-                                                  " (move the cut or reduce --margin)");
+    throw InputError("command line", "--cut",
+                     std::string("the ") + which + " half has no " + stream + " (move the cut or reduce --margin)");
   };
   if (d.has_camera() && !half.has_camera()) fail("images");
   if (d.has_imu() && !half.has_imu()) fail("IMU samples");
@@ -127,8 +127,8 @@ int64_t CutInstant(const Dataset& d, const HalvesOptions& o) {
   const auto [first, last] = PcSpan(d);
   const int64_t cut = o.cut_s ? first + std::llround(*o.cut_s * 1e9) : DefaultCut(d, first, last);
   if (cut <= first || cut > last)
-    throw InputError("command line", "--cut", "the cut must lie inside the PC recording (0, " +
-                                                  std::to_string((last - first) * 1e-9) + "] s");
+    throw InputError("command line", "--cut",
+                     "the cut must lie inside the PC recording (0, " + std::to_string((last - first) * 1e-9) + "] s");
   return cut;
 }
 
@@ -245,7 +245,9 @@ StationSet Stations(const Dataset& d) {
 Dataset WithoutStation(const Dataset& d, const StationSet& stations, int k) {
   Dataset out = d;
   const int64_t t = stations.stamps.at(k);
-  auto drop = [t](auto& v) { v.erase(std::remove_if(v.begin(), v.end(), [t](const auto& x) { return x.stamp_ns == t; }), v.end()); };
+  auto drop = [t](auto& v) {
+    v.erase(std::remove_if(v.begin(), v.end(), [t](const auto& x) { return x.stamp_ns == t; }), v.end());
+  };
   if (stations.robot) out.robot.erase(out.robot.begin() + k);
   drop(out.images);
   drop(out.target_poses);
@@ -316,8 +318,7 @@ void RunJackknife(const Dataset& d, const std::string& config, const CrossvalOpt
   Log(o.quiet, "solving all " + std::to_string(out->stations.stamps.size()) + " stations (" + Sizes(d) + ")");
   out->full = SolveWithConfig(d, config, o.quiet);
   for (size_t k = 0; k < out->stations.stamps.size(); ++k) {
-    Log(o.quiet, "leaving out station " + std::to_string(k + 1) + " of " +
-                     std::to_string(out->stations.stamps.size()));
+    Log(o.quiet, "leaving out station " + std::to_string(k + 1) + " of " + std::to_string(out->stations.stamps.size()));
     try {
       out->runs.push_back(SolveWithConfig(WithoutStation(d, out->stations, static_cast<int>(k)), config, true));
       out->run_errors.push_back("");
@@ -336,8 +337,10 @@ void RunJackknife(const Dataset& d, const std::string& config, const CrossvalOpt
 CrossvalOutput RunCrossval(const Dataset& d, const std::string& config_file, const CrossvalOptions& o) {
   CrossvalOutput out;
   out.split = o.split;
-  if (o.split == SplitKind::kHalves) RunHalves(d, config_file, o, &out);
-  else RunJackknife(d, config_file, o, &out);
+  if (o.split == SplitKind::kHalves)
+    RunHalves(d, config_file, o, &out);
+  else
+    RunJackknife(d, config_file, o, &out);
   return out;
 }
 

@@ -18,9 +18,9 @@ constexpr double kWithinFactor = 2.0;  // jackknife: sigma_jk / sigma within [1/
 struct Summary {
   int compared = 0;
   int within = 0;
-  std::string worst;     // name of the entry farthest out
+  std::string worst;         // name of the entry farthest out
   double worst_value = 0.0;  // its diff / sigma (halves) or sigma_jk / sigma (jackknife)
-  double median = 0.0;   // jackknife: median ratio
+  double median = 0.0;       // jackknife: median ratio
 };
 
 Summary Summarise(const CrossvalOutput& out) {
@@ -93,8 +93,8 @@ void EmitSplit(YAML::Emitter& e, const CrossvalOutput& out) {
     e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << r.name << YAML::Key << "unit"
       << YAML::Value << r.unit << YAML::Key << "value1" << YAML::Value << r.value1 << YAML::Key << "sigma1"
       << YAML::Value << r.sigma1 << YAML::Key << "value2" << YAML::Value << r.value2 << YAML::Key << "sigma2"
-      << YAML::Value << r.sigma2 << YAML::Key << "diff" << YAML::Value << r.diff << YAML::Key << "sigma"
-      << YAML::Value << r.sigma << YAML::Key << "diff_over_sigma" << YAML::Value << r.ratio << YAML::EndMap;
+      << YAML::Value << r.sigma2 << YAML::Key << "diff" << YAML::Value << r.diff << YAML::Key << "sigma" << YAML::Value
+      << r.sigma << YAML::Key << "diff_over_sigma" << YAML::Value << r.ratio << YAML::EndMap;
   }
   e << YAML::EndSeq;
 }
@@ -106,15 +106,15 @@ void EmitJackknife(YAML::Emitter& e, const CrossvalOutput& out) {
   e << YAML::Key << "failed" << YAML::Value << YAML::BeginSeq;
   for (size_t k = 0; k < out.run_errors.size(); ++k)
     if (!out.run_errors[k].empty())
-      e << YAML::Flow << YAML::BeginMap << YAML::Key << "stamp_ns" << YAML::Value << out.stations.stamps[k]
-        << YAML::Key << "error" << YAML::Value << out.run_errors[k] << YAML::EndMap;
+      e << YAML::Flow << YAML::BeginMap << YAML::Key << "stamp_ns" << YAML::Value << out.stations.stamps[k] << YAML::Key
+        << "error" << YAML::Value << out.run_errors[k] << YAML::EndMap;
   e << YAML::EndSeq << YAML::EndMap;
   e << YAML::Key << "table" << YAML::Value << YAML::BeginSeq;
   for (const JackknifeRow& r : out.jackknife) {
     e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << r.name << YAML::Key << "unit"
-      << YAML::Value << r.unit << YAML::Key << "value" << YAML::Value << r.value << YAML::Key << "sigma"
-      << YAML::Value << r.sigma << YAML::Key << "jackknife_sigma" << YAML::Value << r.jackknife_sigma << YAML::Key
-      << "ratio" << YAML::Value << r.ratio << YAML::Key << "runs" << YAML::Value << r.runs << YAML::EndMap;
+      << YAML::Value << r.unit << YAML::Key << "value" << YAML::Value << r.value << YAML::Key << "sigma" << YAML::Value
+      << r.sigma << YAML::Key << "jackknife_sigma" << YAML::Value << r.jackknife_sigma << YAML::Key << "ratio"
+      << YAML::Value << r.ratio << YAML::Key << "runs" << YAML::Value << r.runs << YAML::EndMap;
   }
   e << YAML::EndSeq;
 }
@@ -131,8 +131,8 @@ std::string CrossvalCsv(const CrossvalOutput& out) {
   } else {
     s << "name,unit,value,sigma,jackknife_sigma,ratio,runs\n";
     for (const JackknifeRow& r : out.jackknife)
-      s << r.name << ',' << r.unit << ',' << Num(r.value) << ',' << Num(r.sigma) << ',' << Num(r.jackknife_sigma)
-        << ',' << Num(r.ratio) << ',' << r.runs << '\n';
+      s << r.name << ',' << r.unit << ',' << Num(r.value) << ',' << Num(r.sigma) << ',' << Num(r.jackknife_sigma) << ','
+        << Num(r.ratio) << ',' << r.runs << '\n';
   }
   return s.str();
 }
@@ -161,18 +161,21 @@ std::string CrossvalYaml(const CrossvalOutput& out, const std::string& problem, 
   e << YAML::Key << "format" << YAML::Value << "rigcal-crossval-1";
   e << YAML::Key << "problem" << YAML::Value << problem << YAML::Key << "config" << YAML::Value << config_file;
   e << YAML::Key << "split" << YAML::Value << (out.split == SplitKind::kHalves ? "halves" : "jackknife");
-  e << YAML::Key << "summary" << YAML::Value << YAML::BeginMap << YAML::Key << "compared" << YAML::Value
-    << sm.compared << YAML::Key << "within" << YAML::Value << sm.within << YAML::Key << "criterion" << YAML::Value
+  e << YAML::Key << "summary" << YAML::Value << YAML::BeginMap << YAML::Key << "compared" << YAML::Value << sm.compared
+    << YAML::Key << "within" << YAML::Value << sm.within << YAML::Key << "criterion" << YAML::Value
     << (out.split == SplitKind::kHalves ? "|diff| <= 3 combined sigma" : "jackknife / reported sigma in [0.5, 2]")
     << YAML::Key << "worst" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value
     << sm.worst << YAML::Key << "value" << YAML::Value << sm.worst_value << YAML::EndMap;
   if (out.split == SplitKind::kJackknife) e << YAML::Key << "median_ratio" << YAML::Value << sm.median;
   e << YAML::Key << "text" << YAML::Value << SummaryLine(out) << YAML::EndMap;
-  if (out.split == SplitKind::kHalves) EmitSplit(e, out);
-  else EmitJackknife(e, out);
+  if (out.split == SplitKind::kHalves)
+    EmitSplit(e, out);
+  else
+    EmitJackknife(e, out);
   e << YAML::EndMap;
-  return std::string("# rigcal crossval: consistency of the reported sigmas (SI units; rotations as components of\n"
-                     "# Log(R2 R1^T), the left perturbation of the sigmas)\n") +
+  return std::string(
+             "# rigcal crossval: consistency of the reported sigmas (SI units; rotations as components of\n"
+             "# Log(R2 R1^T), the left perturbation of the sigmas)\n") +
          e.c_str() + "\n";
 }
 

@@ -89,7 +89,8 @@ void ReadScalars(const YamlMap& m, std::initializer_list<ScalarKey> keys) {
   for (const ScalarKey& k : keys) {
     const double v = m.GetDouble(k.key, *k.value);
     if (k.range == Range::kPositive && !(v > 0.0)) m.Fail(k.key, "must be > 0");
-    if ((k.range == Range::kNonNegative || k.range == Range::kAmplitudeRad) && !(v >= 0.0)) m.Fail(k.key, "must be >= 0");
+    if ((k.range == Range::kNonNegative || k.range == Range::kAmplitudeRad) && !(v >= 0.0))
+      m.Fail(k.key, "must be >= 0");
     if (k.range == Range::kFraction && !(v >= 0.0 && v <= 1.0)) m.Fail(k.key, "must be in [0, 1]");
     if (k.range == Range::kAmplitudeRad && v > 1.5) m.Fail(k.key, "must be <= 1.5 rad");
     *k.value = v;
@@ -120,8 +121,8 @@ void ParseTrajectory(const YamlMap& y, SimConfig* c) {
   const YamlMap tr = Section(y, "trajectory");
   ReadScalars(tr, {{"ramp", &o.ramp, Range::kNonNegative}, {"home_height", &c->home_height, Range::kPositive}});
   const YamlMap ts = Section(tr, "time_sync");
-  ReadScalars(ts, {{"amplitude", &o.sync_amplitude, Range::kNonNegative},
-                   {"frequency", &o.sync_frequency, Range::kPositive}});
+  ReadScalars(
+      ts, {{"amplitude", &o.sync_amplitude, Range::kNonNegative}, {"frequency", &o.sync_frequency, Range::kPositive}});
   o.sync_cycles = IntAtLeast(ts, "cycles", o.sync_cycles, 0, "must be >= 0");
   ReadScalars(ts, {{"still", &o.sync_still, Range::kNonNegative}});
   ReadScalars(Section(tr, "axes"), {{"translation_amplitude", &o.axis_translation_amplitude, Range::kNonNegative},
@@ -523,8 +524,13 @@ void SimulateRobot(const SimConfig& c, const SimTrajectory& traj, const SimClock
 // IMU: PredictImu from the exact tool state, + bias + white noise (+ spikes). With a random-walk density the
 // bias of sample i + 1 is b_i + rw sqrt(dt) n_i, drawn from a stream of its own (the white noise and the
 // spikes are those of the same seed without the walk); the bias at every sample goes to *path.
-void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, const SimClocks& k, SimDraws& draw,
-                 Dataset* ds, std::vector<ImuBiasSample>* path) {
+void SimulateImu(const SimConfig& c,
+                 const SimTruth& truth,
+                 const SimTrajectory& traj,
+                 const SimClocks& k,
+                 SimDraws& draw,
+                 Dataset* ds,
+                 std::vector<ImuBiasSample>* path) {
   std::mt19937_64 rng = Engine(c.seed, 2), walk_rng = Engine(c.seed, 5);
   std::normal_distribution<double> walk_normal(0.0, 1.0);  // its own: the shared one's cache stays untouched
   std::normal_distribution<double>& normal = draw.normal;
@@ -567,8 +573,13 @@ void SimulateImu(const SimConfig& c, const SimTruth& truth, const SimTrajectory&
 
 // The measured corners of one image: exact projection with distortion, + noise (+ gross outliers); corners
 // outside the image, behind the camera or beyond the lens mapping's monotone range dropped.
-ImageObs ProjectCorners(const SimConfig& c, const SimTruth& truth, const Pose& T_cam_target, double r_limit,
-                        const std::vector<Eigen::Vector3d>& points, std::mt19937_64& rng, SimDraws& draw) {
+ImageObs ProjectCorners(const SimConfig& c,
+                        const SimTruth& truth,
+                        const Pose& T_cam_target,
+                        double r_limit,
+                        const std::vector<Eigen::Vector3d>& points,
+                        std::mt19937_64& rng,
+                        SimDraws& draw) {
   std::normal_distribution<double>& normal = draw.normal;
   std::uniform_real_distribution<double>& uniform = draw.uniform;
   const double umax = c.width - 1.0, vmax = c.height - 1.0;
@@ -605,8 +616,12 @@ ImageObs ProjectCorners(const SimConfig& c, const SimTruth& truth, const Pose& T
   return im;
 }
 
-void SimulateCamera(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, const SimClocks& k,
-                    SimDraws& draw, Dataset* ds) {
+void SimulateCamera(const SimConfig& c,
+                    const SimTruth& truth,
+                    const SimTrajectory& traj,
+                    const SimClocks& k,
+                    SimDraws& draw,
+                    Dataset* ds) {
   std::mt19937_64 rng = Engine(c.seed, 3);
   const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_base_target = PoseFrom6(truth.T_base_target);
   const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);

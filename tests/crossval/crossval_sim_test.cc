@@ -68,15 +68,9 @@ Dataset StationSet(int n, double sigma_px, unsigned seed) {
   Dataset d;
   d.name = "crossval_stations";
   d.problem_file = "crossval_stations/problem.yaml";
-  d.target.type = "checkerboard";
-  d.target.rows = 7;
-  d.target.cols = 9;
-  d.target.square = 0.03;
+  d.target = TargetSpec{"checkerboard", 7, 9, 0.03, "", {}};
   MakeCheckerboardPoints(&d.target);
-  d.camera.model = "pinhole-radtan";
-  d.camera.width = 640;
-  d.camera.height = 480;
-  d.camera.detections_file = "cam0_corners.csv";
+  d.camera = CameraSpec{"pinhole-radtan", 640, 480, "cam0_corners.csv"};
   d.noise.corner_px = sigma_px;
   d.robot_discrete = true;
   std::mt19937_64 rng(seed);
@@ -85,8 +79,8 @@ Dataset StationSet(int n, double sigma_px, unsigned seed) {
   const Eigen::Vector3d board_centre = T_base_target * Eigen::Vector3d(0.12, 0.09, 0.0);
   for (int k = 0; k < n; ++k) {
     // The camera 0.35-0.5 m above the board centre, looking down at it, tilted up to ~0.45 rad.
-    const Eigen::Quaterniond look = ExpQ(Eigen::Vector3d(0.45 * u(rng), 0.45 * u(rng), 0.6 * u(rng))) *
-                                    ExpQ(Eigen::Vector3d(M_PI, 0.0, 0.0));
+    const Eigen::Quaterniond look =
+        ExpQ(Eigen::Vector3d(0.45 * u(rng), 0.45 * u(rng), 0.6 * u(rng))) * ExpQ(Eigen::Vector3d(M_PI, 0.0, 0.0));
     const double range = 0.42 + 0.08 * u(rng);
     const Pose T_base_cam(look, board_centre - range * (look * Eigen::Vector3d::UnitZ()));
     const Pose T_cam_target = T_base_cam.Inverse() * T_base_target;

@@ -201,7 +201,9 @@ TEST(JackknifeTable, IsTheLeaveOneOutSpreadScaledByNMinusOneOverN) {
   const Result full = Make(600.0, 0.2, r, 1e-3);
   std::vector<Result> runs;
   const double d[4] = {0.1, 0.2, 0.3, 0.4};
-  for (double x : d) runs.push_back(Make(600.0 + x, 0.2, LogQ(Eigen::Quaterniond(ExpQ(Eigen::Vector3d(0, 0, 1e-3 * x)) * ExpQ(r))), 1e-3));
+  for (double x : d)
+    runs.push_back(
+        Make(600.0 + x, 0.2, LogQ(Eigen::Quaterniond(ExpQ(Eigen::Vector3d(0, 0, 1e-3 * x)) * ExpQ(r))), 1e-3));
   runs.push_back(Result());  // a failed run: left out
   const std::vector<JackknifeRow> rows = JackknifeTable(full, runs);
   ASSERT_EQ(rows.size(), 4u);

@@ -43,7 +43,8 @@ TEST(BiasRandomWalk, IncrementsHaveTheConfiguredVariance) {
     double sum = 0.0, ss = 0.0;
     for (size_t i = 0; i < n; ++i) {
       const ImuBiasSample &a = s.bias_path[i], &b = s.bias_path[i + 1];
-      const double d = axis < 3 ? b.gyro_bias[axis] - a.gyro_bias[axis] : b.accel_bias[axis - 3] - a.accel_bias[axis - 3];
+      const double d =
+          axis < 3 ? b.gyro_bias[axis] - a.gyro_bias[axis] : b.accel_bias[axis - 3] - a.accel_bias[axis - 3];
       sum += d;
       ss += d * d;
     }
@@ -130,8 +131,8 @@ TEST(BiasRandomWalk, SimulateWritesThePathBesideTheGroundTruth) {
   const std::string still_cfg = (dir / "still.yaml").string();
   std::ofstream(still_cfg) << "name: still\ntrajectory: {axes: {duration: 2}, experiment: {duration: 3}}\n";
   for (const auto& [cfg, out] : {std::pair<std::string, std::string>{walk_cfg, "walk"}, {still_cfg, "still"}}) {
-    const std::string cmd = std::string(RIGCAL_BINARY) + " simulate " + cfg + " --quiet --out " +
-                            (dir / out).string() + " > /dev/null 2>&1";
+    const std::string cmd = std::string(RIGCAL_BINARY) + " simulate " + cfg + " --quiet --out " + (dir / out).string() +
+                            " > /dev/null 2>&1";
     const int rc = std::system(cmd.c_str());
     ASSERT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << cmd;
   }

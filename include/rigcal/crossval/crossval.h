@@ -120,13 +120,13 @@ struct CrossvalOptions {
 
 struct CrossvalOutput {
   SplitKind split = SplitKind::kHalves;
-  std::optional<Result> full;   // the whole recording (jackknife always; halves when the cut needs the clock)
-  SplitClock clock;             // used for the cut
-  HalvesSplit halves_split;     // halves: the two datasets (for their sizes)
+  std::optional<Result> full;  // the whole recording (jackknife always; halves when the cut needs the clock)
+  SplitClock clock;            // used for the cut
+  HalvesSplit halves_split;    // halves: the two datasets (for their sizes)
   Result half1, half2;
   std::vector<HalvesRow> halves;
-  StationSet stations;          // jackknife
-  std::vector<Result> runs;     // jackknife: one per station (failed solves have an empty estimates list)
+  StationSet stations;                  // jackknife
+  std::vector<Result> runs;             // jackknife: one per station (failed solves have an empty estimates list)
   std::vector<std::string> run_errors;  // "" where the run succeeded
   std::vector<JackknifeRow> jackknife;
 };

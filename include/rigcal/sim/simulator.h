@@ -128,7 +128,7 @@ std::string SimConfigToYaml(const SimConfig& config);
 
 // The IMU biases in force at one IMU sample (the random walk's path).
 struct ImuBiasSample {
-  int64_t stamp_ns = 0;                                   // PC clock, the IMU sample's stamp
+  int64_t stamp_ns = 0;                                  // PC clock, the IMU sample's stamp
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();   // rad/s
   Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  // m/s^2
 };

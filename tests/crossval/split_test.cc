@@ -215,5 +215,16 @@ TEST(JackknifeTable, IsTheLeaveOneOutSpreadScaledByNMinusOneOverN) {
   EXPECT_NEAR(rows[3].jackknife_sigma, 1e-3 * std::sqrt(0.75 * 0.05), 1e-12);
 }
 
+TEST(SolveWithConfig, ChoosesTheProblemAsSolveDoesByTheConfigurationsFormat) {
+  const std::string c = std::string(RIGCAL_SOURCE_DIR) + "/configs/";
+  EXPECT_EQ(ProblemKindOf(c + "joint.yaml"), ProblemKind::kJoint);
+  EXPECT_EQ(ProblemKindOf(c + "camera_imu.yaml"), ProblemKind::kJoint);
+  EXPECT_EQ(ProblemKindOf(c + "camera_only.yaml"), ProblemKind::kStatic);
+  EXPECT_EQ(ProblemKindOf(c + "hand_eye.yaml"), ProblemKind::kStatic);
+  EXPECT_EQ(ProblemKindOf(c + "pose_only.yaml"), ProblemKind::kPoseOnly);
+  EXPECT_EQ(ProblemKindOf(""), ProblemKind::kJoint);  // the built-in joint defaults
+  EXPECT_EQ(EffectiveConfigFile(c + "hand_eye.yaml"), c + "hand_eye.yaml");
+}
+
 }  // namespace
 }  // namespace rigcal

@@ -47,33 +47,37 @@ const ExperimentSine kExperiment[6][3] = {
 
 }  // namespace
 
+namespace {
+
+// Every motion kind with its configuration name (sim config key `motion`), in the enum's order.
+struct MotionKindEntry {
+  MotionKind kind;
+  const char* name;
+};
+constexpr MotionKindEntry kMotionKinds[] = {{MotionKind::kFull, "full"},
+                                            {MotionKind::kPureTranslation, "pure_translation"},
+                                            {MotionKind::kNoTranslation, "no_translation"},
+                                            {MotionKind::kSingleAxisRotation, "single_axis_rotation"},
+                                            {MotionKind::kStatic, "static"}};
+
+}  // namespace
+
 MotionKind MotionKindFromString(const std::string& s) {
-  if (s == "full") return MotionKind::kFull;
-  if (s == "pure_translation") return MotionKind::kPureTranslation;
-  if (s == "no_translation") return MotionKind::kNoTranslation;
-  if (s == "single_axis_rotation") return MotionKind::kSingleAxisRotation;
-  if (s == "static") return MotionKind::kStatic;
+  for (const MotionKindEntry& e : kMotionKinds)
+    if (s == e.name) return e.kind;
   throw std::invalid_argument("unknown motion kind '" + s + "'");
 }
 
 const char* MotionKindName(MotionKind m) {
-  switch (m) {
-    case MotionKind::kFull:
-      return "full";
-    case MotionKind::kPureTranslation:
-      return "pure_translation";
-    case MotionKind::kNoTranslation:
-      return "no_translation";
-    case MotionKind::kSingleAxisRotation:
-      return "single_axis_rotation";
-    case MotionKind::kStatic:
-      return "static";
-  }
+  for (const MotionKindEntry& e : kMotionKinds)
+    if (e.kind == m) return e.name;
   return "full";
 }
 
 std::vector<std::string> MotionKindNames() {
-  return {"full", "pure_translation", "no_translation", "single_axis_rotation", "static"};
+  std::vector<std::string> names;
+  for (const MotionKindEntry& e : kMotionKinds) names.push_back(e.name);
+  return names;
 }
 
 void SimTrajectory::AddPiece(

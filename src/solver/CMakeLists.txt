@@ -4,6 +4,8 @@ rigcal_add_module(solver
     pose_only.cc
     init.cc
     joint_config.cc
+    joint_problem.cc
+    joint_residuals.cc
     joint_solver.cc
     projection_uncertainty.cc
     static_problems.cc

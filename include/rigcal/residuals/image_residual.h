@@ -17,6 +17,7 @@
 
 #include "rigcal/models/camera.h"
 #include "rigcal/models/spline.h"
+#include "rigcal/residuals/camera_from_target.h"
 #include "rigcal/residuals/clock.h"
 #include "rigcal/residuals/robust.h"
 
@@ -57,13 +58,12 @@ class ImageResidual {
                  const T* p_base_target, const T* intrinsics, T* residual) const {
     const Quat<T> q_bt_tool(state[3], state[0], state[1], state[2]);
     const Vec3<T> p_bt_tool(state[4], state[5], state[6]);
-    // T_base_cam = T_base_tool * T_tool_cam; T_cam_target = T_base_cam^-1 * T_base_target.
-    const Quat<T> q_tc = QuatFromArray(q_tool_cam);
-    const Quat<T> q_bc = q_bt_tool * q_tc;
-    const Vec3<T> p_bc = q_bt_tool * Eigen::Map<const Vec3<T>>(p_tool_cam) + p_bt_tool;
-    const Quat<T> q_ct = q_bc.conjugate() * QuatFromArray(q_base_target);
+    // T_cam_target = (T_base_tool * T_tool_cam)^-1 * T_base_target (camera_from_target.h).
+    Quat<T> q_ct;
+    Vec3<T> p_ct;
+    CameraFromTarget<T>(q_bt_tool, p_bt_tool, QuatFromArray(q_tool_cam), Vec3<T>(Eigen::Map<const Vec3<T>>(p_tool_cam)),
+                        QuatFromArray(q_base_target), Vec3<T>(Eigen::Map<const Vec3<T>>(p_base_target)), &q_ct, &p_ct);
     const Mat3<T> R_ct = q_ct.toRotationMatrix();
-    const Vec3<T> p_ct = q_bc.conjugate() * (Eigen::Map<const Vec3<T>>(p_base_target) - p_bc);
     for (size_t j = 0; j < points_.size(); ++j) {
       const Vec3<T> X = R_ct * points_[j].cast<T>() + p_ct;
       T uv[2];

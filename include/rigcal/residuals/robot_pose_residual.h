@@ -3,7 +3,8 @@
 // Prediction: the spline's T_base_tool at the pose's robot time t_r (segment
 // and u fixed at construction: robot stamps need no clock parameter).
 // Error:      r = [ Log(R_meas^T R(t_r)) ; p(t_r) - p_meas ]   (rad, m)
-// Whitening:  r_rot / sigma_rot, r_pos / sigma_pos.
+// Whitening:  r_rot / sigma_rot, r_pos / sigma_pos, then the robust loss (losses.robot) per triad
+//             (rotation, position), as the IMU's per gyro and accelerometer triad (residuals/robust.h).
 // Parameter blocks: q0..q3 (4 each, knot quaternions x y z w), p0..p3 (3 each).
 #pragma once
 
@@ -17,13 +18,15 @@ namespace rigcal {
 
 class RobotPoseResidual {
  public:
-  RobotPoseResidual(const Pose& measured, double u, double inv_dt, double sigma_rot, double sigma_pos)
+  RobotPoseResidual(const Pose& measured, double u, double inv_dt, double sigma_rot, double sigma_pos,
+                    RobustLoss loss = {})
       : q_meas_inv_(measured.q.conjugate()),
         p_meas_(measured.p),
         u_(u),
         inv_dt_(inv_dt),
         w_rot_(1.0 / sigma_rot),
-        w_pos_(1.0 / sigma_pos) {}
+        w_pos_(1.0 / sigma_pos),
+        loss_(loss) {}
 
   template <typename T>
   bool operator()(const T* q0, const T* q1, const T* q2, const T* q3, const T* p0, const T* p1, const T* p2,
@@ -37,19 +40,22 @@ class RobotPoseResidual {
       residual[i] = dr[i] * T(w_rot_);
       residual[3 + i] = (s.p[i] - T(p_meas_[i])) * T(w_pos_);
     }
+    loss_.Apply(residual, 3);
+    loss_.Apply(residual + 3, 3);
     return true;
   }
 
   static ceres::CostFunction* Create(const Pose& measured, double u, double inv_dt, double sigma_rot,
-                                     double sigma_pos) {
+                                     double sigma_pos, RobustLoss loss = {}) {
     return new ceres::AutoDiffCostFunction<RobotPoseResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3>(
-        new RobotPoseResidual(measured, u, inv_dt, sigma_rot, sigma_pos));
+        new RobotPoseResidual(measured, u, inv_dt, sigma_rot, sigma_pos, loss));
   }
 
  private:
   Eigen::Quaterniond q_meas_inv_;
   Eigen::Vector3d p_meas_;
   double u_, inv_dt_, w_rot_, w_pos_;
+  RobustLoss loss_;
 };
 
 }  // namespace rigcal

@@ -1,0 +1,198 @@
+#include "joint_problem.h"
+
+#include <cmath>
+
+#include "rigcal/problem/common.h"
+#include "rigcal/residuals/image_residual.h"
+#include "rigcal/residuals/imu_residual.h"
+#include "rigcal/residuals/robot_pose_residual.h"
+#include "rigcal/residuals/split_costs.h"
+
+namespace rigcal {
+
+namespace {
+
+double ImuRate(const Dataset& d) {
+  std::vector<double> dts;
+  for (size_t i = 1; i < d.imu.size(); ++i) dts.push_back((d.imu[i].stamp_ns - d.imu[i - 1].stamp_ns) * 1e-9);
+  const double p = Median(dts);
+  return p > 0 ? 1.0 / p : 200.0;
+}
+
+std::vector<std::string> Suffixed(const std::string& prefix, std::vector<std::string> suffixes) {
+  for (auto& s : suffixes) s = prefix + s;
+  return suffixes;
+}
+
+}  // namespace
+
+NoiseStd Whitening(const Dataset& d, const NoiseSpec& n) {
+  const double rate = d.has_imu() ? ImuRate(d) : 200.0;
+  return {n.corner_px, n.gyro_noise_density * std::sqrt(rate), n.accel_noise_density * std::sqrt(rate),
+          n.robot_position_m, n.robot_rotation_rad};
+}
+
+JointProblem::JointProblem(const Dataset& d,
+                           const JointConfig& c,
+                           const NoiseStd& noise,
+                           CalibState* s,
+                           const std::map<std::string, double>& holds)
+    : d_(d), c_(c), noise_(noise), s_(s) {
+  DefineBlocks(holds);
+  PoseSpline& sp = s_->spline;
+  for (int k = 0; k < sp.num_knots(); ++k) {
+    problem_.AddNuisance("knot.rotation", sp.q[k].data(), 4, ManifoldKind::kQuaternion);
+    problem_.AddNuisance("knot.translation", sp.p[k].data(), 3, ManifoldKind::kVector);
+  }
+  if (d_.has_robot() && c_.use_robot) AddRobotResiduals();
+  if (d_.has_camera() && c_.use_camera) AddImageResiduals();
+  if (d_.has_imu() && c_.use_imu) AddImuResiduals();
+  problem_.AddSelectionPriors(c_.file);
+  problem_.AddHoldPriors();
+  AddClockPriors();
+  problem_.Finalize();
+}
+
+void JointProblem::DefineBlocks(const std::map<std::string, double>& holds) {
+  const BlockSelection& sel = c_.blocks;
+  const ManifoldKind vec = ManifoldKind::kVector, quat = ManifoldKind::kQuaternion;
+  BlockTable& table = problem_.table();
+  std::vector<std::string> in;
+  for (int i = 0; i < kNumIntrinsics; ++i) in.push_back(std::string("camera.") + IntrinsicName(s_->lens, i));
+  ParamBlock& intr = problem_.AddCalibration("camera.intrinsics", s_->intrinsics, 9, vec, in, &sel.intrinsics);
+  if (sel.intrinsics.mode != BlockMode::kFixed) {
+    for (int i = 0; i < kNumIntrinsics; ++i) {
+      const std::string n = IntrinsicName(s_->lens, i);
+      if (n == "unused" || sel.IntrinsicFixed(n)) table.Fix(&intr, i);
+    }
+  }
+  const std::vector<std::string> rot{".rx", ".ry", ".rz"}, tr{".tx", ".ty", ".tz"}, xyz{".x", ".y", ".z"};
+  problem_.AddCalibration("T_tool_cam.rotation", s_->q_tool_cam, 4, quat, Suffixed("T_tool_cam", rot),
+                          &sel.tool_cam_rotation);
+  problem_.AddCalibration("T_tool_cam.translation", s_->p_tool_cam, 3, vec, Suffixed("T_tool_cam", tr),
+                          &sel.tool_cam_translation);
+  problem_.AddCalibration("T_base_target.rotation", s_->q_base_target, 4, quat, Suffixed("T_base_target", rot),
+                          &sel.base_target_rotation);
+  problem_.AddCalibration("T_base_target.translation", s_->p_base_target, 3, vec, Suffixed("T_base_target", tr),
+                          &sel.base_target_translation);
+  problem_.AddCalibration("T_cam_imu.rotation", s_->q_cam_imu, 4, quat, Suffixed("T_cam_imu", rot),
+                          &sel.cam_imu_rotation);
+  problem_.AddCalibration("T_cam_imu.translation", s_->p_cam_imu, 3, vec, Suffixed("T_cam_imu", tr),
+                          &sel.cam_imu_translation);
+  std::vector<std::string> gm;
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) gm.push_back("imu.gyro.M" + std::to_string(r) + std::to_string(k));
+  problem_.AddCalibration("imu.gyro.M", s_->gyro_M, 9, vec, gm, &sel.gyro_M);
+  problem_.AddCalibration("imu.gyro.bias", s_->gyro_bias, 3, vec, Suffixed("imu.gyro.bias", xyz), &sel.gyro_bias);
+  problem_.AddCalibration("imu.accel.M", s_->accel_M, 6, vec,
+                          Suffixed("imu.accel.", {"M00", "M10", "M11", "M20", "M21", "M22"}), &sel.accel_M);
+  problem_.AddCalibration("imu.accel.bias", s_->accel_bias, 3, vec, Suffixed("imu.accel.bias", xyz), &sel.accel_bias);
+  problem_.AddCalibration("gravity", s_->gravity_tilt, 2, vec, {"gravity.tilt_x", "gravity.tilt_y"}, &sel.gravity);
+  // The clock block carries three scalars with their own choices (priors in AddClockPriors).
+  ParamBlock& clk =
+      problem_.AddCalibration("clock", s_->clock, 3, vec, {"clock.offset", "clock.drift", "clock.camera_latency"});
+  if (sel.clock_offset.mode == BlockMode::kFixed) table.Fix(&clk, 0);
+  if (sel.clock_drift.mode == BlockMode::kFixed) table.Fix(&clk, 1);
+  if (sel.clock_camera_latency.mode == BlockMode::kFixed || !d_.has_camera() || !c_.use_camera) table.Fix(&clk, 2);
+  // Without a robot clock the offset has no meaning: hold it.
+  if (!d_.has_robot() || !c_.use_robot) table.Fix(&clk, 0);
+  table.ApplyHolds(holds);
+}
+
+std::vector<double*> JointProblem::Knots(int seg) {
+  PoseSpline& sp = s_->spline;
+  return {sp.q[seg].data(), sp.q[seg + 1].data(), sp.q[seg + 2].data(), sp.q[seg + 3].data(),
+          sp.p[seg].data(), sp.p[seg + 1].data(), sp.p[seg + 2].data(), sp.p[seg + 3].data()};
+}
+
+void JointProblem::AddRobotResiduals() {
+  const PoseSpline& sp = s_->spline;
+  for (int i = 0; i < static_cast<int>(d_.robot.size()); ++i) {
+    int seg;
+    double u;
+    if (!sp.Locate(s_->RobotTime(d_.robot[i].stamp_ns), &seg, &u)) continue;
+    auto* cf = RobotPoseResidual::Create(d_.robot[i].T_base_tool, u, 1.0 / sp.dt, noise_.robot_rot, noise_.robot_pos,
+                                         c_.robot_loss);
+    problem_.AddResidual(cf, Knots(seg), Family::kRobotPose, i, seg);
+  }
+}
+
+void JointProblem::AddImageResiduals() {
+  const PoseSpline& sp = s_->spline;
+  for (int i = 0; i < static_cast<int>(d_.images.size()); ++i) {
+    const ImageObs& im = d_.images[i];
+    const double t_pc = s_->PcTime(im.stamp_ns);
+    int seg;
+    double u;
+    if (im.ids.empty() || !sp.Locate(RobotTime(s_->clock, t_pc, true), &seg, &u)) {
+      ++skipped_images_;
+      continue;
+    }
+    std::vector<Eigen::Vector3d> pts;
+    for (int id : im.ids) pts.push_back(d_.target.points[id]);
+    const ImageResidual f(s_->lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.corner_px,
+                          c_.camera_loss);
+    std::vector<double*> params = Knots(seg);
+    for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics, s_->clock})
+      params.push_back(p);
+    problem_.AddResidual(new ImageCost(f), params, Family::kCorners, i, seg);
+  }
+}
+
+void JointProblem::AddImuResiduals() {
+  const PoseSpline& sp = s_->spline;
+  for (int i = 0; i < static_cast<int>(d_.imu.size()); ++i) {
+    const ImuSample& m = d_.imu[i];
+    const double t_pc = s_->PcTime(m.stamp_ns);
+    int seg;
+    double u;
+    if (!sp.Locate(RobotTime(s_->clock, t_pc, false), &seg, &u)) {
+      ++skipped_imu_;
+      continue;
+    }
+    const ImuResidual f(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.gyro, noise_.accel,
+                        s_->gravity_magnitude, c_.gyro_loss, c_.accel_loss);
+    std::vector<double*> params = Knots(seg);
+    for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
+                      s_->accel_M, s_->accel_bias, s_->gravity_tilt, s_->clock})
+      params.push_back(p);
+    problem_.AddResidual(new ImuCost(f), params, Family::kImu, i, seg);
+  }
+}
+
+// Priors on clock.offset / drift / camera_latency: scalars inside the clock block (no weight on the others).
+void JointProblem::AddClockPriors() {
+  const BlockChoice* cc[3] = {&c_.blocks.clock_offset, &c_.blocks.clock_drift, &c_.blocks.clock_camera_latency};
+  for (int k = 0; k < 3; ++k) {
+    if (cc[k]->mode != BlockMode::kPrior) continue;
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(3), sigma = Eigen::VectorXd::Constant(3, 1e12);
+    const std::optional<Eigen::VectorXd> m = cc[k]->PriorMean();
+    mean[k] = (m ? (*m)[0] : 0.0) - (k == 0 ? s_->RefDifference() : 0.0);
+    sigma[k] = (*cc[k]->prior_sigma)[0];
+    problem_.AddPrior(s_->clock, mean, sigma);
+  }
+}
+
+int JointProblem::SegmentChanges() const {
+  int changed = 0;
+  for (const auto& r : problem_.records()) {
+    if (r.family != Family::kCorners && r.family != Family::kImu) continue;
+    const bool image = r.family == Family::kCorners;
+    const double t_pc = image ? s_->PcTime(d_.images[r.index].stamp_ns) : s_->PcTime(d_.imu[r.index].stamp_ns);
+    int seg;
+    double u;
+    if (!s_->spline.Locate(RobotTime(s_->clock, t_pc, image), &seg, &u) || seg != r.segment) ++changed;
+  }
+  return changed;
+}
+
+Information JointProblem::ComputeInformation(const std::string& method) {
+  if (method == "ceres") return ComputeCeresInformation(problem_);
+  InformationOptions o;
+  o.elimination = Elimination::kBanded;
+  o.band = 48;  // a residual touches four consecutive knots: 24 tangent columns
+  o.threads = c_.threads;
+  return rigcal::ComputeInformation(problem_, o);
+}
+
+}  // namespace rigcal

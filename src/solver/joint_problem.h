@@ -1,0 +1,63 @@
+// The joint problem on the problem layer (problem/problem.h): the calibration blocks of a CalibState, the spline
+// knots as nuisance blocks, and the robot pose, image and IMU residuals of a dataset (private to src/solver).
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/problem/information.h"
+#include "rigcal/problem/problem.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/joint_config.h"
+
+namespace rigcal {
+
+// Whitening sigmas of the five measurement kinds (IMU densities times sqrt(rate)).
+struct NoiseStd {
+  double corner_px, gyro, accel, robot_pos, robot_rot;
+};
+
+NoiseStd Whitening(const Dataset& d, const NoiseSpec& n);
+
+class JointProblem {
+ public:
+  // holds: tangent names held because the motion cannot determine them (degenerate.action), BlockTable::ApplyHolds.
+  JointProblem(const Dataset& d,
+               const JointConfig& c,
+               const NoiseStd& noise,
+               CalibState* s,
+               const std::map<std::string, double>& holds = {});
+
+  Problem& problem() { return problem_; }
+  const Problem& problem() const { return problem_; }
+  int skipped_images() const { return skipped_images_; }
+  int skipped_imu() const { return skipped_imu_; }
+  int num_calib_tangent() const { return problem_.num_calibration(); }
+  std::vector<std::string> CalibrationNames() const { return problem_.table().CalibrationNames(); }
+
+  // How many image/IMU residuals no longer lie in the spline segment they were built for.
+  int SegmentChanges() const;
+
+  // The information of the calibration blocks with the trajectory marginalised (banded knots, CHOLMOD), or
+  // ceres::Covariance's (covariance.method: ceres).
+  Information ComputeInformation(const std::string& method);
+
+ private:
+  void DefineBlocks(const std::map<std::string, double>& holds);
+  std::vector<double*> Knots(int seg);
+  void AddRobotResiduals();
+  void AddImageResiduals();
+  void AddImuResiduals();
+  void AddClockPriors();
+
+  const Dataset& d_;
+  const JointConfig& c_;
+  NoiseStd noise_;
+  CalibState* s_;
+  Problem problem_;
+  int skipped_images_ = 0, skipped_imu_ = 0;
+};
+
+}  // namespace rigcal

@@ -1,0 +1,145 @@
+// The joint problem's residuals per measurement (raw, for statistics and the residual files).
+#include <cstdio>
+#include <functional>
+
+#include "joint_problem.h"
+#include "rigcal/core/output.h"
+#include "rigcal/problem/result_builder.h"
+#include "rigcal/residuals/image_residual.h"
+#include "rigcal/residuals/imu_residual.h"
+#include "rigcal/solver/joint_solver.h"
+
+namespace rigcal {
+
+namespace {
+
+// Calls back with the raw (unwhitened, no robust loss) residual of every measurement inside the
+// spline's span: camera (image index, corner index, du, dv in px), IMU (sample index, predicted
+// gyro and accel), robot (pose index, position error m, rotation error rad).
+struct ResidualVisitor {
+  std::function<void(int, int, double, double)> corner;
+  std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> imu;
+  std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> robot;
+};
+
+void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor& v) {
+  const PoseSpline& sp = s.spline;
+  auto knots = [&](int seg, const double* q[4], const double* p[4]) {
+    for (int k = 0; k < 4; ++k) {
+      q[k] = sp.q[seg + k].data();
+      p[k] = sp.p[seg + k].data();
+    }
+  };
+  if (v.corner && d.has_camera()) {
+    for (int i = 0; i < static_cast<int>(d.images.size()); ++i) {
+      const ImageObs& im = d.images[i];
+      const double t_pc = s.PcTime(im.stamp_ns);
+      int seg;
+      double u;
+      if (im.ids.empty() || !sp.Locate(RobotTime(s.clock, t_pc, true), &seg, &u)) continue;
+      std::vector<Eigen::Vector3d> pts;
+      for (int id : im.ids) pts.push_back(d.target.points[id]);
+      ImageResidual f(s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, RobustLoss{});
+      const double *q[4], *p[4];
+      knots(seg, q, p);
+      std::vector<double> r(2 * pts.size());
+      if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_base_target,
+             s.p_base_target, s.intrinsics, s.clock, r.data()))
+        continue;
+      for (size_t j = 0; j < pts.size(); ++j) v.corner(i, static_cast<int>(j), r[2 * j], r[2 * j + 1]);
+    }
+  }
+  if (v.imu && d.has_imu()) {
+    for (int i = 0; i < static_cast<int>(d.imu.size()); ++i) {
+      const ImuSample& m = d.imu[i];
+      const double t_pc = s.PcTime(m.stamp_ns);
+      int seg;
+      double u;
+      if (!sp.Locate(RobotTime(s.clock, t_pc, false), &seg, &u)) continue;
+      ImuResidual f(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, 1.0, s.gravity_magnitude,
+                    RobustLoss{}, RobustLoss{});
+      const double *q[4], *p[4];
+      knots(seg, q, p);
+      double r[6];
+      f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_cam_imu, s.p_cam_imu, s.gyro_M,
+        s.gyro_bias, s.accel_M, s.accel_bias, s.gravity_tilt, s.clock, r);
+      v.imu(i, m.gyro + Eigen::Vector3d(r[0], r[1], r[2]), m.accel + Eigen::Vector3d(r[3], r[4], r[5]));
+    }
+  }
+  if (v.robot && d.has_robot()) {
+    for (int i = 0; i < static_cast<int>(d.robot.size()); ++i) {
+      const RobotPose& rp = d.robot[i];
+      const double t = s.RobotTime(rp.stamp_ns);
+      int seg;
+      double u;
+      if (!sp.Locate(t, &seg, &u)) continue;
+      const Pose T = sp.PoseAt(t);
+      v.robot(i, T.p - rp.T_base_tool.p, LogQ(Eigen::Quaterniond(rp.T_base_tool.q.conjugate() * T.q)));
+    }
+  }
+}
+
+}  // namespace
+
+std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s, const JointConfig& c) {
+  namespace k = sensor_key;
+  const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
+  ResidualStats st;
+  ResidualVisitor v;
+  v.corner = [&](int, int, double du, double dv) {
+    st.Add(k::kCamera, "px", du * du + dv * dv, 2, noise.corner_px, &c.camera_loss);
+  };
+  v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
+    st.Add(k::kGyro, "rad/s", (w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, &c.gyro_loss);
+    st.Add(k::kAccel, "m/s^2", (a_pred - d.imu[i].accel).squaredNorm(), 3, noise.accel, &c.accel_loss);
+  };
+  v.robot = [&](int, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    st.Add(k::kRobotPosition, "m", dp.squaredNorm(), 3, noise.robot_pos, &c.robot_loss);
+    st.Add(k::kRobotRotation, "rad", dr.squaredNorm(), 3, noise.robot_rot, &c.robot_loss);
+  };
+  VisitResiduals(d, s, v);
+  return st.Finish();
+}
+
+void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::string& dir) {
+  const CalibState& s = jo.state;
+  std::string cam = "stamp_ns,corner_id,u,v,du,dv\n", imu;
+  imu =
+      "stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,"
+      "accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z\n";
+  char buf[512];
+  ResidualVisitor v;
+  v.corner = [&](int i, int j, double du, double dv) {
+    const ImageObs& im = d.images[i];
+    std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f\n", static_cast<long long>(im.stamp_ns), im.ids[j],
+                  im.uv[j].x(), im.uv[j].y(), du, dv);
+    cam += buf;
+  };
+  v.imu = [&](int i, const Eigen::Vector3d& w, const Eigen::Vector3d& a) {
+    const ImuSample& m = d.imu[i];
+    std::snprintf(buf, sizeof buf, "%lld,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g\n",
+                  static_cast<long long>(m.stamp_ns), m.gyro.x(), m.gyro.y(), m.gyro.z(), w.x(), w.y(), w.z(),
+                  m.accel.x(), m.accel.y(), m.accel.z(), a.x(), a.y(), a.z());
+    imu += buf;
+  };
+  std::string robot = "stamp_ns,dp_x,dp_y,dp_z,dr_x,dr_y,dr_z\n";
+  v.robot = [&](int i, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    std::snprintf(buf, sizeof buf, "%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", static_cast<long long>(d.robot[i].stamp_ns),
+                  dp.x(), dp.y(), dp.z(), dr.x(), dr.y(), dr.z());
+    robot += buf;
+  };
+  VisitResiduals(d, s, v);
+  if (d.has_camera()) WriteFileAtomic(dir + "/residuals_camera.csv", cam);
+  if (d.has_robot()) WriteFileAtomic(dir + "/residuals_robot.csv", robot);
+  if (d.has_imu()) WriteFileAtomic(dir + "/residuals_imu.csv", imu);
+  if (!jo.init.clock.lags.empty()) {
+    std::string cc = "offset_s,correlation\n";
+    for (size_t k = 0; k < jo.init.clock.lags.size(); ++k) {
+      std::snprintf(buf, sizeof buf, "%.6f,%.6f\n", jo.init.clock.lags[k], jo.init.clock.corr[k]);
+      cc += buf;
+    }
+    WriteFileAtomic(dir + "/clock_correlation.csv", cc);
+  }
+}
+
+}  // namespace rigcal

@@ -29,23 +29,40 @@ void PrintEstimates(const Result& r) {
     if (e.unit == "rad") scale = 180.0 / M_PI, unit = "deg";
     if (e.name.rfind("clock.", 0) == 0 && e.unit == "s") scale = 1e3, unit = "ms";
     char sig[32];
-    if (e.sigma) std::snprintf(sig, sizeof sig, "%12.6g", *e.sigma * scale);
-    else std::snprintf(sig, sizeof sig, "%12s", e.status == "fixed" ? "fixed" : e.status.empty() ? "-" : e.status.c_str());
+    if (e.sigma)
+      std::snprintf(sig, sizeof sig, "%12.6g", *e.sigma * scale);
+    else
+      std::snprintf(sig, sizeof sig, "%12s", e.status == "fixed" ? "fixed" : e.status.empty() ? "-" : e.status.c_str());
     std::printf("%-26s %16.9g %s  %s\n", e.name.c_str(), e.value * scale, sig, unit.c_str());
   }
+}
+
+// The problems on robot poses and camera-from-target poses: load, solve, write result.yaml (never over the inputs).
+template <class Solve>
+int SolvePoses(
+    const std::string& problem, const std::string& config_file, const std::string& out_dir, bool quiet, Solve solve) {
+  const Dataset d = LoadDataset(problem);
+  OutputDir out(out_dir, {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
+                          d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
+  const Result r = solve(d);
+  WriteResult(r, out.Path("result.yaml"));
+  out.Commit();
+  if (!quiet) PrintEstimates(r);
+  return kExitOk;
 }
 
 }  // namespace
 
 int RunSolve(const Args& args) {
-  ArgParser p("solve", "problem.yaml",
-              "Jointly calibrates camera intrinsics, hand-eye (T_tool_cam), target pose (T_base_target), the IMU\n"
-              "(T_cam_imu, M, biases), gravity and the robot-PC clock offset in one Ceres problem, and writes\n"
-              "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).\n"
-              "The configuration chooses the problem: configs/joint.yaml (robot + camera + IMU), configs/camera_imu.yaml\n"
-              "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
-              "images), configs/pose_only.yaml (robot poses + camera-from-target poses), configs/pose_pairs.yaml\n"
-              "(robot stations + camera-from-target poses, eye-in-hand or eye-to-hand).");
+  ArgParser p(
+      "solve", "problem.yaml",
+      "Jointly calibrates camera intrinsics, hand-eye (T_tool_cam), target pose (T_base_target), the IMU\n"
+      "(T_cam_imu, M, biases), gravity and the robot-PC clock offset in one Ceres problem, and writes\n"
+      "DIR/result.yaml with the covariance of every estimate (trajectory marginalised).\n"
+      "The configuration chooses the problem: configs/joint.yaml (robot + camera + IMU), configs/camera_imu.yaml\n"
+      "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
+      "images), configs/pose_only.yaml (robot poses + camera-from-target poses), configs/pose_pairs.yaml\n"
+      "(robot stations + camera-from-target poses, eye-in-hand or eye-to-hand).");
   p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
   p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
   p.AddFlag("--quiet", "no progress output");
@@ -63,35 +80,24 @@ int RunSolve(const Args& args) {
     if (!p.Flag("--quiet")) PrintEstimates(r);
     return kExitOk;
   }
-  // Hand-eye and clock offset from robot poses and camera-from-target poses (configs/pose_only.yaml).
+  // Hand-eye from robot poses and camera-from-target poses: streams with the clock offset (configs/pose_only.yaml)
+  // or pairs at stations (configs/pose_pairs.yaml; MoveIt / easy_handeye samples).
   if (!config_file.empty() && IsPoseOnlyConfig(config_file)) {
     PoseOnlyConfig pc = LoadPoseOnlyConfig(config_file);
     pc.quiet = p.Flag("--quiet");
-    const Dataset d = LoadDataset(problem);
-    OutputDir out(p.Get("--out"), {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
-                                   d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
-    const Result r = SolvePoseOnly(d, pc);
-    WriteResult(r, out.Path("result.yaml"));
-    out.Commit();
-    if (!pc.quiet) PrintEstimates(r);
-    return kExitOk;
+    return SolvePoses(problem, config_file, p.Get("--out"), pc.quiet,
+                      [&](const Dataset& d) { return SolvePoseOnly(d, pc); });
   }
-  // Hand-eye from pose pairs at robot stations (configs/pose_pairs.yaml; MoveIt / easy_handeye samples).
   if (!config_file.empty() && IsPosePairsConfig(config_file)) {
     PosePairsConfig pc = LoadPosePairsConfig(config_file);
     pc.quiet = p.Flag("--quiet");
-    const Dataset d = LoadDataset(problem);
-    OutputDir out(p.Get("--out"), {problem, config_file, d.robot_file.empty() ? "" : d.dir + "/" + d.robot_file,
-                                   d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
-    const Result r = SolvePosePairs(d, pc);
-    WriteResult(r, out.Path("result.yaml"));
-    out.Commit();
-    if (!pc.quiet) PrintEstimates(r);
-    return kExitOk;
+    return SolvePoses(problem, config_file, p.Get("--out"), pc.quiet,
+                      [&](const Dataset& d) { return SolvePosePairs(d, pc); });
   }
   // Without --config: configs/joint.yaml when run from the source tree, else the same built-in defaults.
-  JointConfig config = LoadJointConfig(
-      !config_file.empty() ? config_file : std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml" : "");
+  JointConfig config = LoadJointConfig(!config_file.empty()                            ? config_file
+                                       : std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml"
+                                                                                       : "");
   config.quiet = p.Flag("--quiet");
   const Dataset d = LoadDataset(problem);
   OutputDir out(p.Get("--out"), {problem, config.file, d.imu_file.empty() ? "" : d.dir + "/" + d.imu_file,

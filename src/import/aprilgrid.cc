@@ -1,15 +1,14 @@
 // AprilGrid / AprilTag-board detection for the images importer (conventions in rigcal/import/aprilgrid.h).
 #include "rigcal/import/aprilgrid.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <tuple>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <Eigen/Dense>
+#include <tuple>
 
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
@@ -38,7 +37,8 @@ bool Sample(const cv::Mat& gray, double x, double y, double* v) {
   if (x0 < 0 || y0 < 0 || x0 + 1 >= gray.cols || y0 + 1 >= gray.rows) return false;
   const double fx = x - x0, fy = y - y0;
   const auto g = [&](int r, int c) { return static_cast<double>(gray.at<uchar>(r, c)); };
-  *v = (1 - fy) * ((1 - fx) * g(y0, x0) + fx * g(y0, x0 + 1)) + fy * ((1 - fx) * g(y0 + 1, x0) + fx * g(y0 + 1, x0 + 1));
+  *v =
+      (1 - fy) * ((1 - fx) * g(y0, x0) + fx * g(y0, x0 + 1)) + fy * ((1 - fx) * g(y0 + 1, x0) + fx * g(y0 + 1, x0 + 1));
   return true;
 }
 
@@ -109,8 +109,8 @@ bool FitEdge(const cv::Mat& gray, const Eigen::Vector2d& a, const Eigen::Vector2
 // The four corners of a tag refined as the intersections of its four fitted edges (an edge of a quad stays a
 // straight line through a homography, and a symmetric blur moves neither an edge nor an intersection of two; a
 // corner refined by cv::cornerSubPix would be pulled inside an L corner). The profile across an edge reaches half
-// a code bit either way (1/16 of the mean length of the two sides it runs between), at least 1 px. False when an edge cannot be fitted or a corner moves by more
-// than that.
+// a code bit either way (1/16 of the mean length of the two sides it runs between), at least 1 px. False when an edge
+// cannot be fitted or a corner moves by more than that.
 bool RefineTag(const cv::Mat& gray, std::vector<cv::Point2f>* corners) {
   Eigen::Vector2d c[4];
   for (int j = 0; j < 4; ++j) c[j] = Eigen::Vector2d((*corners)[j].x, (*corners)[j].y);
@@ -211,15 +211,15 @@ ChessboardDetection DetectAprilGrid(const cv::Mat& gray, const AprilGridOptions&
       std::vector<cv::Point2f> c(4);
       // cv::resize's pixel centres: x_up = scale (x + 0.5) - 0.5.
       for (int i = 0; i < 4; ++i)
-        c[3 - i] = (marker_corners[m][i] + cv::Point2f(0.5f, 0.5f)) / static_cast<float>(scale) -
-                   cv::Point2f(0.5f, 0.5f);
+        c[3 - i] =
+            (marker_corners[m][i] + cv::Point2f(0.5f, 0.5f)) / static_cast<float>(scale) - cv::Point2f(0.5f, 0.5f);
       tags[id].push_back(c);
     }
   }
   if (tags.empty()) {
     det.reason = found_any == 0 ? "no AprilTag (tag36h11) found"
-                                    : std::to_string(outside) + " AprilTags found, none with an id of the " +
-                                          std::to_string(o.tag_cols) + "x" + std::to_string(o.tag_rows) + " grid";
+                                : std::to_string(outside) + " AprilTags found, none with an id of the " +
+                                      std::to_string(o.tag_cols) + "x" + std::to_string(o.tag_rows) + " grid";
     return det;
   }
   int unrefined = 0;
@@ -242,7 +242,8 @@ ChessboardDetection DetectAprilGrid(const cv::Mat& gray, const AprilGridOptions&
       det.corners.emplace_back(p.x, p.y);
     }
   }
-  if (unrefined > 0 && det.ids.empty()) det.reason = std::to_string(unrefined) + " AprilTags whose edges could not be fitted";
+  if (unrefined > 0 && det.ids.empty())
+    det.reason = std::to_string(unrefined) + " AprilTags whose edges could not be fitted";
   det.found = det.ids.size() >= 4;
   if (!det.found) det.reason = "fewer than 4 AprilGrid corners inside the image";
   return det;

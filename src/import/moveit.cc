@@ -23,7 +23,8 @@ Pose ReadMatrix(const YAML::Node& m, const std::string& file, size_t k, int whic
   if (!m.IsSequence() || m.size() != 4) throw InputError(file, where, "expected a 4 x 4 matrix given row by row");
   Eigen::Matrix4d M;
   for (int r = 0; r < 4; ++r) {
-    if (!m[r].IsSequence() || m[r].size() != 4) throw InputError(file, where, "row " + std::to_string(r) + " is not 4 numbers");
+    if (!m[r].IsSequence() || m[r].size() != 4)
+      throw InputError(file, where, "row " + std::to_string(r) + " is not 4 numbers");
     for (int c = 0; c < 4; ++c) {
       double v;
       try {
@@ -31,7 +32,8 @@ Pose ReadMatrix(const YAML::Node& m, const std::string& file, size_t k, int whic
       } catch (const YAML::Exception&) {
         throw InputError(file, where, "entry (" + std::to_string(r) + ", " + std::to_string(c) + ") is not a number");
       }
-      if (!std::isfinite(v)) throw InputError(file, where, "entry (" + std::to_string(r) + ", " + std::to_string(c) + ") is not finite");
+      if (!std::isfinite(v))
+        throw InputError(file, where, "entry (" + std::to_string(r) + ", " + std::to_string(c) + ") is not finite");
       M(r, c) = v;
     }
   }
@@ -48,8 +50,9 @@ Pose ReadMatrix(const YAML::Node& m, const std::string& file, size_t k, int whic
 
 ImportOutput ImportMoveit(const std::string& src, const ImportOptions& o, const std::string& rig) {
   if (rig != "eye_to_hand" && rig != "eye_in_hand")
-    throw InputError("command line", "--rig", "moveit: say the rig: --rig eye_to_hand (camera fixed, target on the "
-                                              "tool) or --rig eye_in_hand (camera on the tool)");
+    throw InputError("command line", "--rig",
+                     "moveit: say the rig: --rig eye_to_hand (camera fixed, target on the "
+                     "tool) or --rig eye_in_hand (camera on the tool)");
   const std::string file = fs::is_directory(src) ? (fs::path(src) / "pose_samples.json").string() : src;
   if (!fs::is_regular_file(file)) throw InputError(file, "", "MoveIt's pose samples (a JSON file) not found");
   YAML::Node root;
@@ -77,8 +80,10 @@ ImportOutput ImportMoveit(const std::string& src, const ImportOptions& o, const 
     d.target_poses.push_back(TargetPoseObs{stamp, ReadMatrix(s[1], file, k, 1)});
   }
   out.stamps_note = "sample k of the file stamped k * 1 s on both clocks (stations; pairs matched by stamp)";
-  out.notes.push_back("eef_wrt_world -> robot_poses.csv (T_base_tool), obj_wrt_sensor -> cam0_target_poses.csv "
-                      "(T_cam_target), " + std::to_string(d.robot.size()) + " stations; rig " + rig);
+  out.notes.push_back(
+      "eef_wrt_world -> robot_poses.csv (T_base_tool), obj_wrt_sensor -> cam0_target_poses.csv "
+      "(T_cam_target), " +
+      std::to_string(d.robot.size()) + " stations; rig " + rig);
   return out;
 }
 

@@ -52,8 +52,9 @@ Rig RigOf(const Dataset& d) {
 std::vector<Pair> PairsOf(const Dataset& d) {
   const std::string what = d.problem_file.empty() ? "dataset" : d.problem_file;
   if (!d.has_robot() || !d.has_target_poses())
-    throw InputError(what, "", "the pose-pair problem needs robot poses and camera-from-target poses "
-                               "(cam0_target_poses.csv) at the same stations");
+    throw InputError(what, "",
+                     "the pose-pair problem needs robot poses and camera-from-target poses "
+                     "(cam0_target_poses.csv) at the same stations");
   std::map<int64_t, Pose> robot;
   for (const auto& r : d.robot) robot[r.stamp_ns] = r.T_base_tool;
   std::vector<Pair> pairs;
@@ -62,8 +63,10 @@ std::vector<Pair> PairsOf(const Dataset& d) {
     if (it != robot.end()) pairs.push_back({t.stamp_ns, it->second, t.T_cam_target});
   }
   if (pairs.size() < 3)
-    throw InputError(what, "", std::to_string(pairs.size()) + " robot poses have a camera-from-target pose of the "
-                     "same stamp; the pose-pair problem needs at least 3 stations (pairs are matched by stamp)");
+    throw InputError(what, "",
+                     std::to_string(pairs.size()) +
+                         " robot poses have a camera-from-target pose of the "
+                         "same stamp; the pose-pair problem needs at least 3 stations (pairs are matched by stamp)");
   return pairs;
 }
 
@@ -120,8 +123,11 @@ void Initialise(const Rig& rig, const std::vector<Pair>& pairs, Pose* X, Pose* Z
 }
 
 // The six residual components of every pair at the current values (unwhitened: rad, m).
-std::vector<Eigen::Matrix<double, 6, 1>> RawResiduals(const std::vector<Pair>& pairs, const Rig& rig,
-                                                      const double* qx, const double* px, const double* qz,
+std::vector<Eigen::Matrix<double, 6, 1>> RawResiduals(const std::vector<Pair>& pairs,
+                                                      const Rig& rig,
+                                                      const double* qx,
+                                                      const double* px,
+                                                      const double* qz,
                                                       const double* pz) {
   std::vector<Eigen::Matrix<double, 6, 1>> out;
   const Eigen::Matrix<double, 6, 1> unit = Eigen::Matrix<double, 6, 1>::Ones();
@@ -135,7 +141,8 @@ std::vector<Eigen::Matrix<double, 6, 1>> RawResiduals(const std::vector<Pair>& p
 }
 
 // The a-posteriori sigmas (pose_pairs.h) from raw residuals; n free parameters.
-Eigen::Matrix<double, 6, 1> NoiseFromResiduals(const std::vector<Eigen::Matrix<double, 6, 1>>& res, bool per_axis,
+Eigen::Matrix<double, 6, 1> NoiseFromResiduals(const std::vector<Eigen::Matrix<double, 6, 1>>& res,
+                                               bool per_axis,
                                                int n) {
   Eigen::Matrix<double, 6, 1> ss = Eigen::Matrix<double, 6, 1>::Zero();
   for (const auto& r : res) ss += r.cwiseAbs2();
@@ -158,17 +165,24 @@ struct Blocks {
 };
 
 // Builds and solves the problem at the given sigmas; the problem is returned for the information.
-std::unique_ptr<Problem> SolveOnce(const std::vector<Pair>& pairs, const Rig& rig, const PosePairsConfig& c,
-                                   const Eigen::Matrix<double, 6, 1>& sigma, Blocks* b,
+std::unique_ptr<Problem> SolveOnce(const std::vector<Pair>& pairs,
+                                   const Rig& rig,
+                                   const PosePairsConfig& c,
+                                   const Eigen::Matrix<double, 6, 1>& sigma,
+                                   Blocks* b,
                                    ceres::Solver::Summary* summary) {
   auto pb = std::make_unique<Problem>();
   auto names = [](const std::string& prefix, const char* a, const char* bb, const char* cc) {
     return std::vector<std::string>{prefix + a, prefix + bb, prefix + cc};
   };
-  pb->AddCalibration(rig.x_name + ".rotation", b->qx, 4, ManifoldKind::kQuaternion, names(rig.x_name, ".rx", ".ry", ".rz"));
-  pb->AddCalibration(rig.x_name + ".translation", b->px, 3, ManifoldKind::kVector, names(rig.x_name, ".tx", ".ty", ".tz"));
-  pb->AddCalibration(rig.z_name + ".rotation", b->qz, 4, ManifoldKind::kQuaternion, names(rig.z_name, ".rx", ".ry", ".rz"));
-  pb->AddCalibration(rig.z_name + ".translation", b->pz, 3, ManifoldKind::kVector, names(rig.z_name, ".tx", ".ty", ".tz"));
+  pb->AddCalibration(rig.x_name + ".rotation", b->qx, 4, ManifoldKind::kQuaternion,
+                     names(rig.x_name, ".rx", ".ry", ".rz"));
+  pb->AddCalibration(rig.x_name + ".translation", b->px, 3, ManifoldKind::kVector,
+                     names(rig.x_name, ".tx", ".ty", ".tz"));
+  pb->AddCalibration(rig.z_name + ".rotation", b->qz, 4, ManifoldKind::kQuaternion,
+                     names(rig.z_name, ".rx", ".ry", ".rz"));
+  pb->AddCalibration(rig.z_name + ".translation", b->pz, 3, ManifoldKind::kVector,
+                     names(rig.z_name, ".tx", ".ty", ".tz"));
   for (size_t i = 0; i < pairs.size(); ++i)
     pb->AddResidual(StationPoseResidual::Create(rig.C(pairs[i]), pairs[i].T_cam_target, sigma, c.loss),
                     {b->qx, b->px, b->qz, b->pz}, Family::kTargetPose, static_cast<int>(i));
@@ -270,8 +284,8 @@ Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
   r.residuals = st.Finish();
   r.variance_factor = VarianceFactor(info.chi2, info.num_residuals, pb->num_calibration());
   YAML::Node noise;
-  const char* axes[6] = {"rotation_x_rad", "rotation_y_rad", "rotation_z_rad", "position_x_m", "position_y_m",
-                         "position_z_m"};
+  const char* axes[6] = {"rotation_x_rad", "rotation_y_rad", "rotation_z_rad",
+                         "position_x_m",   "position_y_m",   "position_z_m"};
   for (int k = 0; k < 6; ++k) noise[axes[k]] = sigma[k];
   noise["model"] = c.per_axis_noise ? "per_axis" : "isotropic";
   noise["estimated_from_residuals"] = c.estimate_noise;

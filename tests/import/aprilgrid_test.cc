@@ -7,17 +7,16 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <random>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <sstream>
-
-#include <Eigen/Dense>
 
 #include "rigcal/core/error.h"
 
@@ -101,7 +100,8 @@ Eigen::Matrix3d Homography(const AprilGridOptions& o, double tilt, double roll, 
   Eigen::Matrix3d flip;
   flip << 1, 0, 0, 0, -1, 0, 0, 0, -1;
   const Eigen::Matrix3d R = Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                            Eigen::AngleAxisd(tilt, Eigen::Vector3d(0.6, 0.8, 0).normalized()).toRotationMatrix() * flip;
+                            Eigen::AngleAxisd(tilt, Eigen::Vector3d(0.6, 0.8, 0).normalized()).toRotationMatrix() *
+                            flip;
   const Eigen::Vector3d centre(w / 2, h / 2, 0);
   const Eigen::Vector3d t = Eigen::Vector3d(0, 0, distance) - R * centre;
   Eigen::Matrix3d M;
@@ -175,8 +175,9 @@ TEST(AprilGrid, PlainAprilTagBoardThroughHomographiesAllIdsWithinATenthOfAPixel)
     const Check c = Detect(o, Homography(o, tilt, roll, 1.0));
     EXPECT_EQ(c.found, 80) << "tilt " << tilt;
     EXPECT_LT(c.max_err, 0.1) << "tilt " << tilt;
-    std::printf("AprilTag board 5x4, tilt %.2f rad, roll %.2f rad: %d corners, worst %.4f px (smallest code bit %.1f px)\n",
-                tilt, roll, c.found, c.max_err, c.min_bit);
+    std::printf(
+        "AprilTag board 5x4, tilt %.2f rad, roll %.2f rad: %d corners, worst %.4f px (smallest code bit %.1f px)\n",
+        tilt, roll, c.found, c.max_err, c.min_bit);
   }
 }
 

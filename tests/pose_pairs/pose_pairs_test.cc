@@ -11,11 +11,11 @@
 #include <filesystem>
 #include <random>
 
+#include "../static/static_test_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
-#include "../static/static_test_util.h"
 
 namespace rigcal {
 namespace {
@@ -127,8 +127,8 @@ TEST(PosePairs, SigmasAreHonestOverManyNoiseSeeds) {
   c.quiet = true;
   double sum = 0;
   const int runs = 40;
-  for (int s = 0; s < runs; ++s) sum += Nees(SolvePosePairs(Simulate(true, t, 20, 1e-3, 1e-3, 100 + s), c),
-                                             "T_base_cam", "T_tool_target", t);
+  for (int s = 0; s < runs; ++s)
+    sum += Nees(SolvePosePairs(Simulate(true, t, 20, 1e-3, 1e-3, 100 + s), c), "T_base_cam", "T_tool_target", t);
   const double mean = sum / runs;
   std::printf("mean NEES over %d seeds: %.2f (expected about 13.5)\n", runs, mean);
   EXPECT_GT(mean, 10.5);
@@ -163,15 +163,17 @@ TEST(PosePairs, MoveitEyeToHandPairsMatchMoveitAndOpenCvPark) {
   EXPECT_LE((cam.p - t_ref).norm(), 0.01 * std::min(cam.p.norm(), t_ref.norm()));
   EXPECT_LE((euler - e_ref).norm(), 0.01 * std::min(euler.norm(), e_ref.norm()));
   // OpenCV's Park on the same pairs.
-  const Pose park = Pose::FromRotVec(Eigen::Vector3d(-2.0793, -1.5193, 0.4877), Eigen::Vector3d(0.6595, -0.2501, 0.8303));
+  const Pose park =
+      Pose::FromRotVec(Eigen::Vector3d(-2.0793, -1.5193, 0.4877), Eigen::Vector3d(0.6595, -0.2501, 0.8303));
   const double dt = (cam.p - park.p).norm(), dr = RotationErrorLeft(park.q, cam.q).norm();
   EXPECT_LT(dt, 0.002);
   EXPECT_LT(dr, 0.1 * M_PI / 180);
-  std::printf("MoveIt pairs: T_base_cam t = (%.4f, %.4f, %.4f) m +- (%.2f, %.2f, %.2f) mm; %.2f mm / %.4f deg from "
-              "Park; from MoveIt's answer %.2f mm, Euler vector %.4f rad\n",
-              cam.p.x(), cam.p.y(), cam.p.z(), *Get(r, "T_base_cam.tx").sigma * 1e3, *Get(r, "T_base_cam.ty").sigma * 1e3,
-              *Get(r, "T_base_cam.tz").sigma * 1e3, dt * 1e3, dr * 180 / M_PI, (cam.p - t_ref).norm() * 1e3,
-              (euler - e_ref).norm());
+  std::printf(
+      "MoveIt pairs: T_base_cam t = (%.4f, %.4f, %.4f) m +- (%.2f, %.2f, %.2f) mm; %.2f mm / %.4f deg from "
+      "Park; from MoveIt's answer %.2f mm, Euler vector %.4f rad\n",
+      cam.p.x(), cam.p.y(), cam.p.z(), *Get(r, "T_base_cam.tx").sigma * 1e3, *Get(r, "T_base_cam.ty").sigma * 1e3,
+      *Get(r, "T_base_cam.tz").sigma * 1e3, dt * 1e3, dr * 180 / M_PI, (cam.p - t_ref).norm() * 1e3,
+      (euler - e_ref).norm());
 }
 
 }  // namespace

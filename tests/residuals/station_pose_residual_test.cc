@@ -47,7 +47,8 @@ TEST(StationPoseResidual, ZeroOnAClosedLoopForBothRigs) {
 
 TEST(StationPoseResidual, KnownPerturbationGivesItsWhitenedValue) {
   // The measured camera pose turned by phi about the camera axes and moved by dp: the residual is
-  // (-phi / sigma_rot, -dp / sigma_pos) to first order (R_pred R_meas^T = Exp(-phi) exactly for R_meas = Exp(phi) R_pred).
+  // (-phi / sigma_rot, -dp / sigma_pos) to first order (R_pred R_meas^T = Exp(-phi) exactly for R_meas = Exp(phi)
+  // R_pred).
   std::mt19937 rng(5);
   const Pose X = RandomPose(&rng, 0.3), Z = RandomPose(&rng, 1.0), C = RandomPose(&rng, 0.5);
   const Pose B = (C * X).Inverse() * Z;

@@ -22,22 +22,21 @@
 // ignored. Found with at least one tag (4 corners).
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
+#include <vector>
 
 #include "rigcal/import/import.h"
 
 namespace rigcal {
 
 struct AprilGridOptions {
-  int tag_cols = 6;             // tags along target x
-  int tag_rows = 6;             // tags along target y
-  double tag_size = 0.088;      // m, the tag's black square edge to edge
-  double tag_spacing = 0.3;     // gap between tags / tag_size (Kalibr's tagSpacing)
-  bool corner_squares = true;   // Kalibr's AprilGrid (true) or a plain board of AprilTags (false)
+  int tag_cols = 6;            // tags along target x
+  int tag_rows = 6;            // tags along target y
+  double tag_size = 0.088;     // m, the tag's black square edge to edge
+  double tag_spacing = 0.3;    // gap between tags / tag_size (Kalibr's tagSpacing)
+  bool corner_squares = true;  // Kalibr's AprilGrid (true) or a plain board of AprilTags (false)
   std::string family = "tag36h11";
 };
 

@@ -26,7 +26,9 @@
 namespace rigcal {
 
 struct StationPoseResidual {
-  StationPoseResidual(const Pose& C, const Pose& T_cam_target_meas, const Eigen::Matrix<double, 6, 1>& sigma,
+  StationPoseResidual(const Pose& C,
+                      const Pose& T_cam_target_meas,
+                      const Eigen::Matrix<double, 6, 1>& sigma,
                       RobustLoss loss)
       : C_(C), meas_(T_cam_target_meas), inv_sigma_(sigma.cwiseInverse()), loss_(loss) {}
 
@@ -48,8 +50,10 @@ struct StationPoseResidual {
     return true;
   }
 
-  static ceres::CostFunction* Create(const Pose& C, const Pose& T_cam_target_meas,
-                                     const Eigen::Matrix<double, 6, 1>& sigma, RobustLoss loss) {
+  static ceres::CostFunction* Create(const Pose& C,
+                                     const Pose& T_cam_target_meas,
+                                     const Eigen::Matrix<double, 6, 1>& sigma,
+                                     RobustLoss loss) {
     return new ceres::AutoDiffCostFunction<StationPoseResidual, 6, 4, 3, 4, 3>(
         new StationPoseResidual(C, T_cam_target_meas, sigma, loss));
   }

@@ -35,7 +35,7 @@ struct PosePairsConfig {
   double rotation_rad = 1e-3;             // rad: configured sigma (start value when estimated)
   double position_m = 1e-3;               // m
   int max_variance_iterations = 50;
-  double unobservable_ratio = 1e-9;       // covariance.unobservable_ratio (scaled eigenvalue)
+  double unobservable_ratio = 1e-9;  // covariance.unobservable_ratio (scaled eigenvalue)
   int max_iterations = 100;
   int threads = 2;
   double function_tolerance = 1e-14;

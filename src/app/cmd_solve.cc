@@ -12,6 +12,7 @@
 #include "rigcal/solver/joint_solver.h"
 #include "rigcal/solver/pose_only.h"
 #include "rigcal/solver/pose_pairs.h"
+#include "rigcal/solver/problem_choice.h"
 #include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/solver/static_problems.h"
 
@@ -51,6 +52,28 @@ int SolvePoses(
   return kExitOk;
 }
 
+// Without --config: the shipped configuration of the problem the dataset calls for (solver/problem_choice.h),
+// from configs/ of the working directory, else of the source tree rigcal was built from; for the joint problem
+// the built-in defaults when neither has it. Says which.
+std::string ChosenConfig(const std::string& problem, bool quiet) {
+  const ProblemChoice choice = ChooseProblem(LoadDataset(problem));
+  std::vector<std::string> places = {"configs/" + choice.config};
+#ifdef RIGCAL_SOURCE_DIR
+  places.push_back(std::string(RIGCAL_SOURCE_DIR) + "/configs/" + choice.config);
+#endif
+  std::string file;
+  for (const auto& f : places)
+    if (file.empty() && std::filesystem::is_regular_file(f)) file = f;
+  if (file.empty() && choice.problem != "joint")
+    throw InputError("command line", "--config",
+                     "the dataset holds " + choice.holds + " (the " + choice.problem + " problem), but configs/" +
+                         choice.config + " was not found here or in the source tree: pass --config");
+  if (!quiet)
+    std::printf("solve: no --config given; the dataset holds %s: solving the %s problem with %s\n",
+                choice.holds.c_str(), choice.problem.c_str(), file.empty() ? "the built-in defaults" : file.c_str());
+  return file;
+}
+
 }  // namespace
 
 int RunSolve(const Args& args) {
@@ -63,12 +86,17 @@ int RunSolve(const Args& args) {
       "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
       "images), configs/pose_only.yaml (robot poses + camera-from-target poses), configs/pose_pairs.yaml\n"
       "(robot stations + camera-from-target poses, eye-in-hand or eye-to-hand).");
-  p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
+  p.AddOption(
+      "--config", "FILE", "chosen from the dataset",
+      "solver configuration; without it the problem is chosen from what the dataset holds (robot + images +\n"
+      "IMU: joint; images + IMU: camera_imu; images: camera_only; robot stations + images: hand_eye; robot\n"
+      "poses + camera-from-target poses: pose_only; robot stations + camera-from-target poses: pose_pairs) with\n"
+      "its shipped configuration (configs/ of the working directory, else of the source tree)");
   p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
   p.AddFlag("--quiet", "no progress output");
   if (!p.Parse(args)) return p.exit_code();
   const std::string problem = p.positional()[0];
-  const std::string config_file = p.Given("--config") ? p.Get("--config") : std::string();
+  const std::string config_file = p.Given("--config") ? p.Get("--config") : ChosenConfig(problem, p.Flag("--quiet"));
   // Partial problems on discrete images (camera only, hand-eye at stations): the static-pose engine.
   if (!config_file.empty() && IsStaticProblemConfig(config_file)) {
     const Dataset d = LoadDataset(problem);
@@ -94,10 +122,8 @@ int RunSolve(const Args& args) {
     return SolvePoses(problem, config_file, p.Get("--out"), pc.quiet,
                       [&](const Dataset& d) { return SolvePosePairs(d, pc); });
   }
-  // Without --config: configs/joint.yaml when run from the source tree, else the same built-in defaults.
-  JointConfig config = LoadJointConfig(!config_file.empty()                            ? config_file
-                                       : std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml"
-                                                                                       : "");
+  // The joint problem (configs/joint.yaml, configs/camera_imu.yaml); "" = its built-in defaults.
+  JointConfig config = LoadJointConfig(config_file);
   config.quiet = p.Flag("--quiet");
   const Dataset d = LoadDataset(problem);
   OutputDir out(p.Get("--out"), {problem, config.file, d.imu_file.empty() ? "" : d.dir + "/" + d.imu_file,

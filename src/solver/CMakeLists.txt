@@ -3,6 +3,7 @@ rigcal_add_module(solver
     calib_state.cc
     pose_only.cc
     pose_pairs.cc
+    problem_choice.cc
     init.cc
     joint_config.cc
     joint_problem.cc

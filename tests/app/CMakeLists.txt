@@ -6,3 +6,6 @@ add_dependencies(report_test rigcal)
 # SIGINT / SIGTERM sent to running commands
 rigcal_add_test(interrupt_test SOURCES interrupt_test.cc LIBS)
 add_dependencies(interrupt_test rigcal)
+# `rigcal solve` without --config chooses the problem from the dataset
+rigcal_add_test(solve_choice_test SOURCES solve_choice_test.cc LIBS rigcal::solver rigcal::io)
+add_dependencies(solve_choice_test rigcal)

@@ -258,9 +258,14 @@ std::string SummaryLines(const Comparison& c, bool markdown) {
   return s;
 }
 
-const char* kConventionNote =
-    "error = truth - estimate; rotations: phi = Log(R_true R_est^T) per component (deg); "
-    "'-' = no sigma given; * = rotation group incomplete (component difference)";
+// The note under the table: with a truth, how the errors are defined; without one it says nothing of a truth.
+std::string ConventionNote(const Comparison& c) {
+  if (c.has_truth)
+    return "error = truth - estimate; rotations: phi = Log(R_true R_est^T) per component (deg); "
+           "'-' = no sigma given; * = rotation group incomplete (component difference)";
+  return "no truth given: the two results side by side; rotations as rotation vectors of R_a_b (deg); "
+         "'-' = no sigma given";
+}
 
 }  // namespace
 
@@ -282,7 +287,7 @@ std::string ComparisonToText(const Comparison& c) {
   };
   line(header);
   for (const auto& r : rows) line(r);
-  s += std::string(kConventionNote) + "\n";
+  s += ConventionNote(c) + "\n";
   if (c.has_truth) s += "\n" + SummaryLines(c, false);
   if (!c.residual_section.empty()) s += "\n" + c.residual_section;
   return s;
@@ -301,7 +306,7 @@ std::string ComparisonToMarkdown(const Comparison& c) {
     for (const auto& x : r) s += " " + x + " |";
     s += "\n";
   }
-  s += "\n" + std::string(kConventionNote) + "\n";
+  s += "\n" + ConventionNote(c) + "\n";
   if (c.has_truth) s += "\n## Summary\n\n" + SummaryLines(c, true);
   if (!c.residual_section.empty()) s += "\n" + c.residual_section;
   return s;

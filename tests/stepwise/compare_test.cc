@@ -74,6 +74,24 @@ TEST(Compare, ScalarRowsUnitsAndMissingValues) {
   EXPECT_NE(ComparisonToMarkdown(c).find("| clock.offset | ms |"), std::string::npos);
 }
 
+// Without a truth the comparison says nothing of a truth: no truth or error columns, no "error = truth -
+// estimate" note, no summary of errors; the two results side by side.
+TEST(Compare, WithoutATruthNothingIsSaidOfATruth) {
+  Result a, b;
+  a.estimates.push_back({"camera.fx", 600.5, 0.1, "px", ""});
+  b.estimates.push_back({"camera.fx", 601.0, 0.2, "px", ""});
+  const Comparison c = Compare(a, b, {}, "A", "B");
+  EXPECT_FALSE(c.has_truth);
+  for (const std::string& text : {ComparisonToText(c), ComparisonToMarkdown(c)}) {
+    EXPECT_EQ(text.find("truth -"), std::string::npos) << text;
+    EXPECT_EQ(text.find("error"), std::string::npos) << text;
+    EXPECT_NE(text.find("no truth given"), std::string::npos) << text;
+    EXPECT_NE(text.find("600.5"), std::string::npos) << text;
+  }
+  const std::string with = ComparisonToText(Compare(a, b, {{"camera.fx", 600.0, "px"}}, "A", "B"));
+  EXPECT_NE(with.find("error = truth - estimate"), std::string::npos) << with;
+}
+
 }  // namespace
 }  // namespace stepwise
 }  // namespace rigcal

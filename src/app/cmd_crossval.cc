@@ -74,7 +74,8 @@ int RunCrossval(const Args& args) {
               "units), DIR/crossval.yaml (the split, the summary, the table), DIR/crossval.png, the solves'\n"
               "DIR/{full,half1,half2}/result.yaml and, for the jackknife, DIR/jackknife_runs.csv.\n"
               "The configuration chooses the problem as `rigcal solve` does.");
-  p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (as for rigcal solve)");
+  p.AddOption("--config", "FILE", "chosen from the dataset",
+              "solver configuration; without it the shipped one of the problem the dataset calls for, as for solve");
   p.AddOption("--split", "KIND", "halves", "halves (two halves in time) | jackknife (leave one station out)");
   p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the command succeeds)", true);
   p.AddOption("--margin", "S", "0.5", "s of PC measurements left out on each side of the cut (halves)");
@@ -92,8 +93,8 @@ int RunCrossval(const Args& args) {
   o.quiet = p.Flag("--quiet");
 
   const std::string problem = p.positional()[0];
-  const std::string config = EffectiveConfigFile(p.Given("--config") ? p.Get("--config") : "");
   const Dataset d = LoadDataset(problem);
+  const std::string config = EffectiveConfigFile(p.Given("--config") ? p.Get("--config") : "", d);
   if (o.split == SplitKind::kJackknife)
     Stations(d);  // bad input before anything is solved
   else

@@ -14,6 +14,8 @@
 #include "rigcal/core/lie.h"
 #include "rigcal/solver/joint_solver.h"
 #include "rigcal/solver/pose_only.h"
+#include "rigcal/solver/pose_pairs.h"
+#include "rigcal/solver/problem_choice.h"
 #include "rigcal/solver/static_problems.h"
 
 namespace rigcal {
@@ -21,20 +23,27 @@ namespace rigcal {
 // ---------------------------------------------------------------------------------------------------------
 // The problem a configuration selects.
 
-std::string EffectiveConfigFile(const std::string& config_file) {
+std::string EffectiveConfigFile(const std::string& config_file, const Dataset& d) {
   if (!config_file.empty()) return config_file;
-  return std::filesystem::exists("configs/joint.yaml") ? "configs/joint.yaml" : "";
+  const ProblemChoice choice = ChooseProblem(d);
+  const std::string file = "configs/" + choice.config;
+  if (std::filesystem::is_regular_file(file)) return file;
+  if (choice.problem == "joint") return "";
+  throw InputError("command line", "--config",
+                   "the dataset holds " + choice.holds + " (the " + choice.problem + " problem), but " + file +
+                       " was not found: pass --config");
 }
 
 ProblemKind ProblemKindOf(const std::string& config_file) {
   if (config_file.empty()) return ProblemKind::kJoint;
   if (IsStaticProblemConfig(config_file)) return ProblemKind::kStatic;
   if (IsPoseOnlyConfig(config_file)) return ProblemKind::kPoseOnly;
+  if (IsPosePairsConfig(config_file)) return ProblemKind::kPosePairs;
   return ProblemKind::kJoint;
 }
 
 Result SolveWithConfig(const Dataset& d, const std::string& config_file, bool quiet) {
-  const std::string file = EffectiveConfigFile(config_file);
+  const std::string file = EffectiveConfigFile(config_file, d);
   switch (ProblemKindOf(file)) {
     case ProblemKind::kStatic:
       return SolveStaticProblem(d, file, quiet);
@@ -42,6 +51,11 @@ Result SolveWithConfig(const Dataset& d, const std::string& config_file, bool qu
       PoseOnlyConfig c = LoadPoseOnlyConfig(file);
       c.quiet = quiet;
       return SolvePoseOnly(d, c);
+    }
+    case ProblemKind::kPosePairs: {
+      PosePairsConfig c = LoadPosePairsConfig(file);
+      c.quiet = quiet;
+      return SolvePosePairs(d, c);
     }
     case ProblemKind::kJoint:
       break;

@@ -222,8 +222,9 @@ TEST(SolveWithConfig, ChoosesTheProblemAsSolveDoesByTheConfigurationsFormat) {
   EXPECT_EQ(ProblemKindOf(c + "camera_only.yaml"), ProblemKind::kStatic);
   EXPECT_EQ(ProblemKindOf(c + "hand_eye.yaml"), ProblemKind::kStatic);
   EXPECT_EQ(ProblemKindOf(c + "pose_only.yaml"), ProblemKind::kPoseOnly);
+  EXPECT_EQ(ProblemKindOf(c + "pose_pairs.yaml"), ProblemKind::kPosePairs);
   EXPECT_EQ(ProblemKindOf(""), ProblemKind::kJoint);  // the built-in joint defaults
-  EXPECT_EQ(EffectiveConfigFile(c + "hand_eye.yaml"), c + "hand_eye.yaml");
+  EXPECT_EQ(EffectiveConfigFile(c + "hand_eye.yaml", Dataset()), c + "hand_eye.yaml");
 }
 
 }  // namespace

@@ -33,12 +33,14 @@ namespace rigcal {
 
 // ---- The problem a configuration selects: the one place of the choice `rigcal solve` makes ----
 
-enum class ProblemKind { kJoint, kStatic, kPoseOnly };
+enum class ProblemKind { kJoint, kStatic, kPoseOnly, kPosePairs };
 
-// The configuration file a solve reads: `config_file`, or when empty configs/joint.yaml of the working directory
-// when it exists, else "" (the joint problem's built-in defaults).
-std::string EffectiveConfigFile(const std::string& config_file);
-// Static problem (format rigcal-camera-only-1 / rigcal-hand-eye-1), pose-only (rigcal-pose-only-1), else joint.
+// The configuration file a solve of `d` reads: `config_file`, or when empty the shipped configuration of the
+// problem the dataset calls for (solver/problem_choice.h, as rigcal solve chooses it) from configs/ of the working
+// directory; "" for the joint problem when that is absent (its built-in defaults); InputError for another problem.
+std::string EffectiveConfigFile(const std::string& config_file, const Dataset& d);
+// Static problem (format rigcal-camera-only-1 / rigcal-hand-eye-1), pose-only (rigcal-pose-only-1), pose pairs
+// (rigcal-pose-pairs-1), else joint.
 ProblemKind ProblemKindOf(const std::string& config_file);
 // Solves `d` with the problem and configuration `config_file` selects (EffectiveConfigFile applied).
 Result SolveWithConfig(const Dataset& d, const std::string& config_file, bool quiet);

@@ -196,14 +196,7 @@ std::unique_ptr<Problem> BuildPoseOnlyProblem(const Dataset& d, const PoseOnlyCo
 }
 
 ceres::Solver::Summary SolvePoseProblem(Problem* pb, const PoseOnlyConfig& c) {
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  ApplySolverKeys(c, &so);
-  ceres::Solver::Summary sum;
-  ceres::Solve(so, &pb->ceres(), &sum);
-  ThrowOnFailure(sum);
-  CheckConvergence(sum, c.max_iterations);
-  return sum;
+  return SolveWithSolverKeys(c, ceres::DENSE_QR, &pb->ceres());
 }
 
 struct PoseOnlySolve {

@@ -243,14 +243,7 @@ Information StaticInformation(const Problem& pb, const StaticConfig& c, bool kee
 
 // One LM solve under the layer's convergence policy.
 ceres::Solver::Summary RunSolver(Problem* pb, const StaticConfig& c) {
-  ceres::Solver::Options so;
-  so.linear_solver_type = HasLocalPoses(c) ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
-  ApplySolverKeys(c, &so);
-  ceres::Solver::Summary sum;
-  ceres::Solve(so, &pb->ceres(), &sum);
-  ThrowOnFailure(sum);
-  CheckConvergence(sum, c.max_iterations);
-  return sum;
+  return SolveWithSolverKeys(c, HasLocalPoses(c) ? ceres::DENSE_SCHUR : ceres::DENSE_QR, &pb->ceres());
 }
 
 // Variance components (Helmert / Foerstner) of the hand_eye problem with estimated robot poses — a plug-in of the

@@ -23,43 +23,48 @@
 
 namespace rigcal {
 
-// The whitened corner rows above from a camera-from-target pose (q_ct, p_ct); false when a point does not
-// project (behind the camera).
-template <typename T>
-bool ProjectTargetCorners(LensModel lens,
-                          const std::vector<Eigen::Vector3d>& points,
-                          const std::vector<Eigen::Vector2d>& uv,
-                          double inv_sigma_px,
-                          const RobustLoss& loss,
-                          const Quat<T>& q_ct,
-                          const Vec3<T>& p_ct,
-                          const T* intrinsics,
-                          T* r) {
-  for (size_t j = 0; j < points.size(); ++j) {
-    const Vec3<T> x_cam = q_ct * points[j].cast<T>() + p_ct;
-    T uvp[2];
-    if (!Project(lens, intrinsics, x_cam, uvp)) return false;
-    r[2 * j] = (uvp[0] - T(uv[j].x())) * T(inv_sigma_px);
-    r[2 * j + 1] = (uvp[1] - T(uv[j].y())) * T(inv_sigma_px);
-    loss.Apply(r + 2 * j, 2);
+// The corners of one image and their whitening, shared by the three residuals below: operator() gives the
+// whitened corner rows above from a camera-from-target pose (q_ct, p_ct); false when a point does not project
+// (behind the camera).
+struct TargetCorners {
+  LensModel lens = LensModel::kPinholeRadTan;
+  std::vector<Eigen::Vector3d> points;  // target frame, m
+  std::vector<Eigen::Vector2d> uv;      // px
+  double inv_sigma = 1.0;               // 1 / sigma_px
+  RobustLoss loss;
+
+  int rows() const { return 2 * static_cast<int>(points.size()); }
+
+  template <typename T>
+  bool operator()(const Quat<T>& q_ct, const Vec3<T>& p_ct, const T* intrinsics, T* r) const {
+    for (size_t j = 0; j < points.size(); ++j) {
+      const Vec3<T> x_cam = q_ct * points[j].cast<T>() + p_ct;
+      T uvp[2];
+      if (!Project(lens, intrinsics, x_cam, uvp)) return false;
+      r[2 * j] = (uvp[0] - T(uv[j].x())) * T(inv_sigma);
+      r[2 * j + 1] = (uvp[1] - T(uv[j].y())) * T(inv_sigma);
+      loss.Apply(r + 2 * j, 2);
+    }
+    return true;
   }
-  return true;
+};
+
+inline TargetCorners MakeTargetCorners(LensModel lens,
+                                       std::vector<Eigen::Vector3d> points,
+                                       std::vector<Eigen::Vector2d> uv,
+                                       double sigma_px,
+                                       RobustLoss loss) {
+  return TargetCorners{lens, std::move(points), std::move(uv), 1.0 / sigma_px, loss};
 }
 
 // camera_only: the image's own board pose T_cam_target_i is the unknown.
 // Parameters: q_cam_target (4), p_cam_target (3), intrinsics (9). Residuals: 2 per corner.
 struct BoardPoseResidual {
-  BoardPoseResidual(LensModel lens,
-                    std::vector<Eigen::Vector3d> points,
-                    std::vector<Eigen::Vector2d> uv,
-                    double sigma_px,
-                    RobustLoss loss)
-      : lens_(lens), points_(std::move(points)), uv_(std::move(uv)), inv_sigma_(1.0 / sigma_px), loss_(loss) {}
+  explicit BoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
 
   template <typename T>
   bool operator()(const T* q_ct, const T* p_ct, const T* intrinsics, T* r) const {
-    return ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, QuatFromArray(q_ct),
-                                Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r);
+    return corners_(QuatFromArray(q_ct), Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -67,34 +72,21 @@ struct BoardPoseResidual {
                                      std::vector<Eigen::Vector2d> uv,
                                      double sigma_px,
                                      RobustLoss loss) {
-    const int m = 2 * static_cast<int>(points.size());
+    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
+    const int m = c.rows();
     return new ceres::AutoDiffCostFunction<BoardPoseResidual, ceres::DYNAMIC, 4, 3, 9>(
-        new BoardPoseResidual(lens, std::move(points), std::move(uv), sigma_px, loss), m);
+        new BoardPoseResidual(std::move(c)), m);
   }
 
-  LensModel lens_;
-  std::vector<Eigen::Vector3d> points_;
-  std::vector<Eigen::Vector2d> uv_;
-  double inv_sigma_;
-  RobustLoss loss_;
+  TargetCorners corners_;
 };
 
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
 //   T_cam_target = (T_base_tool T_tool_cam)^-1 T_base_target   (camera_from_target.h).
 // Parameters: q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics. Residuals: 2 per corner.
 struct StationResidual {
-  StationResidual(LensModel lens,
-                  std::vector<Eigen::Vector3d> points,
-                  std::vector<Eigen::Vector2d> uv,
-                  const Pose& T_base_tool,
-                  double sigma_px,
-                  RobustLoss loss)
-      : lens_(lens),
-        points_(std::move(points)),
-        uv_(std::move(uv)),
-        T_base_tool_(T_base_tool),
-        inv_sigma_(1.0 / sigma_px),
-        loss_(loss) {}
+  StationResidual(TargetCorners corners, const Pose& T_base_tool)
+      : corners_(std::move(corners)), T_base_tool_(T_base_tool) {}
 
   template <typename T>
   bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, T* r) const {
@@ -103,7 +95,7 @@ struct StationResidual {
     CameraFromTarget<T>(T_base_tool_.q.cast<T>(), T_base_tool_.p.cast<T>(), QuatFromArray(q_tc),
                         Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg), Vec3<T>(p_bg[0], p_bg[1], p_bg[2]),
                         &q_ct, &p_ct);
-    return ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, q_ct, p_ct, intrinsics, r);
+    return corners_(q_ct, p_ct, intrinsics, r);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -112,17 +104,14 @@ struct StationResidual {
                                      const Pose& T_base_tool,
                                      double sigma_px,
                                      RobustLoss loss) {
-    const int m = 2 * static_cast<int>(points.size());
+    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
+    const int m = c.rows();
     return new ceres::AutoDiffCostFunction<StationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9>(
-        new StationResidual(lens, std::move(points), std::move(uv), T_base_tool, sigma_px, loss), m);
+        new StationResidual(std::move(c), T_base_tool), m);
   }
 
-  LensModel lens_;
-  std::vector<Eigen::Vector3d> points_;
-  std::vector<Eigen::Vector2d> uv_;
+  TargetCorners corners_;
   Pose T_base_tool_;
-  double inv_sigma_;
-  RobustLoss loss_;
 };
 
 // hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a
@@ -132,22 +121,11 @@ struct StationResidual {
 // rows, no robust loss).
 // Parameters: q_base_tool_i, p_base_tool_i, q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics.
 struct MeasuredStationResidual {
-  MeasuredStationResidual(LensModel lens,
-                          std::vector<Eigen::Vector3d> points,
-                          std::vector<Eigen::Vector2d> uv,
-                          const Pose& T_base_tool_meas,
-                          double sigma_px,
-                          double sigma_rot,
-                          double sigma_pos,
-                          RobustLoss loss)
-      : lens_(lens),
-        points_(std::move(points)),
-        uv_(std::move(uv)),
+  MeasuredStationResidual(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos)
+      : corners_(std::move(corners)),
         T_meas_(T_base_tool_meas),
-        inv_sigma_(1.0 / sigma_px),
         inv_sigma_rot_(1.0 / sigma_rot),
-        inv_sigma_pos_(1.0 / sigma_pos),
-        loss_(loss) {}
+        inv_sigma_pos_(1.0 / sigma_pos) {}
 
   template <typename T>
   bool operator()(const T* q_bt,
@@ -164,8 +142,8 @@ struct MeasuredStationResidual {
     Vec3<T> p_ct;
     CameraFromTarget<T>(qbt, pbt, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
                         Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
-    if (!ProjectTargetCorners(lens_, points_, uv_, inv_sigma_, loss_, q_ct, p_ct, intrinsics, r)) return false;
-    T* rr = r + 2 * points_.size();
+    if (!corners_(q_ct, p_ct, intrinsics, r)) return false;
+    T* rr = r + corners_.rows();
     const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * qbt));
     for (int k = 0; k < 3; ++k) rr[k] = e_rot[k] * T(inv_sigma_rot_);
     for (int k = 0; k < 3; ++k) rr[3 + k] = (pbt[k] - T(T_meas_.p[k])) * T(inv_sigma_pos_);
@@ -180,19 +158,15 @@ struct MeasuredStationResidual {
                                      double sigma_rot,
                                      double sigma_pos,
                                      RobustLoss loss) {
-    const int m = 2 * static_cast<int>(points.size()) + 6;
+    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
+    const int m = c.rows() + 6;
     return new ceres::AutoDiffCostFunction<MeasuredStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9>(
-        new MeasuredStationResidual(lens, std::move(points), std::move(uv), T_base_tool_meas, sigma_px, sigma_rot,
-                                    sigma_pos, loss),
-        m);
+        new MeasuredStationResidual(std::move(c), T_base_tool_meas, sigma_rot, sigma_pos), m);
   }
 
-  LensModel lens_;
-  std::vector<Eigen::Vector3d> points_;
-  std::vector<Eigen::Vector2d> uv_;
+  TargetCorners corners_;
   Pose T_meas_;
-  double inv_sigma_, inv_sigma_rot_, inv_sigma_pos_;
-  RobustLoss loss_;
+  double inv_sigma_rot_, inv_sigma_pos_;
 };
 
 }  // namespace rigcal

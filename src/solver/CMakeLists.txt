@@ -2,8 +2,12 @@ rigcal_add_module(solver
   SOURCES
     calib_state.cc
     pose_only.cc
+    pose_pairs.cc
+    problem_choice.cc
     init.cc
     joint_config.cc
+    joint_problem.cc
+    joint_residuals.cc
     joint_solver.cc
     projection_uncertainty.cc
     static_problems.cc

@@ -1,9 +1,12 @@
-// Progress of long work: a bar on a terminal, plain periodic lines otherwise.
+// Progress of long work: a bar on a terminal, plain periodic lines otherwise. The loops that report progress
+// are the ones with interruption safe points, so this header brings ThrowIfInterrupted along (interrupt.h).
 #pragma once
 
 #include <chrono>
 #include <cstdio>
 #include <string>
+
+#include "rigcal/core/interrupt.h"
 
 namespace rigcal {
 
@@ -26,5 +29,8 @@ class Progress {
 
 // Seconds since an arbitrary start, for phase timings.
 double WallSeconds();
+
+// The process's memory from /proc/self/status: "VmRSS 123.4 MB, peak (VmHWM) 130.2 MB" ("" where unavailable).
+std::string MemoryText();
 
 }  // namespace rigcal

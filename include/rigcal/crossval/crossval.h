@@ -67,7 +67,10 @@ struct HalvesSplit {
 
 // True when the dataset's robot stream is continuous and beside PC streams, so that the cut needs the clock.
 bool SplitNeedsClock(const Dataset& d);
-// InputError ("command line", "--cut" / "--margin") when a half would be empty.
+// The cut on the PC clock (ns); InputError ("command line", "--cut" / "--margin") when it lies outside the PC
+// recording or the margin is negative.
+int64_t CutInstant(const Dataset& d, const HalvesOptions& options);
+// InputError ("command line", "--cut" / "--margin") as CutInstant, and when a half would be empty.
 HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesOptions& options);
 
 struct HalvesRow {
@@ -117,13 +120,13 @@ struct CrossvalOptions {
 
 struct CrossvalOutput {
   SplitKind split = SplitKind::kHalves;
-  std::optional<Result> full;   // the whole recording (jackknife always; halves when the cut needs the clock)
-  SplitClock clock;             // used for the cut
-  HalvesSplit halves_split;     // halves: the two datasets (for their sizes)
+  std::optional<Result> full;  // the whole recording (jackknife always; halves when the cut needs the clock)
+  SplitClock clock;            // used for the cut
+  HalvesSplit halves_split;    // halves: the two datasets (for their sizes)
   Result half1, half2;
   std::vector<HalvesRow> halves;
-  StationSet stations;          // jackknife
-  std::vector<Result> runs;     // jackknife: one per station (failed solves have an empty estimates list)
+  StationSet stations;                  // jackknife
+  std::vector<Result> runs;             // jackknife: one per station (failed solves have an empty estimates list)
   std::vector<std::string> run_errors;  // "" where the run succeeded
   std::vector<JackknifeRow> jackknife;
 };

@@ -5,11 +5,31 @@
 
 #include <ceres/ceres.h>
 
+#include <string>
+
+#include "rigcal/core/interrupt.h"
+
 namespace rigcal {
 
 // problem/convergence.h (declared here, not included: joint_solver.cc has a ProgressCallback of its own).
 void ThrowOnFailure(const ceres::Solver::Summary& summary);
 void CheckConvergence(const ceres::Solver::Summary& summary, int max_iterations);
+
+// Ends the solve at the first iteration after SIGINT / SIGTERM (Ceres then reports USER_FAILURE); the
+// ThrowIfInterrupted after each ceres::Solve turns that into rigcal::Interrupted. Stateless: one instance serves
+// every solver and thread.
+class InterruptCallback : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
+    if (!InterruptRequested()) return ceres::SOLVER_CONTINUE;
+    NoteActivity("at solver iteration " + std::to_string(it.iteration) + ", cost " + std::to_string(it.cost));
+    return ceres::SOLVER_ABORT;
+  }
+  static InterruptCallback* Shared() {
+    static InterruptCallback cb;
+    return &cb;
+  }
+};
 
 template <class Config>
 void ApplySolverKeys(const Config& c, ceres::Solver::Options* so) {
@@ -19,6 +39,7 @@ void ApplySolverKeys(const Config& c, ceres::Solver::Options* so) {
   so->gradient_tolerance = c.gradient_tolerance;
   so->parameter_tolerance = c.parameter_tolerance;
   so->logging_type = ceres::SILENT;
+  so->callbacks.push_back(InterruptCallback::Shared());
 }
 
 // Levenberg-Marquardt on `problem` with the configuration's solver keys and the given linear solver; SolveError
@@ -30,6 +51,7 @@ ceres::Solver::Summary SolveWithSolverKeys(const Config& c, ceres::LinearSolverT
   ApplySolverKeys(c, &so);
   ceres::Solver::Summary sum;
   ceres::Solve(so, problem, &sum);
+  ThrowIfInterrupted("the least-squares solve");
   ThrowOnFailure(sum);
   CheckConvergence(sum, c.max_iterations);
   return sum;

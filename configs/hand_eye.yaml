@@ -1,10 +1,12 @@
 # rigcal hand-eye calibration at discrete robot stations (dataset robot.discrete: true): T_tool_cam,
 # T_base_target and optionally the intrinsics from the corners of one image per station; image i is paired
-# with the robot pose of the same stamp. The robot poses are taken as exact.
+# with the robot pose of the same stamp. By default the robot poses are measurements with an estimated noise and the
+# intrinsics are the dataset's published ones when it carries them (camera.nominal_intrinsics), estimated otherwise.
 # rigcal solve problem.yaml --config configs/hand_eye.yaml --out DIR
 format: rigcal-hand-eye-1
 
-intrinsics: estimate              # estimate | fixed (fixed needs nominal.camera.intrinsics)
+intrinsics: dataset               # dataset (held at the dataset's camera.nominal_intrinsics when it carries them,
+                                  # estimated otherwise) | estimate | fixed (needs nominal.camera.intrinsics)
 fixed_intrinsics: [k3]            # held at their start value when estimated
 
 # nominal:
@@ -12,8 +14,9 @@ fixed_intrinsics: [k3]            # held at their start value when estimated
 
 # robot_poses: exact (the stations' T_base_tool as constants) | estimated (a pose variable per station, measured
 # with noise robot_noise; estimate_from_residuals: the pixel and robot noise as variance components, iterated).
-# ViSP's eye-in-hand data needs estimated: its stations disagree with the images by ~3 mm / 0.3 deg.
-robot_poses: exact
+# A real robot's stations disagree with the images by millimetres (ViSP's Franka: ~3 mm / 0.3 deg), which exact
+# poses would push into the hand-eye (ViSP: 25 mm off with exact poses, 0.4 mm with estimated ones).
+robot_poses: estimated
 # robot_noise: {rotation_rad: 1.0e-3, position_m: 1.0e-3, estimate_from_residuals: true}   # start values
 
 loss: {type: none, scale: 3.0}

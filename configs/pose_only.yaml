@@ -27,9 +27,11 @@ noise:
   position_m: 1.0e-3              # m
 
 covariance:
-  method: white                   # white: (J^T J)^-1 | hac: Newey-West sandwich for time-correlated errors |
+  method: block_jackknife         # white: (J^T J)^-1 | hac: Newey-West sandwich for time-correlated errors |
                                   # block_jackknife: delete one time block, re-solve; also covers errors that
-                                  # depend on the trajectory (pose-dependent tracker/robot errors)
+                                  # depend on the trajectory (pose-dependent tracker/robot errors), which real
+                                  # trackers have: on ETH's recording the white sigma is 3-10 times too small (its
+                                  # halves differ by up to 21 white sigma, by at most 2.4 jackknife sigma)
   hac_lag_s: 1.0                  # s, Bartlett window of hac (white and hac sigmas are written to result.yaml)
   block_jackknife_s: 4.0          # s, block length of block_jackknife (longer than the residuals' correlation)
 

@@ -524,6 +524,7 @@ YAML::Node SolverNode(const StaticConfig& c, const char* method, const StaticSta
                           : c.robot_poses_estimated ? "estimated per station (measurements with noise robot_noise)"
                                                     : "taken as exact (stations)";
   solver["init_intrinsics"] = c.nominal_intrinsics ? "nominal (configuration)" : "Zhang (cv::calibrateCamera)";
+  if (!c.intrinsics_source.empty()) solver["intrinsics_source"] = c.intrinsics_source;
   solver["zhang_images"] = init.zhang_images;
   solver["zhang_rms_px"] = init.zhang_rms;
   solver["hand_eye_init_stations"] = init.hand_eye_frames;
@@ -603,7 +604,9 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     c.kind = StaticKind::kCameraOnly;
   } else if (format == kHandEyeFormat) {
     c.kind = StaticKind::kHandEye;
-    c.estimate_intrinsics = root.GetEnum("intrinsics", {"estimate", "fixed"}, "estimate") == "estimate";
+    const std::string intr = root.GetEnum("intrinsics", {"estimate", "fixed", "dataset"}, "estimate");
+    c.estimate_intrinsics = intr != "fixed";
+    c.intrinsics_from_dataset = intr == "dataset";
     c.robot_poses_estimated = root.GetEnum("robot_poses", {"exact", "estimated"}, "exact") == "estimated";
     if (auto rn = root.GetOptionalMap("robot_noise")) {
       for (const char* k : {"rotation_rad", "position_m"}) {
@@ -689,7 +692,30 @@ Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool
   return SolveStatic(d, c);
 }
 
-Result SolveStatic(const Dataset& d, const StaticConfig& c) {
+// hand_eye `intrinsics: dataset`: the dataset's published intrinsics held when it has them (and the
+// configuration gives none of its own), estimated otherwise.
+static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
+  if (!c.intrinsics_from_dataset) return c;
+  if (c.nominal_intrinsics) {
+    c.estimate_intrinsics = false;  // the configuration's own nominal values win
+    c.intrinsics_source = "held at the configuration's nominal.camera.intrinsics";
+  } else if (d.camera.nominal_intrinsics) {
+    c.nominal_intrinsics = Eigen::VectorXd(d.camera.nominal_intrinsics->values);
+    c.estimate_intrinsics = false;
+    c.intrinsics_source = "held at the dataset's camera.nominal_intrinsics (" + d.camera.nominal_intrinsics->source + ")";
+    if (!c.quiet)
+      std::fprintf(stderr, "hand_eye: intrinsics held at the dataset's (%s)\n",
+                   d.camera.nominal_intrinsics->source.c_str());
+  } else {
+    c.estimate_intrinsics = true;
+    c.intrinsics_source = "estimated (the dataset carries no camera.nominal_intrinsics)";
+    if (!c.quiet) std::fprintf(stderr, "hand_eye: the dataset carries no intrinsics: estimated\n");
+  }
+  return c;
+}
+
+Result SolveStatic(const Dataset& d, const StaticConfig& c_in) {
+  const StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
   const double t0 = WallSeconds();
   const std::string cfg = c.file.empty() ? std::string("static configuration") : c.file;
   const char* method = c.kind == StaticKind::kCameraOnly ? "camera_only" : "hand_eye";

@@ -51,6 +51,11 @@ struct StaticConfig {
   std::string file;  // where it was read from ("" = defaults)
   StaticKind kind = StaticKind::kCameraOnly;
   bool estimate_intrinsics = true;                // hand_eye: intrinsics: estimate | fixed
+  // hand_eye `intrinsics: dataset`: held at the dataset's camera.nominal_intrinsics (problems/README.md) when the
+  // dataset carries them (a published calibration, e.g. ViSP's), estimated when it does not; the choice is said
+  // and recorded in result.yaml (solver.intrinsics_source).
+  bool intrinsics_from_dataset = false;
+  std::string intrinsics_source;  // set by the solve: where the intrinsics came from (result.yaml solver:)
   std::optional<Eigen::VectorXd> nominal_intrinsics;  // 9 (models/camera.h layout); start (or fixed) value
   std::vector<std::string> fixed_intrinsics;      // held at their start value (e.g. k3, held at 0 by Zhang)
   RobustLoss loss{LossType::kNone, 3.0};          // per corner, scale in sigmas

@@ -57,13 +57,12 @@ int RunMontecarlo(const Args& args) {
               "DIR/nees_summary.csv (mean NEES and its 95 % chi-square interval) and DIR/montecarlo.png.\n"
               "Errors are truth - estimate; rotations phi = Log(R_true R_est^T) per component.");
   p.AddOption("--runs", "N", "50", "number of runs (seeds S .. S+N-1)");
-  p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the command succeeds)", true);
-  p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration");
+  AddConfigOutQuiet(&p, "configs/joint.yaml", "solver configuration",
+                    "output folder (created; replaced only when the command succeeds)", "no progress output and no table");
   p.AddOption("--jobs", "J", "number of cores", "solves run at once");
   p.AddOption("--first-seed", "S", "1", "seed of the first run");
   p.AddOption("--python", "FILE", "/usr/bin/python3", "Python with numpy and matplotlib for the plot");
   p.AddFlag("--keep-results", "also write DIR/runs/<seed>/result.yaml of every run");
-  p.AddFlag("--quiet", "no progress output and no table");
   if (!p.Parse(args)) return p.exit_code();
 
   MonteCarloOptions options;

@@ -44,9 +44,8 @@ int RunSolve(const Args& args) {
               "The configuration chooses the problem: configs/joint.yaml (robot + camera + IMU), configs/camera_imu.yaml\n"
               "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
               "images), configs/pose_only.yaml (robot poses + camera-from-target poses).");
-  p.AddOption("--config", "FILE", "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)");
-  p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
-  p.AddFlag("--quiet", "no progress output");
+  AddConfigOutQuiet(&p, "configs/joint.yaml", "solver configuration (blocks, noise, losses, knots)",
+                    "output folder (created; replaced only when the solve succeeds)");
   if (!p.Parse(args)) return p.exit_code();
   const std::string problem = p.positional()[0];
   const std::string config_file = p.Given("--config") ? p.Get("--config") : std::string();

@@ -20,9 +20,8 @@ int RunStepwise(const Args& args) {
   ArgParser p("stepwise", "problem.yaml",
               "Calibrates step by step as the seed's protocol does: target from two marks, Zhang's method,\n"
               "clock offset from the time-sync sine, camera in the tool frame, IMU axes, lever arm.");
-  p.AddOption("--config", "FILE", "", "stepwise configuration (default: built-in defaults = configs/stepwise.yaml)");
-  p.AddOption("--out", "DIR", "", "output folder (created or replaced as a whole)", true);
-  p.AddFlag("--quiet", "no progress output");
+  AddConfigOutQuiet(&p, "", "stepwise configuration (default: built-in defaults = configs/stepwise.yaml)",
+                    "output folder (created or replaced as a whole)");
   if (!p.Parse(args)) return p.exit_code();
   const std::string problem = p.positional().at(0);
   std::vector<std::string> inputs = {problem};

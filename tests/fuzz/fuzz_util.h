@@ -17,17 +17,21 @@
 namespace rigcal {
 namespace fuzz {
 
-// A folder of this process under /dev/shm (or the temporary folder), removed at exit.
+// A folder of this process under /dev/shm (or the temporary folder), removed at exit. The name is never
+// destroyed: the exit handler runs after the static objects' destructors.
 inline const std::string& ScratchDir() {
-  static const std::string dir = [] {
+  static const std::string* const dir = [] {
     const std::filesystem::path base =
         std::filesystem::is_directory("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
-    const std::string d = (base / ("rigcal_fuzz_" + std::to_string(getpid()))).string();
-    std::filesystem::create_directories(d);
-    std::atexit([] { std::error_code ec; std::filesystem::remove_all(ScratchDir(), ec); });
+    const auto* d = new std::string((base / ("rigcal_fuzz_" + std::to_string(getpid()))).string());
+    std::filesystem::create_directories(*d);
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(ScratchDir(), ec);
+    });
     return d;
   }();
-  return dir;
+  return *dir;
 }
 
 inline std::string ScratchPath(const std::string& name) { return ScratchDir() + "/" + name; }

@@ -54,6 +54,9 @@ add_subdirectory(app)
 add_subdirectory(montecarlo)
 add_subdirectory(import)
 add_subdirectory(pose_only)
+add_subdirectory(pose_pairs)
+add_subdirectory(problem)
+add_subdirectory(crossval)
 
 # libFuzzer harnesses: only in scripts/fuzz's build (RIGCAL_FUZZ=ON, clang).
 if(RIGCAL_FUZZ)

@@ -4,7 +4,9 @@ rigcal_add_module(import
     ethz.cc
     importers.cc
     euroc.cc
+    euroc_april.cc
     charuco.cc
     aprilgrid.cc
+    moveit.cc
     vnl.cc
   PUBLIC rigcal::io rigcal::core ${OpenCV_LIBS})

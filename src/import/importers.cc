@@ -5,10 +5,12 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/core/output.h"
@@ -20,33 +22,15 @@ namespace fs = std::filesystem;
 
 namespace rigcal {
 
+using import_internal::DefaultName;
+using import_internal::kSecond;
+using import_internal::LineRef;
+using import_internal::NewImport;
+using import_internal::ParseNumber;
+using import_internal::Split;
+using import_internal::Trim;
+
 namespace {
-
-constexpr int64_t kSecond = 1000000000LL;
-
-std::vector<std::string> Split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  std::istringstream in(s);
-  while (std::getline(in, cur, sep)) out.push_back(cur);
-  return out;
-}
-
-std::string Trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(" \t\r\n");
-  if (a == std::string::npos) return "";
-  const size_t b = s.find_last_not_of(" \t\r\n");
-  return s.substr(a, b - a + 1);
-}
-
-double ParseNumber(const std::string& text, const std::string& file, int line, const std::string& what) {
-  const std::string t = Trim(text);
-  char* end = nullptr;
-  const double v = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end != '\0' || !std::isfinite(v))
-    throw InputError(file, "line " + std::to_string(line), what + ": not a finite number: '" + t + "'");
-  return v;
-}
 
 // Natural order: "Image2" before "Image10".
 bool NaturalLess(const std::string& a, const std::string& b) {
@@ -68,13 +52,6 @@ bool NaturalLess(const std::string& a, const std::string& b) {
   return a.size() - i < b.size() - j;
 }
 
-std::string DefaultName(const std::string& src) {
-  fs::path p = fs::absolute(fs::path(src)).lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();
-  if (fs::is_regular_file(p)) p = p.parent_path();
-  return p.filename().string();
-}
-
 void RequireFolder(const std::string& src) {
   if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
 }
@@ -87,10 +64,113 @@ void FillTarget(Dataset* d, const ChessboardOptions& b) {
   MakeCheckerboardPoints(&d->target);
 }
 
+// The text of the first <tag>...</tag> in `xml`, trimmed; nullopt when absent.
+std::optional<std::string> XmlValue(const std::string& xml, const std::string& tag) {
+  const size_t a = xml.find("<" + tag + ">");
+  if (a == std::string::npos) return std::nullopt;
+  const size_t b = xml.find("</" + tag + ">", a);
+  if (b == std::string::npos) return std::nullopt;
+  const size_t begin = a + tag.size() + 2;
+  return Trim(xml.substr(begin, b - begin));
+}
+
+// ViSP's camera file (vpXmlParserCamera: <camera> with image_width, image_height and a <model> of type
+// perspectiveProjWithDistortion or perspectiveProjWithoutDistortion: px, py, u0, v0, kud): the first camera of
+// the given size as nominal pinhole-radtan intrinsics, k1 = kud (ViSP's u = u0 + px x (1 + kud r^2) on the
+// undistorted normalised point, OpenCV's k1), the other entries 0. nullopt (with a note) when no camera of that
+// size is in the file; InputError when a value is missing or not a number.
+std::optional<NominalIntrinsics> ReadVispCamera(const std::string& file, int width, int height,
+                                                std::vector<std::string>* notes) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file, "", "cannot open (ViSP's camera parameters)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string xml = ss.str();
+  auto number = [&](const std::string& block, const std::string& tag, bool required) {
+    const auto v = XmlValue(block, tag);
+    if (!v) {
+      if (required) throw InputError(file, "<" + tag + ">", "missing in a <camera>");
+      return 0.0;
+    }
+    char* end = nullptr;
+    const double x = std::strtod(v->c_str(), &end);
+    if (v->empty() || *end != '\0' || !std::isfinite(x))
+      throw InputError(file, "<" + tag + ">", "not a finite number: '" + *v + "'");
+    return x;
+  };
+  for (size_t pos = xml.find("<camera>"); pos != std::string::npos; pos = xml.find("<camera>", pos + 1)) {
+    const size_t end = xml.find("</camera>", pos);
+    if (end == std::string::npos) throw InputError(file, "<camera>", "not closed");
+    const std::string cam = xml.substr(pos, end - pos);
+    if (number(cam, "image_width", true) != width || number(cam, "image_height", true) != height) continue;
+    const std::string type = XmlValue(cam, "type").value_or("");
+    if (type != "perspectiveProjWithDistortion" && type != "perspectiveProjWithoutDistortion")
+      throw InputError(file, "<type>", "expected perspectiveProjWithDistortion or perspectiveProjWithoutDistortion");
+    NominalIntrinsics n;
+    n.values[0] = number(cam, "px", true);
+    n.values[1] = number(cam, "py", true);
+    n.values[2] = number(cam, "u0", true);
+    n.values[3] = number(cam, "v0", true);
+    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true);
+    if (!(n.values[0] > 0 && n.values[1] > 0)) throw InputError(file, "<px>", "px and py must be > 0");
+    n.source = fs::path(file).filename().string() + ": ViSP's camera parameters (px, py, u0, v0; kud as k1)";
+    return n;
+  }
+  notes->push_back(fs::path(file).filename().string() + " holds no camera of " + std::to_string(width) + "x" +
+                   std::to_string(height) + " px: no nominal intrinsics");
+  return std::nullopt;
+}
+
+// The dataset's image size: the size that most images with the target have (a tie: the earliest image's).
+// False when no image has the target.
+bool ChooseImageSize(const std::vector<ChessboardDetection>& dets, CameraSpec* cam) {
+  std::map<std::pair<int, int>, int> count;
+  for (const auto& det : dets)
+    if (det.found) ++count[{det.width, det.height}];
+  int best = 0;
+  for (const auto& det : dets) {
+    if (!det.found || count[{det.width, det.height}] <= best) continue;
+    best = count[{det.width, det.height}];
+    cam->width = det.width;
+    cam->height = det.height;
+  }
+  return best > 0;
+}
+
+// The error when no image shows the target: how many were unreadable and how many showed no target, with the
+// first reason of each kind.
+std::string NoTargetMessage(const std::vector<std::string>& files, const std::vector<ChessboardDetection>& dets,
+                            const ChessboardOptions& board) {
+  int unreadable = 0;
+  std::string first_unreadable, first_without;
+  for (size_t i = 0; i < dets.size(); ++i) {
+    const std::string what = fs::path(files[i]).filename().string() + ": " + dets[i].reason;
+    if (dets[i].width <= 0) {
+      ++unreadable;
+      if (first_unreadable.empty()) first_unreadable = what;
+    } else if (first_without.empty()) {
+      first_without = what;
+    }
+  }
+  const int without = static_cast<int>(dets.size()) - unreadable;
+  const std::string target = board.type == "charuco"
+                                 ? "ChArUco board of " + std::to_string(board.cols + 1) + "x" +
+                                       std::to_string(board.rows + 1) + " squares (--charuco)"
+                                 : std::to_string(board.cols) + "x" + std::to_string(board.rows) +
+                                       " chessboard (--chessboard COLSxROWS counts inner corners)";
+  std::string m = "no image shows the " + target + ": of " + std::to_string(dets.size()) + " images, " +
+                  std::to_string(without) + " readable without the target";
+  if (!first_without.empty()) m += " (first: " + first_without + ")";
+  m += ", " + std::to_string(unreadable) + " unreadable";
+  if (!first_unreadable.empty()) m += " (first: " + first_unreadable + ")";
+  return m;
+}
+
 }  // namespace
 
-// Detects the chessboard in `files` (stamps given), fills d->images and the log; the image size is the first
-// readable image's (an image of another size is skipped with the reason).
+// Detects the chessboard in `files` (stamps given), fills d->images and the log. The image size is the one most
+// images with the target have; an image of another size, an unreadable one and one without the target are
+// skipped, each with its reason in the log.
 void DetectChessboardImages(const std::vector<std::string>& files, const std::vector<int64_t>& stamps,
                             const ImportOptions& o, ImportOutput* out) {
   Dataset& d = out->dataset;
@@ -105,17 +185,15 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
     prog.Update(static_cast<long>(i + 1));
   }
   prog.Done();
-  for (size_t i = 0; i < files.size(); ++i) {
-    if (dets[i].width > 0 && d.camera.width == 0) {
-      d.camera.width = dets[i].width;
-      d.camera.height = dets[i].height;
-    }
-    if (dets[i].found && (dets[i].width != d.camera.width || dets[i].height != d.camera.height)) {
-      dets[i].found = false;
-      dets[i].reason = "image size " + std::to_string(dets[i].width) + "x" + std::to_string(dets[i].height) +
-                       " differs from the first image's " + std::to_string(d.camera.width) + "x" +
-                       std::to_string(d.camera.height);
-    }
+  if (!ChooseImageSize(dets, &d.camera)) throw InputError(out->source, "", NoTargetMessage(files, dets, o.board));
+  for (auto& det : dets) {
+    if (det.width <= 0 || (det.width == d.camera.width && det.height == d.camera.height))
+      continue;
+    const std::string size = "image size " + std::to_string(det.width) + "x" + std::to_string(det.height) +
+                             " differs from the dataset's " + std::to_string(d.camera.width) + "x" +
+                             std::to_string(d.camera.height) + " (the size of most images with the target)";
+    det.reason = det.found ? size : det.reason + "; " + size;
+    det.found = false;
   }
   std::vector<ChessboardDetection*> ptrs;
   for (auto& x : dets) ptrs.push_back(&x);
@@ -142,10 +220,6 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
     out->log.push_back(e);
     out->inputs.push_back(files[i]);
   }
-  if (d.camera.width == 0) throw InputError(out->source, "", "no readable image");
-  if (d.images.empty())
-    throw InputError(out->source, "", "the chessboard was found in none of the " + std::to_string(files.size()) +
-                                          " images (see --chessboard COLSxROWS: inner corners; --charuco: squares)");
   d.camera.model = o.model;
   d.camera.detections_file = "cam0_corners.csv";
 }
@@ -174,41 +248,39 @@ bool GlobMatch(const std::string& pattern, const std::string& name) {
 // ---------------------------------------------------------------------------
 // bouguet
 
-ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "bouguet";
-  out.source = src;
-  const std::string dir = fs::is_directory(src) ? src : fs::path(src).parent_path().string();
-  const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.csv").string() : src;
+namespace {
+
+struct BouguetRow {
+  std::string image;
+  int point = 0;
+  Eigen::Vector3d X;  // m
+  Eigen::Vector2d uv;
+  int line = 0;
+};
+
+// corners.csv: image,point,X_mm,Y_mm,Z_mm,u_px,v_px per line, an optional '#' header first; board mm -> m.
+std::vector<BouguetRow> ReadBouguetRows(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file, "", "cannot open (the toolbox's corners as text: image,point,X_mm,Y_mm,Z_mm,u_px,v_px)");
-  out.inputs.push_back(file);
   std::string line;
   int ln = 0;
-  struct Row {
-    std::string image;
-    int point;
-    Eigen::Vector3d X;
-    Eigen::Vector2d uv;
-    int line;
-  };
-  std::vector<Row> rows;
+  std::vector<BouguetRow> rows;
   while (std::getline(in, line)) {
     ++ln;
     const std::string t = Trim(line);
     if (t.empty()) continue;
     if (t[0] == '#') {
-      if (ln != 1) throw InputError(file, "line " + std::to_string(ln), "a header line is only allowed first");
+      if (ln != 1) throw InputError(file, LineRef(ln), "a header line is only allowed first");
       continue;
     }
     const auto f = Split(t, ',');
     if (f.size() != 7)
-      throw InputError(file, "line " + std::to_string(ln), "expected 7 fields (image,point,X_mm,Y_mm,Z_mm,u_px,v_px), got " +
-                                                              std::to_string(f.size()));
-    Row r;
+      throw InputError(file, LineRef(ln), "expected 7 fields (image,point,X_mm,Y_mm,Z_mm,u_px,v_px), got " +
+                                              std::to_string(f.size()));
+    BouguetRow r;
     r.image = Trim(f[0]);
     const double pt = ParseNumber(f[1], file, ln, "point");
-    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, "line " + std::to_string(ln), "point: not an index >= 0");
+    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, LineRef(ln), "point: not an index >= 0");
     r.point = static_cast<int>(pt);
     for (int k = 0; k < 3; ++k) r.X[k] = 1e-3 * ParseNumber(f[2 + k], file, ln, "board coordinate (mm)");
     for (int k = 0; k < 2; ++k) r.uv[k] = ParseNumber(f[5 + k], file, ln, "image coordinate (px)");
@@ -216,18 +288,28 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
     rows.push_back(r);
   }
   if (rows.empty()) throw InputError(file, "", "no corners");
-  // Board points: one position per point index, the same in every image.
+  return rows;
+}
+
+// Board points: one position per point index, the same in every image; indices 0..N-1.
+std::map<int, Eigen::Vector3d> BouguetBoard(const std::vector<BouguetRow>& rows, const std::string& file) {
   std::map<int, Eigen::Vector3d> board;
   for (const auto& r : rows) {
     auto it = board.find(r.point);
     if (it == board.end()) board[r.point] = r.X;
     else if ((it->second - r.X).norm() > 1e-9)
-      throw InputError(file, "line " + std::to_string(r.line),
+      throw InputError(file, LineRef(r.line),
                        "point " + std::to_string(r.point) + " has another board position than in an earlier image");
   }
   const int np = static_cast<int>(board.size());
   if (board.rbegin()->first != np - 1) throw InputError(file, "", "point indices are not 0..N-1");
-  // A regular grid? x = col * s, y = row * s (any order of the indices): then a checkerboard.
+  return board;
+}
+
+// The target: a checkerboard when the points form a regular grid x = col * s, y = row * s (any order of the
+// indices), a point list otherwise. Returns the corner id of every point index.
+std::vector<int> BouguetTarget(std::map<int, Eigen::Vector3d>& board, TargetSpec* target) {
+  const int np = static_cast<int>(board.size());
   double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
   for (const auto& [k, X] : board) {
     xmin = std::min(xmin, X.x()), xmax = std::max(xmax, X.x());
@@ -253,24 +335,27 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
     id_of[k] = static_cast<int>(r * cols + c);
     taken[id_of[k]] = true;
   }
-  Dataset& d = out.dataset;
-  d.name = o.name.empty() ? DefaultName(src) : o.name;
   if (grid) {
-    d.target.type = "checkerboard";
-    d.target.cols = cols;
-    d.target.rows = rws;
-    d.target.square = s;
-    MakeCheckerboardPoints(&d.target);
+    target->type = "checkerboard";
+    target->cols = cols;
+    target->rows = rws;
+    target->square = s;
+    MakeCheckerboardPoints(target);
   } else {
-    d.target.type = "points";
-    d.target.points_file = "target_points.csv";
+    target->type = "points";
+    target->points_file = "target_points.csv";
     for (int k = 0; k < np; ++k) {
       id_of[k] = k;
-      d.target.points.push_back(board[k]);
+      target->points.push_back(board[k]);
     }
   }
-  // Images in the order of their number; stamp = number * 1 s.
-  std::map<std::string, std::vector<const Row*>> per_image;
+  return id_of;
+}
+
+// The images in the order of their number, stamp = number * 1 s, each logged as used. Returns the names.
+std::vector<std::string> AddBouguetImages(const std::vector<BouguetRow>& rows, const std::vector<int>& id_of,
+                                          const std::string& file, ImportOutput* out) {
+  std::map<std::string, std::vector<const BouguetRow*>> per_image;
   for (const auto& r : rows) per_image[r.image].push_back(&r);
   std::vector<std::string> names;
   for (const auto& [n, v] : per_image) names.push_back(n);
@@ -280,30 +365,46 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   for (const auto& n : names) {
     std::smatch m;
     if (!std::regex_search(n, m, number_re))
-      throw InputError(file, "line " + std::to_string(per_image[n].front()->line),
+      throw InputError(file, LineRef(per_image[n].front()->line),
                        "image name '" + n + "' carries no number (stamps are the image number * 1 s)");
     const int64_t stamp = std::stoll(m[1].str()) * kSecond;
     if (stamp == last)
-      throw InputError(file, "line " + std::to_string(per_image[n].front()->line), "two images with the number of '" + n + "'");
+      throw InputError(file, LineRef(per_image[n].front()->line), "two images with the number of '" + n + "'");
     last = stamp;
     ImageObs im;
     im.stamp_ns = stamp;
-    std::vector<bool> seen(np, false);
-    for (const Row* r : per_image[n]) {
+    std::vector<bool> seen(id_of.size(), false);
+    for (const BouguetRow* r : per_image[n]) {
       if (seen[r->point])
-        throw InputError(file, "line " + std::to_string(r->line), "point " + std::to_string(r->point) + " twice in " + n);
+        throw InputError(file, LineRef(r->line), "point " + std::to_string(r->point) + " twice in " + n);
       seen[r->point] = true;
       im.ids.push_back(id_of[r->point]);
       im.uv.push_back(r->uv);
     }
-    d.images.push_back(im);
+    out->dataset.images.push_back(im);
     ImportLogEntry e;
     e.file = n;
     e.stamp_ns = stamp;
     e.corners = static_cast<int>(im.ids.size());
     e.status = "used";
-    out.log.push_back(e);
+    out->log.push_back(e);
   }
+  return names;
+}
+
+}  // namespace
+
+ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
+  ImportOutput out = NewImport("bouguet", src);
+  const std::string dir = fs::is_directory(src) ? src : fs::path(src).parent_path().string();
+  const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.csv").string() : src;
+  const std::vector<BouguetRow> rows = ReadBouguetRows(file);
+  out.inputs.push_back(file);
+  std::map<int, Eigen::Vector3d> board = BouguetBoard(rows, file);
+  Dataset& d = out.dataset;
+  d.name = o.name.empty() ? DefaultName(src) : o.name;
+  const std::vector<int> id_of = BouguetTarget(board, &d.target);
+  const std::vector<std::string> names = AddBouguetImages(rows, id_of, file, &out);
   // Image size: from the first image that can be read, else the options.
   for (const auto& n : names) {
     const std::string path = (fs::path(dir) / n).string();
@@ -329,9 +430,7 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
 // images
 
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "images";
-  out.source = src;
+  ImportOutput out = NewImport("images", src);
   RequireFolder(src);
   if (o.board.cols < 2 || o.board.rows < 2)
     throw InputError("command line", o.board.type == "charuco" ? "--charuco" : "--chessboard",
@@ -370,9 +469,7 @@ ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
 // visp
 
 ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
-  ImportOutput out;
-  out.format = "visp";
-  out.source = src;
+  ImportOutput out = NewImport("visp", src);
   RequireFolder(src);
   // chessboard-data.txt: "Chessboard", "9 x 6", "square size: 0.0236 m".
   const std::string cfile = (fs::path(src) / "chessboard-data.txt").string();
@@ -450,6 +547,11 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   ImportOptions oo = o;
   oo.board = board;
   DetectChessboardImages(files, stamps, oo, &out);
+  const std::string camera_file = (fs::path(src) / "franka_camera.xml").string();
+  if (fs::is_regular_file(camera_file)) {
+    out.inputs.push_back(camera_file);
+    d.camera.nominal_intrinsics = ReadVispCamera(camera_file, d.camera.width, d.camera.height, &out.notes);
+  }
   return out;
 }
 

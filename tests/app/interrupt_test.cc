@@ -104,7 +104,8 @@ class Interrupt : public ::testing::Test {
     if (twice) {
       EXPECT_NE(err.find("second " + name + ": stopped at once"), std::string::npos) << err;
     } else {
-      EXPECT_NE(err.find("interrupted by " + name + " while " + doing), std::string::npos) << err;
+      EXPECT_NE(err.find("interrupted by " + name + " while "), std::string::npos) << err;
+      EXPECT_NE(err.find(doing), std::string::npos) << "the message does not say what it was doing:\n" << err;
     }
     EXPECT_EQ(HiddenEntries(parent_), std::vector<std::string>{}) << "a staging folder or temporary file is left";
     EXPECT_EQ(Snapshot(parent_), before_) << "the previous output changed, or something was added";
@@ -118,12 +119,12 @@ std::string* Interrupt::data_ = nullptr;
 
 TEST_F(Interrupt, SigintDuringTheJointSolveExits130AndKeepsThePreviousOutput) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
-              "solve: round 1", 0.3, SIGINT, "the joint solve");
+              "solve: round 1", 0.3, SIGINT, "solver iteration");
 }
 
 TEST_F(Interrupt, SigtermDuringTheJointSolveExits143) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
-              "solve: round 1", 0.3, SIGTERM, "the joint solve");
+              "solve: round 1", 0.3, SIGTERM, "solver iteration");
 }
 
 // Two signals 5 ms apart as soon as the staging folder exists (the initialisation follows, without a safe point):

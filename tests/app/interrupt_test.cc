@@ -90,7 +90,9 @@ class Interrupt : public ::testing::Test {
     ASSERT_TRUE(seen) << "no '" << marker << "' in stderr:\n" << ReadBytes(err_);
     kill(pid, sig);
     if (twice) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      // Two signals sent before the process runs again coalesce into one: the second goes once the handler has
+      // taken the first (its message is in stderr).
+      ASSERT_TRUE(WaitForMarker(err_, "stopping at the next safe point", parent_, 0.0, 60)) << ReadBytes(err_);
       kill(pid, sig);
     }
     const auto t0 = std::chrono::steady_clock::now();
@@ -127,8 +129,8 @@ TEST_F(Interrupt, SigtermDuringTheJointSolveExits143) {
               "solve: round 1", 0.3, SIGTERM, "solver iteration");
 }
 
-// Two signals 5 ms apart as soon as the staging folder exists (the initialisation follows, without a safe point):
-// the handler removes the staging folder itself and exits at once.
+// A second signal right after the first, as soon as the staging folder exists (the initialisation follows, without
+// a safe point): the handler removes the staging folder itself and exits at once.
 TEST_F(Interrupt, SecondSigintStopsAtOnceAndLeavesNothing) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
               kStaging, 0.0, SIGINT, "", /*twice=*/true);
@@ -137,7 +139,7 @@ TEST_F(Interrupt, SecondSigintStopsAtOnceAndLeavesNothing) {
 TEST_F(Interrupt, SigtermDuringMonteCarloExits143) {
   Interrupted({"montecarlo", kSource + "/configs/sim/seed_protocol_tiny.yaml", "--config",
                kSource + "/configs/joint.yaml", "--runs", "10", "--jobs", "1", "--out", out_},
-              "", 2.0, SIGTERM, "Monte Carlo runs");
+              kStaging, 2.0, SIGTERM, "Monte Carlo runs");
 }
 
 // The OpenCV sample chessboards (9x6 inner corners), each linked many times so that the detection lasts.
@@ -153,8 +155,9 @@ TEST_F(Interrupt, SigintDuringTheImageImportExits130) {
       ++n;
     }
   ASSERT_GE(n, 300) << "the opencv-doc sample images are missing in " << kOpencvImages;
-  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "", 1.0,
-              SIGINT, "detecting the target in");
+  // The first progress line (after 5 s when stderr is not a terminal) shows that the detection runs.
+  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "detecting",
+              0.0, SIGINT, "detecting the target in");
   fs::remove_all(images);
 }
 

@@ -24,6 +24,26 @@ YamlMap::YamlMap(std::shared_ptr<Shared> shared, YAML::Node node, std::string fi
 
 static YamlMap ParseRoot(const std::string& text, const std::string& name);
 
+// Every mapping key must be a plain scalar (a name): YAML allows a sequence or a mapping as a key ("? [a, b]: 1",
+// "{...}: 1"), which no rigcal file has; rejected here, once, so that no reader meets one (found by fuzzing:
+// the key's conversion to a string threw a yaml-cpp exception instead of an InputError).
+// `visited` bounds the walk: aliases of aliases expand exponentially ("billion laughs").
+static void RequireScalarKeys(const YAML::Node& node, const std::string& name, int depth, long* visited) {
+  const std::string at = "line " + std::to_string(node.Mark().line + 1);
+  if (depth > 64) throw InputError(name, at, "nested more than 64 levels");
+  if (++*visited > 1000000) throw InputError(name, at, "more than a million values (aliases of aliases?)");
+  if (node.IsMap()) {
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      if (!it->first.IsScalar())
+        throw InputError(name, "line " + std::to_string(it->first.Mark().line + 1),
+                         "a key that is not a name (a sequence or mapping used as a key)");
+      RequireScalarKeys(it->second, name, depth + 1, visited);
+    }
+  } else if (node.IsSequence()) {
+    for (const auto& e : node) RequireScalarKeys(e, name, depth + 1, visited);
+  }
+}
+
 YamlMap YamlMap::LoadFile(const std::string& path) {
   // Checked before opening: opening a FIFO for reading blocks until a writer comes; a folder opens but reads empty.
   std::error_code ec;
@@ -47,6 +67,8 @@ YamlMap YamlMap::LoadString(const std::string& text, const std::string& name) {
   }
   if (root.IsNull()) throw InputError(name, "", "the file is empty (expected a YAML mapping at the top level)");
   if (!root.IsMap()) throw InputError(name, "", "expected a YAML mapping at the top level");
+  long visited = 0;
+  RequireScalarKeys(root, name, 0, &visited);
   return YamlMap(std::make_shared<Shared>(), root, name, "");
 }
 

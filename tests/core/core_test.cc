@@ -28,6 +28,22 @@ TEST(YamlMap, UnknownKeyIsRejectedWithItsLineAndDottedKey) {
   }
 }
 
+// Found by tests/fuzz (harness result): a mapping used as a key made Fail's line lookup throw a yaml-cpp exception
+// (exit status 1, "internal error") instead of the InputError of bad input.
+TEST(YamlMap, ANonScalarKeyIsBadInputWithItsLine) {
+  for (const std::string text : {"a: 1\nb: {x: 1, {y: 2}: 3}\n", "a: 1\n? [p, q]\n: 2\n"}) {
+    try {
+      const YamlMap m = YamlMap::LoadString(text, "cfg.yaml");
+      m.GetInt("a");
+      m.Fail("zz", "probe");
+      FAIL() << "accepted: " << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("not a name"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("line "), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(YamlMap, NonFiniteAndWrongTypesAndMissingKeysAreRejected) {
   const YamlMap m = YamlMap::LoadString("x: .nan\ny: abc\nv: [1, 2]\n", "f.yaml");
   EXPECT_THROW(m.GetDouble("x"), InputError);

@@ -150,6 +150,23 @@ TEST_F(ResultFiles, MalformedResultsAreRejectedWithFileAndKey) {
                   "key covariance.matrix");
 }
 
+// Found by tests/fuzz (harness result, crash-0c7de0ba): a covariance mapping whose key "names: [...],&matrix"
+// is a mapping made ReadResult fail with a yaml-cpp exception (exit 1) instead of an InputError (exit 2).
+TEST_F(ResultFiles, AMappingUsedAsAKeyIsBadInput) {
+  const std::string path = dir_ + "/result.yaml";
+  testing_io::WriteText(path,
+                        "format: rigcal-result-1\nmethod: joint\nestimates:\n"
+                        "  - {name: camera.fx, value: 600.5, sigma: 0.04, unit: px}\n"
+                        "covariance: {names: [camera.fx, camera.fy],&matrix: [[0.0016, 0.0001], [0.0001, 0.001v]]}\n");
+  try {
+    ReadResult(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_NE(std::string(e.what()).find("line 5"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(ResultFiles, TruthRoundTripsAndRejectsDuplicates) {
   const std::vector<TruthValue> truth = {{"camera.fx", 600.0, "px"}, {"T_cam_imu.tz", 0.12, "m"},
                                          {"clock.offset", -2.5000000000000004, "s"}};

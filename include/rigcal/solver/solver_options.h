@@ -1,5 +1,6 @@
 // The `solver:` keys every configuration shares (ReadSolverKeys in joint_config.h: max_iterations, threads and
-// the three tolerances) into Ceres' options, with Ceres' own log silenced (rigcal prints its progress itself).
+// the three tolerances) into Ceres' options, with Ceres' own log silenced (rigcal prints its progress itself), and
+// one solve under the layer's convergence policy (problem/convergence.h).
 #pragma once
 
 #include <ceres/ceres.h>
@@ -9,6 +10,10 @@
 #include "rigcal/core/interrupt.h"
 
 namespace rigcal {
+
+// problem/convergence.h (declared here, not included: joint_solver.cc has a ProgressCallback of its own).
+void ThrowOnFailure(const ceres::Solver::Summary& summary);
+void CheckConvergence(const ceres::Solver::Summary& summary, int max_iterations);
 
 // Ends the solve at the first iteration after SIGINT / SIGTERM (Ceres then reports USER_FAILURE); the
 // ThrowIfInterrupted after each ceres::Solve turns that into rigcal::Interrupted. Stateless: one instance serves
@@ -35,6 +40,21 @@ void ApplySolverKeys(const Config& c, ceres::Solver::Options* so) {
   so->parameter_tolerance = c.parameter_tolerance;
   so->logging_type = ceres::SILENT;
   so->callbacks.push_back(InterruptCallback::Shared());
+}
+
+// Levenberg-Marquardt on `problem` with the configuration's solver keys and the given linear solver; SolveError
+// on a failure, and on NO_CONVERGENCE unless the cost had settled (CheckConvergence).
+template <class Config>
+ceres::Solver::Summary SolveWithSolverKeys(const Config& c, ceres::LinearSolverType linear, ceres::Problem* problem) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = linear;
+  ApplySolverKeys(c, &so);
+  ceres::Solver::Summary sum;
+  ceres::Solve(so, problem, &sum);
+  ThrowIfInterrupted("the least-squares solve");
+  ThrowOnFailure(sum);
+  CheckConvergence(sum, c.max_iterations);
+  return sum;
 }
 
 }  // namespace rigcal

@@ -105,7 +105,10 @@ StaticInput CollectImages(const Dataset& d, const StaticConfig& c, const char* m
     }
     in.ims.push_back(std::move(im));
   }
-  if (in.ims.size() < 3) throw SolveError(std::string(method) + ": fewer than 3 images with >= 4 corners");
+  if (in.ims.size() < 3)
+    throw InputError(d.dir + "/" + d.camera.detections_file, "",
+                     std::string(method) + ": needs at least 3 images with >= 4 corners, has " +
+                         std::to_string(in.ims.size()));
   return in;
 }
 

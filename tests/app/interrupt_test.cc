@@ -90,7 +90,9 @@ class Interrupt : public ::testing::Test {
     ASSERT_TRUE(seen) << "no '" << marker << "' in stderr:\n" << ReadBytes(err_);
     kill(pid, sig);
     if (twice) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      // Two signals sent before the process runs again coalesce into one: the second goes once the handler has
+      // taken the first (its message is in stderr).
+      ASSERT_TRUE(WaitForMarker(err_, "stopping at the next safe point", parent_, 0.0, 60)) << ReadBytes(err_);
       kill(pid, sig);
     }
     const auto t0 = std::chrono::steady_clock::now();
@@ -104,7 +106,8 @@ class Interrupt : public ::testing::Test {
     if (twice) {
       EXPECT_NE(err.find("second " + name + ": stopped at once"), std::string::npos) << err;
     } else {
-      EXPECT_NE(err.find("interrupted by " + name + " while " + doing), std::string::npos) << err;
+      EXPECT_NE(err.find("interrupted by " + name + " while "), std::string::npos) << err;
+      EXPECT_NE(err.find(doing), std::string::npos) << "the message does not say what it was doing:\n" << err;
     }
     EXPECT_EQ(HiddenEntries(parent_), std::vector<std::string>{}) << "a staging folder or temporary file is left";
     EXPECT_EQ(Snapshot(parent_), before_) << "the previous output changed, or something was added";
@@ -118,16 +121,16 @@ std::string* Interrupt::data_ = nullptr;
 
 TEST_F(Interrupt, SigintDuringTheJointSolveExits130AndKeepsThePreviousOutput) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
-              "solve: round 1", 0.3, SIGINT, "the joint solve");
+              "solve: round 1", 0.3, SIGINT, "solver iteration");
 }
 
 TEST_F(Interrupt, SigtermDuringTheJointSolveExits143) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
-              "solve: round 1", 0.3, SIGTERM, "the joint solve");
+              "solve: round 1", 0.3, SIGTERM, "solver iteration");
 }
 
-// Two signals 5 ms apart as soon as the staging folder exists (the initialisation follows, without a safe point):
-// the handler removes the staging folder itself and exits at once.
+// A second signal right after the first, as soon as the staging folder exists (the initialisation follows, without
+// a safe point): the handler removes the staging folder itself and exits at once.
 TEST_F(Interrupt, SecondSigintStopsAtOnceAndLeavesNothing) {
   Interrupted({"solve", *data_ + "/tiny/problem.yaml", "--config", kSource + "/configs/joint.yaml", "--out", out_},
               kStaging, 0.0, SIGINT, "", /*twice=*/true);
@@ -136,7 +139,7 @@ TEST_F(Interrupt, SecondSigintStopsAtOnceAndLeavesNothing) {
 TEST_F(Interrupt, SigtermDuringMonteCarloExits143) {
   Interrupted({"montecarlo", kSource + "/configs/sim/seed_protocol_tiny.yaml", "--config",
                kSource + "/configs/joint.yaml", "--runs", "10", "--jobs", "1", "--out", out_},
-              "", 2.0, SIGTERM, "Monte Carlo runs");
+              kStaging, 2.0, SIGTERM, "Monte Carlo runs");
 }
 
 // The OpenCV sample chessboards (9x6 inner corners), each linked many times so that the detection lasts.
@@ -152,8 +155,9 @@ TEST_F(Interrupt, SigintDuringTheImageImportExits130) {
       ++n;
     }
   ASSERT_GE(n, 300) << "the opencv-doc sample images are missing in " << kOpencvImages;
-  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "", 1.0,
-              SIGINT, "detecting the target in");
+  // The first progress line (after 5 s when stderr is not a terminal) shows that the detection runs.
+  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "detecting",
+              0.0, SIGINT, "detecting the target in");
   fs::remove_all(images);
 }
 

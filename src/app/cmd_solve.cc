@@ -86,14 +86,13 @@ int RunSolve(const Args& args) {
       "(camera + IMU without a robot), configs/camera_only.yaml, configs/hand_eye.yaml (robot stations +\n"
       "images), configs/pose_only.yaml (robot poses + camera-from-target poses), configs/pose_pairs.yaml\n"
       "(robot stations + camera-from-target poses, eye-in-hand or eye-to-hand).");
-  p.AddOption(
-      "--config", "FILE", "chosen from the dataset",
+  AddConfigOutQuiet(
+      &p, "chosen from the dataset",
       "solver configuration; without it the problem is chosen from what the dataset holds (robot + images +\n"
       "IMU: joint; images + IMU: camera_imu; images: camera_only; robot stations + images: hand_eye; robot\n"
       "poses + camera-from-target poses: pose_only; robot stations + camera-from-target poses: pose_pairs) with\n"
-      "its shipped configuration (configs/ of the working directory, else of the source tree)");
-  p.AddOption("--out", "DIR", "", "output folder (created; replaced only when the solve succeeds)", true);
-  p.AddFlag("--quiet", "no progress output");
+      "its shipped configuration (configs/ of the working directory, else of the source tree)",
+      "output folder (created; replaced only when the solve succeeds)");
   if (!p.Parse(args)) return p.exit_code();
   const std::string problem = p.positional()[0];
   const std::string config_file = p.Given("--config") ? p.Get("--config") : ChosenConfig(problem, p.Flag("--quiet"));

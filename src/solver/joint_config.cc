@@ -30,22 +30,11 @@ std::vector<std::string> ReadFixedIntrinsics(const YamlMap& root) {
   return names;
 }
 
-JointConfig LoadJointConfig(const std::string& path) {
-  JointConfig c;
-  // The defaults: a level-headed full joint calibration.
-  c.blocks.clock_drift.mode = BlockMode::kFixed;
-  c.blocks.clock_camera_latency.mode = BlockMode::kFixed;
-  if (path.empty()) return c;
-  c.file = path;
-  const YamlMap root = YamlMap::LoadFile(path);
-  const std::string format = root.GetString("format");
-  if (format != "rigcal-joint-1") root.Fail("format", "expected 'rigcal-joint-1', got '" + format + "'");
-  c.rig = root.GetEnum("rig", {"robot", "camera_imu"}, c.rig);
-  if (auto s = root.GetOptionalMap("sensors")) {
-    c.use_camera = s->GetBool("camera", true);
-    c.use_imu = s->GetBool("imu", true);
-    c.use_robot = s->GetBool("robot", true);
-  }
+namespace {
+
+// blocks:, fixed_intrinsics:, nominal: and priors: (the selection).
+void ReadBlocks(const YamlMap& root, JointConfig* cp) {
+  JointConfig& c = *cp;
   auto refs = c.blocks.Entries();
   if (auto b = root.GetOptionalMap("blocks")) {
     for (const auto& key : b->Keys()) {
@@ -59,9 +48,11 @@ JointConfig LoadJointConfig(const std::string& path) {
           found = true;
         }
       }
-      if (!found) b->Fail(key, "unknown block (known: camera.intrinsics, T_tool_cam[.rotation|.translation], "
-                               "T_base_target[...], T_cam_imu[...], imu.accel.M, imu.accel.bias, imu.gyro.M, "
-                               "imu.gyro.bias, gravity, clock.offset, clock.drift, clock.camera_latency)");
+      if (!found)
+        b->Fail(key,
+                "unknown block (known: camera.intrinsics, T_tool_cam[.rotation|.translation], "
+                "T_base_target[...], T_cam_imu[...], imu.accel.M, imu.accel.bias, imu.gyro.M, "
+                "imu.gyro.bias, gravity, clock.offset, clock.drift, clock.camera_latency)");
     }
   }
   c.blocks.fixed_intrinsics = ReadFixedIntrinsics(root);
@@ -77,8 +68,10 @@ JointConfig LoadJointConfig(const std::string& path) {
         ref->choice->nominal = m->GetVector(key, ref->size);
       } else {
         const YamlMap p = m->GetMap(key);
-        if (p.Has("mean")) ref->choice->prior_mean = p.GetVector("mean", ref->size);
-        else p.Ignore("mean");
+        if (p.Has("mean"))
+          ref->choice->prior_mean = p.GetVector("mean", ref->size);
+        else
+          p.Ignore("mean");
         const Eigen::VectorXd sigma = p.GetVector("sigma", ref->size);
         for (int i = 0; i < sigma.size(); ++i)
           if (!(sigma[i] > 0)) p.Fail("sigma", "every sigma must be > 0");
@@ -90,6 +83,11 @@ JointConfig LoadJointConfig(const std::string& path) {
     if (r.choice->mode == BlockMode::kPrior && !r.choice->prior_sigma)
       root.Fail("blocks", std::string("block ") + r.name + " is 'prior' but priors." + r.name + ".sigma is not given");
   }
+}
+
+// trajectory:, losses: and noise:.
+void ReadMeasurementKeys(const YamlMap& root, JointConfig* cp) {
+  JointConfig& c = *cp;
   if (auto t = root.GetOptionalMap("trajectory")) {
     c.knot_spacing = t->GetDouble("knot_spacing", c.knot_spacing);
     if (!(c.knot_spacing > 0)) t->Fail("knot_spacing", "must be > 0 (s)");
@@ -101,8 +99,8 @@ JointConfig LoadJointConfig(const std::string& path) {
     c.robot_loss = ReadLoss(*l, "robot", c.robot_loss);
   }
   if (auto n = root.GetOptionalMap("noise")) {
-    for (const char* k : {"corner_px", "gyro_noise_density", "accel_noise_density", "robot_position_m",
-                          "robot_rotation_rad"}) {
+    for (const char* k :
+         {"corner_px", "gyro_noise_density", "accel_noise_density", "robot_position_m", "robot_rotation_rad"}) {
       if (n->Has(k)) {
         const double v = n->GetDouble(k);
         if (!(v > 0)) n->Fail(k, "must be > 0");
@@ -112,6 +110,11 @@ JointConfig LoadJointConfig(const std::string& path) {
       }
     }
   }
+}
+
+// init:.
+void ReadInitKeys(const YamlMap& root, JointConfig* cp) {
+  JointConfig& c = *cp;
   if (auto i = root.GetOptionalMap("init")) {
     c.clock_window = i->GetDouble("clock_window", c.clock_window);
     c.clock_center = i->GetDouble("clock_center", c.clock_center);
@@ -122,6 +125,11 @@ JointConfig LoadJointConfig(const std::string& path) {
     if (!(c.clock_window > 0)) i->Fail("clock_window", "must be > 0 (s)");
     if (!(c.clock_rate > 0)) i->Fail("clock_rate", "must be > 0 (Hz)");
   }
+}
+
+// solver:, degenerate: and covariance:.
+void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
+  JointConfig& c = *cp;
   if (auto s = root.GetOptionalMap("solver")) {
     ReadSolverKeys(*s, &c);
     c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
@@ -139,6 +147,30 @@ JointConfig LoadJointConfig(const std::string& path) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
     c.covariance_method = s->GetEnum("method", {"schur", "ceres"}, c.covariance_method);
   }
+}
+
+}  // namespace
+
+JointConfig LoadJointConfig(const std::string& path) {
+  JointConfig c;
+  // The defaults: a level-headed full joint calibration.
+  c.blocks.clock_drift.mode = BlockMode::kFixed;
+  c.blocks.clock_camera_latency.mode = BlockMode::kFixed;
+  if (path.empty()) return c;
+  c.file = path;
+  const YamlMap root = YamlMap::LoadFile(path);
+  const std::string format = root.GetString("format");
+  if (format != "rigcal-joint-1") root.Fail("format", "expected 'rigcal-joint-1', got '" + format + "'");
+  c.rig = root.GetEnum("rig", {"robot", "camera_imu"}, c.rig);
+  if (auto s = root.GetOptionalMap("sensors")) {
+    c.use_camera = s->GetBool("camera", true);
+    c.use_imu = s->GetBool("imu", true);
+    c.use_robot = s->GetBool("robot", true);
+  }
+  ReadBlocks(root, &c);
+  ReadMeasurementKeys(root, &c);
+  ReadInitKeys(root, &c);
+  ReadSolverKeysOfJoint(root, &c);
   root.Finish();
   return c;
 }

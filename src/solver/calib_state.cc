@@ -3,13 +3,11 @@
 #include <algorithm>
 
 #include "rigcal/models/imu_model.h"
+#include "rigcal/problem/common.h"
 
 namespace rigcal {
 
 namespace {
-Pose MakePose(const double* q, const double* p) {
-  return Pose(QuatFromArray(q), Eigen::Vector3d(p[0], p[1], p[2]));
-}
 void Add(std::vector<Estimate>* out, const std::string& name, double value, const char* unit) {
   AppendEstimate(out, name, value, unit);
 }
@@ -36,17 +34,11 @@ void AppendPoseEstimates(std::vector<Estimate>* out, const std::string& prefix, 
   AppendEstimate(out, prefix + ".rz", r.z(), "rad");
 }
 
-Pose CalibState::T_tool_cam() const { return MakePose(q_tool_cam, p_tool_cam); }
-Pose CalibState::T_base_target() const { return MakePose(q_base_target, p_base_target); }
-Pose CalibState::T_cam_imu() const { return MakePose(q_cam_imu, p_cam_imu); }
+Pose CalibState::T_tool_cam() const { return GetPose(q_tool_cam, p_tool_cam); }
+Pose CalibState::T_base_target() const { return GetPose(q_base_target, p_base_target); }
+Pose CalibState::T_cam_imu() const { return GetPose(q_cam_imu, p_cam_imu); }
 
-void CalibState::SetPose(const Pose& T, double* q, double* p) const {
-  q[0] = T.q.x();
-  q[1] = T.q.y();
-  q[2] = T.q.z();
-  q[3] = T.q.w();
-  for (int i = 0; i < 3; ++i) p[i] = T.p[i];
-}
+void CalibState::SetPose(const Pose& T, double* q, double* p) const { rigcal::SetPose(T, q, p); }
 
 Eigen::Vector3d CalibState::GravityBase() const { return GravityFromTilt(gravity_tilt, gravity_magnitude); }
 

@@ -26,6 +26,7 @@
 #include "rigcal/models/camera.h"
 #include "rigcal/models/spline.h"
 #include "rigcal/residuals/clock.h"
+#include "rigcal/residuals/camera_from_target.h"
 #include "rigcal/residuals/image_residual.h"
 #include "rigcal/residuals/imu_residual.h"
 #include "rigcal/residuals/manifolds.h"
@@ -319,6 +320,49 @@ TEST(RobotPoseResidual, JacobiansPassGradientChecker) {
     AddKnots(s, &b);
     ExpectGradientCheckerPasses(*cf, &b);
     ExpectTangentCentralDifferences(*cf, &b, 1e-6, -1, 1e-6);
+  }
+}
+
+TEST(RobotPoseResidual, RobustLossActsPerTriad) {
+  // losses.robot: a rotation error of 10 sigma and a position error of 1 sigma; Huber at 3 sigma rescales only
+  // the rotation triad, to |r|^2 = 2 c |r| - c^2, and the gradient check still passes with the loss.
+  std::mt19937 rng(64);
+  const Scene s = MakeScene(&rng, LensModel::kPinholeRadTan);
+  const double u = 0.4, sr = 0.002, sp = 0.001;
+  const Pose at = s.spline.PoseAt(s.SegmentStart() + u * s.spline.dt);
+  const Eigen::Vector3d delta(10 * sr, 0, 0), dp(0, sp, 0);
+  const Pose off(at.q * ExpQ(Eigen::Vector3d(-delta)), at.p - dp);
+  const RobustLoss huber{LossType::kHuber, 3.0};
+  std::unique_ptr<ceres::CostFunction> cf(RobotPoseResidual::Create(off, u, 1.0 / s.spline.dt, sr, sp, huber));
+  Blocks b;
+  AddKnots(s, &b);
+  const Eigen::VectorXd r = Evaluate(*cf, &b);
+  EXPECT_NEAR(r.head<3>().squaredNorm(), 2 * 3.0 * 10.0 - 9.0, 1e-6);
+  EXPECT_NEAR(r.head<3>().normalized().x(), 1.0, 1e-9);
+  EXPECT_LT((r.tail<3>() - dp / sp).norm(), 1e-8);
+  ExpectGradientCheckerPasses(*cf, &b);
+}
+
+TEST(CameraFromTarget, MatchesThePoseAlgebraAndItsJetForm) {
+  // T_cam_target = (T_base_tool T_tool_cam)^-1 T_base_target, checked against Pose's operators and on Jets.
+  std::mt19937 rng(65);
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const Pose bt(ExpQ(RandomVector(&rng, 1.0)), RandomVector(&rng, 1.0));
+    const Pose tc(ExpQ(RandomVector(&rng, 1.0)), RandomVector(&rng, 0.1));
+    const Pose bg(ExpQ(RandomVector(&rng, 1.0)), RandomVector(&rng, 1.0));
+    const Pose ref = (bt * tc).Inverse() * bg;
+    const Pose ct = CameraFromTarget(bt, tc, bg);
+    EXPECT_LT(ct.q.angularDistance(ref.q), 1e-12);
+    EXPECT_LT((ct.p - ref.p).norm(), 1e-12);
+    using J = ceres::Jet<double, 3>;
+    const Vec3<J> p_bg(J(bg.p.x(), 0), J(bg.p.y(), 1), J(bg.p.z(), 2));
+    Quat<J> q_ct;
+    Vec3<J> p_ct;
+    CameraFromTarget<J>(bt.q.cast<J>(), bt.p.cast<J>(), tc.q.cast<J>(), tc.p.cast<J>(), bg.q.cast<J>(), p_bg, &q_ct,
+                        &p_ct);
+    // d p_ct / d p_base_target = R_cam_base = (R_bt R_tc)^T.
+    const Eigen::Matrix3d R = (bt.q * tc.q).toRotationMatrix().transpose();
+    for (int i = 0; i < 3; ++i) EXPECT_LT((p_ct[i].v - R.row(i).transpose()).norm(), 1e-12);
   }
 }
 

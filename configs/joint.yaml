@@ -39,7 +39,7 @@ losses:                           # robust loss per sensor, scale in sigmas of t
   camera: {type: huber, scale: 3.0}   # per corner
   gyro: {type: huber, scale: 5.0}     # per gyro triad
   accel: {type: huber, scale: 5.0}    # per accelerometer triad
-  robot: {type: none, scale: 5.0}
+  robot: {type: none, scale: 5.0}    # per rotation and per position triad of a robot pose
 
 noise: {}                         # overrides of the dataset's noise figures (same keys as problem.yaml noise:)
 

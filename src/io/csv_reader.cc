@@ -4,6 +4,7 @@
 
 #include <cctype>
 #include <charconv>
+#include <type_traits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -32,6 +33,12 @@ std::string_view Trim(std::string_view s) {
 
 CsvReader::CsvReader(const std::string& path, const std::string& expected_header, const std::string& origin)
     : path_(path) {
+  // Checked before opening: opening a FIFO for reading blocks until a writer comes.
+  struct stat pre;
+  if (stat(path.c_str(), &pre) == 0 && !S_ISREG(pre.st_mode))
+    throw InputError(path, "",
+                     std::string("cannot read the file: ") + (S_ISDIR(pre.st_mode) ? "is a folder" : "not a regular file") +
+                         " (named in " + origin + ")");
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw InputError(path, "", "cannot open file (missing or unreadable; named in " + origin + ")");
   struct stat st;
@@ -79,6 +86,11 @@ bool CsvReader::Next() {
   const char* end = nl ? nl : text_.data() + text_.size();
   pos_ = nl ? (nl - text_.data()) + 1 : text_.size();
   std::string_view rec(begin, end - begin);
+  // A record of rigcal's CSV files is under 200 bytes; a line beyond 64 kB is a corrupt or binary file.
+  constexpr size_t kMaxLineBytes = 65536;
+  if (rec.size() > kMaxLineBytes)
+    Fail("a line of " + std::to_string(rec.size()) + " bytes (at most " + std::to_string(kMaxLineBytes) +
+         "): a corrupt or binary file?");
   if (!rec.empty() && rec.back() == '\r') rec.remove_suffix(1);
   if (Trim(rec).empty()) Fail("blank line (no blank lines are allowed inside a CSV file)");
   fields_.clear();
@@ -99,29 +111,32 @@ bool CsvReader::Next() {
   return true;
 }
 
-int64_t CsvReader::Int(int i) const {
-  const std::string_view f = fields_[i];
-  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
-  int64_t v = 0;
+namespace {
+
+// Field i (text f) as a T by std::from_chars, a leading '+' allowed; csv.Fail names the field otherwise
+// (`kind`: what it must be).
+template <class T>
+T ParseField(const CsvReader& csv, std::string_view f, int i, const char* kind) {
+  const std::string field = "field " + std::to_string(i + 1);
+  if (f.empty()) csv.Fail(field + " is empty");
+  T v = 0;
   const char* b = f.data();
   if (*b == '+') ++b;
   const auto res = std::from_chars(b, f.data() + f.size(), v);
-  if (res.ec == std::errc::result_out_of_range) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is out of the int64 range");
-  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
-    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not an integer");
+  if (std::is_integral_v<T> && res.ec == std::errc::result_out_of_range)
+    csv.Fail(field + " '" + std::string(f) + "' is out of the int64 range");
+  if (res.ec != std::errc() || res.ptr != f.data() + f.size()) csv.Fail(field + " '" + std::string(f) + "' is not " + kind);
   return v;
 }
 
+}  // namespace
+
+int64_t CsvReader::Int(int i) const { return ParseField<int64_t>(*this, fields_[i], i, "an integer"); }
+
 double CsvReader::Double(int i) const {
-  const std::string_view f = fields_[i];
-  if (f.empty()) Fail("field " + std::to_string(i + 1) + " is empty");
-  double v = 0;
-  const char* b = f.data();
-  if (*b == '+') ++b;
-  const auto res = std::from_chars(b, f.data() + f.size(), v);
-  if (res.ec != std::errc() || res.ptr != f.data() + f.size())
-    Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not a number");
-  if (!std::isfinite(v)) Fail("field " + std::to_string(i + 1) + " '" + std::string(f) + "' is not finite (NaN/Inf)");
+  const double v = ParseField<double>(*this, fields_[i], i, "a number");
+  if (!std::isfinite(v))
+    Fail("field " + std::to_string(i + 1) + " '" + std::string(fields_[i]) + "' is not finite (NaN/Inf)");
   return v;
 }
 

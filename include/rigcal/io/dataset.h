@@ -28,11 +28,22 @@ struct TargetSpec {
   std::vector<Eigen::Vector3d> points;
 };
 
+// Intrinsics published with the source data (the camera maker's or the dataset's own calibration), for a solver
+// to hold or to use as a prior (problem.yaml camera.nominal_intrinsics). Not an estimate of rigcal's.
+struct NominalIntrinsics {
+  std::string model = "pinhole-radtan";  // lens model of `values`; always the camera's model
+  // The camera.intrinsics block layout, 9 entries: pinhole-radtan fx fy cx cy (px) k1 k2 p1 p2 k3;
+  // equidistant fx fy cx cy (px) k1 k2 k3 k4 and a 0 (problem.yaml lists 8 values for it).
+  Eigen::Matrix<double, 9, 1> values = Eigen::Matrix<double, 9, 1>::Zero();
+  std::string source;  // where they come from (file and key), for the reader and the report
+};
+
 struct CameraSpec {
   std::string model = "pinhole-radtan";  // or "equidistant"
   int width = 0;                         // px
   int height = 0;                        // px
   std::string detections_file;           // CSV, one line per corner
+  std::optional<NominalIntrinsics> nominal_intrinsics;  // absent: the source carries none
 };
 
 // All target corners seen in one image.
@@ -99,6 +110,9 @@ struct Dataset {
   std::vector<RobotPose> robot;
   std::vector<TargetPoseObs> target_poses;  // optional: camera-from-target poses (PC clock)
   bool robot_discrete = false;    // robot poses are discrete stations (no continuous motion)
+  // eye_in_hand: the camera rides on the tool (T_tool_cam, T_base_target); eye_to_hand: the camera is fixed in the
+  // cell and the target rides on the tool (T_base_cam, T_tool_target). problem.yaml `rig:`, default eye_in_hand.
+  std::string rig = "eye_in_hand";
   NoiseSpec noise;
   double gravity_magnitude = 9.81;  // m/s^2
   std::vector<CalibrationMark> marks;

@@ -162,6 +162,7 @@ JointConfig LoadJointConfig(const std::string& path) {
   const std::string format = root.GetString("format");
   if (format != "rigcal-joint-1") root.Fail("format", "expected 'rigcal-joint-1', got '" + format + "'");
   c.rig = root.GetEnum("rig", {"robot", "camera_imu"}, c.rig);
+  c.dataset_intrinsics = root.GetEnum("dataset_intrinsics", {"fixed", "start", "ignore"}, c.dataset_intrinsics);
   if (auto s = root.GetOptionalMap("sensors")) {
     c.use_camera = s->GetBool("camera", true);
     c.use_imu = s->GetBool("imu", true);

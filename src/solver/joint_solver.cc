@@ -106,6 +106,7 @@ struct JointRun {
   JointOutput* out;
   CalibState& s;
   bool camera_imu = false, use_camera = false, use_imu = false;
+  std::string intrinsics_source;  // "" = the configuration's nominal or Zhang's method
   NoiseSpec noise_spec;
   NoiseStd noise{};
   // Without a robot, the camera's poses from the images (solvePnP) play the robot's part in the initialisation: a
@@ -150,6 +151,15 @@ void PrepareConfig(JointRun* r) {
                      "configs/camera_imu.yaml (rig: camera_imu)");
   }
   if (!r->use_camera && !r->use_imu) throw InputError(d.problem_file, "", "neither camera nor IMU data to calibrate");
+  // The dataset's nominal intrinsics (dataset_intrinsics: fixed | start), unless the configuration gives its own.
+  const auto& ni = d.camera.nominal_intrinsics;
+  if (r->use_camera && ni && c.dataset_intrinsics != "ignore" && !c.blocks.intrinsics.nominal) {
+    c.blocks.intrinsics.nominal = Eigen::VectorXd(ni->values);
+    if (c.dataset_intrinsics == "fixed") c.blocks.intrinsics.mode = BlockMode::kFixed;
+    r->intrinsics_source = std::string(c.dataset_intrinsics == "fixed" ? "held at" : "started from") +
+                           " the dataset's nominal intrinsics (" + ni->source + ")";
+    if (!c.quiet) std::fprintf(stderr, "init: intrinsics %s\n", r->intrinsics_source.c_str());
+  }
   r->noise_spec = EffectiveNoise(d.noise, c);
   r->noise = Whitening(d, r->noise_spec);
 }
@@ -543,6 +553,7 @@ YAML::Node InitNode(const JointRun& r) {
   init["cam_imu_rotation_samples"] = in.cam_imu_samples;
   init["spline_fit_rms_m"] = in.spline_fit_rms_m;
   init["spline_fit_rms_rad"] = in.spline_fit_rms_rad;
+  if (!r.intrinsics_source.empty()) init["intrinsics"] = r.intrinsics_source;
   return init;
 }
 

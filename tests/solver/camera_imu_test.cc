@@ -100,6 +100,33 @@ TEST(CameraImu, RecoversImuExtrinsicsLatencyBiasesAndGravityWithoutARobot) {
               e_lat * 1e3, Sigma(r, "clock.camera_latency") * 1e3);
 }
 
+TEST(CameraImu, TheDatasetsNominalIntrinsicsAreHeldByDefault) {
+  // configs/camera_imu.yaml (dataset_intrinsics: fixed) on a dataset that carries nominal intrinsics (as the
+  // EuRoC import writes them): the result holds exactly those, status fixed, and says where they came from.
+  Sim sim = CameraImuSim(12, 0.0, true);
+  NominalIntrinsics ni;
+  ni.model = sim.out.dataset.camera.model;
+  for (int i = 0; i < kNumIntrinsics; ++i) ni.values[i] = sim.truth.intrinsics[i] * (1.0 + 1e-4 * (i < 4));
+  ni.source = "test: the truth, off by 1e-4 in fx fy cx cy";
+  sim.out.dataset.camera.nominal_intrinsics = ni;
+  JointConfig c = LoadJointConfig(kCameraImu);
+  EXPECT_EQ(c.dataset_intrinsics, "fixed");
+  c.quiet = true;
+  c.knot_spacing = 0.04;
+  const JointOutput out = SolveJoint(sim.out.dataset, c);
+  const Result& r = out.result;
+  for (const char* n : {"camera.fx", "camera.fy", "camera.cx", "camera.cy", "camera.k1"}) {
+    const Estimate* e = r.Find(n);
+    ASSERT_TRUE(e) << n;
+    EXPECT_EQ(e->status, "fixed") << n;
+    EXPECT_FALSE(e->sigma) << n;
+  }
+  EXPECT_EQ(Value(r, "camera.fx"), ni.values[0]);
+  EXPECT_EQ(Value(r, "camera.cy"), ni.values[3]);
+  EXPECT_NE(r.extra["initialisation"]["intrinsics"].as<std::string>().find("held at the dataset's nominal"),
+            std::string::npos);
+}
+
 TEST(CameraImu, SimulatedMisalignmentIsRecoveredWhenMIsEstimated) {
   const Sim sim = CameraImuSim(12, 0.0, false);
   JointConfig c = LoadJointConfig(kCameraImu);

@@ -27,6 +27,13 @@ struct JointConfig {
   // and clock.offset is meaningless (held at 0); the camera-IMU time offset is clock.camera_latency.
   std::string rig = "robot";
   BlockSelection blocks;
+  // `dataset_intrinsics:` what to do with the dataset's nominal intrinsics (problem.yaml camera.nominal_intrinsics,
+  // e.g. EuRoC's published calibration) when the configuration gives no nominal.camera.intrinsics of its own:
+  //   "fixed": held at them (camera.intrinsics fixed; configs/camera_imu.yaml);
+  //   "start": the start value of the estimate (instead of Zhang's method);
+  //   "ignore": not used (default: the intrinsics by Zhang's method and estimated).
+  // Without nominal intrinsics in the dataset the key changes nothing.
+  std::string dataset_intrinsics = "ignore";
   double knot_spacing = 0.04;  // s
   RobustLoss camera_loss{LossType::kHuber, 3.0};
   RobustLoss gyro_loss{LossType::kHuber, 5.0};

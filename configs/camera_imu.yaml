@@ -15,6 +15,11 @@ sensors:
   imu: true
   robot: false
 
+# The dataset's nominal intrinsics (problem.yaml camera.nominal_intrinsics: EuRoC's published calibration, written by
+# rigcal import euroc-april / euroc) are held (fixed), used as the start (start) or not used (ignore); without them
+# in the dataset, or with nominal.camera.intrinsics below, the key changes nothing and the intrinsics are estimated.
+dataset_intrinsics: fixed
+
 blocks:
   camera.intrinsics: estimate     # or fixed, with nominal.camera.intrinsics (e.g. the EuRoC values)
   T_cam_imu.rotation: estimate

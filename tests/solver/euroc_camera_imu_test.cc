@@ -64,8 +64,13 @@ SolveRun Solve(double camera_shift_s, bool fix_intrinsics) {
   JointConfig c = LoadJointConfig(kConfig);
   c.quiet = true;
   if (fix_intrinsics) {
-    c.blocks.intrinsics.mode = BlockMode::kFixed;
-    c.blocks.intrinsics.nominal = EurocIntrinsics();
+    // configs/camera_imu.yaml's default (dataset_intrinsics: fixed): the import carries EuRoC's intrinsics.
+    EXPECT_EQ(c.dataset_intrinsics, "fixed");
+    EXPECT_TRUE(imp.dataset.camera.nominal_intrinsics.has_value());
+    if (imp.dataset.camera.nominal_intrinsics)
+      EXPECT_LT((Eigen::VectorXd(imp.dataset.camera.nominal_intrinsics->values) - EurocIntrinsics()).norm(), 1e-9);
+  } else {
+    c.dataset_intrinsics = "ignore";  // the intrinsics estimated (Zhang's start)
   }
   const auto t0 = std::chrono::steady_clock::now();
   SolveRun run;

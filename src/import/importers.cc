@@ -425,19 +425,39 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   return out;
 }
 
+std::vector<std::string> MissingImportOptions(const std::string& format, const ImportOptions& o) {
+  std::vector<std::string> missing;
+  const ChessboardOptions& b = o.board;
+  if (format == "images" && b.type == "charuco") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--charuco SQUARESXxSQUARESY (squares, each >= 3)");
+    if (!(b.square > 0)) missing.push_back("--square METERS (the square side, > 0)");
+    if (!(b.marker > 0 && b.marker < b.square)) missing.push_back("--marker METERS (the marker side, 0 < marker < square)");
+  } else if (format == "images") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--chessboard COLSxROWS (inner corners, each >= 2)");
+    if (!(b.square > 0)) missing.push_back("--square METERS (the square size, > 0)");
+  } else if (format == "vnl") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--board COLSxROWS (corners of mrcal's grid, each >= 2)");
+    if (!(b.square > 0)) missing.push_back("--spacing METERS (the corner spacing, > 0)");
+  }
+  return missing;
+}
+
+void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing) {
+  for (const auto& m : MissingImportOptions(format, o)) missing.push_back(m);
+  if (missing.empty()) return;
+  std::string what = std::string(missing.size() == 1 ? "this option is" : "these options are") + " required for " +
+                     format + ": ";
+  for (size_t i = 0; i < missing.size(); ++i) what += (i ? "; " : "") + missing[i];
+  throw InputError("command line", "", what);
+}
+
 // ---------------------------------------------------------------------------
 // images
 
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
   ImportOutput out = NewImport("images", src);
   RequireFolder(src);
-  if (o.board.cols < 2 || o.board.rows < 2)
-    throw InputError("command line", o.board.type == "charuco" ? "--charuco" : "--chessboard",
-                     o.board.type == "charuco" ? "SQUARESXxSQUARESY (each >= 3) is required"
-                                               : "COLSxROWS (inner corners, each >= 2) is required");
-  if (o.board.type == "charuco" && !(o.board.marker > 0 && o.board.marker < o.board.square))
-    throw InputError("command line", "--marker", "the ChArUco marker side in m (0 < marker < square) is required");
-  if (!(o.board.square > 0)) throw InputError("command line", "--square", "the square size in m (> 0) is required");
+  RequireImportOptions("images", o);
   std::vector<std::string> patterns;
   for (const auto& p : Split(o.glob, ',')) if (!Trim(p).empty()) patterns.push_back(Trim(p));
   std::vector<std::string> names;

@@ -50,8 +50,7 @@ ImportOutput ImportVnl(const std::string& src, const ImportOptions& o) {
   ImportOutput out = import_internal::NewImport("vnl", src);
   const std::string file = fs::is_directory(src) ? (fs::path(src) / "corners.vnl").string() : src;
   const int W = o.board.cols, H = o.board.rows;
-  if (W < 2 || H < 2) throw InputError("command line", "--board", "COLSxROWS (corners of the grid, each >= 2) is required");
-  if (!(o.board.square > 0)) throw InputError("command line", "--spacing", "the corner spacing in m (> 0) is required");
+  RequireImportOptions("vnl", o);
   std::ifstream in(file);
   if (!in) throw InputError(file, "", "cannot open (mrcal corners.vnl: '# filename x y level')");
   out.inputs.push_back(file);

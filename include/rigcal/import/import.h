@@ -94,6 +94,7 @@ struct ImportOptions {
   int width = 0, height = 0;                 // bouguet: image size when no image can be read
   bool quiet = false;
   double camera_shift_s = 0.0;               // euroc-april, euroc: s added to every camera stamp
+  std::string camera = "cam0";               // euroc-april: which camera of the stereo pair, cam0 or cam1
 };
 
 ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o);
@@ -146,6 +147,13 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
 // Writes the dataset (WriteDataset) and import_log.yaml into an OutputDir at out_dir, validates it with
 // LoadDataset in the staging folder, then commits (nothing is written on failure).
 void WriteImport(const ImportOutput& imp, const std::string& out_dir);
+
+// The required options of importer `format` that `o` lacks (or holds invalid), each as "--name METAVAR (what)":
+// images --chessboard and --square (ChArUco: --charuco, --square, --marker), vnl --board and --spacing.
+std::vector<std::string> MissingImportOptions(const std::string& format, const ImportOptions& o);
+// Throws ONE InputError ("command line") naming every missing option: `missing` (e.g. the command's own --out)
+// and those of MissingImportOptions. The importers call it themselves; a command calls it first to add its own.
+void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing = {});
 
 // Case-sensitive match of a file name against one pattern with * and ?.
 bool GlobMatch(const std::string& pattern, const std::string& name);

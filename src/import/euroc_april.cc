@@ -26,6 +26,7 @@ namespace {
 struct AprilGrid {
   int tag_rows = 0;
   int tag_cols = 0;
+  Eigen::VectorXd T_cam0_cam1;  // cam1 only: config.yaml's stereo extrinsics, the 16 entries row by row
 };
 
 // A value of `m` that must be >= 0.
@@ -41,10 +42,16 @@ AprilGrid ReadAprilConfig(const std::string& cfg_file, const std::string& cam, D
   const YamlMap cfg = YamlMap::LoadFile(cfg_file);
   cfg.Ignore("settings");
   cfg.Ignore(cam == "cam0" ? "cam1" : "cam0");
-  cfg.Ignore("T_cam0_cam1");
+  AprilGrid grid;
+  if (cam == "cam1") {
+    const YamlMap t = cfg.GetMap("T_cam0_cam1");
+    if (t.GetInt("rows") != 4 || t.GetInt("cols") != 4) t.Fail("rows", "expected a 4x4 matrix");
+    grid.T_cam0_cam1 = t.GetVector("data", 16);
+  } else {
+    cfg.Ignore("T_cam0_cam1");
+  }
   const YamlMap tgt = cfg.GetMap("calib_target");
   if (tgt.GetString("target_type") != "aprilgrid") tgt.Fail("target_type", "expected 'aprilgrid'");
-  AprilGrid grid;
   grid.tag_rows = tgt.GetInt("tag_rows");
   grid.tag_cols = tgt.GetInt("tag_cols");
   if (grid.tag_rows <= 0 || grid.tag_cols <= 0) tgt.Fail("tag_rows", "tag_rows and tag_cols must be > 0");
@@ -171,23 +178,36 @@ std::string Join(const Eigen::VectorXd& v) {
   return s;
 }
 
-// EuRoC's published T_BS = T_imu_cam0 (mav0/cam0/sensor.yaml), rows of the 4x4 matrix (m).
+// EuRoC's published T_BS = T_imu_cam0 and T_imu_cam1 (mav0/camN/sensor.yaml; the folder's README), rows of the
+// 4x4 matrix (m).
 const char* const kEurocTimuCam0 =
     "[[0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975],\n"
     "                       [0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768],\n"
     "                       [-0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949],\n"
     "                       [0, 0, 0, 1]]\n";
+const char* const kEurocTimuCam1 =
+    "[[0.0125552670891, -0.999755099723, 0.0182237714554, -0.0198435579556],\n"
+    "                       [0.999598781151, 0.0130119051815, 0.0251588363115, 0.0453689425024],\n"
+    "                       [-0.0253898008918, 0.0179005838253, 0.999517347078, 0.00786212447038],\n"
+    "                       [0, 0, 0, 1]]\n";
 
 // euroc_reference.yaml: EuRoC's own calibration of the camera, for a camera_imu configuration (nominal
-// camera.intrinsics, with intrinsics fixed), and its published T_imu_cam.
-std::string EurocReferenceText(const NominalIntrinsics& n) {
-  return "# EuRoC's published calibration of cam0 (config.yaml cam0, pinhole + radtan4; k3 = 0), for a camera_imu\n"
-         "# configuration: copy 'nominal' into it and fix the intrinsics. OpenCV order fx fy cx cy (px) k1 k2 p1 p2 "
-         "k3.\nnominal:\n  camera.intrinsics: [" +
-         Join(n.values) +
-         "]\n# EuRoC's published T_BS = T_imu_cam0 (mav0/cam0/sensor.yaml; rows of the 4x4 matrix, m), for "
-         "comparison\nreference_T_imu_cam0: " +
-         kEurocTimuCam0;
+// camera.intrinsics, with intrinsics fixed), its published T_imu_cam and, for cam1, the stereo T_cam0_cam1.
+std::string EurocReferenceText(const std::string& cam, const NominalIntrinsics& n, const AprilGrid& grid) {
+  std::string s = "# EuRoC's published calibration of " + cam + " (config.yaml " + cam +
+                  ", pinhole + radtan4; k3 = 0), for a camera_imu\n# configuration: copy 'nominal' into it and fix "
+                  "the intrinsics. OpenCV order fx fy cx cy (px) k1 k2 p1 p2 k3.\nnominal:\n  camera.intrinsics: [" +
+                  Join(n.values) + "]\n# EuRoC's published T_BS = T_imu_" + cam + " (mav0/" + cam +
+                  "/sensor.yaml; rows of the 4x4 matrix, m), for comparison\nreference_T_imu_" + cam + ": " +
+                  (cam == "cam0" ? kEurocTimuCam0 : kEurocTimuCam1);
+  if (grid.T_cam0_cam1.size() == 16) {
+    s += "# EuRoC's stereo calibration T_cam0_cam1 (config.yaml T_cam0_cam1: cam1 coordinates to cam0's; rows, m)\n"
+         "reference_T_cam0_cam1: [";
+    for (int r = 0; r < 4; ++r)
+      s += std::string(r ? ",\n                        [" : "[") + Join(grid.T_cam0_cam1.segment(4 * r, 4)) + "]";
+    s += "]\n";
+  }
+  return s;
 }
 
 }  // namespace
@@ -195,7 +215,8 @@ std::string EurocReferenceText(const NominalIntrinsics& n) {
 ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
   ImportOutput out = import_internal::NewImport("euroc-april", src);
   if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
-  const std::string cam = "cam0";
+  const std::string cam = o.camera;
+  if (cam != "cam0" && cam != "cam1") throw InputError("command line", "--camera", "expected cam0 or cam1, got '" + cam + "'");
   const std::string cfg_file = (fs::path(src) / "config.yaml").string();
   const std::string det_file = (fs::path(src) / (cam + "_detections.csv")).string();
   const std::string frames_file = (fs::path(src) / (cam + "_frames.csv")).string();
@@ -219,7 +240,9 @@ ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
   out.notes.push_back("noise.corner_px 0.5 px assumed (config.yaml gives no corner noise)");
   out.notes.push_back("IMU noise from config.yaml imu0.sigma_g_c, sigma_a_c, sigma_gw_c, sigma_aw_c; gravity imu0.g");
   out.notes.push_back(std::to_string(outside) + " frames with detections lie outside the IMU's time span");
-  out.extra_files.emplace_back("euroc_reference.yaml", EurocReferenceText(*d.camera.nominal_intrinsics));
+  if (cam != "cam0") out.notes.push_back(cam + " of the stereo pair: " + cam + "_detections.csv, " + cam +
+                                           "_frames.csv, config.yaml " + cam + " (written as the dataset's camera)");
+  out.extra_files.emplace_back("euroc_reference.yaml", EurocReferenceText(cam, *d.camera.nominal_intrinsics, grid));
   return out;
 }
 

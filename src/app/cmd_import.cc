@@ -40,8 +40,9 @@ int RunImport(const Args& args) {
               "  ethz     SRC = ../shared/data/ethz_robot_arm: hinge poses -> robot poses, target_ir -> T_cam_target\n"
               "  euroc-april SRC = ../shared/data/euroc_imu_april (AprilGrid detections, imu0.csv, config.yaml):\n"
               "           target points (id = tag_id * 4 + corner_idx), camera + IMU, no robot; stamps as recorded\n"
-              "           (PC clock); writes DIR/euroc_reference.yaml (EuRoC's cam0 intrinsics as nominal\n"
-              "           camera.intrinsics, and EuRoC's T_imu_cam0) and prints the intrinsics\n"
+              "           (PC clock); --camera cam0 (default) or cam1; EuRoC's intrinsics of that camera in\n"
+              "           problem.yaml (camera.nominal_intrinsics) and DIR/euroc_reference.yaml (with EuRoC's\n"
+              "           T_imu_cam, for cam1 also the stereo T_cam0_cam1), printed\n"
               "  euroc    SRC = a EuRoC/ASL folder: mav0/imu0/data.csv, mav0/cam0/data.csv (+ data/ images, chessboard\n"
               "           detected as for images) or mav0/cam0/corners.csv (cached detections, used instead of\n"
               "           the images), optional mav0/robot0/data.csv (T_base_tool, robot clock), target.yaml\n"
@@ -51,14 +52,14 @@ int RunImport(const Args& args) {
               "           stamps = image index in file order * 1 s (PC clock); --size WxH if no image is found\n"
               "Detections are cached in DIR/cam0_corners.csv; skipped images and their reasons in DIR/import_log.yaml.",
               2, 2);
-  p.AddOption("--out", "DIR", "", "output dataset folder (created; replaced only when the import succeeds)", true);
+  p.AddOption("--out", "DIR", "", "output dataset folder (created; replaced only when the import succeeds); required");
   p.AddOption("--glob", "PATTERNS", "*.jpg,*.png,*.tif", "images: comma-separated file name patterns (* and ?)");
   p.AddOption("--chessboard", "COLSxROWS", "", "images: inner corners along target x and y, e.g. 9x6");
   p.AddOption("--square", "METERS", "", "images: chessboard square size, m");
   p.AddOption("--detector", "NAME", "classic",
               "classic (findChessboardCorners + cornerSubPix) or sb (findChessboardCornersSB)");
   p.AddOption("--model", "NAME", "pinhole-radtan", "camera model written into problem.yaml: pinhole-radtan | equidistant");
-  p.AddOption("--size", "WxH", "", "bouguet: image size when no image lies beside corners.csv");
+  p.AddOption("--size", "WxH", "", "bouguet, vnl: image size when no image is found beside corners.csv / the vnl file");
   p.AddOption("--name", "NAME", "", "dataset name (default: the source folder's name)");
   p.AddOption("--charuco", "SQUARESXxSQUARESY", "",
               "images: a ChArUco board of that many squares (OpenCV's squaresX x squaresY) instead of a chessboard");
@@ -66,6 +67,8 @@ int RunImport(const Args& args) {
   p.AddOption("--dictionary", "NAME", "DICT_4X4_50", "images, --charuco: OpenCV's predefined ArUco dictionary");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
+  p.AddOption("--camera", "NAME", "cam0",
+              "euroc-april: cam0 or cam1 of the stereo pair (its detections, EuRoC's intrinsics and T_BS)");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");
   if (!p.Parse(args)) return p.exit_code();
@@ -96,7 +99,11 @@ int RunImport(const Args& args) {
   if (p.Given("--board")) ParseSize(p.Get("--board"), "--board", &o.board.cols, &o.board.rows);
   if (p.Given("--spacing")) o.board.square = p.GetDouble("--spacing");
   o.camera_shift_s = p.GetDouble("--camera-shift");
+  o.camera = p.Get("--camera");
   if (p.Given("--size")) ParseSize(p.Get("--size"), "--size", &o.width, &o.height);
+  // Every missing required option in one message: the command's --out and the importer's own.
+  RequireImportOptions(format, o, p.Given("--out") ? std::vector<std::string>{}
+                                                   : std::vector<std::string>{"--out DIR (the dataset folder to write)"});
   ImportOutput imp;
   if (format == "bouguet") imp = ImportBouguet(src, o);
   else if (format == "images") imp = ImportImages(src, o);

@@ -143,4 +143,50 @@ TEST(EurocApril, InconsistentTargetPointIsAnInputErrorWithItsLine) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// The 4x4 matrix of a "name: [[...], ..., [...]]" key of euroc_reference.yaml.
+Eigen::Matrix4d RefMatrix(const rigcal::YamlMap& ref, const std::string& key) {
+  const YAML::Node rows = ref.Raw(key);
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = rows[r][c].as<double>();
+  return T;
+}
+
+// --camera cam1: cam1's detections, EuRoC's cam1 intrinsics and T_BS; the stereo T_cam0_cam1 of config.yaml agrees
+// with inv(T_BS cam0) T_BS cam1 (the README says within 1e-6), which checks both published matrices written.
+TEST(EurocApril, Cam1ImportsItsOwnDetectionsAndReference) {
+  const std::string src = SharedData("euroc_imu_april");
+  if (!fs::exists(src + "/cam1_detections.csv")) GTEST_SKIP() << src << "/cam1_detections.csv absent";
+  const RawCounts raw = CountRaw(src + "/cam1_detections.csv");
+  EXPECT_EQ(raw.lines, 178764);  // the README's figures: 1,416 frames with corners, 178,764 corners
+  EXPECT_EQ(raw.stamps.size(), 1416u);
+  const std::string out = FreshDir("euroc_april_cam1");
+  std::string msg;
+  ASSERT_EQ(RunRigcal("import euroc-april " + src + " --camera cam1 --quiet --out " + out, &msg), 0) << msg;
+  const rigcal::Dataset d = rigcal::LoadDataset(out + "/problem.yaml");
+  long corners = 0;
+  for (const auto& im : d.images) corners += static_cast<long>(im.ids.size());
+  EXPECT_EQ(corners, raw.lines);
+  EXPECT_EQ(d.images.front().stamp_ns, *raw.stamps.begin());
+  ASSERT_TRUE(d.camera.nominal_intrinsics.has_value());
+  EXPECT_EQ(d.camera.nominal_intrinsics->values[0], 457.587);  // config.yaml cam1 proj_params
+  EXPECT_EQ(d.camera.nominal_intrinsics->values[7], -3.555e-05);
+  EXPECT_EQ(rigcal::YamlMap::LoadFile(out + "/import_log.yaml").GetInt("used"), 1416);
+  const rigcal::YamlMap ref = rigcal::YamlMap::LoadFile(out + "/euroc_reference.yaml");
+  EXPECT_EQ(ref.GetMap("nominal").GetVector("camera.intrinsics", 9)[2], 379.999);
+  const Eigen::Matrix4d T_imu_cam1 = RefMatrix(ref, "reference_T_imu_cam1");
+  const Eigen::Matrix4d T_cam0_cam1 = RefMatrix(ref, "reference_T_cam0_cam1");
+  ref.Finish();
+  const std::string out0 = FreshDir("euroc_april_cam0_ref");
+  ASSERT_EQ(RunRigcal("import euroc-april " + src + " --camera cam0 --quiet --out " + out0, &msg), 0) << msg;
+  const rigcal::YamlMap ref0 = rigcal::YamlMap::LoadFile(out0 + "/euroc_reference.yaml");
+  const Eigen::Matrix4d T_imu_cam0 = RefMatrix(ref0, "reference_T_imu_cam0");
+  EXPECT_LT((T_imu_cam0.inverse() * T_imu_cam1 - T_cam0_cam1).cwiseAbs().maxCoeff(), 2e-6);
+  // The default camera is cam0, the same import as --camera cam0.
+  const std::string def = FreshDir("euroc_april_default");
+  ASSERT_EQ(RunRigcal("import euroc-april " + src + " --quiet --out " + def, &msg), 0) << msg;
+  for (const char* f : {"problem.yaml", "cam0_corners.csv", "euroc_reference.yaml", "import_log.yaml"})
+    EXPECT_EQ(ReadText(def + "/" + f), ReadText(out0 + "/" + f)) << f;
+}
+
 }  // namespace

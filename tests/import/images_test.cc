@@ -168,3 +168,19 @@ TEST(ImportImages, NoImageWithTheTargetIsExitTwoWithTheTruthAndNothingWritten) {
   EXPECT_NE(msg.find("1 unreadable (first: b.jpg: unreadable image"), std::string::npos) << msg;
   EXPECT_FALSE(fs::exists(out));
 }
+
+TEST(ImportImages, EveryMissingRequiredOptionIsNamedInOneMessage) {
+  std::string msg;
+  EXPECT_EQ(RunRigcal(std::string("import images ") + testing::TempDir(), &msg), 2);
+  for (const char* opt : {"--out DIR", "--chessboard COLSxROWS", "--square METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  EXPECT_EQ(RunRigcal(std::string("import images ") + testing::TempDir() + " --charuco 5x7 --out /tmp/x", &msg), 2);
+  for (const char* opt : {"--square METERS", "--marker METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  EXPECT_EQ(RunRigcal(std::string("import vnl ") + testing::TempDir(), &msg), 2);
+  for (const char* opt : {"--out DIR", "--board COLSxROWS", "--spacing METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  // The help says what --size is for, vnl included.
+  EXPECT_EQ(RunRigcal("import --help", &msg), 0);
+  EXPECT_NE(msg.find("bouguet, vnl: image size"), std::string::npos) << msg;
+}

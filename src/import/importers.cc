@@ -111,7 +111,7 @@ std::optional<NominalIntrinsics> ReadVispCamera(const std::string& file, int wid
     n.values[1] = number(cam, "py", true);
     n.values[2] = number(cam, "u0", true);
     n.values[3] = number(cam, "v0", true);
-    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true);
+    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true) + 0.0;  // ViSP writes -0
     if (!(n.values[0] > 0 && n.values[1] > 0)) throw InputError(file, "<px>", "px and py must be > 0");
     n.source = fs::path(file).filename().string() + ": ViSP's camera parameters (px, py, u0, v0; kud as k1)";
     return n;

@@ -305,7 +305,8 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
 
   // Step 2.
   s.zhang = CalibrateZhang(ds, o.camera);
-  Say(quiet, "stepwise 2/6 Zhang: %zu images, RMS %.3f px, fx %.2f fy %.2f cx %.2f cy %.2f",
+  Say(quiet, "stepwise 2/6 Zhang: %zu images, RMS %.3f px per corner (cv::calibrateCamera), fx %.2f fy %.2f cx %.2f "
+      "cy %.2f",
       s.zhang.images_used.size(), s.zhang.rms_px, s.zhang.intrinsics[0], s.zhang.intrinsics[1],
       s.zhang.intrinsics[2], s.zhang.intrinsics[3]);
   const std::vector<ImagePose> poses = EstimateImagePoses(ds, s.zhang.intrinsics, o.camera.min_corners);

@@ -57,7 +57,7 @@ struct ZhangOptions {
 struct ZhangResult {
   double intrinsics[9] = {0};            // fx, fy, cx, cy, k1, k2, p1, p2, k3 (px, px, px, px, 1...)
   std::optional<double> sigma[9];        // stdDeviationsIntrinsics; none for fixed entries
-  double rms_px = 0.0;                   // calibrateCamera's RMS reprojection error
+  double rms_px = 0.0;                   // calibrateCamera's RMS reprojection error per corner (sqrt(sum e^2 / N))
   std::vector<size_t> images_used;       // indices into Dataset::images
   int images_eligible = 0;               // images with >= min_corners
 };
@@ -71,7 +71,7 @@ struct ImagePose {
   size_t image = 0;     // index into Dataset::images
   double t_pc = 0.0;    // s, PC clock (image stamp)
   Pose T_cam_target;
-  double rms_px = 0.0;  // reprojection RMS of this image with the pose
+  double rms_px = 0.0;  // reprojection RMS of this image with the pose, per coordinate (sqrt(sum e^2 / 2N))
 };
 
 // solvePnP (iterative, planar initialisation by OpenCV) with fixed intrinsics for every image

@@ -11,6 +11,7 @@
 
 #include <Eigen/Dense>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
 
@@ -249,13 +250,7 @@ ChessboardDetection DetectAprilGrid(const cv::Mat& gray, const AprilGridOptions&
 }
 
 ChessboardDetection DetectAprilGridFile(const std::string& path, const AprilGridOptions& o) {
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (gray.empty()) {
-    ChessboardDetection det;
-    det.reason = "unreadable image (cv::imread failed)";
-    return det;
-  }
-  return DetectAprilGrid(gray, o);
+  return import_internal::DetectInImageFile(path, [&](const cv::Mat& gray) { return DetectAprilGrid(gray, o); });
 }
 
 }  // namespace rigcal

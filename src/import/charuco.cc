@@ -7,6 +7,7 @@
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/import/import.h"
 
@@ -99,13 +100,7 @@ ChessboardDetection DetectCharuco(const cv::Mat& gray, const ChessboardOptions& 
 }
 
 ChessboardDetection DetectCharucoFile(const std::string& path, const ChessboardOptions& o) {
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (gray.empty()) {
-    ChessboardDetection det;
-    det.reason = "unreadable image (cv::imread failed)";
-    return det;
-  }
-  return DetectCharuco(gray, o);
+  return import_internal::DetectInImageFile(path, [&](const cv::Mat& gray) { return DetectCharuco(gray, o); });
 }
 
 }  // namespace rigcal

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "rigcal/core/error.h"
 #include "rigcal/import/import.h"
 
@@ -108,6 +110,18 @@ inline std::string Shortest(double v) {
     if (std::strtod(buf, nullptr) == v) break;
   }
   return buf;
+}
+
+// Reads `path` in grey and returns detect(gray); an unreadable file is a reason, not an exception.
+template <class Detect>
+ChessboardDetection DetectInImageFile(const std::string& path, Detect detect) {
+  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (gray.empty()) {
+    ChessboardDetection det;
+    det.reason = "unreadable image (cv::imread failed)";
+    return det;
+  }
+  return detect(gray);
 }
 
 // An empty import of `format` from `src` (the start of every importer).

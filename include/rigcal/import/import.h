@@ -6,7 +6,9 @@
 //    point k maps to the corner id row * cols + col at (col * square, row * square, 0); otherwise
 //    type points with target_points.csv. Stamps: the image number N of "ImageN.*" times 1 s (PC clock).
 //  images: a folder of images; chessboard corners by cv::findChessboardCorners + cv::cornerSubPix
-//    (or cv::findChessboardCornersSB); image k of the sorted file list is stamped k * 1 s (PC clock).
+//    (or cv::findChessboardCornersSB); image k of the sorted file list is stamped k * 1 s (PC clock). The image
+//    size is the one most images with the target have; images of another size, unreadable ones and those
+//    without the target are skipped (logged with the reason); none with the target is an InputError saying so.
 //  visp: ViSP's eye-in-hand data (franka_image-N.png, franka_pose_rPe_N.yaml as [t (m), theta-u (rad)] of
 //    T_base_tool, chessboard-data.txt); the station index N is the stamp, N * 1 s, on both clocks;
 //    robot.discrete: true.
@@ -101,7 +103,8 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o);
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o);
 ImportOutput ImportVisp(const std::string& src, const ImportOptions& o);
 
-// euroc-april: the folder ../shared/data/euroc_imu_april (its README.md): cam0_detections.csv
+// euroc-april: the folder ../shared/data/euroc_imu_april (its README.md), camera o.camera (cam0 or cam1; cam0
+//   named below, cam1's files and keys alike): cam0_detections.csv
 //   (ts_ns, tag_id, corner_idx, u_px, v_px, x_m, y_m, z_m), cam0_frames.csv (every frame's stamp), imu0.csv
 //   (ts ns, w rad/s, a m/s^2), config.yaml (Kalibr/yac settings). Target type points: corner id =
 //   tag_id * 4 + corner_idx at (x, y, z) m (every detection of an id must agree within 1e-9 m). Camera and IMU
@@ -109,7 +112,8 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o);
 //   cam0.resolution; noise from imu0.sigma_g_c, sigma_a_c, sigma_gw_c, sigma_aw_c; gravity from imu0.g;
 //   corner_px 0.5 (config.yaml has no corner noise). No robot. Frames without detections are logged. Writes
 //   euroc_reference.yaml beside problem.yaml: EuRoC's cam0 intrinsics as nominal camera.intrinsics
-//   [fx, fy, cx, cy, k1, k2, p1, p2, 0] and EuRoC's published T_imu_cam0 (T_BS).
+//   [fx, fy, cx, cy, k1, k2, p1, p2, 0] (also in problem.yaml as camera.nominal_intrinsics) and EuRoC's published
+//   T_imu_cam0 (T_BS); for cam1 T_imu_cam1 and config.yaml's stereo T_cam0_cam1.
 ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o);
 
 // euroc: the EuRoC/ASL folder layout, SRC/mav0/...:

@@ -67,8 +67,7 @@ int RunImport(const Args& args) {
   p.AddOption("--dictionary", "NAME", "DICT_4X4_50", "images, --charuco: OpenCV's predefined ArUco dictionary");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
-  p.AddOption("--camera", "NAME", "cam0",
-              "euroc-april: cam0 or cam1 of the stereo pair (its detections, EuRoC's intrinsics and T_BS)");
+  p.AddOption("--camera", "NAME", "cam0", "euroc-april: cam0 or cam1 (that camera's detections, intrinsics, T_BS)");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");
   if (!p.Parse(args)) return p.exit_code();

@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "rigcal/core/error.h"
+#include "rigcal/core/interrupt.h"
 
 namespace {
 
@@ -20,6 +21,7 @@ struct Command {
 // Subcommands that work; each is added here when it does.
 const std::vector<Command> kCommands = {
     // COMMANDS (one line each; keep this marker)
+    {"crossval", rigcal::RunCrossval, "check the sigmas by the data's own consistency (halves, jackknife)"},
     {"montecarlo", rigcal::RunMontecarlo, "check the sigmas and covariance over N noise seeds (Monte Carlo)"},
     {"simulate", rigcal::RunSimulate, "simulate the seed's experiment: dataset + ground truth"},
     {"validate", rigcal::RunValidate, "check a dataset and summarise it"},
@@ -57,11 +59,16 @@ int main(int argc, char** argv) {
     std::printf("rigcal %s\n", RIGCAL_VERSION);
     return rigcal::kExitOk;
   }
+  rigcal::InstallInterruptHandlers();
   const rigcal::Args args(argv + 2, argv + argc);
   for (const auto& c : kCommands) {
     if (cmd != c.name) continue;
     try {
       return c.run(args);
+    } catch (const rigcal::Interrupted& e) {
+      std::fprintf(stderr, "rigcal %s: %s; nothing was written (the staging folder was removed, a previous output "
+                   "is unchanged)\n", c.name, e.what());
+      return e.exit_code();
     } catch (const rigcal::InputError& e) {
       std::fprintf(stderr, "rigcal %s: error: %s\n", c.name, e.what());
       return rigcal::kExitBadInput;

@@ -7,5 +7,6 @@ rigcal_add_module(import
     euroc_april.cc
     charuco.cc
     aprilgrid.cc
+    moveit.cc
     vnl.cc
   PUBLIC rigcal::io rigcal::core ${OpenCV_LIBS})

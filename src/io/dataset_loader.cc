@@ -25,6 +25,14 @@ namespace fs = std::filesystem;
 
 // Tolerance on the norm of a robot quaternion (stated in problems/README.md).
 constexpr double kQuaternionNormTolerance = 1e-6;
+// Plausibility bounds (problems/README.md): values beyond them are unit errors or corrupt files, and would
+// overflow the solver (a spline over a gap of years needs billions of knots, 1e308 m squares to infinity).
+constexpr int64_t kMaxStampGapNs = 86'400'000'000'000LL;  // one day between two samples of a stream
+constexpr int64_t kMinImuSpacingNs = 20'000;              // a mean IMU rate above 50 kHz: stamps not in ns
+constexpr double kMaxPositionM = 1e4;                     // robot and target positions
+constexpr double kMaxRateRadS = 1e4;                      // gyro samples
+constexpr double kMaxAccelMS2 = 1e5;                      // accelerometer samples
+constexpr int kMaxImageSide = 100'000;                    // px
 
 const char* const kImuHeader =
     "#timestamp [ns],w_x [rad s^-1],w_y [rad s^-1],w_z [rad s^-1],a_x [m s^-2],a_y [m s^-2],a_z [m s^-2]";
@@ -81,6 +89,15 @@ void CheckStamp(const CsvReader& csv, bool first, int64_t prev, int64_t stamp) {
   if (stamp < prev)
     csv.Fail("stamp " + std::to_string(stamp) + " ns is before the previous " + std::to_string(prev) +
              " ns (stamps must be strictly increasing)");
+  const uint64_t gap = static_cast<uint64_t>(stamp) - static_cast<uint64_t>(prev);  // stamp > prev: no overflow
+  if (gap > static_cast<uint64_t>(kMaxStampGapNs))
+    csv.Fail("stamp " + std::to_string(stamp) + " ns is " + Num(static_cast<double>(gap) * 1e-9 / 86400.0) +
+             " days after the previous: a gap of more than a day in one recording (a clock reset or a wrong unit?)");
+}
+
+// |v_i| <= bound for a value read from the current line.
+void CheckMagnitude(const CsvReader& csv, double v, double bound, const char* what) {
+  if (std::abs(v) > bound) csv.Fail(std::string(what) + " " + Num(v) + " is beyond " + Num(bound) + " (a unit error?)");
 }
 
 void RequireRecords(const CsvReader& csv) {
@@ -110,9 +127,16 @@ void ReadStampedRecords(CsvReader& csv, Fill fill, std::vector<Record>* out) {
 void ReadImu(const std::string& path, const std::string& origin, std::vector<ImuSample>* out) {
   CsvReader csv(path, kImuHeader, origin);
   ReadStampedRecords(csv, [](const CsvReader& c, ImuSample* s) {
-    for (int i = 0; i < 3; ++i) s->gyro[i] = c.Double(1 + i);
-    for (int i = 0; i < 3; ++i) s->accel[i] = c.Double(4 + i);
+    for (int i = 0; i < 3; ++i) CheckMagnitude(c, s->gyro[i] = c.Double(1 + i), kMaxRateRadS, "rate (rad/s)");
+    for (int i = 0; i < 3; ++i) CheckMagnitude(c, s->accel[i] = c.Double(4 + i), kMaxAccelMS2, "acceleration (m/s^2)");
   }, out);
+  const size_t n = out->size();
+  const double spacing =
+      n < 2 ? 0.0 : (static_cast<double>(out->back().stamp_ns) - static_cast<double>(out->front().stamp_ns)) / (n - 1);
+  if (n >= 2 && spacing < kMinImuSpacingNs)
+    throw InputError(path, "line 2",
+                     "the mean spacing of the stamps is " + Num(spacing) +
+                         " ns, an IMU rate above 50 kHz: stamps in microseconds instead of nanoseconds?");
 }
 
 // q must be a unit quaternion within kQuaternionNormTolerance; it is then
@@ -136,7 +160,7 @@ template <class Record>
 void ReadPoseStream(const std::string& path, const std::string& origin, Pose Record::*pose, std::vector<Record>* out) {
   CsvReader csv(path, kRobotHeader, origin);
   ReadStampedRecords(csv, [pose](const CsvReader& c, Record* r) {
-    for (int i = 0; i < 3; ++i) (r->*pose).p[i] = c.Double(1 + i);
+    for (int i = 0; i < 3; ++i) CheckMagnitude(c, (r->*pose).p[i] = c.Double(1 + i), kMaxPositionM, "position (m)");
     (r->*pose).q = ReadUnitQuaternion(c);
   }, out);
 }
@@ -261,6 +285,7 @@ Dataset LoadDataset(const std::string& problem_yaml) {
   const std::string format = root.GetString("format");
   if (format != "rigcal-problem-1") root.Fail("format", "expected 'rigcal-problem-1', got '" + format + "'");
   d.name = root.GetString("name");
+  d.rig = root.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand");
 
   // The target is required with camera corners; a dataset of robot and target poses alone may omit it
   // (d.target.type is then "").
@@ -284,6 +309,10 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.camera.model = RequiredEnum(*camera, "model", {"pinhole-radtan", "equidistant"});
     d.camera.width = PositiveInt(*camera, "width");
     d.camera.height = PositiveInt(*camera, "height");
+    for (const char* side : {"width", "height"})
+      if (camera->GetInt(side) > kMaxImageSide)
+        camera->Fail(side, "must be at most " + std::to_string(kMaxImageSide) + " px, got " +
+                               std::to_string(camera->GetInt(side)));
     d.camera.detections_file = GetPath(*camera, "detections");
     if (const auto ni = camera->GetOptionalMap("nominal_intrinsics"))
       d.camera.nominal_intrinsics = ReadNominalIntrinsics(*ni, d.camera);

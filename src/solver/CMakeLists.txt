@@ -2,12 +2,15 @@ rigcal_add_module(solver
   SOURCES
     calib_state.cc
     pose_only.cc
+    pose_pairs.cc
+    problem_choice.cc
     init.cc
     joint_config.cc
+    joint_problem.cc
+    joint_residuals.cc
     joint_solver.cc
-    degenerate.cc
     projection_uncertainty.cc
     static_problems.cc
     split_costs.cc
-  PUBLIC rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)
+  PUBLIC rigcal::problem rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)
 target_include_directories(rigcal_solver PRIVATE /usr/include/suitesparse)

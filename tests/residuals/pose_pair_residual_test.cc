@@ -1,4 +1,4 @@
-// The pose-only residual (rigcal/solver/pose_only.h): known values (constant and linear trajectories) and its
+// The pose-only residual (rigcal/residuals/pose_pair_residual.h): known values (constant and linear trajectories) and its
 // Jacobian against central differences / ceres::GradientChecker, the clock offset and drift included, also
 // across a spline segment boundary.
 #include <ceres/ceres.h>
@@ -8,7 +8,7 @@
 #include <random>
 
 #include "rigcal/residuals/manifolds.h"
-#include "rigcal/solver/pose_only.h"
+#include "rigcal/residuals/pose_pair_residual.h"
 
 namespace rigcal {
 namespace {

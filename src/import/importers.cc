@@ -158,8 +158,10 @@ std::string NoTargetMessage(const std::vector<std::string>& files, const std::ve
                                        std::to_string(board.rows + 1) + " squares (--charuco)"
                                  : std::to_string(board.cols) + "x" + std::to_string(board.rows) +
                                        " chessboard (--chessboard COLSxROWS counts inner corners)";
-  std::string m = "no image shows the " + target + ": of " + std::to_string(dets.size()) + " images, " +
-                  std::to_string(without) + " readable without the target";
+  const std::string n = std::to_string(dets.size());
+  std::string m = without == 0 ? "no readable image: of " + n + " images, 0 readable"
+                               : "the " + target + " was found in none of the " + n + " images: " +
+                                     std::to_string(without) + " readable without the target";
   if (!first_without.empty()) m += " (first: " + first_without + ")";
   m += ", " + std::to_string(unreadable) + " unreadable";
   if (!first_unreadable.empty()) m += " (first: " + first_unreadable + ")";

@@ -161,8 +161,8 @@ TEST(ImportImages, NoImageWithTheTargetIsExitTwoWithTheTruthAndNothingWritten) {
   const std::string out = FreshDir("images_none");
   std::string msg;
   EXPECT_EQ(RunRigcal("import images " + src + " --chessboard 9x6 --square 0.025 --quiet --out " + out, &msg), 2);
-  EXPECT_NE(msg.find("no image shows the 9x6 chessboard"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("of 2 images, 1 readable without the target (first: a.jpg: chessboard 9x6 not found"),
+  EXPECT_NE(msg.find("the 9x6 chessboard (--chessboard COLSxROWS counts inner corners) was found in none of the 2 "
+                     "images: 1 readable without the target (first: a.jpg: chessboard 9x6 not found"),
             std::string::npos)
       << msg;
   EXPECT_NE(msg.find("1 unreadable (first: b.jpg: unreadable image"), std::string::npos) << msg;

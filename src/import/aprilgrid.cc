@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <tuple>
 
+#include "import_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
 
@@ -250,13 +251,7 @@ ChessboardDetection DetectAprilGrid(const cv::Mat& gray, const AprilGridOptions&
 }
 
 ChessboardDetection DetectAprilGridFile(const std::string& path, const AprilGridOptions& o) {
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (gray.empty()) {
-    ChessboardDetection det;
-    det.reason = "unreadable image (cv::imread failed)";
-    return det;
-  }
-  return DetectAprilGrid(gray, o);
+  return import_internal::DetectInImageFile(path, [&](const cv::Mat& gray) { return DetectAprilGrid(gray, o); });
 }
 
 }  // namespace rigcal

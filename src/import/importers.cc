@@ -111,7 +111,7 @@ std::optional<NominalIntrinsics> ReadVispCamera(const std::string& file, int wid
     n.values[1] = number(cam, "py", true);
     n.values[2] = number(cam, "u0", true);
     n.values[3] = number(cam, "v0", true);
-    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true);
+    if (type == "perspectiveProjWithDistortion") n.values[4] = number(cam, "kud", true) + 0.0;  // ViSP writes -0
     if (!(n.values[0] > 0 && n.values[1] > 0)) throw InputError(file, "<px>", "px and py must be > 0");
     n.source = fs::path(file).filename().string() + ": ViSP's camera parameters (px, py, u0, v0; kud as k1)";
     return n;
@@ -158,8 +158,10 @@ std::string NoTargetMessage(const std::vector<std::string>& files, const std::ve
                                        std::to_string(board.rows + 1) + " squares (--charuco)"
                                  : std::to_string(board.cols) + "x" + std::to_string(board.rows) +
                                        " chessboard (--chessboard COLSxROWS counts inner corners)";
-  std::string m = "no image shows the " + target + ": of " + std::to_string(dets.size()) + " images, " +
-                  std::to_string(without) + " readable without the target";
+  const std::string n = std::to_string(dets.size());
+  std::string m = without == 0 ? "no readable image: of " + n + " images, 0 readable"
+                               : "the " + target + " was found in none of the " + n + " images: " +
+                                     std::to_string(without) + " readable without the target";
   if (!first_without.empty()) m += " (first: " + first_without + ")";
   m += ", " + std::to_string(unreadable) + " unreadable";
   if (!first_unreadable.empty()) m += " (first: " + first_unreadable + ")";
@@ -426,19 +428,39 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   return out;
 }
 
+std::vector<std::string> MissingImportOptions(const std::string& format, const ImportOptions& o) {
+  std::vector<std::string> missing;
+  const ChessboardOptions& b = o.board;
+  if (format == "images" && b.type == "charuco") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--charuco SQUARESXxSQUARESY (squares, each >= 3)");
+    if (!(b.square > 0)) missing.push_back("--square METERS (the square side, > 0)");
+    if (!(b.marker > 0 && b.marker < b.square)) missing.push_back("--marker METERS (the marker side, 0 < marker < square)");
+  } else if (format == "images") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--chessboard COLSxROWS (inner corners, each >= 2)");
+    if (!(b.square > 0)) missing.push_back("--square METERS (the square size, > 0)");
+  } else if (format == "vnl") {
+    if (b.cols < 2 || b.rows < 2) missing.push_back("--board COLSxROWS (corners of mrcal's grid, each >= 2)");
+    if (!(b.square > 0)) missing.push_back("--spacing METERS (the corner spacing, > 0)");
+  }
+  return missing;
+}
+
+void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing) {
+  for (const auto& m : MissingImportOptions(format, o)) missing.push_back(m);
+  if (missing.empty()) return;
+  std::string what = std::string(missing.size() == 1 ? "this option is" : "these options are") + " required for " +
+                     format + ": ";
+  for (size_t i = 0; i < missing.size(); ++i) what += (i ? "; " : "") + missing[i];
+  throw InputError("command line", "", what);
+}
+
 // ---------------------------------------------------------------------------
 // images
 
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
   ImportOutput out = NewImport("images", src);
   RequireFolder(src);
-  if (o.board.cols < 2 || o.board.rows < 2)
-    throw InputError("command line", o.board.type == "charuco" ? "--charuco" : "--chessboard",
-                     o.board.type == "charuco" ? "SQUARESXxSQUARESY (each >= 3) is required"
-                                               : "COLSxROWS (inner corners, each >= 2) is required");
-  if (o.board.type == "charuco" && !(o.board.marker > 0 && o.board.marker < o.board.square))
-    throw InputError("command line", "--marker", "the ChArUco marker side in m (0 < marker < square) is required");
-  if (!(o.board.square > 0)) throw InputError("command line", "--square", "the square size in m (> 0) is required");
+  RequireImportOptions("images", o);
   std::vector<std::string> patterns;
   for (const auto& p : Split(o.glob, ',')) if (!Trim(p).empty()) patterns.push_back(Trim(p));
   std::vector<std::string> names;

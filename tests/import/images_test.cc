@@ -161,10 +161,26 @@ TEST(ImportImages, NoImageWithTheTargetIsExitTwoWithTheTruthAndNothingWritten) {
   const std::string out = FreshDir("images_none");
   std::string msg;
   EXPECT_EQ(RunRigcal("import images " + src + " --chessboard 9x6 --square 0.025 --quiet --out " + out, &msg), 2);
-  EXPECT_NE(msg.find("no image shows the 9x6 chessboard"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("of 2 images, 1 readable without the target (first: a.jpg: chessboard 9x6 not found"),
+  EXPECT_NE(msg.find("the 9x6 chessboard (--chessboard COLSxROWS counts inner corners) was found in none of the 2 "
+                     "images: 1 readable without the target (first: a.jpg: chessboard 9x6 not found"),
             std::string::npos)
       << msg;
   EXPECT_NE(msg.find("1 unreadable (first: b.jpg: unreadable image"), std::string::npos) << msg;
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(ImportImages, EveryMissingRequiredOptionIsNamedInOneMessage) {
+  std::string msg;
+  EXPECT_EQ(RunRigcal(std::string("import images ") + testing::TempDir(), &msg), 2);
+  for (const char* opt : {"--out DIR", "--chessboard COLSxROWS", "--square METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  EXPECT_EQ(RunRigcal(std::string("import images ") + testing::TempDir() + " --charuco 5x7 --out /tmp/x", &msg), 2);
+  for (const char* opt : {"--square METERS", "--marker METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  EXPECT_EQ(RunRigcal(std::string("import vnl ") + testing::TempDir(), &msg), 2);
+  for (const char* opt : {"--out DIR", "--board COLSxROWS", "--spacing METERS"})
+    EXPECT_NE(msg.find(opt), std::string::npos) << opt << " not named in: " << msg;
+  // The help says what --size is for, vnl included.
+  EXPECT_EQ(RunRigcal("import --help", &msg), 0);
+  EXPECT_NE(msg.find("bouguet, vnl: image size"), std::string::npos) << msg;
 }

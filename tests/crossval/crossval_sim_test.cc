@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
 #include <string>
 
@@ -101,12 +102,24 @@ Dataset StationSet(int n, double sigma_px, unsigned seed) {
   return d;
 }
 
+// The simulated stations are exact (no robot noise), so the hand-eye problem here takes them as exact: the shipped
+// configs/hand_eye.yaml estimates a robot noise, whose variance component has nothing to converge to on noise-free
+// stations. The configuration is written here with `robot_poses: exact` and the intrinsics estimated.
+std::string ExactStationsConfig() {
+  const fs::path dir = fs::path(testing::TempDir()) / "rigcal_crossval_exact_cfg";
+  fs::create_directories(dir);
+  const std::string f = (dir / "hand_eye_exact.yaml").string();
+  std::ofstream(f) << "format: rigcal-hand-eye-1\nintrinsics: estimate\nfixed_intrinsics: [k3]\nrobot_poses: exact\n"
+                      "loss: {type: none, scale: 3.0}\nnoise:\n  estimate_from_residuals: true\n";
+  return f;
+}
+
 TEST(Crossval, LeaveOneStationOutOnSimulatedHandEyeGivesJackknifeNearTheReportedSigma) {
   const Dataset d = StationSet(24, 0.3, 17);
   CrossvalOptions o;
   o.split = SplitKind::kJackknife;
   o.quiet = true;
-  const CrossvalOutput out = RunCrossval(d, kSource + "/configs/hand_eye.yaml", o);
+  const CrossvalOutput out = RunCrossval(d, ExactStationsConfig(), o);
   ASSERT_EQ(out.runs.size(), 24u);
   for (const std::string& e : out.run_errors) EXPECT_EQ(e, "");
   std::vector<double> hand_eye;

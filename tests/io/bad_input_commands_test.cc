@@ -101,11 +101,7 @@ class BadCommand : public ::testing::Test {
     t.Save();
   }
   void SetYaml(const std::string& prefix, const std::string& line) {
-    TextFile y(Yaml());
-    const int i = y.Find(prefix);
-    ASSERT_GT(i, 0) << prefix;
-    y.Line(i) = line;
-    y.Save();
+    testing_run::ReplaceLineStartingWith(Yaml(), prefix, line);
   }
 
   std::string root_;

@@ -60,11 +60,7 @@ class BadInput : public ::testing::Test {
 
   // Replaces the problem.yaml line that starts with `prefix`.
   void SetYamlLine(const std::string& prefix, const std::string& line) {
-    TextFile y(Yaml());
-    const int i = y.Find(prefix);
-    ASSERT_GT(i, 0) << prefix;
-    y.Line(i) = line;
-    y.Save();
+    testing_run::ReplaceLineStartingWith(Yaml(), prefix, line);
   }
 
   std::string dir_;

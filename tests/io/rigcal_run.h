@@ -2,6 +2,7 @@
 // suites (tests/io) and the interruption tests (tests/app).
 #pragma once
 
+#include <gtest/gtest.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -134,6 +135,15 @@ inline void SetField(TextFile* t, int i, int f, const std::string& value) {
   std::string line;
   for (size_t k = 0; k < fields.size(); ++k) line += (k ? "," : "") + fields[k];
   t->Line(i) = line;
+}
+
+// The line of `path` that starts with `prefix` replaced by `line` (a failed assertion when there is none).
+inline void ReplaceLineStartingWith(const std::string& path, const std::string& prefix, const std::string& line) {
+  TextFile y(path);
+  const int i = y.Find(prefix);
+  ASSERT_GT(i, 0) << prefix << " not in " << path;
+  y.Line(i) = line;
+  y.Save();
 }
 
 }  // namespace testing_run

@@ -142,22 +142,23 @@ TEST_F(Interrupt, SigtermDuringMonteCarloExits143) {
               kStaging, 2.0, SIGTERM, "Monte Carlo runs");
 }
 
-// The OpenCV sample chessboards (9x6 inner corners), each linked many times so that the detection lasts.
+// The OpenCV sample chessboards (9x6 inner corners), each linked many times so that the detection lasts (1,300
+// images: about 14 s on an idle machine of this kind, so a signal 1.5 s after the start always finds it detecting;
+// the progress lines cannot serve as the marker, since on a fast machine the first comes only at the end).
 TEST_F(Interrupt, SigintDuringTheImageImportExits130) {
   const std::string images = parent_ + "_images";
   fs::create_directories(images);
   int n = 0;
-  for (int copy = 0; copy < 30; ++copy)
+  for (int copy = 0; copy < 100; ++copy)
     for (const auto& e : fs::directory_iterator(kOpencvImages)) {
       const std::string f = e.path().filename().string();
       if (f.rfind("left", 0) != 0 || e.path().extension() != ".jpg" || f == "left.jpg") continue;
       fs::create_symlink(e.path(), images + "/im" + std::to_string(copy) + "_" + f);
       ++n;
     }
-  ASSERT_GE(n, 300) << "the opencv-doc sample images are missing in " << kOpencvImages;
-  // The first progress line (after 5 s when stderr is not a terminal) shows that the detection runs.
-  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "detecting",
-              0.0, SIGINT, "detecting the target in");
+  ASSERT_GE(n, 1000) << "the opencv-doc sample images are missing in " << kOpencvImages;
+  Interrupted({"import", "images", images, "--chessboard", "9x6", "--square", "0.025", "--out", out_}, "", 1.5,
+              SIGINT, "detecting the target in");
   fs::remove_all(images);
 }
 

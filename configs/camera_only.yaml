@@ -4,9 +4,18 @@
 format: rigcal-camera-only-1
 
 # The lens model is the dataset's camera.model (pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3;
-# equidistant: fx fy cx cy k1 k2 k3 k4). No skew. Entries listed here are held at their start value
-# (distortion entries at 0 unless nominal.camera.intrinsics gives them).
-fixed_intrinsics: [k3]
+# equidistant: fx fy cx cy k1 k2 k3 k4). No skew.
+# fixed_intrinsics: auto lets the data choose k3 (equidistant: k4): the model with it free against the model with it
+# held at 0, on the same corners, by BIC (sum |e|^2 / sigma^2 + parameters * ln(rows)); the choice and both
+# criteria in result.yaml lens_selection:. A list instead holds exactly those entries at their start value
+# (distortion entries at 0 unless nominal.camera.intrinsics gives them), e.g. [k3] for the Bouguet toolbox's and
+# OpenCV's default model (configs/camera_only_bouguet.yaml).
+fixed_intrinsics: auto
+
+# Corner outliers (a bad detection, a corner on the wrong square): after a solve, sigma_robust = median(|e|) /
+# sqrt(2 ln 2) (px per coordinate), every corner with |e| > threshold_sigmas * sigma_robust rejected and the problem
+# solved again, until none is new (at most max_rounds). Listed in result.yaml outliers: (stamp, corner id, du, dv).
+outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10}
 
 # nominal:
 #   camera.intrinsics: [600, 600, 320, 240, 0, 0, 0, 0, 0]   # start value; default: Zhang's method

@@ -13,8 +13,10 @@ DIR holds a rigcal result (result.yaml, written by `rigcal solve` or `rigcal ste
                                projection-uncertainty map (from the intrinsics covariance, see below).
   from comparison.csv:         joint vs stepwise error against the truth with +-1 sigma error bars, per block.
   from optional files in DIR (drawn only when the file exists; the report lists the missing ones):
-    residuals_camera.csv   columns stamp_ns,corner_id,u,v,du,dv  (px; residual = measured - predicted):
-                           reprojection scatter over the image, per-image RMS over time, normalised histogram
+    residuals_camera.csv   columns stamp_ns,corner_id,u,v,du,dv  (px; residual = predicted - measured), and
+                           optionally outlier (1: rejected by the outlier rounds of camera_only / hand_eye):
+                           reprojection scatter over the image (rejected corners as red crosses), per-image RMS over
+                           time, normalised histogram (both of the corners kept)
     residuals_imu.csv      columns stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,
                            accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z
                            (rad/s, m/s^2; pred after the clock alignment): measured vs predicted over time,
@@ -400,9 +402,22 @@ def camera_residuals_section(rep, res, path, size):
         return
     stamp = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
     u, v, du, dv = (column(rows, c, path) for c in ("u", "v", "du", "dv"))
+    out = column(rows, "outlier", path) > 0.5 if "outlier" in rows[0] else np.zeros(len(rows), dtype=bool)
+    ou, ov, oe = u[out], v[out], np.hypot(du[out], dv[out])
+    keep = ~out
+    stamp, u, v, du, dv = stamp[keep], u[keep], v[keep], du[keep], dv[keep]
+    if out.any():
+        rep.p("%d corner(s) rejected as outliers (result.yaml <code>outliers:</code>), drawn as red crosses; "
+              "the largest residual %.1f px, the median %.1f px. The plots below use the %d corners kept."
+              % (int(out.sum()), float(np.max(oe)), float(np.median(oe)), len(u)))
+    if len(u) == 0:
+        return
     e = np.hypot(du, dv)
     fig, ax = plt.subplots(figsize=(7, 5.5))
     sc = ax.scatter(u, v, c=e, s=2, cmap="inferno", vmin=0, vmax=np.percentile(e, 99))
+    if out.any():
+        ax.scatter(ou, ov, marker="x", s=18, c="red", lw=0.8, label="rejected (%d)" % int(out.sum()))
+        ax.legend(loc="upper right", fontsize=8)
     if size:
         ax.set_xlim(0, size[0] - 1)
         ax.set_ylim(size[1] - 1, 0)
@@ -423,7 +438,7 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_xlabel("du [px]")
     ax.set_ylabel("dv [px]")
     ax.set_title("Reprojection residuals")
-    rep.figure(fig, "reprojection_residuals.png", "Reprojection residual vectors (measured - predicted)")
+    rep.figure(fig, "reprojection_residuals.png", "Reprojection residual vectors (predicted - measured)")
 
     order = np.argsort(stamp, kind="stable")
     stamp, du2 = stamp[order], (du * du + dv * dv)[order]
@@ -627,7 +642,7 @@ def comparison_section(rep, folder):
 # -------------------------------------------------------------------------------------------------------- main
 
 OPTIONAL_FILES = [
-    ("residuals_camera.csv", "stamp_ns,corner_id,u,v,du,dv",
+    ("residuals_camera.csv", "stamp_ns,corner_id,u,v,du,dv[,outlier]",
      "reprojection scatter, per-image RMS, camera residual histogram"),
     ("residuals_imu.csv", "stamp_ns,gyro_{meas,pred}_{x,y,z},accel_{meas,pred}_{x,y,z}",
      "gyro/accel measured vs predicted, IMU residual histograms"),

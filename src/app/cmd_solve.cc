@@ -100,9 +100,11 @@ int RunSolve(const Args& args) {
   if (!config_file.empty() && IsStaticProblemConfig(config_file)) {
     const Dataset d = LoadDataset(problem);
     OutputDir out(p.Get("--out"), {problem, config_file, d.dir + "/" + d.camera.detections_file});
-    Result r = SolveStaticProblem(d, config_file, p.Flag("--quiet"));
+    std::string residuals;
+    Result r = SolveStaticProblem(d, config_file, p.Flag("--quiet"), &residuals);
     MoveProjectionUncertaintyGridToFile(&r, out.Path(""));  // DIR/projection_uncertainty.csv (camera_only)
     WriteResult(r, out.Path("result.yaml"));
+    WriteFileAtomic(out.Path("residuals_camera.csv"), residuals);
     out.Commit();
     if (!p.Flag("--quiet")) PrintEstimates(r);
     return kExitOk;

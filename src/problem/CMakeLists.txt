@@ -5,6 +5,7 @@ rigcal_add_module(problem
     convergence.cc
     information.cc
     observability.cc
+    outliers.cc
     problem.cc
     result_builder.cc
     selection.cc

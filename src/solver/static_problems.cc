@@ -18,6 +18,8 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <set>
+#include <utility>
 #include <memory>
 
 #include "rigcal/core/error.h"
@@ -29,6 +31,7 @@
 #include "rigcal/problem/convergence.h"
 #include "rigcal/problem/information.h"
 #include "rigcal/problem/observability.h"
+#include "rigcal/problem/outliers.h"
 #include "rigcal/problem/problem.h"
 #include "rigcal/problem/result_builder.h"
 #include "rigcal/residuals/camera_from_target.h"
@@ -50,7 +53,8 @@ constexpr const char* kHandEyeFormat = "rigcal-hand-eye-1";
 constexpr double kUnobservableRatio = 1e-12;
 
 struct ImageData : TargetView {
-  int index = -1;  // into Dataset::images
+  int index = -1;        // into Dataset::images
+  std::vector<int> ids;  // corner ids, parallel to points / uv (the outlier rounds remove entries of all three)
 };
 
 bool Has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
@@ -95,6 +99,7 @@ StaticInput CollectImages(const Dataset& d, const StaticConfig& c, const char* m
     ImageData im;
     static_cast<TargetView&>(im) = ImageView(d, o);
     im.index = i;
+    im.ids = o.ids;
     if (c.kind == StaticKind::kHandEye) {
       auto it = robot_at.find(o.stamp_ns);
       if (it == robot_at.end())
@@ -427,6 +432,276 @@ StaticSolve Solve(const Dataset& d, const StaticConfig& c, const std::string& cf
   return o;
 }
 
+// ---- outlier rounds (problem/outliers.h) and the lens model chosen by the data ----
+
+// The corner residuals u_pred - u_meas (px) of every image at the current state; a corner that does not project
+// (behind the camera) gets an infinite residual.
+std::vector<std::vector<Eigen::Vector2d>> CornerResiduals(const StaticConfig& c, const StaticState& s,
+                                                          const StaticInput& in) {
+  std::vector<std::vector<Eigen::Vector2d>> e(in.ims.size());
+  for (size_t i = 0; i < in.ims.size(); ++i) {
+    const ImageData& im = in.ims[i];
+    const Pose T = CameraTarget(c, s, in, i);
+    for (size_t j = 0; j < im.points.size(); ++j) {
+      double uv[2];
+      const double inf = std::numeric_limits<double>::infinity();
+      e[i].push_back(Project(s.lens, s.intr, Eigen::Vector3d(T * im.points[j]), uv)
+                         ? Eigen::Vector2d(uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y())
+                         : Eigen::Vector2d(inf, inf));
+    }
+  }
+  return e;
+}
+
+// Every corner of the images in use and which of them are outliers; the problem is solved on the others.
+struct CornerSets {
+  StaticInput full;                         // all corners of the images still used (their poses are s.q / s.p)
+  std::vector<std::vector<bool>> outlier;   // parallel to full.ims[i].points
+  std::map<std::pair<int64_t, int>, int> first_round;  // (stamp, id) -> the round it was first rejected
+};
+
+CornerSets AllCorners(const StaticInput& in) {
+  CornerSets cs;
+  cs.full = in;
+  for (const auto& im : in.ims) cs.outlier.emplace_back(im.points.size(), false);
+  return cs;
+}
+
+StaticInput Inliers(const CornerSets& cs) {
+  StaticInput in = cs.full;
+  for (size_t i = 0; i < in.ims.size(); ++i) {
+    ImageData& im = in.ims[i];
+    size_t w = 0;
+    for (size_t j = 0; j < im.points.size(); ++j) {
+      if (cs.outlier[i][j]) continue;
+      im.points[w] = im.points[j];
+      im.uv[w] = im.uv[j];
+      im.ids[w] = im.ids[j];
+      ++w;
+    }
+    im.points.resize(w);
+    im.uv.resize(w);
+    im.ids.resize(w);
+  }
+  return in;
+}
+
+// Classifies every corner of cs->full at the state s: an outlier when |e| > k sigma_robust (sigma_robust of all of
+// them), so a corner rejected while the fit was pulled by the others comes back once it fits. An image left with
+// fewer than 4 inliers is dropped with its pose (and station) for good. Returns how many corners changed class;
+// log->rejected becomes the current outliers.
+long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* cs, StaticState* s, OutlierLog* log) {
+  const auto e = CornerResiduals(c, *s, cs->full);
+  std::vector<double> norms;
+  for (const auto& im : e)
+    for (const auto& r : im) norms.push_back(r.norm());
+  const double sr = RobustSigma2d(norms);
+  log->sigma_robust.push_back(sr);
+  const double lim = c.outliers.threshold_sigmas * sr;
+  long changed = 0;
+  std::vector<bool> keep_image(cs->full.ims.size(), true);
+  log->rejected.clear();
+  for (size_t i = 0; i < cs->full.ims.size(); ++i) {
+    const ImageData& im = cs->full.ims[i];
+    const int64_t stamp = d.images[im.index].stamp_ns;
+    size_t inliers = 0;
+    for (size_t j = 0; j < im.points.size(); ++j) {
+      const bool out = !(e[i][j].norm() <= lim);
+      changed += out != cs->outlier[i][j];
+      cs->outlier[i][j] = out;
+      if (!out) {
+        ++inliers;
+        continue;
+      }
+      const auto key = std::make_pair(stamp, im.ids[j]);
+      cs->first_round.emplace(key, round);
+      log->rejected.push_back({stamp, im.ids[j], e[i][j].x(), e[i][j].y(), cs->first_round[key]});
+    }
+    if (inliers < 4) keep_image[i] = false;
+  }
+  // Images dropped: their outliers stay listed (with the residual they had), the image is recorded.
+  size_t w = 0;
+  for (size_t i = 0; i < cs->full.ims.size(); ++i) {
+    if (!keep_image[i]) {
+      const int64_t stamp = d.images[cs->full.ims[i].index].stamp_ns;
+      log->images_dropped.push_back(stamp);
+      for (const auto& r : log->rejected)
+        if (r.stamp_ns == stamp) log->dropped_rejected.push_back(r);
+      log->rejected.erase(std::remove_if(log->rejected.begin(), log->rejected.end(),
+                                         [stamp](const RejectedCorner& r) { return r.stamp_ns == stamp; }),
+                          log->rejected.end());
+      continue;
+    }
+    if (w != i) {  // (a self-move would empty the vectors)
+      cs->full.ims[w] = std::move(cs->full.ims[i]);
+      cs->outlier[w] = std::move(cs->outlier[i]);
+      if (!cs->full.stations.empty()) cs->full.stations[w] = cs->full.stations[i];
+      if (!s->q.empty()) {
+        s->q[w] = s->q[i];
+        s->p[w] = s->p[i];
+      }
+    }
+    ++w;
+  }
+  cs->full.ims.resize(w);
+  cs->outlier.resize(w);
+  if (!cs->full.stations.empty()) cs->full.stations.resize(w);
+  if (!s->q.empty()) {
+    s->q.resize(w);
+    s->p.resize(w);
+  }
+  if (cs->full.ims.size() < 3)
+    throw SolveError("outlier rejection left fewer than 3 images with >= 4 corners (sigma_robust " +
+                     std::to_string(sr) + " px); set outliers: {reject: false} to solve with every corner");
+  return changed;
+}
+
+// Solve on the inliers, then (outliers.reject) classify every corner again and solve again until no corner
+// changes class, at most max_rounds times. `log` carries over between calls (the lens selection continues it).
+StaticSolve SolveRejecting(const Dataset& d, const StaticConfig& c, const std::string& cfg, const char* method,
+                           CornerSets* cs, StaticInput* in, StaticState* s, OutlierLog* log) {
+  *in = Inliers(*cs);
+  StaticSolve o = Solve(d, c, cfg, *in, method, s);
+  ++log->rounds;
+  if (!c.outliers.enabled) return o;
+  for (int k = 0; k < c.outliers.max_rounds; ++k) {
+    const long changed = Reclassify(d, c, log->rounds, cs, s, log);
+    if (!c.quiet)
+      std::fprintf(stderr,
+                   "solve: %s outliers round %d: sigma_robust %.4f px, %zu corner(s) beyond %.1f sigma, %ld changed "
+                   "class%s\n",
+                   method, log->rounds, log->sigma_robust.back(), log->rejected.size(), c.outliers.threshold_sigmas,
+                   changed, changed > 0 ? "; solving again" : "");
+    if (changed == 0) break;
+    *in = Inliers(*cs);
+    o = Solve(d, c, cfg, *in, method, s);
+    ++log->rounds;
+  }
+  return o;
+}
+
+// The distortion entry the selection decides: k3 (pinhole-radtan) or k4 (equidistant), held at 0 or free.
+const char* SelectedEntry(LensModel lens) { return lens == LensModel::kEquidistant ? "k4" : "k3"; }
+
+int IntrinsicIndex(LensModel lens, const std::string& name) {
+  for (int k = 0; k < 9; ++k)
+    if (name == IntrinsicName(lens, k)) return k;
+  throw SolveError("unknown intrinsic " + name);
+}
+
+StaticConfig WithEntry(StaticConfig c, const std::string& entry, bool held) {
+  auto& f = c.fixed_intrinsics;
+  f.erase(std::remove(f.begin(), f.end(), entry), f.end());
+  if (held) f.push_back(entry);
+  return c;
+}
+
+struct LensCandidate {
+  std::string entry;
+  bool held = false;
+  long parameters = 0, rows = 0;
+  double ss = 0, bic = 0;
+};
+
+// BIC of each candidate on the same corners: sum |e|^2 / sigma^2 + parameters * ln(rows), sigma^2 that of the
+// larger model (ss / (rows - parameters)).
+YAML::Node LensSelectionNode(const LensCandidate& held, const LensCandidate& free, bool chose_free) {
+  YAML::Node n;
+  n["entry"] = held.entry;
+  n["chosen"] = chose_free ? held.entry + " free" : held.entry + " held at 0";
+  n["criterion"] = "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the "
+                   "inliers of the larger model), sigma^2 = ss / (rows - parameters) of the larger model; the "
+                   "lower wins";
+  for (const LensCandidate* k : {&held, &free}) {
+    YAML::Node e;
+    e["parameters"] = k->parameters;
+    e["rows"] = k->rows;
+    e["rms_px"] = std::sqrt(k->ss / static_cast<double>(k->rows));
+    e["bic"] = k->bic;
+    n[k->held ? "held" : "free"] = e;
+  }
+  n["bic_held_minus_free"] = held.bic - free.bic;
+  return n;
+}
+
+// fixed_intrinsics: auto — the model with the selected entry free (after its outlier rounds) against the same
+// with the entry held at 0 on the same corners; the held model, when it wins, gets its own outlier rounds.
+StaticSolve SolveSelectingLens(const Dataset& d, StaticConfig* c, const std::string& cfg, const char* method,
+                               CornerSets* cs, StaticInput* in, StaticState* s, OutlierLog* log,
+                               YAML::Node* selection) {
+  const std::string entry = SelectedEntry(s->lens);
+  const StaticConfig c_free = WithEntry(*c, entry, false), c_held = WithEntry(*c, entry, true);
+  StaticSolve o_free = SolveRejecting(d, c_free, cfg, method, cs, in, s, log);
+  StaticState s_held = *s;
+  s_held.intr[IntrinsicIndex(s->lens, entry)] = 0.0;
+  StaticSolve o_held = Solve(d, c_held, cfg, *in, method, &s_held);
+  LensCandidate k[2];
+  const StaticState* st[2] = {&s_held, s};
+  const StaticSolve* os[2] = {&o_held, &o_free};
+  const StaticConfig* cfgs[2] = {&c_held, &c_free};
+  for (int i = 0; i < 2; ++i) {
+    const PixelStats px = Pixels(*cfgs[i], *st[i], *in, 1.0, 1.0, 1.0);
+    k[i].entry = entry;
+    k[i].held = i == 0;
+    k[i].parameters = os[i]->n_params;
+    k[i].rows = 2 * px.corners;
+    k[i].ss = px.ss;
+  }
+  const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
+  for (auto& ki : k) ki.bic = ki.ss / sigma2 + static_cast<double>(ki.parameters) * std::log(double(ki.rows));
+  const bool chose_free = k[1].bic < k[0].bic;
+  if (!c->quiet)
+    std::fprintf(stderr, "solve: lens model: %s (BIC held %.1f, free %.1f; RMS %.4f / %.4f px)\n",
+                 chose_free ? (entry + " free").c_str() : (entry + " held at 0").c_str(), k[0].bic, k[1].bic,
+                 std::sqrt(k[0].ss / k[0].rows), std::sqrt(k[1].ss / k[1].rows));
+  *selection = LensSelectionNode(k[0], k[1], chose_free);
+  if (chose_free) {
+    *c = c_free;
+    return o_free;
+  }
+  *c = c_held;
+  *s = s_held;
+  // Solved again on `s` (the comparison's problem points into s_held), from its optimum, with the held model's own
+  // outlier rounds.
+  return SolveRejecting(d, *c, cfg, method, cs, in, s, log);
+}
+
+// residuals_camera.csv of the final state: every corner of every image used (stamp_ns, corner_id, u, v, du, dv in
+// px, du = u_pred - u_meas, as the joint writes it) with a last column `outlier` (1: rejected by the outlier rounds;
+// a rejected corner of an image dropped by them keeps the residual it had when it was rejected).
+std::string ResidualsCsv(const Dataset& d, const StaticConfig& c, const StaticState& s, const StaticInput& in,
+                         const OutlierLog& log) {
+  std::set<std::pair<int64_t, int>> rejected;
+  for (const auto& r : log.rejected) rejected.insert({r.stamp_ns, r.id});
+  for (const auto& r : log.dropped_rejected) rejected.insert({r.stamp_ns, r.id});
+  std::string out = "stamp_ns,corner_id,u,v,du,dv,outlier\n";
+  char buf[160];
+  const auto row = [&](int64_t t, int id, const Eigen::Vector2d& uv, double du, double dv, bool outlier) {
+    std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f,%d\n", static_cast<long long>(t), id, uv.x(), uv.y(),
+                  du, dv, outlier ? 1 : 0);
+    out += buf;
+  };
+  for (size_t i = 0; i < in.ims.size(); ++i) {
+    const ImageObs& im = d.images[in.ims[i].index];
+    const Pose T = CameraTarget(c, s, in, i);
+    for (size_t j = 0; j < im.ids.size(); ++j) {
+      double uv[2];
+      if (!Project(s.lens, s.intr, Eigen::Vector3d(T * d.target.points[im.ids[j]]), uv)) continue;
+      row(im.stamp_ns, im.ids[j], im.uv[j], uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y(),
+          rejected.count({im.stamp_ns, im.ids[j]}) > 0);
+    }
+  }
+  std::set<int64_t> dropped(log.images_dropped.begin(), log.images_dropped.end());
+  for (const auto& r : log.dropped_rejected) {
+    if (!dropped.count(r.stamp_ns)) continue;
+    for (const ImageObs& im : d.images)
+      if (im.stamp_ns == r.stamp_ns)
+        for (size_t j = 0; j < im.ids.size(); ++j)
+          if (im.ids[j] == r.id) row(r.stamp_ns, r.id, im.uv[j], r.du, r.dv, true);
+  }
+  return out;
+}
+
 YAML::Node PoseNode(const Pose& T) {
   YAML::Node n;
   const Eigen::Vector3d rv = T.RotVec();
@@ -544,7 +819,8 @@ YAML::Node SolverNode(const StaticConfig& c, const char* method, const StaticSta
 // The result: estimates with the layer's statuses and sigmas (the covariance from the last problem's weights
 // 1 / sigma_built, rescaled to the noise stated), residual statistics, noise, images, projection uncertainty.
 Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, const StaticState& s,
-                  const StaticInput& in, const InitInfo& init, const StaticSolve& o, double t0, double t_init) {
+                  const StaticInput& in, const InitInfo& init, const StaticSolve& o, const OutlierLog& log,
+                  const YAML::Node& lens_selection, double t0, double t_init) {
   const double t_cov0 = WallSeconds();
   const bool with_pu = c.kind == StaticKind::kCameraOnly && c.projection_uncertainty && o.pb->num_calibration() > 0;
   const Information info = StaticInformation(*o.pb, c, with_pu);
@@ -578,6 +854,8 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
     images.push_back(n);
   }
   r.extra["images"] = images;
+  r.extra["outliers"] = OutlierNode(log);
+  if (lens_selection) r.extra["lens_selection"] = lens_selection;
   if (with_pu) r.extra["projection_uncertainty"] = ProjectionUncertaintyNode(d, c, s, *o.pb, info, m, scale2);
   YAML::Node solver = SolverNode(c, method, s, in, init, o, m);
   YAML::Node times;
@@ -629,7 +907,19 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     root.Fail("format", "expected '" + std::string(kCameraOnlyFormat) + "' or '" + kHandEyeFormat + "', got '" +
                             format + "'");
   }
-  c.fixed_intrinsics = ReadFixedIntrinsics(root);
+  // fixed_intrinsics: auto (or absent): the data choose k3 (equidistant: k4); a list: exactly those held.
+  const YAML::Node fi = root.Raw("fixed_intrinsics");
+  if (fi && fi.IsScalar()) {
+    if (fi.as<std::string>() != "auto")
+      root.Fail("fixed_intrinsics", "must be 'auto' or a list of intrinsic names (fx fy cx cy k1 k2 p1 p2 k3 k4)");
+    c.select_lens = true;
+  } else if (fi && fi.IsSequence()) {
+    c.fixed_intrinsics = ReadFixedIntrinsics(root);
+    c.select_lens = false;
+  } else if (fi && !fi.IsNull()) {
+    root.Fail("fixed_intrinsics", "must be 'auto' or a list of intrinsic names (fx fy cx cy k1 k2 p1 p2 k3 k4)");
+  }
+  c.outliers = ReadOutlierOptions(root, c.outliers);
   if (auto nm = root.GetOptionalMap("nominal")) {
     if (nm->Has("camera.intrinsics")) c.nominal_intrinsics = nm->GetVector("camera.intrinsics", 9);
     else nm->Ignore("camera.intrinsics");
@@ -689,10 +979,10 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   return c;
 }
 
-Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet) {
+Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet, std::string* residuals_csv) {
   StaticConfig c = LoadStaticConfig(config_path);
   c.quiet = quiet;
-  return SolveStatic(d, c);
+  return SolveStatic(d, c, residuals_csv);
 }
 
 // hand_eye `intrinsics: dataset`: the dataset's published intrinsics held when it has them (and the
@@ -717,7 +1007,7 @@ static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
   return c;
 }
 
-Result SolveStatic(const Dataset& d, const StaticConfig& c_in) {
+Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv) {
   const StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
   const double t0 = WallSeconds();
   const std::string cfg = c.file.empty() ? std::string("static configuration") : c.file;
@@ -725,11 +1015,21 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in) {
   if (!d.has_camera()) throw InputError(d.problem_file, "key camera", std::string(method) + " needs camera corners");
   StaticState s;
   s.lens = LensModelFromString(d.camera.model);
-  const StaticInput in = CollectImages(d, c, method);
-  const InitInfo init = Initialise(d, c, cfg, in, &s);
+  StaticInput in = CollectImages(d, c, method);
+  CornerSets cs = AllCorners(in);
+  OutlierLog log;
+  log.options = c.outliers;
+  for (const auto& im : in.ims) log.measurements += static_cast<long>(im.points.size());
+  // The selection starts from Zhang's method with the selected entry held (OpenCV's k3 on few views is wild).
+  const bool select = c.select_lens && c.estimate_intrinsics;
+  const InitInfo init = Initialise(d, select ? WithEntry(c, SelectedEntry(s.lens), true) : c, cfg, in, &s);
   const double t_init = WallSeconds() - t0;
-  const StaticSolve o = Solve(d, c, cfg, in, method, &s);
-  return MakeResult(d, c, method, s, in, init, o, t0, t_init);
+  YAML::Node lens_selection;
+  StaticConfig c_final = c;
+  const StaticSolve o = select ? SolveSelectingLens(d, &c_final, cfg, method, &cs, &in, &s, &log, &lens_selection)
+                               : SolveRejecting(d, c, cfg, method, &cs, &in, &s, &log);
+  if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, in, log);
+  return MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
 }
 
 }  // namespace rigcal

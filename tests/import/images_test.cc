@@ -3,6 +3,10 @@
 // imported; camera_only (configs/camera_only.yaml) on the import agrees with cv::calibrateCamera on the same
 // corners and the same lens model; when no image shows the target the error says why.
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <set>
+#include <utility>
 
 #include <cfloat>
 #include <cmath>
@@ -97,12 +101,20 @@ TEST(ImportImages, LeftStarImportsTheThirteenViewsLogsLeftJpgAndCameraOnlyAgrees
             0)
       << msg;
   const rigcal::Result r = rigcal::ReadResult(res_dir + "/result.yaml");
+  // The same corners: those rigcal kept (its outlier rounds list the rejected), and the model its lens selection
+  // chose (FlagsOfFixed).
+  const YAML::Node y = YAML::LoadFile(res_dir + "/result.yaml");
+  std::set<std::pair<int64_t, int>> rejected;
+  for (const auto& row : y["outliers"]["rejected"]) rejected.insert({row[0].as<int64_t>(), row[1].as<int>()});
+  std::printf("lens selection: %s; %zu corner(s) rejected\n", y["lens_selection"]["chosen"].as<std::string>().c_str(),
+              rejected.size());
   std::vector<std::vector<cv::Point3f>> obj;
   std::vector<std::vector<cv::Point2f>> pix;
   for (const auto& im : d.images) {
     obj.emplace_back();
     pix.emplace_back();
     for (size_t j = 0; j < im.ids.size(); ++j) {
+      if (rejected.count({im.stamp_ns, im.ids[j]})) continue;
       const Eigen::Vector3d& X = d.target.points[im.ids[j]];
       obj.back().emplace_back(X.x(), X.y(), X.z());
       pix.back().emplace_back(im.uv[j].x(), im.uv[j].y());

@@ -4,3 +4,5 @@ rigcal_add_test(static_real_test SOURCES real_data_test.cc LIBS rigcal::solver r
 rigcal_add_test(projection_uncertainty_test SOURCES projection_uncertainty_test.cc LIBS rigcal::solver rigcal::import)
 rigcal_add_test(shipped_config_test SOURCES shipped_config_test.cc LIBS rigcal::solver rigcal::io)
 add_dependencies(shipped_config_test rigcal)
+rigcal_add_test(static_outliers_test SOURCES outliers_test.cc LIBS rigcal::solver rigcal::import LABELS slow)
+add_dependencies(static_outliers_test rigcal)

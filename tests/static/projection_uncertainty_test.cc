@@ -147,9 +147,9 @@ TEST(ProjectionUncertainty, CameraOnlyMatchesMrcalOnBouguetCorners) {
   rigcal::WriteImport(rigcal::ImportBouguet(dir, io), ds);
   const rigcal::Dataset d = rigcal::LoadDataset(ds + "/problem.yaml");
   for (const std::string range : {"inf", "0.5"}) {
-    rigcal::StaticConfig c;
-    c.kind = rigcal::StaticKind::kCameraOnly;
-    c.fixed_intrinsics = {"k3"};
+    // mrcal run on the same model (OpenCV's without k3) and every corner: the README's named configuration.
+    rigcal::StaticConfig c =
+        rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only_bouguet.yaml");
     c.quiet = true;
     rigcal::ProjectionUncertaintyOptions o;
     o.range_m = range == "inf" ? std::numeric_limits<double>::infinity() : std::stod(range);

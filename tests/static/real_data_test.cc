@@ -39,10 +39,13 @@ Dataset WriteAndLoad(const rigcal::ImportOutput& imp, const std::string& name) {
   return rigcal::LoadDataset(out + "/problem.yaml");
 }
 
+// Another tool's model and estimator: exactly these entries held, every corner used.
 rigcal::StaticConfig CameraOnly(std::vector<std::string> fixed) {
   rigcal::StaticConfig c;
   c.kind = rigcal::StaticKind::kCameraOnly;
   c.fixed_intrinsics = std::move(fixed);
+  c.select_lens = false;
+  c.outliers.enabled = false;
   c.quiet = true;
   return c;
 }
@@ -129,7 +132,10 @@ TEST(RealData, BouguetCalibExampleMatchesTheToolbox) {
   EXPECT_EQ(d.target.cols, 13);
   EXPECT_EQ(d.target.rows, 12);
   EXPECT_NEAR(d.target.square, 0.030, 1e-12);
-  const rigcal::Result r = rigcal::SolveStatic(d, CameraOnly({"k3"}));
+  // The configuration named in the README for the toolbox's model (k3 held, every corner used).
+  rigcal::StaticConfig c = rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only_bouguet.yaml");
+  c.quiet = true;
+  const rigcal::Result r = rigcal::SolveStatic(d, c);
   // The toolbox's result (Calib_Results_old1.mat, README of the data folder): values and *_error (~3 sigma).
   const char* names[8] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"};
   const double ref[8] = {657.46236, 657.94604, 303.13743, 242.56993, -0.254025, 0.121428, -0.000209, 0.0000196};
@@ -169,6 +175,8 @@ rigcal::StaticConfig VispHandEyeConfig(const double* nominal, bool fixed) {
   c.estimate_intrinsics = !fixed;
   c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(nominal, 9);
   c.fixed_intrinsics = {"k3"};
+  c.select_lens = false;
+  c.outliers.enabled = false;
   c.quiet = true;
   return c;
 }

@@ -68,6 +68,7 @@ rigcal::StaticConfig Config(rigcal::StaticKind kind) {
   rigcal::StaticConfig c;
   c.kind = kind;
   c.fixed_intrinsics = {"k3"};
+  c.select_lens = false;  // the simulated camera's k3 is 0 and held (the selection has its own tests)
   c.quiet = true;
   return c;
 }

@@ -40,6 +40,7 @@
 
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
+#include "rigcal/problem/outliers.h"
 #include "rigcal/residuals/robust.h"
 #include "rigcal/solver/projection_uncertainty.h"
 
@@ -58,6 +59,14 @@ struct StaticConfig {
   std::string intrinsics_source;  // set by the solve: where the intrinsics came from (result.yaml solver:)
   std::optional<Eigen::VectorXd> nominal_intrinsics;  // 9 (models/camera.h layout); start (or fixed) value
   std::vector<std::string> fixed_intrinsics;      // held at their start value (e.g. k3, held at 0 by Zhang)
+  // fixed_intrinsics: auto (the reader's default, and this struct's): besides fixed_intrinsics, k3 (equidistant:
+  // k4) is held at 0 or freed as the data say: the model with it free (after its outlier rounds) against the one
+  // with it held, on the same corners, by BIC; choice and evidence in result.yaml lens_selection:. Only when the
+  // intrinsics are estimated. A configuration that lists fixed_intrinsics sets this false.
+  bool select_lens = true;
+  // Corner outliers (problem/outliers.h): rejected beyond threshold_sigmas robust sigmas, solved again until none
+  // is new; result.yaml outliers: lists them. Key outliers: {reject, threshold_sigmas, max_rounds}.
+  OutlierOptions outliers;
   RobustLoss loss{LossType::kNone, 3.0};          // per corner, scale in sigmas
   std::optional<double> corner_px;                // px; default: the dataset's noise.corner_px
   bool estimate_noise = true;                     // a-posteriori sigma from the residuals
@@ -91,8 +100,11 @@ bool IsStaticProblemConfig(const std::string& config_path);
 // Strict reader (InputError with file, line and key; unknown keys rejected).
 StaticConfig LoadStaticConfig(const std::string& path);
 
-// Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye.
-Result SolveStatic(const Dataset& d, const StaticConfig& c);
-Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet);
+// Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye. With
+// `residuals_csv`, also the content of residuals_camera.csv: stamp_ns, corner_id, u, v, du, dv (px, du = u_pred -
+// u_meas) and outlier (1: rejected by the outlier rounds) for every corner of the images used.
+Result SolveStatic(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr);
+Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet,
+                          std::string* residuals_csv = nullptr);
 
 }  // namespace rigcal

@@ -1,0 +1,44 @@
+# rigcal camera-only calibration with the Bouguet toolbox's (and cv::calibrateCamera's default) model and estimator,
+# for comparing with those tools: k3 held at 0, every corner used (no outlier rejection), plain least squares.
+# The shipped configs/camera_only.yaml differs in two keys: fixed_intrinsics: auto and outliers: {reject: true}.
+# (rigcal solve problem.yaml --config configs/camera_only_bouguet.yaml --out DIR)
+# Every key is optional except format; unknown keys are rejected. Units: px, m, rad.
+format: rigcal-camera-only-1
+
+# The lens model is the dataset's camera.model (pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3;
+# equidistant: fx fy cx cy k1 k2 k3 k4). No skew.
+# fixed_intrinsics: auto lets the data choose k3 (equidistant: k4): the model with it free against the model with it
+# held at 0, on the same corners, by BIC (sum |e|^2 / sigma^2 + parameters * ln(rows)); the choice and both
+# criteria in result.yaml lens_selection:. A list instead holds exactly those entries at their start value
+# (distortion entries at 0 unless nominal.camera.intrinsics gives them), e.g. [k3] for the Bouguet toolbox's and
+# OpenCV's default model (configs/camera_only_bouguet.yaml).
+fixed_intrinsics: [k3]
+
+# Corner outliers (a bad detection, a corner on the wrong square): after a solve, sigma_robust = median(|e|) /
+# sqrt(2 ln 2) (px per coordinate), every corner with |e| > threshold_sigmas * sigma_robust rejected and the problem
+# solved again, until none is new (at most max_rounds). Listed in result.yaml outliers: (stamp, corner id, du, dv).
+outliers: {reject: false}
+
+# nominal:
+#   camera.intrinsics: [600, 600, 320, 240, 0, 0, 0, 0, 0]   # start value; default: Zhang's method
+
+loss: {type: none, scale: 3.0}    # per corner: none | huber | cauchy, scale in sigmas
+
+noise:
+  # corner_px: 0.5                # px; default the dataset's noise.corner_px
+  estimate_from_residuals: true   # sigma_px = sqrt(sum |e|^2 / (2 N - n)) (stated in result.yaml noise:)
+
+# Projection uncertainty (mrcal's definition, mean-frames propagation through the board poses): worst-direction
+# stdev of the re-projected pixel on a grid; summary in result.yaml projection_uncertainty:, the grid in
+# DIR/projection_uncertainty.csv.
+projection_uncertainty: {enabled: true, range: infinity, grid: [16, 12]}   # range: m along the ray, or infinity
+
+init:
+  max_images: 60                  # images for Zhang's method (spread over the set)
+
+solver:
+  max_iterations: 200
+  threads: 2
+  function_tolerance: 1.0e-14
+  gradient_tolerance: 1.0e-14
+  parameter_tolerance: 1.0e-12

@@ -1,0 +1,272 @@
+// Corner outliers and the lens model chosen by the data, with the shipped configs/camera_only.yaml through the
+// commands a user types:
+//  - the robust scale (problem/outliers.h) on known values, the reader's keys;
+//  - real corners (Bouguet's clicked corners, the OpenCV left*.jpg detections) with 3 % of them moved by 20-50 px
+//    in a random direction (as a bad detection does): fx, fy, cx, cy within 1 sigma of the clean solve's, at least
+//    90 % of the moved corners among the rejected and fewer than 1 % of the clean ones;
+//  - fixed_intrinsics: auto on simulated corners: k3 freed when the lens has one, held when it has none, and the
+//    evidence in result.yaml.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/yaml_reader.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/problem/outliers.h"
+#include "static_test_util.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using rigcal_test::FreshDir;
+using rigcal_test::RunRigcal;
+
+const std::string kShipped = std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml";
+const char kOpenCvData[] = "/usr/share/doc/opencv-doc/examples/data";
+
+TEST(Outliers, RobustSigmaOfRayleighNormsIsThePerCoordinateSigma) {
+  // median(|e|) = sigma sqrt(2 ln 2) for a 2-D Gaussian: norms with that median give sigma back.
+  const double s = std::sqrt(2.0 * std::log(2.0));
+  EXPECT_NEAR(rigcal::RobustSigma2d({0.1, s, 100.0}), 1.0, 1e-12);
+  EXPECT_EQ(rigcal::RobustSigma2d({}), 0.0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> N(0.0, 0.4);
+  std::vector<double> norms;
+  for (int i = 0; i < 200000; ++i) norms.push_back(std::hypot(N(rng), N(rng)));
+  for (int i = 0; i < 6000; ++i) norms.push_back(35.0);  // 3 % gross outliers hardly move it
+  EXPECT_NEAR(rigcal::RobustSigma2d(norms), 0.4, 0.02);
+}
+
+TEST(Outliers, ReaderKeysAndTheirErrors) {
+  const auto read = [](const std::string& text) {
+    const rigcal::YamlMap m = rigcal::YamlMap::LoadString(text, "cfg.yaml");
+    const rigcal::OutlierOptions o = rigcal::ReadOutlierOptions(m, rigcal::OutlierOptions{});
+    m.Finish();
+    return o;
+  };
+  const rigcal::OutlierOptions o = read("outliers: {reject: false, threshold_sigmas: 5, max_rounds: 3}\n");
+  EXPECT_FALSE(o.enabled);
+  EXPECT_EQ(o.threshold_sigmas, 5.0);
+  EXPECT_EQ(o.max_rounds, 3);
+  EXPECT_TRUE(read("{}\n").enabled);
+  for (const char* bad : {"outliers: {threshold_sigmas: 0.5}\n", "outliers: {max_rounds: 0}\n",
+                          "outliers: {rejct: true}\n", "outliers: {threshold_sigmas: .nan}\n"}) {
+    try {
+      read(bad);
+      ADD_FAILURE() << "accepted: " << bad;
+    } catch (const rigcal::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("cfg.yaml"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("outliers"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// cam0_corners.csv rows: stamp, id, u, v (the header kept as it is).
+struct CornerFile {
+  std::vector<std::string> header;
+  std::vector<std::tuple<long long, int, double, double>> rows;
+};
+
+CornerFile ReadCorners(const std::string& path) {
+  CornerFile f;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') {
+      f.header.push_back(line);
+      continue;
+    }
+    std::stringstream ss(line);
+    std::string a, b, c, d;
+    std::getline(ss, a, ',');
+    std::getline(ss, b, ',');
+    std::getline(ss, c, ',');
+    std::getline(ss, d, ',');
+    f.rows.emplace_back(std::stoll(a), std::stoi(b), std::stod(c), std::stod(d));
+  }
+  return f;
+}
+
+void WriteCorners(const std::string& path, const CornerFile& f) {
+  std::ofstream out(path);
+  for (const auto& h : f.header) out << h << "\n";
+  char buf[128];
+  for (const auto& [t, id, u, v] : f.rows) {
+    std::snprintf(buf, sizeof buf, "%lld,%d,%.6f,%.6f\n", t, id, u, v);
+    out << buf;
+  }
+}
+
+// A copy of the dataset `src` (its folder) with 3 % of the corners moved by 20-50 px in a random direction, kept
+// inside the image; returns the moved (stamp, id) pairs.
+std::set<std::pair<long long, int>> MakeOutliers(const std::string& src, const std::string& dst, unsigned seed) {
+  fs::create_directories(dst);
+  for (const auto& e : fs::directory_iterator(src))
+    if (e.is_regular_file()) fs::copy_file(e.path(), dst + "/" + e.path().filename().string());
+  const rigcal::Dataset d = rigcal::LoadDataset(dst + "/problem.yaml");
+  CornerFile f = ReadCorners(dst + "/cam0_corners.csv");
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::set<std::pair<long long, int>> moved;
+  const size_t n = static_cast<size_t>(std::lround(0.03 * static_cast<double>(f.rows.size())));
+  while (moved.size() < n) {
+    auto& [t, id, u, v] = f.rows[static_cast<size_t>(U(rng) * static_cast<double>(f.rows.size())) % f.rows.size()];
+    if (moved.count({t, id})) continue;
+    const double r = 20.0 + 30.0 * U(rng), a = 2.0 * M_PI * U(rng);
+    const double nu = u + r * std::cos(a), nv = v + r * std::sin(a);
+    if (nu < 0 || nv < 0 || nu > d.camera.width - 1 || nv > d.camera.height - 1) continue;
+    u = nu;
+    v = nv;
+    moved.insert({t, id});
+  }
+  WriteCorners(dst + "/cam0_corners.csv", f);
+  return moved;
+}
+
+// Solves `dataset` with the shipped camera_only.yaml through the command; the result and its rejected corners.
+rigcal::Result SolveShipped(const std::string& dataset, const std::string& out,
+                            std::set<std::pair<long long, int>>* rejected) {
+  const int rc = RunRigcal("solve " + dataset + "/problem.yaml --config " + kShipped + " --out " + out + " --quiet");
+  EXPECT_EQ(rc, 0) << dataset;
+  const YAML::Node y = YAML::LoadFile(out + "/result.yaml");
+  EXPECT_TRUE(y["outliers"]["reject"].as<bool>());
+  for (const auto& row : y["outliers"]["rejected"])
+    rejected->insert({row[0].as<long long>(), row[1].as<int>()});
+  EXPECT_EQ(y["outliers"]["rejected_count"].as<size_t>(), rejected->size());
+  return rigcal::ReadResult(out + "/result.yaml");
+}
+
+void ExpectOutliersRejected(const std::string& clean_dataset, const std::string& tag) {
+  std::set<std::pair<long long, int>> rejected_clean, rejected;
+  const rigcal::Result clean = SolveShipped(clean_dataset, FreshDir(tag + "_clean_out"), &rejected_clean);
+  const std::string bad_dataset = FreshDir(tag + "_bad");
+  const auto moved = MakeOutliers(clean_dataset, bad_dataset, 11);
+  const rigcal::Result bad = SolveShipped(bad_dataset, FreshDir(tag + "_bad_out"), &rejected);
+  const long total = static_cast<long>(ReadCorners(clean_dataset + "/cam0_corners.csv").rows.size());
+  long moved_rejected = 0, clean_rejected = 0;
+  for (const auto& k : rejected) (moved.count(k) ? moved_rejected : clean_rejected)++;
+  const double clean_total = static_cast<double>(total - static_cast<long>(moved.size()));
+  std::printf("%s: %ld corners, %zu moved; rejected %ld of the moved (%.1f %%), %ld of the clean (%.3f %%); "
+              "clean solve rejected %zu\n",
+              tag.c_str(), total, moved.size(), moved_rejected, 100.0 * moved_rejected / moved.size(), clean_rejected,
+              100.0 * clean_rejected / clean_total, rejected_clean.size());
+  EXPECT_GE(moved_rejected, static_cast<long>(std::ceil(0.9 * static_cast<double>(moved.size()))));
+  EXPECT_LT(static_cast<double>(clean_rejected), 0.01 * clean_total);
+  for (const char* n : {"fx", "fy", "cx", "cy"}) {
+    const rigcal::Estimate& c = rigcal_test::Get(clean, std::string("camera.") + n);
+    const rigcal::Estimate& b = rigcal_test::Get(bad, std::string("camera.") + n);
+    ASSERT_TRUE(c.sigma) << n;
+    std::printf("  %s: clean %.4f +- %.4f, with outliers %.4f (%+.2f sigma)\n", n, c.value, *c.sigma, b.value,
+                (b.value - c.value) / *c.sigma);
+    EXPECT_LT(std::abs(b.value - c.value), *c.sigma) << n;
+  }
+}
+
+TEST(Outliers, BouguetCornersWithThreePercentMovedAreRejectedAndTheIntrinsicsHold) {
+  const std::string src = rigcal_test::SharedData("bouguet_calib_example");
+  if (!fs::exists(src + "/corners.csv")) GTEST_SKIP() << src << " absent (../shared/data not beside the checkout)";
+  const std::string ds = FreshDir("outliers_bouguet");
+  ASSERT_EQ(RunRigcal("import bouguet " + src + " --quiet --out " + ds), 0);
+  ExpectOutliersRejected(ds, "outliers_bouguet");
+}
+
+TEST(Outliers, OpenCvLeftImagesWithThreePercentMovedAreRejectedAndTheIntrinsicsHold) {
+  if (!fs::exists(std::string(kOpenCvData) + "/left01.jpg")) GTEST_SKIP() << kOpenCvData << " absent (opencv-doc)";
+  const std::string ds = FreshDir("outliers_left");
+  ASSERT_EQ(RunRigcal(std::string("import images ") + kOpenCvData +
+                      " --glob 'left*.jpg' --chessboard 9x6 --square 0.025 --quiet --out " + ds),
+            0);
+  ExpectOutliersRejected(ds, "outliers_left");
+}
+
+// ---- fixed_intrinsics: auto on simulated corners (a 10x8 board, 25 views, 0.2 px noise) ----
+
+// Writes a camera-only dataset of the lens `intr` (pinhole-radtan) into `dir`.
+void WriteSimulated(const std::string& dir, const double* intr, unsigned seed) {
+  rigcal::Dataset d;
+  d.name = "sim_lens";
+  d.target.type = "checkerboard";
+  d.target.cols = 10;
+  d.target.rows = 8;
+  d.target.square = 0.04;
+  rigcal::MakeCheckerboardPoints(&d.target);
+  d.camera.model = "pinhole-radtan";
+  d.camera.width = 1280;
+  d.camera.height = 960;
+  d.camera.detections_file = "cam0_corners.csv";
+  d.noise.corner_px = 0.2;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::normal_distribution<double> N(0.0, 0.2);
+  const Eigen::Vector3d centre(0.18, 0.14, 0.0);
+  for (int i = 0; i < 25; ++i) {
+    const Eigen::Quaterniond q = rigcal::ExpQ(Eigen::Vector3d(0.5 * U(rng), 0.5 * U(rng), 0.3 * U(rng)));
+    // Close enough that the board reaches the image corners, where k3 shows.
+    const Eigen::Vector3d at(0.25 * U(rng), 0.18 * U(rng), 0.55 + 0.15 * U(rng));
+    const rigcal::Pose T(q, at - q * centre);
+    rigcal::ImageObs im;
+    im.stamp_ns = 1700000000000000000LL + static_cast<int64_t>(i) * 1000000000LL;
+    for (size_t k = 0; k < d.target.points.size(); ++k) {
+      double uv[2];
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr, Eigen::Vector3d(T * d.target.points[k]), uv))
+        continue;
+      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
+      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
+      im.ids.push_back(static_cast<int>(k));
+      im.uv.push_back(m);
+    }
+    d.images.push_back(im);
+  }
+  rigcal::WriteDataset(d, dir);
+}
+
+TEST(LensSelection, KThreeIsFreedWhenTheLensHasOneAndHeldWhenItHasNone) {
+  const double with_k3[9] = {800, 805, 640, 480, -0.25, 0.08, 1e-3, -5e-4, -0.04};
+  const double without_k3[9] = {800, 805, 640, 480, -0.25, 0.08, 1e-3, -5e-4, 0.0};
+  for (int has = 1; has >= 0; --has) {
+    const std::string ds = FreshDir(has ? "lens_k3" : "lens_no_k3");
+    fs::create_directories(ds);
+    WriteSimulated(ds, has ? with_k3 : without_k3, 5);
+    const std::string out = ds + "_out";
+    fs::remove_all(out);
+    ASSERT_EQ(RunRigcal("solve " + ds + "/problem.yaml --config " + kShipped + " --out " + out + " --quiet"), 0);
+    const YAML::Node y = YAML::LoadFile(out + "/result.yaml");
+    const YAML::Node ls = y["lens_selection"];
+    ASSERT_TRUE(ls) << "no lens_selection in result.yaml";
+    const double delta = ls["bic_held_minus_free"].as<double>();
+    std::printf("lens %s k3: chosen '%s', BIC held - free %.1f, RMS held %.4f free %.4f px\n", has ? "with" : "without",
+                ls["chosen"].as<std::string>().c_str(), delta, ls["held"]["rms_px"].as<double>(),
+                ls["free"]["rms_px"].as<double>());
+    EXPECT_EQ(ls["free"]["parameters"].as<long>(), ls["held"]["parameters"].as<long>() + 1);
+    const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+    const rigcal::Estimate& k3 = rigcal_test::Get(r, "camera.k3");
+    if (has) {
+      EXPECT_EQ(ls["chosen"].as<std::string>(), "k3 free");
+      EXPECT_GT(delta, 0);
+      ASSERT_TRUE(k3.sigma);
+      EXPECT_LT(std::abs(k3.value - with_k3[8]), 4.5 * *k3.sigma) << k3.value << " +- " << *k3.sigma;
+    } else {
+      EXPECT_EQ(ls["chosen"].as<std::string>(), "k3 held at 0");
+      EXPECT_LT(delta, 0);
+      EXPECT_EQ(k3.value, 0.0);
+      EXPECT_FALSE(k3.sigma);
+    }
+    // Clean simulated corners: the rejection rounds take (almost) nothing.
+    EXPECT_LE(y["outliers"]["rejected_count"].as<long>(), 3);
+  }
+}
+
+}  // namespace

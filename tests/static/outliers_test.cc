@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <set>
 #include <sstream>
@@ -154,7 +155,23 @@ void ExpectOutliersRejected(const std::string& clean_dataset, const std::string&
   const rigcal::Result clean = SolveShipped(clean_dataset, FreshDir(tag + "_clean_out"), &rejected_clean);
   const std::string bad_dataset = FreshDir(tag + "_bad");
   const auto moved = MakeOutliers(clean_dataset, bad_dataset, 11);
-  const rigcal::Result bad = SolveShipped(bad_dataset, FreshDir(tag + "_bad_out"), &rejected);
+  const std::string bad_out = FreshDir(tag + "_bad_out");
+  const rigcal::Result bad = SolveShipped(bad_dataset, bad_out, &rejected);
+  // residuals_camera.csv marks them, and the report draws them.
+  long marked = 0;
+  {
+    std::ifstream f(bad_out + "/residuals_camera.csv");
+    std::string line;
+    std::getline(f, line);
+    EXPECT_EQ(line, "stamp_ns,corner_id,u,v,du,dv,outlier");
+    while (std::getline(f, line)) marked += line.back() == '1';
+  }
+  EXPECT_EQ(marked, static_cast<long>(rejected.size()));
+  ASSERT_EQ(RunRigcal("report " + bad_out), 0);
+  std::ifstream html(bad_out + "/report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+  EXPECT_NE(page.find(std::to_string(rejected.size()) + " corner(s) rejected as outliers"), std::string::npos);
+  EXPECT_TRUE(fs::exists(bad_out + "/report/reprojection_scatter.png"));
   const long total = static_cast<long>(ReadCorners(clean_dataset + "/cam0_corners.csv").rows.size());
   long moved_rejected = 0, clean_rejected = 0;
   for (const auto& k : rejected) (moved.count(k) ? moved_rejected : clean_rejected)++;

@@ -17,9 +17,12 @@ int RunExport(const Args& args) {
               "          timeshift_cam_imu = -clock.camera_latency so that t_imu = t_cam + shift) + imu0 block\n"
               "  ros     camera_info YAML (plumb_bob)\n"
               "  mrcal   .cameramodel (LENSMODEL_OPENCV5)\n"
+              "  ros-tf  the camera's pose on the robot for tf2_ros static_transform_publisher: T_base_cam\n"
+              "          (eye-to-hand, parent base_link) or T_tool_cam (eye-in-hand, parent tool0); m, quaternion\n"
+              "The opencv file also holds T_base_cam or T_tool_cam (4x4) when the result has it.\n"
               "The image size comes from the dataset named in result.yaml (dataset:) or from --width/--height.\n"
               "Kalibr has no k3: a k3 that moves image points by more than --k3-tolerance is refused unless --force.");
-  p.AddOption("--format", "FORMAT", "", "opencv, kalibr, ros or mrcal", true);
+  p.AddOption("--format", "FORMAT", "", "opencv, kalibr, ros, mrcal or ros-tf", true);
   p.AddOption("--out", "FILE", "", "output file (written atomically; never over an input)", true);
   p.AddOption("--width", "PX", "0", "image width (0: from the dataset)");
   p.AddOption("--height", "PX", "0", "image height (0: from the dataset)");
@@ -27,6 +30,8 @@ int RunExport(const Args& args) {
   p.AddFlag("--force", "kalibr: drop a k3 beyond --k3-tolerance instead of refusing");
   p.AddOption("--camera-name", "NAME", "cam0", "ros: camera_name");
   p.AddOption("--mrcal-reference", "FRAME", "cam", "mrcal: extrinsics rt_cam_ref with ref = cam (zeros), tool or imu");
+  p.AddOption("--parent-frame", "NAME", "", "ros-tf: parent frame (default base_link eye-to-hand, tool0 eye-in-hand)");
+  p.AddOption("--child-frame", "NAME", "", "ros-tf: child frame (default <camera-name>_optical_frame)");
   if (!p.Parse(args)) return p.exit_code();
   ExportOptions o;
   o.width = p.GetInt("--width");
@@ -35,6 +40,8 @@ int RunExport(const Args& args) {
   o.force = p.Flag("--force");
   o.camera_name = p.Get("--camera-name");
   o.mrcal_reference = p.Get("--mrcal-reference");
+  o.parent_frame = p.Get("--parent-frame");
+  o.child_frame = p.Get("--child-frame");
   const ExportFormat f = ParseExportFormat(p.Get("--format"));
   for (const auto& w : ExportResultFile(p.positional()[0], f, o, p.Get("--out")))
     std::fprintf(stderr, "rigcal export: warning: %s\n", w.c_str());

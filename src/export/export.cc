@@ -152,7 +152,42 @@ std::string ExportOpenCv(const Result& r, const std::string& path, const Camera&
   const cv::Mat D = (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
   fs << "camera_matrix" << K;
   fs << "distortion_coefficients" << D;
+  for (const char* g : {"T_base_cam", "T_tool_cam"}) {
+    if (!HasAll(r, std::string(g) + ".", {"tx", "ty", "tz", "rx", "ry", "rz"})) continue;
+    const Eigen::Matrix4d T = NeedPose(r, path, g, "");
+    cv::Mat M(4, 4, CV_64F);
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) M.at<double>(i, j) = T(i, j);
+    fs.writeComment(std::string(g) + (g[2] == 'b' ? ": the camera in the robot base (eye-to-hand), p_base = T p_cam, m"
+                                                  : ": the camera on the robot tool (eye-in-hand), p_tool = T p_cam, m"));
+    fs << g << M;
+  }
   return fs.releaseAndGetString();
+}
+
+// ---- ros-tf: static_transform_publisher lines for the camera's pose on the robot.
+std::string ExportRosTf(const Result& r, const std::string& path, const ExportOptions& o) {
+  const bool e2h = HasAll(r, "T_base_cam.", {"tx", "ty", "tz", "rx", "ry", "rz"});
+  const std::string g = e2h ? "T_base_cam" : "T_tool_cam";
+  const Eigen::Matrix4d T =
+      NeedPose(r, path, g, "the ros-tf export needs the camera's pose on the robot (T_base_cam or T_tool_cam)");
+  const Eigen::Quaterniond q(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
+  const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+  const std::string parent = !o.parent_frame.empty() ? o.parent_frame : e2h ? "base_link" : "tool0";
+  const std::string child = !o.child_frame.empty() ? o.child_frame : o.camera_name + "_optical_frame";
+  std::string y = Header(r, path, ExportFormat::kRosTf);
+  y += "# " + g + (e2h ? " (eye-to-hand: the camera fixed in the robot base)" : " (eye-in-hand: the camera on the tool)") +
+       ": p_" + parent + " = R p_" + child + " + t; t in m, quaternion x y z w of R\n";
+  y += "# ROS 2:\n# ros2 run tf2_ros static_transform_publisher --x " + Num(t.x()) + " --y " + Num(t.y()) + " --z " +
+       Num(t.z()) + " --qx " + Num(q.x()) + " --qy " + Num(q.y()) + " --qz " + Num(q.z()) + " --qw " + Num(q.w()) +
+       " --frame-id " + parent + " --child-frame-id " + child + "\n";
+  y += "# ROS 1:\n# rosrun tf2_ros static_transform_publisher " + Num(t.x()) + " " + Num(t.y()) + " " + Num(t.z()) +
+       " " + Num(q.x()) + " " + Num(q.y()) + " " + Num(q.z()) + " " + Num(q.w()) + " " + parent + " " + child + "\n";
+  y += "static_transforms:\n";
+  y += "  - parent_frame: " + parent + "\n    child_frame: " + child + "\n";
+  y += "    translation: " + NumList({t.x(), t.y(), t.z()}) + "\n";
+  y += "    rotation_xyzw: " + NumList({q.x(), q.y(), q.z(), q.w()}) + "\n";
+  return y;
 }
 
 // ---- ros camera_info (camera_calibration_parsers YAML).
@@ -286,9 +321,11 @@ std::string ExportKalibr(const Result& r, const std::string& path, const Camera&
 }  // namespace
 
 ExportFormat ParseExportFormat(const std::string& name) {
-  for (const ExportFormat f : {ExportFormat::kOpenCv, ExportFormat::kKalibr, ExportFormat::kRos, ExportFormat::kMrcal})
+  for (const ExportFormat f : {ExportFormat::kOpenCv, ExportFormat::kKalibr, ExportFormat::kRos, ExportFormat::kMrcal,
+                               ExportFormat::kRosTf})
     if (name == ExportFormatName(f)) return f;
-  throw InputError("command line", "option --format", "expected opencv, kalibr, ros or mrcal, got '" + name + "'");
+  throw InputError("command line", "option --format",
+                   "expected opencv, kalibr, ros, mrcal or ros-tf, got '" + name + "'");
 }
 
 const char* ExportFormatName(ExportFormat format) {
@@ -297,6 +334,7 @@ const char* ExportFormatName(ExportFormat format) {
     case ExportFormat::kKalibr: return "kalibr";
     case ExportFormat::kRos: return "ros";
     case ExportFormat::kMrcal: return "mrcal";
+    case ExportFormat::kRosTf: return "ros-tf";
   }
   return "?";
 }
@@ -330,6 +368,10 @@ ExportOutput ExportResult(const Result& result, const std::string& result_path, 
   ExportOutput out;
   out.inputs.push_back(result_path);
   if (dataset) out.inputs.push_back(dataset->path);
+  if (format == ExportFormat::kRosTf) {  // a pose, no camera model
+    out.text = ExportRosTf(result, result_path, options);
+    return out;
+  }
   const Camera c = NeedCamera(result, result_path, options, dataset, format);
   switch (format) {
     case ExportFormat::kOpenCv: out.text = ExportOpenCv(result, result_path, c); break;
@@ -338,6 +380,7 @@ ExportOutput ExportResult(const Result& result, const std::string& result_path, 
     case ExportFormat::kKalibr:
       out.text = ExportKalibr(result, result_path, c, options, dataset, &out.warnings);
       break;
+    case ExportFormat::kRosTf: break;  // above
   }
   return out;
 }

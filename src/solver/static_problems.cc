@@ -59,6 +59,15 @@ struct ImageData : TargetView {
 
 bool Has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 
+// The two hand_eye pose blocks (X, Z of the chain T_cam_target = (S_i X)^-1 Z) by rig: eye_in_hand X = T_tool_cam,
+// Z = T_base_target, S_i = T_base_tool_i; eye_to_hand (the camera fixed in the base, the target on the tool)
+// X = T_base_cam, Z = T_tool_target, S_i = T_base_tool_i^-1 (station_residual.h).
+const char* XName(const StaticConfig& c) { return c.eye_to_hand ? "T_base_cam" : "T_tool_cam"; }
+const char* ZName(const StaticConfig& c) { return c.eye_to_hand ? "T_tool_target" : "T_base_target"; }
+Pose ChainStation(const StaticConfig& c, const Pose& T_base_tool) {
+  return c.eye_to_hand ? T_base_tool.Inverse() : T_base_tool;
+}
+
 // Problems with a 6-dof variable per image (the nuisance blocks, eliminated in the covariance): the board poses of
 // camera_only, the station poses of hand_eye with robot_poses: estimated.
 bool HasLocalPoses(const StaticConfig& c) { return c.kind == StaticKind::kCameraOnly || c.robot_poses_estimated; }
@@ -173,16 +182,19 @@ InitInfo Initialise(const Dataset& d, const StaticConfig& c, const std::string& 
   s->p.resize(ims.size());
   for (size_t i = 0; i < ims.size(); ++i) SetPose(T_ct[i], s->q[i].data(), s->p[i].data());
   if (c.kind == StaticKind::kHandEye) {
-    Pose T_base_target, T_tool_cam;
-    RobotWorldHandEye(in.stations, T_ct, &T_base_target, &T_tool_cam);
+    Pose T_base_target, T_tool_cam;  // (Z, X: T_tool_target, T_base_cam for eye_to_hand)
+    std::vector<Pose> chain;
+    for (const Pose& T : in.stations) chain.push_back(ChainStation(c, T));
+    RobotWorldHandEye(chain, T_ct, &T_base_target, &T_tool_cam);
     SetPose(T_base_target, s->q_bg, s->p_bg);
     SetPose(T_tool_cam, s->q_tc, s->p_tc);
     info.hand_eye_frames = static_cast<int>(ims.size());
     if (c.robot_poses_estimated)
       for (size_t i = 0; i < ims.size(); ++i) SetPose(in.stations[i], s->q[i].data(), s->p[i].data());
     if (!c.quiet)
-      std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d stations: T_tool_cam t = (%.4f %.4f %.4f) m\n",
-                   info.hand_eye_frames, s->p_tc[0], s->p_tc[1], s->p_tc[2]);
+      std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d stations (%s): %s t = (%.4f %.4f %.4f) m\n",
+                   info.hand_eye_frames, c.eye_to_hand ? "eye_to_hand" : "eye_in_hand", XName(c), s->p_tc[0],
+                   s->p_tc[1], s->p_tc[2]);
   }
   return info;
 }
@@ -208,8 +220,8 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
     if (!c.estimate_intrinsics || k >= n_intr || Has(c.fixed_intrinsics, IntrinsicName(s->lens, k)))
       pb->table().Fix(&intr, k);
   if (c.kind == StaticKind::kHandEye) {
-    for (const char* pre : {"T_tool_cam", "T_base_target"}) {
-      const bool tc = std::string(pre) == "T_tool_cam";
+    for (const char* pre : {XName(c), ZName(c)}) {
+      const bool tc = std::string(pre) == XName(c);
       const std::string p(pre);
       pb->AddCalibration(p + ".rotation", tc ? s->q_tc : s->q_bg, 4, ManifoldKind::kQuaternion,
                          {p + ".rx", p + ".ry", p + ".rz"});
@@ -224,11 +236,12 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
                       {s->q[i].data(), s->p[i].data(), s->intr}, Family::kCorners, idx);
     } else if (c.robot_poses_estimated) {
       pb->AddResidual(MeasuredStationResidual::Create(s->lens, ims[i].points, ims[i].uv, in.stations[i], sigma_px,
-                                                      sigma_rot, sigma_pos, c.loss),
+                                                      sigma_rot, sigma_pos, c.loss, c.eye_to_hand),
                       {s->q[i].data(), s->p[i].data(), s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr},
                       Family::kCorners, idx);
     } else {
-      pb->AddResidual(StationResidual::Create(s->lens, ims[i].points, ims[i].uv, in.stations[i], sigma_px, c.loss),
+      pb->AddResidual(StationResidual::Create(s->lens, ims[i].points, ims[i].uv, ChainStation(c, in.stations[i]),
+                                              sigma_px, c.loss),
                       {s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr}, Family::kCorners, idx);
     }
   }
@@ -300,7 +313,7 @@ GroupStats VarianceComponents(const Problem& pb, const StaticConfig& c) {
 Pose CameraTarget(const StaticConfig& c, const StaticState& s, const StaticInput& in, size_t i) {
   if (c.kind == StaticKind::kCameraOnly) return GetPose(s.q[i].data(), s.p[i].data());
   const Pose T_bt = c.robot_poses_estimated ? GetPose(s.q[i].data(), s.p[i].data()) : in.stations[i];
-  return CameraFromTarget(T_bt, GetPose(s.q_tc, s.p_tc), GetPose(s.q_bg, s.p_bg));
+  return CameraFromTarget(ChainStation(c, T_bt), GetPose(s.q_tc, s.p_tc), GetPose(s.q_bg, s.p_bg));
 }
 
 // Pixel residuals at the current state: sum of squared pixel errors, per image RMS (px per component), and the
@@ -835,8 +848,9 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
   for (int k = 0; k < n_intr; ++k)
     AppendEstimate(&r.estimates, std::string("camera.") + IntrinsicName(s.lens, k), s.intr[k], k < 4 ? "px" : "1");
   if (c.kind == StaticKind::kHandEye) {
-    AppendPoseEstimates(&r.estimates, "T_tool_cam", GetPose(s.q_tc, s.p_tc));
-    AppendPoseEstimates(&r.estimates, "T_base_target", GetPose(s.q_bg, s.p_bg));
+    AppendPoseEstimates(&r.estimates, XName(c), GetPose(s.q_tc, s.p_tc));
+    AppendPoseEstimates(&r.estimates, ZName(c), GetPose(s.q_bg, s.p_bg));
+    r.extra["rig"] = c.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
   }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
@@ -1008,7 +1022,8 @@ static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
 }
 
 Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv) {
-  const StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
+  StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
+  c.eye_to_hand = d.rig == "eye_to_hand";
   const double t0 = WallSeconds();
   const std::string cfg = c.file.empty() ? std::string("static configuration") : c.file;
   const char* method = c.kind == StaticKind::kCameraOnly ? "camera_only" : "hand_eye";

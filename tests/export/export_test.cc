@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -246,6 +247,71 @@ TEST(Export, RosCameraInfoHasTheFieldsCameraCalibrationParsersRead) {
   EXPECT_NEAR(P[6], kIntr[3], 1e-9);
   EXPECT_EQ(P[3], 0.0);
   EXPECT_EQ(P[10], 1.0);
+}
+
+// An eye-to-hand result (T_base_cam, T_tool_target in place of T_tool_cam): the OpenCV file holds T_base_cam as
+// a 4x4 that cv::FileStorage reads back, and ros-tf gives its translation and quaternion with the frames named.
+TEST(Export, EyeToHandCameraPoseInTheOpenCvFileAndAsARosStaticTransform) {
+  Result r = MakeResult(1.234567e-9, false);
+  const Eigen::Vector3d rv(2.2, 0.3, -0.2), t(0.9, -0.4, 1.1);
+  r.estimates.erase(std::remove_if(r.estimates.begin(), r.estimates.end(),
+                                   [](const Estimate& e) { return e.name.rfind("T_tool_cam.", 0) == 0; }),
+                    r.estimates.end());
+  const char* kT[] = {"tx", "ty", "tz"};
+  const char* kR[] = {"rx", "ry", "rz"};
+  for (int i = 0; i < 3; ++i) r.estimates.push_back({std::string("T_base_cam.") + kT[i], t[i], {}, "m", ""});
+  for (int i = 0; i < 3; ++i) r.estimates.push_back({std::string("T_base_cam.") + kR[i], rv[i], {}, "rad", ""});
+  const std::string path = WriteCase(r, true);
+  const Eigen::Matrix3d R = ExpR(rv);
+
+  cv::FileStorage fs(Export(path, ExportFormat::kOpenCv), cv::FileStorage::READ);
+  cv::Mat M;
+  fs["T_base_cam"] >> M;
+  ASSERT_EQ(M.rows, 4);
+  ASSERT_EQ(M.cols, 4);
+  EXPECT_TRUE(fs["T_tool_cam"].empty());
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(M.at<double>(a, 3), t[a], 1e-15);
+    for (int b = 0; b < 3; ++b) EXPECT_NEAR(M.at<double>(a, b), R(a, b), 1e-15);
+  }
+
+  const std::string tf = Export(path, ExportFormat::kRosTf);
+  const YAML::Node y = YAML::LoadFile(tf);
+  const YAML::Node st = y["static_transforms"][0];
+  EXPECT_EQ(st["parent_frame"].as<std::string>(), "base_link");
+  EXPECT_EQ(st["child_frame"].as<std::string>(), "cam0_optical_frame");
+  const Eigen::Quaterniond q(st["rotation_xyzw"][3].as<double>(), st["rotation_xyzw"][0].as<double>(),
+                             st["rotation_xyzw"][1].as<double>(), st["rotation_xyzw"][2].as<double>());
+  EXPECT_NEAR(q.norm(), 1.0, 1e-12);
+  EXPECT_LT((q.toRotationMatrix() - R).norm(), 1e-12);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(st["translation"][a].as<double>(), t[a], 1e-15);
+  // The ROS 2 command line carries the same numbers and frames.
+  const std::string text = ReadText(tf);
+  EXPECT_NE(text.find("ros2 run tf2_ros static_transform_publisher --x "), std::string::npos) << text;
+  EXPECT_NE(text.find("--frame-id base_link --child-frame-id cam0_optical_frame"), std::string::npos) << text;
+  // Frames can be named; an eye-in-hand result gives T_tool_cam under tool0.
+  ExportOptions o;
+  o.parent_frame = "world";
+  o.child_frame = "cam";
+  EXPECT_EQ(YAML::LoadFile(Export(path, ExportFormat::kRosTf, o))["static_transforms"][0]["parent_frame"]
+                .as<std::string>(),
+            "world");
+  const std::string eih = WriteCase(MakeResult(1.234567e-9, false), true);
+  EXPECT_EQ(YAML::LoadFile(Export(eih, ExportFormat::kRosTf))["static_transforms"][0]["parent_frame"].as<std::string>(),
+            "tool0");
+  // A result with neither pose (camera_only) is refused with the file named.
+  Result co = MakeResult(1.234567e-9, false);
+  co.estimates.erase(std::remove_if(co.estimates.begin(), co.estimates.end(),
+                                    [](const Estimate& e) { return e.name.rfind("T_tool_cam.", 0) == 0; }),
+                     co.estimates.end());
+  const std::string cop = WriteCase(co, true);
+  try {
+    Export(cop, ExportFormat::kRosTf);
+    ADD_FAILURE() << "ros-tf exported a result without a camera pose";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("result.yaml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("T_tool_cam"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Export, WithoutTheDatasetTheImageSizeIsRequired) {

@@ -264,3 +264,79 @@ TEST(Import, GlobMatchesStarAndQuestionMark) {
 }
 
 }  // namespace
+
+namespace {
+
+// Eye-to-hand stations (dataset rig: eye_to_hand): the camera fixed in the base, the board on the tool,
+// T_base_tool_i = T_base_cam T_cam_target_i T_tool_target^-1; 20 stations, 0.3 px. Robot poses exact, and
+// measured with noise (2 mm, 0.2 deg per axis) and estimated: every entry of T_base_cam and T_tool_target within
+// 4.5 sigma of the truth, and the NEES of the 12 within its 99.9 % bound (chi2 12 dof: 32.9).
+TEST(HandEye, EyeToHandStationsRecoverTheCameraInTheBaseAndTheTargetOnTheTool) {
+  const Pose T_base_cam = Pose::FromRotVec(Eigen::Vector3d(2.2, 0.3, -0.2), Eigen::Vector3d(0.9, -0.4, 1.1));
+  const Pose T_tool_target = Pose::FromRotVec(Eigen::Vector3d(0.05, -0.1, 0.7), Eigen::Vector3d(0.02, 0.03, 0.09));
+  const double sp = 2e-3, sr = 0.2 * M_PI / 180;
+  for (bool estimated : {false, true}) {
+    std::vector<Pose> T_ct;
+    Dataset d = MakeStatic(20, 0.3, estimated ? 41 : 40, &T_ct);
+    d.rig = "eye_to_hand";
+    std::mt19937 rng(9);
+    std::normal_distribution<double> N(0.0, 1.0);
+    for (size_t i = 0; i < T_ct.size(); ++i) {
+      rigcal::RobotPose rp;
+      rp.stamp_ns = d.images[i].stamp_ns;
+      const Pose T = T_base_cam * T_ct[i] * T_tool_target.Inverse();
+      const Eigen::Vector3d dr(sr * N(rng), sr * N(rng), sr * N(rng)), dp(sp * N(rng), sp * N(rng), sp * N(rng));
+      rp.T_base_tool = estimated ? Pose(rigcal::ExpQ(dr) * T.q, T.p + dp) : T;
+      d.robot.push_back(rp);
+    }
+    d.robot_discrete = true;
+    rigcal::StaticConfig c = Config(rigcal::StaticKind::kHandEye);
+    c.estimate_intrinsics = false;
+    c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
+    c.robot_poses_estimated = estimated;
+    c.robot_rotation_rad = 1e-3;
+    c.robot_position_m = 1e-3;
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    EXPECT_EQ(r.extra["rig"].as<std::string>(), "eye_to_hand");
+    EXPECT_EQ(r.Find("T_tool_cam.tx"), nullptr);
+    std::vector<std::string> names;
+    Eigen::VectorXd err(12);
+    int k = 0;
+    for (const auto& [pre, T] :
+         {std::pair<std::string, Pose>{"T_base_cam", T_base_cam}, {"T_tool_target", T_tool_target}}) {
+      const Pose E = rigcal_test::PoseOf(r, pre);
+      // Both as truth - estimate (RotationErrorLeft = Log(R_true R_est^T)), as the NEES needs.
+      const Eigen::Vector3d dt = T.p - E.p, dr = rigcal::RotationErrorLeft(T.q, E.q);
+      for (int a = 0; a < 3; ++a) {
+        const std::string tn = pre + ".t" + "xyz"[a], rn = pre + ".r" + "xyz"[a];
+        std::printf("robot poses %s: %s %+.2e (%.2f sigma), %s %+.2e (%.2f sigma)\n",
+                    estimated ? "estimated" : "exact", tn.c_str(), dt[a], dt[a] / Sigma(r, tn), rn.c_str(), dr[a],
+                    dr[a] / Sigma(r, rn));
+        EXPECT_LT(std::abs(dt[a]), 4.5 * Sigma(r, tn)) << tn;
+        EXPECT_LT(std::abs(dr[a]), 4.5 * Sigma(r, rn)) << rn;
+      }
+      for (int a = 0; a < 3; ++a, ++k) {
+        err[k] = dt[a];
+        names.push_back(pre + ".t" + "xyz"[a]);
+      }
+      for (int a = 0; a < 3; ++a, ++k) {
+        err[k] = dr[a];
+        names.push_back(pre + ".r" + "xyz"[a]);
+      }
+    }
+    // NEES with the joint covariance of the 12 entries (result covariance, by name).
+    Eigen::MatrixXd P(12, 12);
+    for (int i = 0; i < 12; ++i)
+      for (int j = 0; j < 12; ++j) {
+        const auto fi = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[i]);
+        const auto fj = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[j]);
+        ASSERT_TRUE(fi != r.covariance_names.end() && fj != r.covariance_names.end()) << names[i] << " " << names[j];
+        P(i, j) = r.covariance(fi - r.covariance_names.begin(), fj - r.covariance_names.begin());
+      }
+    const double nees = err.dot(P.ldlt().solve(err));
+    std::printf("robot poses %s: NEES %.2f (12 dof, 99.9 %% bound 32.9)\n", estimated ? "estimated" : "exact", nees);
+    EXPECT_LT(nees, 32.9);
+  }
+}
+
+}  // namespace

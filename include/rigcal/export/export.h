@@ -2,7 +2,8 @@
 //
 // Formats (ExportFormat):
 //   opencv  cv::FileStorage YAML: camera_matrix (3x3), distortion_coefficients (1x5: k1 k2 p1 p2 k3),
-//           image_width, image_height.
+//           image_width, image_height; and the camera's pose on the robot when the result has one: T_base_cam
+//           (eye-to-hand: p_base = T_base_cam * p_cam, m) or T_tool_cam (eye-in-hand), 4x4.
 //   kalibr  camchain-imucam style YAML: cam0 {T_cam_imu (4x4, p_cam = T_cam_imu * p_imu, rigcal's T_cam_imu),
 //           intrinsics [fu fv pu pv], distortion_model radtan, distortion_coeffs [k1 k2 p1 p2], camera_model
 //           pinhole, resolution [w h], timeshift_cam_imu, rostopic, cam_overlaps} and an imu0 block in Kalibr's
@@ -21,7 +22,13 @@
 //           imagersize [w h], extrinsics rt_cam_ref = [rotation vector of R_cam_ref, t_cam_ref] with the reference
 //           frame chosen by ExportOptions::mrcal_reference: "cam" (6 zeros), "tool" (T_cam_tool = T_tool_cam^-1)
 //           or "imu" (T_cam_imu).
-// All four use OpenCV's pixel convention ((0, 0) = centre of the upper-left pixel), as rigcal does, so the
+//   ros-tf  the camera's pose on the robot as a static transform, for tf2_ros' static_transform_publisher (ROS 2
+//           command line, ROS 1 beside it, and a static_transforms YAML list): eye-to-hand results give
+//           T_base_cam (parent = ExportOptions::parent_frame, default base_link), eye-in-hand ones T_tool_cam
+//           (default tool0); child = ExportOptions::child_frame (default <camera_name>_optical_frame: rigcal's
+//           camera frame is the optical one, z forward, x right, y down). Translation in m, quaternion x y z w of
+//           R_parent_child. No intrinsics needed.
+// All the camera files use OpenCV's pixel convention ((0, 0) = centre of the upper-left pixel), as rigcal does, so the
 // intrinsics need no shift. Only the pinhole-radtan lens model is exported (an equidistant result is refused).
 //
 // The image size comes from ExportOptions::width/height when given, else from the dataset named by result.yaml's
@@ -38,9 +45,9 @@
 
 namespace rigcal {
 
-enum class ExportFormat { kOpenCv, kKalibr, kRos, kMrcal };
+enum class ExportFormat { kOpenCv, kKalibr, kRos, kMrcal, kRosTf };
 
-// "opencv", "kalibr", "ros", "mrcal"; InputError ("command line", option --format) otherwise.
+// "opencv", "kalibr", "ros", "mrcal", "ros-tf"; InputError ("command line", option --format) otherwise.
 ExportFormat ParseExportFormat(const std::string& name);
 const char* ExportFormatName(ExportFormat format);
 
@@ -51,6 +58,8 @@ struct ExportOptions {
   double k3_tolerance_px = 0.01;        // px, largest image displacement of dropping k3 that is accepted
   std::string camera_name = "cam0";     // ros camera_name
   std::string mrcal_reference = "cam";  // "cam", "tool" or "imu"
+  std::string parent_frame;             // ros-tf: "" = base_link (T_base_cam) or tool0 (T_tool_cam)
+  std::string child_frame;              // ros-tf: "" = <camera_name>_optical_frame
 };
 
 // What the dataset adds to an export (all optional).

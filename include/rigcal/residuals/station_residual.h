@@ -84,6 +84,9 @@ struct BoardPoseResidual {
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
 //   T_cam_target = (T_base_tool T_tool_cam)^-1 T_base_target   (camera_from_target.h).
 // Parameters: q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics. Residuals: 2 per corner.
+// Eye-to-hand rigs (the camera fixed in the base, the target on the tool) are the same chain with the station
+// inverted: T_cam_target = T_base_cam^-1 T_base_tool T_tool_target = (S X)^-1 Z with S = T_base_tool^-1,
+// X = T_base_cam, Z = T_tool_target; the caller passes S as `T_base_tool` and X, Z in the two pose blocks.
 struct StationResidual {
   StationResidual(TargetCorners corners, const Pose& T_base_tool)
       : corners_(std::move(corners)), T_base_tool_(T_base_tool) {}
@@ -120,12 +123,16 @@ struct StationResidual {
 //   r_rot = Log(R_meas^T R_i) / sigma_rot,   r_pos = (p_i - p_meas) / sigma_pos   (6 rows after the 2 m corner
 // rows, no robust loss).
 // Parameters: q_base_tool_i, p_base_tool_i, q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics.
+// eye_to_hand: the variable is still the measured T_base_tool_i (so its noise stays the controller's), and the
+// chain uses its inverse with the blocks X = T_base_cam, Z = T_tool_target (StationResidual above).
 struct MeasuredStationResidual {
-  MeasuredStationResidual(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos)
+  MeasuredStationResidual(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos,
+                          bool eye_to_hand = false)
       : corners_(std::move(corners)),
         T_meas_(T_base_tool_meas),
         inv_sigma_rot_(1.0 / sigma_rot),
-        inv_sigma_pos_(1.0 / sigma_pos) {}
+        inv_sigma_pos_(1.0 / sigma_pos),
+        eye_to_hand_(eye_to_hand) {}
 
   template <typename T>
   bool operator()(const T* q_bt,
@@ -140,7 +147,9 @@ struct MeasuredStationResidual {
     const Vec3<T> pbt(p_bt[0], p_bt[1], p_bt[2]);
     Quat<T> q_ct;
     Vec3<T> p_ct;
-    CameraFromTarget<T>(qbt, pbt, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
+    const Quat<T> q_s = eye_to_hand_ ? qbt.conjugate() : qbt;
+    const Vec3<T> p_s = eye_to_hand_ ? Vec3<T>(-(qbt.conjugate() * pbt)) : pbt;
+    CameraFromTarget<T>(q_s, p_s, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
                         Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
     if (!corners_(q_ct, p_ct, intrinsics, r)) return false;
     T* rr = r + corners_.rows();
@@ -157,16 +166,18 @@ struct MeasuredStationResidual {
                                      double sigma_px,
                                      double sigma_rot,
                                      double sigma_pos,
-                                     RobustLoss loss) {
+                                     RobustLoss loss,
+                                     bool eye_to_hand = false) {
     TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
     const int m = c.rows() + 6;
     return new ceres::AutoDiffCostFunction<MeasuredStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9>(
-        new MeasuredStationResidual(std::move(c), T_base_tool_meas, sigma_rot, sigma_pos), m);
+        new MeasuredStationResidual(std::move(c), T_base_tool_meas, sigma_rot, sigma_pos, eye_to_hand), m);
   }
 
   TargetCorners corners_;
   Pose T_meas_;
   double inv_sigma_rot_, inv_sigma_pos_;
+  bool eye_to_hand_ = false;
 };
 
 }  // namespace rigcal

@@ -11,6 +11,8 @@
 //    are measurements of a per-station pose variable (robot_poses: estimated, noise from robot_noise: or
 //    estimated as variance components):
 //    T_cam_target_i = (T_base_tool_i T_tool_cam)^-1 T_base_target.
+//    Eye-to-hand rigs (problem.yaml rig: eye_to_hand): T_base_cam and T_tool_target,
+//    T_cam_target_i = T_base_cam^-1 T_base_tool_i T_tool_target.
 //
 // Residual of each corner: (u_pred - u_meas) / sigma_px, robust loss per corner (default none).
 // Initialisation: Zhang's method (cv::calibrateCamera / cv::fisheye::calibrate) for the intrinsics unless a
@@ -83,6 +85,10 @@ struct StaticConfig {
   // true) the pixel and the two robot noise figures are variance components iterated to their fixed point
   // (sigma_k <- sigma_k sqrt(ss_k / redundancy_k)).
   bool robot_poses_estimated = false;
+  // Set by the solve from the dataset's `rig:` (problem.yaml): eye_to_hand estimates T_base_cam (the camera fixed
+  // in the base) and T_tool_target (the target on the tool), T_cam_target_i = T_base_cam^-1 T_base_tool_i
+  // T_tool_target, in place of T_tool_cam and T_base_target.
+  bool eye_to_hand = false;
   std::optional<double> robot_rotation_rad;  // rad
   std::optional<double> robot_position_m;    // m
   bool estimate_robot_noise = true;

@@ -453,6 +453,11 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_title("Per-image RMS reprojection error (%d images)" % len(keys))
     ax.grid(alpha=0.3)
     rep.figure(fig, "reprojection_rms_per_image.png", "Per-image RMS reprojection error")
+    worst = np.argsort(-rms, kind="stable")[:min(5, len(keys))]
+    rep.p("The worst images (RMS per axis over the corners kept):")
+    rep.table(["image stamp [ns]", "t [s]", "corners", "RMS [px]", "RMS / median"],
+              [[str(int(keys[k])), "%.3f" % ((keys[k] - keys[0]) * 1e-9), str(int(counts[k])), "%.4f" % rms[k],
+                "%.2f" % (rms[k] / np.median(rms))] for k in worst])
 
     sig = sensor_sigma(res, "camera")
     if sig:

@@ -190,6 +190,32 @@ TEST(Report, ReportOfARealSolveDrawsEveryPlot) {
   fs::remove_all(dir);
 }
 
+// camera_only on Bouguet's real corners with the shipped configuration: solve writes residuals_camera.csv and the
+// report draws the camera plots from it (residuals over the image, the residual vectors, the per-image RMS with the
+// worst images named, the normalised histogram), every image decoding.
+TEST(Report, CameraOnlySolveOfBouguetsCornersDrawsTheResidualPlots) {
+  const std::string src = std::string(RIGCAL_SHARED_DATA_DIR) + "/bouguet_calib_example";
+  if (!fs::exists(src + "/corners.csv")) GTEST_SKIP() << src << " absent (../shared/data not beside the checkout)";
+  const std::string dir = MakeTempDir();
+  std::string out;
+  ASSERT_EQ(RunRigcal("import bouguet " + src + " --quiet --out " + dir + "/data", &out), 0) << out;
+  ASSERT_EQ(RunRigcal("solve " + dir + "/data/problem.yaml --config " + std::string(RIGCAL_SOURCE_DIR) +
+                          "/configs/camera_only.yaml --out " + dir + "/cam --quiet",
+                      &out),
+            0)
+      << out;
+  ASSERT_TRUE(fs::exists(dir + "/cam/residuals_camera.csv"));
+  ASSERT_EQ(RunRigcal("report " + dir + "/cam", &out), 0) << out;
+  const std::set<std::string> images = CheckImages(dir + "/cam");
+  for (const char* expected : {"reprojection_scatter.png", "reprojection_residuals.png", "reprojection_rms_per_image.png",
+                               "hist_camera.png", "projection_uncertainty.png", "correlation.png"})
+    EXPECT_TRUE(images.count(expected)) << expected << " missing; report said:\n" << out;
+  const std::string html = ReadText(dir + "/cam/report.html");
+  EXPECT_NE(html.find("The worst images"), std::string::npos);
+  EXPECT_NE(html.find("corner(s) rejected as outliers"), std::string::npos);  // Bouguet's clicked corners: 25
+  fs::remove_all(dir);
+}
+
 TEST(Report, MissingResidualFilesAreListedAndTheirPlotsSkipped) {
   const std::string dir = MakeResultDir(false);
   std::string out;

@@ -3,10 +3,13 @@
 #include <cstdio>
 #include <regex>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "commands.h"
 #include "rigcal/core/args.h"
 #include "rigcal/core/error.h"
+#include "rigcal/import/aprilgrid.h"
 #include "rigcal/import/ethz.h"
 #include "rigcal/import/moveit.h"
 #include "rigcal/import/import.h"
@@ -25,6 +28,62 @@ void ParseSize(const std::string& text, const std::string& option, int* a, int* 
   *b = std::stoi(m[2].str());
 }
 
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+// The AprilGrid / AprilTag board of the command line (--aprilgrid or --apriltags COLSxROWS, --tag-size,
+// --tag-spacing, --no-corner-squares, --kalibr-target) into o->board (type aprilgrid). What is missing is left 0 for
+// MissingImportOptions to name; options that exclude each other, or disagree with the Kalibr file, go to *conflicts.
+void AprilTargetOptions(const ArgParser& p, ImportOptions* o, std::vector<std::string>* conflicts) {
+  const bool grid = p.Given("--aprilgrid"), tags = p.Given("--apriltags"), kalibr = p.Given("--kalibr-target");
+  if (!grid && !tags && !kalibr) {
+    for (const char* opt : {"--tag-size", "--tag-spacing"})
+      if (p.Given(opt)) conflicts->push_back(std::string(opt) + " without --aprilgrid, --apriltags or --kalibr-target");
+    if (p.Flag("--no-corner-squares"))
+      conflicts->push_back("--no-corner-squares without --aprilgrid or --kalibr-target");
+    return;
+  }
+  const std::string april = grid ? "--aprilgrid" : tags ? "--apriltags" : "--kalibr-target";
+  if (p.Given("--chessboard")) conflicts->push_back("--chessboard and " + april + " (give one target)");
+  if (p.Given("--charuco")) conflicts->push_back("--charuco and " + april + " (give one target)");
+  if (grid && tags)
+    conflicts->push_back("--aprilgrid and --apriltags (the grid with or without Kalibr's corner squares: give one)");
+  const std::string kfile = kalibr ? p.Get("--kalibr-target") : "";
+  AprilGridOptions a;
+  a.tag_cols = a.tag_rows = 0;
+  a.tag_size = a.tag_spacing = 0.0;
+  if (kalibr) a = LoadKalibrAprilGrid(kfile);
+  a.corner_squares = !tags && !p.Flag("--no-corner-squares");
+  // An option given with --kalibr-target must agree with the file.
+  auto disagree = [&](const std::string& opt, const std::string& given, const std::string& in_file) {
+    conflicts->push_back(opt + " " + given + " and --kalibr-target " + kfile + " (" + in_file + ")");
+  };
+  if (grid || tags) {
+    const std::string opt = grid ? "--aprilgrid" : "--apriltags";
+    int c = 0, r = 0;
+    ParseSize(p.Get(opt), opt, &c, &r);
+    if (kalibr && (c != a.tag_cols || r != a.tag_rows))
+      disagree(opt, p.Get(opt), "tagCols " + std::to_string(a.tag_cols) + ", tagRows " + std::to_string(a.tag_rows));
+    a.tag_cols = c;
+    a.tag_rows = r;
+  }
+  const std::pair<const char*, double AprilGridOptions::*> numbers[] = {{"--tag-size", &AprilGridOptions::tag_size},
+                                                                          {"--tag-spacing", &AprilGridOptions::tag_spacing}};
+  for (const auto& [opt, field] : numbers) {
+    if (!p.Given(opt)) continue;
+    const double v = p.GetDouble(opt);
+    if (kalibr && v != a.*field)
+      disagree(opt, p.Get(opt),
+               std::string(field == &AprilGridOptions::tag_size ? "tagSize " : "tagSpacing ") + Number(a.*field));
+    a.*field = v;
+  }
+  o->board.type = "aprilgrid";
+  o->board.april = a;
+}
+
 }  // namespace
 
 int RunImport(const Args& args) {
@@ -34,7 +93,10 @@ int RunImport(const Args& args) {
               "  bouguet  SRC = the Camera Calibration Toolbox's corners.csv (or its folder): clicked corners,\n"
               "           board mm -> m; stamps = image number N of ImageN * 1 s (PC clock)\n"
               "  images   SRC = a folder of images: chessboard corners detected (needs --chessboard, --square), or\n"
-              "           ChArUco corners (--charuco SXxSY squares, --square, --marker, --dictionary);\n"
+              "           ChArUco corners (--charuco SXxSY squares, --square, --marker, --dictionary), or the tag\n"
+              "           corners of an AprilGrid (--aprilgrid COLSxROWS tags, --tag-size, --tag-spacing, or\n"
+              "           --kalibr-target FILE) or of a plain AprilTag board (--apriltags COLSxROWS, --tag-size,\n"
+              "           --tag-spacing): tag36h11, target points with Kalibr's ids 4 * tag + corner;\n"
               "           stamps = index in the sorted file list * 1 s (PC clock)\n"
               "  visp     SRC = ViSP's eye-in-hand folder (franka_image-N.png, franka_pose_rPe_N.yaml theta-u,\n"
               "           chessboard-data.txt); robot stations, stamps = N * 1 s on both clocks\n"
@@ -69,6 +131,15 @@ int RunImport(const Args& args) {
               "images: a ChArUco board of that many squares (OpenCV's squaresX x squaresY) instead of a chessboard");
   p.AddOption("--marker", "METERS", "", "images, --charuco: marker side, m");
   p.AddOption("--dictionary", "NAME", "DICT_4X4_50", "images, --charuco: OpenCV's predefined ArUco dictionary");
+  p.AddOption("--aprilgrid", "COLSxROWS", "",
+              "images: Kalibr's AprilGrid of that many tag36h11 tags along target x and y (tag 0 at the origin)");
+  p.AddOption("--apriltags", "COLSxROWS", "",
+              "images: a plain board of that many tag36h11 tags (no corner squares; geometry as --aprilgrid)");
+  p.AddOption("--tag-size", "METERS", "", "images, --aprilgrid/--apriltags: tag side, black border edge to edge, m");
+  p.AddOption("--tag-spacing", "RATIO", "", "images, --aprilgrid/--apriltags: gap between tags / tag size (Kalibr's tagSpacing)");
+  p.AddFlag("--no-corner-squares", "images, --aprilgrid/--kalibr-target: the board has no squares between the tags");
+  p.AddOption("--kalibr-target", "FILE", "",
+              "images: Kalibr's target.yaml (target_type 'aprilgrid', tagCols, tagRows, tagSize, tagSpacing)");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
   p.AddOption("--camera", "NAME", "cam0", "euroc-april: cam0 or cam1 (that camera's detections, intrinsics, T_BS)");
@@ -90,8 +161,9 @@ int RunImport(const Args& args) {
     throw InputError("command line", "--detector", "expected classic or sb, got '" + o.board.detector + "'");
   if (p.Given("--chessboard")) ParseSize(p.Get("--chessboard"), "--chessboard", &o.board.cols, &o.board.rows);
   if (p.Given("--square")) o.board.square = p.GetDouble("--square");
+  std::vector<std::string> conflicts;
   if (p.Given("--charuco")) {
-    if (p.Given("--chessboard")) throw InputError("command line", "--charuco", "give --chessboard or --charuco, not both");
+    if (p.Given("--chessboard")) conflicts.push_back("--chessboard and --charuco (give one target)");
     int sx = 0, sy = 0;
     ParseSize(p.Get("--charuco"), "--charuco", &sx, &sy);
     o.board.type = "charuco";
@@ -100,14 +172,17 @@ int RunImport(const Args& args) {
     if (p.Given("--marker")) o.board.marker = p.GetDouble("--marker");
     o.board.dictionary = p.Get("--dictionary");
   }
+  AprilTargetOptions(p, &o, &conflicts);
   if (p.Given("--board")) ParseSize(p.Get("--board"), "--board", &o.board.cols, &o.board.rows);
   if (p.Given("--spacing")) o.board.square = p.GetDouble("--spacing");
   o.camera_shift_s = p.GetDouble("--camera-shift");
   o.camera = p.Get("--camera");
   if (p.Given("--size")) ParseSize(p.Get("--size"), "--size", &o.width, &o.height);
-  // Every missing required option in one message: the command's --out and the importer's own.
-  RequireImportOptions(format, o, p.Given("--out") ? std::vector<std::string>{}
-                                                   : std::vector<std::string>{"--out DIR (the dataset folder to write)"});
+  // Every missing required option and every contradiction in one message: the command's --out and the importer's own.
+  RequireImportOptions(format, o,
+                       p.Given("--out") ? std::vector<std::string>{}
+                                        : std::vector<std::string>{"--out DIR (the dataset folder to write)"},
+                       conflicts);
   ImportOutput imp;
   if (format == "bouguet") imp = ImportBouguet(src, o);
   else if (format == "images") imp = ImportImages(src, o);

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
+#include <stdexcept>
 
 #include "import_util.h"
 #include "rigcal/core/error.h"
@@ -16,6 +17,7 @@
 #include "rigcal/core/output.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/core/yaml_reader.h"
+#include "rigcal/import/aprilgrid.h"
 #include "rigcal/import/import.h"
 
 namespace fs = std::filesystem;
@@ -56,7 +58,19 @@ void RequireFolder(const std::string& src) {
   if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
 }
 
+// A chessboard's or ChArUco board's inner corners (type checkerboard), or an AprilGrid's / AprilTag board's tag
+// corners as type points (target_points.csv; AprilGridPoints lists ids 0 .. 4 N - 1 in order).
 void FillTarget(Dataset* d, const ChessboardOptions& b) {
+  if (b.type == "aprilgrid") {
+    d->target.type = "points";
+    d->target.points_file = "target_points.csv";
+    d->target.points.clear();
+    for (const AprilGridPoint& p : AprilGridPoints(b.april)) {
+      if (p.id != static_cast<int>(d->target.points.size())) throw std::logic_error("AprilGrid ids not 0..N-1 in order");
+      d->target.points.push_back(p.point);
+    }
+    return;
+  }
   d->target.type = "checkerboard";
   d->target.cols = b.cols;
   d->target.rows = b.rows;
@@ -137,6 +151,24 @@ bool ChooseImageSize(const std::vector<ChessboardDetection>& dets, CameraSpec* c
   return best > 0;
 }
 
+// The target as the messages name it, e.g. "6x6 AprilGrid (--aprilgrid COLSxROWS counts tags)".
+std::string TargetName(const ChessboardOptions& board) {
+  const auto size = [](int a, int b) { return std::to_string(a) + "x" + std::to_string(b); };
+  if (board.type == "charuco") return "ChArUco board of " + size(board.cols + 1, board.rows + 1) + " squares (--charuco)";
+  if (board.type == "aprilgrid")
+    return size(board.april.tag_cols, board.april.tag_rows) +
+           (board.april.corner_squares ? " AprilGrid (--aprilgrid COLSxROWS counts tags)"
+                                       : " AprilTag board (--apriltags COLSxROWS counts tags)");
+  return size(board.cols, board.rows) + " chessboard (--chessboard COLSxROWS counts inner corners)";
+}
+
+// Reads one image and detects the target of `board` in it; an unreadable file is a reason.
+ChessboardDetection DetectTargetFile(const std::string& path, const ChessboardOptions& board) {
+  if (board.type == "charuco") return DetectCharucoFile(path, board);
+  if (board.type == "aprilgrid") return DetectAprilGridFile(path, board.april);
+  return DetectChessboardFile(path, board);
+}
+
 // The error when no image shows the target: how many were unreadable and how many showed no target, with the
 // first reason of each kind.
 std::string NoTargetMessage(const std::vector<std::string>& files, const std::vector<ChessboardDetection>& dets,
@@ -153,11 +185,7 @@ std::string NoTargetMessage(const std::vector<std::string>& files, const std::ve
     }
   }
   const int without = static_cast<int>(dets.size()) - unreadable;
-  const std::string target = board.type == "charuco"
-                                 ? "ChArUco board of " + std::to_string(board.cols + 1) + "x" +
-                                       std::to_string(board.rows + 1) + " squares (--charuco)"
-                                 : std::to_string(board.cols) + "x" + std::to_string(board.rows) +
-                                       " chessboard (--chessboard COLSxROWS counts inner corners)";
+  const std::string target = TargetName(board);
   const std::string n = std::to_string(dets.size());
   std::string m = without == 0 ? "no readable image: of " + n + " images, 0 readable"
                                : "the " + target + " was found in none of the " + n + " images: " +
@@ -177,13 +205,13 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
                             const ImportOptions& o, ImportOutput* out) {
   Dataset& d = out->dataset;
   std::vector<ChessboardDetection> dets(files.size());
-  const bool charuco = o.board.type == "charuco";
-  Progress prog("detecting " + std::to_string(o.board.cols) + "x" + std::to_string(o.board.rows) +
-                    (charuco ? " ChArUco corners" : " chessboard"),
-                static_cast<long>(files.size()), o.quiet);
+  const bool chessboard = o.board.type != "charuco" && o.board.type != "aprilgrid";
+  std::string what = TargetName(o.board);  // "9x6 chessboard (--chessboard ...)" -> "9x6 chessboard"
+  what = what.substr(0, what.find(" ("));
+  Progress prog("detecting " + what, static_cast<long>(files.size()), o.quiet);
   for (size_t i = 0; i < files.size(); ++i) {
     ThrowIfInterrupted("detecting the target in " + files[i] + " (image " + std::to_string(i + 1) + ")");
-    dets[i] = charuco ? DetectCharucoFile(files[i], o.board) : DetectChessboardFile(files[i], o.board);
+    dets[i] = DetectTargetFile(files[i], o.board);
     prog.Update(static_cast<long>(i + 1));
   }
   prog.Done();
@@ -199,7 +227,8 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
   }
   std::vector<ChessboardDetection*> ptrs;
   for (auto& x : dets) ptrs.push_back(&x);
-  const int reversed = charuco ? 0 : ConsistentOrientation(ptrs, o.board.cols, o.board.rows);
+  // AprilTag ids fix the target frame; a ChArUco board's markers too.
+  const int reversed = chessboard ? ConsistentOrientation(ptrs, o.board.cols, o.board.rows) : 0;
   (void)reversed;
   for (size_t i = 0; i < files.size(); ++i) {
     ImportLogEntry e;
@@ -431,7 +460,15 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
 std::vector<std::string> MissingImportOptions(const std::string& format, const ImportOptions& o) {
   std::vector<std::string> missing;
   const ChessboardOptions& b = o.board;
-  if (format == "images" && b.type == "charuco") {
+  if (format == "images" && b.type == "aprilgrid") {
+    const char* grid = b.april.corner_squares ? "--aprilgrid COLSxROWS" : "--apriltags COLSxROWS";
+    if (b.april.tag_cols < 1 || b.april.tag_rows < 1)
+      missing.push_back(std::string(grid) + " (tags along target x and y, each >= 1; or --kalibr-target FILE)");
+    if (!(b.april.tag_size > 0 && std::isfinite(b.april.tag_size)))
+      missing.push_back("--tag-size METERS (the tag's black square edge to edge, > 0; or --kalibr-target FILE)");
+    if (!(b.april.tag_spacing > 0 && std::isfinite(b.april.tag_spacing)))
+      missing.push_back("--tag-spacing RATIO (the gap between tags / tag size, > 0; or --kalibr-target FILE)");
+  } else if (format == "images" && b.type == "charuco") {
     if (b.cols < 2 || b.rows < 2) missing.push_back("--charuco SQUARESXxSQUARESY (squares, each >= 3)");
     if (!(b.square > 0)) missing.push_back("--square METERS (the square side, > 0)");
     if (!(b.marker > 0 && b.marker < b.square)) missing.push_back("--marker METERS (the marker side, 0 < marker < square)");
@@ -445,12 +482,19 @@ std::vector<std::string> MissingImportOptions(const std::string& format, const I
   return missing;
 }
 
-void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing) {
+void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing,
+                          const std::vector<std::string>& conflicts) {
   for (const auto& m : MissingImportOptions(format, o)) missing.push_back(m);
-  if (missing.empty()) return;
-  std::string what = std::string(missing.size() == 1 ? "this option is" : "these options are") + " required for " +
-                     format + ": ";
-  for (size_t i = 0; i < missing.size(); ++i) what += (i ? "; " : "") + missing[i];
+  if (missing.empty() && conflicts.empty()) return;
+  std::string what;
+  if (!missing.empty()) {
+    what = std::string(missing.size() == 1 ? "this option is" : "these options are") + " required for " + format + ": ";
+    for (size_t i = 0; i < missing.size(); ++i) what += (i ? "; " : "") + missing[i];
+  }
+  if (!conflicts.empty()) {
+    what += std::string(what.empty() ? "" : "; and ") + "contradictory options for " + format + ": ";
+    for (size_t i = 0; i < conflicts.size(); ++i) what += (i ? "; " : "") + conflicts[i];
+  }
   throw InputError("command line", "", what);
 }
 

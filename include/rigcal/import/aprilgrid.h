@@ -31,14 +31,8 @@
 
 namespace rigcal {
 
-struct AprilGridOptions {
-  int tag_cols = 6;            // tags along target x
-  int tag_rows = 6;            // tags along target y
-  double tag_size = 0.088;     // m, the tag's black square edge to edge
-  double tag_spacing = 0.3;    // gap between tags / tag_size (Kalibr's tagSpacing)
-  bool corner_squares = true;  // Kalibr's AprilGrid (true) or a plain board of AprilTags (false)
-  std::string family = "tag36h11";
-};
+// AprilGridOptions (the grid: tags, tag size, spacing, corner squares) is declared in rigcal/import/import.h, for
+// ChessboardOptions::april (the images importer's type aprilgrid).
 
 // Kalibr's target.yaml of an AprilGrid (target_type: 'aprilgrid', tagCols, tagRows, tagSize, tagSpacing);
 // InputError with the file and the key otherwise.

@@ -6,7 +6,9 @@
 //    point k maps to the corner id row * cols + col at (col * square, row * square, 0); otherwise
 //    type points with target_points.csv. Stamps: the image number N of "ImageN.*" times 1 s (PC clock).
 //  images: a folder of images; chessboard corners by cv::findChessboardCorners + cv::cornerSubPix
-//    (or cv::findChessboardCornersSB); image k of the sorted file list is stamped k * 1 s (PC clock). The image
+//    (or cv::findChessboardCornersSB), ChArUco corners, or an AprilGrid / AprilTag board's tag corners
+//    (rigcal/import/aprilgrid.h; target type points, id = 4 * tag + corner, target_points.csv); image k of the
+//    sorted file list is stamped k * 1 s (PC clock). The image
 //    size is the one most images with the target have; images of another size, unreadable ones and those
 //    without the target are skipped (logged with the reason); none with the target is an InputError saying so.
 //  visp: ViSP's eye-in-hand data (franka_image-N.png, franka_pose_rPe_N.yaml as [t (m), theta-u (rad)] of
@@ -28,6 +30,16 @@
 
 namespace rigcal {
 
+// An AprilGrid or a plain AprilTag board (geometry, ids and detection in rigcal/import/aprilgrid.h).
+struct AprilGridOptions {
+  int tag_cols = 6;            // tags along target x
+  int tag_rows = 6;            // tags along target y
+  double tag_size = 0.088;     // m, the tag's black square edge to edge
+  double tag_spacing = 0.3;    // gap between tags / tag_size (Kalibr's tagSpacing)
+  bool corner_squares = true;  // Kalibr's AprilGrid (true) or a plain board of AprilTags (false)
+  std::string family = "tag36h11";
+};
+
 struct ChessboardOptions {
   int cols = 0;                      // inner corners along target x
   int rows = 0;                      // inner corners along target y
@@ -35,9 +47,12 @@ struct ChessboardOptions {
   std::string detector = "classic";  // classic (findChessboardCorners + cornerSubPix) | sb (findChessboardCornersSB)
   // ChArUco (OpenCV aruco): the board has (cols + 1) x (rows + 1) squares of `square` m; markers of `marker` m
   // from `dictionary` (an OpenCV predefined name, e.g. DICT_4X4_50).
-  std::string type = "chessboard";   // chessboard | charuco
+  std::string type = "chessboard";   // chessboard | charuco | aprilgrid
   double marker = 0.0;               // m, ChArUco marker side
   std::string dictionary = "DICT_4X4_50";
+  // aprilgrid: Kalibr's AprilGrid or (april.corner_squares false) a plain AprilTag board; cols, rows and square
+  // are not used. The target is then type points (AprilGridPoints: id = 4 * tag + corner).
+  AprilGridOptions april;
 };
 
 struct ChessboardDetection {
@@ -153,11 +168,14 @@ void DetectChessboardImages(const std::vector<std::string>& files, const std::ve
 void WriteImport(const ImportOutput& imp, const std::string& out_dir);
 
 // The required options of importer `format` that `o` lacks (or holds invalid), each as "--name METAVAR (what)":
-// images --chessboard and --square (ChArUco: --charuco, --square, --marker), vnl --board and --spacing.
+// images --chessboard and --square (ChArUco: --charuco, --square, --marker; AprilGrid / AprilTag board:
+// --aprilgrid or --apriltags or --kalibr-target, --tag-size, --tag-spacing), vnl --board and --spacing.
 std::vector<std::string> MissingImportOptions(const std::string& format, const ImportOptions& o);
 // Throws ONE InputError ("command line") naming every missing option: `missing` (e.g. the command's own --out)
-// and those of MissingImportOptions. The importers call it themselves; a command calls it first to add its own.
-void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing = {});
+// and those of MissingImportOptions, and every contradiction in `conflicts` (options that exclude each other or
+// disagree, found by the command). The importers call it themselves; a command calls it first to add its own.
+void RequireImportOptions(const std::string& format, const ImportOptions& o, std::vector<std::string> missing = {},
+                          const std::vector<std::string>& conflicts = {});
 
 // Case-sensitive match of a file name against one pattern with * and ?.
 bool GlobMatch(const std::string& pattern, const std::string& name);

@@ -6,3 +6,5 @@ rigcal_add_test(import_charuco_test SOURCES charuco_test.cc LIBS rigcal::import 
 rigcal_add_test(import_nominal_intrinsics_test SOURCES nominal_intrinsics_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_aprilgrid_test SOURCES aprilgrid_test.cc LIBS rigcal::import ${OpenCV_LIBS})
 rigcal_add_test(import_images_test SOURCES images_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+# Renders AprilGrid / AprilTag-board views, runs rigcal import images, validate and solve as child processes.
+rigcal_add_test(import_images_aprilgrid_test SOURCES images_aprilgrid_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS} LABELS slow)

@@ -18,7 +18,8 @@
 // corners are then refined on the image as the intersections of its four outer edges, each a line fitted to
 // sub-pixel edge points along the middle 70 % of the side (the step of the grey profile across the edge, from
 // its integral). Accuracy on rendered boards through homographies (tests/import/aprilgrid_test.cc): within
-// 0.035 px while the code bits are at least 3.4 px, 0.13 px at 3 px. Tags whose id is outside the grid are
+// 0.035 px on its poses while the code bits are at least 3.4 px, 0.13 px at 3 px; on the 8 pinhole views of
+// tests/import/images_aprilgrid_test.cc (bits 3.4-4.6 px) up to 0.085 px. Tags whose id is outside the grid are
 // ignored. Found with at least one tag (4 corners).
 #pragma once
 

@@ -18,7 +18,8 @@
 // corners are then refined on the image as the intersections of its four outer edges, each a line fitted to
 // sub-pixel edge points along the middle 70 % of the side (the step of the grey profile across the edge, from
 // its integral). Accuracy on rendered boards through homographies (tests/import/aprilgrid_test.cc): within
-// 0.035 px while the code bits are at least 3.4 px, 0.13 px at 3 px. Tags whose id is outside the grid are
+// 0.035 px on its poses while the code bits are at least 3.4 px, 0.13 px at 3 px; on the 8 pinhole views of
+// tests/import/images_aprilgrid_test.cc (bits 3.4-4.6 px) up to 0.085 px. Tags whose id is outside the grid are
 // ignored. Found with at least one tag (4 corners).
 #pragma once
 
@@ -31,14 +32,8 @@
 
 namespace rigcal {
 
-struct AprilGridOptions {
-  int tag_cols = 6;            // tags along target x
-  int tag_rows = 6;            // tags along target y
-  double tag_size = 0.088;     // m, the tag's black square edge to edge
-  double tag_spacing = 0.3;    // gap between tags / tag_size (Kalibr's tagSpacing)
-  bool corner_squares = true;  // Kalibr's AprilGrid (true) or a plain board of AprilTags (false)
-  std::string family = "tag36h11";
-};
+// AprilGridOptions (the grid: tags, tag size, spacing, corner squares) is declared in rigcal/import/import.h, for
+// ChessboardOptions::april (the images importer's type aprilgrid).
 
 // Kalibr's target.yaml of an AprilGrid (target_type: 'aprilgrid', tagCols, tagRows, tagSize, tagSpacing);
 // InputError with the file and the key otherwise.

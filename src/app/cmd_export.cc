@@ -30,8 +30,8 @@ int RunExport(const Args& args) {
   p.AddFlag("--force", "kalibr: drop a k3 beyond --k3-tolerance instead of refusing");
   p.AddOption("--camera-name", "NAME", "cam0", "ros: camera_name");
   p.AddOption("--mrcal-reference", "FRAME", "cam", "mrcal: extrinsics rt_cam_ref with ref = cam (zeros), tool or imu");
-  p.AddOption("--parent-frame", "NAME", "", "ros-tf: parent frame (default base_link eye-to-hand, tool0 eye-in-hand)");
-  p.AddOption("--child-frame", "NAME", "", "ros-tf: child frame (default <camera-name>_optical_frame)");
+  p.AddOption("--parent-frame", "NAME", "auto", "ros-tf: parent frame (auto: base_link eye-to-hand, tool0 eye-in-hand)");
+  p.AddOption("--child-frame", "NAME", "auto", "ros-tf: child frame (auto: <camera-name>_optical_frame)");
   if (!p.Parse(args)) return p.exit_code();
   ExportOptions o;
   o.width = p.GetInt("--width");
@@ -40,8 +40,8 @@ int RunExport(const Args& args) {
   o.force = p.Flag("--force");
   o.camera_name = p.Get("--camera-name");
   o.mrcal_reference = p.Get("--mrcal-reference");
-  o.parent_frame = p.Get("--parent-frame");
-  o.child_frame = p.Get("--child-frame");
+  o.parent_frame = p.Get("--parent-frame") == "auto" ? "" : p.Get("--parent-frame");
+  o.child_frame = p.Get("--child-frame") == "auto" ? "" : p.Get("--child-frame");
   const ExportFormat f = ParseExportFormat(p.Get("--format"));
   for (const auto& w : ExportResultFile(p.positional()[0], f, o, p.Get("--out")))
     std::fprintf(stderr, "rigcal export: warning: %s\n", w.c_str());

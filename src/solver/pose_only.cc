@@ -65,14 +65,20 @@ std::vector<ImuSample> CameraRates(const std::vector<TargetPoseObs>& poses, doub
   return out;
 }
 
+// The unknowns. eye_to_hand (dataset rig: eye_to_hand): q_tc / p_tc hold T_base_cam and q_bt / p_bt T_tool_target
+// (pose_pair_residual.h).
 struct Blocks {
   double q_tc[4], p_tc[3], q_bt[4], p_bt[3];
   double offset = 0.0, drift = 0.0;
+  bool eye_to_hand = false;
+  const char* XName() const { return eye_to_hand ? "T_base_cam" : "T_tool_cam"; }
+  const char* ZName() const { return eye_to_hand ? "T_tool_target" : "T_base_target"; }
 };
 
 // Unwhitened 6-vector residual of one camera pose at the blocks' values.
 Eigen::Matrix<double, 6, 1> RawResidual(const PoseSpline& sp, const TargetPoseObs& o, double t_pc, const Blocks& b) {
-  const PoseOnlyResidual f(&sp, o.T_cam_target, t_pc, Eigen::Matrix<double, 6, 1>::Ones(), RobustLoss{});
+  const PoseOnlyResidual f(&sp, o.T_cam_target, t_pc, Eigen::Matrix<double, 6, 1>::Ones(), RobustLoss{},
+                           b.eye_to_hand);
   Eigen::Matrix<double, 6, 1> r;
   f(b.q_tc, b.p_tc, b.q_bt, b.p_bt, &b.offset, &b.drift, r.data());
   return r;
@@ -105,7 +111,7 @@ void InitHandEyePairs(const Dataset& d, const PoseOnlyConfig& c, PoseOnlyInit* i
     const TargetPoseObs& o = d.target_poses[used[k]];
     const Pose Tbt = in->s.spline.PoseAt(in->PcTime(o) + b->offset);
     if (!DistinctToolRotation(tool, Tbt.q, min_rot)) continue;
-    tool.push_back(Tbt);
+    tool.push_back(b->eye_to_hand ? Tbt.Inverse() : Tbt);  // the chain's station (pose_pair_residual.h)
     cam.push_back(o.T_cam_target);
   }
   if (tool.size() < 3)
@@ -161,8 +167,8 @@ PoseOnlyInit InitPoseOnly(const Dataset& d, const PoseOnlyConfig& c, Blocks* b) 
                      std::to_string(s.AbsoluteOffset()) + " s");
   InitHandEyePairs(d, c, &in, b);
   if (!c.quiet)
-    std::fprintf(stderr, "init: hand-eye (Shah) on %d pairs: T_tool_cam t = (%.4f %.4f %.4f) m\n", in.hand_eye_pairs,
-                 b->p_tc[0], b->p_tc[1], b->p_tc[2]);
+    std::fprintf(stderr, "init: hand-eye (Shah) on %d pairs: %s t = (%.4f %.4f %.4f) m\n", in.hand_eye_pairs,
+                 b->XName(), b->p_tc[0], b->p_tc[1], b->p_tc[2]);
   return in;
 }
 
@@ -175,8 +181,8 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 std::unique_ptr<Problem> BuildPoseOnlyProblem(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyInit& in,
                                               const std::vector<int>& subset, const Vec6& sg, Blocks* bb) {
   auto pb = std::make_unique<Problem>();
-  for (const char* pre : {"T_tool_cam", "T_base_target"}) {
-    const bool tc = std::string(pre) == "T_tool_cam";
+  for (const char* pre : {bb->XName(), bb->ZName()}) {
+    const bool tc = std::string(pre) == bb->XName();
     const std::string p(pre);
     pb->AddCalibration(p + ".translation", tc ? bb->p_tc : bb->p_bt, 3, ManifoldKind::kVector,
                        {p + ".tx", p + ".ty", p + ".tz"});
@@ -188,7 +194,7 @@ std::unique_ptr<Problem> BuildPoseOnlyProblem(const Dataset& d, const PoseOnlyCo
   if (!c.estimate_drift) pb->table().Fix(&drift, 0);
   for (int i : subset) {
     const TargetPoseObs& o = d.target_poses[i];
-    pb->AddResidual(PoseOnlyResidual::Create(&in.s.spline, o.T_cam_target, in.PcTime(o), sg, c.loss),
+    pb->AddResidual(PoseOnlyResidual::Create(&in.s.spline, o.T_cam_target, in.PcTime(o), sg, c.loss, bb->eye_to_hand),
                     {bb->q_tc, bb->p_tc, bb->q_bt, bb->p_bt, &bb->offset, &bb->drift}, Family::kTargetPose, i);
   }
   pb->Finalize();
@@ -400,8 +406,9 @@ Result PoseOnlyResult(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyI
   Result out;
   out.method = "pose_only";
   out.dataset = d.problem_file;
-  AppendPoseEstimates(&out.estimates, "T_tool_cam", GetPose(b.q_tc, b.p_tc));
-  AppendPoseEstimates(&out.estimates, "T_base_target", GetPose(b.q_bt, b.p_bt));
+  AppendPoseEstimates(&out.estimates, b.XName(), GetPose(b.q_tc, b.p_tc));
+  AppendPoseEstimates(&out.estimates, b.ZName(), GetPose(b.q_bt, b.p_bt));
+  out.extra["rig"] = b.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
   AppendEstimate(&out.estimates, "clock.offset", b.offset + in.s.RefDifference(), "s");
   AppendEstimate(&out.estimates, "clock.drift", b.drift, "1");
   Marginal chosen = cv.marginal;
@@ -516,6 +523,11 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
   if (d.robot.size() < 10 || d.target_poses.size() < 10)
     throw SolveError("pose_only: fewer than 10 robot or camera poses");
   Blocks b;
+  b.eye_to_hand = d.rig == "eye_to_hand";
+  if (b.eye_to_hand && c.nominal_tool_cam)
+    throw InputError(c.file.empty() ? "pose_only configuration" : c.file, "key nominal",
+                     "nominal T_tool_cam / T_base_target are eye-in-hand start values; the dataset is eye_to_hand "
+                     "(rig: eye_to_hand in " + d.problem_file + "): leave them out (Shah's method starts it)");
   const PoseOnlyInit in = InitPoseOnly(d, c, &b);
   const double t_init = WallSeconds() - t_start;
   const PoseOnlySolve o = SolveWithPoseNoise(d, c, in, &b);

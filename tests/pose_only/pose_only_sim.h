@@ -19,6 +19,11 @@ struct SimTruth {
   double rot_sigma = 2e-3;        // rad per axis
   double pos_sigma = 2e-3;        // m per axis
   double duration = 30.0;         // s of robot motion
+  // Eye-to-hand (rig: eye_to_hand): the camera fixed in the base looking at the workspace, the target on the tool;
+  // T_cam_target = T_base_cam^-1 T_base_tool T_tool_target.
+  bool eye_to_hand = false;
+  Pose T_base_cam = Pose::FromRotVec(Eigen::Vector3d(-2.0, 0.1, 0.2), Eigen::Vector3d(0.6, -0.9, 0.9));
+  Pose T_tool_target = Pose::FromRotVec(Eigen::Vector3d(0.1, 0.05, -0.4), Eigen::Vector3d(0.02, -0.01, 0.08));
 };
 
 // T_base_tool at robot time t (s from the robot's first pose): sines of incommensurate frequencies.
@@ -50,13 +55,15 @@ inline Dataset MakeSimDataset(const SimTruth& truth, unsigned seed) {
     if (rel * 1e-9 > truth.duration) break;
     const int64_t pc_ns = robot0 + rel - offset_ns;
     const double t_robot = rel * 1e-9;
-    const Pose T_ct = (SimToolPose(t_robot) * truth.T_tool_cam).Inverse() * truth.T_base_target;
+    const Pose T_ct = truth.eye_to_hand ? truth.T_base_cam.Inverse() * SimToolPose(t_robot) * truth.T_tool_target
+                                        : (SimToolPose(t_robot) * truth.T_tool_cam).Inverse() * truth.T_base_target;
     const Eigen::Vector3d nr(n01(rng), n01(rng), n01(rng)), np(n01(rng), n01(rng), n01(rng));
     TargetPoseObs o;
     o.stamp_ns = pc_ns;
     o.T_cam_target = Pose(ExpQ(Eigen::Vector3d(truth.rot_sigma * nr)) * T_ct.q, T_ct.p + truth.pos_sigma * np);
     d.target_poses.push_back(o);
   }
+  if (truth.eye_to_hand) d.rig = "eye_to_hand";
   d.noise.robot_position_m = 1e-5;
   d.noise.robot_rotation_rad = 1e-5;
   return d;

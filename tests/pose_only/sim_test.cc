@@ -3,9 +3,11 @@
 // the RMS error is about the mean sigma (ratio within [0.6, 1.6]), per block and pooled.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <vector>
 
 #include "pose_only_sim.h"
 #include "rigcal/solver/pose_only.h"
@@ -29,8 +31,13 @@ std::map<std::string, double> Errors(const Result& r, const SimTruth& t) {
       e[name + ".r" + ax[k]] = phi[k];
     }
   };
-  pose("T_tool_cam", t.T_tool_cam);
-  pose("T_base_target", t.T_base_target);
+  if (t.eye_to_hand) {
+    pose("T_base_cam", t.T_base_cam);
+    pose("T_tool_target", t.T_tool_target);
+  } else {
+    pose("T_tool_cam", t.T_tool_cam);
+    pose("T_base_target", t.T_base_target);
+  }
   e["clock.offset"] = r.Find("clock.offset")->value - t.offset;
   return e;
 }
@@ -62,6 +69,50 @@ TEST(PoseOnlySim, RecoversHandEyeTargetAndOffsetWithin3Sigma) {
   std::printf("sim: clock.offset %.4f ms (truth %.1f ms) sigma %.4f ms; T_tool_cam.tx err %.4f mm sigma %.4f mm\n",
               r.Find("clock.offset")->value * 1e3, truth.offset * 1e3, *r.Find("clock.offset")->sigma * 1e3,
               Errors(r, truth)["T_tool_cam.tx"] * 1e3, *r.Find("T_tool_cam.tx")->sigma * 1e3);
+}
+
+// Eye-to-hand streams (the camera fixed in the base, the target on the tool): T_base_cam, T_tool_target and the
+// offset within 3 sigma, the eye-in-hand names absent, and over 10 seeds the NEES of the 13 scalars (hand-eye,
+// target, offset) averages near 13.
+TEST(PoseOnlySim, EyeToHandRecoversTheCameraInTheBaseTheTargetOnTheToolAndTheOffset) {
+  SimTruth truth;
+  truth.eye_to_hand = true;
+  double nees_sum = 0;
+  const int runs = 10;
+  for (int seed = 0; seed < runs; ++seed) {
+    const Dataset d = MakeSimDataset(truth, 200 + seed);
+    const Result r = SolvePoseOnly(d, QuietConfig());
+    ASSERT_EQ(r.extra["rig"].as<std::string>(), "eye_to_hand");
+    EXPECT_EQ(r.Find("T_tool_cam.tx"), nullptr);
+    const auto err = Errors(r, truth);
+    Eigen::VectorXd e(13);
+    std::vector<std::string> names;
+    for (const auto& [name, v] : err) {
+      const Estimate* est = r.Find(name);
+      ASSERT_TRUE(est && est->sigma) << name;
+      if (seed == 0) EXPECT_LT(std::abs(v), 3 * *est->sigma) << name << " error " << v << " sigma " << *est->sigma;
+      e[static_cast<int>(names.size())] = v;
+      names.push_back(name);
+    }
+    Eigen::MatrixXd P(13, 13);
+    for (int a = 0; a < 13; ++a)
+      for (int b = 0; b < 13; ++b) {
+        const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
+        const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
+        ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end());
+        P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
+      }
+    // Errors as estimate - truth for translations and the offset, truth-from-estimate for rotations: the sign of
+    // a whole axis does not change the NEES, but a mix within a correlated pair does; use one convention.
+    for (int a = 0; a < 13; ++a)
+      if (names[a].find(".t") != std::string::npos || names[a] == "clock.offset") e[a] = -e[a];
+    nees_sum += e.dot(P.ldlt().solve(e));
+  }
+  const double mean = nees_sum / runs;
+  std::printf("eye_to_hand pose_only: mean NEES %.2f over %d seeds (13 dof; 99.9 %% interval of the mean ~[7.2, 20.6])\n",
+              mean, runs);
+  EXPECT_GT(mean, 7.2);
+  EXPECT_LT(mean, 20.6);
 }
 
 TEST(PoseOnlySim, MonteCarloErrorsMatchSigmas) {

@@ -211,42 +211,20 @@ TEST(Outliers, OpenCvLeftImagesWithThreePercentMovedAreRejectedAndTheIntrinsicsH
 
 // ---- fixed_intrinsics: auto on simulated corners (a 10x8 board, 25 views, 0.2 px noise) ----
 
-// Writes a camera-only dataset of the lens `intr` (pinhole-radtan) into `dir`.
+// Writes a camera-only dataset of the lens `intr` (pinhole-radtan) into `dir`: 25 views, 0.2 px, close enough
+// (0.55 +- 0.15 m) that the board reaches the image corners, where k3 shows.
 void WriteSimulated(const std::string& dir, const double* intr, unsigned seed) {
-  rigcal::Dataset d;
+  rigcal_test::BoardViews o;
+  o.n = 25;
+  o.sigma_px = 0.2;
+  o.seed = seed;
+  o.spread_x = 0.25;
+  o.spread_y = 0.18;
+  o.distance = 0.55;
+  o.distance_spread = 0.15;
+  o.first_stamp_ns = 1700000000000000000LL;
+  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, o);
   d.name = "sim_lens";
-  d.target.type = "checkerboard";
-  d.target.cols = 10;
-  d.target.rows = 8;
-  d.target.square = 0.04;
-  rigcal::MakeCheckerboardPoints(&d.target);
-  d.camera.model = "pinhole-radtan";
-  d.camera.width = 1280;
-  d.camera.height = 960;
-  d.camera.detections_file = "cam0_corners.csv";
-  d.noise.corner_px = 0.2;
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  std::normal_distribution<double> N(0.0, 0.2);
-  const Eigen::Vector3d centre(0.18, 0.14, 0.0);
-  for (int i = 0; i < 25; ++i) {
-    const Eigen::Quaterniond q = rigcal::ExpQ(Eigen::Vector3d(0.5 * U(rng), 0.5 * U(rng), 0.3 * U(rng)));
-    // Close enough that the board reaches the image corners, where k3 shows.
-    const Eigen::Vector3d at(0.25 * U(rng), 0.18 * U(rng), 0.55 + 0.15 * U(rng));
-    const rigcal::Pose T(q, at - q * centre);
-    rigcal::ImageObs im;
-    im.stamp_ns = 1700000000000000000LL + static_cast<int64_t>(i) * 1000000000LL;
-    for (size_t k = 0; k < d.target.points.size(); ++k) {
-      double uv[2];
-      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr, Eigen::Vector3d(T * d.target.points[k]), uv))
-        continue;
-      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
-      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
-      im.ids.push_back(static_cast<int>(k));
-      im.uv.push_back(m);
-    }
-    d.images.push_back(im);
-  }
   rigcal::WriteDataset(d, dir);
 }
 

@@ -25,43 +25,12 @@ const double kTruth[9] = {800.0, 805.0, 640.0, 480.0, -0.2, 0.05, 1e-3, -5e-4, 0
 // parallel to the image plane, turned about the optical axis only); corners outside the 1280x960 image dropped;
 // Gaussian pixel noise sigma_px (seeded).
 Dataset MakeStatic(int n, double sigma_px, unsigned seed, std::vector<Pose>* T_cam_target, double tilt = 0.5) {
-  Dataset d;
-  d.name = "sim_static";
-  d.problem_file = "sim_static/problem.yaml";
-  d.target.type = "checkerboard";
-  d.target.cols = 10;
-  d.target.rows = 8;
-  d.target.square = 0.04;
-  rigcal::MakeCheckerboardPoints(&d.target);
-  d.camera.model = "pinhole-radtan";
-  d.camera.width = 1280;
-  d.camera.height = 960;
-  d.camera.detections_file = "cam0_corners.csv";
-  d.noise.corner_px = sigma_px;
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-1.0, 1.0);
-  std::normal_distribution<double> N(0.0, sigma_px);
-  const Eigen::Vector3d centre(0.18, 0.14, 0.0);
-  for (int i = 0; i < n; ++i) {
-    const double tx = tilt * U(rng), ty = tilt * U(rng);
-    const Eigen::Quaterniond q = rigcal::ExpQ(Eigen::Vector3d(tx, ty, 0.3 * U(rng)));
-    const Eigen::Vector3d at(0.15 * U(rng), 0.1 * U(rng), 0.8 + 0.2 * U(rng));
-    const Pose T(q, at - q * centre);
-    rigcal::ImageObs im;
-    im.stamp_ns = static_cast<int64_t>(i) * 1000000000LL;
-    for (size_t k = 0; k < d.target.points.size(); ++k) {
-      double uv[2];
-      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kTruth, Eigen::Vector3d(T * d.target.points[k]), uv))
-        continue;
-      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
-      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
-      im.ids.push_back(static_cast<int>(k));
-      im.uv.push_back(m);
-    }
-    d.images.push_back(im);
-    if (T_cam_target) T_cam_target->push_back(T);
-  }
-  return d;
+  rigcal_test::BoardViews o;
+  o.n = n;
+  o.sigma_px = sigma_px;
+  o.seed = seed;
+  o.tilt = tilt;
+  return rigcal_test::SimulateBoardViews(kTruth, o, T_cam_target);
 }
 
 rigcal::StaticConfig Config(rigcal::StaticKind kind) {

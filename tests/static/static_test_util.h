@@ -8,8 +8,12 @@
 #include <fstream>
 #include <random>
 #include <string>
+#include <cstdint>
+#include <vector>
 
 #include "rigcal/core/pose.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/core/lie.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
 #include "rigcal/solver/static_problems.h"
@@ -55,6 +59,61 @@ inline rigcal::Pose PoseOf(const rigcal::Result& r, const std::string& pre) {
   return rigcal::Pose::FromRotVec(
       Eigen::Vector3d(Get(r, pre + ".rx").value, Get(r, pre + ".ry").value, Get(r, pre + ".rz").value),
       Eigen::Vector3d(Get(r, pre + ".tx").value, Get(r, pre + ".ty").value, Get(r, pre + ".tz").value));
+}
+
+// Simulated camera-only views: a 10x8 board (40 mm) seen from o.n poses, tilted up to o.tilt rad about x and y and
+// 0.3 rad about the optical axis, its centre at (+-spread_x, +-spread_y, distance +- distance_spread) m in the
+// camera; corners outside the 1280x960 image dropped; Gaussian pixel noise o.sigma_px (seeded); pinhole-radtan
+// intrinsics `intr` (models/camera.h layout). Image i at o.first_stamp_ns + i s.
+struct BoardViews {
+  int n = 20;
+  double sigma_px = 0.3;
+  unsigned seed = 1;
+  double tilt = 0.5;
+  double spread_x = 0.15, spread_y = 0.1;
+  double distance = 0.8, distance_spread = 0.2;
+  int64_t first_stamp_ns = 0;
+};
+
+inline rigcal::Dataset SimulateBoardViews(const double* intr, const BoardViews& o,
+                                          std::vector<rigcal::Pose>* T_cam_target = nullptr) {
+  rigcal::Dataset d;
+  d.name = "sim_static";
+  d.problem_file = "sim_static/problem.yaml";
+  d.target.type = "checkerboard";
+  d.target.cols = 10;
+  d.target.rows = 8;
+  d.target.square = 0.04;
+  rigcal::MakeCheckerboardPoints(&d.target);
+  d.camera.model = "pinhole-radtan";
+  d.camera.width = 1280;
+  d.camera.height = 960;
+  d.camera.detections_file = "cam0_corners.csv";
+  d.noise.corner_px = o.sigma_px;
+  std::mt19937 rng(o.seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::normal_distribution<double> N(0.0, o.sigma_px);
+  const Eigen::Vector3d centre(0.18, 0.14, 0.0);
+  for (int i = 0; i < o.n; ++i) {
+    const double tx = o.tilt * U(rng), ty = o.tilt * U(rng);
+    const Eigen::Quaterniond q = rigcal::ExpQ(Eigen::Vector3d(tx, ty, 0.3 * U(rng)));
+    const Eigen::Vector3d at(o.spread_x * U(rng), o.spread_y * U(rng), o.distance + o.distance_spread * U(rng));
+    const rigcal::Pose T(q, at - q * centre);
+    rigcal::ImageObs im;
+    im.stamp_ns = o.first_stamp_ns + static_cast<int64_t>(i) * 1000000000LL;
+    for (size_t k = 0; k < d.target.points.size(); ++k) {
+      double uv[2];
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr, Eigen::Vector3d(T * d.target.points[k]), uv))
+        continue;
+      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
+      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
+      im.ids.push_back(static_cast<int>(k));
+      im.uv.push_back(m);
+    }
+    d.images.push_back(im);
+    if (T_cam_target) T_cam_target->push_back(T);
+  }
+  return d;
 }
 
 }  // namespace rigcal_test

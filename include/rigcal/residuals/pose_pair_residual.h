@@ -10,6 +10,9 @@
 //   r_k / sigma_k, then the robust loss (robust.h) on the whitened 6-vector.
 // Parameter blocks: q_tool_cam (4, x y z w), p_tool_cam (3), q_base_target (4), p_base_target (3), offset (1, s,
 // relative to the solver's time references), drift (1).
+// Eye-to-hand (the camera fixed in the base, the target on the tool): the same chain with the robot pose inverted,
+//   T_cam_target_pred = (T_base_tool(t)^-1 T_base_cam)^-1 T_tool_target = T_base_cam^-1 T_base_tool(t) T_tool_target,
+// the two pose blocks then holding T_base_cam and T_tool_target.
 #pragma once
 
 #include <ceres/ceres.h>
@@ -37,8 +40,14 @@ struct PoseOnlyResidual {
                    const Pose& T_cam_target_meas,
                    double t_pc,
                    const Eigen::Matrix<double, 6, 1>& sigma,
-                   RobustLoss loss)
-      : spline_(spline), meas_(T_cam_target_meas), t_pc_(t_pc), inv_sigma_(sigma.cwiseInverse()), loss_(loss) {}
+                   RobustLoss loss,
+                   bool eye_to_hand = false)
+      : spline_(spline),
+        meas_(T_cam_target_meas),
+        t_pc_(t_pc),
+        inv_sigma_(sigma.cwiseInverse()),
+        loss_(loss),
+        eye_to_hand_(eye_to_hand) {}
 
   template <typename T>
   bool operator()(
@@ -48,9 +57,10 @@ struct PoseOnlyResidual {
                                      const Pose& T_cam_target_meas,
                                      double t_pc,
                                      const Eigen::Matrix<double, 6, 1>& sigma,
-                                     RobustLoss loss) {
+                                     RobustLoss loss,
+                                     bool eye_to_hand = false) {
     return new ceres::AutoDiffCostFunction<PoseOnlyResidual, 6, 4, 3, 4, 3, 1, 1>(
-        new PoseOnlyResidual(spline, T_cam_target_meas, t_pc, sigma, loss));
+        new PoseOnlyResidual(spline, T_cam_target_meas, t_pc, sigma, loss, eye_to_hand));
   }
 
   const PoseSpline* spline_;
@@ -58,6 +68,7 @@ struct PoseOnlyResidual {
   double t_pc_;
   Eigen::Matrix<double, 6, 1> inv_sigma_;
   RobustLoss loss_;
+  bool eye_to_hand_ = false;
 };
 
 // ---- implementation of the templates ----
@@ -98,6 +109,10 @@ bool PoseOnlyResidual::operator()(
   Quat<T> q_b_tool;
   Vec3<T> p_b_tool;
   SplinePoseAt(*spline_, t_robot, &q_b_tool, &p_b_tool);
+  if (eye_to_hand_) {  // T_tool_base
+    q_b_tool = q_b_tool.conjugate();
+    p_b_tool = -(q_b_tool * p_b_tool);
+  }
   Quat<T> q_pred;
   Vec3<T> p_pred;
   CameraFromTarget<T>(q_b_tool, p_b_tool, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bt),

@@ -57,6 +57,7 @@ add_subdirectory(pose_only)
 add_subdirectory(pose_pairs)
 add_subdirectory(problem)
 add_subdirectory(crossval)
+add_subdirectory(bench)
 
 # libFuzzer harnesses: only in scripts/fuzz's build (RIGCAL_FUZZ=ON, clang).
 if(RIGCAL_FUZZ)

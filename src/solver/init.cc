@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/calib3d.hpp>
@@ -127,7 +128,7 @@ std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const Zha
 }
 
 double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& views, int width, int height,
-                       const std::vector<std::string>& fixed, double* intrinsics) {
+                       const std::vector<std::string>& fixed, double* intrinsics, int max_iterations) {
   std::vector<std::vector<cv::Point3f>> obj;
   std::vector<std::vector<cv::Point2f>> pix;
   for (const TargetView* v : views) {
@@ -151,7 +152,10 @@ double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& vie
       if (Has(fixed, "k2")) flags |= cv::fisheye::CALIB_FIX_K2;
       if (Has(fixed, "k3")) flags |= cv::fisheye::CALIB_FIX_K3;
       if (Has(fixed, "k4")) flags |= cv::fisheye::CALIB_FIX_K4;
-      rms = cv::fisheye::calibrate(obj, pix, size, K, dist, rvecs, tvecs, flags);
+      rms = cv::fisheye::calibrate(
+          obj, pix, size, K, dist, rvecs, tvecs, flags,
+          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, max_iterations > 0 ? max_iterations : 100,
+                           DBL_EPSILON));
       for (int i = 0; i < 4; ++i) intrinsics[4 + i] = dist.at<double>(i);
       intrinsics[8] = 0;
     } else {
@@ -160,7 +164,10 @@ double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& vie
       if (Has(fixed, "k2")) flags |= cv::CALIB_FIX_K2;
       if (Has(fixed, "k3")) flags |= cv::CALIB_FIX_K3;
       if (Has(fixed, "p1") && Has(fixed, "p2")) flags |= cv::CALIB_ZERO_TANGENT_DIST;
-      rms = cv::calibrateCamera(obj, pix, size, K, dist, rvecs, tvecs, flags);
+      rms = cv::calibrateCamera(
+          obj, pix, size, K, dist, rvecs, tvecs, flags,
+          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, max_iterations > 0 ? max_iterations : 30,
+                           DBL_EPSILON));
       for (int i = 0; i < 5; ++i) intrinsics[4 + i] = dist.at<double>(i);
     }
   } catch (const cv::Exception& e) {

@@ -51,6 +51,8 @@ constexpr const char* kHandEyeFormat = "rigcal-hand-eye-1";
 // A direction of the scaled marginal information below this fraction of the largest eigenvalue is one the data
 // cannot determine (the threshold at which the static problems stopped with an error before they reported it).
 constexpr double kUnobservableRatio = 1e-12;
+// Iterations of OpenCV's refinement inside Zhang's initialisation (its default is 30).
+constexpr int kZhangIterations = 5;
 
 struct ImageData : TargetView {
   int index = -1;        // into Dataset::images
@@ -141,7 +143,9 @@ double ZhangInit(LensModel lens, const std::vector<ImageData>& ims, int width, i
   if (pick.size() < 3) throw SolveError("initialisation: fewer than 3 images show enough of the target for Zhang's method");
   std::vector<const TargetView*> views;
   for (int k : pick) views.push_back(&ims[k]);
-  const double rms = ZhangIntrinsics(lens, views, width, height, zo.fixed, intr);
+  // OpenCV's own refinement stopped early: the solve refines every parameter anyway (on Bouguet's corners the
+  // default 30 iterations were 80 % of camera_only's time).
+  const double rms = ZhangIntrinsics(lens, views, width, height, zo.fixed, intr, kZhangIterations);
   *used = static_cast<int>(pick.size());
   if (!std::isfinite(rms) || !(intr[0] > 0)) throw SolveError("initialisation: Zhang's method returned no solution");
   return rms;

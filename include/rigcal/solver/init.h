@@ -62,9 +62,10 @@ struct ZhangOptions {
 // Indices (into corner_counts) of the images Zhang's method uses.
 std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o);
 // Intrinsics (models/camera.h layout, 9) from the views; returns OpenCV's RMS reprojection error (px).
-// SolveError when OpenCV throws.
+// max_iterations: of OpenCV's own refinement (0: OpenCV's default, 30 for calibrateCamera, 100 for fisheye); a
+// caller that refines the result itself can stop it early. SolveError when OpenCV throws.
 double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& views, int width, int height,
-                       const std::vector<std::string>& fixed, double* intrinsics);
+                       const std::vector<std::string>& fixed, double* intrinsics, int max_iterations = 0);
 
 // T_cam_target of one view by cv::solvePnP (iterative) with the given intrinsics (equidistant: the pixels are
 // undistorted first); false when it fails, with fewer than 4 points, or with the target behind the camera.

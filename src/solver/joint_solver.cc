@@ -619,6 +619,13 @@ void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
 }
 
 JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
+  // The joint chain is eye-in-hand (the camera and the IMU on the tool); an eye-to-hand dataset solved with it
+  // would give T_tool_cam / T_base_target of a rig that does not exist.
+  if (d_in.rig == "eye_to_hand" && c_in.rig == "robot")
+    throw InputError(d_in.problem_file.empty() ? "dataset" : d_in.problem_file, "key rig",
+                     "the joint problem takes eye-in-hand rigs only (the camera and the IMU on the tool); this "
+                     "dataset is eye_to_hand: solve its stations with configs/hand_eye.yaml, its pose pairs with "
+                     "configs/pose_pairs.yaml or its pose streams with configs/pose_only.yaml");
   JointOutput out;
   JointRun run(d_in, c_in, &out);
   run.t_start = WallSeconds();

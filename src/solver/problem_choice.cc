@@ -20,9 +20,13 @@ ProblemChoice ChooseProblem(const Dataset& d) {
   const std::string file = d.problem_file.empty() ? "dataset" : d.problem_file;
   if (d.rig == "eye_to_hand") {
     if (stations && poses && !camera && !imu) return {"pose_pairs", "pose_pairs.yaml", holds};
+    if (robot && !stations && poses && !camera && !imu) return {"pose_only", "pose_only.yaml", holds};
+    if (stations && camera && !imu) return {"hand_eye", "hand_eye.yaml", holds};
     throw InputError(file, "key rig",
-                     "an eye_to_hand dataset is solved from robot stations and camera-from-target "
-                     "poses (configs/pose_pairs.yaml); this one holds " +
+                     "an eye_to_hand dataset is solved from robot stations and images (configs/hand_eye.yaml), "
+                     "robot stations and camera-from-target poses (configs/pose_pairs.yaml) or robot and "
+                     "camera-from-target pose streams (configs/pose_only.yaml); the joint problem (continuous "
+                     "motion with an IMU) takes eye-in-hand rigs only; this one holds " +
                          holds);
   }
   if (stations && poses && !camera && !imu) return {"pose_pairs", "pose_pairs.yaml", holds};

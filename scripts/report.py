@@ -263,6 +263,34 @@ def residual_section(rep, res):
           % fmt(res.get("variance_factor"), 4))
 
 
+def lens_and_outliers_section(rep, res):
+    """camera_only / hand_eye: the lens model the data chose (result.yaml lens_selection:) and the outlier rounds
+    (outliers:)."""
+    ls, ol = res.get("lens_selection"), res.get("outliers")
+    if not isinstance(ls, dict) and not isinstance(ol, dict):
+        return
+    rep.h(2, "Lens model and outliers")
+    if isinstance(ls, dict):
+        rep.p("Lens model chosen by the data: <b>%s</b> (%s)." % (html.escape(str(ls.get("chosen"))),
+                                                                  html.escape(str(ls.get("criterion")))))
+        rows = []
+        for key in ("held", "free"):
+            c = ls.get(key) or {}
+            rows.append(["%s %s" % (ls.get("entry"), "held at 0" if key == "held" else "free"),
+                         str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5), fmt(c.get("bic"), 7)])
+        rep.table(["model", "parameters", "rows", "RMS [px]", "BIC"], rows)
+    if isinstance(ol, dict):
+        sig = ol.get("sigma_robust_px") or []
+        rep.p("Outlier rejection %s: %s of %s corners rejected (%.3f %%) beyond %s robust sigmas, %s rounds; "
+              "sigma_robust per round %s px. Rule: %s." % (
+                  "on" if ol.get("reject") else "off", ol.get("rejected_count"), ol.get("measurements"),
+                  100.0 * float(ol.get("rejected_fraction") or 0.0), ol.get("threshold_sigmas"), ol.get("rounds"),
+                  ", ".join("%.4f" % float(x) for x in sig), html.escape(str(ol.get("rule")))))
+        dropped = ol.get("images_dropped_stamp_ns") or []
+        if dropped:
+            rep.p("Images dropped (fewer than 4 corners kept): %s." % ", ".join(str(x) for x in dropped))
+
+
 def solver_section(rep, res):
     s = res.get("solver")
     if not isinstance(s, dict):
@@ -686,6 +714,7 @@ def main(argv):
             correlation_section(rep, res)
             observability_section(rep, res)
             uncertainty_section(rep, res, result_path)
+            lens_and_outliers_section(rep, res)
             size = image_size(res, result_path)
             present = []
             for name, cols, what in OPTIONAL_FILES:

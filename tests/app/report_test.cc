@@ -213,6 +213,8 @@ TEST(Report, CameraOnlySolveOfBouguetsCornersDrawsTheResidualPlots) {
   const std::string html = ReadText(dir + "/cam/report.html");
   EXPECT_NE(html.find("The worst images"), std::string::npos);
   EXPECT_NE(html.find("corner(s) rejected as outliers"), std::string::npos);  // Bouguet's clicked corners: 25
+  EXPECT_NE(html.find("Lens model chosen by the data: <b>k3 held at 0</b>"), std::string::npos);
+  EXPECT_NE(html.find("Outlier rejection on: "), std::string::npos);
   fs::remove_all(dir);
 }
 

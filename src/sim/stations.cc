@@ -1,0 +1,145 @@
+#include "rigcal/sim/stations.h"
+
+#include <cmath>
+#include <random>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/core/yaml_reader.h"
+#include "rigcal/models/camera.h"
+
+namespace rigcal {
+
+namespace {
+
+constexpr const char* kFormat = "rigcal-sim-stations-1";
+
+// [tx, ty, tz, rx, ry, rz] (m, rotation vector in rad) of `key`.
+Pose PoseKey(const YamlMap& m, const std::string& key) {
+  const Eigen::VectorXd v = m.GetVector(key, 6);
+  return Pose::FromRotVec(v.tail<3>(), v.head<3>());
+}
+
+double Positive(const YamlMap& m, const std::string& key, double def, const char* unit) {
+  const double v = m.GetDouble(key, def);
+  if (!(v > 0) || !std::isfinite(v)) m.Fail(key, std::string("must be > 0 (") + unit + ")");
+  return v;
+}
+
+void AppendPoseTruth(std::vector<TruthValue>* t, const std::string& name, const Pose& T) {
+  const Eigen::Vector3d rv = T.RotVec();
+  const char* ax = "xyz";
+  for (int k = 0; k < 3; ++k) t->push_back({name + ".t" + ax[k], T.p[k], "m"});
+  for (int k = 0; k < 3; ++k) t->push_back({name + ".r" + ax[k], rv[k], "rad"});
+}
+
+}  // namespace
+
+bool IsStationSimConfig(const std::string& path) { return PeekFormat(path) == kFormat; }
+
+StationSimConfig LoadStationSimConfig(const std::string& path) {
+  StationSimConfig c;
+  c.file = path;
+  const YamlMap root = YamlMap::LoadFile(path);
+  const std::string format = root.GetString("format");
+  if (format != kFormat) root.Fail("format", "expected '" + std::string(kFormat) + "', got '" + format + "'");
+  c.name = root.GetString("name", c.name);
+  c.seed = static_cast<uint64_t>(root.GetInt64("seed", 1));
+  c.eye_to_hand = root.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand") == "eye_to_hand";
+  c.stations = root.GetInt("stations", c.stations);
+  if (c.stations < 3 || c.stations > 100000) root.Fail("stations", "must be in [3, 100000]");
+  const YamlMap cam = root.GetMap("camera");
+  c.width = cam.GetInt("width", c.width);
+  c.height = cam.GetInt("height", c.height);
+  if (c.width < 16 || c.height < 16 || c.width > 100000 || c.height > 100000)
+    cam.Fail("width", "width and height must be in [16, 100000] px");
+  const Eigen::VectorXd in = cam.GetVector("intrinsics", 9);
+  for (int k = 0; k < 9; ++k) c.intrinsics[k] = in[k];
+  if (!(in[0] > 0 && in[1] > 0)) cam.Fail("intrinsics", "fx and fy must be > 0 (px)");
+  c.corner_px = Positive(cam, "corner_px", c.corner_px, "px");
+  const YamlMap tg = root.GetMap("target");
+  c.cols = tg.GetInt("cols", c.cols);
+  c.rows = tg.GetInt("rows", c.rows);
+  if (c.cols < 2 || c.rows < 2 || c.cols > 1000 || c.rows > 1000) tg.Fail("cols", "cols and rows must be in [2, 1000]");
+  c.square = Positive(tg, "square", c.square, "m");
+  const char* xk = c.eye_to_hand ? "T_base_cam" : "T_tool_cam";
+  const char* zk = c.eye_to_hand ? "T_tool_target" : "T_base_target";
+  c.X = PoseKey(root, xk);
+  c.Z = PoseKey(root, zk);
+  if (auto rn = root.GetOptionalMap("robot_noise")) {
+    c.robot_rotation_rad = rn->GetDouble("rotation_rad", 0.0);
+    c.robot_position_m = rn->GetDouble("position_m", 0.0);
+    if (!(c.robot_rotation_rad >= 0) || !(c.robot_position_m >= 0) || !std::isfinite(c.robot_rotation_rad) ||
+        !std::isfinite(c.robot_position_m))
+      rn->Fail("rotation_rad", "rotation_rad and position_m must be >= 0 (rad, m)");
+  }
+  if (auto v = root.GetOptionalMap("views")) {
+    c.distance = Positive(*v, "distance", c.distance, "m");
+    c.distance_spread = v->GetDouble("distance_spread", c.distance_spread);
+    c.spread_x = v->GetDouble("spread_x", c.spread_x);
+    c.spread_y = v->GetDouble("spread_y", c.spread_y);
+    c.tilt = v->GetDouble("tilt", c.tilt);
+    if (!(c.distance_spread >= 0 && c.distance_spread < c.distance))
+      v->Fail("distance_spread", "must be in [0, distance) (m)");
+    if (!(c.spread_x >= 0 && c.spread_y >= 0 && c.tilt >= 0 && c.tilt < 1.5))
+      v->Fail("tilt", "spread_x, spread_y must be >= 0 (m) and tilt in [0, 1.5) (rad)");
+  }
+  root.Finish();
+  return c;
+}
+
+StationSimOutput SimulateStations(const StationSimConfig& c) {
+  StationSimOutput out;
+  Dataset& d = out.dataset;
+  d.name = c.name;
+  d.rig = c.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
+  d.target.type = "checkerboard";
+  d.target.cols = c.cols;
+  d.target.rows = c.rows;
+  d.target.square = c.square;
+  MakeCheckerboardPoints(&d.target);
+  d.camera.model = "pinhole-radtan";
+  d.camera.width = c.width;
+  d.camera.height = c.height;
+  d.camera.detections_file = "cam0_corners.csv";
+  d.robot_file = "robot_poses.csv";
+  d.robot_discrete = true;
+  d.noise.corner_px = c.corner_px;
+  d.noise.robot_rotation_rad = c.robot_rotation_rad > 0 ? c.robot_rotation_rad : 1e-4;
+  d.noise.robot_position_m = c.robot_position_m > 0 ? c.robot_position_m : 1e-4;
+  d.ground_truth_file = "ground_truth.yaml";
+  std::mt19937_64 rng(c.seed);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::normal_distribution<double> N(0.0, 1.0);
+  const Eigen::Vector3d centre(0.5 * c.square * (c.cols - 1), 0.5 * c.square * (c.rows - 1), 0.0);
+  for (int i = 0; i < c.stations; ++i) {
+    const double tx = c.tilt * U(rng), ty = c.tilt * U(rng), rz = 0.3 * U(rng);
+    const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(tx, ty, rz));
+    const double ax = c.spread_x * U(rng), ay = c.spread_y * U(rng), az = c.distance + c.distance_spread * U(rng);
+    const Pose T_ct(q, Eigen::Vector3d(ax, ay, az) - q * centre);
+    const Pose T_bt = c.eye_to_hand ? c.X * T_ct * c.Z.Inverse() : c.Z * T_ct.Inverse() * c.X.Inverse();
+    const int64_t stamp = 1700000000000000000LL + static_cast<int64_t>(i) * 1000000000LL;
+    ImageObs im;
+    im.stamp_ns = stamp;
+    for (size_t k = 0; k < d.target.points.size(); ++k) {
+      double uv[2];
+      if (!Project(LensModel::kPinholeRadTan, c.intrinsics, Eigen::Vector3d(T_ct * d.target.points[k]), uv)) continue;
+      const double u = uv[0] + c.corner_px * N(rng), v = uv[1] + c.corner_px * N(rng);
+      if (u < 0 || v < 0 || u > c.width - 1 || v > c.height - 1) continue;
+      im.ids.push_back(static_cast<int>(k));
+      im.uv.emplace_back(u, v);
+    }
+    d.images.push_back(im);
+    const Eigen::Vector3d dr(N(rng), N(rng), N(rng)), dp(N(rng), N(rng), N(rng));
+    const Eigen::Vector3d rot_noise = c.robot_rotation_rad * dr;
+    d.robot.push_back(RobotPose{stamp, Pose(ExpQ(rot_noise) * T_bt.q, T_bt.p + c.robot_position_m * dp)});
+  }
+  for (int k = 0; k < 9; ++k)
+    out.truth.push_back({std::string("camera.") + IntrinsicName(LensModel::kPinholeRadTan, k), c.intrinsics[k],
+                         k < 4 ? "px" : "1"});
+  AppendPoseTruth(&out.truth, c.eye_to_hand ? "T_base_cam" : "T_tool_cam", c.X);
+  AppendPoseTruth(&out.truth, c.eye_to_hand ? "T_tool_target" : "T_base_target", c.Z);
+  return out;
+}
+
+}  // namespace rigcal

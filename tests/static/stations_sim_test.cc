@@ -1,0 +1,111 @@
+// `rigcal simulate` of robot stations (configs/sim/stations_*.yaml, sim/stations.h), eye-to-hand and eye-in-hand,
+// then `rigcal solve` without --config (the dataset's stations and images choose hand_eye, its shipped
+// configuration: robot poses estimated, intrinsics estimated, lens selection, outlier rounds), checked against
+// ground_truth.yaml: every estimated entry within 4.5 sigma and the NEES of all of them within its 99.9 % bound.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/io/result.h"
+#include "static_test_util.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// chi-square 99.9 % quantiles for the dimensions these solves have (scipy.stats.chi2.ppf(0.999, n)).
+double Chi2_999(int n) {
+  static const double q[] = {0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12, 27.88, 29.59, 31.26, 32.91,
+                             34.53, 36.12, 37.70, 39.25, 40.79, 42.31, 43.82, 45.31, 46.80, 48.27};
+  return n < static_cast<int>(sizeof q / sizeof q[0]) ? q[n] : -1;
+}
+
+void SimulateSolveCheck(const std::string& rig) {
+  const std::string data = rigcal_test::FreshDir("stations_" + rig), out = data + "_out";
+  fs::remove_all(out);
+  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_" + rig +
+                                   ".yaml --out " + data + " --quiet"),
+            0);
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --out " + out + " --quiet"), 0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  EXPECT_EQ(r.method, "hand_eye");
+  EXPECT_EQ(r.extra["rig"].as<std::string>(), rig);
+  const std::vector<rigcal::TruthValue> truth = rigcal::ReadTruth(data + "/ground_truth.yaml");
+  std::vector<std::string> names;
+  std::vector<double> errs;
+  for (const auto& t : truth) {
+    const rigcal::Estimate* e = r.Find(t.name);
+    ASSERT_NE(e, nullptr) << t.name;
+    if (!e->sigma) continue;  // held (k3 by the lens selection)
+    double err = t.value - e->value;
+    if (t.name.find(".r") != std::string::npos && t.name.rfind("camera.", 0) != 0) continue;  // rotations below
+    names.push_back(t.name);
+    errs.push_back(err);
+  }
+  // Rotations as the left-perturbation error Log(R_true R_est^T), the covariance's tangent.
+  for (const char* pre : {rig == "eye_to_hand" ? "T_base_cam" : "T_tool_cam",
+                          rig == "eye_to_hand" ? "T_tool_target" : "T_base_target"}) {
+    Eigen::Vector3d rt, re;
+    for (int k = 0; k < 3; ++k) {
+      const std::string n = std::string(pre) + ".r" + "xyz"[k];
+      for (const auto& t : truth)
+        if (t.name == n) rt[k] = t.value;
+      re[k] = r.Find(n)->value;
+    }
+    const Eigen::Vector3d phi = rigcal::RotationErrorLeft(rigcal::ExpQ(rt), rigcal::ExpQ(re));
+    for (int k = 0; k < 3; ++k) {
+      names.push_back(std::string(pre) + ".r" + "xyz"[k]);
+      errs.push_back(phi[k]);
+    }
+  }
+  const int n = static_cast<int>(names.size());
+  Eigen::VectorXd e(n);
+  Eigen::MatrixXd P(n, n);
+  for (int a = 0; a < n; ++a) {
+    e[a] = errs[a];
+    const double s = *r.Find(names[a])->sigma;
+    std::printf("%s %-18s error %+.3e  sigma %.3e  z %+.2f\n", rig.c_str(), names[a].c_str(), errs[a], s, errs[a] / s);
+    EXPECT_LT(std::abs(errs[a]), 4.5 * s) << names[a];
+    for (int b = 0; b < n; ++b) {
+      const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
+      const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
+      ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end()) << names[a] << " " << names[b];
+      P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
+    }
+  }
+  const double nees = e.dot(P.ldlt().solve(e));
+  std::printf("%s: NEES %.2f for %d estimates (99.9 %% bound %.2f)\n", rig.c_str(), nees, n, Chi2_999(n));
+  ASSERT_GT(Chi2_999(n), 0);
+  EXPECT_LT(nees, Chi2_999(n));
+}
+
+TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
+  SimulateSolveCheck("eye_to_hand");
+}
+
+TEST(StationSim, EyeInHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
+  SimulateSolveCheck("eye_in_hand");
+}
+
+TEST(StationSim, BadConfigurationIsExitTwoNamingTheKeyAndWritesNothing) {
+  const std::string dir = rigcal_test::FreshDir("stations_bad");
+  fs::create_directories(dir);
+  std::ifstream in(std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_eye_to_hand.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"stations: 20", "stations: 2"}, {"T_base_cam:", "T_tool_cam:"}, {"seed: 1", "seed: 1\ncolour: red"}}) {
+    std::string bad = text;
+    bad.replace(bad.find(from), from.size(), to);
+    rigcal_test::WriteText(dir + "/bad.yaml", bad);
+    EXPECT_EQ(rigcal_test::RunRigcal("simulate " + dir + "/bad.yaml --out " + dir + "/out --quiet"), 2) << to;
+    EXPECT_FALSE(fs::exists(dir + "/out")) << to;
+  }
+}
+
+}  // namespace

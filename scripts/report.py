@@ -13,6 +13,8 @@ DIR holds a rigcal result (result.yaml, written by `rigcal solve` or `rigcal ste
                                projection-uncertainty map (from the intrinsics covariance, see below).
   from comparison.csv:         joint vs stepwise error against the truth with +-1 sigma error bars, per block.
   from optional files in DIR (drawn only when the file exists; the report lists the missing ones):
+    residuals_target_pose.csv  columns stamp_ns,dr_x,dr_y,dr_z,dp_x,dp_y,dp_z (rad, m; predicted - measured, camera
+                           frame; pose_only, pose_pairs): residuals over time, normalised histograms
     residuals_camera.csv   columns stamp_ns,corner_id,u,v,du,dv  (px; residual = predicted - measured), and
                            optionally outlier (1: rejected by the outlier rounds of camera_only / hand_eye):
                            reprojection scatter over the image (rejected corners as red crosses), per-image RMS over
@@ -543,6 +545,36 @@ def robot_residuals_section(rep, res, path):
                    "Gaussian" % sensor)
 
 
+def target_pose_residuals_section(rep, res, path):
+    """pose_only / pose_pairs: the camera-from-target pose residuals over time and normalised."""
+    rep.h(2, "Camera-from-target pose residuals")
+    cols = ["stamp_ns"] + ["dr_" + a for a in "xyz"] + ["dp_" + a for a in "xyz"]
+    rows = read_csv(path, cols)
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    stamp = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
+    t = (stamp - stamp[0]) * 1e-9
+    fig, axs = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    for ax, key, scale, unit in ((axs[0], "dr", 180.0 / np.pi, "deg"), (axs[1], "dp", 1e3, "mm")):
+        for a in "xyz":
+            ax.plot(t, column(rows, "%s_%s" % (key, a), path) * scale, ".", ms=2, label=a)
+        ax.set_ylabel("%s [%s]" % ("rotation" if key == "dr" else "position", unit))
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axs[1].set_xlabel("time [s from the first pose]")
+    axs[0].set_title("Predicted - measured camera-from-target pose (camera frame), %d poses" % len(rows))
+    rep.figure(fig, "target_pose_residuals.png", "Camera-from-target pose residuals over time")
+    for sensor, key, unit in (("target_pose_rotation", "dr", "rad"), ("target_pose_position", "dp", "m")):
+        z = np.concatenate([column(rows, "%s_%s" % (key, a), path) for a in "xyz"])
+        rms = (res.get("residuals") or {}).get(sensor, {}).get("rms")
+        nrms = (res.get("residuals") or {}).get(sensor, {}).get("normalized_rms")
+        sig = float(rms) / float(nrms) if rms and nrms else float(np.std(z)) or 1.0
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        gaussian_hist(ax, z / sig, "%s (sigma %.3g %s)" % (sensor, sig, unit))
+        rep.figure(fig, "hist_%s.png" % sensor, "Normalised %s residuals against the unit Gaussian" % sensor)
+
+
 def clock_alignment_section(rep, res, path):
     """|gyro| measured vs predicted on the robot clock, before (stamps taken as robot time: offset 0) and after
     the clock alignment (t_robot = t_pc + clock.offset)."""
@@ -681,6 +713,8 @@ OPTIONAL_FILES = [
      "gyro/accel measured vs predicted, IMU residual histograms"),
     ("clock_correlation.csv", "offset_s,correlation", "clock cross-correlation curve"),
     ("residuals_robot.csv", "stamp_ns,dp_{x,y,z},dr_{x,y,z}", "robot pose residual histograms"),
+    ("residuals_target_pose.csv", "stamp_ns,dr_{x,y,z},dp_{x,y,z}",
+     "camera-from-target pose residuals over time and their histograms (pose_only, pose_pairs)"),
 ]
 
 
@@ -730,6 +764,8 @@ def main(argv):
                     clock_alignment_section(rep, res, p)
                 elif name == "residuals_robot.csv":
                     robot_residuals_section(rep, res, p)
+                elif name == "residuals_target_pose.csv":
+                    target_pose_residuals_section(rep, res, p)
                 else:
                     clock_section(rep, res, p)
             solver_section(rep, res)

@@ -47,6 +47,7 @@ int SolvePoses(
                           d.target_poses_file.empty() ? "" : d.dir + "/" + d.target_poses_file});
   const Result r = solve(d);
   WriteResult(r, out.Path("result.yaml"));
+  for (const auto& [name, text] : r.files) WriteFileAtomic(out.Path(name), text);  // residuals_target_pose.csv
   out.Commit();
   if (!quiet) PrintEstimates(r);
   return kExitOk;

@@ -1,5 +1,7 @@
 #include "rigcal/problem/result_builder.h"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 
@@ -83,6 +85,13 @@ void FillEstimates(const Marginal& m, const HoldSet* holds, const DerivedTerms& 
     for (auto& e : r->estimates)
       if (e.name == names[i]) e.sigma = std::sqrt(std::max(0.0, r->covariance(i, i)));
   }
+}
+
+std::string TargetPoseResidualRow(int64_t stamp_ns, const Eigen::Matrix<double, 6, 1>& r) {
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%lld,%.6e,%.6e,%.6e,%.6e,%.6e,%.6e\n", static_cast<long long>(stamp_ns), r[0], r[1],
+                r[2], r[3], r[4], r[5]);
+  return buf;
 }
 
 }  // namespace rigcal

@@ -418,8 +418,10 @@ Result PoseOnlyResult(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyI
   FillEstimates(chosen, nullptr, nullptr, &out);
   ResidualStats st;
   long outliers = 0;
+  std::string csv = std::string(kTargetPoseResidualsHeader);
   for (int i : in.used) {
     const Vec6 r = RawResidual(in.s.spline, d.target_poses[i], in.PcTime(d.target_poses[i]), b);
+    csv += TargetPoseResidualRow(d.target_poses[i].stamp_ns, r);
     st.Add(sensor_key::kTargetPoseRotation, "rad", r.head<3>().squaredNorm(), 3,
            EquivalentSigma(r.head<3>(), o.sigma.head<3>()));
     st.Add(sensor_key::kTargetPosePosition, "m", r.tail<3>().squaredNorm(), 3,
@@ -427,6 +429,7 @@ Result PoseOnlyResult(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyI
     if (c.loss.IsOutlier(r.cwiseQuotient(o.sigma).squaredNorm())) ++outliers;  // the loss acts on the 6-vector
   }
   out.residuals = st.Finish();
+  out.files[kTargetPoseResidualsFile] = csv;
   for (const char* k : {sensor_key::kTargetPoseRotation, sensor_key::kTargetPosePosition})
     out.residuals[k].outliers = outliers;
   const long N = static_cast<long>(in.used.size());

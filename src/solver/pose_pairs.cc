@@ -277,7 +277,11 @@ Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
   FillEstimates(m, nullptr, nullptr, &r);
   ResidualStats st;
   // normalized_rms with the mean of the three per-axis sigmas of each kind (ResidualStats takes one sigma).
-  for (const auto& e : RawResiduals(pairs, rig, b.qx, b.px, b.qz, b.pz)) {
+  const auto raw = RawResiduals(pairs, rig, b.qx, b.px, b.qz, b.pz);
+  std::string csv = std::string(kTargetPoseResidualsHeader);
+  for (size_t i = 0; i < raw.size(); ++i) csv += TargetPoseResidualRow(pairs[i].stamp_ns, raw[i]);
+  r.files[kTargetPoseResidualsFile] = csv;
+  for (const auto& e : raw) {
     st.Add(sensor_key::kTargetPoseRotation, "rad", e.head<3>().squaredNorm(), 3, sigma.head<3>().mean(), &c.loss);
     st.Add(sensor_key::kTargetPosePosition, "m", e.tail<3>().squaredNorm(), 3, sigma.tail<3>().mean(), &c.loss);
   }

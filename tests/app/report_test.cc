@@ -3,6 +3,8 @@
 // the HTML renders, every image it references exists and decodes (cv::imread), missing inputs are listed, and bad
 // input gives exit status 2 with nothing written.
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <sys/wait.h>
 
 #include <cmath>
@@ -215,6 +217,26 @@ TEST(Report, CameraOnlySolveOfBouguetsCornersDrawsTheResidualPlots) {
   EXPECT_NE(html.find("corner(s) rejected as outliers"), std::string::npos);  // Bouguet's clicked corners: 25
   EXPECT_NE(html.find("Lens model chosen by the data: <b>k3 held at 0</b>"), std::string::npos);
   EXPECT_NE(html.find("Outlier rejection on: "), std::string::npos);
+  fs::remove_all(dir);
+}
+
+// pose_pairs on MoveIt's 50 real eye-to-hand pairs (solve without --config): solve writes
+// residuals_target_pose.csv and the report draws the pose residuals over time and their histograms.
+TEST(Report, PosePairsSolveOfMoveItsPairsDrawsThePoseResidualPlots) {
+  const std::string src = std::string(RIGCAL_SHARED_DATA_DIR) + "/moveit_eye_to_hand";
+  if (!fs::exists(src)) GTEST_SKIP() << src << " absent (../shared/data not beside the checkout)";
+  const std::string dir = MakeTempDir();
+  std::string out;
+  ASSERT_EQ(RunRigcal("import moveit " + src + " --rig eye_to_hand --quiet --out " + dir + "/data", &out), 0) << out;
+  ASSERT_EQ(RunRigcal("solve " + dir + "/data/problem.yaml --out " + dir + "/pairs --quiet", &out), 0) << out;
+  const std::string csv = ReadText(dir + "/pairs/residuals_target_pose.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "stamp_ns,dr_x,dr_y,dr_z,dp_x,dp_y,dp_z");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 51);  // header + 50 pairs
+  ASSERT_EQ(RunRigcal("report " + dir + "/pairs", &out), 0) << out;
+  const std::set<std::string> images = CheckImages(dir + "/pairs");
+  for (const char* expected :
+       {"target_pose_residuals.png", "hist_target_pose_rotation.png", "hist_target_pose_position.png"})
+    EXPECT_TRUE(images.count(expected)) << expected << " missing; report said:\n" << out;
   fs::remove_all(dir);
 }
 

@@ -43,6 +43,9 @@ struct Result {
   double variance_factor = 0.0;  // a-posteriori (weighted RMS^2 of whitened residuals)
   YAML::Node solver;             // iterations, times, summary
   YAML::Node extra;              // further top-level sections (observability, ...)
+  // Files written beside result.yaml by `rigcal solve` (name -> content, e.g. residuals_target_pose.csv); not part
+  // of result.yaml (neither written nor read by WriteResult / ReadResult).
+  std::map<std::string, std::string> files;
 
   const Estimate* Find(const std::string& name) const;
 };

@@ -26,6 +26,13 @@ constexpr const char* kTargetPosePosition = "target_pose_position";  // m, per c
 constexpr const char* kTargetPoseRotation = "target_pose_rotation";  // rad, per camera-from-target pose (3)
 }  // namespace sensor_key
 
+// The per-pose residual file of the problems on camera-from-target poses (pose_only, pose_pairs), written beside
+// result.yaml: one row per pose used, the unwhitened 6-vector of the problem's residual (rotation Log(R_pred
+// R_meas^T) in rad, position p_pred - p_meas in m, both in the camera frame).
+constexpr const char* kTargetPoseResidualsFile = "residuals_target_pose.csv";
+constexpr const char* kTargetPoseResidualsHeader = "stamp_ns,dr_x,dr_y,dr_z,dp_x,dp_y,dp_z\n";
+std::string TargetPoseResidualRow(int64_t stamp_ns, const Eigen::Matrix<double, 6, 1>& r);
+
 // Residual statistics per sensor: count (residual vectors), rms per component in the sensor's unit, max of one
 // vector's norm, outliers (whitened squared norm beyond the loss's scale^2), normalized_rms (rms of the whitened
 // components: e / sigma, no robust loss).

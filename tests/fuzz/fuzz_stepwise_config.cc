@@ -5,6 +5,6 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = rigcal::fuzz::ScratchPath("stepwise_config.yaml");
   rigcal::fuzz::WriteBytes(path, data, size);
-  rigcal::fuzz::InputErrorOnly([&] { rigcal::LoadStepwiseOptions(path); });
+  rigcal::fuzz::InputErrorOnly([&] { rigcal::stepwise::LoadStepwiseOptions(path); });
   return 0;
 }

@@ -10,6 +10,7 @@ namespace {
 
 rigcal::fuzz::Folder* MakeFolder() {
   const std::string src = rigcal::fuzz::ScratchPath("dataset_seed");
+  std::filesystem::create_directories(src);  // WriteDataset writes into an existing folder
   rigcal::Dataset d = rigcal::testing_io::MakeSmallDataset();
   d.ground_truth_file = "ground_truth.yaml";
   rigcal::WriteDataset(d, src);

@@ -132,6 +132,13 @@ inline ImportOutput NewImport(const std::string& format, const std::string& src)
   return out;
 }
 
+// Whether `p` is a regular file, false when it cannot be asked: a path made of a file's content (an image
+// name in a corners file) may be too long or otherwise invalid, which fs::is_regular_file(p) throws for.
+inline bool IsRegularFile(const std::filesystem::path& p) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(p, ec);
+}
+
 // The dataset's default name: the source folder's (or, for a file, its folder's) name.
 inline std::string DefaultName(const std::string& src) {
   namespace fs = std::filesystem;

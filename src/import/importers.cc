@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <opencv2/imgcodecs.hpp>
@@ -23,6 +24,7 @@ namespace fs = std::filesystem;
 namespace rigcal {
 
 using import_internal::DefaultName;
+using import_internal::IsRegularFile;
 using import_internal::kSecond;
 using import_internal::LineRef;
 using import_internal::NewImport;
@@ -282,7 +284,9 @@ std::vector<BouguetRow> ReadBouguetRows(const std::string& file) {
     BouguetRow r;
     r.image = Trim(f[0]);
     const double pt = ParseNumber(f[1], file, ln, "point");
-    if (pt < 0 || pt != std::floor(pt)) throw InputError(file, LineRef(ln), "point: not an index >= 0");
+    if (pt < 0 || pt != std::floor(pt) || pt > std::numeric_limits<int>::max())
+      throw InputError(file, LineRef(ln), "point: not an index >= 0 (at most " +
+                                              std::to_string(std::numeric_limits<int>::max()) + ")");
     r.point = static_cast<int>(pt);
     for (int k = 0; k < 3; ++k) r.X[k] = 1e-3 * ParseNumber(f[2 + k], file, ln, "board coordinate (mm)");
     for (int k = 0; k < 2; ++k) r.uv[k] = ParseNumber(f[5 + k], file, ln, "image coordinate (px)");
@@ -321,10 +325,16 @@ std::vector<int> BouguetTarget(std::map<int, Eigen::Vector3d>& board, TargetSpec
   for (const auto& [k, X] : board)
     for (const auto& [k2, X2] : board)
       if (k2 > k) s = std::min(s, (X - X2).norm());
-  const int cols = static_cast<int>(std::lround((xmax - xmin) / s)) + 1;
-  const int rws = static_cast<int>(std::lround((ymax - ymin) / s)) + 1;
+  // The grid's size in doubles: a spacing that is tiny against the extent (points almost on top of each
+  // other) gives column and row counts far beyond int, whose product must not be formed in int.
+  int cols = 0, rws = 0;
+  bool grid = s > 0 && xmin == 0 && ymin == 0;
+  if (grid) {
+    const double nc = std::round((xmax - xmin) / s) + 1, nr = std::round((ymax - ymin) / s) + 1;
+    grid = nc * nr == np;  // then both are at most np
+    if (grid) cols = static_cast<int>(nc), rws = static_cast<int>(nr);
+  }
   std::vector<int> id_of(np, -1);
-  bool grid = s > 0 && cols * rws == np && xmin == 0 && ymin == 0;
   std::vector<bool> taken(static_cast<size_t>(np), false);
   for (const auto& [k, X] : board) {
     if (!grid) break;
@@ -410,7 +420,7 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   // Image size: from the first image that can be read, else the options.
   for (const auto& n : names) {
     const std::string path = (fs::path(dir) / n).string();
-    if (!fs::is_regular_file(path)) continue;
+    if (!IsRegularFile(path)) continue;
     const cv::Mat im = cv::imread(path, cv::IMREAD_GRAYSCALE);
     if (im.empty()) continue;
     d.camera.width = im.cols;
@@ -542,8 +552,8 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
     const YamlMap y = YamlMap::LoadFile(pfile);
     if (y.GetInt("rows") != 6) y.Fail("rows", "expected 6 (a ViSP pose vector)");
     if (y.GetInt("cols") != 1) y.Fail("cols", "expected 1 (a ViSP pose vector)");
-    const YAML::Node data = y.Raw("data");
-    if (!data.IsSequence() || data.size() != 6) y.Fail("data", "expected 6 rows [value]");
+    const YAML::Node data = y.Raw("data");  // invalid when missing: IsSequence() would throw YAML::InvalidNode
+    if (!y.Has("data") || !data.IsSequence() || data.size() != 6) y.Fail("data", "expected 6 rows [value]");
     double v[6];
     for (int k = 0; k < 6; ++k) {
       const YAML::Node r = data[k];

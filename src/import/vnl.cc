@@ -14,6 +14,7 @@ namespace fs = std::filesystem;
 namespace rigcal {
 
 using import_internal::kSecond;
+using import_internal::IsRegularFile;
 using import_internal::LineRef;
 using import_internal::ParseNumber;
 
@@ -111,7 +112,7 @@ ImportOutput ImportVnl(const std::string& src, const ImportOptions& o) {
   // Image size: the first image that can be read, else --size.
   for (const auto& im : images) {
     for (const fs::path p : {fs::path(file).parent_path() / im.file, fs::path(im.file)}) {
-      if (!fs::is_regular_file(p)) continue;
+      if (!IsRegularFile(p)) continue;
       const cv::Mat m = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
       if (m.empty()) continue;
       d.camera.width = m.cols;

@@ -357,7 +357,8 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     ReadTargetPoses(Resolve(d.dir, d.target_poses_file), problem_yaml + " key target_poses.file", &d.target_poses);
   if (!d.ground_truth_file.empty()) {
     const std::string gt = Resolve(d.dir, d.ground_truth_file);
-    if (!fs::exists(gt)) root.Fail("ground_truth", "file '" + gt + "' does not exist");
+    std::error_code ec;  // the name comes from problem.yaml: fs::exists(gt) throws for one too long
+    if (!fs::exists(gt, ec)) root.Fail("ground_truth", "file '" + gt + "' does not exist" + (ec ? " (" + ec.message() + ")" : ""));
     ReadTruth(gt);  // validates it
   }
   return d;

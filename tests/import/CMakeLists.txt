@@ -6,3 +6,6 @@ rigcal_add_test(import_charuco_test SOURCES charuco_test.cc LIBS rigcal::import 
 rigcal_add_test(import_nominal_intrinsics_test SOURCES nominal_intrinsics_test.cc LIBS rigcal::import rigcal::io rigcal::core)
 rigcal_add_test(import_aprilgrid_test SOURCES aprilgrid_test.cc LIBS rigcal::import ${OpenCV_LIBS})
 rigcal_add_test(import_images_test SOURCES images_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+# the importers' fuzz findings (scripts/fuzz): reproducers that must give an InputError / exit 2
+rigcal_add_test(import_fuzz_findings_test SOURCES fuzz_findings_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+add_dependencies(import_fuzz_findings_test rigcal)

@@ -12,6 +12,11 @@ rigcal::fuzz::Folder* MakeFolder() {
   const std::string src = rigcal::fuzz::ScratchPath("dataset_seed");
   std::filesystem::create_directories(src);  // WriteDataset writes into an existing folder
   rigcal::Dataset d = rigcal::testing_io::MakeSmallDataset();
+  // The files that an input does not replace are parsed in full on every input: the test dataset's 200 IMU
+  // samples and 100 robot poses (40 kB of CSV, most of the time per input) are cut to a few rows, which go
+  // through the same checks (every row is checked alone and against the previous one).
+  d.imu.resize(12);
+  d.robot.resize(8);
   d.ground_truth_file = "ground_truth.yaml";
   rigcal::WriteDataset(d, src);
   rigcal::fuzz::WriteText(src + "/ground_truth.yaml",
@@ -20,7 +25,9 @@ rigcal::fuzz::Folder* MakeFolder() {
   for (const char* n : {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml"})
     files.emplace_back(n, rigcal::testing_io::ReadText(src + "/" + n));
   std::filesystem::remove_all(src);
-  return new rigcal::fuzz::Folder("dataset", files);
+  auto* folder = new rigcal::fuzz::Folder("dataset", files);
+  rigcal::LoadDataset(folder->dir() + "/problem.yaml");  // the unfuzzed folder is valid (else every input fails early)
+  return folder;
 }
 
 }  // namespace

@@ -42,14 +42,25 @@ rigcal::fuzz::Folder* MakeFolder() {
       {"april/cam0_frames.csv", "#ts_ns\n1404733405732800000\n1404733405782800000\n1404733405832800000\n"},
       {"april/imu0.csv", AprilImu()}};
   const std::string src = rigcal::fuzz::ScratchPath("euroc_seed");
-  rigcal::WriteEurocFolder(rigcal::testing_io::MakeSmallDataset(), src);
+  // The files that an input does not replace are parsed in full on every input: the test dataset's 200 IMU
+  // samples and 100 robot poses (44 kB of the 56 kB of CSV) are cut to a few rows, which go through the same
+  // checks.
+  rigcal::Dataset d = rigcal::testing_io::MakeSmallDataset();
+  d.imu.resize(12);
+  d.robot.resize(8);
+  rigcal::WriteEurocFolder(d, src);
   std::vector<std::string> names;  // sorted: the selector byte of a seed must pick the same file every time
   for (const auto& e : std::filesystem::recursive_directory_iterator(src))
     if (e.is_regular_file()) names.push_back(std::filesystem::relative(e.path(), src).string());
   std::sort(names.begin(), names.end());
   for (const auto& n : names) files.emplace_back("asl/" + n, rigcal::testing_io::ReadText(src + "/" + n));
   std::filesystem::remove_all(src);
-  return new rigcal::fuzz::Folder("euroc", files);
+  auto* folder = new rigcal::fuzz::Folder("euroc", files);
+  rigcal::ImportOptions o;  // the unfuzzed folders are valid (else every input fails early)
+  o.quiet = true;
+  rigcal::ImportEurocApril(folder->dir() + "/april", o);
+  rigcal::ImportEuroc(folder->dir() + "/asl", o);
+  return folder;
 }
 
 }  // namespace

@@ -165,6 +165,13 @@ TEST_F(BadInput, BadGroundTruthFileIsRejected) {
   ExpectRejected("ground_truth.yaml", {"key truth[0].value"});
 }
 
+// A ground_truth name too long for the file system: fs::exists threw std::filesystem::filesystem_error (exit 1)
+// instead of the InputError naming the key (found reading the loader after the importers' fuzz findings).
+TEST_F(BadInput, GroundTruthNameTooLongIsRejected) {
+  SetYamlLine("ground_truth:", "ground_truth: " + std::string(300, 'g') + ".yaml");
+  ExpectRejected("problem.yaml", {"ground_truth", "does not exist"});
+}
+
 // ---- CSV files ----
 
 TEST_F(BadInput, WrongHeaderIsRejectedAtLineOne) {

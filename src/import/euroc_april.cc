@@ -55,6 +55,11 @@ AprilGrid ReadAprilConfig(const std::string& cfg_file, const std::string& cam, D
   grid.tag_rows = tgt.GetInt("tag_rows");
   grid.tag_cols = tgt.GetInt("tag_cols");
   if (grid.tag_rows <= 0 || grid.tag_cols <= 0) tgt.Fail("tag_rows", "tag_rows and tag_cols must be > 0");
+  // The detections size a table of tag_rows * tag_cols * 4 corners (formed in int): the largest AprilTag family
+  // has a few thousand tags.
+  constexpr int kMaxTags = 100000;
+  if (static_cast<int64_t>(grid.tag_rows) * grid.tag_cols > kMaxTags)
+    tgt.Fail("tag_rows", "tag_rows * tag_cols must be at most " + std::to_string(kMaxTags) + " tags");
   tgt.Ignore("tag_size");
   tgt.Ignore("tag_spacing");
   const YamlMap imu0 = cfg.GetMap("imu0");

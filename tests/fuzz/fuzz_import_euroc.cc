@@ -11,10 +11,12 @@
 
 namespace {
 
+// A 1x1 grid: the detections below see its 4 corners, all of them (euroc-april needs every corner id seen).
 const char* kAprilConfig =
-    "settings:\n  verbose: true\ncalib_target:\n  target_type: 'aprilgrid'\n  tag_rows: 6\n  tag_cols: 6\n"
+    "settings:\n  verbose: true\ncalib_target:\n  target_type: 'aprilgrid'\n  tag_rows: 1\n  tag_cols: 1\n"
     "  tag_size: 0.088\n  tag_spacing: 0.3\ncam0:\n  resolution: [752, 480]\n  proj_model: \"pinhole\"\n"
-    "  dist_model: \"radtan4\"\nimu0:\n  rate: 200.0\n  sigma_a_c: 0.002\n  sigma_g_c: 0.00016\n"
+    "  dist_model: \"radtan4\"\n  proj_params: [458.654, 457.296, 367.215, 248.375]\n"
+    "  dist_params: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]\nimu0:\n  rate: 200.0\n  sigma_a_c: 0.002\n  sigma_g_c: 0.00016\n"
     "  sigma_aw_c: 0.003\n  sigma_gw_c: 0.000019\n  g: 9.81007\n";
 
 std::string AprilDetections() {

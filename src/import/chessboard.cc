@@ -22,6 +22,10 @@ ChessboardDetection DetectChessboardFile(const std::string& path, const Chessboa
   }
   det.width = gray.cols;
   det.height = gray.rows;
+  if (o.cols < 3 || o.rows < 3) {  // the callers check the board; OpenCV would throw a cv::Exception
+    det.reason = "chessboard " + std::to_string(o.cols) + "x" + std::to_string(o.rows) + ": needs at least 3x3 inner corners";
+    return det;
+  }
   const cv::Size pattern(o.cols, o.rows);
   std::vector<cv::Point2f> c;
   bool found;

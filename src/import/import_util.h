@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -130,6 +131,19 @@ inline ImportOutput NewImport(const std::string& format, const std::string& src)
   out.format = format;
   out.source = src;
   return out;
+}
+
+// A run of decimal digits (as a regex captured it) as a number when it is at most `max`, else nullopt (std::stoll
+// threw std::out_of_range for a long run).
+inline std::optional<int64_t> DigitsAtMost(const std::string& digits, int64_t max) {
+  int64_t v = 0;
+  for (const char c : digits) {
+    if (c < '0' || c > '9') return std::nullopt;
+    if (v > (max - (c - '0')) / 10) return std::nullopt;
+    v = v * 10 + (c - '0');
+  }
+  if (digits.empty()) return std::nullopt;
+  return v;
 }
 
 // Whether `p` is a regular file, false when it cannot be asked: a path made of a file's content (an image

@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 namespace rigcal {
 
 using import_internal::DefaultName;
+using import_internal::DigitsAtMost;
 using import_internal::IsRegularFile;
 using import_internal::kSecond;
 using import_internal::LineRef;
@@ -42,9 +43,13 @@ bool NaturalLess(const std::string& a, const std::string& b) {
       size_t i2 = i, j2 = j;
       while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
       while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
-      const std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
-      const long long va = std::stoll(na), vb = std::stoll(nb);
-      if (va != vb) return va < vb;
+      // The numbers compared as digit strings (any length; std::stoll threw for a long one): without their
+      // leading zeros, the shorter is the smaller, else the first differing digit decides.
+      std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
+      na.erase(0, std::min(na.find_first_not_of('0'), na.size()));
+      nb.erase(0, std::min(nb.find_first_not_of('0'), nb.size()));
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
       i = i2, j = j2;
     } else {
       if (a[i] != b[j]) return a[i] < b[j];
@@ -379,7 +384,12 @@ std::vector<std::string> AddBouguetImages(const std::vector<BouguetRow>& rows, c
     if (!std::regex_search(n, m, number_re))
       throw InputError(file, LineRef(per_image[n].front()->line),
                        "image name '" + n + "' carries no number (stamps are the image number * 1 s)");
-    const int64_t stamp = std::stoll(m[1].str()) * kSecond;
+    const std::optional<int64_t> number = DigitsAtMost(m[1].str(), INT64_MAX / kSecond);
+    if (!number)
+      throw InputError(file, LineRef(per_image[n].front()->line),
+                       "image name '" + n + "': the number is beyond " + std::to_string(INT64_MAX / kSecond) +
+                           " (its stamp, number * 1 s in ns, would not fit in 64 bits)");
+    const int64_t stamp = *number * kSecond;
     if (stamp == last)
       throw InputError(file, LineRef(per_image[n].front()->line), "two images with the number of '" + n + "'");
     last = stamp;
@@ -446,7 +456,8 @@ std::vector<std::string> MissingImportOptions(const std::string& format, const I
     if (!(b.square > 0)) missing.push_back("--square METERS (the square side, > 0)");
     if (!(b.marker > 0 && b.marker < b.square)) missing.push_back("--marker METERS (the marker side, 0 < marker < square)");
   } else if (format == "images") {
-    if (b.cols < 2 || b.rows < 2) missing.push_back("--chessboard COLSxROWS (inner corners, each >= 2)");
+    // OpenCV's chessboard detectors need at least 3 inner corners each way (they throw a cv::Exception otherwise).
+    if (b.cols < 3 || b.rows < 3) missing.push_back("--chessboard COLSxROWS (inner corners, each >= 3)");
     if (!(b.square > 0)) missing.push_back("--square METERS (the square size, > 0)");
   } else if (format == "vnl") {
     if (b.cols < 2 || b.rows < 2) missing.push_back("--board COLSxROWS (corners of mrcal's grid, each >= 2)");
@@ -521,23 +532,28 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
     std::smatch m;
     const std::string t = Trim(line);
     if (std::regex_match(t, m, size_re)) {
-      board.cols = std::stoi(m[1].str());
-      board.rows = std::stoi(m[2].str());
+      const std::optional<int64_t> c = DigitsAtMost(m[1].str(), 10000), r = DigitsAtMost(m[2].str(), 10000);
+      if (!c || !r) throw InputError(cfile, "line " + std::to_string(ln), "board size '" + t + "': at most 10000 x 10000");
+      board.cols = static_cast<int>(*c);
+      board.rows = static_cast<int>(*r);
     } else if (std::regex_match(t, m, square_re)) {
       board.square = ParseNumber(m[1].str(), cfile, ln, "square size");
     } else if (!t.empty() && t != "Chessboard") {
       throw InputError(cfile, "line " + std::to_string(ln), "unexpected line '" + t + "'");
     }
   }
-  if (board.cols < 2 || board.rows < 2 || !(board.square > 0))
-    throw InputError(cfile, "", "needs 'COLS x ROWS' (inner corners) and 'square size: S m'");
+  if (board.cols < 3 || board.rows < 3 || !(board.square > 0))  // 3: OpenCV's detectors throw below
+    throw InputError(cfile, "", "needs 'COLS x ROWS' (inner corners, each >= 3) and 'square size: S m'");
   // Stations: franka_image-N.png with franka_pose_rPe_N.yaml.
   const std::regex img_re("^franka_image-([0-9]+)\\.png$");
   std::map<int, std::string> images;
   for (const auto& e : fs::directory_iterator(src)) {
     std::smatch m;
     const std::string n = e.path().filename().string();
-    if (e.is_regular_file() && std::regex_match(n, m, img_re)) images[std::stoi(m[1].str())] = e.path().string();
+    if (!e.is_regular_file() || !std::regex_match(n, m, img_re)) continue;
+    const std::optional<int64_t> k = DigitsAtMost(m[1].str(), std::numeric_limits<int>::max());
+    if (!k) throw InputError(e.path().string(), "", "station number beyond " + std::to_string(std::numeric_limits<int>::max()));
+    images[static_cast<int>(*k)] = e.path().string();
   }
   if (images.empty()) throw InputError(src, "", "no franka_image-N.png");
   Dataset& d = out.dataset;

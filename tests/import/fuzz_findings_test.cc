@@ -67,6 +67,57 @@ TEST(FuzzFindings, BouguetPointIndexBeyondIntIsAnInputError) {
   EXPECT_THROW(ImportBouguet(src, BouguetOptions()), InputError);
 }
 
+// fuzz_import_bouguet (second pass): image names with long digit runs: the natural sort converted every run with
+// std::stoll and the stamp (the image number * 1 s) too, which threw std::out_of_range (exit 1).
+TEST(FuzzFindings, BouguetImageNumberBeyondInt64IsAnInputError) {
+  const std::string src = FreshDir("fuzz_bouguet_long_number");
+  // Two names whose first digit runs are beyond int64 and equal: the sort compares them, then the trailing
+  // numbers (1 and 1) are two images with one number.
+  WriteText(src + "/corners.csv",
+            "Image99999999999999999999999a1.tif,0,0,0,0,100,100\n"
+            "Image99999999999999999999999b1.tif,0,0,0,0,101,100\n");
+  try {
+    ImportBouguet(src, BouguetOptions());
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("two images with the number"), std::string::npos) << e.what();
+  }
+  // A stamp that does not fit: the image number 10^20.
+  WriteText(src + "/corners.csv", "Image100000000000000000000.tif,0,0,0,0,100,100\n");
+  try {
+    ImportBouguet(src, BouguetOptions());
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("beyond"), std::string::npos) << e.what();
+  }
+  std::string out;
+  EXPECT_EQ(RunRigcal("import bouguet " + src + " --size 640x480 --out " + src + "/out --quiet", &out), 2) << out;
+}
+
+// ViSP's chessboard-data.txt with a board size beyond int (std::stoi threw std::out_of_range).
+TEST(FuzzFindings, VispBoardSizeBeyondIntIsAnInputError) {
+  const std::string src = FreshDir("fuzz_visp_big_board");
+  WriteText(src + "/chessboard-data.txt", "Chessboard\n99999999999 x 6\nsquare size: 0.0236 m\n");
+  ImportOptions o;
+  o.quiet = true;
+  EXPECT_THROW(ImportVisp(src, o), InputError);
+}
+
+// fuzz_import_visp (second pass): a 2 x 6 board passed the check (>= 2) and OpenCV's findChessboardCorners threw
+// a cv::Exception (it needs at least 3 inner corners each way).
+TEST(FuzzFindings, VispTwoByNBoardIsAnInputError) {
+  const std::string src = FreshDir("fuzz_visp_2xn");
+  WriteText(src + "/chessboard-data.txt", "Chessboard\n2 x 6\nsquare size: 0.0236 m\n");
+  WriteText(src + "/franka_pose_rPe_1.yaml",
+            "rows: 6\ncols: 1\ndata:\n  - [0.45]\n  - [-0.1]\n  - [0.6]\n  - [3.1]\n  - [0.02]\n  - [-0.01]\n");
+  ASSERT_TRUE(cv::imwrite(src + "/franka_image-1.png", cv::Mat(24, 32, CV_8UC1, cv::Scalar(128))));
+  ImportOptions o;
+  o.quiet = true;
+  EXPECT_THROW(ImportVisp(src, o), InputError);
+  std::string log;
+  EXPECT_EQ(RunRigcal("import visp " + src + " --out " + src + "/out --quiet", &log), 2) << log;
+}
+
 // fuzz_import_vnl, crash-7059c2d1: an image name of 288 bytes; asking whether it is a file beside corners.vnl
 // threw std::filesystem::filesystem_error (File name too long) out of ImportVnl. Such a name is just not an
 // image that can be read: the size comes from the options (here a 3x2 board seen in one image: imported).

@@ -8,3 +8,6 @@ rigcal_add_test(import_aprilgrid_test SOURCES aprilgrid_test.cc LIBS rigcal::imp
 rigcal_add_test(import_images_test SOURCES images_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
 # Renders AprilGrid / AprilTag-board views, runs rigcal import images, validate and solve as child processes.
 rigcal_add_test(import_images_aprilgrid_test SOURCES images_aprilgrid_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS} LABELS slow)
+# the importers' fuzz findings (scripts/fuzz): reproducers that must give an InputError / exit 2
+rigcal_add_test(import_fuzz_findings_test SOURCES fuzz_findings_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+add_dependencies(import_fuzz_findings_test rigcal)

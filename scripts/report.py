@@ -751,8 +751,11 @@ def main(argv):
             lens_and_outliers_section(rep, res)
             size = image_size(res, result_path)
             present = []
+            pose_problem = res.get("method") in ("pose_only", "pose_pairs")
             for name, cols, what in OPTIONAL_FILES:
                 p = os.path.join(folder, name)
+                if name == "residuals_target_pose.csv" and not pose_problem and not os.path.isfile(p):
+                    continue  # only the problems on camera-from-target poses write it
                 if not os.path.isfile(p):
                     rep.missing.append((name, cols, what))
                     continue

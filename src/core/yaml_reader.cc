@@ -260,4 +260,9 @@ std::string PeekFormat(const std::string& path) {
   }
 }
 
+Pose GetPoseKey(const YamlMap& m, const std::string& key) {
+  const Eigen::VectorXd v = m.GetVector(key, 6);
+  return Pose::FromRotVec(v.tail<3>(), v.head<3>());
+}
+
 }  // namespace rigcal

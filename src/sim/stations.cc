@@ -14,12 +14,6 @@ namespace {
 
 constexpr const char* kFormat = "rigcal-sim-stations-1";
 
-// [tx, ty, tz, rx, ry, rz] (m, rotation vector in rad) of `key`.
-Pose PoseKey(const YamlMap& m, const std::string& key) {
-  const Eigen::VectorXd v = m.GetVector(key, 6);
-  return Pose::FromRotVec(v.tail<3>(), v.head<3>());
-}
-
 double Positive(const YamlMap& m, const std::string& key, double def, const char* unit) {
   const double v = m.GetDouble(key, def);
   if (!(v > 0) || !std::isfinite(v)) m.Fail(key, std::string("must be > 0 (") + unit + ")");
@@ -45,7 +39,7 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
   if (format != kFormat) root.Fail("format", "expected '" + std::string(kFormat) + "', got '" + format + "'");
   c.name = root.GetString("name", c.name);
   c.seed = static_cast<uint64_t>(root.GetInt64("seed", 1));
-  c.eye_to_hand = root.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand") == "eye_to_hand";
+  c.rig = HandEyeRigOf(root.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand"));
   c.stations = root.GetInt("stations", c.stations);
   if (c.stations < 3 || c.stations > 100000) root.Fail("stations", "must be in [3, 100000]");
   const YamlMap cam = root.GetMap("camera");
@@ -62,10 +56,8 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
   c.rows = tg.GetInt("rows", c.rows);
   if (c.cols < 2 || c.rows < 2 || c.cols > 1000 || c.rows > 1000) tg.Fail("cols", "cols and rows must be in [2, 1000]");
   c.square = Positive(tg, "square", c.square, "m");
-  const char* xk = c.eye_to_hand ? "T_base_cam" : "T_tool_cam";
-  const char* zk = c.eye_to_hand ? "T_tool_target" : "T_base_target";
-  c.X = PoseKey(root, xk);
-  c.Z = PoseKey(root, zk);
+  c.X = GetPoseKey(root, c.rig.x_name);
+  c.Z = GetPoseKey(root, c.rig.z_name);
   if (auto rn = root.GetOptionalMap("robot_noise")) {
     c.robot_rotation_rad = rn->GetDouble("rotation_rad", 0.0);
     c.robot_position_m = rn->GetDouble("position_m", 0.0);
@@ -92,7 +84,7 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
   StationSimOutput out;
   Dataset& d = out.dataset;
   d.name = c.name;
-  d.rig = c.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
+  d.rig = c.rig.name();
   d.target.type = "checkerboard";
   d.target.cols = c.cols;
   d.target.rows = c.rows;
@@ -117,7 +109,7 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(tx, ty, rz));
     const double ax = c.spread_x * U(rng), ay = c.spread_y * U(rng), az = c.distance + c.distance_spread * U(rng);
     const Pose T_ct(q, Eigen::Vector3d(ax, ay, az) - q * centre);
-    const Pose T_bt = c.eye_to_hand ? c.X * T_ct * c.Z.Inverse() : c.Z * T_ct.Inverse() * c.X.Inverse();
+    const Pose T_bt = c.rig.eye_to_hand ? c.X * T_ct * c.Z.Inverse() : c.Z * T_ct.Inverse() * c.X.Inverse();
     const int64_t stamp = 1700000000000000000LL + static_cast<int64_t>(i) * 1000000000LL;
     ImageObs im;
     im.stamp_ns = stamp;
@@ -137,8 +129,8 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
   for (int k = 0; k < 9; ++k)
     out.truth.push_back({std::string("camera.") + IntrinsicName(LensModel::kPinholeRadTan, k), c.intrinsics[k],
                          k < 4 ? "px" : "1"});
-  AppendPoseTruth(&out.truth, c.eye_to_hand ? "T_base_cam" : "T_tool_cam", c.X);
-  AppendPoseTruth(&out.truth, c.eye_to_hand ? "T_tool_target" : "T_base_target", c.Z);
+  AppendPoseTruth(&out.truth, c.rig.x_name, c.X);
+  AppendPoseTruth(&out.truth, c.rig.z_name, c.Z);
   return out;
 }
 

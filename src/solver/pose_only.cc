@@ -38,11 +38,6 @@ double PositiveKey(const YamlMap& m, const std::string& key, double def) {
   return v;
 }
 
-Pose PoseKey(const YamlMap& m, const std::string& key) {
-  const Eigen::VectorXd v = m.GetVector(key, 6);
-  return Pose::FromRotVec(v.tail<3>(), v.head<3>());
-}
-
 // Camera angular velocity (camera frame, rad/s) over a baseline of at least `baseline` s, stamped at the
 // midpoint: w = Log(R_i^T R_j) / (t_j - t_i). Pairs spanning a tracking gap (> 2 baselines) are skipped.
 // Returned as IMU samples so that InitClockOffset correlates their norm with the robot's angular speed.
@@ -70,15 +65,13 @@ std::vector<ImuSample> CameraRates(const std::vector<TargetPoseObs>& poses, doub
 struct Blocks {
   double q_tc[4], p_tc[3], q_bt[4], p_bt[3];
   double offset = 0.0, drift = 0.0;
-  bool eye_to_hand = false;
-  const char* XName() const { return eye_to_hand ? "T_base_cam" : "T_tool_cam"; }
-  const char* ZName() const { return eye_to_hand ? "T_tool_target" : "T_base_target"; }
+  HandEyeRig rig;
 };
 
 // Unwhitened 6-vector residual of one camera pose at the blocks' values.
 Eigen::Matrix<double, 6, 1> RawResidual(const PoseSpline& sp, const TargetPoseObs& o, double t_pc, const Blocks& b) {
   const PoseOnlyResidual f(&sp, o.T_cam_target, t_pc, Eigen::Matrix<double, 6, 1>::Ones(), RobustLoss{},
-                           b.eye_to_hand);
+                           b.rig.eye_to_hand);
   Eigen::Matrix<double, 6, 1> r;
   f(b.q_tc, b.p_tc, b.q_bt, b.p_bt, &b.offset, &b.drift, r.data());
   return r;
@@ -111,7 +104,7 @@ void InitHandEyePairs(const Dataset& d, const PoseOnlyConfig& c, PoseOnlyInit* i
     const TargetPoseObs& o = d.target_poses[used[k]];
     const Pose Tbt = in->s.spline.PoseAt(in->PcTime(o) + b->offset);
     if (!DistinctToolRotation(tool, Tbt.q, min_rot)) continue;
-    tool.push_back(b->eye_to_hand ? Tbt.Inverse() : Tbt);  // the chain's station (pose_pair_residual.h)
+    tool.push_back(b->rig.Station(Tbt));  // the chain's station (pose_pair_residual.h)
     cam.push_back(o.T_cam_target);
   }
   if (tool.size() < 3)
@@ -168,7 +161,7 @@ PoseOnlyInit InitPoseOnly(const Dataset& d, const PoseOnlyConfig& c, Blocks* b) 
   InitHandEyePairs(d, c, &in, b);
   if (!c.quiet)
     std::fprintf(stderr, "init: hand-eye (Shah) on %d pairs: %s t = (%.4f %.4f %.4f) m\n", in.hand_eye_pairs,
-                 b->XName(), b->p_tc[0], b->p_tc[1], b->p_tc[2]);
+                 b->rig.x_name.c_str(), b->p_tc[0], b->p_tc[1], b->p_tc[2]);
   return in;
 }
 
@@ -181,9 +174,8 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 std::unique_ptr<Problem> BuildPoseOnlyProblem(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyInit& in,
                                               const std::vector<int>& subset, const Vec6& sg, Blocks* bb) {
   auto pb = std::make_unique<Problem>();
-  for (const char* pre : {bb->XName(), bb->ZName()}) {
-    const bool tc = std::string(pre) == bb->XName();
-    const std::string p(pre);
+  for (const std::string& p : {bb->rig.x_name, bb->rig.z_name}) {
+    const bool tc = p == bb->rig.x_name;
     pb->AddCalibration(p + ".translation", tc ? bb->p_tc : bb->p_bt, 3, ManifoldKind::kVector,
                        {p + ".tx", p + ".ty", p + ".tz"});
     pb->AddCalibration(p + ".rotation", tc ? bb->q_tc : bb->q_bt, 4, ManifoldKind::kQuaternion,
@@ -194,7 +186,7 @@ std::unique_ptr<Problem> BuildPoseOnlyProblem(const Dataset& d, const PoseOnlyCo
   if (!c.estimate_drift) pb->table().Fix(&drift, 0);
   for (int i : subset) {
     const TargetPoseObs& o = d.target_poses[i];
-    pb->AddResidual(PoseOnlyResidual::Create(&in.s.spline, o.T_cam_target, in.PcTime(o), sg, c.loss, bb->eye_to_hand),
+    pb->AddResidual(PoseOnlyResidual::Create(&in.s.spline, o.T_cam_target, in.PcTime(o), sg, c.loss, bb->rig.eye_to_hand),
                     {bb->q_tc, bb->p_tc, bb->q_bt, bb->p_bt, &bb->offset, &bb->drift}, Family::kTargetPose, i);
   }
   pb->Finalize();
@@ -406,9 +398,9 @@ Result PoseOnlyResult(const Dataset& d, const PoseOnlyConfig& c, const PoseOnlyI
   Result out;
   out.method = "pose_only";
   out.dataset = d.problem_file;
-  AppendPoseEstimates(&out.estimates, b.XName(), GetPose(b.q_tc, b.p_tc));
-  AppendPoseEstimates(&out.estimates, b.ZName(), GetPose(b.q_bt, b.p_bt));
-  out.extra["rig"] = b.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
+  AppendPoseEstimates(&out.estimates, b.rig.x_name, GetPose(b.q_tc, b.p_tc));
+  AppendPoseEstimates(&out.estimates, b.rig.z_name, GetPose(b.q_bt, b.p_bt));
+  out.extra["rig"] = b.rig.name();
   AppendEstimate(&out.estimates, "clock.offset", b.offset + in.s.RefDifference(), "s");
   AppendEstimate(&out.estimates, "clock.drift", b.drift, "1");
   Marginal chosen = cv.marginal;
@@ -465,9 +457,9 @@ PoseOnlyConfig LoadPoseOnlyConfig(const std::string& path) {
   if (const auto nm = root.GetOptionalMap("nominal")) {
     if (nm->Has("clock.offset")) c.nominal_offset = nm->GetDouble("clock.offset");
     else nm->Ignore("clock.offset");
-    if (nm->Has("T_tool_cam")) c.nominal_tool_cam = PoseKey(*nm, "T_tool_cam");
+    if (nm->Has("T_tool_cam")) c.nominal_tool_cam = GetPoseKey(*nm, "T_tool_cam");
     else nm->Ignore("T_tool_cam");
-    if (nm->Has("T_base_target")) c.nominal_base_target = PoseKey(*nm, "T_base_target");
+    if (nm->Has("T_base_target")) c.nominal_base_target = GetPoseKey(*nm, "T_base_target");
     else nm->Ignore("T_base_target");
     if (c.nominal_tool_cam.has_value() != c.nominal_base_target.has_value())
       nm->Fail(c.nominal_tool_cam ? "T_tool_cam" : "T_base_target",
@@ -526,8 +518,8 @@ Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
   if (d.robot.size() < 10 || d.target_poses.size() < 10)
     throw SolveError("pose_only: fewer than 10 robot or camera poses");
   Blocks b;
-  b.eye_to_hand = d.rig == "eye_to_hand";
-  if (b.eye_to_hand && c.nominal_tool_cam)
+  b.rig = HandEyeRigOf(d.rig);
+  if (b.rig.eye_to_hand && c.nominal_tool_cam)
     throw InputError(c.file.empty() ? "pose_only configuration" : c.file, "key nominal",
                      "nominal T_tool_cam / T_base_target are eye-in-hand start values; the dataset is eye_to_hand "
                      "(rig: eye_to_hand in " + d.problem_file + "): leave them out (Shah's method starts it)");

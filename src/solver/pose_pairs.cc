@@ -37,17 +37,9 @@ struct Pair {
   Pose T_cam_target;
 };
 
-// The rig's names and the robot side C_i of the loop C_i X B_i = Z (station_pose_residual.h).
-struct Rig {
-  bool eye_to_hand;
-  std::string x_name, z_name;  // T_tool_cam / T_base_target, or T_base_cam / T_tool_target
-  Pose C(const Pair& p) const { return eye_to_hand ? p.T_base_tool.Inverse() : p.T_base_tool; }
-};
-
-Rig RigOf(const Dataset& d) {
-  if (d.rig == "eye_to_hand") return {true, "T_base_cam", "T_tool_target"};
-  return {false, "T_tool_cam", "T_base_target"};
-}
+// The rig's names and the robot side C_i = rig.Station(T_base_tool_i) of the loop C_i X B_i = Z
+// (station_pose_residual.h; HandEyeRig in io/dataset.h).
+using Rig = HandEyeRig;
 
 std::vector<Pair> PairsOf(const Dataset& d) {
   const std::string what = d.problem_file.empty() ? "dataset" : d.problem_file;
@@ -86,7 +78,7 @@ Pose MeanLoop(const Rig& rig, const std::vector<Pair>& pairs, const Pose& X) {
   Eigen::Matrix3d Rsum = Eigen::Matrix3d::Zero();
   Eigen::Vector3d psum = Eigen::Vector3d::Zero();
   for (const auto& p : pairs) {
-    const Pose Z = rig.C(p) * X * p.T_cam_target;
+    const Pose Z = rig.Station(p.T_base_tool) * X * p.T_cam_target;
     Rsum += Z.R();
     psum += Z.p;
   }
@@ -105,7 +97,7 @@ Pose MeanLoop(const Rig& rig, const std::vector<Pair>& pairs, const Pose& X) {
 void Initialise(const Rig& rig, const std::vector<Pair>& pairs, Pose* X, Pose* Z) {
   std::vector<cv::Mat> R_g2b, t_g2b, R_t2c, t_t2c;
   for (const auto& p : pairs) {
-    const Pose G = rig.eye_to_hand ? p.T_base_tool.Inverse() : p.T_base_tool;
+    const Pose G = rig.Station(p.T_base_tool);
     R_g2b.push_back(ToCv(G.R()));
     t_g2b.push_back(ToCv(G.p));
     R_t2c.push_back(ToCv(p.T_cam_target.R()));
@@ -132,7 +124,7 @@ std::vector<Eigen::Matrix<double, 6, 1>> RawResiduals(const std::vector<Pair>& p
   std::vector<Eigen::Matrix<double, 6, 1>> out;
   const Eigen::Matrix<double, 6, 1> unit = Eigen::Matrix<double, 6, 1>::Ones();
   for (const auto& p : pairs) {
-    const StationPoseResidual f(rig.C(p), p.T_cam_target, unit, RobustLoss{LossType::kNone, 3.0});
+    const StationPoseResidual f(rig.Station(p.T_base_tool), p.T_cam_target, unit, RobustLoss{LossType::kNone, 3.0});
     Eigen::Matrix<double, 6, 1> r;
     f(qx, px, qz, pz, r.data());
     out.push_back(r);
@@ -184,7 +176,7 @@ std::unique_ptr<Problem> SolveOnce(const std::vector<Pair>& pairs,
   pb->AddCalibration(rig.z_name + ".translation", b->pz, 3, ManifoldKind::kVector,
                      names(rig.z_name, ".tx", ".ty", ".tz"));
   for (size_t i = 0; i < pairs.size(); ++i)
-    pb->AddResidual(StationPoseResidual::Create(rig.C(pairs[i]), pairs[i].T_cam_target, sigma, c.loss),
+    pb->AddResidual(StationPoseResidual::Create(rig.Station(pairs[i].T_base_tool), pairs[i].T_cam_target, sigma, c.loss),
                     {b->qx, b->px, b->qz, b->pz}, Family::kTargetPose, static_cast<int>(i));
   pb->Finalize();
   ceres::Solver::Options so;
@@ -229,7 +221,7 @@ PosePairsConfig LoadPosePairsConfig(const std::string& path) {
 
 Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
   const auto t0 = std::chrono::steady_clock::now();
-  const Rig rig = RigOf(d);
+  const Rig rig = HandEyeRigOf(d.rig);
   const std::vector<Pair> pairs = PairsOf(d);
   Pose X, Z;
   Initialise(rig, pairs, &X, &Z);
@@ -259,7 +251,7 @@ Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
   CheckConvergence(summary, c.max_iterations);
   if (!c.quiet)
     std::fprintf(stderr, "pose pairs (%s): %zu stations, %d variance rounds, %d iterations\n",
-                 rig.eye_to_hand ? "eye_to_hand" : "eye_in_hand", pairs.size(), variance_rounds, iterations);
+                 rig.name(), pairs.size(), variance_rounds, iterations);
 
   InformationOptions io;
   io.elimination = Elimination::kNone;
@@ -294,7 +286,7 @@ Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
   noise["model"] = c.per_axis_noise ? "per_axis" : "isotropic";
   noise["estimated_from_residuals"] = c.estimate_noise;
   r.extra["noise"] = noise;
-  r.extra["rig"] = rig.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
+  r.extra["rig"] = rig.name();
   r.extra["observability"] = m.observability;
   r.solver["pairs"] = static_cast<int>(pairs.size());
   r.solver["iterations"] = iterations;

@@ -18,7 +18,6 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
-#include <set>
 #include <utility>
 #include <memory>
 
@@ -60,15 +59,6 @@ struct ImageData : TargetView {
 };
 
 bool Has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
-
-// The two hand_eye pose blocks (X, Z of the chain T_cam_target = (S_i X)^-1 Z) by rig: eye_in_hand X = T_tool_cam,
-// Z = T_base_target, S_i = T_base_tool_i; eye_to_hand (the camera fixed in the base, the target on the tool)
-// X = T_base_cam, Z = T_tool_target, S_i = T_base_tool_i^-1 (station_residual.h).
-const char* XName(const StaticConfig& c) { return c.eye_to_hand ? "T_base_cam" : "T_tool_cam"; }
-const char* ZName(const StaticConfig& c) { return c.eye_to_hand ? "T_tool_target" : "T_base_target"; }
-Pose ChainStation(const StaticConfig& c, const Pose& T_base_tool) {
-  return c.eye_to_hand ? T_base_tool.Inverse() : T_base_tool;
-}
 
 // Problems with a 6-dof variable per image (the nuisance blocks, eliminated in the covariance): the board poses of
 // camera_only, the station poses of hand_eye with robot_poses: estimated.
@@ -188,7 +178,7 @@ InitInfo Initialise(const Dataset& d, const StaticConfig& c, const std::string& 
   if (c.kind == StaticKind::kHandEye) {
     Pose T_base_target, T_tool_cam;  // (Z, X: T_tool_target, T_base_cam for eye_to_hand)
     std::vector<Pose> chain;
-    for (const Pose& T : in.stations) chain.push_back(ChainStation(c, T));
+    for (const Pose& T : in.stations) chain.push_back(c.rig.Station(T));
     RobotWorldHandEye(chain, T_ct, &T_base_target, &T_tool_cam);
     SetPose(T_base_target, s->q_bg, s->p_bg);
     SetPose(T_tool_cam, s->q_tc, s->p_tc);
@@ -197,7 +187,7 @@ InitInfo Initialise(const Dataset& d, const StaticConfig& c, const std::string& 
       for (size_t i = 0; i < ims.size(); ++i) SetPose(in.stations[i], s->q[i].data(), s->p[i].data());
     if (!c.quiet)
       std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d stations (%s): %s t = (%.4f %.4f %.4f) m\n",
-                   info.hand_eye_frames, c.eye_to_hand ? "eye_to_hand" : "eye_in_hand", XName(c), s->p_tc[0],
+                   info.hand_eye_frames, c.rig.name(), c.rig.x_name.c_str(), s->p_tc[0],
                    s->p_tc[1], s->p_tc[2]);
   }
   return info;
@@ -224,8 +214,8 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
     if (!c.estimate_intrinsics || k >= n_intr || Has(c.fixed_intrinsics, IntrinsicName(s->lens, k)))
       pb->table().Fix(&intr, k);
   if (c.kind == StaticKind::kHandEye) {
-    for (const char* pre : {XName(c), ZName(c)}) {
-      const bool tc = std::string(pre) == XName(c);
+    for (const std::string& pre : {c.rig.x_name, c.rig.z_name}) {
+      const bool tc = pre == c.rig.x_name;
       const std::string p(pre);
       pb->AddCalibration(p + ".rotation", tc ? s->q_tc : s->q_bg, 4, ManifoldKind::kQuaternion,
                          {p + ".rx", p + ".ry", p + ".rz"});
@@ -240,11 +230,11 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
                       {s->q[i].data(), s->p[i].data(), s->intr}, Family::kCorners, idx);
     } else if (c.robot_poses_estimated) {
       pb->AddResidual(MeasuredStationResidual::Create(s->lens, ims[i].points, ims[i].uv, in.stations[i], sigma_px,
-                                                      sigma_rot, sigma_pos, c.loss, c.eye_to_hand),
+                                                      sigma_rot, sigma_pos, c.loss, c.rig.eye_to_hand),
                       {s->q[i].data(), s->p[i].data(), s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr},
                       Family::kCorners, idx);
     } else {
-      pb->AddResidual(StationResidual::Create(s->lens, ims[i].points, ims[i].uv, ChainStation(c, in.stations[i]),
+      pb->AddResidual(StationResidual::Create(s->lens, ims[i].points, ims[i].uv, c.rig.Station(in.stations[i]),
                                               sigma_px, c.loss),
                       {s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr}, Family::kCorners, idx);
     }
@@ -317,7 +307,26 @@ GroupStats VarianceComponents(const Problem& pb, const StaticConfig& c) {
 Pose CameraTarget(const StaticConfig& c, const StaticState& s, const StaticInput& in, size_t i) {
   if (c.kind == StaticKind::kCameraOnly) return GetPose(s.q[i].data(), s.p[i].data());
   const Pose T_bt = c.robot_poses_estimated ? GetPose(s.q[i].data(), s.p[i].data()) : in.stations[i];
-  return CameraFromTarget(ChainStation(c, T_bt), GetPose(s.q_tc, s.p_tc), GetPose(s.q_bg, s.p_bg));
+  return CameraFromTarget(c.rig.Station(T_bt), GetPose(s.q_tc, s.p_tc), GetPose(s.q_bg, s.p_bg));
+}
+
+// The corner residuals u_pred - u_meas (px) of every image at the current state; a corner that does not project
+// (behind the camera) gets an infinite residual.
+std::vector<std::vector<Eigen::Vector2d>> CornerResiduals(const StaticConfig& c, const StaticState& s,
+                                                          const StaticInput& in) {
+  std::vector<std::vector<Eigen::Vector2d>> e(in.ims.size());
+  for (size_t i = 0; i < in.ims.size(); ++i) {
+    const ImageData& im = in.ims[i];
+    const Pose T = CameraTarget(c, s, in, i);
+    for (size_t j = 0; j < im.points.size(); ++j) {
+      double uv[2];
+      const double inf = std::numeric_limits<double>::infinity();
+      e[i].push_back(Project(s.lens, s.intr, Eigen::Vector3d(T * im.points[j]), uv)
+                         ? Eigen::Vector2d(uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y())
+                         : Eigen::Vector2d(inf, inf));
+    }
+  }
+  return e;
 }
 
 // Pixel residuals at the current state: sum of squared pixel errors, per image RMS (px per component), and the
@@ -334,14 +343,13 @@ struct PixelStats {
 PixelStats Pixels(const StaticConfig& c, const StaticState& s, const StaticInput& in, double sigma_px,
                   double sigma_rot, double sigma_pos) {
   PixelStats st;
+  const auto e = CornerResiduals(c, s, in);
   for (size_t i = 0; i < in.ims.size(); ++i) {
     const ImageData& im = in.ims[i];
-    const Pose T = CameraTarget(c, s, in, i);
     double iss = 0;
-    for (size_t j = 0; j < im.points.size(); ++j) {
-      double uv[2];
-      if (!Project(s.lens, s.intr, Eigen::Vector3d(T * im.points[j]), uv)) continue;
-      const double e2 = (Eigen::Vector2d(uv[0], uv[1]) - im.uv[j]).squaredNorm();
+    for (const Eigen::Vector2d& r : e[i]) {
+      if (!std::isfinite(r.x())) continue;  // does not project
+      const double e2 = r.squaredNorm();
       iss += e2;
       st.stats.Add(sensor_key::kCamera, "px", e2, 2, sigma_px, &c.loss);
     }
@@ -450,25 +458,6 @@ StaticSolve Solve(const Dataset& d, const StaticConfig& c, const std::string& cf
 }
 
 // ---- outlier rounds (problem/outliers.h) and the lens model chosen by the data ----
-
-// The corner residuals u_pred - u_meas (px) of every image at the current state; a corner that does not project
-// (behind the camera) gets an infinite residual.
-std::vector<std::vector<Eigen::Vector2d>> CornerResiduals(const StaticConfig& c, const StaticState& s,
-                                                          const StaticInput& in) {
-  std::vector<std::vector<Eigen::Vector2d>> e(in.ims.size());
-  for (size_t i = 0; i < in.ims.size(); ++i) {
-    const ImageData& im = in.ims[i];
-    const Pose T = CameraTarget(c, s, in, i);
-    for (size_t j = 0; j < im.points.size(); ++j) {
-      double uv[2];
-      const double inf = std::numeric_limits<double>::infinity();
-      e[i].push_back(Project(s.lens, s.intr, Eigen::Vector3d(T * im.points[j]), uv)
-                         ? Eigen::Vector2d(uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y())
-                         : Eigen::Vector2d(inf, inf));
-    }
-  }
-  return e;
-}
 
 // Every corner of the images in use and which of them are outliers; the problem is solved on the others.
 struct CornerSets {
@@ -686,11 +675,8 @@ StaticSolve SolveSelectingLens(const Dataset& d, StaticConfig* c, const std::str
 // residuals_camera.csv of the final state: every corner of every image used (stamp_ns, corner_id, u, v, du, dv in
 // px, du = u_pred - u_meas, as the joint writes it) with a last column `outlier` (1: rejected by the outlier rounds;
 // a rejected corner of an image dropped by them keeps the residual it had when it was rejected).
-std::string ResidualsCsv(const Dataset& d, const StaticConfig& c, const StaticState& s, const StaticInput& in,
+std::string ResidualsCsv(const Dataset& d, const StaticConfig& c, const StaticState& s, const CornerSets& cs,
                          const OutlierLog& log) {
-  std::set<std::pair<int64_t, int>> rejected;
-  for (const auto& r : log.rejected) rejected.insert({r.stamp_ns, r.id});
-  for (const auto& r : log.dropped_rejected) rejected.insert({r.stamp_ns, r.id});
   std::string out = "stamp_ns,corner_id,u,v,du,dv,outlier\n";
   char buf[160];
   const auto row = [&](int64_t t, int id, const Eigen::Vector2d& uv, double du, double dv, bool outlier) {
@@ -698,24 +684,18 @@ std::string ResidualsCsv(const Dataset& d, const StaticConfig& c, const StaticSt
                   du, dv, outlier ? 1 : 0);
     out += buf;
   };
-  for (size_t i = 0; i < in.ims.size(); ++i) {
-    const ImageObs& im = d.images[in.ims[i].index];
-    const Pose T = CameraTarget(c, s, in, i);
-    for (size_t j = 0; j < im.ids.size(); ++j) {
-      double uv[2];
-      if (!Project(s.lens, s.intr, Eigen::Vector3d(T * d.target.points[im.ids[j]]), uv)) continue;
-      row(im.stamp_ns, im.ids[j], im.uv[j], uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y(),
-          rejected.count({im.stamp_ns, im.ids[j]}) > 0);
-    }
+  const auto e = CornerResiduals(c, s, cs.full);
+  for (size_t i = 0; i < cs.full.ims.size(); ++i) {
+    const ImageData& im = cs.full.ims[i];
+    const int64_t stamp = d.images[im.index].stamp_ns;
+    for (size_t j = 0; j < im.points.size(); ++j)
+      if (std::isfinite(e[i][j].x())) row(stamp, im.ids[j], im.uv[j], e[i][j].x(), e[i][j].y(), cs.outlier[i][j]);
   }
-  std::set<int64_t> dropped(log.images_dropped.begin(), log.images_dropped.end());
-  for (const auto& r : log.dropped_rejected) {
-    if (!dropped.count(r.stamp_ns)) continue;
+  for (const auto& r : log.dropped_rejected)
     for (const ImageObs& im : d.images)
       if (im.stamp_ns == r.stamp_ns)
         for (size_t j = 0; j < im.ids.size(); ++j)
           if (im.ids[j] == r.id) row(r.stamp_ns, r.id, im.uv[j], r.du, r.dv, true);
-  }
   return out;
 }
 
@@ -852,9 +832,9 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
   for (int k = 0; k < n_intr; ++k)
     AppendEstimate(&r.estimates, std::string("camera.") + IntrinsicName(s.lens, k), s.intr[k], k < 4 ? "px" : "1");
   if (c.kind == StaticKind::kHandEye) {
-    AppendPoseEstimates(&r.estimates, XName(c), GetPose(s.q_tc, s.p_tc));
-    AppendPoseEstimates(&r.estimates, ZName(c), GetPose(s.q_bg, s.p_bg));
-    r.extra["rig"] = c.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
+    AppendPoseEstimates(&r.estimates, c.rig.x_name, GetPose(s.q_tc, s.p_tc));
+    AppendPoseEstimates(&r.estimates, c.rig.z_name, GetPose(s.q_bg, s.p_bg));
+    r.extra["rig"] = c.rig.name();
   }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
@@ -1027,7 +1007,7 @@ static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
 
 Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv) {
   StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
-  c.eye_to_hand = d.rig == "eye_to_hand";
+  c.rig = HandEyeRigOf(d.rig);
   const double t0 = WallSeconds();
   const std::string cfg = c.file.empty() ? std::string("static configuration") : c.file;
   const char* method = c.kind == StaticKind::kCameraOnly ? "camera_only" : "hand_eye";
@@ -1047,7 +1027,7 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   StaticConfig c_final = c;
   const StaticSolve o = select ? SolveSelectingLens(d, &c_final, cfg, method, &cs, &in, &s, &log, &lens_selection)
                                : SolveRejecting(d, c, cfg, method, &cs, &in, &s, &log);
-  if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, in, log);
+  if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, cs, log);
   return MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
 }
 

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "rigcal/core/pose.h"
+
 namespace rigcal {
 
 class YamlMap {
@@ -78,6 +80,10 @@ class YamlMap {
   std::string file_;
   std::string prefix_;
 };
+
+// A pose T_a_b from `key` of `m` as [tx, ty, tz, rx, ry, rz] (m; rotation vector of R_a_b, rad); InputError with
+// the file, line and key otherwise.
+Pose GetPoseKey(const YamlMap& m, const std::string& key);
 
 // The top-level `format:` of a configuration file, "" when the file cannot be read or has none (for choosing the
 // reader; the chosen reader then reports any problem with file, line and key).

@@ -129,6 +129,22 @@ struct Dataset {
   bool has_target_poses() const { return !target_poses.empty(); }
 };
 
+// The two hand-eye poses a rig estimates and the robot side S of its chain T_cam_target = (S X)^-1 Z:
+//   eye_in_hand: X = T_tool_cam, Z = T_base_target, S = T_base_tool;
+//   eye_to_hand: X = T_base_cam, Z = T_tool_target, S = T_base_tool^-1 (the camera fixed in the base, the target on
+//   the tool). The names are those of result.yaml and ground_truth.yaml.
+struct HandEyeRig {
+  bool eye_to_hand = false;
+  std::string x_name = "T_tool_cam", z_name = "T_base_target";
+  const char* name() const { return eye_to_hand ? "eye_to_hand" : "eye_in_hand"; }
+  Pose Station(const Pose& T_base_tool) const { return eye_to_hand ? T_base_tool.Inverse() : T_base_tool; }
+};
+// Of problem.yaml's `rig:` value ("eye_in_hand" or "eye_to_hand").
+inline HandEyeRig HandEyeRigOf(const std::string& rig) {
+  if (rig == "eye_to_hand") return {true, "T_base_cam", "T_tool_target"};
+  return {};
+}
+
 // Fills target.points from rows, cols, square (checkerboard).
 void MakeCheckerboardPoints(TargetSpec* target);
 

@@ -26,7 +26,7 @@ struct StationSimConfig {
   std::string file;
   std::string name = "stations";
   uint64_t seed = 1;
-  bool eye_to_hand = false;
+  HandEyeRig rig;  // problem.yaml rig: (eye_in_hand default) and the names of X, Z
   int stations = 20;
   int width = 1280, height = 960;          // px
   double intrinsics[9] = {800, 805, 640, 480, -0.2, 0.05, 1e-3, -5e-4, 0.0};  // pinhole-radtan

@@ -88,7 +88,7 @@ struct StaticConfig {
   // Set by the solve from the dataset's `rig:` (problem.yaml): eye_to_hand estimates T_base_cam (the camera fixed
   // in the base) and T_tool_target (the target on the tool), T_cam_target_i = T_base_cam^-1 T_base_tool_i
   // T_tool_target, in place of T_tool_cam and T_base_target.
-  bool eye_to_hand = false;
+  HandEyeRig rig;
   std::optional<double> robot_rotation_rad;  // rad
   std::optional<double> robot_position_m;    // m
   bool estimate_robot_noise = true;

@@ -38,7 +38,7 @@ fixed_intrinsics: [k3]
 #   camera.intrinsics: [458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0]
 
 trajectory:
-  knot_spacing: 0.02              # s; hand-held motion is faster than a robot's
+  knot_spacing: 0.01              # s; hand-held motion is faster than a robot's (EuRoC: at 0.02 s the spline cannot follow it: gyro and accelerometer residuals 1.96 and 2.41 times their noise, at 0.01 s 1.07 and 1.52)
 
 losses:
   camera: {type: huber, scale: 3.0}
@@ -46,6 +46,26 @@ losses:
   accel: {type: huber, scale: 5.0}
 
 noise: {}                         # overrides of the dataset's noise figures (corner_px, gyro_noise_density, ...)
+
+# The IMU biases (README, IMU biases as random walks): model auto makes a sensor's bias a random walk when the
+# recording lasts longer than its characteristic time noise_density / random_walk (the dataset's figures; a
+# random-walk density of 0 keeps it constant), with knots every knot_spacing s and the dataset's density as the
+# prior between them; constant | random_walk force the choice. result.yaml imu_bias: says what was chosen and why;
+# imu_bias.csv holds every knot with its sigma.
+imu_bias:
+  model: auto
+  knot_spacing: 1.0               # s
+
+# Noise estimated from the data (README, Noise estimated from the data): a variance component per sensor group
+# (corner pixels, gyro, accelerometer, robot rotation, robot position), Helmert's sigma^2 <- sigma^2 ss / redundancy,
+# solved again until every factor is within tolerance of 1 (or of its own standard error); the sigmas use the noise
+# so estimated. result.yaml variance_components: gives both figures. walk_densities: true estimates the bias walks'
+# densities too (off: the dataset's are the prior, as Kalibr takes them).
+variance_components:
+  estimate: true
+  walk_densities: false
+  max_rounds: 6
+  tolerance: 0.03
 
 init:
   clock_window: 0.5               # s, +- search of the camera latency

@@ -43,6 +43,26 @@ losses:                           # robust loss per sensor, scale in sigmas of t
 
 noise: {}                         # overrides of the dataset's noise figures (same keys as problem.yaml noise:)
 
+# The IMU biases (README, IMU biases as random walks): model auto makes a sensor's bias a random walk when the
+# recording lasts longer than its characteristic time noise_density / random_walk (the dataset's figures; a
+# random-walk density of 0 keeps it constant), with knots every knot_spacing s and the dataset's density as the
+# prior between them; constant | random_walk force the choice. result.yaml imu_bias: says what was chosen and why;
+# imu_bias.csv holds every knot with its sigma.
+imu_bias:
+  model: auto
+  knot_spacing: 1.0               # s
+
+# Noise estimated from the data (README, Noise estimated from the data): a variance component per sensor group
+# (corner pixels, gyro, accelerometer, robot rotation, robot position), Helmert's sigma^2 <- sigma^2 ss / redundancy,
+# solved again until every factor is within tolerance of 1 (or of its own standard error); the sigmas use the noise
+# so estimated. result.yaml variance_components: gives both figures. walk_densities: true estimates the bias walks'
+# densities too (off: the dataset's are the prior, as Kalibr takes them).
+variance_components:
+  estimate: true
+  walk_densities: false
+  max_rounds: 6
+  tolerance: 0.03
+
 init:
   clock_window: 60.0              # s, cross-correlation search +- window around clock_center
   clock_center: 0.0               # s

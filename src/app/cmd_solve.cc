@@ -134,6 +134,7 @@ int RunSolve(const Args& args) {
   MoveProjectionUncertaintyGridToFile(&jo.result, out.Path(""));
   WriteResult(jo.result, out.Path("result.yaml"));
   WriteResidualFiles(d, jo, out.Path(""));
+  for (const auto& [name, text] : jo.result.files) WriteFileAtomic(out.Path(name), text);  // imu_bias.csv
   out.Commit();
   if (!config.quiet) {
     PrintEstimates(jo.result);

@@ -215,19 +215,34 @@ std::vector<double> TangentDifference(const Result& ref, const Result& other) {
   return d;
 }
 
+// With a bias random walk (imu.*.bias_end.* in the first half's result) the halves' biases are compared where
+// they meet: the first half's at its end against the second's at its start, as imu.*.bias_at_cut.*; the biases
+// at the halves' starts and ends are not compared with each other.
 std::vector<HalvesRow> CompareHalves(const Result& a, const Result& b) {
   std::vector<HalvesRow> rows;
-  for (const Estimate& e : a.estimates) {
-    const Estimate* f = b.Find(e.name);
+  for (const Estimate& ea : a.estimates) {
+    std::string name = ea.name;
+    const Estimate* ep = &ea;
+    const size_t bias = name.find(".bias.");
+    if (name.find(".bias_end.") != std::string::npos) continue;
+    if (name.rfind("imu.", 0) == 0 && bias != std::string::npos) {
+      const std::string end = name.substr(0, bias) + ".bias_end." + name.substr(bias + 6);
+      if (const Estimate* ae = a.Find(end)) {
+        ep = ae;
+        name = name.substr(0, bias) + ".bias_at_cut." + name.substr(bias + 6);
+      }
+    }
+    const Estimate& e = *ep;
+    const Estimate* f = b.Find(ea.name);
     if (!e.sigma || !f || !f->sigma) continue;
     HalvesRow r;
-    r.name = e.name;
+    r.name = name;
     r.unit = e.unit;
     r.value1 = e.value;
     r.sigma1 = *e.sigma;
     r.value2 = f->value;
     r.sigma2 = *f->sigma;
-    r.diff = Difference(a, b, e);
+    r.diff = ep == &ea ? Difference(a, b, e) : f->value - e.value;
     r.sigma = std::hypot(r.sigma1, r.sigma2);
     r.ratio = r.diff / r.sigma;
     rows.push_back(r);

@@ -6,6 +6,7 @@
 #include <Eigen/Sparse>
 #include <algorithm>
 #include <exception>
+#include <random>
 #include <thread>
 
 #include "rigcal/core/error.h"
@@ -227,6 +228,95 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   info.rows_by_family = A.rows_by_family;
   if (o.keep_blocks) info.h_cn = std::move(A.Hcn);
   return info;
+}
+
+GroupRedundancy ComputeGroupRedundancy(const Problem& p,
+                                       const InformationOptions& o,
+                                       const std::function<int(Family, int)>& group,
+                                       int num_groups,
+                                       int probes) {
+  if (o.elimination != Elimination::kBanded) throw SolveError("group redundancy: banded elimination only");
+  const int nc = p.num_calibration(), nn = p.num_nuisance(), n = nc + nn;
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  const Accumulator A = Accumulate(p, oa);
+  // H = [Hcc Hcn; Hnc Hnn]: Hnn banded (CHOLMOD), S = Hcc - Hcn Hnn^-1 Hnc (LDLT).
+  std::vector<Eigen::Triplet<double>> trip;
+  const int width = o.band;
+  for (int col = 0; col < nn; ++col)
+    for (int off = 0; off < width && col + off < nn; ++off) {
+      const double v = A.band[static_cast<size_t>(col) * width + off];
+      if (v != 0.0) trip.emplace_back(col + off, col, v);
+    }
+  Eigen::SparseMatrix<double> Hnn(nn, nn);
+  Hnn.setFromTriplets(trip.begin(), trip.end());
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  chol.compute(Hnn);
+  if (chol.info() != Eigen::Success) throw SolveError("group redundancy: the trajectory's information is singular");
+  const Eigen::MatrixXd X = chol.solve(Eigen::MatrixXd(A.Hcn.transpose()));
+  const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
+  const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
+  // Rademacher probes over all n columns (calibration first, then nuisance).
+  std::mt19937 rng(20261218);
+  std::bernoulli_distribution coin(0.5);
+  Eigen::MatrixXd Z(n, probes);
+  for (int j = 0; j < probes; ++j)
+    for (int i = 0; i < n; ++i) Z(i, j) = coin(rng) ? 1.0 : -1.0;
+  // V_g = H_g Z, accumulated row by row: V_g += J_r^T (J_r Z).
+  std::vector<Eigen::MatrixXd> V(num_groups, Eigen::MatrixXd::Zero(n, probes));
+  GroupRedundancy out;
+  out.ss.assign(num_groups, 0.0);
+  out.rows.assign(num_groups, 0.0);
+  out.share.assign(num_groups, 0.0);
+  out.exact.assign(num_groups, 0.0);
+  // A record on calibration blocks alone (a prior between bias knots) has its share exactly:
+  // sum over its rows of J_r S^-1 J_r^T (S^-1 the calibration block of H^-1).
+  Eigen::MatrixXd S_inv;
+  std::vector<double> res;
+  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+  for (const ResidualRecord& r : p.records()) {
+    if (!RecordTangents(p.table(), r, &res, &tj)) continue;
+    bool calibration_only = true;
+    for (const auto& b : tj) calibration_only = calibration_only && b.first >= 0;
+    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
+      const int g = group(r.family, row);
+      if (g < 0 || g >= num_groups) continue;
+      out.ss[g] += res[row] * res[row];
+      out.rows[g] += 1;
+      if (calibration_only) {
+        if (S_inv.size() == 0) S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
+        Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
+        for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
+        out.exact[g] += j * S_inv * j.transpose();
+        continue;
+      }
+      Eigen::RowVectorXd y = Eigen::RowVectorXd::Zero(probes);
+      for (const auto& [code, J] : tj) {
+        const int c0 = code >= 0 ? code : nc + (-code - 1);
+        y += J.row(row) * Z.middleRows(c0, J.cols());
+      }
+      for (const auto& [code, J] : tj) {
+        const int c0 = code >= 0 ? code : nc + (-code - 1);
+        V[g].middleRows(c0, J.cols()) += J.row(row).transpose() * y;
+      }
+    }
+  }
+  // share_g = mean_j z_j^T H^-1 V_g,j with H^-1 by blocks: Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y),
+  // xn = Y - Hnn^-1 Hnc xc.
+  for (int g = 0; g < num_groups; ++g) {
+    if (out.rows[g] == 0) continue;
+    if (V[g].isZero(0.0)) {
+      out.share[g] = out.exact[g];
+      continue;
+    }
+    const Eigen::MatrixXd Y = chol.solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
+    const Eigen::MatrixXd xc = S_ldlt.solve(Eigen::MatrixXd(V[g].topRows(nc) - A.Hcn * Y));
+    const Eigen::MatrixXd xn = Y - X * xc;
+    double t = 0;
+    for (int j = 0; j < probes; ++j) t += Z.col(j).head(nc).dot(xc.col(j)) + Z.col(j).tail(nn).dot(xn.col(j));
+    out.share[g] = t / probes + out.exact[g];
+  }
+  return out;
 }
 
 Information ComputeCeresInformation(Problem& p) {

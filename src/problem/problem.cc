@@ -17,6 +17,10 @@ const char* FamilyName(Family f) {
       return "target_pose";
     case Family::kPrior:
       return "prior";
+    case Family::kGyroWalk:
+      return "gyro_bias_walk";
+    case Family::kAccelWalk:
+      return "accel_bias_walk";
   }
   return "?";
 }

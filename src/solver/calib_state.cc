@@ -1,6 +1,7 @@
 #include "rigcal/solver/calib_state.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "rigcal/models/imu_model.h"
 #include "rigcal/problem/common.h"
@@ -42,6 +43,38 @@ void CalibState::SetPose(const Pose& T, double* q, double* p) const { rigcal::Se
 
 Eigen::Vector3d CalibState::GravityBase() const { return GravityFromTilt(gravity_tilt, gravity_magnitude); }
 
+void BiasWalk::Locate(double t, int* k, double* lambda) const {
+  const int n = knots();
+  if (n < 2) {
+    *k = 0;
+    *lambda = 0;
+    return;
+  }
+  const double x = (t - t0) / dt;
+  int i = static_cast<int>(std::floor(x));
+  i = std::clamp(i, 0, n - 2);
+  *k = i;
+  *lambda = std::clamp(x - i, 0.0, 1.0);
+}
+
+namespace {
+
+Eigen::Vector3d WalkValue(const BiasWalk& w, const double* knot0, double t) {
+  const Eigen::Vector3d b0(knot0[0], knot0[1], knot0[2]);
+  if (!w.on()) return b0;
+  int k;
+  double l;
+  w.Locate(t, &k, &l);
+  const double* a = k == 0 ? knot0 : w.rest[k - 1].data();
+  const double* b = w.rest[k].data();
+  return (1 - l) * Eigen::Vector3d(a[0], a[1], a[2]) + l * Eigen::Vector3d(b[0], b[1], b[2]);
+}
+
+}  // namespace
+
+Eigen::Vector3d CalibState::GyroBiasAt(double t_pc) const { return WalkValue(gyro_walk, gyro_bias, t_pc); }
+Eigen::Vector3d CalibState::AccelBiasAt(double t_pc) const { return WalkValue(accel_walk, accel_bias, t_pc); }
+
 std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool with_imu, bool with_robot) {
   std::vector<Estimate> out;
   if (with_camera) {
@@ -63,6 +96,13 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
     static const char* kXyz[] = {"x", "y", "z"};
     for (int i = 0; i < 3; ++i) Add(&out, std::string("imu.accel.bias.") + kXyz[i], s.accel_bias[i], "m/s^2");
     for (int i = 0; i < 3; ++i) Add(&out, std::string("imu.gyro.bias.") + kXyz[i], s.gyro_bias[i], "rad/s");
+    // With a random walk: the bias at the last knot (the last IMU sample) too; the knots between go to imu_bias.csv.
+    if (s.accel_walk.on())
+      for (int i = 0; i < 3; ++i)
+        Add(&out, std::string("imu.accel.bias_end.") + kXyz[i], s.accel_walk.rest.back()[i], "m/s^2");
+    if (s.gyro_walk.on())
+      for (int i = 0; i < 3; ++i)
+        Add(&out, std::string("imu.gyro.bias_end.") + kXyz[i], s.gyro_walk.rest.back()[i], "rad/s");
     const Eigen::Vector3d g = s.GravityBase();
     for (int i = 0; i < 3; ++i) Add(&out, std::string("gravity.") + kXyz[i], g[i], "m/s^2");
   }

@@ -143,6 +143,21 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
     c.degenerate_weak_factor = s->GetDouble("weak_factor", c.degenerate_weak_factor);
     if (!(c.degenerate_weak_factor >= 0)) s->Fail("weak_factor", "must be >= 0 (0: weak parameters are not held)");
   }
+  if (auto s = root.GetOptionalMap("imu_bias")) {
+    c.bias_model = s->GetEnum("model", {"auto", "constant", "random_walk"}, c.bias_model);
+    c.bias_knot_spacing = s->GetDouble("knot_spacing", c.bias_knot_spacing);
+    if (!(c.bias_knot_spacing > 0)) s->Fail("knot_spacing", "must be > 0 (s)");
+  }
+  if (auto s = root.GetOptionalMap("variance_components")) {
+    c.estimate_variance = s->GetBool("estimate", c.estimate_variance);
+    c.estimate_walk_variance = s->GetBool("walk_densities", c.estimate_walk_variance);
+    c.variance_max_rounds = s->GetInt("max_rounds", c.variance_max_rounds);
+    c.variance_tolerance = s->GetDouble("tolerance", c.variance_tolerance);
+    c.variance_probes = s->GetInt("probes", c.variance_probes);
+    if (c.variance_max_rounds < 1) s->Fail("max_rounds", "must be >= 1");
+    if (!(c.variance_tolerance > 0 && c.variance_tolerance < 1)) s->Fail("tolerance", "must be in (0, 1)");
+    if (c.variance_probes < 1) s->Fail("probes", "must be >= 1");
+  }
   if (auto s = root.GetOptionalMap("covariance")) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
     c.covariance_method = s->GetEnum("method", {"schur", "ceres"}, c.covariance_method);

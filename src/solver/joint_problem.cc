@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "rigcal/problem/common.h"
+#include "rigcal/residuals/bias_walk.h"
 #include "rigcal/residuals/image_residual.h"
 #include "rigcal/residuals/imu_residual.h"
 #include "rigcal/residuals/robot_pose_residual.h"
@@ -28,8 +29,15 @@ std::vector<std::string> Suffixed(const std::string& prefix, std::vector<std::st
 
 NoiseStd Whitening(const Dataset& d, const NoiseSpec& n) {
   const double rate = d.has_imu() ? ImuRate(d) : 200.0;
-  return {n.corner_px, n.gyro_noise_density * std::sqrt(rate), n.accel_noise_density * std::sqrt(rate),
-          n.robot_position_m, n.robot_rotation_rad};
+  NoiseStd w;
+  w.corner_px = n.corner_px;
+  w.gyro = n.gyro_noise_density * std::sqrt(rate);
+  w.accel = n.accel_noise_density * std::sqrt(rate);
+  w.robot_pos = n.robot_position_m;
+  w.robot_rot = n.robot_rotation_rad;
+  w.gyro_walk = n.gyro_bias_random_walk;
+  w.accel_walk = n.accel_bias_random_walk;
+  return w;
 }
 
 JointProblem::JointProblem(const Dataset& d,
@@ -46,7 +54,10 @@ JointProblem::JointProblem(const Dataset& d,
   }
   if (d_.has_robot() && c_.use_robot) AddRobotResiduals();
   if (d_.has_camera() && c_.use_camera) AddImageResiduals();
-  if (d_.has_imu() && c_.use_imu) AddImuResiduals();
+  if (d_.has_imu() && c_.use_imu) {
+    AddImuResiduals();
+    AddBiasWalkPriors();
+  }
   problem_.AddSelectionPriors(c_.file);
   problem_.AddHoldPriors();
   AddClockPriors();
@@ -87,6 +98,14 @@ void JointProblem::DefineBlocks(const std::map<std::string, double>& holds) {
   problem_.AddCalibration("imu.accel.M", s_->accel_M, 6, vec,
                           Suffixed("imu.accel.", {"M00", "M10", "M11", "M20", "M21", "M22"}), &sel.accel_M);
   problem_.AddCalibration("imu.accel.bias", s_->accel_bias, 3, vec, Suffixed("imu.accel.bias", xyz), &sel.accel_bias);
+  // The bias walks' knots after the first (that is imu.*.bias): calibration blocks, estimated.
+  const std::pair<BiasWalk*, const char*> walks[2] = {{&s_->gyro_walk, "imu.gyro.bias_knot"},
+                                                      {&s_->accel_walk, "imu.accel.bias_knot"}};
+  for (const auto& [w, prefix] : walks)
+    for (int k = 1; k < w->knots(); ++k) {
+      const std::string name = prefix + std::to_string(k);
+      problem_.AddCalibration(name, w->rest[k - 1].data(), 3, vec, Suffixed(name, xyz));
+    }
   problem_.AddCalibration("gravity", s_->gravity_tilt, 2, vec, {"gravity.tilt_x", "gravity.tilt_y"}, &sel.gravity);
   // The clock block carries three scalars with their own choices (priors in AddClockPriors).
   ParamBlock& clk =
@@ -156,8 +175,37 @@ void JointProblem::AddImuResiduals() {
     for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
                       s_->accel_M, s_->accel_bias, s_->gravity_tilt, s_->clock})
       params.push_back(p);
-    problem_.AddResidual(new ImuCost(f), params, Family::kImu, i, seg);
+    const BiasWalk &gw = s_->gyro_walk, &aw = s_->accel_walk;
+    if (!gw.on() && !aw.on()) {
+      problem_.AddResidual(new ImuCost(f), params, Family::kImu, i, seg);
+      continue;
+    }
+    // Biases interpolated between the two knots around the sample (residuals/bias_walk.h).
+    int kg = 0, ka = 0;
+    double lg = -1, la = -1;
+    if (gw.on()) {
+      gw.Locate(t_pc, &kg, &lg);
+      params[WalkImuCost::kGyroBias] = s_->GyroKnot(kg);
+    }
+    if (aw.on()) {
+      aw.Locate(t_pc, &ka, &la);
+      params[WalkImuCost::kAccelBias] = s_->AccelKnot(ka);
+    }
+    if (gw.on()) params.push_back(s_->GyroKnot(kg + 1));
+    if (aw.on()) params.push_back(s_->AccelKnot(ka + 1));
+    problem_.AddResidual(new WalkImuCost(new ImuCost(f), lg, la), params, Family::kImu, i, seg);
   }
+}
+
+void JointProblem::AddBiasWalkPriors() {
+  if (s_->gyro_walk.on())
+    for (int k = 0; k + 1 < s_->gyro_walk.knots(); ++k)
+      problem_.AddResidual(new BiasWalkPrior(noise_.gyro_walk, s_->gyro_walk.dt),
+                           {s_->GyroKnot(k), s_->GyroKnot(k + 1)}, Family::kGyroWalk, k);
+  if (s_->accel_walk.on())
+    for (int k = 0; k + 1 < s_->accel_walk.knots(); ++k)
+      problem_.AddResidual(new BiasWalkPrior(noise_.accel_walk, s_->accel_walk.dt),
+                           {s_->AccelKnot(k), s_->AccelKnot(k + 1)}, Family::kAccelWalk, k);
 }
 
 // Priors on clock.offset / drift / camera_latency: scalars inside the clock block (no weight on the others).

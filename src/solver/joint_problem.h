@@ -15,8 +15,10 @@
 namespace rigcal {
 
 // Whitening sigmas of the five measurement kinds (IMU densities times sqrt(rate)).
+// The whitening of every residual family: corner px, gyro rad/s and accelerometer m/s^2 per sample, robot m and
+// rad, and the bias walks' densities (rad/s^2/sqrt(Hz), m/s^3/sqrt(Hz)).
 struct NoiseStd {
-  double corner_px, gyro, accel, robot_pos, robot_rot;
+  double corner_px = 1, gyro = 1, accel = 1, robot_pos = 1, robot_rot = 1, gyro_walk = 0, accel_walk = 0;
 };
 
 NoiseStd Whitening(const Dataset& d, const NoiseSpec& n);
@@ -51,6 +53,7 @@ class JointProblem {
   void AddImageResiduals();
   void AddImuResiduals();
   void AddClockPriors();
+  void AddBiasWalkPriors();
 
   const Dataset& d_;
   const JointConfig& c_;

@@ -61,8 +61,9 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
       const double *q[4], *p[4];
       knots(seg, q, p);
       double r[6];
+      const Eigen::Vector3d bg = s.GyroBiasAt(t_pc), ba = s.AccelBiasAt(t_pc);  // constant without a walk
       f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_cam_imu, s.p_cam_imu, s.gyro_M,
-        s.gyro_bias, s.accel_M, s.accel_bias, s.gravity_tilt, s.clock, r);
+        bg.data(), s.accel_M, ba.data(), s.gravity_tilt, s.clock, r);
       v.imu(i, m.gyro + Eigen::Vector3d(r[0], r[1], r[2]), m.accel + Eigen::Vector3d(r[3], r[4], r[5]));
     }
   }

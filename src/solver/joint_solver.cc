@@ -6,6 +6,8 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <limits>
+#include <string>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -124,7 +126,9 @@ struct JointRun {
   std::vector<Tie> ties;
   // The information at the solution with nothing held (the hold check and the tie analysis), once per solution.
   std::optional<std::pair<Eigen::MatrixXd, std::vector<std::string>>> free_info;
-  double t_start = 0, t_init = 0, t_solve = 0, t_cov = 0;
+  double t_start = 0, t_init = 0, t_solve = 0, t_cov = 0, t_vc = 0;
+  YAML::Node bias_node;      // result.yaml imu_bias: the model chosen per sensor and why
+  YAML::Node variance_node;  // result.yaml variance_components:
 };
 
 // The configuration as solved: camera_imu holds the two robot transforms and the clock offset; the input checks.
@@ -344,6 +348,81 @@ void Initialise(JointRun* r) {
   r->t_init = WallSeconds() - t0;
 }
 
+// The IMU biases: constant, or random walks with knots every imu_bias.knot_spacing (README, IMU biases as random
+// walks). The rule of model auto: a walk when the recording lasts longer than noise_density / random_walk.
+void SetUpBiasWalks(JointRun* r) {
+  const JointConfig& c = r->c;
+  CalibState& s = r->s;
+  s.gyro_walk = BiasWalk{};
+  s.accel_walk = BiasWalk{};
+  if (!r->use_imu) return;
+  const Dataset& d = r->d_in;
+  const double t_first = s.PcTime(d.imu.front().stamp_ns), t_last = s.PcTime(d.imu.back().stamp_ns);
+  const double T = t_last - t_first;
+  const NoiseSpec& n = r->noise_spec;
+  struct Sensor {
+    const char* name;
+    double nd, rw;
+    bool estimated;
+    BiasWalk* walk;
+    const double* b0;
+    const char* unit;
+  };
+  const Sensor sensors[2] = {
+      {"gyro", n.gyro_noise_density, n.gyro_bias_random_walk, c.blocks.gyro_bias.mode != BlockMode::kFixed,
+       &s.gyro_walk, s.gyro_bias, "rad/s^2/sqrt(Hz)"},
+      {"accel", n.accel_noise_density, n.accel_bias_random_walk, c.blocks.accel_bias.mode != BlockMode::kFixed,
+       &s.accel_walk, s.accel_bias, "m/s^3/sqrt(Hz)"}};
+  YAML::Node node;
+  node["rule"] =
+      "model auto: a random walk when the recording is longer than the characteristic time noise_density / "
+      "random_walk (the walk then moves the bias by more than the white noise lets a constant bias be known); "
+      "knots every knot_spacing s, linear between them, prior (b_k+1 - b_k) / (density sqrt(dt))";
+  node["model_configured"] = c.bias_model;
+  node["recording_s"] = T;
+  for (const Sensor& x : sensors) {
+    const double tc = x.rw > 0 ? x.nd / x.rw : std::numeric_limits<double>::infinity();
+    std::string why;
+    bool on = false;
+    if (!x.estimated) {
+      why = "the bias is fixed";
+    } else if (!(x.rw > 0)) {
+      why = "the dataset's random-walk density is 0";
+    } else if (c.bias_model == "constant") {
+      why = "imu_bias.model: constant";
+    } else if (c.bias_model == "random_walk") {
+      on = true;
+      why = "imu_bias.model: random_walk";
+    } else {
+      on = T > tc;
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "recording %.1f s %s the characteristic time %.3g s", T, on ? ">" : "<=", tc);
+      why = buf;
+    }
+    YAML::Node sn;
+    sn["model"] = on ? "random_walk" : "constant";
+    sn["reason"] = why;
+    sn["noise_density"] = x.nd;
+    sn["random_walk_density"] = x.rw;
+    sn["random_walk_unit"] = x.unit;
+    if (std::isfinite(tc)) sn["characteristic_time_s"] = tc;
+    if (on && T > 0) {
+      const int intervals = std::max(1, static_cast<int>(std::ceil(T / c.bias_knot_spacing - 1e-9)));
+      x.walk->t0 = t_first;
+      x.walk->dt = T / intervals;
+      x.walk->density = x.rw;
+      x.walk->rest.assign(intervals, {x.b0[0], x.b0[1], x.b0[2]});
+      sn["knots"] = intervals + 1;
+      sn["knot_spacing_s"] = x.walk->dt;
+    }
+    node[x.name] = sn;
+    if (!c.quiet)
+      std::fprintf(stderr, "init: %s bias %s (%s)%s\n", x.name, on ? "a random walk" : "constant", why.c_str(),
+                   on ? (", " + std::to_string(x.walk->knots()) + " knots").c_str() : "");
+  }
+  r->bias_node = node;
+}
+
 // Degenerate motion: what the robot excited, and the directions the information at the start leaves
 // undetermined; each is held (degenerate.action) and said so.
 void HoldAtStart(JointRun* r) {
@@ -411,6 +490,121 @@ void SolveRounds(JointRun* r) {
   r->t_solve += WallSeconds() - t0;
 }
 
+// The variance-component groups of the joint problem's rows.
+enum VcGroup { kVcCorners, kVcGyro, kVcAccel, kVcRobotRot, kVcRobotPos, kVcGyroWalk, kVcAccelWalk, kVcGroups };
+
+int VcGroupOf(Family f, int row) {
+  switch (f) {
+    case Family::kCorners:
+      return kVcCorners;
+    case Family::kImu:
+      return row < 3 ? kVcGyro : kVcAccel;
+    case Family::kRobotPose:
+      return row < 3 ? kVcRobotRot : kVcRobotPos;
+    case Family::kGyroWalk:
+      return kVcGyroWalk;
+    case Family::kAccelWalk:
+      return kVcAccelWalk;
+    default:
+      return -1;
+  }
+}
+
+double* VcSigma(NoiseStd* n, int g) {
+  double* p[kVcGroups] = {&n->corner_px, &n->gyro, &n->accel, &n->robot_rot, &n->robot_pos, &n->gyro_walk,
+                          &n->accel_walk};
+  return p[g];
+}
+
+// Helmert's variance components: per group sigma_k <- sigma_k sqrt(ss_k / redundancy_k), solving again until
+// every factor is within variance_components.tolerance of 1 (README, Noise estimated from the data).
+void EstimateVarianceComponents(JointRun* r) {
+  const JointConfig& c = r->c;
+  if (!c.estimate_variance) return;
+  const double t0 = WallSeconds();
+  static const char* kName[kVcGroups] = {"corners",        "gyro",          "accel",          "robot_rotation",
+                                         "robot_position", "gyro_bias_walk", "accel_bias_walk"};
+  static const char* kUnit[kVcGroups] = {"px",  "rad/s", "m/s^2", "rad", "m", "rad/s^2/sqrt(Hz)",
+                                         "m/s^3/sqrt(Hz)"};
+  const NoiseStd configured = r->noise;
+  YAML::Node node, rounds;
+  bool converged = false;
+  GroupRedundancy gr;
+  double f[kVcGroups];
+  for (int round = 1; round <= c.variance_max_rounds; ++round) {
+    InformationOptions io;
+    io.elimination = Elimination::kBanded;
+    io.band = 48;
+    io.threads = c.threads;
+    const bool walks = c.estimate_walk_variance;
+    const auto group = [walks](Family f, int row) {
+      const int g = VcGroupOf(f, row);
+      return (g == kVcGyroWalk || g == kVcAccelWalk) && !walks ? -1 : g;
+    };
+    gr = ComputeGroupRedundancy(r->jp->problem(), io, group, kVcGroups, c.variance_probes);
+    // Settled when every factor is within the tolerance of 1, or within its own standard error
+    // 1 / sqrt(2 redundancy) (a walk's density rests on a few hundred rows: iterating below that chases noise).
+    bool settled = true;
+    std::string line;
+    YAML::Node rn;
+    for (int g = 0; g < kVcGroups; ++g) {
+      f[g] = 1.0;
+      if (gr.rows[g] == 0) continue;
+      const double red = gr.Redundancy(g);
+      // A group whose rows its parameters take almost entirely (redundancy below 0.5) says nothing of its noise.
+      if (red > 0.5) f[g] = std::clamp(std::sqrt(gr.ss[g] / red), 0.1, 10.0);
+      if (std::abs(f[g] - 1) >= std::max(c.variance_tolerance, 1.0 / std::sqrt(2.0 * std::max(red, 1.0))))
+        settled = false;
+      char buf[96];
+      std::snprintf(buf, sizeof buf, " %s %.3f", kName[g], f[g]);
+      line += buf;
+      rn[kName[g]] = f[g];
+    }
+    rounds.push_back(rn);
+    if (!c.quiet) std::fprintf(stderr, "variance components, round %d: noise factor%s\n", round, line.c_str());
+    if (settled) {
+      converged = true;
+      break;
+    }
+    if (round == c.variance_max_rounds) break;
+    for (int g = 0; g < kVcGroups; ++g) *VcSigma(&r->noise, g) *= f[g];
+    r->free_info.reset();
+    SolveRounds(r);
+  }
+  if (!converged)
+    std::fprintf(stderr,
+                 "warning: the variance components did not settle within %d solves (variance_components.max_rounds); "
+                 "the sigmas use the noise of the last solve\n",
+                 c.variance_max_rounds);
+  node["method"] =
+      "Helmert: sigma_k^2 <- sigma_k^2 ss_k / redundancy_k per group, redundancy_k = rows_k - tr(H^-1 H_k) "
+      "(Hutchinson, " + std::to_string(c.variance_probes) + " probes); solved again until every factor is within " +
+      std::to_string(c.variance_tolerance) + " of 1";
+  node["converged"] = converged;
+  node["rounds"] = rounds;
+  YAML::Node groups;
+  NoiseStd cfg = configured;
+  for (int g = 0; g < kVcGroups; ++g) {
+    if (gr.rows[g] == 0) continue;
+    YAML::Node gn;
+    gn["configured"] = *VcSigma(&cfg, g);
+    gn["estimated"] = *VcSigma(&r->noise, g);
+    gn["unit"] = kUnit[g];
+    gn["factor"] = *VcSigma(&r->noise, g) / *VcSigma(&cfg, g);
+    gn["last_round_factor"] = f[g];
+    gn["rows"] = gr.rows[g];
+    gn["sum_of_squares"] = gr.ss[g];
+    gn["redundancy"] = gr.Redundancy(g);
+    groups[kName[g]] = gn;
+  }
+  node["groups"] = groups;
+  node["note"] =
+      "estimated: the figure the sigmas use (per IMU sample for gyro and accel: noise density x sqrt(rate)); factor "
+      "= estimated / configured";
+  r->variance_node = node;
+  r->t_vc = WallSeconds() - t0;
+}
+
 const std::pair<Eigen::MatrixXd, std::vector<std::string>>& FreeInformation(JointRun* r) {
   if (!r->free_info) {
     JointProblem probe(*r->d, r->c, r->noise, &r->s);
@@ -474,6 +668,38 @@ void Covariance(JointRun* r, const CalibState& s_start) {
   WarnObservability(r->marg);
 }
 
+// imu_bias.csv: every knot of the walks with its sigma (the marginal covariance); a constant bias repeats its value.
+std::string BiasWalkCsv(const JointRun& r) {
+  const CalibState& s = r.s;
+  std::map<std::string, int> idx;
+  for (size_t k = 0; k < r.marg.tangent_names.size(); ++k) idx[r.marg.tangent_names[k]] = static_cast<int>(k);
+  auto sigma = [&](const std::string& n) {
+    const auto it = idx.find(n);
+    return it == idx.end() ? 0.0 : std::sqrt(std::max(0.0, r.marg.cov(it->second, it->second)));
+  };
+  const BiasWalk& ref = s.gyro_walk.on() ? s.gyro_walk : s.accel_walk;
+  std::string out =
+      "stamp_ns,t_s,bg_x,bg_y,bg_z,sigma_bg_x,sigma_bg_y,sigma_bg_z,ba_x,ba_y,ba_z,sigma_ba_x,sigma_ba_y,"
+      "sigma_ba_z\n";
+  char buf[512];
+  for (int k = 0; k < ref.knots(); ++k) {
+    const double t = ref.t0 + k * ref.dt;
+    const long long stamp = static_cast<long long>(s.pc_ref_ns + std::llround(t * 1e9));
+    std::snprintf(buf, sizeof buf, "%lld,%.6f", stamp, t);
+    out += buf;
+    for (const auto& [prefix, walk] : {std::pair<std::string, const BiasWalk*>{"imu.gyro.bias", &s.gyro_walk},
+                                       std::pair<std::string, const BiasWalk*>{"imu.accel.bias", &s.accel_walk}}) {
+      const Eigen::Vector3d b = prefix == "imu.gyro.bias" ? s.GyroBiasAt(t) : s.AccelBiasAt(t);
+      const std::string base = walk->on() && k > 0 ? prefix + "_knot" + std::to_string(k) : prefix;
+      std::snprintf(buf, sizeof buf, ",%.9e,%.9e,%.9e,%.4e,%.4e,%.4e", b.x(), b.y(), b.z(), sigma(base + ".x"),
+                    sigma(base + ".y"), sigma(base + ".z"));
+      out += buf;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
 // The estimates with sigmas and statuses (gravity.x/y/z derived from the two tilt coordinates), the residual
 // statistics and the variance factor.
 void FillEstimatesAndResiduals(JointRun* r) {
@@ -488,6 +714,12 @@ void FillEstimatesAndResiduals(JointRun* r) {
                         res.estimates.end());
   const DerivedTerms gravity = [&s](const std::string& name) {
     std::vector<std::pair<std::string, double>> terms;
+    // The bias at the last knot of a walk.
+    for (const auto& [prefix, w] : {std::pair<std::string, const BiasWalk*>{"imu.gyro.bias", &s.gyro_walk},
+                                    std::pair<std::string, const BiasWalk*>{"imu.accel.bias", &s.accel_walk}})
+      if (name.rfind(prefix + "_end.", 0) == 0)
+        return std::vector<std::pair<std::string, double>>{
+            {prefix + "_knot" + std::to_string(w->knots() - 1) + name.substr(name.size() - 2), 1.0}};
     if (name.rfind("gravity.", 0) != 0) return terms;
     const int axis = name.back() - 'x';
     for (int k = 0; k < 2; ++k) {
@@ -502,6 +734,7 @@ void FillEstimatesAndResiduals(JointRun* r) {
   };
   FillEstimates(r->marg, &r->holds, gravity, &res);
   res.residuals = EvaluateResiduals(r->d_in, s, r->c);
+  if (s.gyro_walk.on() || s.accel_walk.on()) res.files[kImuBiasFile] = BiasWalkCsv(*r);
   res.variance_factor = VarianceFactor(r->info.chi2, r->info.num_residuals,
                                        static_cast<long>(r->marg.tangent_names.size()) + 6L * s.spline.num_knots());
 }
@@ -526,11 +759,14 @@ YAML::Node SolverNode(const JointRun& r) {
   times["initialisation_s"] = r.t_init;
   times["solve_s"] = r.t_solve;
   times["covariance_s"] = r.t_cov;
+  times["variance_components_s"] = r.t_vc;
   times["total_s"] = WallSeconds() - r.t_start;
   solver["times"] = times;
-  solver["covariance_method"] = r.c.covariance_method == "ceres"
-                                    ? "ceres::Covariance SPARSE_QR (reference); sigma from the configured noise"
-                                    : "Schur complement over the trajectory (CHOLMOD); sigma from the configured noise";
+  const std::string noise_source = r.c.estimate_variance ? "sigma from the noise estimated by variance components"
+                                                           : "sigma from the configured noise";
+  solver["covariance_method"] = (r.c.covariance_method == "ceres" ? "ceres::Covariance SPARSE_QR (reference); "
+                                                                  : "Schur complement over the trajectory (CHOLMOD); ") +
+                                noise_source;
   YAML::Node ct;
   ct["jacobian_evaluation_s"] = summary.jacobian_evaluation_time_in_seconds;
   ct["residual_evaluation_s"] = summary.residual_evaluation_time_in_seconds;
@@ -593,6 +829,8 @@ void FillSections(JointRun* r) {
   refs["pc_reference_ns"] = s.pc_ref_ns;
   refs["note"] = "clock.drift scales PC time measured from pc_reference_ns";
   res.extra["time_references"] = refs;
+  if (r->bias_node) res.extra["imu_bias"] = r->bias_node;
+  if (r->variance_node) res.extra["variance_components"] = r->variance_node;
   if (r->use_camera && res.Find("camera.fx") && res.Find("camera.fx")->sigma) {
     const ProjectionUncertaintyGrid g = ProjectionUncertaintyOfResult(
         res, s.lens, r->d_in.camera.width, r->d_in.camera.height, ProjectionUncertaintyOptions{});
@@ -632,9 +870,11 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   PrepareConfig(&run);
   SetStartState(&run);
   Initialise(&run);
+  SetUpBiasWalks(&run);
   HoldAtStart(&run);
   const CalibState s_start = run.s;
   SolveRounds(&run);
+  EstimateVarianceComponents(&run);
   Covariance(&run, s_start);
   FillEstimatesAndResiduals(&run);
   FillSections(&run);

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "rigcal/core/error.h"
+#include "rigcal/residuals/prior_residual.h"
 
 namespace rigcal {
 namespace {
@@ -187,6 +188,73 @@ TEST(Information, BandedChainMatchesCeresCovariance) {
   // A band too narrow for the chain is an error, not a silent truncation.
   o.band = 3;
   EXPECT_THROW(ComputeInformation(problem, o), SolveError);
+}
+
+// Helmert's redundancies (ComputeGroupRedundancy) against the dense computation on the banded chain: rows of the
+// state observations (group 0), of the steps (group 1) and a prior on v alone (group 2, calibration blocks only:
+// exact). share_g = tr(H^-1 J_g^T J_g), and the shares of all rows sum to the number of parameters.
+TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int K = 30;
+  std::vector<std::array<double, 3>> x(K);
+  double qc[4], v[3] = {0.1, -0.2, 0.3};
+  SetQuat(RandomRotation(&rng), qc);
+  Problem problem;
+  for (int k = 0; k < K; ++k) {
+    for (int a = 0; a < 3; ++a) x[k][a] = n(rng);
+    problem.AddNuisance("x" + std::to_string(k), x[k].data(), 3, ManifoldKind::kVector);
+  }
+  problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
+  problem.AddCalibration("v", v, 3, ManifoldKind::kVector, {"v.x", "v.y", "v.z"});
+  for (int k = 0; k < K; ++k) {
+    auto* f = new StateObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.5};
+    problem.AddResidual(new ceres::AutoDiffCostFunction<StateObservation, 3, 3, 4>(f), {x[k].data(), qc},
+                        Family::kRobotPose, k);
+    if (k + 1 < K)
+      problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.05}),
+                          {x[k].data(), x[k + 1].data(), v}, Family::kImu, k);
+  }
+  problem.AddResidual(new VectorPrior(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.01, 0.02, 0.5)), {v},
+                      Family::kGyroWalk, 0);
+  problem.Finalize();
+  const auto group = [](Family f, int) {
+    return f == Family::kRobotPose ? 0 : f == Family::kImu ? 1 : f == Family::kGyroWalk ? 2 : -1;
+  };
+  // Dense J (rows x [calibration, nuisance]) from the records.
+  InformationOptions o;
+  o.elimination = Elimination::kBanded;
+  o.band = 6;
+  const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn;
+  std::vector<Eigen::MatrixXd> Jg(3, Eigen::MatrixXd(0, np));
+  o.visit = [&](const RecordJacobian& r) {
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(r.res.size(), np);
+    J.leftCols(nc) = r.jc;
+    for (const auto& [col, Jn] : r.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
+    const int g = group(problem.records()[r.record].family, 0);
+    Eigen::MatrixXd& A = Jg[g];
+    A.conservativeResize(A.rows() + J.rows(), np);
+    A.bottomRows(J.rows()) = J;
+  };
+  ComputeInformation(problem, o);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(np, np);
+  for (const auto& J : Jg) H += J.transpose() * J;
+  const Eigen::MatrixXd Hinv = H.inverse();
+  double total = 0;
+  o.visit = nullptr;
+  const GroupRedundancy gr = ComputeGroupRedundancy(problem, o, group, 3, 4000);
+  for (int g = 0; g < 3; ++g) {
+    const double exact = (Hinv * Jg[g].transpose() * Jg[g]).trace();
+    total += exact;
+    EXPECT_EQ(gr.rows[g], Jg[g].rows());
+    // The prior alone is exact; the others within Hutchinson's error (4000 probes).
+    EXPECT_NEAR(gr.share[g], exact, g == 2 ? 1e-9 : 0.03 * exact + 0.1) << "group " << g;
+  }
+  EXPECT_NEAR(total, np, 1e-8 * np);
+  EXPECT_NEAR(gr.exact[2], gr.share[2], 0.0);
+  EXPECT_GT(gr.share[2], 0.5);  // the prior on v.x matters against the steps' information
+  // The shares sum to the parameters, the redundancies to rows - parameters.
+  EXPECT_NEAR(gr.share[0] + gr.share[1] + gr.share[2], np, 0.03 * np);
 }
 
 TEST(Information, TangentJacobianOfQuaternionIsTheLeftPerturbation) {

@@ -23,6 +23,7 @@
 
 #include "rigcal/core/lie.h"
 #include "rigcal/core/pose.h"
+#include "rigcal/residuals/bias_walk.h"
 #include "rigcal/models/camera.h"
 #include "rigcal/models/spline.h"
 #include "rigcal/residuals/clock.h"
@@ -681,6 +682,74 @@ TEST(ImuResidual, RobustLossActsPerTriad) {
 }
 
 // ---------------------------------------------------------------- priors
+
+// ---- the IMU biases as random walks (residuals/bias_walk.h) ----
+
+TEST(BiasWalkPrior, KnownValueAndGradientChecker) {
+  // density 1e-3 over dt = 4 s: sigma of the step 2e-3.
+  const BiasWalkPrior prior(1e-3, 4.0);
+  Blocks b;
+  b.AddV(Eigen::Vector3d(1e-3, 2e-3, 3e-3));
+  b.AddV(Eigen::Vector3d(1.1e-3, 1.8e-3, 3e-3));
+  std::vector<RowMatrix> J;
+  const Eigen::VectorXd r = Evaluate(prior, &b, &J);
+  EXPECT_NEAR(r[0], 0.05, 1e-12);
+  EXPECT_NEAR(r[1], -0.1, 1e-12);
+  EXPECT_NEAR(r[2], 0.0, 1e-15);
+  EXPECT_NEAR(J[0](0, 0), -500.0, 1e-9);
+  EXPECT_NEAR(J[1](2, 2), 500.0, 1e-9);
+  EXPECT_EQ(J[1](0, 1), 0.0);
+  ExpectGradientCheckerPasses(prior, &b);
+}
+
+// The walk's IMU residual: knots chosen so that the interpolation at the sample gives the scene's biases, with the
+// readings predicted independently (finite differences of the IMU pose): the residual vanishes, as the constant-bias
+// residual does; with the knots swapped it does not.
+TEST(WalkImuCost, VanishesWhenTheInterpolatedBiasIsTheTrueOneAndPassesGradientChecker) {
+  std::mt19937 rng(91);
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const ImuCase c = MakeImuCase(&rng);
+    int clock_block = 0;
+    Blocks b = ImuBlocks(c.scene, &clock_block);
+    const double lg = Uniform(&rng, 0.1, 0.9), la = Uniform(&rng, 0.1, 0.9);
+    const Eigen::Vector3d g_next = c.scene.b_g + RandomVector(&rng, 0.02);
+    const Eigen::Vector3d a_next = c.scene.b_a + RandomVector(&rng, 0.2);
+    // (1 - l) b_k + l b_next = b  =>  b_k = (b - l b_next) / (1 - l)
+    const Eigen::Vector3d g_k = (c.scene.b_g - lg * g_next) / (1 - lg), a_k = (c.scene.b_a - la * a_next) / (1 - la);
+    Blocks w = b;
+    w.values[WalkImuCost::kGyroBias].assign(g_k.data(), g_k.data() + 3);
+    w.values[WalkImuCost::kAccelBias].assign(a_k.data(), a_k.data() + 3);
+    w.AddV(g_next);
+    w.AddV(a_next);
+    const WalkImuCost walk(MakeImuCost(c, c.gyro, c.accel, RobustLoss{}, RobustLoss{}).release(), lg, la);
+    ASSERT_EQ(walk.parameter_block_sizes().size(), 20u);
+    const Eigen::VectorXd r = Evaluate(walk, &w);
+    EXPECT_LT((r.head<3>() * kSigmaGyro).norm(), 1e-7) << r.transpose();
+    EXPECT_LT((r.tail<3>() * kSigmaAccel).norm(), 1e-5) << r.transpose();
+    // The knots swapped: the interpolation is off by (1 - 2 l) (b_next - b_k) and the residual says so.
+    Blocks swapped = w;
+    std::swap(swapped.values[WalkImuCost::kGyroBias], swapped.values[18]);
+    const Eigen::Vector3d expected_g = (1 - 2 * lg) * (g_next - g_k) * -1.0 / kSigmaGyro;
+    const Eigen::VectorXd rs = Evaluate(walk, &swapped);
+    EXPECT_LT((rs.head<3>() - r.head<3>() + expected_g).norm(), 1e-6 * expected_g.norm());
+    // Only the gyro walks: 19 blocks, the accelerometer's bias is block 15 as in the constant model.
+    const WalkImuCost gyro_only(MakeImuCost(c, c.gyro, c.accel, RobustLoss{}, RobustLoss{}).release(), lg, -1);
+    ASSERT_EQ(gyro_only.parameter_block_sizes().size(), 19u);
+    EXPECT_EQ(gyro_only.accel_next(), -1);
+    Blocks wg = b;
+    wg.values[WalkImuCost::kGyroBias].assign(g_k.data(), g_k.data() + 3);
+    wg.AddV(g_next);
+    EXPECT_LT((Evaluate(gyro_only, &wg) - Evaluate(*MakeImuCost(c, c.gyro, c.accel, RobustLoss{}, RobustLoss{}), &b))
+                  .norm(),
+              1e-9);
+    // Noisy readings with a Huber loss: the Jacobians of every block, the two knots of each bias included.
+    const Eigen::Vector3d gyro = c.gyro + RandomVector(&rng, kSigmaGyro), accel = c.accel + RandomVector(&rng, kSigmaAccel);
+    const WalkImuCost noisy(
+        MakeImuCost(c, gyro, accel, RobustLoss{LossType::kHuber, 3.0}, RobustLoss{LossType::kHuber, 3.0}).release(), lg,
+        la);
+    ExpectGradientCheckerPasses(noisy, &w);
+  }
+}
 
 TEST(VectorPrior, KnownValueAndGradientChecker) {
   std::mt19937 rng(91);

@@ -5,3 +5,4 @@ rigcal_add_test(euroc_camera_imu_test SOURCES euroc_camera_imu_test.cc LIBS rigc
 rigcal_add_test(degenerate_test SOURCES degenerate_test.cc LIBS rigcal::solver rigcal::sim)
 rigcal_add_test(degenerate_holds_test SOURCES degenerate_holds_test.cc LIBS rigcal::solver)
 rigcal_add_test(joint_config_test SOURCES joint_config_test.cc LIBS rigcal::solver)
+rigcal_add_test(bias_walk_solve_test SOURCES bias_walk_solve_test.cc LIBS rigcal::solver rigcal::sim)

@@ -56,13 +56,24 @@ struct SolveRun {
   double wall_s = 0;
 };
 
-SolveRun Solve(double camera_shift_s, bool fix_intrinsics) {
+// Without `noise_of`: the shipped configuration as it is (noise estimated by variance components). With it: the
+// noise the variance components found in that run, held (variance_components off), so that the two solves weigh
+// the residuals alike and their costs compare (and one solve, not several, is run).
+SolveRun Solve(double camera_shift_s, bool fix_intrinsics, const Result* noise_of = nullptr) {
   ImportOptions o;
   o.quiet = true;
   o.camera_shift_s = camera_shift_s;
   const ImportOutput imp = ImportEurocApril(kSrc, o);
   JointConfig c = LoadJointConfig(kConfig);
   c.quiet = true;
+  if (noise_of) {
+    const YAML::Node g = noise_of->extra["variance_components"]["groups"];
+    const NoiseSpec& n = imp.dataset.noise;
+    c.estimate_variance = false;
+    c.noise_overrides["corner_px"] = g["corners"]["estimated"].as<double>();
+    c.noise_overrides["gyro_noise_density"] = n.gyro_noise_density * g["gyro"]["factor"].as<double>();
+    c.noise_overrides["accel_noise_density"] = n.accel_noise_density * g["accel"]["factor"].as<double>();
+  }
   if (fix_intrinsics) {
     // configs/camera_imu.yaml's default (dataset_intrinsics: fixed): the import carries EuRoC's intrinsics.
     EXPECT_EQ(c.dataset_intrinsics, "fixed");
@@ -122,7 +133,7 @@ TEST_F(EurocImuApril, ExtrinsicsAndTimeOffsetAgreeWithEurocsCalibrationAndAShift
     EXPECT_GT(Sigma(base.result, n), 0.0) << n;
 
   // 7 ms added to every camera stamp: the offset moves by 7 ms.
-  const SolveRun shifted = Solve(0.007, true);
+  const SolveRun shifted = Solve(0.007, true, &base.result);
   Print("EuRoC imu_april, camera stamps + 7 ms", shifted);
   const double recovered = Value(shifted.result, "clock.camera_latency") - offset;
   std::printf("  shift recovered: %.4f ms (added 7 ms)\n", recovered * 1e3);
@@ -130,7 +141,7 @@ TEST_F(EurocImuApril, ExtrinsicsAndTimeOffsetAgreeWithEurocsCalibrationAndAShift
 
   // The intrinsics estimated too: the differences to EuRoC's are reported. The problem with the intrinsics free
   // contains the one with them fixed, so its optimum cannot cost more (a check of convergence).
-  const SolveRun free_run = Solve(0.0, false);
+  const SolveRun free_run = Solve(0.0, false, &base.result);
   Print("EuRoC imu_april, intrinsics estimated", free_run);
   const Eigen::VectorXd ref = EurocIntrinsics();
   const char* names[] = {"camera.fx", "camera.fy", "camera.cx", "camera.cy", "camera.k1", "camera.k2", "camera.p1",
@@ -138,6 +149,7 @@ TEST_F(EurocImuApril, ExtrinsicsAndTimeOffsetAgreeWithEurocsCalibrationAndAShift
   for (int i = 0; i < 8; ++i)
     std::printf("  %s = %.6g +- %.2g (EuRoC %.6g, difference %.3g)\n", names[i], Value(free_run.result, names[i]),
                 Sigma(free_run.result, names[i]), ref[i], Value(free_run.result, names[i]) - ref[i]);
+  // The base run's last solve was weighed with its `estimated` noise (configured x factor), which free_run holds.
   const double cost_fixed = base.result.solver["final_cost"].as<double>();
   const double cost_free = free_run.result.solver["final_cost"].as<double>();
   std::printf("  final cost: intrinsics fixed %.1f, estimated %.1f\n", cost_fixed, cost_free);

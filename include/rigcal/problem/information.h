@@ -61,6 +61,26 @@ struct Information {
 // The information of a finalised problem at its current values. SolveError when H_nn is not positive definite.
 Information ComputeInformation(const Problem& problem, const InformationOptions& options);
 
+// Variance components (Helmert / Foerstner) need, per group of residual rows g, the whitened sum of squares ss_g
+// and the redundancy red_g = rows_g - share_g, with the parameters' share share_g = tr(H^-1 H_g) (H the
+// information of every free parameter, calibration and nuisance; H_g the part of it from group g's rows; the shares
+// of all rows sum to the number of parameters). share_g is estimated with `probes` Rademacher vectors z
+// (Hutchinson): share_g ~ mean over z of z^T H^-1 H_g z; for H_g's eigenvalues relative to H in [0, 1] its standard
+// error is at most sqrt(2 share_g / probes) (parameters), small against redundancies of thousands of rows.
+// `group(family, row)` maps a record's row to its group (0 .. num_groups - 1) or -1 (not a component: priors).
+// Banded elimination only (the joint problem's); deterministic (seeded probes).
+// Records on calibration blocks alone (priors between bias knots) get their share exactly, J S^-1 J^T per row.
+struct GroupRedundancy {
+  std::vector<double> ss, rows, share;
+  std::vector<double> exact;  // the part of share computed exactly
+  double Redundancy(int g) const { return rows[g] - share[g]; }
+};
+GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
+                                       const InformationOptions& options,
+                                       const std::function<int(Family, int)>& group,
+                                       int num_groups,
+                                       int probes);
+
 // The reference: ceres::Covariance (SPARSE_QR, SuiteSparse, losses applied) over the calibration blocks, inverted
 // back to the information form (tests/problem compares it with ComputeInformation). SolveError when rank deficient.
 Information ComputeCeresInformation(Problem& problem);

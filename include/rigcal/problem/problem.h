@@ -26,7 +26,8 @@ namespace rigcal {
 //   kRobotPose:  one robot pose (3 rotation rows, then 3 position rows)
 //   kTargetPose: one camera-from-target pose (pose_only: 3 rotation rows, then 3 position rows)
 //   kPrior:      a prior or a degenerate-motion hold
-enum class Family { kCorners, kImu, kRobotPose, kTargetPose, kPrior };
+//   kGyroWalk, kAccelWalk: the random-walk prior between two bias knots (3 rows; residuals/bias_walk.h)
+enum class Family { kCorners, kImu, kRobotPose, kTargetPose, kPrior, kGyroWalk, kAccelWalk };
 const char* FamilyName(Family f);
 
 struct ResidualRecord {

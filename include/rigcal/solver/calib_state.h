@@ -3,6 +3,7 @@
 // streams' nanosecond stamps.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -13,6 +14,21 @@
 #include "rigcal/models/spline.h"
 
 namespace rigcal {
+
+// An IMU bias as a random walk (README, IMU biases as random walks): knots at PC solver times t0 + k dt,
+// k = 0 .. knots() - 1, the bias linear between them (the conditional mean of a Wiener process given its knots),
+// the prior between neighbours (b_k+1 - b_k) / (density sqrt(dt)). Knot 0 is the state's constant-bias array
+// (CalibState::gyro_bias / accel_bias: result.yaml imu.*.bias.* are the bias at the first IMU sample), knots 1 ..
+// are `rest`. Empty `rest`: the bias is constant over the recording.
+struct BiasWalk {
+  double t0 = 0, dt = 0;
+  double density = 0;  // the prior's: rad/s^2/sqrt(Hz) (gyro), m/s^3/sqrt(Hz) (accelerometer)
+  std::vector<std::array<double, 3>> rest;
+  bool on() const { return !rest.empty(); }
+  int knots() const { return static_cast<int>(rest.size()) + 1; }
+  // The interval k (0 .. knots() - 2) of PC solver time t and the weight of knot k + 1 (clamped to [0, 1]).
+  void Locate(double t, int* k, double* lambda) const;
+};
 
 struct CalibState {
   LensModel lens = LensModel::kPinholeRadTan;
@@ -27,6 +43,14 @@ struct CalibState {
   double clock[3] = {0, 0, 0};
   double gravity_magnitude = 9.81;
   PoseSpline spline;  // T_base_tool(t_robot), t_robot in s from robot_ref_ns
+  BiasWalk gyro_walk, accel_walk;  // off (constant biases) unless imu_bias chose the random walk
+
+  // Knot k of a walk's bias (k = 0: gyro_bias / accel_bias).
+  double* GyroKnot(int k) { return k == 0 ? gyro_bias : gyro_walk.rest[k - 1].data(); }
+  double* AccelKnot(int k) { return k == 0 ? accel_bias : accel_walk.rest[k - 1].data(); }
+  // The biases at PC solver time t (constant when the walk is off).
+  Eigen::Vector3d GyroBiasAt(double t_pc) const;
+  Eigen::Vector3d AccelBiasAt(double t_pc) const;
 
   // Solver time: robot events t = (stamp - robot_ref_ns) * 1e-9, PC events
   // t = (stamp - pc_ref_ns) * 1e-9. The clock model t_robot = t_pc + offset

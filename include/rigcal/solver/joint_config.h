@@ -40,6 +40,27 @@ struct JointConfig {
   RobustLoss accel_loss{LossType::kHuber, 5.0};
   RobustLoss robot_loss{LossType::kNone, 5.0};
   std::map<std::string, double> noise_overrides;  // NoiseSpec field name -> value
+  // `imu_bias:` the IMU biases constant or random walks (README, IMU biases as random walks).
+  //   model "auto" (default): a random walk for a sensor when the recording lasts longer than the sensor's
+  //     characteristic time noise_density / random_walk (the dataset's figures): after that time the walk has moved
+  //     the bias by more than the white noise lets a constant bias be known (EuRoC: gyro 8.7 s, accelerometer
+  //     0.67 s, against 72 s); a random-walk density of 0 keeps it constant;
+  //   "constant": constant biases; "random_walk": a walk for every sensor with a density > 0.
+  // Knots every knot_spacing seconds (s) of the IMU's stamps, the last at the last sample.
+  std::string bias_model = "auto";
+  double bias_knot_spacing = 1.0;
+  // `variance_components:` a noise scale per sensor group (corner pixels, gyro, accelerometer, robot rotation,
+  // robot position, and each bias walk's density) estimated by Helmert's variance components,
+  // sigma_k^2 <- sigma_k^2 ss_k / redundancy_k, solving again until every scale is within `tolerance` of 1
+  // (at most max_rounds solves); the sigmas come from the noise so estimated. estimate: false keeps the dataset's
+  // (or noise:'s) figures. probes: random probes of the redundancies' traces (Hutchinson).
+  bool estimate_variance = true;
+  // walk_densities: the bias walks' densities as components too (default false: the dataset's densities are the
+  // prior, as Kalibr takes them; estimated, on EuRoC they grow 400-fold and the bias absorbs every error below 1 Hz).
+  bool estimate_walk_variance = false;
+  int variance_max_rounds = 6;
+  double variance_tolerance = 0.03;
+  int variance_probes = 8;
   // Initialisation.
   double clock_window = 60.0;   // s, +- around clock_center for the cross-correlation
   double clock_center = 0.0;    // s, centre of the search (DESIGN.md clock.offset)

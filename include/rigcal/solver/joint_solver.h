@@ -15,6 +15,9 @@
 
 namespace rigcal {
 
+// The bias walks' knots with their sigmas (Result::files), beside result.yaml when a bias walks.
+constexpr const char* kImuBiasFile = "imu_bias.csv";
+
 struct JointOutput {
   Result result;
   CalibState state;

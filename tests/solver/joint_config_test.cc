@@ -51,5 +51,35 @@ TEST(JointConfigDegenerate, BadValuesNameTheFileLineAndKey) {
   EXPECT_NE(Error("degenerate:\n  wek_factor: 3\n").find("wek_factor"), std::string::npos);
 }
 
+// imu_bias: and variance_components: (README, IMU biases as random walks; Noise estimated from the data).
+TEST(JointConfigBiasAndNoise, DefaultsValuesAndBadValues) {
+  const JointConfig d = LoadJointConfig("");
+  EXPECT_EQ(d.bias_model, "auto");
+  EXPECT_DOUBLE_EQ(d.bias_knot_spacing, 1.0);
+  EXPECT_TRUE(d.estimate_variance);
+  EXPECT_FALSE(d.estimate_walk_variance);
+  const JointConfig c = LoadJointConfig(
+      Write("imu_bias:\n  model: random_walk\n  knot_spacing: 2.5\nvariance_components:\n  estimate: false\n"
+            "  walk_densities: true\n  max_rounds: 3\n  tolerance: 0.1\n  probes: 4\n"));
+  EXPECT_EQ(c.bias_model, "random_walk");
+  EXPECT_DOUBLE_EQ(c.bias_knot_spacing, 2.5);
+  EXPECT_FALSE(c.estimate_variance);
+  EXPECT_TRUE(c.estimate_walk_variance);
+  EXPECT_EQ(c.variance_max_rounds, 3);
+  EXPECT_DOUBLE_EQ(c.variance_tolerance, 0.1);
+  EXPECT_EQ(c.variance_probes, 4);
+  const std::string bad = Error("imu_bias:\n  model: spline\n");
+  EXPECT_NE(bad.find("joint.yaml"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("line 3"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("model"), std::string::npos) << bad;
+  EXPECT_NE(Error("imu_bias:\n  knot_spacing: 0\n").find("knot_spacing"), std::string::npos);
+  EXPECT_NE(Error("imu_bias:\n  knot_spacing: .inf\n").find("knot_spacing"), std::string::npos);
+  EXPECT_NE(Error("imu_bias:\n  knots: 3\n").find("knots"), std::string::npos);
+  EXPECT_NE(Error("variance_components:\n  tolerance: 1.5\n").find("tolerance"), std::string::npos);
+  EXPECT_NE(Error("variance_components:\n  max_rounds: 0\n").find("max_rounds"), std::string::npos);
+  EXPECT_NE(Error("variance_components:\n  probes: -2\n").find("probes"), std::string::npos);
+  EXPECT_NE(Error("variance_components:\n  estimate: sometimes\n").find("estimate"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rigcal

@@ -19,6 +19,8 @@ DIR holds a rigcal result (result.yaml, written by `rigcal solve` or `rigcal ste
                            optionally outlier (1: rejected by the outlier rounds of camera_only / hand_eye):
                            reprojection scatter over the image (rejected corners as red crosses), per-image RMS over
                            time, normalised histogram (both of the corners kept)
+    imu_bias.csv           columns stamp_ns,t_s,bg_x..z,sigma_bg_x..z,ba_x..z,sigma_ba_x..z (rad/s, m/s^2; joint and
+                           camera_imu when a bias walks): the biases at the knots with their 3-sigma bands
     residuals_imu.csv      columns stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,
                            accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z
                            (rad/s, m/s^2; pred after the clock alignment): measured vs predicted over time,
@@ -309,11 +311,68 @@ def solver_section(rep, res):
     rep.table(["item", "value"], rows)
 
 
+VC_GROUP = {"camera": "corners", "gyro": "gyro", "accel": "accel", "robot_position": "robot_position",
+            "robot_rotation": "robot_rotation"}
+
+
 def sensor_sigma(res, sensor):
+    """The noise the sigmas use: estimated by the variance components when result.yaml has them, else the
+    configured figure (rms / normalised rms)."""
+    groups = ((res.get("variance_components") or {}).get("groups") or {})
+    g = groups.get(VC_GROUP.get(sensor, ""))
+    if g and g.get("estimated"):
+        return float(g["estimated"])
     s = (res.get("residuals") or {}).get(sensor)
     if not s or not s.get("normalized_rms"):
         return None
     return float(s["rms"]) / float(s["normalized_rms"])
+
+
+def variance_components_section(rep, res):
+    vc = res.get("variance_components")
+    if not vc:
+        return
+    rep.h(2, "Noise estimated from the data (variance components)")
+    rows = []
+    for name, g in (vc.get("groups") or {}).items():
+        rows.append([html.escape(name), fmt(g.get("configured"), 4), fmt(g.get("estimated"), 4),
+                     fmt(g.get("factor"), 4), fmt(g.get("last_round_factor"), 4), fmt(g.get("rows")),
+                     fmt(g.get("redundancy"), 6), html.escape(str(g.get("unit", "")))])
+    rep.table(["group", "configured", "estimated (used)", "factor", "last round", "rows", "redundancy", "unit"], rows)
+    rep.p("%s; %s after %d round(s)." % (html.escape(str(vc.get("method", ""))),
+                                         "settled" if vc.get("converged") else "NOT settled",
+                                         len(vc.get("rounds") or [])))
+
+
+def imu_bias_section(rep, res, path):
+    rep.h(2, "IMU biases: random walks")
+    ib = res.get("imu_bias") or {}
+    rows = []
+    for sensor in ("gyro", "accel"):
+        s = ib.get(sensor) or {}
+        rows.append([sensor, html.escape(str(s.get("model", ""))), html.escape(str(s.get("reason", ""))),
+                     fmt(s.get("random_walk_density"), 4), html.escape(str(s.get("random_walk_unit", ""))),
+                     fmt(s.get("knots"))])
+    rep.table(["sensor", "model", "why", "random-walk density (prior)", "unit", "knots"], rows)
+    cols = ["stamp_ns", "t_s"] + ["%s_%s" % (p, a) for p in ("bg", "sigma_bg", "ba", "sigma_ba") for a in "xyz"]
+    knots = read_csv(path, cols)
+    if not knots:
+        rep.p("%s is empty." % html.escape(path))
+        return
+    t = column(knots, "t_s", path)
+    t = t - t[0]
+    for key, sensor, unit in (("bg", "gyro", "rad/s"), ("ba", "accel", "m/s^2")):
+        fig, axs = plt.subplots(3, 1, figsize=(10, 6), sharex=True)
+        for i, a in enumerate("xyz"):
+            v = column(knots, "%s_%s" % (key, a), path)
+            sg = column(knots, "sigma_%s_%s" % (key, a), path)
+            axs[i].fill_between(t, v - 3 * sg, v + 3 * sg, alpha=0.3, label="3 sigma")
+            axs[i].plot(t, v, lw=0.8, marker=".", ms=3, label="knots")
+            axs[i].set_ylabel("%s [%s]" % (a, unit))
+        axs[0].legend(fontsize=7, loc="upper right")
+        axs[0].set_title("%s bias at the knots with its 3-sigma band" % sensor)
+        axs[-1].set_xlabel("IMU time [s from the first knot]")
+        rep.figure(fig, "imu_bias_%s.png" % sensor, "%s bias over the recording (imu_bias.csv)" % sensor)
 
 
 def image_size(res, result_path):
@@ -715,6 +774,8 @@ OPTIONAL_FILES = [
     ("residuals_robot.csv", "stamp_ns,dp_{x,y,z},dr_{x,y,z}", "robot pose residual histograms"),
     ("residuals_target_pose.csv", "stamp_ns,dr_{x,y,z},dp_{x,y,z}",
      "camera-from-target pose residuals over time and their histograms (pose_only, pose_pairs)"),
+    ("imu_bias.csv", "stamp_ns,t_s,bg_{x,y,z},sigma_bg_{x,y,z},ba_{x,y,z},sigma_ba_{x,y,z}",
+     "the IMU biases' random walks with their 3-sigma bands (joint, camera_imu with a bias walk)"),
 ]
 
 
@@ -745,6 +806,7 @@ def main(argv):
                   "vectors of R_a_b; t_robot = t_pc + clock.offset." % html.escape(str(res.get("dataset"))))
             parameter_section(rep, res)
             residual_section(rep, res)
+            variance_components_section(rep, res)
             correlation_section(rep, res)
             observability_section(rep, res)
             uncertainty_section(rep, res, result_path)
@@ -756,6 +818,10 @@ def main(argv):
                 p = os.path.join(folder, name)
                 if name == "residuals_target_pose.csv" and not pose_problem and not os.path.isfile(p):
                     continue  # only the problems on camera-from-target poses write it
+                walks = any(((res.get("imu_bias") or {}).get(k) or {}).get("model") == "random_walk"
+                            for k in ("gyro", "accel"))
+                if name == "imu_bias.csv" and not walks and not os.path.isfile(p):
+                    continue  # written only when a bias walks
                 if not os.path.isfile(p):
                     rep.missing.append((name, cols, what))
                     continue
@@ -769,6 +835,8 @@ def main(argv):
                     robot_residuals_section(rep, res, p)
                 elif name == "residuals_target_pose.csv":
                     target_pose_residuals_section(rep, res, p)
+                elif name == "imu_bias.csv":
+                    imu_bias_section(rep, res, p)
                 else:
                     clock_section(rep, res, p)
             solver_section(rep, res)

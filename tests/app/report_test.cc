@@ -192,6 +192,37 @@ TEST(Report, ReportOfARealSolveDrawsEveryPlot) {
   fs::remove_all(dir);
 }
 
+// A tiny simulation whose IMU biases walk, solved with the shipped configs/joint.yaml: solve writes imu_bias.csv
+// and result.yaml's variance_components:, and the report draws the bias paths and the noise table.
+TEST(Report, ReportOfASolveWithBiasWalksDrawsTheBiasPaths) {
+  const std::string dir = MakeTempDir();
+  std::string cfg = ReadText(std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny.yaml");
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"gyro_bias_random_walk: 0.0", "2.0e-4"},
+                                   std::pair<std::string, std::string>{"accel_bias_random_walk: 0.0", "3.0e-3"}}) {
+    const size_t at = cfg.find(key);
+    ASSERT_NE(at, std::string::npos) << key;
+    cfg.replace(at, key.size(), key.substr(0, key.find(':') + 2) + value);
+  }
+  WriteText(dir + "/walk.yaml", cfg);
+  std::string out;
+  ASSERT_EQ(RunRigcal("simulate " + dir + "/walk.yaml --out " + dir + "/data --quiet", &out), 0) << out;
+  ASSERT_EQ(RunRigcal("solve " + dir + "/data/problem.yaml --config " + std::string(RIGCAL_SOURCE_DIR) +
+                          "/configs/joint.yaml --out " + dir + "/joint --quiet",
+                      &out),
+            0)
+      << out;
+  ASSERT_TRUE(fs::exists(dir + "/joint/imu_bias.csv"));
+  ASSERT_EQ(RunRigcal("report " + dir + "/joint", &out), 0) << out;
+  const std::set<std::string> images = CheckImages(dir + "/joint");
+  for (const char* expected : {"imu_bias_gyro.png", "imu_bias_accel.png", "hist_gyro.png"})
+    EXPECT_TRUE(images.count(expected)) << expected << " missing; report said:\n" << out;
+  const std::string html = ReadText(dir + "/joint/report.html");
+  EXPECT_NE(html.find("Noise estimated from the data"), std::string::npos);
+  EXPECT_NE(html.find("random_walk"), std::string::npos);
+  EXPECT_EQ(html.find("Plots not drawn"), std::string::npos);
+  fs::remove_all(dir);
+}
+
 // camera_only on Bouguet's real corners with the shipped configuration: solve writes residuals_camera.csv and the
 // report draws the camera plots from it (residuals over the image, the residual vectors, the per-image RMS with the
 // worst images named, the normalised histogram), every image decoding.

@@ -12,11 +12,11 @@ namespace rigcal {
 int RunExport(const Args& args) {
   ArgParser p("export", "result.yaml",
               "Writes the calibration in result.yaml as a file another tool reads:\n"
-              "  opencv  cv::FileStorage YAML (camera_matrix, distortion_coefficients k1 k2 p1 p2 k3, image size)\n"
+              "  opencv  cv::FileStorage YAML (camera_matrix, distortion_coefficients k1 k2 p1 p2 k3, image size;\n          an equidistant lens: distortion_model fisheye, k1 k2 k3 k4 for cv::fisheye)\n"
               "  kalibr  camchain-imucam YAML (cam0: T_cam_imu maps IMU to camera, radtan [k1 k2 p1 p2],\n"
-              "          timeshift_cam_imu = -clock.camera_latency so that t_imu = t_cam + shift) + imu0 block\n"
-              "  ros     camera_info YAML (plumb_bob)\n"
-              "  mrcal   .cameramodel (LENSMODEL_OPENCV5)\n"
+              "          timeshift_cam_imu = -clock.camera_latency so that t_imu = t_cam + shift) + imu0 block;\n          an equidistant lens as pinhole-equi [k1 k2 k3 k4]\n"
+              "  ros     camera_info YAML (plumb_bob; equidistant for an equidistant lens)\n"
+              "  mrcal   .cameramodel (LENSMODEL_OPENCV5; mrcal has no equidistant model: refused for it)\n"
               "  ros-tf  the camera's pose on the robot for tf2_ros static_transform_publisher: T_base_cam\n"
               "          (eye-to-hand, parent base_link) or T_tool_cam (eye-in-hand, parent tool0); m, quaternion\n"
               "The opencv file also holds T_base_cam or T_tool_cam (4x4) when the result has it.\n"

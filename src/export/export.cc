@@ -73,28 +73,40 @@ Eigen::Matrix4d NeedPose(const Result& r, const std::string& path, const std::st
   return T;
 }
 
+// pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3; equidistant (Kannala-Brandt as OpenCV's fisheye module and Kalibr's
+// pinhole-equi define it): fx fy cx cy and k1..k4 in k1 k2 k3 k4 (p1, p2 unused).
 struct Camera {
-  double fx, fy, cx, cy, k1, k2, p1, p2, k3;  // px, px, px, px, 1...
-  int width = 0, height = 0;                  // px
+  bool equidistant = false;
+  double fx, fy, cx, cy, k1, k2, p1 = 0, p2 = 0, k3, k4 = 0;  // px, px, px, px, 1...
+  int width = 0, height = 0;                                  // px
 };
 
 Camera NeedCamera(const Result& r, const std::string& path, const ExportOptions& o,
                   const std::optional<ExportDatasetInfo>& d, ExportFormat f) {
   const std::string why = std::string("the ") + ExportFormatName(f) + " export needs the camera intrinsics";
-  if (r.Find("camera.k4") || (d && !d->lens_model.empty() && d->lens_model != "pinhole-radtan"))
-    throw InputError(path, "camera", "the lens model is not pinhole-radtan (" +
-                                         (d && !d->lens_model.empty() ? d->lens_model : std::string("equidistant")) +
-                                         "); only pinhole-radtan results can be exported");
+  const std::string model = d && !d->lens_model.empty() ? d->lens_model : r.Find("camera.k4") ? "equidistant"
+                                                                                               : "pinhole-radtan";
+  if (model != "pinhole-radtan" && model != "equidistant")
+    throw InputError(path, "camera", "the lens model '" + model + "' cannot be exported");
   Camera c;
+  c.equidistant = model == "equidistant";
+  if (c.equidistant && f == ExportFormat::kMrcal)
+    throw InputError(path, "camera",
+                     "mrcal 2.2 has no equidistant (Kannala-Brandt) lens model; export this lens with --format opencv "
+                     "(cv::fisheye), kalibr (pinhole-equi) or ros (equidistant)");
   c.fx = Need(r, path, "camera.fx", why);
   c.fy = Need(r, path, "camera.fy", why);
   c.cx = Need(r, path, "camera.cx", why);
   c.cy = Need(r, path, "camera.cy", why);
   c.k1 = Need(r, path, "camera.k1", why);
   c.k2 = Need(r, path, "camera.k2", why);
-  c.p1 = Need(r, path, "camera.p1", why);
-  c.p2 = Need(r, path, "camera.p2", why);
   c.k3 = Need(r, path, "camera.k3", why);
+  if (c.equidistant) {
+    c.k4 = Need(r, path, "camera.k4", why);
+  } else {
+    c.p1 = Need(r, path, "camera.p1", why);
+    c.p2 = Need(r, path, "camera.p2", why);
+  }
   if (!(c.fx > 0) || !(c.fy > 0)) throw InputError(path, "camera.fx", "focal lengths must be positive");
   if ((o.width > 0) != (o.height > 0))
     throw InputError("command line", "option --width/--height", "give both --width and --height, or neither");
@@ -145,11 +157,18 @@ std::string Header(const Result& r, const std::string& path, ExportFormat f, cha
 std::string ExportOpenCv(const Result& r, const std::string& path, const Camera& c) {
   cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   fs.writeComment("exported by rigcal export --format opencv from " + path + " (method " + r.method + ")");
-  fs.writeComment("pinhole + radial-tangential (OpenCV); pixel (0,0) = centre of the upper-left pixel");
+  fs.writeComment(c.equidistant ? "equidistant (Kannala-Brandt): cv::fisheye (projectPoints, undistortPoints), "
+                                  "distortion_coefficients k1 k2 k3 k4; pixel (0,0) = centre of the upper-left pixel"
+                                : "pinhole + radial-tangential (OpenCV); pixel (0,0) = centre of the upper-left pixel");
   fs << "image_width" << c.width;
   fs << "image_height" << c.height;
+  fs << "distortion_model" << (c.equidistant ? "fisheye" : "plumb_bob");
   const cv::Mat K = (cv::Mat_<double>(3, 3) << c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0);
-  const cv::Mat D = (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
+  cv::Mat D;
+  if (c.equidistant)
+    D = (cv::Mat_<double>(1, 4) << c.k1, c.k2, c.k3, c.k4);
+  else
+    D = (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
   fs << "camera_matrix" << K;
   fs << "distortion_coefficients" << D;
   for (const char* g : {"T_base_cam", "T_tool_cam"}) {
@@ -198,8 +217,13 @@ std::string ExportRos(const Result& r, const std::string& path, const Camera& c,
   y += "image_height: " + std::to_string(c.height) + "\n";
   y += "camera_name: " + o.camera_name + "\n";
   y += "camera_matrix:\n  rows: 3\n  cols: 3\n  data: " + NumList({c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1}) + "\n";
-  y += "distortion_model: plumb_bob\n";
-  y += "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: " + NumList({c.k1, c.k2, c.p1, c.p2, c.k3}) + "\n";
+  if (c.equidistant) {
+    y += "distortion_model: equidistant\n";
+    y += "distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: " + NumList({c.k1, c.k2, c.k3, c.k4}) + "\n";
+  } else {
+    y += "distortion_model: plumb_bob\n";
+    y += "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: " + NumList({c.k1, c.k2, c.p1, c.p2, c.k3}) + "\n";
+  }
   y += "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: " + NumList({1, 0, 0, 0, 1, 0, 0, 0, 1}) + "\n";
   y += "projection_matrix:\n  rows: 3\n  cols: 4\n  data: " +
        NumList({c.fx, 0, c.cx, 0, 0, c.fy, c.cy, 0, 0, 0, 1, 0}) + "\n";
@@ -240,7 +264,7 @@ std::string ExportMrcal(const Result& r, const std::string& path, const Camera& 
 std::string ExportKalibr(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o,
                          const std::optional<ExportDatasetInfo>& d, std::vector<std::string>* warnings) {
   const Eigen::Matrix4d T_cam_imu = NeedPose(r, path, "T_cam_imu", "the kalibr export needs T_cam_imu");
-  const double k3_px = K3DisplacementPx(c);
+  const double k3_px = c.equidistant ? 0.0 : K3DisplacementPx(c);  // pinhole-equi carries k1..k4
   if (k3_px > o.k3_tolerance_px) {
     char msg[256];
     std::snprintf(msg, sizeof msg,
@@ -266,8 +290,13 @@ std::string ExportKalibr(const Result& r, const std::string& path, const Camera&
   y += "  T_cam_imu:\n" + Matrix4Rows(T_cam_imu, "  ");
   y += "  cam_overlaps: []\n";
   y += "  camera_model: pinhole\n";
-  y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.p1, c.p2}) + "\n";
-  y += "  distortion_model: radtan\n";
+  if (c.equidistant) {
+    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.k3, c.k4}) + "\n";
+    y += "  distortion_model: equidistant\n";
+  } else {
+    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.p1, c.p2}) + "\n";
+    y += "  distortion_model: radtan\n";
+  }
   y += "  intrinsics: " + NumList({c.fx, c.fy, c.cx, c.cy}) + "\n";
   y += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
   y += "  rostopic: /cam0/image_raw\n";

@@ -47,8 +47,11 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
   c.height = cam.GetInt("height", c.height);
   if (c.width < 16 || c.height < 16 || c.width > 100000 || c.height > 100000)
     cam.Fail("width", "width and height must be in [16, 100000] px");
-  const Eigen::VectorXd in = cam.GetVector("intrinsics", 9);
-  for (int k = 0; k < 9; ++k) c.intrinsics[k] = in[k];
+  c.lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
+  // pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3; equidistant: fx fy cx cy k1 k2 k3 k4.
+  const int n = c.lens == LensModel::kEquidistant ? 8 : 9;
+  const Eigen::VectorXd in = cam.GetVector("intrinsics", n);
+  for (int k = 0; k < 9; ++k) c.intrinsics[k] = k < n ? in[k] : 0.0;
   if (!(in[0] > 0 && in[1] > 0)) cam.Fail("intrinsics", "fx and fy must be > 0 (px)");
   c.corner_px = Positive(cam, "corner_px", c.corner_px, "px");
   const YamlMap tg = root.GetMap("target");
@@ -90,7 +93,7 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
   d.target.rows = c.rows;
   d.target.square = c.square;
   MakeCheckerboardPoints(&d.target);
-  d.camera.model = "pinhole-radtan";
+  d.camera.model = LensModelName(c.lens);
   d.camera.width = c.width;
   d.camera.height = c.height;
   d.camera.detections_file = "cam0_corners.csv";
@@ -115,7 +118,7 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     im.stamp_ns = stamp;
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
-      if (!Project(LensModel::kPinholeRadTan, c.intrinsics, Eigen::Vector3d(T_ct * d.target.points[k]), uv)) continue;
+      if (!Project(c.lens, c.intrinsics, Eigen::Vector3d(T_ct * d.target.points[k]), uv)) continue;
       const double u = uv[0] + c.corner_px * N(rng), v = uv[1] + c.corner_px * N(rng);
       if (u < 0 || v < 0 || u > c.width - 1 || v > c.height - 1) continue;
       im.ids.push_back(static_cast<int>(k));
@@ -126,9 +129,8 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     const Eigen::Vector3d rot_noise = c.robot_rotation_rad * dr;
     d.robot.push_back(RobotPose{stamp, Pose(ExpQ(rot_noise) * T_bt.q, T_bt.p + c.robot_position_m * dp)});
   }
-  for (int k = 0; k < 9; ++k)
-    out.truth.push_back({std::string("camera.") + IntrinsicName(LensModel::kPinholeRadTan, k), c.intrinsics[k],
-                         k < 4 ? "px" : "1"});
+  for (int k = 0; k < (c.lens == LensModel::kEquidistant ? 8 : 9); ++k)
+    out.truth.push_back({std::string("camera.") + IntrinsicName(c.lens, k), c.intrinsics[k], k < 4 ? "px" : "1"});
   AppendPoseTruth(&out.truth, c.rig.x_name, c.X);
   AppendPoseTruth(&out.truth, c.rig.z_name, c.Z);
   return out;

@@ -6,5 +6,5 @@ rigcal_add_test(shipped_config_test SOURCES shipped_config_test.cc LIBS rigcal::
 add_dependencies(shipped_config_test rigcal)
 rigcal_add_test(static_outliers_test SOURCES outliers_test.cc LIBS rigcal::solver rigcal::import LABELS slow)
 add_dependencies(static_outliers_test rigcal)
-rigcal_add_test(stations_sim_test SOURCES stations_sim_test.cc LIBS rigcal::solver rigcal::io LABELS slow)
+rigcal_add_test(stations_sim_test SOURCES stations_sim_test.cc LIBS rigcal::solver rigcal::io ${OpenCV_LIBS} LABELS slow)
 add_dependencies(stations_sim_test rigcal)

@@ -11,7 +11,11 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/persistence.hpp>
+
 #include "rigcal/core/lie.h"
+#include "rigcal/models/camera.h"
 #include "rigcal/io/result.h"
 #include "static_test_util.h"
 
@@ -26,10 +30,13 @@ double Chi2_999(int n) {
   return n < static_cast<int>(sizeof q / sizeof q[0]) ? q[n] : -1;
 }
 
-void SimulateSolveCheck(const std::string& rig) {
-  const std::string data = rigcal_test::FreshDir("stations_" + rig), out = data + "_out";
+// configs/sim/stations_<config>.yaml simulated and solved; the result folder is returned in *out_dir.
+void SimulateSolveCheck(const std::string& rig, const std::string& config = "", std::string* out_dir = nullptr) {
+  const std::string name = config.empty() ? rig : config;
+  const std::string data = rigcal_test::FreshDir("stations_" + name), out = data + "_out";
+  if (out_dir) *out_dir = out;
   fs::remove_all(out);
-  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_" + rig +
+  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_" + name +
                                    ".yaml --out " + data + " --quiet"),
             0);
   ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --out " + out + " --quiet"), 0);
@@ -91,6 +98,54 @@ TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverThe
 
 TEST(StationSim, EyeInHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
   SimulateSolveCheck("eye_in_hand");
+}
+
+// A fisheye lens (equidistant, 153 deg across, corners up to 78 deg off the axis) at eye-in-hand stations: every
+// estimate within 4.5 sigma and the NEES within its bound (above); then `rigcal export --format opencv` read back by
+// cv::FileStorage projects with cv::fisheye::projectPoints to within 1e-6 px of rigcal's own projection, at points
+// up to 75 deg off the axis; the ros export says equidistant; mrcal, which has no such model, is refused.
+TEST(StationSim, FisheyeStationsRecoverTheLensAndItsOpenCvExportProjectsAsRigcalDoes) {
+  std::string out;
+  SimulateSolveCheck("eye_in_hand", "fisheye", &out);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  ASSERT_NE(r.Find("camera.k4"), nullptr);
+  ASSERT_EQ(rigcal_test::RunRigcal("export " + out + "/result.yaml --format opencv --out " + out + "/cv.yaml"), 0);
+  cv::FileStorage fs(out + "/cv.yaml", cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  EXPECT_EQ(static_cast<std::string>(fs["distortion_model"]), "fisheye");
+  cv::Mat K, D;
+  fs["camera_matrix"] >> K;
+  fs["distortion_coefficients"] >> D;
+  ASSERT_EQ(D.total(), 4u);
+  double intr[9] = {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2),
+                    D.at<double>(0),    D.at<double>(1),    D.at<double>(2),    D.at<double>(3), 0.0};
+  for (const char* n : {"camera.fx", "camera.k1", "camera.k3"}) ASSERT_NE(r.Find(n), nullptr) << n;
+  EXPECT_NEAR(intr[0], r.Find("camera.fx")->value, 1e-9);
+  EXPECT_NEAR(intr[6], r.Find("camera.k3")->value, 1e-15);
+  std::vector<cv::Point3d> pts;
+  for (int i = 0; i <= 15; ++i)
+    for (int k = 0; k < 12; ++k) {
+      const double theta = i * 75.0 / 15 * M_PI / 180, phi = k * M_PI / 6;
+      pts.emplace_back(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    }
+  std::vector<cv::Point2d> cv_uv;
+  cv::fisheye::projectPoints(pts, cv_uv, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D);
+  double worst = 0;
+  for (size_t j = 0; j < pts.size(); ++j) {
+    double uv[2];
+    ASSERT_TRUE(rigcal::Project(rigcal::LensModel::kEquidistant, intr, Eigen::Vector3d(pts[j].x, pts[j].y, pts[j].z),
+                                uv));
+    worst = std::max(worst, std::hypot(uv[0] - cv_uv[j].x, uv[1] - cv_uv[j].y));
+  }
+  std::printf("fisheye: cv::fisheye::projectPoints vs rigcal at %zu points up to 75 deg: worst %.3g px\n", pts.size(),
+              worst);
+  EXPECT_LT(worst, 1e-6);
+  ASSERT_EQ(rigcal_test::RunRigcal("export " + out + "/result.yaml --format ros --out " + out + "/ros.yaml"), 0);
+  std::ifstream ros(out + "/ros.yaml");
+  const std::string ros_text((std::istreambuf_iterator<char>(ros)), std::istreambuf_iterator<char>());
+  EXPECT_NE(ros_text.find("distortion_model: equidistant"), std::string::npos) << ros_text;
+  EXPECT_EQ(rigcal_test::RunRigcal("export " + out + "/result.yaml --format mrcal --out " + out + "/m.cameramodel"), 2);
+  EXPECT_FALSE(fs::exists(out + "/m.cameramodel"));
 }
 
 TEST(StationSim, BadConfigurationIsExitTwoNamingTheKeyAndWritesNothing) {

@@ -18,6 +18,7 @@
 
 #include "rigcal/core/pose.h"
 #include "rigcal/io/dataset.h"
+#include "rigcal/models/camera.h"
 #include "rigcal/io/result.h"
 
 namespace rigcal {
@@ -29,7 +30,9 @@ struct StationSimConfig {
   HandEyeRig rig;  // problem.yaml rig: (eye_in_hand default) and the names of X, Z
   int stations = 20;
   int width = 1280, height = 960;          // px
-  double intrinsics[9] = {800, 805, 640, 480, -0.2, 0.05, 1e-3, -5e-4, 0.0};  // pinhole-radtan
+  // camera.model: pinhole-radtan (fx fy cx cy k1 k2 p1 p2 k3) or equidistant (fx fy cx cy k1 k2 k3 k4).
+  LensModel lens = LensModel::kPinholeRadTan;
+  double intrinsics[9] = {800, 805, 640, 480, -0.2, 0.05, 1e-3, -5e-4, 0.0};
   double corner_px = 0.3;                  // px per axis
   int cols = 10, rows = 8;                 // inner corners
   double square = 0.04;                    // m

@@ -396,16 +396,27 @@ def project_radtan(intr, x, y):
     return fx * xd + cx, fy * yd + cy
 
 
-def unproject_radtan(intr, u, v):
+def project_equidistant(intr, x, y):
+    """Kannala-Brandt as cv::fisheye: theta = atan(r), theta_d = theta (1 + k1 theta^2 + .. + k4 theta^8)."""
+    fx, fy, cx, cy, k1, k2, k3, k4 = intr[:8]
+    r = np.hypot(x, y)
+    th = np.arctan(r)
+    t2 = th * th
+    thd = th * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+    scale = np.where(r > 1e-12, thd / np.maximum(r, 1e-12), 1.0)
+    return fx * x * scale + cx, fy * y * scale + cy
+
+
+def unproject_radtan(intr, u, v, project=project_radtan):
     """Normalised ray (x, y, 1) of pixels by Gauss-Newton on the projection (numerical Jacobian)."""
     fx, fy, cx, cy = intr[:4]
     x, y = (u - cx) / fx, (v - cy) / fy
     for _ in range(30):
-        pu, pv = project_radtan(intr, x, y)
+        pu, pv = project(intr, x, y)
         eu, ev = pu - u, pv - v
         h = 1e-7
-        a = (np.array(project_radtan(intr, x + h, y)) - np.array(project_radtan(intr, x - h, y))) / (2 * h)
-        b = (np.array(project_radtan(intr, x, y + h)) - np.array(project_radtan(intr, x, y - h))) / (2 * h)
+        a = (np.array(project(intr, x + h, y)) - np.array(project(intr, x - h, y))) / (2 * h)
+        b = (np.array(project(intr, x, y + h)) - np.array(project(intr, x, y - h))) / (2 * h)
         det = a[0] * b[1] - a[1] * b[0]
         dx = (b[1] * eu - b[0] * ev) / det
         dy = (-a[1] * eu + a[0] * ev) / det
@@ -415,12 +426,15 @@ def unproject_radtan(intr, u, v):
 
 def uncertainty_section(rep, res, result_path):
     rep.h(2, "Projection uncertainty")
-    names = ["camera." + n for n in ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")]
+    est = {e["name"]: e for e in res.get("estimates") or []}
+    equidistant = "camera.k4" in est
+    names = ["camera." + n for n in (("fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4") if equidistant else
+                                     ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"))]
+    project = project_equidistant if equidistant else project_radtan
     cov = res.get("covariance") or {}
     cn = cov.get("names") or []
-    est = {e["name"]: e for e in res.get("estimates") or []}
     if not all(n in est for n in names):
-        rep.p("No pinhole-radtan intrinsics in result.yaml: no projection-uncertainty map.")
+        rep.p("No pinhole-radtan or equidistant intrinsics in result.yaml: no projection-uncertainty map.")
         return
     size = image_size(res, result_path)
     if size is None:
@@ -429,7 +443,8 @@ def uncertainty_section(rep, res, result_path):
     intr = np.array([float(est[n]["value"]) for n in names])
     c = np.array(cov.get("matrix") or [[0.0]], dtype=float)
     idx = [cn.index(n) if n in cn else -1 for n in names]
-    C = np.zeros((9, 9))
+    n = len(names)
+    C = np.zeros((n, n))
     for i, a in enumerate(idx):
         for j, b in enumerate(idx):
             if a >= 0 and b >= 0:
@@ -439,19 +454,25 @@ def uncertainty_section(rep, res, result_path):
         return
     w, h = size
     gu, gv = np.meshgrid(np.linspace(0, w - 1, 41), np.linspace(0, h - 1, 33))
-    x, y = unproject_radtan(intr, gu, gv)
-    J = np.zeros(gu.shape + (2, 9))
-    for k in range(9):
-        d = np.zeros(9)
+    with np.errstate(all="ignore"):
+        x, y = unproject_radtan(intr, gu, gv, project)
+        # A fisheye's pixels beyond 90 deg off the axis have no ray (x, y, 1): left blank.
+        pu, pv = project(intr, x, y)
+        bad = ~np.isfinite(x) | ~np.isfinite(y) | ~(np.hypot(pu - gu, pv - gv) < 1e-3)
+    x, y = np.where(bad, 0.0, x), np.where(bad, 0.0, y)
+    J = np.zeros(gu.shape + (2, n))
+    for k in range(n):
+        d = np.zeros(n)
         d[k] = 1e-6 * max(1.0, abs(intr[k]))
-        up = np.array(project_radtan(intr + d, x, y))
-        dn = np.array(project_radtan(intr - d, x, y))
+        up = np.array(project(intr + d, x, y))
+        dn = np.array(project(intr - d, x, y))
         J[..., :, k] = np.moveaxis((up - dn) / (2 * d[k]), 0, -1)
     S = np.einsum("...ik,kl,...jl->...ij", J, C, J)
     sigma = np.sqrt(np.clip((S[..., 0, 0] + S[..., 1, 1]) / 2, 0, None))
+    sigma = np.where(bad, np.nan, sigma)
     fig, ax = plt.subplots(figsize=(7, 5.5))
     # Logarithmic levels: the centre (well covered) and the corners (extrapolated) differ by orders of magnitude.
-    lo, hi = max(float(sigma.min()), 1e-12), max(float(sigma.max()), 1e-12)
+    lo, hi = max(float(np.nanmin(sigma)), 1e-12), max(float(np.nanmax(sigma)), 1e-12)
     levels = np.geomspace(lo, hi * 1.0001, 21) if hi > lo * 1.01 else np.linspace(lo * 0.99, hi * 1.01 + 1e-12, 21)
     norm = matplotlib.colors.LogNorm(vmin=levels[0], vmax=levels[-1])
     cs = ax.contourf(gu, gv, sigma, levels=levels, cmap="viridis", norm=norm)
@@ -468,7 +489,7 @@ def uncertainty_section(rep, res, result_path):
     ax.set_title("Projection uncertainty from the intrinsics covariance")
     rep.figure(fig, "projection_uncertainty.png",
                "1-sigma projection uncertainty per axis of a ray fixed in the camera frame (intrinsics covariance "
-               "only); min %.3g px, max %.3g px" % (sigma.min(), sigma.max()))
+               "only); min %.3g px, max %.3g px" % (np.nanmin(sigma), np.nanmax(sigma)))
 
 
 def gaussian_hist(ax, z, title):

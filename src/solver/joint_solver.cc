@@ -407,7 +407,11 @@ void SetUpBiasWalks(JointRun* r) {
     sn["random_walk_unit"] = x.unit;
     if (std::isfinite(tc)) sn["characteristic_time_s"] = tc;
     if (on && T > 0) {
-      const int intervals = std::max(1, static_cast<int>(std::ceil(T / c.bias_knot_spacing - 1e-9)));
+      // At most kMaxBiasIntervals per sensor: the knots are dense calibration columns of the covariance (a
+      // longer recording gets wider knots).
+      constexpr int kMaxBiasIntervals = 120;
+      const int intervals =
+          std::clamp(static_cast<int>(std::ceil(T / c.bias_knot_spacing - 1e-9)), 1, kMaxBiasIntervals);
       x.walk->t0 = t_first;
       x.walk->dt = T / intervals;
       x.walk->density = x.rw;

@@ -46,7 +46,8 @@ struct JointConfig {
   //     the bias by more than the white noise lets a constant bias be known (EuRoC: gyro 8.7 s, accelerometer
   //     0.67 s, against 72 s); a random-walk density of 0 keeps it constant;
   //   "constant": constant biases; "random_walk": a walk for every sensor with a density > 0.
-  // Knots every knot_spacing seconds (s) of the IMU's stamps, the last at the last sample.
+  // Knots every knot_spacing seconds (s) of the IMU's stamps, the last at the last sample; at most 120 intervals per
+  // sensor (the knots are dense columns of the covariance), so a recording over 120 knot spacings gets wider knots.
   std::string bias_model = "auto";
   double bias_knot_spacing = 1.0;
   // `variance_components:` a noise scale per sensor group (corner pixels, gyro, accelerometer, robot rotation,

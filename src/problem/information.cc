@@ -167,8 +167,10 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   return std::move(acc[0]);
 }
 
-// S = H_cc - H_cn H_nn^-1 H_nc with the banded H_nn factored by CHOLMOD.
-Eigen::MatrixXd SchurBanded(const Accumulator& A, int nn, int width) {
+using BandFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+
+// The banded H_nn of the accumulator factored by CHOLMOD into *chol, and X = H_nn^-1 H_nc (nn x nc).
+Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, BandFactor* chol) {
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<size_t>(nn) * width);
   for (int col = 0; col < nn; ++col)
@@ -178,13 +180,18 @@ Eigen::MatrixXd SchurBanded(const Accumulator& A, int nn, int width) {
     }
   Eigen::SparseMatrix<double> Hnn(nn, nn);
   Hnn.setFromTriplets(trip.begin(), trip.end());
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
-  chol.compute(Hnn);
-  if (chol.info() != Eigen::Success)
+  chol->compute(Hnn);
+  if (chol->info() != Eigen::Success)
     throw SolveError(
         "covariance: the trajectory's information matrix is not positive definite "
         "(a stretch of the trajectory without measurements?)");
-  const Eigen::MatrixXd X = chol.solve(Eigen::MatrixXd(A.Hcn.transpose()));  // nn x nc
+  return chol->solve(Eigen::MatrixXd(A.Hcn.transpose()));
+}
+
+// S = H_cc - H_cn H_nn^-1 H_nc with the banded H_nn factored by CHOLMOD.
+Eigen::MatrixXd SchurBanded(const Accumulator& A, int nn, int width) {
+  BandFactor chol;
+  const Eigen::MatrixXd X = FactorBand(A, nn, width, &chol);  // nn x nc
   return A.Hcc - A.Hcn * X;
 }
 
@@ -241,19 +248,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   oa.visit = nullptr;
   const Accumulator A = Accumulate(p, oa);
   // H = [Hcc Hcn; Hnc Hnn]: Hnn banded (CHOLMOD), S = Hcc - Hcn Hnn^-1 Hnc (LDLT).
-  std::vector<Eigen::Triplet<double>> trip;
-  const int width = o.band;
-  for (int col = 0; col < nn; ++col)
-    for (int off = 0; off < width && col + off < nn; ++off) {
-      const double v = A.band[static_cast<size_t>(col) * width + off];
-      if (v != 0.0) trip.emplace_back(col + off, col, v);
-    }
-  Eigen::SparseMatrix<double> Hnn(nn, nn);
-  Hnn.setFromTriplets(trip.begin(), trip.end());
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
-  chol.compute(Hnn);
-  if (chol.info() != Eigen::Success) throw SolveError("group redundancy: the trajectory's information is singular");
-  const Eigen::MatrixXd X = chol.solve(Eigen::MatrixXd(A.Hcn.transpose()));
+  BandFactor chol;
+  const Eigen::MatrixXd X = FactorBand(A, nn, o.band, &chol);
   const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
   // Rademacher probes over all n columns (calibration first, then nuisance).

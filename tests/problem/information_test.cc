@@ -155,28 +155,36 @@ TEST(Information, BandedEliminationEqualsBlockDiagonalOnPoses) {
   EXPECT_NEAR(a.chi2, b.chi2, 1e-12 * a.chi2);
 }
 
-TEST(Information, BandedChainMatchesCeresCovariance) {
-  std::mt19937 rng(3);
-  std::normal_distribution<double> n(0.0, 1.0);
-  const int K = 40;
-  std::vector<std::array<double, 3>> x(K);
+// A chain of K states x_k (nuisance) observed through the rotation qc, with steps x_k+1 - x_k - v (v calibration):
+// the states' observations are Family::kRobotPose records, the steps Family::kImu.
+struct Chain {
+  std::vector<std::array<double, 3>> x;
   double qc[4], v[3] = {0.1, -0.2, 0.3};
-  SetQuat(RandomRotation(&rng), qc);
   Problem problem;
-  for (int k = 0; k < K; ++k) {
-    for (int a = 0; a < 3; ++a) x[k][a] = n(rng);
-    problem.AddNuisance("x" + std::to_string(k), x[k].data(), 3, ManifoldKind::kVector);
+  Chain(int K, uint32_t seed) : x(K) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0.0, 1.0);
+    SetQuat(RandomRotation(&rng), qc);
+    for (int k = 0; k < K; ++k) {
+      for (int a = 0; a < 3; ++a) x[k][a] = n(rng);
+      problem.AddNuisance("x" + std::to_string(k), x[k].data(), 3, ManifoldKind::kVector);
+    }
+    problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
+    problem.AddCalibration("v", v, 3, ManifoldKind::kVector, {"v.x", "v.y", "v.z"});
+    for (int k = 0; k < K; ++k) {
+      auto* f = new StateObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.5};
+      problem.AddResidual(new ceres::AutoDiffCostFunction<StateObservation, 3, 3, 4>(f), {x[k].data(), qc},
+                          Family::kRobotPose, k);
+      if (k + 1 < K)
+        problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.05}),
+                            {x[k].data(), x[k + 1].data(), v}, Family::kImu, k);
+    }
   }
-  problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
-  problem.AddCalibration("v", v, 3, ManifoldKind::kVector, {"v.x", "v.y", "v.z"});
-  for (int k = 0; k < K; ++k) {
-    auto* f = new StateObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.5};
-    problem.AddResidual(new ceres::AutoDiffCostFunction<StateObservation, 3, 3, 4>(f), {x[k].data(), qc},
-                        Family::kRobotPose, k);
-    if (k + 1 < K)
-      problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.05}),
-                          {x[k].data(), x[k + 1].data(), v}, Family::kImu, k);
-  }
+};
+
+TEST(Information, BandedChainMatchesCeresCovariance) {
+  Chain chain(40, 3);
+  Problem& problem = chain.problem;
   problem.Finalize();
   InformationOptions o;
   o.elimination = Elimination::kBanded;
@@ -194,27 +202,9 @@ TEST(Information, BandedChainMatchesCeresCovariance) {
 // state observations (group 0), of the steps (group 1) and a prior on v alone (group 2, calibration blocks only:
 // exact). share_g = tr(H^-1 J_g^T J_g), and the shares of all rows sum to the number of parameters.
 TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
-  std::mt19937 rng(5);
-  std::normal_distribution<double> n(0.0, 1.0);
-  const int K = 30;
-  std::vector<std::array<double, 3>> x(K);
-  double qc[4], v[3] = {0.1, -0.2, 0.3};
-  SetQuat(RandomRotation(&rng), qc);
-  Problem problem;
-  for (int k = 0; k < K; ++k) {
-    for (int a = 0; a < 3; ++a) x[k][a] = n(rng);
-    problem.AddNuisance("x" + std::to_string(k), x[k].data(), 3, ManifoldKind::kVector);
-  }
-  problem.AddCalibration("qc", qc, 4, ManifoldKind::kQuaternion, {"qc.rx", "qc.ry", "qc.rz"});
-  problem.AddCalibration("v", v, 3, ManifoldKind::kVector, {"v.x", "v.y", "v.z"});
-  for (int k = 0; k < K; ++k) {
-    auto* f = new StateObservation{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.5};
-    problem.AddResidual(new ceres::AutoDiffCostFunction<StateObservation, 3, 3, 4>(f), {x[k].data(), qc},
-                        Family::kRobotPose, k);
-    if (k + 1 < K)
-      problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.05}),
-                          {x[k].data(), x[k + 1].data(), v}, Family::kImu, k);
-  }
+  Chain chain(30, 5);
+  Problem& problem = chain.problem;
+  double* v = chain.v;
   problem.AddResidual(new VectorPrior(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.01, 0.02, 0.5)), {v},
                       Family::kGyroWalk, 0);
   problem.Finalize();

@@ -5,6 +5,7 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <algorithm>
+#include <cmath>
 #include <exception>
 #include <random>
 #include <thread>
@@ -265,6 +266,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   out.rows.assign(num_groups, 0.0);
   out.share.assign(num_groups, 0.0);
   out.exact.assign(num_groups, 0.0);
+  out.median_abs.assign(num_groups, 0.0);
+  std::vector<std::vector<float>> abs_rows(num_groups);
   // A record on calibration blocks alone (a prior between bias knots) has its share exactly:
   // sum over its rows of J_r S^-1 J_r^T (S^-1 the calibration block of H^-1).
   Eigen::MatrixXd S_inv;
@@ -279,6 +282,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
       if (g < 0 || g >= num_groups) continue;
       out.ss[g] += res[row] * res[row];
       out.rows[g] += 1;
+      abs_rows[g].push_back(static_cast<float>(std::abs(res[row])));
       if (calibration_only) {
         if (S_inv.size() == 0) S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
         Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
@@ -296,6 +300,12 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
         V[g].middleRows(c0, J.cols()) += J.row(row).transpose() * y;
       }
     }
+  }
+  for (int g = 0; g < num_groups; ++g) {
+    std::vector<float>& a = abs_rows[g];
+    if (a.empty()) continue;
+    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+    out.median_abs[g] = a[a.size() / 2];
   }
   // share_g = mean_j z_j^T H^-1 V_g,j with H^-1 by blocks: Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y),
   // xn = Y - Hnn^-1 Hnc xc.

@@ -556,7 +556,10 @@ void EstimateVarianceComponents(JointRun* r) {
       if (gr.rows[g] == 0) continue;
       const double red = gr.Redundancy(g);
       // A group whose rows its parameters take almost entirely (redundancy below 0.5) says nothing of its noise.
-      if (red > 0.5) f[g] = std::clamp(std::sqrt(gr.ss[g] / red), 0.1, 10.0);
+      // The robust scale of the group's whitened rows, 1.4826 median |r| (robust losses leave the sum of squares
+      // pulled by the outliers they down-weigh), corrected for the parameters' share: for Gaussian rows
+      // E[r^2] = sigma^2 redundancy / rows.
+      if (red > 0.5) f[g] = std::clamp(1.482602 * gr.median_abs[g] * std::sqrt(gr.rows[g] / red), 0.1, 10.0);
       if (std::abs(f[g] - 1) >= std::max(c.variance_tolerance, 1.0 / std::sqrt(2.0 * std::max(red, 1.0))))
         settled = false;
       char buf[96];
@@ -581,8 +584,9 @@ void EstimateVarianceComponents(JointRun* r) {
                  "the sigmas use the noise of the last solve\n",
                  c.variance_max_rounds);
   node["method"] =
-      "Helmert: sigma_k^2 <- sigma_k^2 ss_k / redundancy_k per group, redundancy_k = rows_k - tr(H^-1 H_k) "
-      "(Hutchinson, " + std::to_string(c.variance_probes) + " probes); solved again until every factor is within " +
+      "Helmert with a robust scale: sigma_k <- sigma_k 1.4826 median|r_k| sqrt(rows_k / redundancy_k) per group, "
+      "redundancy_k = rows_k - tr(H^-1 H_k) (Hutchinson, " + std::to_string(c.variance_probes) +
+      " probes); solved again until every factor is within " +
       std::to_string(c.variance_tolerance) + " of 1";
   node["converged"] = converged;
   node["rounds"] = rounds;

@@ -267,7 +267,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   out.share.assign(num_groups, 0.0);
   out.exact.assign(num_groups, 0.0);
   out.median_abs.assign(num_groups, 0.0);
-  std::vector<std::vector<float>> abs_rows(num_groups);
+  out.abs_rows.assign(num_groups, {});
+  std::vector<std::vector<float>>& abs_rows = out.abs_rows;
   // A record on calibration blocks alone (a prior between bias knots) has its share exactly:
   // sum over its rows of J_r S^-1 J_r^T (S^-1 the calibration block of H^-1).
   Eigen::MatrixXd S_inv;
@@ -302,7 +303,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
     }
   }
   for (int g = 0; g < num_groups; ++g) {
-    std::vector<float>& a = abs_rows[g];
+    std::vector<float> a = abs_rows[g];
     if (a.empty()) continue;
     std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
     out.median_abs[g] = a[a.size() / 2];
@@ -323,6 +324,23 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
     out.share[g] = t / probes + out.exact[g];
   }
   return out;
+}
+
+double GroupRedundancy::TrimmedFactor(int g, double k, int* rejected) const {
+  if (rejected) *rejected = 0;
+  const double red = Redundancy(g);
+  if (rows[g] == 0 || !(red > 0.5)) return 1.0;
+  const double limit = k * 1.482602 * median_abs[g] * std::sqrt(rows[g] / red);
+  double ss_in = 0;
+  long kept = 0;
+  for (float a : abs_rows[g]) {
+    if (a > limit) continue;
+    ss_in += static_cast<double>(a) * a;
+    ++kept;
+  }
+  if (rejected) *rejected = static_cast<int>(abs_rows[g].size() - kept);
+  if (kept == 0) return 1.0;
+  return std::sqrt(ss_in / (red * kept / rows[g]));
 }
 
 Information ComputeCeresInformation(Problem& p) {

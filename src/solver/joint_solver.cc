@@ -556,10 +556,10 @@ void EstimateVarianceComponents(JointRun* r) {
       if (gr.rows[g] == 0) continue;
       const double red = gr.Redundancy(g);
       // A group whose rows its parameters take almost entirely (redundancy below 0.5) says nothing of its noise.
-      // The robust scale of the group's whitened rows, 1.4826 median |r| (robust losses leave the sum of squares
-      // pulled by the outliers they down-weigh), corrected for the parameters' share: for Gaussian rows
-      // E[r^2] = sigma^2 redundancy / rows.
-      if (red > 0.5) f[g] = std::clamp(1.482602 * gr.median_abs[g] * std::sqrt(gr.rows[g] / red), 0.1, 10.0);
+      // Helmert's sqrt(ss / redundancy) over the rows within 4 robust sigmas (GroupRedundancy::TrimmedFactor):
+      // the outliers a robust loss down-weighs would still pull the sum of squares, and the re-weighted solve
+      // would then let them in.
+      if (red > 0.5) f[g] = std::clamp(gr.TrimmedFactor(g, 4.0), 0.1, 10.0);
       if (std::abs(f[g] - 1) >= std::max(c.variance_tolerance, 1.0 / std::sqrt(2.0 * std::max(red, 1.0))))
         settled = false;
       char buf[96];
@@ -584,7 +584,8 @@ void EstimateVarianceComponents(JointRun* r) {
                  "the sigmas use the noise of the last solve\n",
                  c.variance_max_rounds);
   node["method"] =
-      "Helmert with a robust scale: sigma_k <- sigma_k 1.4826 median|r_k| sqrt(rows_k / redundancy_k) per group, "
+      "Helmert: sigma_k^2 <- sigma_k^2 ss_k / redundancy_k per group over the rows within 4 robust sigmas "
+      "(1.4826 median|r| sqrt(rows / redundancy); the redundancy scaled by the rows kept), "
       "redundancy_k = rows_k - tr(H^-1 H_k) (Hutchinson, " + std::to_string(c.variance_probes) +
       " probes); solved again until every factor is within " +
       std::to_string(c.variance_tolerance) + " of 1";

@@ -74,7 +74,13 @@ struct GroupRedundancy {
   std::vector<double> ss, rows, share;
   std::vector<double> exact;       // the part of share computed exactly
   std::vector<double> median_abs;  // median |r| of the group's whitened rows (a robust scale, outliers aside)
+  std::vector<std::vector<float>> abs_rows;  // |r| of every row of each group
   double Redundancy(int g) const { return rows[g] - share[g]; }
+  // Helmert's factor sqrt(ss / redundancy) of group g over its rows within `k` robust sigmas (the robust sigma
+  // 1.4826 median|r| sqrt(rows / redundancy)): rows beyond are outliers that a robust loss down-weighs but that still
+  // pull the sum of squares. The redundancy is scaled by the fraction of rows kept; a Gaussian loses 6e-5 of its rows
+  // and 0.1 % of its sum of squares at k = 4. 1 when the group says nothing (redundancy below 0.5).
+  double TrimmedFactor(int g, double k, int* rejected = nullptr) const;
 };
 GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
                                        const InformationOptions& options,

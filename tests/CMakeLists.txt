@@ -9,7 +9,8 @@ include(GoogleTest)
 set(RIGCAL_SLOW_TESTS
   help_test interrupt_test montecarlo_test import_euroc_test pose_only_ethz_test pose_only_sim_test
   euroc_camera_imu_test joint_solver_test camera_imu_test degenerate_test degenerate_holds_test static_real_test
-  stepwise_end_to_end_test projection_uncertainty_test report_test bias_walk_solve_test)
+  stepwise_end_to_end_test projection_uncertainty_test report_test bias_walk_solve_test crossval_sim_test
+  import_euroc_csv_test)
 
 # rigcal_add_test(NAME name SOURCES files... LIBS libs... [LABELS quick|slow])
 function(rigcal_add_test name)

@@ -266,7 +266,6 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   out.rows.assign(num_groups, 0.0);
   out.share.assign(num_groups, 0.0);
   out.exact.assign(num_groups, 0.0);
-  out.median_abs.assign(num_groups, 0.0);
   out.abs_rows.assign(num_groups, {});
   std::vector<std::vector<float>>& abs_rows = out.abs_rows;
   // A record on calibration blocks alone (a prior between bias knots) has its share exactly:
@@ -302,12 +301,6 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
       }
     }
   }
-  for (int g = 0; g < num_groups; ++g) {
-    std::vector<float> a = abs_rows[g];
-    if (a.empty()) continue;
-    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-    out.median_abs[g] = a[a.size() / 2];
-  }
   // share_g = mean_j z_j^T H^-1 V_g,j with H^-1 by blocks: Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y),
   // xn = Y - Hnn^-1 Hnc xc.
   for (int g = 0; g < num_groups; ++g) {
@@ -330,7 +323,9 @@ double GroupRedundancy::TrimmedFactor(int g, double k, int* rejected) const {
   if (rejected) *rejected = 0;
   const double red = Redundancy(g);
   if (rows[g] == 0 || !(red > 0.5)) return 1.0;
-  const double limit = k * 1.482602 * median_abs[g] * std::sqrt(rows[g] / red);
+  std::vector<float> med = abs_rows[g];  // the median, by a partial sort of a copy
+  std::nth_element(med.begin(), med.begin() + med.size() / 2, med.end());
+  const double limit = k * 1.482602 * med[med.size() / 2] * std::sqrt(rows[g] / red);
   double ss_in = 0;
   long kept = 0;
   for (float a : abs_rows[g]) {

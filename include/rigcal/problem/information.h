@@ -72,8 +72,7 @@ Information ComputeInformation(const Problem& problem, const InformationOptions&
 // Records on calibration blocks alone (priors between bias knots) get their share exactly, J S^-1 J^T per row.
 struct GroupRedundancy {
   std::vector<double> ss, rows, share;
-  std::vector<double> exact;       // the part of share computed exactly
-  std::vector<double> median_abs;  // median |r| of the group's whitened rows (a robust scale, outliers aside)
+  std::vector<double> exact;                 // the part of share computed exactly
   std::vector<std::vector<float>> abs_rows;  // |r| of every row of each group
   double Redundancy(int g) const { return rows[g] - share[g]; }
   // Helmert's factor sqrt(ss / redundancy) of group g over its rows within `k` robust sigmas (the robust sigma

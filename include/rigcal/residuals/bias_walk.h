@@ -62,15 +62,15 @@ class WalkImuCost : public ceres::CostFunction {
     Interpolate(x, kGyroBias, gyro_next(), lg_, bg, &p);
     Interpolate(x, kAccelBias, accel_next(), la_, ba, &p);
     if (!jac) return inner_->Evaluate(p.data(), r, nullptr);
+    // A walking bias's Jacobian goes to a scratch block and is split between its two knots; a constant one is the
+    // inner cost's own.
     std::vector<double*> j(jac, jac + kInnerBlocks);
     std::vector<double> jg(3 * m), ja(3 * m);
-    const bool need_g = jac[kGyroBias] || (gyro_next() >= 0 && jac[gyro_next()]);
-    const bool need_a = jac[kAccelBias] || (accel_next() >= 0 && jac[accel_next()]);
-    j[kGyroBias] = need_g ? jg.data() : nullptr;
-    j[kAccelBias] = need_a ? ja.data() : nullptr;
+    const bool split_g = Routes(jac, kGyroBias, gyro_next(), jg.data(), &j);
+    const bool split_a = Routes(jac, kAccelBias, accel_next(), ja.data(), &j);
     if (!inner_->Evaluate(p.data(), r, j.data())) return false;
-    Scatter(jg, m, lg_, jac[kGyroBias], gyro_next() >= 0 ? jac[gyro_next()] : nullptr, need_g);
-    Scatter(ja, m, la_, jac[kAccelBias], accel_next() >= 0 ? jac[accel_next()] : nullptr, need_a);
+    if (split_g) Scatter(jg, m, lg_, jac[kGyroBias], jac[gyro_next()]);
+    if (split_a) Scatter(ja, m, la_, jac[kAccelBias], jac[accel_next()]);
     return true;
   }
 
@@ -81,11 +81,15 @@ class WalkImuCost : public ceres::CostFunction {
     for (int i = 0; i < 3; ++i) out[i] = (1 - l) * x[k][i] + l * x[next][i];
     (*p)[k] = out;
   }
-  static void Scatter(const std::vector<double>& jb, int m, double l, double* jk, double* jnext, bool need) {
-    if (!need) return;
-    const double wk = l >= 0 ? 1 - l : 1.0;
+  // For a walking bias (next >= 0) whose knots' Jacobians are wanted: the inner Jacobian to `scratch`, true.
+  static bool Routes(double** jac, int k, int next, double* scratch, std::vector<double*>* inner) {
+    if (next < 0 || (!jac[k] && !jac[next])) return false;
+    (*inner)[k] = scratch;
+    return true;
+  }
+  static void Scatter(const std::vector<double>& jb, int m, double l, double* jk, double* jnext) {
     for (int i = 0; i < 3 * m; ++i) {
-      if (jk) jk[i] = wk * jb[i];
+      if (jk) jk[i] = (1 - l) * jb[i];
       if (jnext) jnext[i] = l * jb[i];
     }
   }

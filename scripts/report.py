@@ -98,6 +98,15 @@ def read_csv(path, required):
     return rows
 
 
+def section_rows(rep, path, required):
+    """The rows of a section's CSV file; None (and a line saying so in the report) when it has none."""
+    rows = read_csv(path, required)
+    if not rows:
+        rep.p("%s is empty." % html.escape(path))
+        return None
+    return rows
+
+
 def column(rows, name, path):
     try:
         return np.array([float(r[name]) if r[name] not in ("", None) else np.nan for r in rows])
@@ -355,9 +364,8 @@ def imu_bias_section(rep, res, path):
                      fmt(s.get("knots"))])
     rep.table(["sensor", "model", "why", "random-walk density (prior)", "unit", "knots"], rows)
     cols = ["stamp_ns", "t_s"] + ["%s_%s" % (p, a) for p in ("bg", "sigma_bg", "ba", "sigma_ba") for a in "xyz"]
-    knots = read_csv(path, cols)
+    knots = section_rows(rep, path, cols)
     if not knots:
-        rep.p("%s is empty." % html.escape(path))
         return
     t = column(knots, "t_s", path)
     t = t - t[0]
@@ -506,9 +514,8 @@ def gaussian_hist(ax, z, title):
 def camera_residuals_section(rep, res, path, size):
     rep.h(2, "Reprojection residuals")
     cols = ["stamp_ns", "corner_id", "u", "v", "du", "dv"]
-    rows = read_csv(path, cols)
+    rows = section_rows(rep, path, cols)
     if not rows:
-        rep.p("%s is empty." % html.escape(path))
         return
     stamp = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
     u, v, du, dv = (column(rows, c, path) for c in ("u", "v", "du", "dv"))
@@ -580,9 +587,8 @@ def imu_residuals_section(rep, res, path):
     rep.h(2, "IMU: measured vs predicted")
     axes = "xyz"
     cols = ["stamp_ns"] + ["%s_%s_%s" % (s, k, a) for s in ("gyro", "accel") for k in ("meas", "pred") for a in axes]
-    rows = read_csv(path, cols)
+    rows = section_rows(rep, path, cols)
     if not rows:
-        rep.p("%s is empty." % html.escape(path))
         return
     t = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
     t = (t - t[0]) * 1e-9
@@ -610,9 +616,8 @@ def imu_residuals_section(rep, res, path):
 def robot_residuals_section(rep, res, path):
     rep.h(2, "Robot pose residuals")
     cols = ["stamp_ns"] + ["dp_" + a for a in "xyz"] + ["dr_" + a for a in "xyz"]
-    rows = read_csv(path, cols)
+    rows = section_rows(rep, path, cols)
     if not rows:
-        rep.p("%s is empty." % html.escape(path))
         return
     for sensor, key, unit in (("robot_position", "dp", "m"), ("robot_rotation", "dr", "rad")):
         sig = sensor_sigma(res, sensor)
@@ -629,9 +634,8 @@ def target_pose_residuals_section(rep, res, path):
     """pose_only / pose_pairs: the camera-from-target pose residuals over time and normalised."""
     rep.h(2, "Camera-from-target pose residuals")
     cols = ["stamp_ns"] + ["dr_" + a for a in "xyz"] + ["dp_" + a for a in "xyz"]
-    rows = read_csv(path, cols)
+    rows = section_rows(rep, path, cols)
     if not rows:
-        rep.p("%s is empty." % html.escape(path))
         return
     stamp = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
     t = (stamp - stamp[0]) * 1e-9
@@ -692,9 +696,8 @@ def clock_alignment_section(rep, res, path):
 
 def clock_section(rep, res, path):
     rep.h(2, "Clock offset initialisation")
-    rows = read_csv(path, ["offset_s", "correlation"])
+    rows = section_rows(rep, path, ["offset_s", "correlation"])
     if not rows:
-        rep.p("%s is empty." % html.escape(path))
         return
     off, cor = column(rows, "offset_s", path), column(rows, "correlation", path)
     fig, ax = plt.subplots(figsize=(9, 3.2))

@@ -15,11 +15,17 @@ ParameterAdvice Advice(const std::string& name) {
   if (starts("camera.")) return {0.01, "1", "target corners near the image borders and corners"};
   if (starts("T_tool_cam"))
     return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "robot rotations about at least two non-parallel axes"};
+  if (starts("T_base_cam"))  // eye-to-hand: the camera in the base
+    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m",
+            "views of the target on the tool from robot poses spread in position and orientation"};
+  if (starts("T_tool_target"))
+    return {rot ? 0.0087 : 0.005, rot ? "rad" : "m", "robot rotations about at least two non-parallel axes"};
   if (starts("T_base_target"))
     return {rot ? 0.0087 : 0.005, rot ? "rad" : "m",
             "views of the target from robot poses spread in position and orientation"};
-  if (starts("T_cam_imu") && rot) return {0.0087, "rad", "rotation about at least two axes"};
-  if (starts("T_cam_imu"))
+  const bool imu_pose = starts("T_cam_imu") || starts("T_target_imu");
+  if (imu_pose && rot) return {0.0087, "rad", "rotation about at least two axes"};
+  if (imu_pose)
     return {0.005, "m",
             "rotation about at least two axes with angular acceleration (the lever arm acts through "
             "alpha x r and w x (w x r))"};

@@ -18,7 +18,13 @@ namespace rigcal {
 // ---------------------------------------------------------------------------------------------------------
 // Ground-truth names (DESIGN.md).
 
-std::vector<TruthBinding> BindTruth(SimTruth* t, LensModel lens) {
+const char* SimPoseName(bool eye_to_hand, int slot) {
+  static const char* kEyeInHand[3] = {"T_tool_cam", "T_base_target", "T_cam_imu"};
+  static const char* kEyeToHand[3] = {"T_base_cam", "T_tool_target", "T_target_imu"};
+  return (eye_to_hand ? kEyeToHand : kEyeInHand)[slot];
+}
+
+std::vector<TruthBinding> BindTruth(SimTruth* t, LensModel lens, bool eye_to_hand) {
   std::vector<TruthBinding> b;
   for (int i = 0; i < kNumIntrinsics; ++i) {
     const std::string n = IntrinsicName(lens, i);
@@ -29,9 +35,9 @@ std::vector<TruthBinding> BindTruth(SimTruth* t, LensModel lens) {
   auto pose = [&](const std::string& prefix, double* v) {
     for (int i = 0; i < 6; ++i) b.push_back({prefix + "." + kPoseNames[i], &v[i], i < 3 ? "m" : "rad"});
   };
-  pose("T_tool_cam", t->T_tool_cam);
-  pose("T_base_target", t->T_base_target);
-  pose("T_cam_imu", t->T_cam_imu);
+  pose(SimPoseName(eye_to_hand, 0), t->T_tool_cam);
+  pose(SimPoseName(eye_to_hand, 1), t->T_base_target);
+  pose(SimPoseName(eye_to_hand, 2), t->T_cam_imu);
   const char* kAccelM[6] = {"M00", "M10", "M11", "M20", "M21", "M22"};
   for (int i = 0; i < 6; ++i) b.push_back({std::string("imu.accel.") + kAccelM[i], &t->accel_M[i], "1"});
   for (int r = 0; r < 3; ++r)
@@ -47,16 +53,16 @@ std::vector<TruthBinding> BindTruth(SimTruth* t, LensModel lens) {
   return b;
 }
 
-std::vector<TruthValue> TruthList(const SimTruth& truth, LensModel lens) {
+std::vector<TruthValue> TruthList(const SimTruth& truth, LensModel lens, bool eye_to_hand) {
   SimTruth copy = truth;
   std::vector<TruthValue> out;
-  for (const auto& b : BindTruth(&copy, lens)) out.push_back({b.name, *b.value, b.unit});
+  for (const auto& b : BindTruth(&copy, lens, eye_to_hand)) out.push_back({b.name, *b.value, b.unit});
   return out;
 }
 
 SimTruth SimConfig::EffectiveTruth() const {
   SimTruth t = nominal;
-  const auto bindings = BindTruth(&t, lens);
+  const auto bindings = BindTruth(&t, lens, eye_to_hand);
   for (const auto& [name, value] : truth_overrides)
     for (const auto& b : bindings)
       if (b.name == name) *b.value = value;
@@ -194,6 +200,13 @@ void ParseClockRobotMarks(const YamlMap& y, SimConfig* c) {
   ReadScalars(Section(y, "robot"), {{"position_noise", &c->robot_position_noise, Range::kNonNegative},
                                     {"rotation_noise", &c->robot_rotation_noise, Range::kNonNegative}});
 
+  if (c->eye_to_hand) {  // the marks are touched on the floor target of an eye-in-hand rig
+    if (y.Has("marks"))
+      y.Fail("marks", "an eye_to_hand rig has no calibration marks (its target is on the tool)");
+    y.Ignore("marks");
+    c->marks.clear();
+    return;
+  }
   const YamlMap mk = Section(y, "marks");
   ReadScalars(mk, {{"sigma", &c->marks_sigma, Range::kNonNegative}});
   if (mk.Has("points")) {
@@ -225,12 +238,13 @@ void ParseOutliers(const YamlMap& y, SimConfig* c) {
 void ParseTruthOverrides(const YamlMap& y, SimConfig* c) {
   const YamlMap tm = Section(y, "truth");
   SimTruth scratch;
-  const auto bindings = BindTruth(&scratch, c->lens);
+  const auto bindings = BindTruth(&scratch, c->lens, c->eye_to_hand);
   for (const std::string& key : tm.Keys()) {
     const bool known =
         std::any_of(bindings.begin(), bindings.end(), [&](const TruthBinding& b) { return b.name == key; });
     if (!known)
-      tm.Fail(key, "unknown ground-truth name (DESIGN.md scalar names, e.g. clock.offset, T_cam_imu.tz, camera.fx)");
+      tm.Fail(key, std::string("unknown ground-truth name (DESIGN.md scalar names, e.g. clock.offset, ") +
+                       SimPoseName(c->eye_to_hand, 2) + ".tz, camera.fx)");
     const double v = tm.GetDouble(key);
     if (key == "clock.drift" && std::abs(v) >= 0.01) tm.Fail(key, "must be within +-0.01");
     if ((key == "camera.fx" || key == "camera.fy") && !(v > 0.0)) tm.Fail(key, "must be > 0");
@@ -248,6 +262,7 @@ SimConfig ParseSimConfig(const YamlMap& y) {
   c.seed = static_cast<uint64_t>(seed);
   c.name = y.GetString("name", c.name);
   if (c.name.empty()) y.Fail("name", "must not be empty");
+  c.eye_to_hand = y.GetEnum("rig", {"eye_in_hand", "eye_to_hand"}, "eye_in_hand") == "eye_to_hand";
   c.trajectory.motion = MotionKindFromString(y.GetEnum("motion", MotionKindNames(), "full"));
   ReadScalars(Section(y, "rates"), {{"camera", &c.camera_rate, Range::kPositive},
                                     {"imu", &c.imu_rate, Range::kPositive},
@@ -257,9 +272,9 @@ SimConfig ParseSimConfig(const YamlMap& y) {
   ParseTrajectory(y, &c);
   ParseCameraAndTarget(y, &c);
   ParseImuAndGravity(y, &c);
-  ReadPose(y, "T_tool_cam", c.nominal.T_tool_cam);
-  ReadPose(y, "T_base_target", c.nominal.T_base_target);
-  ReadPose(y, "T_cam_imu", c.nominal.T_cam_imu);
+  ReadPose(y, SimPoseName(c.eye_to_hand, 0), c.nominal.T_tool_cam);
+  ReadPose(y, SimPoseName(c.eye_to_hand, 1), c.nominal.T_base_target);
+  ReadPose(y, SimPoseName(c.eye_to_hand, 2), c.nominal.T_cam_imu);
   ParseClockRobotMarks(y, &c);
   ParseOutliers(y, &c);
   ParseTruthOverrides(y, &c);
@@ -296,6 +311,7 @@ std::string SimConfigToYaml(const SimConfig& c) {
   e << YAML::BeginMap;
   e << YAML::Key << "seed" << YAML::Value << c.seed;
   e << YAML::Key << "name" << YAML::Value << c.name;
+  if (c.eye_to_hand) e << YAML::Key << "rig" << YAML::Value << "eye_to_hand";
   e << YAML::Key << "motion" << YAML::Value << MotionKindName(o.motion);
   e << YAML::Key << "rates" << YAML::Value << YAML::BeginMap << YAML::Key << "camera" << YAML::Value << c.camera_rate
     << YAML::Key << "imu" << YAML::Value << c.imu_rate << YAML::Key << "robot" << YAML::Value << c.robot_rate
@@ -347,23 +363,26 @@ std::string SimConfigToYaml(const SimConfig& c) {
     << c.gravity_magnitude << YAML::Key << "tilt" << YAML::Value;
   EmitSeq(e, c.gravity_tilt, 2);
   e << YAML::EndMap;
-  EmitPose(e, "T_tool_cam", t.T_tool_cam);
-  EmitPose(e, "T_base_target", t.T_base_target);
-  EmitPose(e, "T_cam_imu", t.T_cam_imu);
+  EmitPose(e, SimPoseName(c.eye_to_hand, 0), t.T_tool_cam);
+  EmitPose(e, SimPoseName(c.eye_to_hand, 1), t.T_base_target);
+  EmitPose(e, SimPoseName(c.eye_to_hand, 2), t.T_cam_imu);
   e << YAML::Key << "clock" << YAML::Value << YAML::BeginMap << YAML::Key << "offset" << YAML::Value << t.clock_offset
     << YAML::Key << "drift" << YAML::Value << t.clock_drift << YAML::Key << "camera_latency" << YAML::Value
     << t.camera_latency << YAML::EndMap;
   e << YAML::Key << "robot" << YAML::Value << YAML::BeginMap << YAML::Key << "position_noise" << YAML::Value
     << c.robot_position_noise << YAML::Key << "rotation_noise" << YAML::Value << c.robot_rotation_noise << YAML::EndMap;
-  e << YAML::Key << "marks" << YAML::Value << YAML::BeginMap << YAML::Key << "sigma" << YAML::Value << c.marks_sigma;
-  e << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
-  for (const SimMark& m : c.marks) {
-    e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name << YAML::Key << "point_in_target"
-      << YAML::Value;
-    EmitSeq(e, m.point_in_target.data(), 3);
-    e << YAML::EndMap;
+  if (!c.eye_to_hand) {
+    e << YAML::Key << "marks" << YAML::Value << YAML::BeginMap << YAML::Key << "sigma" << YAML::Value
+      << c.marks_sigma;
+    e << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
+    for (const SimMark& m : c.marks) {
+      e << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << m.name << YAML::Key
+        << "point_in_target" << YAML::Value;
+      EmitSeq(e, m.point_in_target.data(), 3);
+      e << YAML::EndMap;
+    }
+    e << YAML::EndSeq << YAML::EndMap;
   }
-  e << YAML::EndSeq << YAML::EndMap;
   e << YAML::Key << "outliers" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "corner_fraction" << YAML::Value << c.corner_outlier_fraction;
   e << YAML::Key << "corner_min_px" << YAML::Value << c.corner_outlier_min_px;
@@ -425,14 +444,20 @@ double MonotoneLimit(LensModel lens, const double* k) {
 }  // namespace
 
 Pose HomePose(const SimConfig& c, const SimTruth& truth) {
+  const Eigen::Vector3d centre_in_target(0.5 * (c.target_cols - 1) * c.target_square,
+                                         0.5 * (c.target_rows - 1) * c.target_square, 0.0);
+  if (c.eye_to_hand) {
+    // The board's centre home_height in front of the fixed camera on its optical axis, the board's axes along the
+    // camera's: T_base_tool = T_base_cam T_cam_target T_tool_target^-1.
+    const Pose T_cam_target(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, c.home_height) - centre_in_target);
+    return PoseFrom6(truth.T_tool_cam) * T_cam_target * PoseFrom6(truth.T_base_target).Inverse();
+  }
   const Pose T_base_target = PoseFrom6(truth.T_base_target);
   const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam);
   const Eigen::Vector3d x_axis = T_base_target.R().col(0);
   const double yaw = std::atan2(x_axis.y(), x_axis.x());
   const Eigen::Quaterniond q_home = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) *
                                     Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
-  const Eigen::Vector3d centre_in_target(0.5 * (c.target_cols - 1) * c.target_square,
-                                         0.5 * (c.target_rows - 1) * c.target_square, 0.0);
   const Eigen::Vector3d cam_home = T_base_target * centre_in_target + Eigen::Vector3d(0.0, 0.0, c.home_height);
   return Pose(q_home, cam_home - q_home * T_tool_cam.p);
 }
@@ -467,6 +492,7 @@ SimClocks MakeClocks(const SimConfig& c, const SimTruth& truth, double duration)
 
 void DescribeDataset(const SimConfig& c, const SimTruth& truth, const SimTrajectory& traj, Dataset* ds) {
   ds->name = c.name;
+  ds->rig = c.eye_to_hand ? "eye_to_hand" : "eye_in_hand";
   ds->target.type = "checkerboard";
   ds->target.rows = c.target_rows;
   ds->target.cols = c.target_cols;
@@ -535,7 +561,9 @@ void SimulateImu(const SimConfig& c,
   std::normal_distribution<double> walk_normal(0.0, 1.0);  // its own: the shared one's cache stays untouched
   std::normal_distribution<double>& normal = draw.normal;
   std::uniform_real_distribution<double>& uniform = draw.uniform;
-  const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_cam_imu = PoseFrom6(truth.T_cam_imu);
+  // The IMU hangs from the camera (eye-in-hand) or from the target (eye-to-hand) on the tool.
+  const Pose T_tool_cam = PoseFrom6(c.eye_to_hand ? truth.T_base_target : truth.T_tool_cam),
+             T_cam_imu = PoseFrom6(truth.T_cam_imu);
   const Eigen::Matrix3d R_tool_cam = T_tool_cam.R(), R_cam_imu = T_cam_imu.R();
   const Eigen::Matrix3d M_g = GyroMatrix(truth.gyro_M), M_a = AccelMatrix(truth.accel_M);
   const Eigen::Vector3d g_base(truth.gravity[0], truth.gravity[1], truth.gravity[2]);
@@ -628,7 +656,10 @@ void SimulateCamera(const SimConfig& c,
   for (int64_t i = 0; i < k.cam_count; ++i) {
     const int64_t stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
     const double t = k.RobotTime(stamp_ns * 1e-9 - k.latency);
-    const Pose T_cam_target = (traj.Evaluate(t).T_base_tool * T_tool_cam).Inverse() * T_base_target;
+    const Pose T_bt = traj.Evaluate(t).T_base_tool;
+    // eye_to_hand: T_tool_cam holds T_base_cam and T_base_target T_tool_target (SimPoseName).
+    const Pose T_cam_target = c.eye_to_hand ? T_tool_cam.Inverse() * T_bt * T_base_target
+                                            : (T_bt * T_tool_cam).Inverse() * T_base_target;
     ImageObs im = ProjectCorners(c, truth, T_cam_target, r_limit, ds->target.points, rng, draw);
     im.stamp_ns = stamp_ns;
     if (static_cast<int>(im.ids.size()) >= c.min_corners) ds->images.push_back(std::move(im));
@@ -653,7 +684,7 @@ void SimulateMarks(const SimConfig& c, const SimTruth& truth, SimDraws& draw, Da
 
 SimOutput Simulate(const SimConfig& c) {
   const SimTruth truth = c.EffectiveTruth();
-  SimOutput out{Dataset(), TruthList(truth, c.lens), SimTrajectory(c.trajectory, HomePose(c, truth)), truth, {}};
+  SimOutput out{Dataset(), TruthList(truth, c.lens, c.eye_to_hand), SimTrajectory(c.trajectory, HomePose(c, truth)), truth, {}};
   DescribeDataset(c, truth, out.trajectory, &out.dataset);
   const SimClocks k = MakeClocks(c, truth, out.trajectory.duration());
   Progress progress("simulate", k.robot_count + k.imu_count + k.cam_count, c.quiet);

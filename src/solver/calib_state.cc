@@ -39,6 +39,12 @@ Pose CalibState::T_tool_cam() const { return GetPose(q_tool_cam, p_tool_cam); }
 Pose CalibState::T_base_target() const { return GetPose(q_base_target, p_base_target); }
 Pose CalibState::T_cam_imu() const { return GetPose(q_cam_imu, p_cam_imu); }
 
+const char* CalibState::SlotName(int slot) const {
+  static const char* kEyeInHand[3] = {"T_tool_cam", "T_base_target", "T_cam_imu"};
+  static const char* kEyeToHand[3] = {"T_base_cam", "T_tool_target", "T_target_imu"};
+  return (eye_to_hand ? kEyeToHand : kEyeInHand)[slot];
+}
+
 void CalibState::SetPose(const Pose& T, double* q, double* p) const { rigcal::SetPose(T, q, p); }
 
 Eigen::Vector3d CalibState::GravityBase() const { return GravityFromTilt(gravity_tilt, gravity_magnitude); }
@@ -82,12 +88,12 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
     for (int i = 0; i < n; ++i)
       Add(&out, std::string("camera.") + IntrinsicName(s.lens, i), s.intrinsics[i], i < 4 ? "px" : "1");
     if (with_robot) {
-      AddPose(&out, "T_tool_cam", s.T_tool_cam());
-      AddPose(&out, "T_base_target", s.T_base_target());
+      AddPose(&out, s.SlotName(0), s.T_tool_cam());
+      AddPose(&out, s.SlotName(1), s.T_base_target());
     }
   }
   if (with_imu) {
-    AddPose(&out, "T_cam_imu", s.T_cam_imu());
+    AddPose(&out, s.SlotName(2), s.T_cam_imu());
     static const char* kA[] = {"M00", "M10", "M11", "M20", "M21", "M22"};
     for (int i = 0; i < 6; ++i) Add(&out, std::string("imu.accel.") + kA[i], s.accel_M[i], "1");
     for (int r = 0; r < 3; ++r)
@@ -114,6 +120,7 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
 
 CalibState StateFromResult(const Result& r, const Dataset& d) {
   CalibState s;
+  s.eye_to_hand = d.rig == "eye_to_hand" && d.has_robot();
   s.lens = LensModelFromString(d.camera.model);
   s.gravity_magnitude = d.gravity_magnitude;
   if (d.has_robot()) s.robot_ref_ns = d.robot.front().stamp_ns;
@@ -135,9 +142,9 @@ CalibState StateFromResult(const Result& r, const Dataset& d) {
     get(g + ".rz", &rv[2]);
     s.SetPose(Pose::FromRotVec(rv, t), q, p);
   };
-  pose("T_tool_cam", s.q_tool_cam, s.p_tool_cam);
-  pose("T_base_target", s.q_base_target, s.p_base_target);
-  pose("T_cam_imu", s.q_cam_imu, s.p_cam_imu);
+  pose(s.SlotName(0), s.q_tool_cam, s.p_tool_cam);
+  pose(s.SlotName(1), s.q_base_target, s.p_base_target);
+  pose(s.SlotName(2), s.q_cam_imu, s.p_cam_imu);
   static const char* kA[] = {"M00", "M10", "M11", "M20", "M21", "M22"};
   for (int i = 0; i < 6; ++i) get(std::string("imu.accel.") + kA[i], &s.accel_M[i]);
   for (int i = 0; i < 9; ++i) get("imu.gyro.M" + std::to_string(i / 3) + std::to_string(i % 3), &s.gyro_M[i]);

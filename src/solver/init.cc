@@ -361,6 +361,7 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
     const double t = s->PcTime(im.stamp_ns) - s->clock[2] + s->clock[0];
     Pose Tbt;
     if (!InterpolateRobot(d.robot, *s, t, &Tbt)) continue;
+    if (s->eye_to_hand) Tbt = Tbt.Inverse();  // the chain's robot side S (HandEyeRig::Station)
     if (!DistinctToolRotation(tool, Tbt.q, min_rot)) continue;
     Pose Tct;
     if (!ImagePose(d, im, *s, &Tct)) continue;
@@ -382,7 +383,7 @@ void InitHandEye(const Dataset& d, const JointConfig& c, CalibState* s, InitRepo
       if (im.ids.size() < 8 || !InterpolateRobot(d.robot, *s, s->PcTime(im.stamp_ns) - s->clock[2] + s->clock[0], &Tbt) ||
           !ImagePose(d, im, *s, &Tct))
         continue;
-      tl.push_back(Tbt);
+      tl.push_back(s->eye_to_hand ? Tbt.Inverse() : Tbt);
       tc.push_back(Tct.Inverse());  // T_target_cam
     }
     if (tl.empty()) throw SolveError("hand-eye initialisation: no image gives a camera pose");
@@ -473,7 +474,8 @@ void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<P
 void InitCamImuRotation(const Dataset& d, CalibState* s, InitReport* report) {
   // w_cam(t) = R_tool_cam^T w_tool(t) from central differences of the robot poses;
   // w_meas ~ R_cam_imu^T w_cam + b_g. Kabsch on mean-removed vectors gives R_cam_imu.
-  const Eigen::Matrix3d R_tc = s->T_tool_cam().R();
+  // (Eye-to-hand: the IMU's mount is the target on the tool, R_tool_target, and the result R_target_imu.)
+  const Eigen::Matrix3d R_tc = s->T_tool_mount().R();
   const double delta = 0.02;
   std::vector<Eigen::Vector3d> wi, wc;
   const int step = std::max<int>(1, static_cast<int>(d.imu.size() / 20000));
@@ -626,7 +628,7 @@ Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* rep
 }
 
 void InitGravity(const Dataset& d, CalibState* s) {
-  const Eigen::Matrix3d R_ti = s->T_tool_cam().R() * s->T_cam_imu().R();
+  const Eigen::Matrix3d R_ti = s->T_tool_mount().R() * s->T_cam_imu().R();
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   int n = 0;
   for (const ImuSample& m : d.imu) {

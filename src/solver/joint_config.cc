@@ -32,27 +32,42 @@ std::vector<std::string> ReadFixedIntrinsics(const YamlMap& root) {
 
 namespace {
 
+// An eye-to-hand name of a pose slot (T_base_cam, T_tool_target, T_target_imu, with or without .rotation /
+// .translation) as the slot's configuration name (T_tool_cam, T_base_target, T_cam_imu; calib_state.h), so that a
+// configuration may use either; other keys unchanged.
+std::string SlotKey(const std::string& key) {
+  static const std::pair<const char*, const char*> kAlias[] = {
+      {"T_base_cam", "T_tool_cam"}, {"T_tool_target", "T_base_target"}, {"T_target_imu", "T_cam_imu"}};
+  for (const auto& [e2h, slot] : kAlias) {
+    const std::string a = e2h;
+    if (key == a || key.rfind(a + ".", 0) == 0) return slot + key.substr(a.size());
+  }
+  return key;
+}
+
 // blocks:, fixed_intrinsics:, nominal: and priors: (the selection).
 void ReadBlocks(const YamlMap& root, JointConfig* cp) {
   JointConfig& c = *cp;
   auto refs = c.blocks.Entries();
   if (auto b = root.GetOptionalMap("blocks")) {
-    for (const auto& key : b->Keys()) {
+    for (const auto& given : b->Keys()) {
+      const std::string key = SlotKey(given);
       bool found = false;
       for (auto& r : refs) {
         const std::string n = r.name;
         // "T_tool_cam" sets both of its parts.
         const bool whole = n.rfind(key + ".", 0) == 0 && key.rfind("T_", 0) == 0;
         if (n == key || whole) {
-          r.choice->mode = ParseMode(*b, key);
+          r.choice->mode = ParseMode(*b, given);
           found = true;
         }
       }
       if (!found)
-        b->Fail(key,
+        b->Fail(given,
                 "unknown block (known: camera.intrinsics, T_tool_cam[.rotation|.translation], "
-                "T_base_target[...], T_cam_imu[...], imu.accel.M, imu.accel.bias, imu.gyro.M, "
-                "imu.gyro.bias, gravity, clock.offset, clock.drift, clock.camera_latency)");
+                "T_base_target[...], T_cam_imu[...] (eye-to-hand: T_base_cam, T_tool_target, T_target_imu), "
+                "imu.accel.M, imu.accel.bias, imu.gyro.M, imu.gyro.bias, gravity, clock.offset, clock.drift, "
+                "clock.camera_latency)");
     }
   }
   c.blocks.fixed_intrinsics = ReadFixedIntrinsics(root);
@@ -62,7 +77,7 @@ void ReadBlocks(const YamlMap& root, JointConfig* cp) {
     for (const auto& key : m->Keys()) {
       BlockSelection::Entry* ref = nullptr;
       for (auto& r : refs)
-        if (key == r.name) ref = &r;
+        if (SlotKey(key) == r.name) ref = &r;
       if (!ref) m->Fail(key, "unknown block");
       if (std::string(section) == "nominal") {
         ref->choice->nominal = m->GetVector(key, ref->size);

@@ -78,18 +78,16 @@ void JointProblem::DefineBlocks(const std::map<std::string, double>& holds) {
     }
   }
   const std::vector<std::string> rot{".rx", ".ry", ".rz"}, tr{".tx", ".ty", ".tz"}, xyz{".x", ".y", ".z"};
-  problem_.AddCalibration("T_tool_cam.rotation", s_->q_tool_cam, 4, quat, Suffixed("T_tool_cam", rot),
-                          &sel.tool_cam_rotation);
-  problem_.AddCalibration("T_tool_cam.translation", s_->p_tool_cam, 3, vec, Suffixed("T_tool_cam", tr),
-                          &sel.tool_cam_translation);
-  problem_.AddCalibration("T_base_target.rotation", s_->q_base_target, 4, quat, Suffixed("T_base_target", rot),
-                          &sel.base_target_rotation);
-  problem_.AddCalibration("T_base_target.translation", s_->p_base_target, 3, vec, Suffixed("T_base_target", tr),
+  // The three pose slots under the rig's names (calib_state.h): T_tool_cam, T_base_target, T_cam_imu, or
+  // T_base_cam, T_tool_target, T_target_imu for eye_to_hand. Block names keep the slots' configuration names.
+  const std::string x = s_->SlotName(0), z = s_->SlotName(1), m = s_->SlotName(2);
+  problem_.AddCalibration(x + ".rotation", s_->q_tool_cam, 4, quat, Suffixed(x, rot), &sel.tool_cam_rotation);
+  problem_.AddCalibration(x + ".translation", s_->p_tool_cam, 3, vec, Suffixed(x, tr), &sel.tool_cam_translation);
+  problem_.AddCalibration(z + ".rotation", s_->q_base_target, 4, quat, Suffixed(z, rot), &sel.base_target_rotation);
+  problem_.AddCalibration(z + ".translation", s_->p_base_target, 3, vec, Suffixed(z, tr),
                           &sel.base_target_translation);
-  problem_.AddCalibration("T_cam_imu.rotation", s_->q_cam_imu, 4, quat, Suffixed("T_cam_imu", rot),
-                          &sel.cam_imu_rotation);
-  problem_.AddCalibration("T_cam_imu.translation", s_->p_cam_imu, 3, vec, Suffixed("T_cam_imu", tr),
-                          &sel.cam_imu_translation);
+  problem_.AddCalibration(m + ".rotation", s_->q_cam_imu, 4, quat, Suffixed(m, rot), &sel.cam_imu_rotation);
+  problem_.AddCalibration(m + ".translation", s_->p_cam_imu, 3, vec, Suffixed(m, tr), &sel.cam_imu_translation);
   std::vector<std::string> gm;
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k) gm.push_back("imu.gyro.M" + std::to_string(r) + std::to_string(k));
@@ -150,7 +148,7 @@ void JointProblem::AddImageResiduals() {
     std::vector<Eigen::Vector3d> pts;
     for (int id : im.ids) pts.push_back(d_.target.points[id]);
     const ImageResidual f(s_->lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.corner_px,
-                          c_.camera_loss);
+                          c_.camera_loss, s_->eye_to_hand);
     std::vector<double*> params = Knots(seg);
     for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics, s_->clock})
       params.push_back(p);
@@ -172,7 +170,8 @@ void JointProblem::AddImuResiduals() {
     const ImuResidual f(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.gyro, noise_.accel,
                         s_->gravity_magnitude, c_.gyro_loss, c_.accel_loss);
     std::vector<double*> params = Knots(seg);
-    for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
+    // The IMU hangs from the tool's mount (T_tool_cam, or T_tool_target eye-to-hand) through slot 3.
+    for (double* p : {s_->q_mount(), s_->p_mount(), s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
                       s_->accel_M, s_->accel_bias, s_->gravity_tilt, s_->clock})
       params.push_back(p);
     const BiasWalk &gw = s_->gyro_walk, &aw = s_->accel_walk;

@@ -39,7 +39,8 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
       if (im.ids.empty() || !sp.Locate(RobotTime(s.clock, t_pc, true), &seg, &u)) continue;
       std::vector<Eigen::Vector3d> pts;
       for (int id : im.ids) pts.push_back(d.target.points[id]);
-      ImageResidual f(s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, RobustLoss{});
+      ImageResidual f(s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, RobustLoss{},
+                      s.eye_to_hand);
       const double *q[4], *p[4];
       knots(seg, q, p);
       std::vector<double> r(2 * pts.size());
@@ -62,7 +63,7 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
       knots(seg, q, p);
       double r[6];
       const Eigen::Vector3d bg = s.GyroBiasAt(t_pc), ba = s.AccelBiasAt(t_pc);  // constant without a walk
-      f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_cam_imu, s.p_cam_imu, s.gyro_M,
+      f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_mount(), s.p_mount(), s.q_cam_imu, s.p_cam_imu, s.gyro_M,
         bg.data(), s.accel_M, ba.data(), s.gravity_tilt, s.clock, r);
       v.imu(i, m.gyro + Eigen::Vector3d(r[0], r[1], r[2]), m.accel + Eigen::Vector3d(r[3], r[4], r[5]));
     }

@@ -174,6 +174,9 @@ void SetStartState(JointRun* r) {
   const Dataset& d = r->d_in;
   const BlockSelection& b = r->c.blocks;
   s.gravity_magnitude = d.gravity_magnitude;
+  // Eye-to-hand (problem.yaml rig: eye_to_hand): the camera in the base, the target and the IMU on the tool; the
+  // same slots under the names T_base_cam, T_tool_target, T_target_imu (calib_state.h).
+  s.eye_to_hand = !r->camera_imu && d.rig == "eye_to_hand";
   s.pc_ref_ns = INT64_MAX;
   if (r->use_imu) s.pc_ref_ns = std::min(s.pc_ref_ns, d.imu.front().stamp_ns);
   if (r->use_camera) s.pc_ref_ns = std::min(s.pc_ref_ns, d.images.front().stamp_ns);
@@ -283,8 +286,8 @@ void InitialiseExtrinsics(JointRun* r) {
           init.images_zhang, init.zhang_rms_px, s.intrinsics[0], s.intrinsics[1], s.intrinsics[2], s.intrinsics[3]);
     InitHandEye(d, c, &s, &init);
     if (!c.quiet)
-      std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d frames: T_tool_cam t = (%.4f %.4f %.4f) m\n",
-                   init.hand_eye_frames, s.p_tool_cam[0], s.p_tool_cam[1], s.p_tool_cam[2]);
+      std::fprintf(stderr, "init: hand-eye / robot-world (Shah) on %d frames: %s t = (%.4f %.4f %.4f) m\n",
+                   init.hand_eye_frames, s.SlotName(0), s.p_tool_cam[0], s.p_tool_cam[1], s.p_tool_cam[2]);
   } else {
     // IMU without a camera: T_tool_cam must be given (it places the IMU).
     InitHandEye(d, c, &s, &init);
@@ -855,6 +858,14 @@ void FillSections(JointRun* r) {
         "trajectory is T_target_cam on the PC clock; clock.camera_latency: t_true = t_cam_stamp - latency";
     rig["camera_poses_for_init"] = r->out->init.hand_eye_frames;
     res.extra["rig"] = rig;
+  } else if (s.eye_to_hand) {
+    YAML::Node rig;
+    rig["rig"] = "eye_to_hand";
+    rig["frames"] =
+        "the camera fixed in the base (T_base_cam), the target on the tool (T_tool_target), the IMU on the tool "
+        "with the target (T_target_imu: p_target = T_target_imu p_imu); T_cam_target(t) = T_base_cam^-1 "
+        "T_base_tool(t) T_tool_target";
+    res.extra["rig"] = rig;
   }
 }
 
@@ -866,13 +877,6 @@ void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
 }
 
 JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
-  // The joint chain is eye-in-hand (the camera and the IMU on the tool); an eye-to-hand dataset solved with it
-  // would give T_tool_cam / T_base_target of a rig that does not exist.
-  if (d_in.rig == "eye_to_hand" && c_in.rig == "robot")
-    throw InputError(d_in.problem_file.empty() ? "dataset" : d_in.problem_file, "key rig",
-                     "the joint problem takes eye-in-hand rigs only (the camera and the IMU on the tool); this "
-                     "dataset is eye_to_hand: solve its stations with configs/hand_eye.yaml, its pose pairs with "
-                     "configs/pose_pairs.yaml or its pose streams with configs/pose_only.yaml");
   JointOutput out;
   JointRun run(d_in, c_in, &out);
   run.t_start = WallSeconds();

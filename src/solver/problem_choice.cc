@@ -22,11 +22,12 @@ ProblemChoice ChooseProblem(const Dataset& d) {
     if (stations && poses && !camera && !imu) return {"pose_pairs", "pose_pairs.yaml", holds};
     if (robot && !stations && poses && !camera && !imu) return {"pose_only", "pose_only.yaml", holds};
     if (stations && camera && !imu) return {"hand_eye", "hand_eye.yaml", holds};
+    if (robot && !stations && camera && imu) return {"joint", "joint.yaml", holds};
     throw InputError(file, "key rig",
                      "an eye_to_hand dataset is solved from robot stations and images (configs/hand_eye.yaml), "
-                     "robot stations and camera-from-target poses (configs/pose_pairs.yaml) or robot and "
-                     "camera-from-target pose streams (configs/pose_only.yaml); the joint problem (continuous "
-                     "motion with an IMU) takes eye-in-hand rigs only; this one holds " +
+                     "robot stations and camera-from-target poses (configs/pose_pairs.yaml), robot and "
+                     "camera-from-target pose streams (configs/pose_only.yaml) or continuous robot poses, images "
+                     "and an IMU on the tool (configs/joint.yaml); this one holds " +
                          holds);
   }
   if (stations && poses && !camera && !imu) return {"pose_pairs", "pose_pairs.yaml", holds};

@@ -284,6 +284,11 @@ void AddEstimates(const StepResults& s, const StepwiseOptions& o, Result* res) {
 
 Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool quiet) {
   const std::string& file = ds.problem_file;
+  if (ds.rig == "eye_to_hand")
+    throw InputError(file, "key rig",
+                     "the stepwise protocol (seed/calibration_protocol.md) is that of an eye-in-hand rig (the target "
+                     "on the floor, touched with the tool tip); this dataset is eye_to_hand: solve it jointly "
+                     "(rigcal solve, configs/joint.yaml)");
   if (!ds.has_camera()) throw InputError(file, "key camera", "the stepwise protocol needs camera detections");
   if (!ds.has_robot()) throw InputError(file, "key robot", "the stepwise protocol needs robot poses");
   if (!ds.has_imu()) throw InputError(file, "key imu", "the stepwise protocol needs IMU data");

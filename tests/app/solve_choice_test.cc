@@ -9,7 +9,6 @@
 #include "../import/import_test_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/io/result.h"
-#include "rigcal/solver/joint_solver.h"
 #include "rigcal/solver/problem_choice.h"
 
 namespace rigcal {
@@ -47,6 +46,10 @@ TEST(SolveChoice, EachContentGetsItsProblem) {
   Dataset e2h_streams = Holding(true, false, false, false, true);
   e2h_streams.rig = "eye_to_hand";
   EXPECT_EQ(ChooseProblem(e2h_streams).problem, "pose_only");
+  // Continuous motion, images and an IMU on the tool with the target: the joint problem.
+  Dataset e2h_joint = Holding(true, false, true, true, false);
+  e2h_joint.rig = "eye_to_hand";
+  EXPECT_EQ(ChooseProblem(e2h_joint).problem, "joint");
 }
 
 TEST(SolveChoice, ContentsNoProblemFitsAreBadInputNamingWhatTheDatasetHolds) {
@@ -59,21 +62,18 @@ TEST(SolveChoice, ContentsNoProblemFitsAreBadInputNamingWhatTheDatasetHolds) {
     EXPECT_NE(std::string(e.what()).find("x/problem.yaml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("(IMU)"), std::string::npos) << e.what();
   }
-  // Eye-to-hand with continuous motion, images and an IMU: the joint problem takes eye-in-hand rigs only.
-  Dataset e2h = Holding(true, false, true, true, false);
+  // Eye-to-hand with images alone (no robot): no eye-to-hand problem fits; the message names the key.
+  Dataset e2h = Holding(false, false, true, false, false);
   e2h.rig = "eye_to_hand";
   e2h.problem_file = "y/problem.yaml";
   try {
     ChooseProblem(e2h);
-    ADD_FAILURE() << "an eye-to-hand joint dataset was given a problem";
+    ADD_FAILURE() << "an eye-to-hand dataset without a robot was given a problem";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("y/problem.yaml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("key rig"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("eye-in-hand rigs only"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("this one holds images"), std::string::npos) << e.what();
   }
-  // And the joint solver itself refuses it when given the configuration explicitly.
-  rigcal::JointConfig jc;
-  EXPECT_THROW(rigcal::SolveJoint(e2h, jc), InputError);
 }
 
 // The real command: import, then `solve` without --config; the message names the problem and result.yaml's

@@ -480,6 +480,49 @@ TEST(ImageResidual, JacobiansPassGradientCheckerIncludingClock) {
   }
 }
 
+// Eye-to-hand (invert_robot): the slots hold T_base_cam and T_tool_target and the chain is
+// T_cam_target = T_base_cam^-1 T_base_tool(t) T_tool_target. The eye-to-hand slots are built by Pose algebra so that
+// this chain gives the eye-in-hand scene's view at the image's instant: the residual is zero for that scene's
+// independently predicted corners, and far from zero without the flag.
+TEST(ImageResidual, EyeToHandChainSeesTheTargetOnTheToolAndPassesTheGradientChecker) {
+  std::mt19937 rng(74);
+  for (LensModel lens : {LensModel::kPinholeRadTan, LensModel::kEquidistant}) {
+    for (int trial = 0; trial < kTrials; ++trial) {
+      const ImageCase c = MakeImageCase(&rng, lens);
+      const Scene& s = c.scene;
+      const Pose S = s.spline.PoseAt(s.RobotTimeOf(c.t_pc, true));
+      const Pose T_cam_target = (S * s.T_tool_cam).Inverse() * s.T_base_target;
+      const Pose T_tool_target(ExpQ(RandomVector(&rng, 0.5)), RandomVector(&rng, 0.1));
+      const Pose T_base_cam = S * T_tool_target * T_cam_target.Inverse();
+      Blocks b;
+      AddKnots(s, &b);
+      b.AddQ(T_base_cam.q);
+      b.AddV(T_base_cam.p);
+      b.AddQ(T_tool_target.q);
+      b.AddV(T_tool_target.p);
+      b.Add(s.intr, kNumIntrinsics);
+      const int clock_block = b.Add(s.clock, 3);
+      auto make = [&](const std::vector<Eigen::Vector2d>& uv, RobustLoss loss, bool invert) {
+        return std::unique_ptr<ceres::CostFunction>(ImageResidual::Create(new ImageResidual(
+            s.lens, s.points, uv, c.t_pc, s.SegmentStart(), 1.0 / s.spline.dt, 0.5, loss, invert)));
+      };
+      EXPECT_LT(Evaluate(*make(c.uv, RobustLoss{}, true), &b).cwiseAbs().maxCoeff(), 1e-8 / 0.5) << LensModelName(lens);
+      // The eye-in-hand chain on the same blocks predicts other corners (or none: behind the camera).
+      Blocks b2 = b;
+      auto plain = make(c.uv, RobustLoss{}, false);
+      std::vector<double*> ptrs = b2.Pointers();
+      std::vector<double> r(plain->num_residuals());
+      if (plain->Evaluate(ptrs.data(), r.data(), nullptr))
+        EXPECT_GT(Eigen::Map<Eigen::VectorXd>(r.data(), r.size()).cwiseAbs().maxCoeff(), 2.0);
+      std::vector<Eigen::Vector2d> noisy = c.uv;
+      for (auto& p : noisy) p += Eigen::Vector2d(Uniform(&rng, -0.5, 0.5), Uniform(&rng, -0.5, 0.5));
+      auto cf = make(noisy, RobustLoss{LossType::kHuber, 3.0}, true);
+      ExpectGradientCheckerPasses(*cf, &b);
+      ExpectTangentCentralDifferences(*cf, &b, 1e-6, clock_block, 1e-5);
+    }
+  }
+}
+
 TEST(ImageResidual, RobustLossDownWeightsOnlyTheOutlierCorner) {
   std::mt19937 rng(73);
   for (int trial = 0; trial < kTrials; ++trial) {

@@ -6,3 +6,5 @@ rigcal_add_test(degenerate_test SOURCES degenerate_test.cc LIBS rigcal::solver r
 rigcal_add_test(degenerate_holds_test SOURCES degenerate_holds_test.cc LIBS rigcal::solver)
 rigcal_add_test(joint_config_test SOURCES joint_config_test.cc LIBS rigcal::solver)
 rigcal_add_test(bias_walk_solve_test SOURCES bias_walk_solve_test.cc LIBS rigcal::solver rigcal::sim)
+rigcal_add_test(eye_to_hand_joint_test SOURCES eye_to_hand_joint_test.cc LIBS rigcal::io LABELS slow)
+add_dependencies(eye_to_hand_joint_test rigcal)

@@ -91,7 +91,9 @@ TEST(ImageCost, MatchesAutodiffOfTheReferenceFunctor) {
     uv.emplace_back(600 + 10 * i, 500 - 7 * i);
   }
   for (int trial = 0; trial < 5; ++trial) {
-    ImageResidual f(LensModel::kPinholeRadTan, pts, uv, 0.77, 0.75, 25.0, 0.5, RobustLoss{LossType::kHuber, 3.0});
+    // Odd trials: the eye-to-hand chain (T_cam_target = X^-1 T_base_tool Z; the target still 0.6 m in front).
+    ImageResidual f(LensModel::kPinholeRadTan, pts, uv, 0.77, 0.75, 25.0, 0.5, RobustLoss{LossType::kHuber, 3.0},
+                    trial % 2 == 1);
     ImageCost fast(f);
     ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, kNumIntrinsics, 3>
         ref(new ImageResidual(f), f.num_residuals());

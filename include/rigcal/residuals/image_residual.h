@@ -4,6 +4,8 @@
 //             u = (t - t_seg) / dt with the segment chosen at construction.
 // Pose:       T_cam_target(t) = (T_base_tool(t) * T_tool_cam)^-1 * T_base_target,
 //             composed once per image; every corner is projected from it.
+//             Eye-to-hand (invert_robot): the robot side is T_base_tool(t)^-1 and the two slots hold
+//             T_base_cam and T_tool_target: T_cam_target = T_base_cam^-1 T_base_tool(t) T_tool_target.
 // Prediction: u_j = Project(intrinsics, R_cam_target * X_j + p_cam_target)
 // Error:      (u_j - u_meas_j) / sigma_px, then the robust loss per corner.
 // Parameter blocks: q0..q3 (4), p0..p3 (3) spline knots; q_tool_cam (4),
@@ -26,7 +28,7 @@ namespace rigcal {
 class ImageResidual {
  public:
   ImageResidual(LensModel model, std::vector<Eigen::Vector3d> points, std::vector<Eigen::Vector2d> uv, double t_pc,
-                double t_segment, double inv_dt, double sigma_px, RobustLoss loss)
+                double t_segment, double inv_dt, double sigma_px, RobustLoss loss, bool invert_robot = false)
       : model_(model),
         points_(std::move(points)),
         uv_(std::move(uv)),
@@ -34,7 +36,8 @@ class ImageResidual {
         t_segment_(t_segment),
         inv_dt_(inv_dt),
         w_(1.0 / sigma_px),
-        loss_(loss) {}
+        loss_(loss),
+        invert_robot_(invert_robot) {}
 
   int num_residuals() const { return 2 * static_cast<int>(points_.size()); }
 
@@ -56,8 +59,12 @@ class ImageResidual {
   template <typename T>
   bool FromState(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_base_target,
                  const T* p_base_target, const T* intrinsics, T* residual) const {
-    const Quat<T> q_bt_tool(state[3], state[0], state[1], state[2]);
-    const Vec3<T> p_bt_tool(state[4], state[5], state[6]);
+    Quat<T> q_bt_tool(state[3], state[0], state[1], state[2]);
+    Vec3<T> p_bt_tool(state[4], state[5], state[6]);
+    if (invert_robot_) {  // S = T_base_tool^-1 = (R^T, -R^T p)
+      q_bt_tool = q_bt_tool.conjugate();
+      p_bt_tool = -(q_bt_tool * p_bt_tool);
+    }
     // T_cam_target = (T_base_tool * T_tool_cam)^-1 * T_base_target (camera_from_target.h).
     Quat<T> q_ct;
     Vec3<T> p_ct;
@@ -99,6 +106,7 @@ class ImageResidual {
   std::vector<Eigen::Vector2d> uv_;
   double t_pc_, t_segment_, inv_dt_, w_;
   RobustLoss loss_;
+  bool invert_robot_ = false;
 };
 
 }  // namespace rigcal

@@ -20,6 +20,10 @@
 //   marks      measured_in_base = T_base_target point_in_target + N(0, sigma^2 I).
 // The tool's home pose (at rest outside the program) puts the camera `home_height` m above the board's
 // centre, tool z pointing down (R_home = Rz(yaw of the target x axis) Rx(pi)).
+// Eye-to-hand rigs (rig: eye_to_hand): the camera fixed in the base, the board and the IMU on the tool:
+//   camera     T_cam_target = T_base_cam^-1 T_base_tool(t) T_tool_target
+//   IMU        PredictImu with the target in place of the camera (T_tool_target, T_target_imu)
+// and the home pose puts the board's centre home_height in front of the camera on its optical axis.
 #pragma once
 
 #include <Eigen/Core>
@@ -60,9 +64,13 @@ struct TruthBinding {
   double* value;
   std::string unit;
 };
-// The DESIGN.md name, storage and unit of every scalar of `truth` (camera names follow `lens`).
-std::vector<TruthBinding> BindTruth(SimTruth* truth, LensModel lens);
-std::vector<TruthValue> TruthList(const SimTruth& truth, LensModel lens);
+// The DESIGN.md name, storage and unit of every scalar of `truth` (camera names follow `lens`; the three poses are
+// named by the rig, SimPoseName).
+std::vector<TruthBinding> BindTruth(SimTruth* truth, LensModel lens, bool eye_to_hand = false);
+std::vector<TruthValue> TruthList(const SimTruth& truth, LensModel lens, bool eye_to_hand = false);
+// The name of SimTruth's pose slot 0, 1, 2 (T_tool_cam, T_base_target, T_cam_imu; eye_to_hand: T_base_cam,
+// T_tool_target, T_target_imu), as in the configuration, ground_truth.yaml and result.yaml.
+const char* SimPoseName(bool eye_to_hand, int slot);
 
 struct SimMark {
   std::string name;
@@ -73,6 +81,10 @@ struct SimConfig {
   std::string file;  // where it was read from ("" for defaults)
   uint64_t seed = 1;
   std::string name = "seed_protocol";
+  // rig: eye_to_hand: the camera fixed in the base, the target and the IMU on the tool. SimTruth's pose slots
+  // T_tool_cam, T_base_target, T_cam_imu then hold T_base_cam, T_tool_target, T_target_imu (SimPoseName); the
+  // camera sees T_cam_target = T_base_cam^-1 T_base_tool(t) T_tool_target, the IMU hangs from the target; no marks.
+  bool eye_to_hand = false;
   double camera_rate = 30.0;  // Hz
   double imu_rate = 200.0;    // Hz
   double robot_rate = 100.0;  // Hz
@@ -146,7 +158,8 @@ struct SimOutput {
 constexpr char kBiasPathFile[] = "ground_truth_imu_bias.csv";
 std::string BiasPathCsv(const std::vector<ImuBiasSample>& path);
 
-// The tool's rest pose for a truth (camera home_height above the board centre, looking down).
+// The tool's rest pose for a truth (camera home_height above the board centre, looking down; eye_to_hand: the
+// board's centre home_height in front of the fixed camera, on its optical axis, the board's axes along the camera's).
 Pose HomePose(const SimConfig& config, const SimTruth& truth);
 
 // Deterministic for a given config (seed included).

@@ -30,7 +30,16 @@ struct BiasWalk {
   void Locate(double t, int* k, double* lambda) const;
 };
 
+// Eye-to-hand rigs (problem.yaml rig: eye_to_hand; the camera fixed in the base, the target and the IMU on the
+// tool) use the same three pose slots with other meanings (HandEyeRig in io/dataset.h):
+//   slot           eye_in_hand      eye_to_hand
+//   q/p_tool_cam   T_tool_cam       T_base_cam
+//   q/p_base_target T_base_target   T_tool_target
+//   q/p_cam_imu    T_cam_imu        T_target_imu
+// so that T_cam_target = (S X)^-1 Z with S = T_base_tool (eye_in_hand) or T_base_tool^-1 (eye_to_hand), and the
+// IMU hangs from the pose the tool carries (its "mount": T_tool_cam, or T_tool_target): T_tool_imu = mount * slot 3.
 struct CalibState {
+  bool eye_to_hand = false;
   LensModel lens = LensModel::kPinholeRadTan;
   double intrinsics[kNumIntrinsics] = {0};
   double q_tool_cam[4] = {0, 0, 0, 1}, p_tool_cam[3] = {0, 0, 0};
@@ -64,9 +73,17 @@ struct CalibState {
   double AbsoluteOffset() const { return clock[0] + RefDifference(); }
   void SetAbsoluteOffset(double offset) { clock[0] = offset - RefDifference(); }
 
-  Pose T_tool_cam() const;
-  Pose T_base_target() const;
-  Pose T_cam_imu() const;
+  Pose T_tool_cam() const;     // slot 1 (T_base_cam when eye_to_hand)
+  Pose T_base_target() const;  // slot 2 (T_tool_target when eye_to_hand)
+  Pose T_cam_imu() const;      // slot 3 (T_target_imu when eye_to_hand)
+  // The pose on the tool that carries the IMU: T_tool_cam, or T_tool_target when eye_to_hand; its blocks.
+  Pose T_tool_mount() const { return eye_to_hand ? T_base_target() : T_tool_cam(); }
+  double* q_mount() { return eye_to_hand ? q_base_target : q_tool_cam; }
+  double* p_mount() { return eye_to_hand ? p_base_target : p_tool_cam; }
+  const double* q_mount() const { return eye_to_hand ? q_base_target : q_tool_cam; }
+  const double* p_mount() const { return eye_to_hand ? p_base_target : p_tool_cam; }
+  // The result.yaml names of the three slots (T_tool_cam, T_base_target, T_cam_imu, or the eye-to-hand names).
+  const char* SlotName(int slot) const;
   void SetPose(const Pose& T, double* q, double* p) const;
   Eigen::Vector3d GravityBase() const;
 };

@@ -7,8 +7,8 @@
 //   robot stations (robot.discrete) + images   -> hand_eye    (configs/hand_eye.yaml)
 //   robot poses (continuous) + target poses    -> pose_only   (configs/pose_only.yaml)
 //   robot stations + target poses              -> pose_pairs  (configs/pose_pairs.yaml)
-// An eye-to-hand dataset (rig: eye_to_hand) is solved by pose_pairs only; other contents are bad input, with
-// what the dataset holds in the message.
+// An eye-to-hand dataset (rig: eye_to_hand) by hand_eye, pose_only, pose_pairs or joint (the IMU on the tool with
+// the target); camera-only or camera_imu contents are bad input there, with what the dataset holds in the message.
 #pragma once
 
 #include <string>

@@ -79,3 +79,12 @@ solver:
   gradient_tolerance: 1.0e-12
   parameter_tolerance: 1.0e-10
   max_segment_rounds: 4
+
+# Sigmas under errors correlated in time (README): a real recording's errors persist over many frames and samples,
+# which the model's covariance (independent errors) does not know. Per sensor, the long-run ratio of its scores over
+# neighbouring time bins; where it exceeds what independent errors give by chance (3 standard errors) the sensor's
+# noise is scaled by its square root and the problem solved again.
+covariance:
+  time_correlation: true
+  correlation_bin: 1.0            # s
+  correlation_lags: 4             # bins (Bartlett window)

@@ -89,3 +89,6 @@ degenerate:                       # motion that cannot determine some parameters
 
 covariance:
   unobservable_ratio: 1.0e-10     # scaled eigenvalue / largest below which a direction is unobservable
+  time_correlation: true          # per sensor: noise scaled by its errors' correlation in time, beyond chance
+  correlation_bin: 1.0            # s, bins of the scores
+  correlation_lags: 4             # bins, Bartlett window (errors correlated over up to ~5 s)

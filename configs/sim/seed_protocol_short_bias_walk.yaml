@@ -55,6 +55,7 @@ camera:
   cy: 508.7                   # px
   distortion: [-0.12, 0.08, 0.0004, -0.0003, -0.02]   # [k1, k2, p1, p2, k3] (equidistant: [k1, k2, k3, k4])
   corner_noise: 0.3           # px, std of each corner coordinate
+  corner_noise_correlation: 0.0  # s, correlation time of each corner's noise over the images (0: white)
   min_corners: 8              # images with fewer visible corners are dropped
 
 target:                       # checkerboard lying on the floor

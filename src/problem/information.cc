@@ -319,6 +319,48 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   return out;
 }
 
+BinnedScores ComputeBinnedScores(const Problem& p,
+                                 const InformationOptions& o,
+                                 const std::function<int(const ResidualRecord&)>& bin,
+                                 int num_bins,
+                                 const std::function<int(Family, int)>& group,
+                                 int num_groups) {
+  if (o.elimination != Elimination::kBanded) throw SolveError("binned scores: banded elimination only");
+  const int nc = p.num_calibration(), nn = p.num_nuisance();
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  const Accumulator A = Accumulate(p, oa);
+  BandFactor chol;
+  const Eigen::MatrixXd X = nn > 0 ? FactorBand(A, nn, o.band, &chol) : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
+  BinnedScores out;
+  out.G.assign(num_groups, Eigen::MatrixXd::Zero(nc, num_bins));
+  out.row_meat = Eigen::MatrixXd::Zero(nc, num_groups);
+  out.rows.assign(num_groups, std::vector<long>(num_bins, 0));
+  std::vector<double> res;
+  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+  Eigen::VectorXd g(nc);
+  for (const ResidualRecord& r : p.records()) {
+    const int b = bin(r);
+    if (b < 0 || b >= num_bins) continue;
+    if (!RecordTangents(p.table(), r, &res, &tj)) continue;
+    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
+      const int k = group(r.family, row);
+      if (k < 0 || k >= num_groups) continue;
+      g.setZero();
+      for (const auto& [code, J] : tj) {
+        if (code >= 0)
+          g.segment(code, J.cols()) += J.row(row).transpose() * res[row];
+        else  // H_cn H_nn^-1 J_n^T r = X^T J_n^T r
+          g.noalias() -= X.middleRows(-code - 1, J.cols()).transpose() * (J.row(row).transpose() * res[row]);
+      }
+      out.G[k].col(b) += g;
+      out.row_meat.col(k) += g.cwiseAbs2();
+      ++out.rows[k][b];
+    }
+  }
+  return out;
+}
+
 double GroupRedundancy::TrimmedFactor(int g, double k, int* rejected) const {
   if (rejected) *rejected = 0;
   const double red = Redundancy(g);

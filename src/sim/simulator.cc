@@ -162,7 +162,8 @@ void ParseCameraAndTarget(const YamlMap& y, SimConfig* c) {
   } else {
     ReadVector(cam, "distortion", t.intrinsics + 4, 5);
   }
-  ReadScalars(cam, {{"corner_noise", &c->corner_px, Range::kNonNegative}});
+  ReadScalars(cam, {{"corner_noise", &c->corner_px, Range::kNonNegative},
+                    {"corner_noise_correlation", &c->corner_correlation_s, Range::kNonNegative}});
   c->min_corners = IntAtLeast(cam, "min_corners", c->min_corners, 1, "must be >= 1");
 
   const YamlMap tg = Section(y, "target");
@@ -340,7 +341,9 @@ std::string SimConfigToYaml(const SimConfig& c) {
   e << YAML::Key << "cx" << YAML::Value << t.intrinsics[2] << YAML::Key << "cy" << YAML::Value << t.intrinsics[3];
   e << YAML::Key << "distortion" << YAML::Value;
   EmitSeq(e, t.intrinsics + 4, c.lens == LensModel::kEquidistant ? 4 : 5);
-  e << YAML::Key << "corner_noise" << YAML::Value << c.corner_px << YAML::Key << "min_corners" << YAML::Value
+  e << YAML::Key << "corner_noise" << YAML::Value << c.corner_px;
+  if (c.corner_correlation_s > 0) e << YAML::Key << "corner_noise_correlation" << YAML::Value << c.corner_correlation_s;
+  e << YAML::Key << "min_corners" << YAML::Value
     << c.min_corners << YAML::EndMap;
   e << YAML::Key << "target" << YAML::Value << YAML::BeginMap << YAML::Key << "rows" << YAML::Value << c.target_rows
     << YAML::Key << "cols" << YAML::Value << c.target_cols << YAML::Key << "square" << YAML::Value << c.target_square
@@ -601,13 +604,39 @@ void SimulateImu(const SimConfig& c,
 
 // The measured corners of one image: exact projection with distortion, + noise (+ gross outliers); corners
 // outside the image, behind the camera or beyond the lens mapping's monotone range dropped.
+// The corners' noise state with a correlation time (camera.corner_noise_correlation): per target corner an AR(1)
+// process over the images, n_j <- rho n_j + sqrt(1 - rho^2) xi, rho = exp(-dt / tau) (dt: the time since that corner
+// was last projected); with tau = 0 the noise is white (n_j = xi, as always).
+struct CornerNoiseState {
+  double tau = 0.0;
+  std::vector<Eigen::Vector2d> n;
+  std::vector<double> last_t;
+  Eigen::Vector2d Next(int j, double t, const Eigen::Vector2d& xi) {
+    if (!(tau > 0.0)) return xi;
+    if (n.empty()) {
+      n.assign(static_cast<size_t>(j) + 1, Eigen::Vector2d::Zero());
+      last_t.assign(static_cast<size_t>(j) + 1, -1e300);
+    }
+    if (static_cast<size_t>(j) >= n.size()) {
+      n.resize(static_cast<size_t>(j) + 1, Eigen::Vector2d::Zero());
+      last_t.resize(static_cast<size_t>(j) + 1, -1e300);
+    }
+    const double rho = std::exp(-(t - last_t[j]) / tau);
+    n[j] = rho * n[j] + std::sqrt(std::max(0.0, 1.0 - rho * rho)) * xi;
+    last_t[j] = t;
+    return n[j];
+  }
+};
+
 ImageObs ProjectCorners(const SimConfig& c,
                         const SimTruth& truth,
                         const Pose& T_cam_target,
                         double r_limit,
                         const std::vector<Eigen::Vector3d>& points,
                         std::mt19937_64& rng,
-                        SimDraws& draw) {
+                        SimDraws& draw,
+                        double t,
+                        CornerNoiseState* correlated) {
   std::normal_distribution<double>& normal = draw.normal;
   std::uniform_real_distribution<double>& uniform = draw.uniform;
   const double umax = c.width - 1.0, vmax = c.height - 1.0;
@@ -625,7 +654,7 @@ ImageObs ProjectCorners(const SimConfig& c,
     // Noise is drawn for every projected corner, so the noise of one corner does not depend on others.
     const double nu = normal(rng);
     const double nv = normal(rng);
-    Eigen::Vector2d meas = uv + c.corner_px * Eigen::Vector2d(nu, nv);
+    Eigen::Vector2d meas = uv + c.corner_px * correlated->Next(static_cast<int>(j), t, Eigen::Vector2d(nu, nv));
     if (c.corner_outlier_fraction > 0.0 && uniform(rng) < c.corner_outlier_fraction) {
       for (int attempt = 0; attempt < 32; ++attempt) {
         const double d = c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
@@ -653,6 +682,8 @@ void SimulateCamera(const SimConfig& c,
   std::mt19937_64 rng = Engine(c.seed, 3);
   const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_base_target = PoseFrom6(truth.T_base_target);
   const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);
+  CornerNoiseState correlated;
+  correlated.tau = c.corner_correlation_s;
   for (int64_t i = 0; i < k.cam_count; ++i) {
     const int64_t stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
     const double t = k.RobotTime(stamp_ns * 1e-9 - k.latency);
@@ -660,7 +691,7 @@ void SimulateCamera(const SimConfig& c,
     // eye_to_hand: T_tool_cam holds T_base_cam and T_base_target T_tool_target (SimPoseName).
     const Pose T_cam_target = c.eye_to_hand ? T_tool_cam.Inverse() * T_bt * T_base_target
                                             : (T_bt * T_tool_cam).Inverse() * T_base_target;
-    ImageObs im = ProjectCorners(c, truth, T_cam_target, r_limit, ds->target.points, rng, draw);
+    ImageObs im = ProjectCorners(c, truth, T_cam_target, r_limit, ds->target.points, rng, draw, t, &correlated);
     im.stamp_ns = stamp_ns;
     if (static_cast<int>(im.ids.size()) >= c.min_corners) ds->images.push_back(std::move(im));
     draw.Tick(1024);

@@ -176,6 +176,11 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
   if (auto s = root.GetOptionalMap("covariance")) {
     c.unobservable_ratio = s->GetDouble("unobservable_ratio", c.unobservable_ratio);
     c.covariance_method = s->GetEnum("method", {"schur", "ceres"}, c.covariance_method);
+    c.time_correlation = s->GetBool("time_correlation", c.time_correlation);
+    c.correlation_bin_s = s->GetDouble("correlation_bin", c.correlation_bin_s);
+    c.correlation_lags = s->GetInt("correlation_lags", c.correlation_lags);
+    if (!(c.correlation_bin_s > 0)) s->Fail("correlation_bin", "must be > 0 (s)");
+    if (c.correlation_lags < 0) s->Fail("correlation_lags", "must be >= 0");
   }
 }
 

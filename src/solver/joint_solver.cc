@@ -129,6 +129,7 @@ struct JointRun {
   double t_start = 0, t_init = 0, t_solve = 0, t_cov = 0, t_vc = 0;
   YAML::Node bias_node;      // result.yaml imu_bias: the model chosen per sensor and why
   YAML::Node variance_node;  // result.yaml variance_components:
+  YAML::Node correlation_node;  // result.yaml time_correlation:
 };
 
 // The configuration as solved: camera_imu holds the two robot transforms and the clock offset; the input checks.
@@ -661,6 +662,187 @@ void RecheckHolds(JointRun* r, const CalibState& s_start) {
   ComputeMarginal(r);
 }
 
+// Noise correlated in time (covariance.time_correlation; README, Sigmas under errors correlated in time). The
+// model's covariance holds for errors independent between rows; real recordings have errors that persist over many
+// frames and samples (a lens or target model a little off along a slowly changing view, vibration, unmodelled
+// dynamics), whose information is smaller. Per sensor group g (corners, gyro, accelerometer, robot rotation and
+// position) the reduced scores of its rows, binned by correlation_bin s (ComputeBinnedScores), give the long-run
+// (Newey-West, Bartlett over correlation_lags bins) and the row-by-row meat; their ratio, weighted by the model's
+// variances C_ii (the bias walks' later knots left out),
+//   rho_g = sum_i C_ii HAC_g,ii / sum_i C_ii rowmeat_g,ii,
+// is 1 within se_g = sqrt(2 sum_l w_l^2 / bins) when the group's errors are independent, and larger when they are
+// correlated: its information is then that of rho_g times fewer independent rows. Where rho_g exceeds 1 + 3 se_g the
+// group's noise is scaled by sqrt(rho_g) (as a variance component; an IMU sensor's bias-walk density with it) and the
+// problem solved again: the sigmas of every
+// parameter follow from the information as before, so their correlations and the Mahalanobis geometry stay those of
+// the model. A recording without correlated errors is left as it is (3 standard errors: 0.1 % by chance).
+void EstimateTimeCorrelation(JointRun* r) {
+  const JointConfig& c = r->c;
+  if (!c.time_correlation || c.covariance_method == "ceres") return;
+  const double t0 = WallSeconds();
+  ComputeMarginal(r);
+  const PoseSpline& sp = r->s.spline;
+  const double bin_s = c.correlation_bin_s;
+  const int segments = std::max(1, sp.num_knots() - 3);
+  const int nb = std::max(1, static_cast<int>(std::ceil(segments * sp.dt / bin_s - 1e-9)));
+  const auto bin = [&](const ResidualRecord& rec) {
+    if (rec.segment < 0) return -1;  // priors: not measurements in time
+    return std::min(nb - 1, static_cast<int>(std::floor((rec.segment + 0.5) * sp.dt / bin_s)));
+  };
+  constexpr int kGroups = kVcRobotPos + 1;  // the measurement groups (the walks' priors are not in time)
+  const auto group = [](Family f, int row) {
+    const int g = VcGroupOf(f, row);
+    return g < kGroups ? g : -1;
+  };
+  InformationOptions io;
+  io.elimination = Elimination::kBanded;
+  io.band = 48;
+  io.threads = c.threads;
+  BinnedScores bs;
+  try {
+    bs = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, kGroups);
+  } catch (const SolveError& e) {
+    std::fprintf(stderr, "warning: the time-correlation check failed (%s); the sigmas are the model's\n", e.what());
+    return;
+  }
+  // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
+  // rests on its own second of data; hundreds of them would outweigh the dozens of calibration entries).
+  Eigen::VectorXd Cd = r->marg.cov.diagonal();
+  if (Cd.size() != bs.row_meat.rows() || Cd.size() != static_cast<Eigen::Index>(r->marg.tangent_names.size())) return;
+  for (Eigen::Index i = 0; i < Cd.size(); ++i)
+    if (r->marg.tangent_names[i].find("_knot") != std::string::npos) Cd[i] = 0.0;
+  static const char* kName[kGroups] = {"corners", "gyro", "accel", "robot_rotation", "robot_position"};
+  const int L = std::min(c.correlation_lags, nb - 1);
+  YAML::Node groups;
+  bool any = false;
+  double factor[kGroups];
+  std::string line;
+  for (int g = 0; g < kGroups; ++g) {
+    factor[g] = 1.0;
+    const Eigen::MatrixXd& G = bs.G[g];
+    int used = 0;
+    for (long n : bs.rows[g]) used += n > 0;
+    if (used == 0) continue;
+    Eigen::VectorXd hac = G.cwiseAbs2().rowwise().sum();
+    double sw2 = 1.0;
+    for (int l = 1; l <= L; ++l) {
+      const double w = 1.0 - static_cast<double>(l) / (L + 1);
+      hac += 2.0 * w * (G.leftCols(nb - l).cwiseProduct(G.rightCols(nb - l))).rowwise().sum();
+      sw2 += 2.0 * w * w;
+    }
+    const double den = Cd.dot(bs.row_meat.col(g));
+    if (!(den > 0)) continue;
+    const double rho = Cd.dot(hac) / den;
+    const double se = std::sqrt(2.0 * sw2 / used);
+    if (rho > 1.0 + 3.0 * se) {
+      factor[g] = std::sqrt(rho);
+      any = true;
+    }
+    YAML::Node gn;
+    gn["long_run_ratio"] = rho;
+    gn["null_se"] = se;
+    gn["bins"] = used;
+    gn["noise_factor"] = factor[g];
+    groups[kName[g]] = gn;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " %s %.2f", kName[g], rho);
+    line += buf;
+  }
+  YAML::Node node;
+  node["method"] =
+      "per sensor group: the long-run (Newey-West, Bartlett) over the row-by-row meat of its reduced scores, "
+      "weighted by the model's variances; where it exceeds 1 + 3 null_se the group's noise is scaled by its square "
+      "root and the problem solved again";
+  node["bin_s"] = bin_s;
+  node["lags"] = L;
+  node["groups"] = groups;
+  node["solved_again"] = any;
+  if (!c.quiet) std::fprintf(stderr, "time correlation: long-run ratio%s\n", line.c_str());
+  if (any) {
+    std::string scaled;
+    for (int g = 0; g < kGroups; ++g)
+      if (factor[g] > 1.0) {
+        *VcSigma(&r->noise, g) *= factor[g];
+        // An IMU sensor's error model is scaled as a whole: its bias walk's density with its white noise (the prior
+        // between the knots keeps its strength against the sensor's data, as Kalibr's users inflate both figures).
+        if (g == kVcGyro) r->noise.gyro_walk *= factor[g];
+        if (g == kVcAccel) r->noise.accel_walk *= factor[g];
+        char buf[64];
+        std::snprintf(buf, sizeof buf, " %s x%.2f", kName[g], factor[g]);
+        scaled += buf;
+      }
+    if (!c.quiet)
+      std::fprintf(stderr, "time correlation: noise scaled by the square root (%s); solving again\n", scaled.c_str());
+    r->free_info.reset();
+    SolveRounds(r);
+  }
+  r->correlation_node = node;
+  r->t_vc += WallSeconds() - t0;
+}
+
+// What the sensor groups' scaling leaves (covariance.time_correlation, after EstimateTimeCorrelation): per
+// parameter i the Newey-West variance of its reduced scores over all rows against the model's, q_i = (C M C)_ii /
+// C_ii, M = sum over |b - b'| <= L of (1 - |b - b'| / (L + 1)) G_b G_b'^T. With independent errors q_i is 1 within se
+// = sqrt(2 sum_l w_l^2 / bins); where it exceeds 1 + 3 se the errors that parameter rests on are still correlated
+// beyond what the group's noise factor took (a bias walk's knot resting on one stretch of the recording), and its
+// sigma is widened by sqrt(q_i) (its row and column of C scaled). Returns the node of result.yaml's
+// time_correlation.parameters.
+YAML::Node WidenRemainingCorrelation(JointRun* r) {
+  const JointConfig& c = r->c;
+  YAML::Node node;
+  const PoseSpline& sp = r->s.spline;
+  const double bin_s = c.correlation_bin_s;
+  const int segments = std::max(1, sp.num_knots() - 3);
+  const int nb = std::max(1, static_cast<int>(std::ceil(segments * sp.dt / bin_s - 1e-9)));
+  const auto bin = [&](const ResidualRecord& rec) {
+    if (rec.segment < 0) return -1;
+    return std::min(nb - 1, static_cast<int>(std::floor((rec.segment + 0.5) * sp.dt / bin_s)));
+  };
+  const auto all = [](Family f, int row) { return VcGroupOf(f, row) <= kVcRobotPos && VcGroupOf(f, row) >= 0 ? 0 : -1; };
+  InformationOptions io;
+  io.elimination = Elimination::kBanded;
+  io.band = 48;
+  io.threads = c.threads;
+  BinnedScores bs;
+  try {
+    bs = ComputeBinnedScores(r->jp->problem(), io, bin, nb, all, 1);
+  } catch (const SolveError& e) {
+    std::fprintf(stderr, "warning: the per-parameter time-correlation check failed (%s)\n", e.what());
+    return node;
+  }
+  Eigen::MatrixXd& C = r->marg.cov;
+  const Eigen::MatrixXd& G = bs.G[0];
+  if (C.rows() != G.rows()) return node;
+  const int L = std::min(c.correlation_lags, nb - 1);
+  Eigen::MatrixXd M = G * G.transpose();
+  double sw2 = 1.0;
+  for (int l = 1; l <= L; ++l) {
+    const double w = 1.0 - static_cast<double>(l) / (L + 1);
+    const Eigen::MatrixXd X = G.leftCols(nb - l) * G.rightCols(nb - l).transpose();
+    M += w * (X + X.transpose());
+    sw2 += 2.0 * w * w;
+  }
+  int used = 0;
+  for (long n : bs.rows[0]) used += n > 0;
+  const double se = std::sqrt(2.0 * sw2 / std::max(1, used));
+  const Eigen::VectorXd q = (C * M * C).diagonal().cwiseQuotient(C.diagonal().cwiseMax(1e-300));
+  Eigen::VectorXd f = Eigen::VectorXd::Ones(C.rows());
+  YAML::Node widened;
+  for (Eigen::Index i = 0; i < C.rows(); ++i)
+    if (C(i, i) > 0 && q[i] > 1.0 + 3.0 * se) {
+      f[i] = std::sqrt(q[i]);
+      widened[r->marg.tangent_names[i]] = f[i];
+    }
+  C = f.asDiagonal() * C * f.asDiagonal();
+  node["null_se"] = se;
+  node["widened"] = static_cast<int>(widened.size());
+  node["sigma_factors"] = widened;
+  if (!c.quiet && widened.size() > 0)
+    std::fprintf(stderr, "time correlation: %zu sigmas widened beyond their groups' factors (largest %.2f)\n",
+                 widened.size(), f.maxCoeff());
+  return node;
+}
+
 // The covariance, the hold recheck at the solution and what the held values carry with them.
 void Covariance(JointRun* r, const CalibState& s_start) {
   const double t0 = WallSeconds();
@@ -676,6 +858,7 @@ void Covariance(JointRun* r, const CalibState& s_start) {
     }
     WarnTies(r->ties, r->c.degenerate_weak_factor);
   }
+  if (r->correlation_node) r->correlation_node["parameters"] = WidenRemainingCorrelation(r);
   r->t_cov = WallSeconds() - t0;
   WarnObservability(r->marg);
 }
@@ -843,6 +1026,7 @@ void FillSections(JointRun* r) {
   res.extra["time_references"] = refs;
   if (r->bias_node) res.extra["imu_bias"] = r->bias_node;
   if (r->variance_node) res.extra["variance_components"] = r->variance_node;
+  if (r->correlation_node) res.extra["time_correlation"] = r->correlation_node;
   if (r->use_camera && res.Find("camera.fx") && res.Find("camera.fx")->sigma) {
     const ProjectionUncertaintyGrid g = ProjectionUncertaintyOfResult(
         res, s.lens, r->d_in.camera.width, r->d_in.camera.height, ProjectionUncertaintyOptions{});
@@ -888,6 +1072,7 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   const CalibState s_start = run.s;
   SolveRounds(&run);
   EstimateVarianceComponents(&run);
+  EstimateTimeCorrelation(&run);
   Covariance(&run, s_start);
   FillEstimatesAndResiduals(&run);
   FillSections(&run);

@@ -2,3 +2,5 @@
 rigcal_add_test(crossval_split_test SOURCES split_test.cc LIBS rigcal::crossval)
 rigcal_add_test(crossval_sim_test SOURCES crossval_sim_test.cc LIBS rigcal::crossval rigcal::sim)
 add_dependencies(crossval_sim_test rigcal)
+rigcal_add_test(euroc_halves_test SOURCES euroc_halves_test.cc LIBS yaml-cpp LABELS slow)
+add_dependencies(euroc_halves_test rigcal)

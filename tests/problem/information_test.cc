@@ -247,6 +247,67 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
   EXPECT_NEAR(gr.share[0] + gr.share[1] + gr.share[2], np, 0.03 * np);
 }
 
+// The binned reduced scores (ComputeBinnedScores) against the dense computation on the banded chain: per row
+// g_j = J_c,j^T r_j - H_cn H_nn^-1 J_n,j^T r_j, summed per group (state observations 0, steps 1) and bin (records
+// k / 6), and squared per group (the row meat); at the least-squares solution the sum of all scores vanishes.
+TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolution) {
+  Chain chain(30, 7);
+  Problem& problem = chain.problem;
+  problem.Finalize();
+  InformationOptions o;
+  o.elimination = Elimination::kBanded;
+  o.band = 6;
+  const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn, nb = 5;
+  const auto bin = [](const ResidualRecord& r) { return r.index / 6; };
+  const auto group = [](Family f, int) { return f == Family::kRobotPose ? 0 : 1; };
+  struct Row {
+    Eigen::VectorXd j;
+    double r;
+    int g, b;
+  };
+  std::vector<Row> rows;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(np, np);
+  o.visit = [&](const RecordJacobian& rec) {
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rec.res.size(), np);
+    J.leftCols(nc) = rec.jc;
+    for (const auto& [col, Jn] : rec.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
+    H += J.transpose() * J;
+    const ResidualRecord& rr = problem.records()[rec.record];
+    for (int i = 0; i < J.rows(); ++i) rows.push_back({J.row(i).transpose(), rec.res[i], group(rr.family, i), bin(rr)});
+  };
+  ComputeInformation(problem, o);
+  o.visit = nullptr;
+  const Eigen::MatrixXd Hcn = H.topRightCorner(nc, nn), Hnn = H.bottomRightCorner(nn, nn);
+  const Eigen::MatrixXd R = Hcn * Hnn.inverse();
+  std::vector<Eigen::MatrixXd> G(2, Eigen::MatrixXd::Zero(nc, nb));
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(nc, 2);
+  for (const Row& w : rows) {
+    const Eigen::VectorXd g = w.j.head(nc) * w.r - R * (w.j.tail(nn) * w.r);
+    G[w.g].col(w.b) += g;
+    meat.col(w.g) += g.cwiseAbs2();
+  }
+  const BinnedScores bs = ComputeBinnedScores(problem, o, bin, nb, group, 2);
+  ASSERT_EQ(bs.G.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT((bs.G[k] - G[k]).norm(), 1e-9 * G[k].norm()) << k;
+    EXPECT_LT((bs.row_meat.col(k) - meat.col(k)).norm(), 1e-9 * meat.col(k).norm()) << k;
+    long n = 0;
+    for (long c : bs.rows[k]) n += c;
+    EXPECT_EQ(n, k == 0 ? 3 * 30 : 3 * 29);
+  }
+  EXPECT_GT((G[0] + G[1]).norm(), 1e-3);  // away from the solution the scores do not sum to zero
+  // At the solution: all scores sum to zero (each bin's alone does not).
+  ceres::Solver::Options so;
+  so.function_tolerance = so.gradient_tolerance = so.parameter_tolerance = 1e-15;
+  so.max_num_iterations = 100;
+  ceres::Solver::Summary sum;
+  ceres::Solve(so, &problem.ceres(), &sum);
+  const BinnedScores at = ComputeBinnedScores(problem, o, bin, nb, group, 2);
+  const Eigen::MatrixXd total = at.G[0] + at.G[1];
+  EXPECT_LT(total.rowwise().sum().norm(), 1e-6 * total.norm());  // 3e-8 relative here
+  EXPECT_GT(total.col(0).norm(), 1e-3);
+}
+
 TEST(Information, TangentJacobianOfQuaternionIsTheLeftPerturbation) {
   // d/dphi of f(Exp(phi) q) at 0 from the ambient Jacobian equals central differences.
   const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(0.3, -0.2, 0.5));

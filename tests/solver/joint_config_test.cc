@@ -81,5 +81,33 @@ TEST(JointConfigBiasAndNoise, DefaultsValuesAndBadValues) {
   EXPECT_NE(Error("variance_components:\n  estimate: sometimes\n").find("estimate"), std::string::npos);
 }
 
+// covariance: time_correlation (README, Sigmas under errors correlated in time) and the eye-to-hand names of the
+// pose blocks (calib_state.h: the slots' configuration names).
+TEST(JointConfigCovarianceAndRig, TimeCorrelationKeysAndEyeToHandBlockNames) {
+  const JointConfig d = LoadJointConfig("");
+  EXPECT_TRUE(d.time_correlation);
+  EXPECT_DOUBLE_EQ(d.correlation_bin_s, 1.0);
+  EXPECT_EQ(d.correlation_lags, 4);
+  const JointConfig c =
+      LoadJointConfig(Write("covariance:\n  time_correlation: false\n  correlation_bin: 2.5\n  correlation_lags: 2\n"));
+  EXPECT_FALSE(c.time_correlation);
+  EXPECT_DOUBLE_EQ(c.correlation_bin_s, 2.5);
+  EXPECT_EQ(c.correlation_lags, 2);
+  EXPECT_NE(Error("covariance:\n  correlation_bin: 0\n").find("correlation_bin"), std::string::npos);
+  EXPECT_NE(Error("covariance:\n  correlation_lags: -1\n").find("correlation_lags"), std::string::npos);
+  EXPECT_NE(Error("covariance:\n  time_correlation: maybe\n").find("time_correlation"), std::string::npos);
+  // T_base_cam / T_tool_target / T_target_imu select the same blocks as T_tool_cam / T_base_target / T_cam_imu.
+  const JointConfig e = LoadJointConfig(
+      Write("blocks:\n  T_base_cam: fixed\n  T_target_imu.translation: fixed\nnominal:\n  T_tool_target.translation: "
+            "[0.1, 0.2, 0.3]\n"));
+  EXPECT_EQ(e.blocks.tool_cam_rotation.mode, BlockMode::kFixed);
+  EXPECT_EQ(e.blocks.tool_cam_translation.mode, BlockMode::kFixed);
+  EXPECT_EQ(e.blocks.cam_imu_translation.mode, BlockMode::kFixed);
+  EXPECT_NE(e.blocks.cam_imu_rotation.mode, BlockMode::kFixed);
+  ASSERT_TRUE(e.blocks.base_target_translation.nominal);
+  EXPECT_DOUBLE_EQ((*e.blocks.base_target_translation.nominal)[2], 0.3);
+  EXPECT_NE(Error("blocks:\n  T_base_camera: fixed\n").find("T_base_camera"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rigcal

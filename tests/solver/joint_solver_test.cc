@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "rigcal/core/lie.h"
@@ -85,9 +86,48 @@ TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
   EXPECT_GT(dim, 45);
   EXPECT_LT(nees, 90.0) << "dim " << dim;
   EXPECT_GT(nees, 15.0) << "sigmas far too large? dim " << dim;
+  // White noise: the time-correlation check scales no group's noise (3 standard errors: 0.1 % by chance).
+  ASSERT_TRUE(out.result.extra["time_correlation"]);
+  EXPECT_FALSE(out.result.extra["time_correlation"]["solved_again"].as<bool>());
+  for (const auto& g : out.result.extra["time_correlation"]["groups"])
+    EXPECT_EQ(g.second["noise_factor"].as<double>(), 1.0) << g.first.as<std::string>();
   // Absolute accuracy on what matters most.
   EXPECT_LT(std::abs(err.at("clock.offset")), 0.5e-3);
   for (const char* n : {"T_cam_imu.tx", "T_cam_imu.ty", "T_cam_imu.tz"}) EXPECT_LT(std::abs(err.at(n)), 5e-3) << n;
+}
+
+// Corner noise correlated over the images (each corner an AR(1) process with a 2 s correlation time, as a lens or
+// target model a little off along a slowly changing view gives): the model's sigmas, which assume independent
+// errors, are too small (NEES far beyond its bound); the shipped time-correlation check finds the corners' long-run
+// ratio, scales their noise and solves again, and the NEES is back within its 99.9 % bound.
+TEST(JointSolver, CornerNoiseCorrelatedInTimeIsFoundAndTheScaledSigmasHold) {
+  SimConfig sc = TinyConfig(7);
+  sc.corner_correlation_s = 2.0;
+  const SimOutput sim = Simulate(sc);
+  const auto truth = TruthMap(sim.truth);
+  JointConfig c = QuietConfig();
+  c.time_correlation = false;
+  const JointOutput model = SolveJoint(sim.dataset, c);
+  c.time_correlation = true;
+  const JointOutput scaled = SolveJoint(sim.dataset, c);
+  int dim_m = 0, dim_s = 0;
+  const double nees_m = Nees(model.result, Errors(model.result, truth), &dim_m);
+  const double nees_s = Nees(scaled.result, Errors(scaled.result, truth), &dim_s);
+  const YAML::Node tc = scaled.result.extra["time_correlation"];
+  const double f_corners = tc["groups"]["corners"]["noise_factor"].as<double>();
+  std::printf("correlated corners: NEES %.1f with the model's sigmas, %.1f with the corners' noise x %.2f (long-run "
+              "ratio %.1f, null se %.2f; gyro %.2f, accel %.2f); dim %d; fx sigma %.3f -> %.3f px\n",
+              nees_m, nees_s, f_corners, tc["groups"]["corners"]["long_run_ratio"].as<double>(),
+              tc["groups"]["corners"]["null_se"].as<double>(), tc["groups"]["gyro"]["long_run_ratio"].as<double>(),
+              tc["groups"]["accel"]["long_run_ratio"].as<double>(), dim_s, *model.result.Find("camera.fx")->sigma,
+              *scaled.result.Find("camera.fx")->sigma);
+  ASSERT_EQ(dim_m, dim_s);
+  EXPECT_GT(nees_m, 88.0);  // the model's sigmas do not hold (99.9 % bound of chi-square, 51 dof: 88.0)
+  EXPECT_LT(nees_s, 88.0);
+  EXPECT_TRUE(tc["solved_again"].as<bool>());
+  EXPECT_GT(f_corners, 1.5);
+  EXPECT_EQ(tc["groups"]["gyro"]["noise_factor"].as<double>(), 1.0);  // the IMU's noise is white
+  EXPECT_GT(*scaled.result.Find("camera.fx")->sigma, 1.5 * *model.result.Find("camera.fx")->sigma);
 }
 
 TEST(JointSolver, FindsClockOffsetsOfTensOfSecondsWithoutAGuess) {
@@ -129,6 +169,7 @@ TEST(JointSolver, SchurCovarianceMatchesCeresCovariance) {
   sc.trajectory.axis_duration = 2.0;
   const SimOutput sim = Simulate(sc);
   JointConfig c = QuietConfig();
+  c.time_correlation = false;  // the model covariances compared (ceres::Covariance has no time-correlation widening)
   const JointOutput schur = SolveJoint(sim.dataset, c);
   c.covariance_method = "ceres";
   const JointOutput ref = SolveJoint(sim.dataset, c);

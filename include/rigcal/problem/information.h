@@ -87,6 +87,27 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
                                        int num_groups,
                                        int probes);
 
+// The scores of the calibration parameters per group of rows and bin of time, with the nuisance columns
+// eliminated: for row j (whitened residual r_j, tangent Jacobian rows J_c,j and J_n,j) its reduced score is
+//   g_j = J_c,j^T r_j - H_cn H_nn^-1 J_n,j^T r_j                (num_calibration)
+// (summed over all rows it is the reduced gradient, which vanishes at a least-squares solution). G[k] (num_calibration
+// x num_bins) sums the g_j of group k's rows (group(family, row) = k) in each bin (bin(record) = b; -1 leaves a
+// record out), and row_meat (num_calibration x num_groups) the squares g_j^2 of each group's rows. With errors
+// independent between rows the Newey-West meat of the binned scores, sum over |b - b'| <= L of
+// (1 - |b - b'| / (L + 1)) G_b G_b'^T, has the row meat's diagonal in expectation; with errors correlated in time it
+// is larger (Newey and West 1987). Banded elimination only.
+struct BinnedScores {
+  std::vector<Eigen::MatrixXd> G;  // per group: num_calibration x num_bins
+  Eigen::MatrixXd row_meat;        // num_calibration x num_groups
+  std::vector<std::vector<long>> rows;  // per group and bin
+};
+BinnedScores ComputeBinnedScores(const Problem& problem,
+                                 const InformationOptions& options,
+                                 const std::function<int(const ResidualRecord&)>& bin,
+                                 int num_bins,
+                                 const std::function<int(Family, int)>& group,
+                                 int num_groups);
+
 // The reference: ceres::Covariance (SPARSE_QR, SuiteSparse, losses applied) over the calibration blocks, inverted
 // back to the information form (tests/problem compares it with ComputeInformation). SolveError when rank deficient.
 Information ComputeCeresInformation(Problem& problem);

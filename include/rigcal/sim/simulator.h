@@ -14,7 +14,8 @@
 //              stamp (DESIGN.md); the path b_i is SimOutput::bias_path (kBiasPathFile beside ground_truth.yaml).
 //   camera     image at PC stamp t_c, t = t_robot(t_c - latency):
 //              T_cam_target = (T_base_tool(t) T_tool_cam)^-1 T_base_target, u = Project(intrinsics, T_cam_target X)
-//              + N(0, corner_px^2) per coordinate; corners behind the camera or outside [0, width-1] x
+//              + N(0, corner_px^2) per coordinate (white, or per corner an AR(1) process over the images with
+//              correlation time corner_noise_correlation); corners behind the camera or outside [0, width-1] x
 //              [0, height-1] dropped; images with fewer than min_corners corners dropped.
 //   gravity    g_base = Exp([tilt_x, tilt_y, 0]) (0, 0, -magnitude)  (GravityFromTilt), unless overridden.
 //   marks      measured_in_base = T_base_target point_in_target + N(0, sigma^2 I).
@@ -97,6 +98,9 @@ struct SimConfig {
   int width = 1280;        // px
   int height = 1024;       // px
   double corner_px = 0.3;  // px, std per coordinate
+  // s, correlation time of each corner's noise over the images (camera.corner_noise_correlation; 0: white): an AR(1)
+  // process per target corner, as a lens or target model a little off gives along a slowly changing view.
+  double corner_correlation_s = 0.0;
   int min_corners = 8;     // images with fewer corners are dropped
   // Target (checkerboard on the floor).
   int target_rows = 6;          // inner corners along target y

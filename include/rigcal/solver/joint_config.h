@@ -99,6 +99,13 @@ struct JointConfig {
   // "schur": Schur complement over the trajectory with CHOLMOD (default);
   // "ceres": ceres::Covariance with SPARSE_QR (SuiteSparse), the reference on small problems.
   std::string covariance_method = "schur";
+  // covariance.time_correlation: per sensor group, the long-run ratio of its reduced scores (Newey-West over bins of
+  // correlation_bin s, Bartlett over correlation_lags bins, against the row-by-row meat); where it exceeds what
+  // independent errors give by chance (3 standard errors) the group's noise is scaled by its square root and the
+  // problem solved again (README, Sigmas under errors correlated in time).
+  bool time_correlation = true;
+  double correlation_bin_s = 1.0;
+  int correlation_lags = 4;
   bool quiet = false;
 };
 

@@ -858,7 +858,7 @@ void Covariance(JointRun* r, const CalibState& s_start) {
     }
     WarnTies(r->ties, r->c.degenerate_weak_factor);
   }
-  if (r->correlation_node) r->correlation_node["parameters"] = WidenRemainingCorrelation(r);
+  if (r->correlation_node.IsMap()) r->correlation_node["parameters"] = WidenRemainingCorrelation(r);
   r->t_cov = WallSeconds() - t0;
   WarnObservability(r->marg);
 }
@@ -1026,7 +1026,7 @@ void FillSections(JointRun* r) {
   res.extra["time_references"] = refs;
   if (r->bias_node) res.extra["imu_bias"] = r->bias_node;
   if (r->variance_node) res.extra["variance_components"] = r->variance_node;
-  if (r->correlation_node) res.extra["time_correlation"] = r->correlation_node;
+  if (r->correlation_node.IsMap()) res.extra["time_correlation"] = r->correlation_node;
   if (r->use_camera && res.Find("camera.fx") && res.Find("camera.fx")->sigma) {
     const ProjectionUncertaintyGrid g = ProjectionUncertaintyOfResult(
         res, s.lens, r->d_in.camera.width, r->d_in.camera.height, ProjectionUncertaintyOptions{});

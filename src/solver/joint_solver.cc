@@ -10,6 +10,7 @@
 #include <string>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -662,6 +663,33 @@ void RecheckHolds(JointRun* r, const CalibState& s_start) {
   ComputeMarginal(r);
 }
 
+// The reduced scores of the joint problem's rows per group (group(family, row)) in time bins of
+// covariance.correlation_bin s (ComputeBinnedScores; priors, which have no segment, left out). False, with a
+// warning, when the trajectory's elimination fails.
+bool TimeBinnedScores(JointRun* r, const std::function<int(Family, int)>& group, int num_groups, BinnedScores* out,
+                      int* num_bins) {
+  const PoseSpline& sp = r->s.spline;
+  const double bin_s = r->c.correlation_bin_s;
+  const int segments = std::max(1, sp.num_knots() - 3);
+  const int nb = std::max(1, static_cast<int>(std::ceil(segments * sp.dt / bin_s - 1e-9)));
+  const auto bin = [&](const ResidualRecord& rec) {
+    if (rec.segment < 0) return -1;
+    return std::min(nb - 1, static_cast<int>(std::floor((rec.segment + 0.5) * sp.dt / bin_s)));
+  };
+  InformationOptions io;
+  io.elimination = Elimination::kBanded;
+  io.band = 48;
+  io.threads = r->c.threads;
+  try {
+    *out = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, num_groups);
+  } catch (const SolveError& e) {
+    std::fprintf(stderr, "warning: the time-correlation check failed (%s); the sigmas are the model's\n", e.what());
+    return false;
+  }
+  *num_bins = nb;
+  return true;
+}
+
 // Noise correlated in time (covariance.time_correlation; README, Sigmas under errors correlated in time). The
 // model's covariance holds for errors independent between rows; real recordings have errors that persist over many
 // frames and samples (a lens or target model a little off along a slowly changing view, vibration, unmodelled
@@ -681,30 +709,14 @@ void EstimateTimeCorrelation(JointRun* r) {
   if (!c.time_correlation || c.covariance_method == "ceres") return;
   const double t0 = WallSeconds();
   ComputeMarginal(r);
-  const PoseSpline& sp = r->s.spline;
-  const double bin_s = c.correlation_bin_s;
-  const int segments = std::max(1, sp.num_knots() - 3);
-  const int nb = std::max(1, static_cast<int>(std::ceil(segments * sp.dt / bin_s - 1e-9)));
-  const auto bin = [&](const ResidualRecord& rec) {
-    if (rec.segment < 0) return -1;  // priors: not measurements in time
-    return std::min(nb - 1, static_cast<int>(std::floor((rec.segment + 0.5) * sp.dt / bin_s)));
-  };
   constexpr int kGroups = kVcRobotPos + 1;  // the measurement groups (the walks' priors are not in time)
   const auto group = [](Family f, int row) {
     const int g = VcGroupOf(f, row);
     return g < kGroups ? g : -1;
   };
-  InformationOptions io;
-  io.elimination = Elimination::kBanded;
-  io.band = 48;
-  io.threads = c.threads;
   BinnedScores bs;
-  try {
-    bs = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, kGroups);
-  } catch (const SolveError& e) {
-    std::fprintf(stderr, "warning: the time-correlation check failed (%s); the sigmas are the model's\n", e.what());
-    return;
-  }
+  int nb = 0;
+  if (!TimeBinnedScores(r, group, kGroups, &bs, &nb)) return;
   // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
   // rests on its own second of data; hundreds of them would outweigh the dozens of calibration entries).
   Eigen::VectorXd Cd = r->marg.cov.diagonal();
@@ -753,7 +765,7 @@ void EstimateTimeCorrelation(JointRun* r) {
       "per sensor group: the long-run (Newey-West, Bartlett) over the row-by-row meat of its reduced scores, "
       "weighted by the model's variances; where it exceeds 1 + 3 null_se the group's noise is scaled by its square "
       "root and the problem solved again";
-  node["bin_s"] = bin_s;
+  node["bin_s"] = c.correlation_bin_s;
   node["lags"] = L;
   node["groups"] = groups;
   node["solved_again"] = any;
@@ -790,26 +802,13 @@ void EstimateTimeCorrelation(JointRun* r) {
 YAML::Node WidenRemainingCorrelation(JointRun* r) {
   const JointConfig& c = r->c;
   YAML::Node node;
-  const PoseSpline& sp = r->s.spline;
-  const double bin_s = c.correlation_bin_s;
-  const int segments = std::max(1, sp.num_knots() - 3);
-  const int nb = std::max(1, static_cast<int>(std::ceil(segments * sp.dt / bin_s - 1e-9)));
-  const auto bin = [&](const ResidualRecord& rec) {
-    if (rec.segment < 0) return -1;
-    return std::min(nb - 1, static_cast<int>(std::floor((rec.segment + 0.5) * sp.dt / bin_s)));
+  const auto all = [](Family f, int row) {
+    const int g = VcGroupOf(f, row);
+    return g >= 0 && g <= kVcRobotPos ? 0 : -1;
   };
-  const auto all = [](Family f, int row) { return VcGroupOf(f, row) <= kVcRobotPos && VcGroupOf(f, row) >= 0 ? 0 : -1; };
-  InformationOptions io;
-  io.elimination = Elimination::kBanded;
-  io.band = 48;
-  io.threads = c.threads;
   BinnedScores bs;
-  try {
-    bs = ComputeBinnedScores(r->jp->problem(), io, bin, nb, all, 1);
-  } catch (const SolveError& e) {
-    std::fprintf(stderr, "warning: the per-parameter time-correlation check failed (%s)\n", e.what());
-    return node;
-  }
+  int nb = 0;
+  if (!TimeBinnedScores(r, all, 1, &bs, &nb)) return node;
   Eigen::MatrixXd& C = r->marg.cov;
   const Eigen::MatrixXd& G = bs.G[0];
   if (C.rows() != G.rows()) return node;

@@ -182,13 +182,19 @@ struct Chain {
   }
 };
 
+// Banded elimination as the chain needs it: a state and its neighbour, 6 columns.
+InformationOptions ChainBand() {
+  InformationOptions o;
+  o.elimination = Elimination::kBanded;
+  o.band = 6;
+  return o;
+}
+
 TEST(Information, BandedChainMatchesCeresCovariance) {
   Chain chain(40, 3);
   Problem& problem = chain.problem;
   problem.Finalize();
-  InformationOptions o;
-  o.elimination = Elimination::kBanded;
-  o.band = 6;
+  InformationOptions o = ChainBand();
   o.threads = 2;
   const Information info = ComputeInformation(problem, o);
   const Information ref = ComputeCeresInformation(problem);
@@ -212,9 +218,7 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
     return f == Family::kRobotPose ? 0 : f == Family::kImu ? 1 : f == Family::kGyroWalk ? 2 : -1;
   };
   // Dense J (rows x [calibration, nuisance]) from the records.
-  InformationOptions o;
-  o.elimination = Elimination::kBanded;
-  o.band = 6;
+  InformationOptions o = ChainBand();
   const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn;
   std::vector<Eigen::MatrixXd> Jg(3, Eigen::MatrixXd(0, np));
   o.visit = [&](const RecordJacobian& r) {
@@ -254,9 +258,7 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
   Chain chain(30, 7);
   Problem& problem = chain.problem;
   problem.Finalize();
-  InformationOptions o;
-  o.elimination = Elimination::kBanded;
-  o.band = 6;
+  InformationOptions o = ChainBand();
   const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn, nb = 5;
   const auto bin = [](const ResidualRecord& r) { return r.index / 6; };
   const auto group = [](Family f, int) { return f == Family::kRobotPose ? 0 : 1; };

@@ -531,7 +531,14 @@ def camera_residuals_section(rep, res, path, size):
         return
     e = np.hypot(du, dv)
     fig, ax = plt.subplots(figsize=(7, 5.5))
-    sc = ax.scatter(u, v, c=e, s=2, cmap="inferno", vmin=0, vmax=np.percentile(e, 99))
+    # The residual vectors (predicted - measured) at their corners, magnified so that the 99th percentile is 4 % of
+    # the image width, coloured by their length; at most 4000 arrows (every k-th corner).
+    e99 = max(float(np.percentile(e, 99)), 1e-12)
+    width = size[0] if size else max(float(np.max(u)) - float(np.min(u)), 1.0)
+    gain = 0.04 * width / e99
+    step = max(1, len(u) // 4000)
+    sc = ax.quiver(u[::step], v[::step], du[::step], dv[::step], e[::step], cmap="inferno", clim=(0, e99),
+                   angles="xy", scale_units="xy", scale=1.0 / gain, width=0.002)
     if out.any():
         ax.scatter(ou, ov, marker="x", s=18, c="red", lw=0.8, label="rejected (%d)" % int(out.sum()))
         ax.legend(loc="upper right", fontsize=8)
@@ -544,8 +551,10 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_xlabel("u [px]")
     ax.set_ylabel("v [px]")
     fig.colorbar(sc, ax=ax, label="|residual| [px]")
-    ax.set_title("Reprojection error over the image")
-    rep.figure(fig, "reprojection_scatter.png", "Corner positions coloured by their reprojection error")
+    ax.set_title("Reprojection residual vectors over the image (x %.0f)" % gain)
+    rep.figure(fig, "reprojection_scatter.png",
+               "Residual vectors (predicted - measured) at the corners, magnified %.0f times, coloured by their length "
+               "(px)%s" % (gain, "" if step == 1 else "; every %d-th corner" % step))
 
     fig, ax = plt.subplots(figsize=(5, 5))
     ax.scatter(du, dv, s=1, alpha=0.3)

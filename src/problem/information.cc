@@ -361,6 +361,26 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   return out;
 }
 
+Eigen::MatrixXd NeweyWestMeat(const Eigen::MatrixXd& G, int lags) {
+  const Eigen::Index n = G.cols();
+  Eigen::MatrixXd M = G * G.transpose();
+  for (int l = 1; l <= lags && l < n; ++l) {
+    const double w = 1.0 - static_cast<double>(l) / (lags + 1);
+    const Eigen::MatrixXd X = G.leftCols(n - l) * G.rightCols(n - l).transpose();
+    M += w * (X + X.transpose());
+  }
+  return M;
+}
+
+double NeweyWestNullSpread(int lags, int times) {
+  double sw2 = 1.0;
+  for (int l = 1; l <= lags; ++l) {
+    const double w = 1.0 - static_cast<double>(l) / (lags + 1);
+    sw2 += 2.0 * w * w;
+  }
+  return std::sqrt(2.0 * sw2 / std::max(1, times));
+}
+
 double GroupRedundancy::TrimmedFactor(int g, double k, int* rejected) const {
   if (rejected) *rejected = 0;
   const double red = Redundancy(g);

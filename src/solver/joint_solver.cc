@@ -131,6 +131,7 @@ struct JointRun {
   YAML::Node bias_node;      // result.yaml imu_bias: the model chosen per sensor and why
   YAML::Node variance_node;  // result.yaml variance_components:
   YAML::Node correlation_node;  // result.yaml time_correlation:
+  bool marg_current = false;    // info and marg are those of the current solution (SolveRounds clears it)
 };
 
 // The configuration as solved: camera_imu holds the two robot transforms and the clock offset; the input checks.
@@ -468,6 +469,7 @@ void HoldAtStart(JointRun* r) {
 void SolveRounds(JointRun* r) {
   const JointConfig& c = r->c;
   const double t0 = WallSeconds();
+  r->marg_current = false;
   for (int round = 1; round <= c.max_segment_rounds; ++round) {
     r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
     ceres::Problem& problem = r->jp->problem().ceres();
@@ -630,6 +632,7 @@ const std::pair<Eigen::MatrixXd, std::vector<std::string>>& FreeInformation(Join
 void ComputeMarginal(JointRun* r) {
   r->info = r->jp->ComputeInformation(r->c.covariance_method);
   r->marg = Marginalise(r->info.S, r->jp->CalibrationNames(), r->c.unobservable_ratio);
+  r->marg_current = true;
 }
 
 // The check at the start used the information at the initial estimate, which a degenerate initialisation can
@@ -735,17 +738,11 @@ void EstimateTimeCorrelation(JointRun* r) {
     int used = 0;
     for (long n : bs.rows[g]) used += n > 0;
     if (used == 0) continue;
-    Eigen::VectorXd hac = G.cwiseAbs2().rowwise().sum();
-    double sw2 = 1.0;
-    for (int l = 1; l <= L; ++l) {
-      const double w = 1.0 - static_cast<double>(l) / (L + 1);
-      hac += 2.0 * w * (G.leftCols(nb - l).cwiseProduct(G.rightCols(nb - l))).rowwise().sum();
-      sw2 += 2.0 * w * w;
-    }
+    const Eigen::VectorXd hac = NeweyWestMeat(G, L).diagonal();
     const double den = Cd.dot(bs.row_meat.col(g));
     if (!(den > 0)) continue;
     const double rho = Cd.dot(hac) / den;
-    const double se = std::sqrt(2.0 * sw2 / used);
+    const double se = NeweyWestNullSpread(L, used);
     if (rho > 1.0 + 3.0 * se) {
       factor[g] = std::sqrt(rho);
       any = true;
@@ -813,17 +810,10 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   const Eigen::MatrixXd& G = bs.G[0];
   if (C.rows() != G.rows()) return node;
   const int L = std::min(c.correlation_lags, nb - 1);
-  Eigen::MatrixXd M = G * G.transpose();
-  double sw2 = 1.0;
-  for (int l = 1; l <= L; ++l) {
-    const double w = 1.0 - static_cast<double>(l) / (L + 1);
-    const Eigen::MatrixXd X = G.leftCols(nb - l) * G.rightCols(nb - l).transpose();
-    M += w * (X + X.transpose());
-    sw2 += 2.0 * w * w;
-  }
+  const Eigen::MatrixXd M = NeweyWestMeat(G, L);
   int used = 0;
   for (long n : bs.rows[0]) used += n > 0;
-  const double se = std::sqrt(2.0 * sw2 / std::max(1, used));
+  const double se = NeweyWestNullSpread(L, used);
   const Eigen::VectorXd q = (C * M * C).diagonal().cwiseQuotient(C.diagonal().cwiseMax(1e-300));
   Eigen::VectorXd f = Eigen::VectorXd::Ones(C.rows());
   YAML::Node widened;
@@ -845,7 +835,7 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
 // The covariance, the hold recheck at the solution and what the held values carry with them.
 void Covariance(JointRun* r, const CalibState& s_start) {
   const double t0 = WallSeconds();
-  ComputeMarginal(r);
+  if (!r->marg_current) ComputeMarginal(r);  // EstimateTimeCorrelation's, when it did not solve again
   RecheckHolds(r, s_start);
   if (!r->holds.list().empty()) {
     // What the held values carry with them, from the information at the solution with nothing held.

@@ -279,12 +279,7 @@ void WhiteAndHac(const PoseOnlyConfig& c, const PoseOnlyInit& in, const Problem&
   for (long i = 0; i < N; ++i) G.row(i) = scores[i].transpose();
   out->hac_lag = static_cast<int>(std::round(c.hac_lag_s / std::max(1e-9, Median(in.cam_dt))));
   out->hac_lag = std::min<int>(out->hac_lag, static_cast<int>(N) - 1);
-  Eigen::MatrixXd Omega = G.transpose() * G;
-  for (int l = 1; l <= out->hac_lag; ++l) {
-    const double w = 1.0 - static_cast<double>(l) / (out->hac_lag + 1);
-    const Eigen::MatrixXd X = G.bottomRows(N - l).transpose() * G.topRows(N - l);
-    Omega += w * (X + X.transpose());
-  }
+  const Eigen::MatrixXd Omega = NeweyWestMeat(G.transpose(), out->hac_lag);
   out->hac = out->white * Omega * out->white;  // H^-1 = the white covariance of the whitened problem
 }
 

@@ -108,6 +108,13 @@ BinnedScores ComputeBinnedScores(const Problem& problem,
                                  const std::function<int(Family, int)>& group,
                                  int num_groups);
 
+// The Newey-West (Bartlett) meat of time-ordered scores, the columns of G (parameters x times):
+//   M = sum_t g_t g_t^T + sum_{l=1..lags} (1 - l / (lags + 1)) sum_t (g_t g_{t+l}^T + g_{t+l} g_t^T),
+// and the spread of a variance ratio built on it when the scores are independent, sqrt(2 sum_{|l|<=lags} w_l^2 /
+// times) (times: the columns that carry rows).
+Eigen::MatrixXd NeweyWestMeat(const Eigen::MatrixXd& G, int lags);
+double NeweyWestNullSpread(int lags, int times);
+
 // The reference: ceres::Covariance (SPARSE_QR, SuiteSparse, losses applied) over the calibration blocks, inverted
 // back to the information form (tests/problem compares it with ComputeInformation). SolveError when rank deficient.
 Information ComputeCeresInformation(Problem& problem);

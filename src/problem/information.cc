@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <memory>
+#include <mutex>
 #include <random>
 #include <thread>
 
@@ -189,19 +191,93 @@ Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, BandFactor* 
   return chol->solve(Eigen::MatrixXd(A.Hcn.transpose()));
 }
 
-// S = H_cc - H_cn H_nn^-1 H_nc with the banded H_nn factored by CHOLMOD.
-Eigen::MatrixXd SchurBanded(const Accumulator& A, int nn, int width) {
-  BandFactor chol;
-  const Eigen::MatrixXd X = FactorBand(A, nn, width, &chol);  // nn x nc
-  return A.Hcc - A.Hcn * X;
-}
-
 // The diagonal block at column c0 of the band (block x block, symmetric).
 Eigen::MatrixXd DiagonalBlock(const Accumulator& A, int c0, int block) {
   Eigen::MatrixXd H(block, block);
   for (int j = 0; j < block; ++j)
     for (int i = j; i < block; ++i) H(i, j) = H(j, i) = A.band[static_cast<size_t>(c0 + j) * block + (i - j)];
   return H;
+}
+
+
+// One pass over the records on `threads` threads (records tid, tid + n, ...): fn(tid, record index, residuals,
+// tangent Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
+using RecordFn =
+    std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
+void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
+  const int n = std::max(1, threads);
+  std::vector<std::exception_ptr> failure(n);
+  auto work = [&](int t) {
+    try {
+      std::vector<double> res;
+      std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+      const auto& recs = p.records();
+      for (size_t ri = t; ri < recs.size(); ri += n) {
+        if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
+          if (throw_on_fail)
+            throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
+          continue;
+        }
+        fn(t, static_cast<int>(ri), res, tj);
+      }
+    } catch (...) {
+      failure[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& t : pool) t.join();
+  for (const auto& f : failure)
+    if (f) std::rethrow_exception(f);
+}
+
+// What the cache is valid for: the options that shape the accumulator, the records and every parameter block's
+// constant flag and values (NaN never compares equal: no reuse).
+std::vector<double> CacheKey(const Problem& p, const InformationOptions& o) {
+  std::vector<double*> blocks;
+  p.ceres().GetParameterBlocks(&blocks);
+  std::vector<double> key = {static_cast<double>(o.elimination), static_cast<double>(BandWidth(o)),
+                             o.throw_on_failed_evaluation ? 1.0 : 0.0, static_cast<double>(p.records().size()),
+                             static_cast<double>(blocks.size())};
+  for (const double* b : blocks) {
+    key.push_back(p.ceres().IsParameterBlockConstant(b) ? 1.0 : 0.0);
+    key.insert(key.end(), b, b + p.ceres().ParameterBlockSize(b));
+  }
+  return key;
+}
+
+}  // namespace
+
+struct InformationCache {
+  std::vector<double> key;
+  Accumulator A;
+  std::unique_ptr<BandFactor> chol;  // kBanded with nuisance columns, once factored
+  Eigen::MatrixXd X;                 // H_nn^-1 H_nc
+};
+
+namespace {
+
+// The accumulator at the problem's current values: the cached one when nothing changed since it was computed
+// (a pass with a visitor always runs, and refreshes the cache).
+std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOptions& o) {
+  std::vector<double> key = CacheKey(p, o);
+  std::lock_guard<std::mutex> lock(p.information_mutex());
+  std::shared_ptr<InformationCache>& slot = p.information_cache();
+  if (slot && !o.visit && slot->key == key) return slot;
+  auto c = std::make_shared<InformationCache>();
+  c->key = std::move(key);
+  c->A = Accumulate(p, o);
+  slot = c;
+  return c;
+}
+
+// The cache's H_nn factored and X = H_nn^-1 H_nc (banded elimination with nuisance columns).
+void EnsureFactored(InformationCache* c, int nn, int width) {
+  if (c->chol) return;
+  auto chol = std::make_unique<BandFactor>();
+  c->X = FactorBand(c->A, nn, width, chol.get());
+  c->chol = std::move(chol);
 }
 
 }  // namespace
@@ -212,14 +288,16 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
     throw SolveError("information: nuisance blocks need an elimination (banded or block diagonal)");
   if (o.elimination == Elimination::kBlockDiagonal && nn % o.block != 0)
     throw SolveError("information: the nuisance columns are not a whole number of diagonal blocks");
-  Accumulator A = Accumulate(p, o);
+  const std::shared_ptr<InformationCache> cache = Cached(p, o);
+  const Accumulator& A = cache->A;
   Information info;
   info.num_calibration = nc;
   info.num_nuisance = nn;
   if (nn == 0) {
     info.S = A.Hcc;
   } else if (o.elimination == Elimination::kBanded) {
-    info.S = SchurBanded(A, nn, o.band);
+    EnsureFactored(cache.get(), nn, o.band);
+    info.S = A.Hcc - A.Hcn * cache->X;
   } else {
     info.S = A.Hcc;
     for (int c0 = 0; c0 < nn; c0 += o.block) {
@@ -234,7 +312,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   info.num_residuals = A.m;
   info.chi2_by_family = A.chi2_by_family;
   info.rows_by_family = A.rows_by_family;
-  if (o.keep_blocks) info.h_cn = std::move(A.Hcn);
+  if (o.keep_blocks) info.h_cn = A.Hcn;
   return info;
 }
 
@@ -247,10 +325,11 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   const int nc = p.num_calibration(), nn = p.num_nuisance(), n = nc + nn;
   InformationOptions oa = o;
   oa.visit = nullptr;
-  const Accumulator A = Accumulate(p, oa);
+  const std::shared_ptr<InformationCache> cache = Cached(p, oa);
+  const Accumulator& A = cache->A;
   // H = [Hcc Hcn; Hnc Hnn]: Hnn banded (CHOLMOD), S = Hcc - Hcn Hnn^-1 Hnc (LDLT).
-  BandFactor chol;
-  const Eigen::MatrixXd X = FactorBand(A, nn, o.band, &chol);
+  EnsureFactored(cache.get(), nn, o.band);
+  const Eigen::MatrixXd& X = cache->X;
   const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
   // Rademacher probes over all n columns (calibration first, then nuisance).
@@ -259,47 +338,74 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   Eigen::MatrixXd Z(n, probes);
   for (int j = 0; j < probes; ++j)
     for (int i = 0; i < n; ++i) Z(i, j) = coin(rng) ? 1.0 : -1.0;
-  // V_g = H_g Z, accumulated row by row: V_g += J_r^T (J_r Z).
-  std::vector<Eigen::MatrixXd> V(num_groups, Eigen::MatrixXd::Zero(n, probes));
+  // V_g = H_g Z, accumulated row by row on every thread: V_g += J_r^T (J_r Z); the partial sums added in thread
+  // order. A record on calibration blocks alone (a prior between bias knots) has its share exactly: sum over its
+  // rows of J_r S^-1 J_r^T (S^-1 the calibration block of H^-1), from the rows kept aside.
+  struct Part {
+    std::vector<Eigen::MatrixXd> V;
+    std::vector<double> ss, rows;
+    std::vector<std::vector<float>> abs_rows;
+    std::vector<std::pair<int, Eigen::RowVectorXd>> calibration_rows;
+  };
+  const int threads = std::max(1, o.threads);
+  std::vector<Part> parts(threads);
+  for (Part& q : parts) {
+    q.V.assign(num_groups, Eigen::MatrixXd::Zero(n, probes));
+    q.ss.assign(num_groups, 0.0);
+    q.rows.assign(num_groups, 0.0);
+    q.abs_rows.assign(num_groups, {});
+  }
+  ForEachRecord(p, threads, false, [&](int t, int ri, const std::vector<double>& res,
+                                       const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
+    Part& q = parts[t];
+    const ResidualRecord& r = p.records()[ri];
+    bool calibration_only = true;
+    for (const auto& b : tj) calibration_only = calibration_only && b.first >= 0;
+    Eigen::RowVectorXd y(probes);
+    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
+      const int g = group(r.family, row);
+      if (g < 0 || g >= num_groups) continue;
+      q.ss[g] += res[row] * res[row];
+      q.rows[g] += 1;
+      q.abs_rows[g].push_back(static_cast<float>(std::abs(res[row])));
+      if (calibration_only) {
+        Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
+        for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
+        q.calibration_rows.push_back({g, std::move(j)});
+        continue;
+      }
+      y.setZero();
+      for (const auto& [code, J] : tj) {
+        const int c0 = code >= 0 ? code : nc + (-code - 1);
+        y.noalias() += J.row(row) * Z.middleRows(c0, J.cols());
+      }
+      for (const auto& [code, J] : tj) {
+        const int c0 = code >= 0 ? code : nc + (-code - 1);
+        q.V[g].middleRows(c0, J.cols()).noalias() += J.row(row).transpose() * y;
+      }
+    }
+  });
   GroupRedundancy out;
   out.ss.assign(num_groups, 0.0);
   out.rows.assign(num_groups, 0.0);
   out.share.assign(num_groups, 0.0);
   out.exact.assign(num_groups, 0.0);
   out.abs_rows.assign(num_groups, {});
-  std::vector<std::vector<float>>& abs_rows = out.abs_rows;
-  // A record on calibration blocks alone (a prior between bias knots) has its share exactly:
-  // sum over its rows of J_r S^-1 J_r^T (S^-1 the calibration block of H^-1).
+  std::vector<Eigen::MatrixXd> V = std::move(parts[0].V);
   Eigen::MatrixXd S_inv;
-  std::vector<double> res;
-  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
-  for (const ResidualRecord& r : p.records()) {
-    if (!RecordTangents(p.table(), r, &res, &tj)) continue;
-    bool calibration_only = true;
-    for (const auto& b : tj) calibration_only = calibration_only && b.first >= 0;
-    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
-      const int g = group(r.family, row);
-      if (g < 0 || g >= num_groups) continue;
-      out.ss[g] += res[row] * res[row];
-      out.rows[g] += 1;
-      abs_rows[g].push_back(static_cast<float>(std::abs(res[row])));
-      if (calibration_only) {
-        if (S_inv.size() == 0) S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
-        Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
-        for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
-        out.exact[g] += j * S_inv * j.transpose();
-        continue;
-      }
-      Eigen::RowVectorXd y = Eigen::RowVectorXd::Zero(probes);
-      for (const auto& [code, J] : tj) {
-        const int c0 = code >= 0 ? code : nc + (-code - 1);
-        y += J.row(row) * Z.middleRows(c0, J.cols());
-      }
-      for (const auto& [code, J] : tj) {
-        const int c0 = code >= 0 ? code : nc + (-code - 1);
-        V[g].middleRows(c0, J.cols()) += J.row(row).transpose() * y;
-      }
+  for (int t = 0; t < threads; ++t) {
+    Part& q = parts[t];
+    for (int g = 0; g < num_groups; ++g) {
+      if (t > 0) V[g] += q.V[g];
+      out.ss[g] += q.ss[g];
+      out.rows[g] += q.rows[g];
+      out.abs_rows[g].insert(out.abs_rows[g].end(), q.abs_rows[g].begin(), q.abs_rows[g].end());
     }
+    for (const auto& [g, j] : q.calibration_rows) {
+      if (S_inv.size() == 0) S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
+      out.exact[g] += j * S_inv * j.transpose();
+    }
+    q = Part();
   }
   // share_g = mean_j z_j^T H^-1 V_g,j with H^-1 by blocks: Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y),
   // xn = Y - Hnn^-1 Hnc xc.
@@ -309,7 +415,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
       out.share[g] = out.exact[g];
       continue;
     }
-    const Eigen::MatrixXd Y = chol.solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
+    const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
     const Eigen::MatrixXd xc = S_ldlt.solve(Eigen::MatrixXd(V[g].topRows(nc) - A.Hcn * Y));
     const Eigen::MatrixXd xn = Y - X * xc;
     double t = 0;
@@ -329,34 +435,45 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   const int nc = p.num_calibration(), nn = p.num_nuisance();
   InformationOptions oa = o;
   oa.visit = nullptr;
-  const Accumulator A = Accumulate(p, oa);
-  BandFactor chol;
-  const Eigen::MatrixXd X = nn > 0 ? FactorBand(A, nn, o.band, &chol) : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
-  BinnedScores out;
-  out.G.assign(num_groups, Eigen::MatrixXd::Zero(nc, num_bins));
-  out.row_meat = Eigen::MatrixXd::Zero(nc, num_groups);
-  out.rows.assign(num_groups, std::vector<long>(num_bins, 0));
-  std::vector<double> res;
-  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
-  Eigen::VectorXd g(nc);
-  for (const ResidualRecord& r : p.records()) {
+  const std::shared_ptr<InformationCache> cache = Cached(p, oa);
+  if (nn > 0) EnsureFactored(cache.get(), nn, o.band);
+  const Eigen::MatrixXd X = nn > 0 ? cache->X : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
+  const int threads = std::max(1, o.threads);
+  std::vector<BinnedScores> parts(threads);
+  for (BinnedScores& q : parts) {
+    q.G.assign(num_groups, Eigen::MatrixXd::Zero(nc, num_bins));
+    q.row_meat = Eigen::MatrixXd::Zero(nc, num_groups);
+    q.rows.assign(num_groups, std::vector<long>(num_bins, 0));
+  }
+  ForEachRecord(p, threads, false, [&](int t, int ri, const std::vector<double>& res,
+                                       const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
+    const ResidualRecord& r = p.records()[ri];
     const int b = bin(r);
-    if (b < 0 || b >= num_bins) continue;
-    if (!RecordTangents(p.table(), r, &res, &tj)) continue;
+    if (b < 0 || b >= num_bins) return;
+    BinnedScores& q = parts[t];
+    Eigen::VectorXd g(nc);
     for (int row = 0; row < static_cast<int>(res.size()); ++row) {
       const int k = group(r.family, row);
       if (k < 0 || k >= num_groups) continue;
       g.setZero();
       for (const auto& [code, J] : tj) {
         if (code >= 0)
-          g.segment(code, J.cols()) += J.row(row).transpose() * res[row];
+          g.segment(code, J.cols()).noalias() += J.row(row).transpose() * res[row];
         else  // H_cn H_nn^-1 J_n^T r = X^T J_n^T r
           g.noalias() -= X.middleRows(-code - 1, J.cols()).transpose() * (J.row(row).transpose() * res[row]);
       }
-      out.G[k].col(b) += g;
-      out.row_meat.col(k) += g.cwiseAbs2();
-      ++out.rows[k][b];
+      q.G[k].col(b) += g;
+      q.row_meat.col(k) += g.cwiseAbs2();
+      ++q.rows[k][b];
     }
+  });
+  BinnedScores out = std::move(parts[0]);
+  for (int t = 1; t < threads; ++t) {
+    for (int k = 0; k < num_groups; ++k) {
+      out.G[k] += parts[t].G[k];
+      for (int b = 0; b < num_bins; ++b) out.rows[k][b] += parts[t].rows[k][b];
+    }
+    out.row_meat += parts[t].row_meat;
   }
   return out;
 }

@@ -310,6 +310,47 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
   EXPECT_GT(total.col(0).norm(), 1e-3);
 }
 
+// The passes after a solve share one accumulation of H while the values stay (the problem's information cache): a
+// changed value is seen at once (the result equals ceres::Covariance's at the new
+// values), and the threaded passes give what one thread gives.
+TEST(Information, CachedInformationFollowsTheValuesAndThreadsAgree) {
+  Chain chain(30, 11);
+  Problem& problem = chain.problem;
+  problem.Finalize();
+  InformationOptions o = ChainBand();
+  const Information a = ComputeInformation(problem, o);
+  const Information a2 = ComputeInformation(problem, o);  // from the cache: the same figures
+  EXPECT_EQ((a.S - a2.S).norm(), 0.0);
+  chain.qc[0] += 0.3;  // a rotation moved (un-normalised on purpose: the residual normalises it)
+  const Information b = ComputeInformation(problem, o);
+  EXPECT_GT((a.S - b.S).norm(), 1e-3 * a.S.norm());
+  EXPECT_LT(RelativeCovarianceError(b.S, ComputeCeresInformation(problem).S), 1e-8);
+  // A nuisance value moved (the rotation's Jacobian depends on the state it rotates).
+  chain.x[4][1] += 2.0;
+  const Information c = ComputeInformation(problem, o);
+  EXPECT_GT((c.S - b.S).norm(), 1e-6 * b.S.norm());
+  EXPECT_LT(RelativeCovarianceError(c.S, ComputeCeresInformation(problem).S), 1e-8);
+  // Threads: the group redundancies and the binned scores of 1 and 2 threads agree.
+  const auto group = [](Family f, int) { return f == Family::kRobotPose ? 0 : 1; };
+  const auto bin = [](const ResidualRecord& r) { return r.index / 6; };
+  InformationOptions o2 = o;
+  o2.threads = 2;
+  const GroupRedundancy r1 = ComputeGroupRedundancy(problem, o, group, 2, 16);
+  const GroupRedundancy r2 = ComputeGroupRedundancy(problem, o2, group, 2, 16);
+  const BinnedScores s1 = ComputeBinnedScores(problem, o, bin, 5, group, 2);
+  const BinnedScores s2 = ComputeBinnedScores(problem, o2, bin, 5, group, 2);
+  for (int g = 0; g < 2; ++g) {
+    EXPECT_EQ(r1.rows[g], r2.rows[g]);
+    EXPECT_NEAR(r1.ss[g], r2.ss[g], 1e-12 * r1.ss[g]);
+    EXPECT_NEAR(r1.share[g], r2.share[g], 1e-10 * r1.share[g]);
+    EXPECT_EQ(r1.abs_rows[g].size(), r2.abs_rows[g].size());
+    EXPECT_NEAR(r1.TrimmedFactor(g, 4.0), r2.TrimmedFactor(g, 4.0), 1e-12);
+    EXPECT_LT((s1.G[g] - s2.G[g]).norm(), 1e-12 * s1.G[g].norm());
+    EXPECT_LT((s1.row_meat.col(g) - s2.row_meat.col(g)).norm(), 1e-12 * s1.row_meat.col(g).norm());
+    EXPECT_EQ(s1.rows[g], s2.rows[g]);
+  }
+}
+
 TEST(Information, TangentJacobianOfQuaternionIsTheLeftPerturbation) {
   // d/dphi of f(Exp(phi) q) at 0 from the ambient Jacobian equals central differences.
   const Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(0.3, -0.2, 0.5));

@@ -13,12 +13,15 @@
 #include <ceres/ceres.h>
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
 #include "rigcal/problem/blocks.h"
 
 namespace rigcal {
+
+struct InformationCache;  // information.cc: the accumulated information at the values it was computed at
 
 // What a residual block measures.
 //   kCorners:    target corners of one image (2 rows per corner, px whitened)
@@ -75,10 +78,18 @@ class Problem {
   int num_calibration() const { return table_.num_calibration(); }
   int num_nuisance() const { return table_.num_nuisance(); }
 
+  // information.cc's cache: the accumulated H (and the factored H_nn) at the parameter values, constant flags and
+  // options it was computed with, so that the passes after a solve (variance components, time correlation,
+  // covariance) evaluate the Jacobians once. Checked against every block's values on each use.
+  std::shared_ptr<InformationCache>& information_cache() const { return info_cache_; }
+  std::mutex& information_mutex() const { return info_mutex_; }
+
  private:
   std::unique_ptr<ceres::Problem> problem_;
   BlockTable table_;
   std::vector<ResidualRecord> records_;
+  mutable std::shared_ptr<InformationCache> info_cache_;
+  mutable std::mutex info_mutex_;
 };
 
 }  // namespace rigcal

@@ -1,5 +1,6 @@
 #include "rigcal/core/progress.h"
 
+#include <time.h>
 #include <unistd.h>
 
 namespace rigcal {
@@ -56,6 +57,12 @@ std::string MemoryText() {
 
 double WallSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double CpuSeconds() {
+  timespec ts{};
+  if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts) != 0) return 0.0;
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 }  // namespace rigcal

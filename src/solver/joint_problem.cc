@@ -128,8 +128,8 @@ void JointProblem::AddRobotResiduals() {
     int seg;
     double u;
     if (!sp.Locate(s_->RobotTime(d_.robot[i].stamp_ns), &seg, &u)) continue;
-    auto* cf = RobotPoseResidual::Create(d_.robot[i].T_base_tool, u, 1.0 / sp.dt, noise_.robot_rot, noise_.robot_pos,
-                                         c_.robot_loss);
+    auto* cf = new RobotPoseCost(RobotPoseResidual(d_.robot[i].T_base_tool, u, 1.0 / sp.dt, noise_.robot_rot,
+                                                   noise_.robot_pos, c_.robot_loss));
     problem_.AddResidual(cf, Knots(seg), Family::kRobotPose, i, seg);
   }
 }

@@ -128,10 +128,25 @@ struct JointRun {
   // The information at the solution with nothing held (the hold check and the tie analysis), once per solution.
   std::optional<std::pair<Eigen::MatrixXd, std::vector<std::string>>> free_info;
   double t_start = 0, t_init = 0, t_solve = 0, t_cov = 0, t_vc = 0;
+  // Exclusive wall and CPU seconds per phase (result.yaml solver.times.phases): every solve, whichever phase asked
+  // for it, counts as "solve"; the Ceres breakdown summed over all of them.
+  struct Clock {
+    double wall = 0, cpu = 0;
+  };
+  Clock solve_clock;
+  std::vector<std::pair<std::string, Clock>> phases;
+  double ceres_jacobian_s = 0, ceres_residual_s = 0, ceres_linear_s = 0, ceres_other_s = 0;
   YAML::Node bias_node;      // result.yaml imu_bias: the model chosen per sensor and why
   YAML::Node variance_node;  // result.yaml variance_components:
   YAML::Node correlation_node;  // result.yaml time_correlation:
   bool marg_current = false;    // info and marg are those of the current solution (SolveRounds clears it)
+  // jp is HoldAtStart's probe, built on the current noise, state and holds (none) and not solved yet: the first
+  // round of SolveRounds uses it.
+  bool jp_unsolved = false;
+  // EstimateTimeCorrelation's binned scores per sensor group and their bins, while they are those of the current
+  // solution (SolveRounds clears them): WidenRemainingCorrelation sums them instead of a pass of its own.
+  std::optional<BinnedScores> group_scores;
+  int group_bins = 0;
 };
 
 // The configuration as solved: camera_imu holds the two robot transforms and the clock offset; the input checks.
@@ -453,25 +468,38 @@ void HoldAtStart(JointRun* r) {
   if (r->motion.kind == "static" && c.blocks.clock_offset.mode != BlockMode::kFixed)
     forced.push_back({"clock.offset", "no motion: its apparent information is the trajectory fitting robot noise"});
   std::vector<Hold> list;
+  std::unique_ptr<JointProblem> probe;
   try {
-    JointProblem probe(*r->d, c, r->noise, &r->s);
-    const Information info0 = probe.ComputeInformation("schur");
-    list =
-        ChooseHolds(info0.S, probe.CalibrationNames(), c.degenerate_ratio, c.degenerate_weak_factor, forced, c.quiet);
+    probe = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s);
+    const Information info0 = probe->ComputeInformation("schur");
+    list = ChooseHolds(info0.S, probe->CalibrationNames(), c.degenerate_ratio, c.degenerate_weak_factor, forced,
+                       c.quiet);
   } catch (const SolveError& e) {
     std::fprintf(stderr, "warning: the observability check at the start failed (%s); nothing held\n", e.what());
+    probe.reset();
   }
   for (const Hold& h : list) r->holds.Add(h);
+  // Nothing held: the probe is the problem the first solve would build (the same data, noise, state and no hold
+  // priors); SolveRounds takes it instead of building it again. Its information cache is dropped (the solve moves
+  // the values; the memory is better spent there).
+  if (probe && r->holds.list().empty()) {
+    probe->problem().information_cache().reset();
+    r->jp = std::move(probe);
+    r->jp_unsolved = true;
+  }
 }
 
 // Solves, rebuilding when a measurement's spline segment changed with the clock (the joint's segment rounds);
 // the convergence policy of problem/convergence.h on the last round.
 void SolveRounds(JointRun* r) {
   const JointConfig& c = r->c;
-  const double t0 = WallSeconds();
+  const double t0 = WallSeconds(), cpu0 = CpuSeconds();
   r->marg_current = false;
+  r->group_scores.reset();
   for (int round = 1; round <= c.max_segment_rounds; ++round) {
-    r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
+    if (!(round == 1 && r->jp_unsolved && r->jp))
+      r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
+    r->jp_unsolved = false;
     ceres::Problem& problem = r->jp->problem().ceres();
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -483,6 +511,11 @@ void SolveRounds(JointRun* r) {
       std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
                    round, problem.NumResidualBlocks(), r->jp->num_calib_tangent(), 6 * r->s.spline.num_knots());
     ceres::Solve(so, &problem, &r->summary);
+    r->ceres_jacobian_s += r->summary.jacobian_evaluation_time_in_seconds;
+    r->ceres_residual_s += r->summary.residual_evaluation_time_in_seconds;
+    r->ceres_linear_s += r->summary.linear_solver_time_in_seconds;
+    r->ceres_other_s += r->summary.total_time_in_seconds - r->summary.jacobian_evaluation_time_in_seconds -
+                        r->summary.residual_evaluation_time_in_seconds - r->summary.linear_solver_time_in_seconds;
     const int iterations = static_cast<int>(r->summary.iterations.size()) - 1;
     r->total_iterations += iterations;
     YAML::Node rl;
@@ -499,6 +532,8 @@ void SolveRounds(JointRun* r) {
   }
   CheckConvergence(r->summary, c.max_iterations);
   r->t_solve += WallSeconds() - t0;
+  r->solve_clock.wall += WallSeconds() - t0;
+  r->solve_clock.cpu += CpuSeconds() - cpu0;
 }
 
 // The variance-component groups of the joint problem's rows.
@@ -720,6 +755,8 @@ void EstimateTimeCorrelation(JointRun* r) {
   BinnedScores bs;
   int nb = 0;
   if (!TimeBinnedScores(r, group, kGroups, &bs, &nb)) return;
+  r->group_scores = bs;
+  r->group_bins = nb;
   // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
   // rests on its own second of data; hundreds of them would outweigh the dozens of calibration entries).
   Eigen::VectorXd Cd = r->marg.cov.diagonal();
@@ -805,7 +842,18 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   };
   BinnedScores bs;
   int nb = 0;
-  if (!TimeBinnedScores(r, all, 1, &bs, &nb)) return node;
+  if (r->group_scores) {  // the same rows as `all`, at the same solution: their sum over the groups
+    const BinnedScores& gs = *r->group_scores;
+    nb = r->group_bins;
+    bs.G.assign(1, Eigen::MatrixXd::Zero(gs.G[0].rows(), gs.G[0].cols()));
+    bs.rows.assign(1, std::vector<long>(nb, 0));
+    for (size_t g = 0; g < gs.G.size(); ++g) {
+      bs.G[0] += gs.G[g];
+      for (int b = 0; b < nb; ++b) bs.rows[0][b] += gs.rows[g][b];
+    }
+  } else if (!TimeBinnedScores(r, all, 1, &bs, &nb)) {
+    return node;
+  }
   Eigen::MatrixXd& C = r->marg.cov;
   const Eigen::MatrixXd& G = bs.G[0];
   if (C.rows() != G.rows()) return node;
@@ -945,6 +993,24 @@ YAML::Node SolverNode(const JointRun& r) {
   times["covariance_s"] = r.t_cov;
   times["variance_components_s"] = r.t_vc;
   times["total_s"] = WallSeconds() - r.t_start;
+  YAML::Node phases;
+  for (const auto& [name, clock] : r.phases) {
+    YAML::Node ph;
+    ph["wall_s"] = clock.wall;
+    ph["cpu_s"] = clock.cpu;
+    phases[name] = ph;
+  }
+  times["phases"] = phases;
+  YAML::Node ceres_total;
+  ceres_total["jacobian_evaluation_s"] = r.ceres_jacobian_s;
+  ceres_total["residual_evaluation_s"] = r.ceres_residual_s;
+  ceres_total["linear_solver_s"] = r.ceres_linear_s;
+  ceres_total["other_s"] = r.ceres_other_s;
+  times["ceres_all_solves"] = ceres_total;
+  times["note"] =
+      "phases: exclusive wall and CPU (all threads) seconds; every solve counts as solve, whichever phase asked for "
+      "it (variance components and the time-correlation check solve again when they change the noise); results "
+      "ends before result.yaml is written; ceres_all_solves: Ceres's own split summed over every solve";
   solver["times"] = times;
   const std::string noise_source = r.c.estimate_variance ? "sigma from the noise estimated by variance components"
                                                            : "sigma from the configured noise";
@@ -1053,17 +1119,31 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   JointOutput out;
   JointRun run(d_in, c_in, &out);
   run.t_start = WallSeconds();
-  PrepareConfig(&run);
-  SetStartState(&run);
-  Initialise(&run);
-  SetUpBiasWalks(&run);
-  HoldAtStart(&run);
+  // Runs one phase, recording its exclusive wall and CPU seconds (the solves inside it go to "solve").
+  const auto phase = [&run](const char* name, const std::function<void()>& fn) {
+    const double w0 = WallSeconds(), c0 = CpuSeconds();
+    const JointRun::Clock s0 = run.solve_clock;
+    fn();
+    JointRun::Clock t;
+    t.wall = WallSeconds() - w0 - (run.solve_clock.wall - s0.wall);
+    t.cpu = CpuSeconds() - c0 - (run.solve_clock.cpu - s0.cpu);
+    run.phases.push_back({name, t});
+  };
+  phase("initialisation", [&] {
+    PrepareConfig(&run);
+    SetStartState(&run);
+    Initialise(&run);
+    SetUpBiasWalks(&run);
+  });
+  phase("observability_check", [&] { HoldAtStart(&run); });
   const CalibState s_start = run.s;
   SolveRounds(&run);
-  EstimateVarianceComponents(&run);
-  EstimateTimeCorrelation(&run);
-  Covariance(&run, s_start);
-  FillEstimatesAndResiduals(&run);
+  phase("variance_components", [&] { EstimateVarianceComponents(&run); });
+  phase("time_correlation", [&] { EstimateTimeCorrelation(&run); });
+  phase("covariance", [&] { Covariance(&run, s_start); });
+  run.phases.push_back({"solve", run.solve_clock});
+  phase("results", [&] { FillEstimatesAndResiduals(&run); });
+  // FillSections writes solver.times: the phases are complete by then (its own seconds are small).
   FillSections(&run);
   return out;
 }

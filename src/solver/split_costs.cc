@@ -9,13 +9,14 @@ bool ImuCost::Evaluate(double const* const* x, double* residuals, double** jacob
   double dt_dclock[3];
   const double t = f_.Time(x[17], dt_dclock);
   double state[kStateSize], dstate[kStateSize * (kKnotVars + 1)];
+  if (!jacobians) {
+    split_detail::SplineState(x, t, f_.t_segment(), f_.inv_dt(), 2, state);
+    return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15], x[16], residuals);
+  }
   split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 2, state, dstate);
   // Stage 2 variables: state (16) then q_tc 4, p_tc 3, q_ci 4, p_ci 3, Mg 9, bg 3, Ma 6, ba 3, tilt 2 = 37.
   constexpr int kCalib = 37;
   constexpr int kN = kStateSize + kCalib;
-  if (!jacobians) {
-    return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15], x[16], residuals);
-  }
   using J = ceres::Jet<double, kN>;
   J js[kStateSize];
   for (int i = 0; i < kStateSize; ++i) js[i] = J(state[i], i);
@@ -53,9 +54,12 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
   double dt_dclock[3];
   const double t = f_.Time(x[13], dt_dclock);
   double state[kStateSize], dstate[kStateSize * (kKnotVars + 1)];
-  split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 0, state, dstate);
   const int m = num_residuals();
-  if (!jacobians) return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], residuals);
+  if (!jacobians) {
+    split_detail::SplineState(x, t, f_.t_segment(), f_.inv_dt(), 0, state);
+    return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], residuals);
+  }
+  split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 0, state, dstate);
   // Stage 2 variables: pose state (7) then q_tc 4, p_tc 3, q_bt 4, p_bt 3, intrinsics 9 = 23.
   constexpr int kPose = 7, kCalib = 23, kN = kPose + kCalib;
   using J = ceres::Jet<double, kN>;
@@ -87,6 +91,29 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
   if (jacobians[13])
     for (int i = 0; i < m; ++i)
       for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = drdt[i] * dt_dclock[c];
+  return true;
+}
+
+bool RobotPoseCost::Evaluate(double const* const* x, double* residuals, double** jacobians) const {
+  // The robot's stamp is the spline's time: t = u on a unit segment (no clock block).
+  double state[kStateSize];
+  if (!jacobians) {
+    split_detail::SplineState(x, f_.u(), 0.0, 1.0, 0, state);
+    return f_.FromState(state, state + 4, residuals);
+  }
+  double dstate[kStateSize * (kKnotVars + 1)];
+  split_detail::SplineStage(x, f_.u(), 0.0, 1.0, 0, state, dstate);
+  using J = ceres::Jet<double, 7>;
+  J js[7];
+  for (int i = 0; i < 7; ++i) js[i] = J(state[i], i);
+  J r[6];
+  if (!f_.FromState(js, js + 4, r)) return false;
+  double dr_dstate[6 * kStateSize] = {0}, drdt[6];
+  for (int i = 0; i < 6; ++i) {
+    residuals[i] = r[i].a;
+    for (int c = 0; c < 7; ++c) dr_dstate[i * kStateSize + c] = r[i].v[c];
+  }
+  split_detail::ChainKnots(6, dr_dstate, dstate, jacobians, drdt);
   return true;
 }
 

@@ -61,6 +61,86 @@ void ExpectSameEvaluation(const ceres::CostFunction& a, const ceres::CostFunctio
       EXPECT_NEAR(ja[k][i], jb[k][i], 1e-7 * (1 + std::abs(ja[k][i]))) << "block " << k << " entry " << i;
 }
 
+// The spline stage (relative rotations and the rotation recursion by small autodiff stages, positions in closed
+// form) against autodiff over all 29 variables at once, and the state without derivatives (costs evaluated without
+// Jacobians) against both: knots up to ~1 rad apart, every derivative order, 1e-10 of each row's scale.
+TEST(SplineStage, MatchesAutodiffOverAllVariables) {
+  std::mt19937 rng(17);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  constexpr int kCols = split_detail::kKnotVars + 1, kState = split_detail::kStateSize;
+  for (int trial = 0; trial < 60; ++trial) {
+    std::vector<std::vector<double>> k(8);
+    Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    for (int i = 0; i < 4; ++i) {
+      q = q * ExpQ(Eigen::Vector3d(0.5 * n(rng), 0.5 * n(rng), 0.5 * n(rng)));
+      if (trial % 3 == 0 && i == 2) q.coeffs() *= -1.0;  // the other sign of the same rotation
+      k[i] = {q.x(), q.y(), q.z(), q.w()};
+      k[4 + i] = {n(rng), n(rng), n(rng)};
+    }
+    double const* knots[8];
+    for (int i = 0; i < 8; ++i) knots[i] = k[i].data();
+    const double dt = 0.04 + 0.1 * uni(rng), t_seg = 3.0 * n(rng), t = t_seg + dt * uni(rng);
+    for (int der : {0, 1, 2}) {
+      double sa[kState], sb[kState], sc[kState], ja[kState * kCols], jb[kState * kCols];
+      split_detail::SplineStageAutodiff(knots, t, t_seg, 1.0 / dt, der, sa, ja);
+      split_detail::SplineStage(knots, t, t_seg, 1.0 / dt, der, sb, jb);
+      split_detail::SplineState(knots, t, t_seg, 1.0 / dt, der, sc);
+      for (int r = 0; r < kState; ++r) {
+        double scale = 1e-300;
+        for (int c = 0; c < kCols; ++c) scale = std::max(scale, std::abs(ja[r * kCols + c]));
+        EXPECT_NEAR(sb[r], sa[r], 1e-12 * (1 + std::abs(sa[r]))) << "trial " << trial << " row " << r;
+        EXPECT_NEAR(sc[r], sa[r], 1e-12 * (1 + std::abs(sa[r]))) << "trial " << trial << " row " << r;
+        for (int c = 0; c < kCols; ++c)
+          EXPECT_NEAR(jb[r * kCols + c], ja[r * kCols + c], 1e-10 * scale)
+              << "trial " << trial << " derivatives " << der << " row " << r << " col " << c;
+      }
+    }
+  }
+}
+
+// The split robot pose cost against autodiff of RobotPoseResidual: residuals and every knot block's Jacobian to
+// 1e-9 of its scale, near the measurement (the loss quadratic) and far from it (Huber's linear part), and the
+// residuals without Jacobians.
+TEST(RobotPoseCost, MatchesAutodiffOfTheReferenceFunctor) {
+  std::mt19937 rng(23);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Blocks x = RandomBlocks({4, 4, 4, 4, 3, 3, 3, 3}, &rng, {});
+    MakeQuaternions(&x, {0, 1, 2, 3}, &rng, 0.6);
+    const Pose measured(ExpQ(Eigen::Vector3d(Eigen::Vector3d(n(rng), n(rng), n(rng)) * (trial % 2 ? 1e-4 : 0.3))),
+                        Eigen::Vector3d(0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)));
+    const RobustLoss loss = trial % 4 < 2 ? RobustLoss{LossType::kHuber, 3.0} : RobustLoss{};
+    const RobotPoseResidual f(measured, std::uniform_real_distribution<double>(0, 1)(rng), 25.0, 1e-3, 1e-3, loss);
+    RobotPoseCost fast(f);
+    ceres::AutoDiffCostFunction<RobotPoseResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3> ref(new RobotPoseResidual(f));
+    std::vector<std::vector<double>> ja(8), jb(8);
+    std::vector<double*> pa, pb;
+    for (int b = 0; b < 8; ++b) {
+      ja[b].resize(6 * (b < 4 ? 4 : 3));
+      jb[b].resize(ja[b].size());
+      pa.push_back(ja[b].data());
+      pb.push_back(jb[b].data());
+    }
+    double ra[6], rb[6], rc[6];
+    ASSERT_TRUE(ref.Evaluate(x.ptrs.data(), ra, pa.data()));
+    ASSERT_TRUE(fast.Evaluate(x.ptrs.data(), rb, pb.data()));
+    ASSERT_TRUE(fast.Evaluate(x.ptrs.data(), rc, nullptr));
+    for (int i = 0; i < 6; ++i) {
+      EXPECT_NEAR(rb[i], ra[i], 1e-12 * (1 + std::abs(ra[i])));
+      EXPECT_NEAR(rc[i], ra[i], 1e-12 * (1 + std::abs(ra[i])));
+      double scale = 1e-300;
+      for (int b = 0; b < 8; ++b)
+        for (int c = 0; c < (b < 4 ? 4 : 3); ++c) scale = std::max(scale, std::abs(ja[b][i * (b < 4 ? 4 : 3) + c]));
+      for (int b = 0; b < 8; ++b)
+        for (int c = 0; c < (b < 4 ? 4 : 3); ++c) {
+          const int k = i * (b < 4 ? 4 : 3) + c;
+          EXPECT_NEAR(jb[b][k], ja[b][k], 1e-9 * scale) << "trial " << trial << " row " << i << " block " << b;
+        }
+    }
+  }
+}
+
 TEST(ImuCost, MatchesAutodiffOfTheReferenceFunctor) {
   std::mt19937 rng(3);
   for (int trial = 0; trial < 5; ++trial) {

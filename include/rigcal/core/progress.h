@@ -29,6 +29,9 @@ class Progress {
 
 // Seconds since an arbitrary start, for phase timings.
 double WallSeconds();
+// CPU seconds of the whole process (all threads) since it started: CPU / wall over a phase says how many cores
+// worked through it.
+double CpuSeconds();
 
 // The process's memory from /proc/self/status: "VmRSS 123.4 MB, peak (VmHWM) 130.2 MB" ("" where unavailable).
 std::string MemoryText();

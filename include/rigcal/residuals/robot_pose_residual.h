@@ -35,15 +35,24 @@ class RobotPoseResidual {
     const T* ps[4] = {p0, p1, p2, p3};
     SplineSample<T> s;
     EvaluateSplineSegment(qs, ps, T(u_), inv_dt_, 0, &s);
-    const Vec3<T> dr = LogQ(Quat<T>(q_meas_inv_.cast<T>() * s.q));
+    const T q[4] = {s.q.x(), s.q.y(), s.q.z(), s.q.w()};
+    return FromState(q, s.p.data(), residual);
+  }
+
+  // The residual from the spline's pose at u: q (x, y, z, w) and p (the split RobotPoseCost's second stage).
+  template <typename T>
+  bool FromState(const T* q, const T* p, T* residual) const {
+    const Vec3<T> dr = LogQ(Quat<T>(q_meas_inv_.cast<T>() * QuatFromArray(q)));
     for (int i = 0; i < 3; ++i) {
       residual[i] = dr[i] * T(w_rot_);
-      residual[3 + i] = (s.p[i] - T(p_meas_[i])) * T(w_pos_);
+      residual[3 + i] = (p[i] - T(p_meas_[i])) * T(w_pos_);
     }
     loss_.Apply(residual, 3);
     loss_.Apply(residual + 3, 3);
     return true;
   }
+
+  double u() const { return u_; }
 
   static ceres::CostFunction* Create(const Pose& measured, double u, double inv_dt, double sigma_rot,
                                      double sigma_pos, RobustLoss loss = {}) {

@@ -75,7 +75,11 @@ init:
 solver:
   max_iterations: 60
   threads: 2
-  function_tolerance: 1.0e-10
+  # |cost change| / cost of a step below which the solve stops. 1e-8 here (1e-10 before): on EuRoC imu_april the
+  # robust losses make the last stretch converge linearly (relative decreases of 1e-7 .. 1e-10 over ~20 iterations
+  # of the first solve); stopping at 1e-8 gives every estimate within 0.0006 sigma and every sigma within 0.02 % of
+  # the 1e-10 result, with 60 iterations in place of 89.
+  function_tolerance: 1.0e-8
   gradient_tolerance: 1.0e-12
   parameter_tolerance: 1.0e-10
   max_segment_rounds: 4

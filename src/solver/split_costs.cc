@@ -60,34 +60,53 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
     return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], residuals);
   }
   split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 0, state, dstate);
-  // Stage 2 variables: pose state (7) then q_tc 4, p_tc 3, q_bt 4, p_bt 3, intrinsics 9 = 23.
-  constexpr int kPose = 7, kCalib = 23, kN = kPose + kCalib;
-  using J = ceres::Jet<double, kN>;
-  J js[kPose];
-  for (int i = 0; i < kPose; ++i) js[i] = J(state[i], i);
-  static const int kSizes[5] = {4, 3, 4, 3, kNumIntrinsics};
-  J calib[kCalib];
-  const J* ptrs[5];
-  int v = kPose, k = 0;
-  for (int b = 0; b < 5; ++b) {
-    ptrs[b] = calib + k;
-    for (int i = 0; i < kSizes[b]; ++i) calib[k++] = J(x[8 + b][i], v++);
+  // Stage 2a, once per image: T_cam_target (7) by autodiff over the pose state (7) and q_tc 4, p_tc 3, q_bt 4,
+  // p_bt 3 (21 variables).
+  constexpr int kPose = 7, kExt = 14, kA = kPose + kExt;
+  using JA = ceres::Jet<double, kA>;
+  JA ja[kA];
+  for (int i = 0; i < kPose; ++i) ja[i] = JA(state[i], i);
+  static const int kExtSizes[4] = {4, 3, 4, 3};
+  {
+    int v = kPose;
+    for (int b = 0; b < 4; ++b)
+      for (int i = 0; i < kExtSizes[b]; ++i, ++v) ja[v] = JA(x[8 + b][i], v);
   }
-  std::vector<J> r(m);
-  if (!f_.FromState(js, ptrs[0], ptrs[1], ptrs[2], ptrs[3], ptrs[4], r.data())) return false;
+  JA q_ct[4], p_ct[3];
+  f_.CameraPose(ja, ja + 7, ja + 11, ja + 14, ja + 18, q_ct, p_ct);
+  const JA ct[7] = {q_ct[0], q_ct[1], q_ct[2], q_ct[3], p_ct[0], p_ct[1], p_ct[2]};
+  // Stage 2b, per corner: the residuals by autodiff over T_cam_target (7) and the intrinsics (9).
+  constexpr int kB = 7 + kNumIntrinsics;
+  using JB = ceres::Jet<double, kB>;
+  JB jb[kB];
+  for (int i = 0; i < 7; ++i) jb[i] = JB(ct[i].a, i);
+  for (int i = 0; i < kNumIntrinsics; ++i) jb[7 + i] = JB(x[12][i], 7 + i);
+  std::vector<JB> r(m);
+  if (!f_.Corners(jb, jb + 4, jb + 7, r.data())) return false;
+  // Chain: dr/d[pose, extrinsics] = dr/dT_ct dT_ct/d[pose, extrinsics]; the intrinsics directly.
   std::vector<double> dr_dstate(static_cast<size_t>(m) * kStateSize, 0.0), drdt(m);
+  std::vector<double> dr_dext(static_cast<size_t>(m) * kExt, 0.0);
   for (int i = 0; i < m; ++i) {
     residuals[i] = r[i].a;
-    for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] = r[i].v[sidx];
+    for (int c = 0; c < 7; ++c) {
+      const double g = r[i].v[c];
+      if (g == 0.0) continue;
+      const double* d = ct[c].v.data();
+      for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] += g * d[sidx];
+      for (int e = 0; e < kExt; ++e) dr_dext[i * kExt + e] += g * d[kPose + e];
+    }
   }
   split_detail::ChainKnots(m, dr_dstate.data(), dstate, jacobians, drdt.data());
-  int off = kPose;
-  for (int b = 0; b < 5; ++b) {
+  int off = 0;
+  for (int b = 0; b < 4; ++b) {
     if (jacobians[8 + b])
       for (int i = 0; i < m; ++i)
-        for (int c = 0; c < kSizes[b]; ++c) jacobians[8 + b][i * kSizes[b] + c] = r[i].v[off + c];
-    off += kSizes[b];
+        for (int c = 0; c < kExtSizes[b]; ++c) jacobians[8 + b][i * kExtSizes[b] + c] = dr_dext[i * kExt + off + c];
+    off += kExtSizes[b];
   }
+  if (jacobians[12])
+    for (int i = 0; i < m; ++i)
+      for (int c = 0; c < kNumIntrinsics; ++c) jacobians[12][i * kNumIntrinsics + c] = r[i].v[7 + c];
   if (jacobians[13])
     for (int i = 0; i < m; ++i)
       for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = drdt[i] * dt_dclock[c];

@@ -55,10 +55,17 @@ void ExpectSameEvaluation(const ceres::CostFunction& a, const ceres::CostFunctio
   std::vector<double> ra(m), rb(m);
   ASSERT_TRUE(a.Evaluate(x.ptrs.data(), ra.data(), pa.data()));
   ASSERT_TRUE(b.Evaluate(x.ptrs.data(), rb.data(), pb.data()));
-  for (int i = 0; i < m; ++i) EXPECT_NEAR(ra[i], rb[i], 1e-9 * (1 + std::abs(ra[i])));
-  for (size_t k = 0; k < sizes.size(); ++k)
-    for (size_t i = 0; i < ja[k].size(); ++i)
-      EXPECT_NEAR(ja[k][i], jb[k][i], 1e-7 * (1 + std::abs(ja[k][i]))) << "block " << k << " entry " << i;
+  for (int i = 0; i < m; ++i) EXPECT_NEAR(ra[i], rb[i], 1e-12 * (1 + std::abs(ra[i])));
+  // Every Jacobian entry to 1e-9 of its row's scale (the largest entry of the row over all blocks).
+  for (int i = 0; i < m; ++i) {
+    double scale = 1e-300;
+    for (size_t k = 0; k < sizes.size(); ++k)
+      for (int c = 0; c < sizes[k]; ++c) scale = std::max(scale, std::abs(ja[k][i * sizes[k] + c]));
+    for (size_t k = 0; k < sizes.size(); ++k)
+      for (int c = 0; c < sizes[k]; ++c)
+        EXPECT_NEAR(ja[k][i * sizes[k] + c], jb[k][i * sizes[k] + c], 1e-9 * scale)
+            << "row " << i << " block " << k << " entry " << c;
+  }
 }
 
 // The spline stage (relative rotations and the rotation recursion by small autodiff stages, positions in closed

@@ -59,6 +59,16 @@ class ImageResidual {
   template <typename T>
   bool FromState(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_base_target,
                  const T* p_base_target, const T* intrinsics, T* residual) const {
+    T q_ct[4], p_ct[3];
+    CameraPose(state, q_tool_cam, p_tool_cam, q_base_target, p_base_target, q_ct, p_ct);
+    return Corners(q_ct, p_ct, intrinsics, residual);
+  }
+
+  // T_cam_target (q (x y z w), p) of the image from the spline pose and the extrinsics (the split ImageCost's
+  // per-image stage).
+  template <typename T>
+  void CameraPose(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_base_target,
+                  const T* p_base_target, T* q_ct_out, T* p_ct_out) const {
     Quat<T> q_bt_tool(state[3], state[0], state[1], state[2]);
     Vec3<T> p_bt_tool(state[4], state[5], state[6]);
     if (invert_robot_) {  // S = T_base_tool^-1 = (R^T, -R^T p)
@@ -70,7 +80,19 @@ class ImageResidual {
     Vec3<T> p_ct;
     CameraFromTarget<T>(q_bt_tool, p_bt_tool, QuatFromArray(q_tool_cam), Vec3<T>(Eigen::Map<const Vec3<T>>(p_tool_cam)),
                         QuatFromArray(q_base_target), Vec3<T>(Eigen::Map<const Vec3<T>>(p_base_target)), &q_ct, &p_ct);
-    const Mat3<T> R_ct = q_ct.toRotationMatrix();
+    q_ct_out[0] = q_ct.x();
+    q_ct_out[1] = q_ct.y();
+    q_ct_out[2] = q_ct.z();
+    q_ct_out[3] = q_ct.w();
+    for (int i = 0; i < 3; ++i) p_ct_out[i] = p_ct[i];
+  }
+
+  // The corners' whitened (robust) residuals from T_cam_target and the intrinsics (the split ImageCost's per-corner
+  // stage).
+  template <typename T>
+  bool Corners(const T* q_ct, const T* p_ct_in, const T* intrinsics, T* residual) const {
+    const Mat3<T> R_ct = QuatFromArray(q_ct).toRotationMatrix();
+    const Vec3<T> p_ct(p_ct_in[0], p_ct_in[1], p_ct_in[2]);
     for (size_t j = 0; j < points_.size(); ++j) {
       const Vec3<T> X = R_ct * points_[j].cast<T>() + p_ct;
       T uv[2];

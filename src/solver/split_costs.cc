@@ -14,35 +14,66 @@ bool ImuCost::Evaluate(double const* const* x, double* residuals, double** jacob
     return f_.FromState(state, x[8], x[9], x[10], x[11], x[12], x[13], x[14], x[15], x[16], residuals);
   }
   split_detail::SplineStage(x, t, f_.t_segment(), f_.inv_dt(), 2, state, dstate);
-  // Stage 2 variables: state (16) then q_tc 4, p_tc 3, q_ci 4, p_ci 3, Mg 9, bg 3, Ma 6, ba 3, tilt 2 = 37.
-  constexpr int kCalib = 37;
-  constexpr int kN = kStateSize + kCalib;
-  using J = ceres::Jet<double, kN>;
-  J js[kStateSize];
-  for (int i = 0; i < kStateSize; ++i) js[i] = J(state[i], i);
-  static const int kSizes[9] = {4, 3, 4, 3, 9, 3, 6, 3, 2};
-  J calib[kCalib];
-  int v = kStateSize, k = 0;
-  const J* ptrs[9];
-  for (int b = 0; b < 9; ++b) {
-    ptrs[b] = calib + k;
-    for (int i = 0; i < kSizes[b]; ++i) calib[k++] = J(x[8 + b][i], v++);
+  // Stage 2a: the IMU's kinematics kin = [w_imu, f_imu] (6) by autodiff over the state (16) and q_tc 4, p_tc 3,
+  // q_ci 4, p_ci 3, tilt 2 (32 variables).
+  constexpr int kExt = 16, kA = kStateSize + kExt;
+  using JA = ceres::Jet<double, kA>;
+  JA ja[kA];
+  for (int i = 0; i < kStateSize; ++i) ja[i] = JA(state[i], i);
+  static const int kExtBlocks[5] = {8, 9, 10, 11, 16};
+  static const int kExtSizes[5] = {4, 3, 4, 3, 2};
+  const JA* ext[5];
+  {
+    int v = kStateSize;
+    for (int b = 0; b < 5; ++b) {
+      ext[b] = ja + v;
+      for (int i = 0; i < kExtSizes[b]; ++i, ++v) ja[v] = JA(x[kExtBlocks[b]][i], v);
+    }
   }
-  J r[6];
-  if (!f_.FromState(js, ptrs[0], ptrs[1], ptrs[2], ptrs[3], ptrs[4], ptrs[5], ptrs[6], ptrs[7], ptrs[8], r))
-    return false;
-  double dr_dstate[6 * kStateSize], drdt[6];
+  JA kin[6];
+  f_.Kinematics(ja, ext[0], ext[1], ext[2], ext[3], ext[4], kin);
+  // Stage 2b: the residuals by autodiff over kin (6) and Mg 9, bg 3, Ma 6, ba 3 (27 variables).
+  constexpr int kB = 6 + 21;
+  using JB = ceres::Jet<double, kB>;
+  JB jb[kB];
+  for (int i = 0; i < 6; ++i) jb[i] = JB(kin[i].a, i);
+  static const int kSensorSizes[4] = {9, 3, 6, 3};
+  const JB* sensor[4];
+  {
+    int v = 6;
+    for (int b = 0; b < 4; ++b) {
+      sensor[b] = jb + v;
+      for (int i = 0; i < kSensorSizes[b]; ++i, ++v) jb[v] = JB(x[12 + b][i], v);
+    }
+  }
+  JB r[6];
+  if (!f_.Sensor(jb, sensor[0], sensor[1], sensor[2], sensor[3], r)) return false;
+  // Chain: dr/d[state, extrinsics] = dr/dkin dkin/d[state, extrinsics]; the sensor blocks directly.
+  double dr_dstate[6 * kStateSize] = {0}, dr_dext[6 * kExt] = {0}, drdt[6];
   for (int i = 0; i < 6; ++i) {
     residuals[i] = r[i].a;
-    for (int sidx = 0; sidx < kStateSize; ++sidx) dr_dstate[i * kStateSize + sidx] = r[i].v[sidx];
+    for (int c = 0; c < 6; ++c) {
+      const double g = r[i].v[c];
+      if (g == 0.0) continue;
+      for (int sidx = 0; sidx < kStateSize; ++sidx) dr_dstate[i * kStateSize + sidx] += g * kin[c].v[sidx];
+      for (int e = 0; e < kExt; ++e) dr_dext[i * kExt + e] += g * kin[c].v[kStateSize + e];
+    }
   }
   split_detail::ChainKnots(6, dr_dstate, dstate, jacobians, drdt);
-  int off = kStateSize;
-  for (int b = 0; b < 9; ++b) {
-    if (jacobians[8 + b])
+  int off = 0;
+  for (int b = 0; b < 5; ++b) {
+    if (jacobians[kExtBlocks[b]])
       for (int i = 0; i < 6; ++i)
-        for (int c = 0; c < kSizes[b]; ++c) jacobians[8 + b][i * kSizes[b] + c] = r[i].v[off + c];
-    off += kSizes[b];
+        for (int c = 0; c < kExtSizes[b]; ++c)
+          jacobians[kExtBlocks[b]][i * kExtSizes[b] + c] = dr_dext[i * kExt + off + c];
+    off += kExtSizes[b];
+  }
+  off = 6;
+  for (int b = 0; b < 4; ++b) {
+    if (jacobians[12 + b])
+      for (int i = 0; i < 6; ++i)
+        for (int c = 0; c < kSensorSizes[b]; ++c) jacobians[12 + b][i * kSensorSizes[b] + c] = r[i].v[off + c];
+    off += kSensorSizes[b];
   }
   if (jacobians[17])
     for (int i = 0; i < 6; ++i)

@@ -46,6 +46,20 @@ Vec3<T> PointAcceleration(const Mat3<T>& R_base_tool, const Vec3<T>& a_base_tool
   return a_base_tool + R_base_tool * (alpha_tool.cross(r) + w_tool.cross(w_tool.cross(r)));
 }
 
+// The IMU's true angular rate w_imu and specific force f_imu in its own axes (PredictImu before the sensor model).
+template <typename T>
+void ImuKinematics(const Mat3<T>& R_base_tool, const Vec3<T>& a_base_tool, const Vec3<T>& w_tool,
+                   const Vec3<T>& alpha_tool, const Mat3<T>& R_tool_cam, const Vec3<T>& p_tool_cam,
+                   const Mat3<T>& R_cam_imu, const Vec3<T>& p_cam_imu, const Vec3<T>& g_base, Vec3<T>* w_imu,
+                   Vec3<T>* f_imu) {
+  const Mat3<T> R_tool_imu = R_tool_cam * R_cam_imu;
+  const Vec3<T> r = R_tool_cam * p_cam_imu + p_tool_cam;
+  *w_imu = R_tool_imu.transpose() * w_tool;
+  const Vec3<T> a_imu_base = PointAcceleration(R_base_tool, a_base_tool, w_tool, alpha_tool, r);
+  const Mat3<T> R_base_imu = R_base_tool * R_tool_imu;
+  *f_imu = R_base_imu.transpose() * (a_imu_base - g_base);
+}
+
 // Predicted gyro and accelerometer readings.
 //   R_base_tool, a_base_tool, w_tool, alpha_tool: the tool's state at the sample's instant
 //   R_tool_cam, p_tool_cam, R_cam_imu, p_cam_imu: extrinsics
@@ -55,13 +69,11 @@ void PredictImu(const Mat3<T>& R_base_tool, const Vec3<T>& a_base_tool, const Ve
                 const Vec3<T>& alpha_tool, const Mat3<T>& R_tool_cam, const Vec3<T>& p_tool_cam,
                 const Mat3<T>& R_cam_imu, const Vec3<T>& p_cam_imu, const Mat3<T>& M_g, const Vec3<T>& b_g,
                 const Mat3<T>& M_a, const Vec3<T>& b_a, const Vec3<T>& g_base, Vec3<T>* gyro, Vec3<T>* accel) {
-  const Mat3<T> R_tool_imu = R_tool_cam * R_cam_imu;
-  const Vec3<T> r = R_tool_cam * p_cam_imu + p_tool_cam;
-  const Vec3<T> w_imu = R_tool_imu.transpose() * w_tool;
+  Vec3<T> w_imu, f_imu;
+  ImuKinematics(R_base_tool, a_base_tool, w_tool, alpha_tool, R_tool_cam, p_tool_cam, R_cam_imu, p_cam_imu, g_base,
+                &w_imu, &f_imu);
   *gyro = M_g * w_imu + b_g;
-  const Vec3<T> a_imu_base = PointAcceleration(R_base_tool, a_base_tool, w_tool, alpha_tool, r);
-  const Mat3<T> R_base_imu = R_base_tool * R_tool_imu;
-  *accel = M_a * (R_base_imu.transpose() * (a_imu_base - g_base)) + b_a;
+  *accel = M_a * f_imu + b_a;
 }
 
 // Gravity in base from the tilt of the base against the vertical:

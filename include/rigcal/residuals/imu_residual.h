@@ -58,15 +58,36 @@ class ImuResidual {
   bool FromState(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_cam_imu, const T* p_cam_imu,
                  const T* gyro_M, const T* gyro_bias, const T* accel_M, const T* accel_bias, const T* gravity_tilt,
                  T* residual) const {
+    T kin[6];
+    Kinematics(state, q_tool_cam, p_tool_cam, q_cam_imu, p_cam_imu, gravity_tilt, kin);
+    return Sensor(kin, gyro_M, gyro_bias, accel_M, accel_bias, residual);
+  }
+
+  // The IMU's true angular rate and specific force in its axes, kin = [w_imu, f_imu] (6), from the spline state,
+  // the extrinsics and gravity (the split ImuCost's first calibration stage).
+  template <typename T>
+  void Kinematics(const T* state, const T* q_tool_cam, const T* p_tool_cam, const T* q_cam_imu, const T* p_cam_imu,
+                  const T* gravity_tilt, T* kin) const {
     const Quat<T> q(state[3], state[0], state[1], state[2]);
     const Vec3<T> a(state[7], state[8], state[9]), w(state[10], state[11], state[12]),
         alpha(state[13], state[14], state[15]);
-    Vec3<T> w_pred, a_pred;
-    PredictImu<T>(q.toRotationMatrix(), a, w, alpha, QuatFromArray(q_tool_cam).toRotationMatrix(),
-                  Eigen::Map<const Vec3<T>>(p_tool_cam), QuatFromArray(q_cam_imu).toRotationMatrix(),
-                  Eigen::Map<const Vec3<T>>(p_cam_imu), GyroMatrix(gyro_M), Eigen::Map<const Vec3<T>>(gyro_bias),
-                  AccelMatrix(accel_M), Eigen::Map<const Vec3<T>>(accel_bias), GravityFromTilt(gravity_tilt, gravity_),
-                  &w_pred, &a_pred);
+    Vec3<T> w_imu, f_imu;
+    ImuKinematics<T>(q.toRotationMatrix(), a, w, alpha, QuatFromArray(q_tool_cam).toRotationMatrix(),
+                     Eigen::Map<const Vec3<T>>(p_tool_cam), QuatFromArray(q_cam_imu).toRotationMatrix(),
+                     Eigen::Map<const Vec3<T>>(p_cam_imu), GravityFromTilt(gravity_tilt, gravity_), &w_imu, &f_imu);
+    for (int i = 0; i < 3; ++i) {
+      kin[i] = w_imu[i];
+      kin[3 + i] = f_imu[i];
+    }
+  }
+
+  // The whitened (robust) residuals from kin = [w_imu, f_imu] and the sensor model (PredictImu's M and b).
+  template <typename T>
+  bool Sensor(const T* kin, const T* gyro_M, const T* gyro_bias, const T* accel_M, const T* accel_bias,
+              T* residual) const {
+    const Vec3<T> w_imu(kin[0], kin[1], kin[2]), f_imu(kin[3], kin[4], kin[5]);
+    const Vec3<T> w_pred = GyroMatrix(gyro_M) * w_imu + Eigen::Map<const Vec3<T>>(gyro_bias);
+    const Vec3<T> a_pred = AccelMatrix(accel_M) * f_imu + Eigen::Map<const Vec3<T>>(accel_bias);
     for (int i = 0; i < 3; ++i) {
       residual[i] = (w_pred[i] - T(gyro_[i])) * T(w_gyro_);
       residual[3 + i] = (a_pred[i] - T(accel_[i])) * T(w_accel_);

@@ -115,39 +115,26 @@ RecordJacobian MakeRecordJacobian(int index,
   return rj;
 }
 
-// Accumulates the records tid, tid + n, ... into a.
-void AccumulateRecords(const Problem& p, const InformationOptions& o, int tid, int n, Accumulator* a) {
-  const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
-  a->Hcc = Eigen::MatrixXd::Zero(nc, nc);
-  a->Hcn = Eigen::MatrixXd::Zero(nc, nn);
-  a->band.assign(static_cast<size_t>(nn) * width, 0.0);
-  std::vector<double> res;
-  std::vector<std::pair<int, Eigen::MatrixXd>> tj;
-  const auto& recs = p.records();
-  for (size_t ri = tid; ri < recs.size(); ri += n) {
-    if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
-      if (o.throw_on_failed_evaluation)
-        throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
-      continue;
-    }
-    double chi2 = 0;
-    for (double v : res) chi2 += v * v;
-    a->chi2 += chi2;
-    a->m += static_cast<long>(res.size());
-    a->chi2_by_family[recs[ri].family] += chi2;
-    a->rows_by_family[recs[ri].family] += static_cast<long>(res.size());
-    AddRecord(tj, width, a);
-    if (o.visit) o.visit(MakeRecordJacobian(static_cast<int>(ri), res, tj, nc));
-  }
-}
-
-Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
-  const int n = o.visit ? 1 : std::max(1, o.threads);
-  std::vector<Accumulator> acc(n);
+// One pass over the records on `threads` threads (records tid, tid + n, ...): fn(tid, record index, residuals,
+// tangent Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
+using RecordFn =
+    std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
+void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
+  const int n = std::max(1, threads);
   std::vector<std::exception_ptr> failure(n);
   auto work = [&](int t) {
     try {
-      AccumulateRecords(p, o, t, n, &acc[t]);
+      std::vector<double> res;
+      std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+      const auto& recs = p.records();
+      for (size_t ri = t; ri < recs.size(); ri += n) {
+        if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
+          if (throw_on_fail)
+            throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
+          continue;
+        }
+        fn(t, static_cast<int>(ri), res, tj);
+      }
     } catch (...) {
       failure[t] = std::current_exception();
     }
@@ -158,6 +145,31 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   for (auto& t : pool) t.join();
   for (const auto& f : failure)
     if (f) std::rethrow_exception(f);
+}
+
+Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
+  const int n = o.visit ? 1 : std::max(1, o.threads);
+  const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
+  std::vector<Accumulator> acc(n);
+  for (Accumulator& a : acc) {
+    a.Hcc = Eigen::MatrixXd::Zero(nc, nc);
+    a.Hcn = Eigen::MatrixXd::Zero(nc, nn);
+    a.band.assign(static_cast<size_t>(nn) * width, 0.0);
+  }
+  ForEachRecord(p, n, o.throw_on_failed_evaluation,
+                [&](int t, int ri, const std::vector<double>& res,
+                    const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
+                  Accumulator* a = &acc[t];
+                  double chi2 = 0;
+                  for (double v : res) chi2 += v * v;
+                  const Family family = p.records()[ri].family;
+                  a->chi2 += chi2;
+                  a->m += static_cast<long>(res.size());
+                  a->chi2_by_family[family] += chi2;
+                  a->rows_by_family[family] += static_cast<long>(res.size());
+                  AddRecord(tj, width, a);
+                  if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj, nc));
+                });
   for (int t = 1; t < n; ++t) {
     acc[0].Hcc += acc[t].Hcc;
     acc[0].Hcn += acc[t].Hcn;
@@ -199,38 +211,6 @@ Eigen::MatrixXd DiagonalBlock(const Accumulator& A, int c0, int block) {
   return H;
 }
 
-
-// One pass over the records on `threads` threads (records tid, tid + n, ...): fn(tid, record index, residuals,
-// tangent Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
-using RecordFn =
-    std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
-void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
-  const int n = std::max(1, threads);
-  std::vector<std::exception_ptr> failure(n);
-  auto work = [&](int t) {
-    try {
-      std::vector<double> res;
-      std::vector<std::pair<int, Eigen::MatrixXd>> tj;
-      const auto& recs = p.records();
-      for (size_t ri = t; ri < recs.size(); ri += n) {
-        if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
-          if (throw_on_fail)
-            throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
-          continue;
-        }
-        fn(t, static_cast<int>(ri), res, tj);
-      }
-    } catch (...) {
-      failure[t] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& t : pool) t.join();
-  for (const auto& f : failure)
-    if (f) std::rethrow_exception(f);
-}
 
 // What the cache is valid for: the options that shape the accumulator, the records and every parameter block's
 // constant flag and values (NaN never compares equal: no reuse).

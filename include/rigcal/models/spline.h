@@ -56,6 +56,31 @@ void CumulativeBasis(const T& u, T b[3], T db[3], T ddb[3]) {
   ddb[2] = u;
 }
 
+// The rotation part of a segment from the first knot q0 and the relative rotations d_j = Log(q_j^-1 q_j+1):
+// R(u) = q0 Exp(b_0 d_0) Exp(b_1 d_1) Exp(b_2 d_2), with the angular velocity and acceleration in the tool frame
+// by the recursion w_j = A_j^T w_j-1 + b'_j d_j, alpha_j = A_j^T alpha_j-1 + b''_j d_j + (A_j^T w_j-1) x b'_j d_j
+// (b' and b'' per second: the u-derivatives times idt). derivatives: 0 orientation only, 1 also w, 2 also alpha.
+template <typename T>
+void RotationRecursion(const Quat<T>& q0, const Vec3<T> d[3], const T b[3], const T db[3], const T ddb[3],
+                       const T& idt, int derivatives, Quat<T>* q, Vec3<T>* w_out, Vec3<T>* alpha_out) {
+  Quat<T> r = q0;
+  Vec3<T> w = Vec3<T>::Zero(), al = Vec3<T>::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const Quat<T> A = ExpQ(Vec3<T>(b[j] * d[j]));
+    r = r * A;
+    if (derivatives >= 1) {
+      const Quat<T> At = A.conjugate();
+      const Vec3<T> wr = At * w;
+      const Vec3<T> dd = (db[j] * idt) * d[j];
+      if (derivatives >= 2) al = At * al + (ddb[j] * idt * idt) * d[j] + wr.cross(dd);
+      w = wr + dd;
+    }
+  }
+  *q = r;
+  *w_out = w;
+  *alpha_out = al;
+}
+
 // Evaluates one segment. q[k]: knot quaternion (x, y, z, w) arrays, p[k]: knot
 // positions, k = 0..3; u: segment parameter; inv_dt = 1/dt.
 // derivatives: 0 pose only, 1 also v and w, 2 also a and alpha.
@@ -77,25 +102,9 @@ void EvaluateSplineSegment(const T* const q[4], const T* const p[4], const T& u,
     if (derivatives >= 2) s->a += (ddb[j] * idt * idt) * dp;
   }
   // Rotation.
-  Quat<T> r = QuatFromArray(q[0]);
-  Vec3<T> w = Vec3<T>::Zero(), al = Vec3<T>::Zero();
-  for (int j = 0; j < 3; ++j) {
-    const Quat<T> qa = QuatFromArray(q[j]);
-    const Quat<T> qb = QuatFromArray(q[j + 1]);
-    const Vec3<T> d = LogQ(Quat<T>(qa.conjugate() * qb));
-    const Quat<T> A = ExpQ(Vec3<T>(b[j] * d));
-    r = r * A;
-    if (derivatives >= 1) {
-      const Quat<T> At = A.conjugate();
-      const Vec3<T> wr = At * w;
-      const Vec3<T> dd = (db[j] * idt) * d;
-      if (derivatives >= 2) al = At * al + (ddb[j] * idt * idt) * d + wr.cross(dd);
-      w = wr + dd;
-    }
-  }
-  s->q = r;
-  s->w = w;
-  s->alpha = al;
+  Vec3<T> d[3];
+  for (int j = 0; j < 3; ++j) d[j] = LogQ(Quat<T>(QuatFromArray(q[j]).conjugate() * QuatFromArray(q[j + 1])));
+  RotationRecursion(QuatFromArray(q[0]), d, b, db, ddb, idt, derivatives, &s->q, &s->w, &s->alpha);
 }
 
 // A spline held in doubles (the solver's trajectory parameters).

@@ -101,21 +101,12 @@ inline void SplineStage(double const* const* knots, double t, double t_segment, 
   const J14 idt(inv_dt);
   J14 q0[4];
   for (int i = 0; i < 4; ++i) q0[i] = J14(knots[0][i], i);
-  Quat<J14> rq = QuatFromArray<J14>(q0);
-  Vec3<J14> w = Vec3<J14>::Zero(), al = Vec3<J14>::Zero();
-  for (int j = 0; j < 3; ++j) {
-    Vec3<J14> d;
-    for (int r = 0; r < 3; ++r) d[r] = J14(dval[j][r], 4 + 3 * j + r);
-    const Quat<J14> A = ExpQ(Vec3<J14>(b[j] * d));
-    rq = rq * A;
-    if (derivatives >= 1) {
-      const Quat<J14> At = A.conjugate();
-      const Vec3<J14> wr = At * w;
-      const Vec3<J14> dd = (db[j] * idt) * d;
-      if (derivatives >= 2) al = At * al + (ddb[j] * idt * idt) * d + wr.cross(dd);
-      w = wr + dd;
-    }
-  }
+  Vec3<J14> d[3];
+  for (int j = 0; j < 3; ++j)
+    for (int r = 0; r < 3; ++r) d[j][r] = J14(dval[j][r], 4 + 3 * j + r);
+  Quat<J14> rq;
+  Vec3<J14> w, al;
+  RotationRecursion(QuatFromArray<J14>(q0), d, b, db, ddb, idt, derivatives, &rq, &w, &al);
   const int rot_rows[10] = {0, 1, 2, 3, 10, 11, 12, 13, 14, 15};
   const J14 rot[10] = {rq.x(), rq.y(), rq.z(), rq.w(), w.x(), w.y(), w.z(), al.x(), al.y(), al.z()};
   for (int k = 0; k < 10; ++k) {

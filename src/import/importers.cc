@@ -406,7 +406,7 @@ std::vector<std::string> AddBouguetImages(const std::vector<BouguetRow>& rows, c
   std::vector<std::string> names;
   for (const auto& [n, v] : per_image) names.push_back(n);
   std::sort(names.begin(), names.end(), NaturalLess);
-  const std::regex number_re("([0-9]+)[^0-9]*$");
+  static const std::regex number_re("([0-9]+)[^0-9]*$");
   int64_t last = INT64_MIN;
   for (const auto& n : names) {
     std::smatch m;
@@ -569,8 +569,8 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   board.square = 0;
   std::string line;
   int ln = 0;
-  const std::regex size_re("^\\s*([0-9]+)\\s*x\\s*([0-9]+)\\s*$");
-  const std::regex square_re("^\\s*square size\\s*:\\s*([0-9.eE+-]+)\\s*m\\s*$");
+  static const std::regex size_re("^\\s*([0-9]+)\\s*x\\s*([0-9]+)\\s*$");
+  static const std::regex square_re("^\\s*square size\\s*:\\s*([0-9.eE+-]+)\\s*m\\s*$");
   while (std::getline(cin, line)) {
     ++ln;
     std::smatch m;
@@ -589,7 +589,7 @@ ImportOutput ImportVisp(const std::string& src, const ImportOptions& o) {
   if (board.cols < 3 || board.rows < 3 || !(board.square > 0))  // 3: OpenCV's detectors throw below
     throw InputError(cfile, "", "needs 'COLS x ROWS' (inner corners, each >= 3) and 'square size: S m'");
   // Stations: franka_image-N.png with franka_pose_rPe_N.yaml.
-  const std::regex img_re("^franka_image-([0-9]+)\\.png$");
+  static const std::regex img_re("^franka_image-([0-9]+)\\.png$");
   std::map<int, std::string> images;
   for (const auto& e : fs::directory_iterator(src)) {
     std::smatch m;

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <limits>
 #include <string>
+#include <vector>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -19,6 +20,7 @@
 #include "rigcal/core/progress.h"
 #include "rigcal/models/imu_model.h"
 #include "rigcal/problem/convergence.h"
+#include "rigcal/problem/covariance_widening.h"
 #include "rigcal/problem/observability.h"
 #include "rigcal/problem/result_builder.h"
 #include "rigcal/solver/projection_uncertainty.h"
@@ -831,8 +833,11 @@ void EstimateTimeCorrelation(JointRun* r) {
 // C_ii, M = sum over |b - b'| <= L of (1 - |b - b'| / (L + 1)) G_b G_b'^T. With independent errors q_i is 1 within se
 // = sqrt(2 sum_l w_l^2 / bins); where it exceeds 1 + 3 se the errors that parameter rests on are still correlated
 // beyond what the group's noise factor took (a bias walk's knot resting on one stretch of the recording), and its
-// sigma is widened by sqrt(q_i) (its row and column of C scaled). Returns the node of result.yaml's
-// time_correlation.parameters.
+// sigma is widened to sqrt(q_i) times the model's by removing information along its coordinate only
+// (WidenAlongInformation, rigcal/problem/covariance_widening.h: no combination of parameters becomes more certain;
+// scaling its row and column of C instead bent its correlations and made combinations the data pin down look many
+// sigmas off). The parameters are taken largest q_i first; one that the earlier ones already widened enough is left.
+// Returns the node of result.yaml's time_correlation.parameters.
 YAML::Node WidenRemainingCorrelation(JointRun* r) {
   const JointConfig& c = r->c;
   YAML::Node node;
@@ -863,20 +868,32 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   for (long n : bs.rows[0]) used += n > 0;
   const double se = NeweyWestNullSpread(L, used);
   const Eigen::VectorXd q = (C * M * C).diagonal().cwiseQuotient(C.diagonal().cwiseMax(1e-300));
-  Eigen::VectorXd f = Eigen::VectorXd::Ones(C.rows());
-  YAML::Node widened;
+  std::vector<Eigen::Index> flagged;
   for (Eigen::Index i = 0; i < C.rows(); ++i)
-    if (C(i, i) > 0 && q[i] > 1.0 + 3.0 * se) {
-      f[i] = std::sqrt(q[i]);
-      widened[r->marg.tangent_names[i]] = f[i];
-    }
-  C = f.asDiagonal() * C * f.asDiagonal();
+    if (C(i, i) > 0 && q[i] > 1.0 + 3.0 * se) flagged.push_back(i);
+  std::sort(flagged.begin(), flagged.end(), [&q](Eigen::Index a, Eigen::Index b) { return q[a] > q[b]; });
+  const Eigen::VectorXd model_var = C.diagonal();
+  YAML::Node widened;
+  double largest = 1.0;
+  for (const Eigen::Index i : flagged) {
+    WidenAlongInformation(&C, i, q[i] * model_var[i]);
+    widened[r->marg.tangent_names[i]] = std::sqrt(q[i]);
+    largest = std::max(largest, std::sqrt(q[i]));
+  }
+  // Every sigma that moved (the flagged ones by sqrt(q_i), the others by their correlation with them).
+  YAML::Node moved;
+  for (Eigen::Index i = 0; i < C.rows(); ++i)
+    if (model_var[i] > 0 && C(i, i) > model_var[i] * (1.0 + 1e-6))
+      moved[r->marg.tangent_names[i]] = std::sqrt(C(i, i) / model_var[i]);
   node["null_se"] = se;
   node["widened"] = static_cast<int>(widened.size());
   node["sigma_factors"] = widened;
+  node["sigma_factors_with_correlated"] = moved;
   if (!c.quiet && widened.size() > 0)
-    std::fprintf(stderr, "time correlation: %zu sigmas widened beyond their groups' factors (largest %.2f)\n",
-                 widened.size(), f.maxCoeff());
+    std::fprintf(stderr,
+                 "time correlation: %zu sigmas widened beyond their groups' factors (largest %.2f), %zu with the "
+                 "parameters correlated with them\n",
+                 widened.size(), largest, moved.size());
   return node;
 }
 

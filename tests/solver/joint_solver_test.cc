@@ -96,6 +96,49 @@ TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
   for (const char* n : {"T_cam_imu.tx", "T_cam_imu.ty", "T_cam_imu.tz"}) EXPECT_LT(std::abs(err.at(n)), 5e-3) << n;
 }
 
+// Seed 70 of `montecarlo configs/sim/seed_protocol_tiny.yaml` (white noise): the per-parameter check widens two
+// sigmas by chance (T_tool_cam.ry, T_base_target.rx, q just above 1 + 3 se). When their rows and columns of C were
+// scaled, the NEES was 140.8 (the principal point against the camera's rotation, a combination the data pin down,
+// judged 9 sigmas off); 56.9 without the check. The widening now removes information along each parameter only: the
+// estimate is the same (no group scaled, nothing solved again) and the NEES can only fall.
+TEST(JointSolver, WideningASigmaForTimeCorrelationMakesNoCombinationMoreCertain) {
+  const SimOutput sim = Simulate(TinyConfig(70));
+  const auto truth = TruthMap(sim.truth);
+  JointConfig c = QuietConfig();
+  c.time_correlation = false;
+  const JointOutput model = SolveJoint(sim.dataset, c);
+  c.time_correlation = true;
+  const JointOutput widened = SolveJoint(sim.dataset, c);
+  const YAML::Node tc = widened.result.extra["time_correlation"];
+  ASSERT_TRUE(tc);
+  EXPECT_FALSE(tc["solved_again"].as<bool>());
+  ASSERT_GE(tc["parameters"]["widened"].as<int>(), 1) << "the case this test is about: a sigma widened by chance";
+  int dim_m = 0, dim_w = 0;
+  const double nees_m = Nees(model.result, Errors(model.result, truth), &dim_m);
+  const double nees_w = Nees(widened.result, Errors(widened.result, truth), &dim_w);
+  std::printf("seed 70: NEES %.1f with the model's covariance, %.1f with %d sigmas widened (%zu moved); dim %d\n",
+              nees_m, nees_w, tc["parameters"]["widened"].as<int>(),
+              tc["parameters"]["sigma_factors_with_correlated"].size(), dim_w);
+  ASSERT_EQ(dim_m, dim_w);
+  for (const auto& e : model.result.estimates) {
+    const Estimate* w = widened.result.Find(e.name);
+    ASSERT_NE(w, nullptr) << e.name;
+    if (!e.sigma || !w->sigma) continue;
+    EXPECT_NEAR(w->value, e.value, 1e-6 * *e.sigma) << e.name;  // the same solve (threads: equal to ~1e-12 sigma)
+    EXPECT_GE(*w->sigma, *e.sigma * (1.0 - 1e-9)) << e.name;
+  }
+  EXPECT_LE(nees_w, nees_m * (1.0 + 1e-9));
+  EXPECT_LT(nees_w, 88.0);  // 99.9 % bound of chi-square with 51 dof
+  for (const auto& f : tc["parameters"]["sigma_factors"]) {
+    const Estimate* w = widened.result.Find(f.first.as<std::string>());
+    const Estimate* m = model.result.Find(f.first.as<std::string>());
+    // A result estimate (not a knot): its sigma widened at least by the factor named (more when a parameter
+    // widened before it is correlated with it).
+    if (w && m && w->sigma && m->sigma)
+      EXPECT_GE(*w->sigma / *m->sigma, f.second.as<double>() * (1.0 - 1e-6)) << f.first.as<std::string>();
+  }
+}
+
 // Corner noise correlated over the images (each corner an AR(1) process with a 2 s correlation time, as a lens or
 // target model a little off along a slowly changing view gives): the model's sigmas, which assume independent
 // errors, are too small (NEES far beyond its bound); the shipped time-correlation check finds the corners' long-run

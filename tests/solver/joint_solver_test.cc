@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <utility>
 
 #include "rigcal/core/lie.h"
 #include "rigcal/sim/simulator.h"
@@ -68,6 +69,15 @@ JointConfig QuietConfig() {
   return c;
 }
 
+// One dataset solved with the shipped configuration, the time-correlation check off (the model's covariance) and on.
+std::pair<JointOutput, JointOutput> SolveWithoutAndWithTimeCorrelation(const Dataset& d) {
+  JointConfig c = QuietConfig();
+  c.time_correlation = false;
+  JointOutput off = SolveJoint(d, c);
+  c.time_correlation = true;
+  return {std::move(off), SolveJoint(d, c)};
+}
+
 TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
   const SimOutput sim = Simulate(TinyConfig(7));
   const JointOutput out = SolveJoint(sim.dataset, QuietConfig());
@@ -104,11 +114,7 @@ TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
 TEST(JointSolver, WideningASigmaForTimeCorrelationMakesNoCombinationMoreCertain) {
   const SimOutput sim = Simulate(TinyConfig(70));
   const auto truth = TruthMap(sim.truth);
-  JointConfig c = QuietConfig();
-  c.time_correlation = false;
-  const JointOutput model = SolveJoint(sim.dataset, c);
-  c.time_correlation = true;
-  const JointOutput widened = SolveJoint(sim.dataset, c);
+  const auto [model, widened] = SolveWithoutAndWithTimeCorrelation(sim.dataset);
   const YAML::Node tc = widened.result.extra["time_correlation"];
   ASSERT_TRUE(tc);
   EXPECT_FALSE(tc["solved_again"].as<bool>());
@@ -148,11 +154,7 @@ TEST(JointSolver, CornerNoiseCorrelatedInTimeIsFoundAndTheScaledSigmasHold) {
   sc.corner_correlation_s = 2.0;
   const SimOutput sim = Simulate(sc);
   const auto truth = TruthMap(sim.truth);
-  JointConfig c = QuietConfig();
-  c.time_correlation = false;
-  const JointOutput model = SolveJoint(sim.dataset, c);
-  c.time_correlation = true;
-  const JointOutput scaled = SolveJoint(sim.dataset, c);
+  const auto [model, scaled] = SolveWithoutAndWithTimeCorrelation(sim.dataset);
   int dim_m = 0, dim_s = 0;
   const double nees_m = Nees(model.result, Errors(model.result, truth), &dim_m);
   const double nees_s = Nees(scaled.result, Errors(scaled.result, truth), &dim_s);

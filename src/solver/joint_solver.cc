@@ -874,11 +874,9 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   std::sort(flagged.begin(), flagged.end(), [&q](Eigen::Index a, Eigen::Index b) { return q[a] > q[b]; });
   const Eigen::VectorXd model_var = C.diagonal();
   YAML::Node widened;
-  double largest = 1.0;
   for (const Eigen::Index i : flagged) {
     WidenAlongInformation(&C, i, q[i] * model_var[i]);
     widened[r->marg.tangent_names[i]] = std::sqrt(q[i]);
-    largest = std::max(largest, std::sqrt(q[i]));
   }
   // Every sigma that moved (the flagged ones by sqrt(q_i), the others by their correlation with them).
   YAML::Node moved;
@@ -889,11 +887,11 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   node["widened"] = static_cast<int>(widened.size());
   node["sigma_factors"] = widened;
   node["sigma_factors_with_correlated"] = moved;
-  if (!c.quiet && widened.size() > 0)
+  if (!c.quiet && !flagged.empty())  // flagged is sorted by q, largest first
     std::fprintf(stderr,
                  "time correlation: %zu sigmas widened beyond their groups' factors (largest %.2f), %zu with the "
                  "parameters correlated with them\n",
-                 widened.size(), largest, moved.size());
+                 flagged.size(), std::sqrt(q[flagged.front()]), moved.size());
   return node;
 }
 

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <vector>
 
 #include "commands.h"
 #include "rigcal/core/args.h"
@@ -100,12 +101,15 @@ int RunSolve(const Args& args) {
   // Partial problems on discrete images (camera only, hand-eye at stations): the static-pose engine.
   if (!config_file.empty() && IsStaticProblemConfig(config_file)) {
     const Dataset d = LoadDataset(problem);
-    OutputDir out(p.Get("--out"), {problem, config_file, d.dir + "/" + d.camera.detections_file});
+    std::vector<std::string> inputs = {problem, config_file};
+    for (int k = 0; k < d.camera_count(); ++k) inputs.push_back(d.dir + "/" + d.camera_spec(k).detections_file);
+    OutputDir out(p.Get("--out"), inputs);
     std::string residuals;
     Result r = SolveStaticProblem(d, config_file, p.Flag("--quiet"), &residuals);
     MoveProjectionUncertaintyGridToFile(&r, out.Path(""));  // DIR/projection_uncertainty.csv (camera_only)
     WriteResult(r, out.Path("result.yaml"));
     WriteFileAtomic(out.Path("residuals_camera.csv"), residuals);
+    for (const auto& [name, text] : r.files) WriteFileAtomic(out.Path(name), text);  // residuals_camK.csv
     out.Commit();
     if (!p.Flag("--quiet")) PrintEstimates(r);
     return kExitOk;

@@ -3,6 +3,7 @@
 // per stream counts, span, rate and gaps; corners per image; and how much the
 // motion excites each axis, so a user sees what the data can determine.
 #include <algorithm>
+#include <set>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -116,6 +117,11 @@ int RunValidate(const Args& args) {
     std::printf("target: %zu points from %s\n", d.target.points.size(), d.target.points_file.c_str());
   if (!d.camera.detections_file.empty())
     std::printf("camera: %s, %d x %d px\n", d.camera.model.c_str(), d.camera.width, d.camera.height);
+  for (size_t k = 0; k < d.more_cameras.size(); ++k) {
+    const CameraSpec& c = d.more_cameras[k].spec;
+    std::printf("camera %zu: %s, %d x %d px (%s)\n", k + 1, c.model.c_str(), c.width, c.height,
+                c.detections_file.c_str());
+  }
 
   std::printf("\nstreams (stamps in s on each stream's own clock; gap = interval > 1.5x the median period):\n");
   std::printf("  %-7s %9s %16s %16s %11s %10s %6s %12s\n", "stream", "count", "start [s]", "end [s]", "duration [s]",
@@ -129,6 +135,11 @@ int RunValidate(const Args& args) {
   s.clear();
   for (const auto& im : d.images) s.push_back(im.stamp_ns);
   PrintStream("camera", s, "PC");
+  for (size_t k = 0; k < d.more_cameras.size(); ++k) {
+    s.clear();
+    for (const auto& im : d.more_cameras[k].images) s.push_back(im.stamp_ns);
+    PrintStream(("cam" + std::to_string(k + 1)).c_str(), s, "PC");
+  }
 
   if (d.has_camera()) {
     std::vector<double> per;
@@ -136,6 +147,25 @@ int RunValidate(const Args& args) {
     const auto [mn, mx] = std::minmax_element(per.begin(), per.end());
     std::printf("\ncorners: %zu in %zu images; per image min %.0f, median %.0f, max %.0f (of %zu target points)\n",
                 corners, d.images.size(), *mn, Median(per), *mx, d.target.points.size());
+  }
+  // Further cameras: their corners, and how many of their images share a stamp with one of camera 0's (the
+  // instants at which a multi-camera solve ties the cameras together through one board pose).
+  if (!d.more_cameras.empty()) {
+    std::set<int64_t> stamps0;
+    for (const auto& im : d.images) stamps0.insert(im.stamp_ns);
+    for (size_t k = 0; k < d.more_cameras.size(); ++k) {
+      const auto& ims = d.more_cameras[k].images;
+      std::vector<double> per;
+      size_t n = 0, shared = 0;
+      for (const auto& im : ims) {
+        per.push_back(static_cast<double>(im.ids.size()));
+        n += im.ids.size();
+        shared += stamps0.count(im.stamp_ns);
+      }
+      const auto [mn, mx] = std::minmax_element(per.begin(), per.end());
+      std::printf("camera %zu corners: %zu in %zu images; per image min %.0f, median %.0f, max %.0f; %zu images at a "
+                  "stamp of camera 0's\n", k + 1, n, ims.size(), *mn, Median(per), *mx, shared);
+    }
   }
 
   if (d.robot.size() >= 3) {

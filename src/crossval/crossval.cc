@@ -364,6 +364,7 @@ void RunJackknife(const Dataset& d, const std::string& config, const CrossvalOpt
 }  // namespace
 
 CrossvalOutput RunCrossval(const Dataset& d, const std::string& config_file, const CrossvalOptions& o) {
+  RequireOneCamera(d, "crossval");
   CrossvalOutput out;
   out.split = o.split;
   if (o.split == SplitKind::kHalves)

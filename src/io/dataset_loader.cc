@@ -275,6 +275,33 @@ std::vector<ProtocolSegment> ReadProtocol(const YamlMap& parent) {
   return out;
 }
 
+namespace {
+
+// A camera section (camera: and each entry of more_cameras:): model, width, height, detections and the optional
+// nominal_intrinsics.
+CameraSpec ReadCameraSpec(const YamlMap& camera) {
+  CameraSpec c;
+  c.model = RequiredEnum(camera, "model", {"pinhole-radtan", "equidistant"});
+  c.width = PositiveInt(camera, "width");
+  c.height = PositiveInt(camera, "height");
+  for (const char* side : {"width", "height"})
+    if (camera.GetInt(side) > kMaxImageSide)
+      camera.Fail(side, "must be at most " + std::to_string(kMaxImageSide) + " px, got " +
+                            std::to_string(camera.GetInt(side)));
+  c.detections_file = GetPath(camera, "detections");
+  if (const auto ni = camera.GetOptionalMap("nominal_intrinsics")) c.nominal_intrinsics = ReadNominalIntrinsics(*ni, c);
+  return c;
+}
+
+}  // namespace
+
+void RequireOneCamera(const Dataset& d, const std::string& problem) {
+  if (d.more_cameras.empty()) return;
+  throw InputError(d.problem_file, "key more_cameras",
+                   problem + " takes one camera; this dataset has " + std::to_string(d.camera_count()) +
+                       " (camera_only calibrates several; leave more_cameras out to use camera 0 alone)");
+}
+
 Dataset LoadDataset(const std::string& problem_yaml) {
   const YamlMap root = YamlMap::LoadFile(problem_yaml);
   Dataset d;
@@ -305,17 +332,22 @@ Dataset LoadDataset(const std::string& problem_yaml) {
     d.target.type = "";
   }
 
-  if (camera) {
-    d.camera.model = RequiredEnum(*camera, "model", {"pinhole-radtan", "equidistant"});
-    d.camera.width = PositiveInt(*camera, "width");
-    d.camera.height = PositiveInt(*camera, "height");
-    for (const char* side : {"width", "height"})
-      if (camera->GetInt(side) > kMaxImageSide)
-        camera->Fail(side, "must be at most " + std::to_string(kMaxImageSide) + " px, got " +
-                               std::to_string(camera->GetInt(side)));
-    d.camera.detections_file = GetPath(*camera, "detections");
-    if (const auto ni = camera->GetOptionalMap("nominal_intrinsics"))
-      d.camera.nominal_intrinsics = ReadNominalIntrinsics(*ni, d.camera);
+  if (camera) d.camera = ReadCameraSpec(*camera);
+  // Cameras 1, 2, ...: each with the keys of camera:, its own detections file.
+  std::vector<YamlMap> more;
+  if (root.Has("more_cameras")) {
+    if (!camera) root.Fail("more_cameras", "needs a camera: section (camera 0)");
+    more = root.GetMapList("more_cameras");
+    if (more.empty()) root.Fail("more_cameras", "is empty (leave the key out for a rig with one camera)");
+    if (more.size() > 15) root.Fail("more_cameras", "at most 15 further cameras, got " + std::to_string(more.size()));
+    for (const YamlMap& m : more) {
+      d.more_cameras.emplace_back();
+      d.more_cameras.back().spec = ReadCameraSpec(m);
+      for (int k = 0; k < static_cast<int>(d.more_cameras.size()); ++k)
+        if (Resolve(d.dir, d.camera_spec(k).detections_file) == Resolve(d.dir, d.more_cameras.back().spec.detections_file))
+          m.Fail("detections", "'" + d.more_cameras.back().spec.detections_file + "' is already camera " +
+                                   std::to_string(k) + "'s detections file");
+    }
   }
   if (const auto imu = root.GetOptionalMap("imu")) d.imu_file = GetPath(*imu, "file");
   if (const auto robot = root.GetOptionalMap("robot")) {
@@ -351,6 +383,12 @@ Dataset LoadDataset(const std::string& problem_yaml) {
   if (camera)
     ReadCorners(Resolve(d.dir, d.camera.detections_file), problem_yaml + " key camera.detections", d.camera,
                 d.target.points.size(), &d.images);
+  for (size_t k = 0; k < d.more_cameras.size(); ++k) {
+    CameraData& c = d.more_cameras[k];
+    ReadCorners(Resolve(d.dir, c.spec.detections_file), problem_yaml + " " + more[k].Where("detections"), c.spec,
+                d.target.points.size(),
+                &c.images);
+  }
   if (!d.imu_file.empty()) ReadImu(Resolve(d.dir, d.imu_file), problem_yaml + " key imu.file", &d.imu);
   if (!d.robot_file.empty()) ReadRobot(Resolve(d.dir, d.robot_file), problem_yaml + " key robot.file", &d.robot);
   if (!d.target_poses_file.empty())

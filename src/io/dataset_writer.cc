@@ -44,6 +44,26 @@ std::string Vec3Yaml(const Eigen::Vector3d& v) {
   return "[" + ShortestDouble(v.x()) + ", " + ShortestDouble(v.y()) + ", " + ShortestDouble(v.z()) + "]";
 }
 
+// The keys of one camera section, each line indented by `ind`; its detections file named `corners_file`.
+std::string CameraYaml(const CameraSpec& c, const std::string& corners_file, const std::string& ind) {
+  std::string y;
+  y += ind + "model: " + YamlString(c.model) + "\n";
+  y += ind + "width: " + std::to_string(c.width) + "    # px\n";
+  y += ind + "height: " + std::to_string(c.height) + "   # px\n";
+  y += ind + "detections: " + corners_file + "\n";
+  if (const auto& ni = c.nominal_intrinsics) {
+    const int size = ni->model == "equidistant" ? 8 : 9;
+    y += ind + "nominal_intrinsics:   # published with the source data (" +
+         std::string(size == 9 ? "fx fy cx cy k1 k2 p1 p2 k3" : "fx fy cx cy k1 k2 k3 k4") + ")\n";
+    y += ind + "  model: " + YamlString(ni->model) + "\n";
+    y += ind + "  values: [";
+    for (int i = 0; i < size; ++i) y += (i ? ", " : "") + ShortestDouble(ni->values[i]);
+    y += "]\n";
+    y += ind + "  source: " + YamlString(ni->source) + "\n";
+  }
+  return y;
+}
+
 std::string ProblemYaml(const Dataset& d) {
   std::string y;
   y += "# rigcal dataset (format: problems/README.md)\n";
@@ -64,20 +84,12 @@ std::string ProblemYaml(const Dataset& d) {
   }
   if (d.has_camera()) {
     y += "camera:\n";
-    y += "  model: " + YamlString(d.camera.model) + "\n";
-    y += "  width: " + std::to_string(d.camera.width) + "    # px\n";
-    y += "  height: " + std::to_string(d.camera.height) + "   # px\n";
-    y += "  detections: " + std::string(kCornersFile) + "\n";
-    if (const auto& ni = d.camera.nominal_intrinsics) {
-      const int size = ni->model == "equidistant" ? 8 : 9;
-      y += "  nominal_intrinsics:   # published with the source data (" +
-           std::string(size == 9 ? "fx fy cx cy k1 k2 p1 p2 k3" : "fx fy cx cy k1 k2 k3 k4") + ")\n";
-      y += "    model: " + YamlString(ni->model) + "\n";
-      y += "    values: [";
-      for (int i = 0; i < size; ++i) y += (i ? ", " : "") + ShortestDouble(ni->values[i]);
-      y += "]\n";
-      y += "    source: " + YamlString(ni->source) + "\n";
-    }
+    y += CameraYaml(d.camera, kCornersFile, "  ");
+  }
+  if (!d.more_cameras.empty()) {
+    y += "more_cameras:   # cameras 1, 2, ... of the rig (camera 0 is camera:)\n";
+    for (size_t k = 0; k < d.more_cameras.size(); ++k)
+      y += "  - " + CameraYaml(d.more_cameras[k].spec, CornersFileName(static_cast<int>(k) + 1), "    ").substr(4);
   }
   if (d.has_imu()) {
     y += "imu:\n";
@@ -161,17 +173,17 @@ std::string TargetPosesCsv(const Dataset& d) {
 }
 
 // One line per corner; images in stamp order (the order of the file).
-std::string CornersCsv(const Dataset& d) {
-  std::vector<size_t> order(d.images.size());
+std::string CornersCsv(const std::vector<ImageObs>& images) {
+  std::vector<size_t> order(images.size());
   std::iota(order.begin(), order.end(), size_t{0});
   std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return d.images[a].stamp_ns < d.images[b].stamp_ns; });
+                   [&](size_t a, size_t b) { return images[a].stamp_ns < images[b].stamp_ns; });
   std::string s = "#timestamp [ns],corner_id [],u [px],v [px]\n";
   size_t n = 0;
-  for (const auto& im : d.images) n += im.ids.size();
+  for (const auto& im : images) n += im.ids.size();
   s.reserve(s.size() + n * 64);
   for (const size_t k : order) {
-    const ImageObs& im = d.images[k];
+    const ImageObs& im = images[k];
     if (im.ids.size() != im.uv.size()) throw std::invalid_argument("WriteDataset: image with ids.size() != uv.size()");
     for (size_t j = 0; j < im.ids.size(); ++j) {
       AppendInt(&s, im.stamp_ns);
@@ -205,7 +217,12 @@ void WriteDataset(const Dataset& dataset, const std::string& dir) {
   if (dataset.target.type == "points") WriteFileAtomic(path(kPointsFile), PointsCsv(dataset));
   if (dataset.has_imu()) WriteFileAtomic(path(kImuFile), ImuCsv(dataset));
   if (dataset.has_robot()) WriteFileAtomic(path(kRobotFile), RobotCsv(dataset));
-  if (dataset.has_camera()) WriteFileAtomic(path(kCornersFile), CornersCsv(dataset));
+  if (dataset.has_camera()) WriteFileAtomic(path(kCornersFile), CornersCsv(dataset.images));
+  for (size_t k = 0; k < dataset.more_cameras.size(); ++k) {
+    if (dataset.more_cameras[k].images.empty())
+      throw std::invalid_argument("WriteDataset: camera " + std::to_string(k + 1) + " has no images");
+    WriteFileAtomic(base + "/" + CornersFileName(static_cast<int>(k) + 1), CornersCsv(dataset.more_cameras[k].images));
+  }
   if (dataset.has_target_poses()) WriteFileAtomic(path(kTargetPosesFile), TargetPosesCsv(dataset));
   WriteFileAtomic(path("problem.yaml"), ProblemYaml(dataset));
 }

@@ -1131,6 +1131,7 @@ void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
 }
 
 JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
+  RequireOneCamera(d_in, "the joint problem (joint, camera_imu)");
   JointOutput out;
   JointRun run(d_in, c_in, &out);
   run.t_start = WallSeconds();

@@ -502,6 +502,7 @@ PoseOnlyConfig LoadPoseOnlyConfig(const std::string& path) {
 }
 
 Result SolvePoseOnly(const Dataset& d, const PoseOnlyConfig& c) {
+  RequireOneCamera(d, "pose_only");
   const double t_start = WallSeconds();
   if (!d.has_robot()) throw InputError(d.problem_file, "key robot", "pose_only needs robot poses");
   if (d.robot_discrete)

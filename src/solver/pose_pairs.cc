@@ -220,6 +220,7 @@ PosePairsConfig LoadPosePairsConfig(const std::string& path) {
 }
 
 Result SolvePosePairs(const Dataset& d, const PosePairsConfig& c) {
+  RequireOneCamera(d, "pose_pairs");
   const auto t0 = std::chrono::steady_clock::now();
   const Rig rig = HandEyeRigOf(d.rig);
   const std::vector<Pair> pairs = PairsOf(d);

@@ -283,6 +283,7 @@ void AddEstimates(const StepResults& s, const StepwiseOptions& o, Result* res) {
 }  // namespace
 
 Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool quiet) {
+  RequireOneCamera(ds, "the stepwise protocol");
   const std::string& file = ds.problem_file;
   if (ds.rig == "eye_to_hand")
     throw InputError(file, "key rig",

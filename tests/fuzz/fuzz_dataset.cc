@@ -18,11 +18,18 @@ rigcal::fuzz::Folder* MakeFolder() {
   d.imu.resize(12);
   d.robot.resize(8);
   d.ground_truth_file = "ground_truth.yaml";
+  // A second camera (problem.yaml more_cameras:, cam1_corners.csv: camera 0's corners again), so that the
+  // multi-camera keys and files are parsed too; the seed corpus also has the one-camera problem.yaml.
+  rigcal::CameraData cam1{d.camera, d.images};
+  cam1.spec.detections_file = rigcal::CornersFileName(1);
+  d.more_cameras.push_back(cam1);
   rigcal::WriteDataset(d, src);
   rigcal::fuzz::WriteText(src + "/ground_truth.yaml",
                           rigcal::TruthToYaml({{"camera.fx", 600.0, "px"}, {"clock.offset", -2.5, "s"}}));
   std::vector<std::pair<std::string, std::string>> files;
-  for (const char* n : {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml"})
+  // (cam1_corners.csv last: a seed's first byte keeps selecting the file it did before the second camera)
+  for (const char* n :
+       {"problem.yaml", "imu0.csv", "robot_poses.csv", "cam0_corners.csv", "ground_truth.yaml", "cam1_corners.csv"})
     files.emplace_back(n, rigcal::testing_io::ReadText(src + "/" + n));
   std::filesystem::remove_all(src);
   auto* folder = new rigcal::fuzz::Folder("dataset", files);

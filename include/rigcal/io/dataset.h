@@ -71,6 +71,14 @@ struct TargetPoseObs {
   Pose T_cam_target;
 };
 
+// Camera k >= 1 of a rig with several cameras (problem.yaml more_cameras:, in order: camera 1, 2, ...). Camera 0 is
+// Dataset::camera with Dataset::images. Each camera has its own lens model, size, detections file (camK_corners.csv)
+// and nominal intrinsics; its images are stamped on the PC clock and see the dataset's one target.
+struct CameraData {
+  CameraSpec spec;
+  std::vector<ImageObs> images;
+};
+
 // Noise figures of the sensors (datasheet-like; the solver's configuration may override).
 struct NoiseSpec {
   double corner_px = 0.5;                 // px, std of each corner coordinate
@@ -106,6 +114,7 @@ struct Dataset {
   TargetSpec target;
   CameraSpec camera;
   std::vector<ImageObs> images;
+  std::vector<CameraData> more_cameras;  // cameras 1, 2, ... (empty: one camera)
   std::vector<ImuSample> imu;
   std::vector<RobotPose> robot;
   std::vector<TargetPoseObs> target_poses;  // optional: camera-from-target poses (PC clock)
@@ -127,7 +136,16 @@ struct Dataset {
   bool has_imu() const { return !imu.empty(); }
   bool has_robot() const { return !robot.empty(); }
   bool has_target_poses() const { return !target_poses.empty(); }
+  int camera_count() const { return has_camera() ? 1 + static_cast<int>(more_cameras.size()) : 0; }
+  // Camera k (0 = camera / images) and its images.
+  const CameraSpec& camera_spec(int k) const { return k == 0 ? camera : more_cameras.at(k - 1).spec; }
+  const std::vector<ImageObs>& images_of(int k) const { return k == 0 ? images : more_cameras.at(k - 1).images; }
 };
+
+// The result.yaml prefix of camera k's parameters: "" for camera 0 (camera.fx, T_tool_cam, ...), "camK." otherwise
+// (cam1.camera.fx); and the name of its detections file, camK_corners.csv.
+inline std::string CameraPrefix(int k) { return k == 0 ? "" : "cam" + std::to_string(k) + "."; }
+inline std::string CornersFileName(int k) { return "cam" + std::to_string(k) + "_corners.csv"; }
 
 // The two hand-eye poses a rig estimates and the robot side S of its chain T_cam_target = (S X)^-1 Z:
 //   eye_in_hand: X = T_tool_cam, Z = T_base_target, S = T_base_tool;
@@ -145,6 +163,10 @@ inline HandEyeRig HandEyeRigOf(const std::string& rig) {
   return {};
 }
 
+// For the problems that take one camera (all but camera_only): an InputError naming problem.yaml's more_cameras key
+// when the dataset has several. `problem` names the problem in the message.
+void RequireOneCamera(const Dataset& d, const std::string& problem);
+
 // Fills target.points from rows, cols, square (checkerboard).
 void MakeCheckerboardPoints(TargetSpec* target);
 
@@ -154,7 +176,7 @@ Dataset LoadDataset(const std::string& problem_yaml);
 
 // Writes problem.yaml and the CSV files into `dir` (an existing folder,
 // normally an OutputDir's staging folder). File names: problem.yaml,
-// imu0.csv, robot_poses.csv, cam0_corners.csv, cam0_target_poses.csv. A dataset without
+// imu0.csv, robot_poses.csv, cam0_corners.csv (camK_corners.csv for camera K), cam0_target_poses.csv. A dataset without
 // a target (target.type "", only robot and target poses) is written without a target section.
 void WriteDataset(const Dataset& dataset, const std::string& dir);
 

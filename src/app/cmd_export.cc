@@ -4,6 +4,7 @@
 #include <string>
 
 #include "commands.h"
+#include "rigcal/core/error.h"
 #include "rigcal/core/args.h"
 #include "rigcal/export/export.h"
 
@@ -19,10 +20,16 @@ int RunExport(const Args& args) {
               "  mrcal   .cameramodel (LENSMODEL_OPENCV5; mrcal has no equidistant model: refused for it)\n"
               "  ros-tf  the camera's pose on the robot for tf2_ros static_transform_publisher: T_base_cam\n"
               "          (eye-to-hand, parent base_link) or T_tool_cam (eye-in-hand, parent tool0); m, quaternion\n"
+              "  opencv-stereo  two cameras of a multi-camera result (camera 0 and --camera K, default 1):\n"
+              "          camera_matrix_0/1, distortion_coefficients_0/1, R, T as cv::stereoCalibrate gives them\n"
+              "          (p_camK = R p_cam0 + T, m), for cv::stereoRectify\n"
               "The opencv file also holds T_base_cam or T_tool_cam (4x4) when the result has it.\n"
+              "Several cameras: --camera K exports camera K (opencv adds T_cam0_camK; mrcal's reference is camera 0;\n"
+              "kalibr writes a camchain of every camera, camN with T_cn_cnm1, when the result has no IMU).\n"
               "The image size comes from the dataset named in result.yaml (dataset:) or from --width/--height.\n"
               "Kalibr has no k3: a k3 that moves image points by more than --k3-tolerance is refused unless --force.");
-  p.AddOption("--format", "FORMAT", "", "opencv, kalibr, ros, mrcal or ros-tf", true);
+  p.AddOption("--format", "FORMAT", "", "opencv, kalibr, ros, mrcal, ros-tf or opencv-stereo", true);
+  p.AddOption("--camera", "K", "auto", "several cameras: which camera (auto: 0; opencv-stereo: 1)");
   p.AddOption("--out", "FILE", "", "output file (written atomically; never over an input)", true);
   p.AddOption("--width", "PX", "0", "image width (0: from the dataset)");
   p.AddOption("--height", "PX", "0", "image height (0: from the dataset)");
@@ -39,6 +46,10 @@ int RunExport(const Args& args) {
   o.k3_tolerance_px = p.GetDouble("--k3-tolerance");
   o.force = p.Flag("--force");
   o.camera_name = p.Get("--camera-name");
+  if (p.Get("--camera") != "auto") {
+    o.camera = p.GetInt("--camera");
+    if (o.camera < 0) throw InputError("command line", "option --camera", "must be >= 0, got " + p.Get("--camera"));
+  }
   o.mrcal_reference = p.Get("--mrcal-reference");
   o.parent_frame = p.Get("--parent-frame") == "auto" ? "" : p.Get("--parent-frame");
   o.child_frame = p.Get("--child-frame") == "auto" ? "" : p.Get("--child-frame");

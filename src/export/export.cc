@@ -82,10 +82,12 @@ struct Camera {
 };
 
 Camera NeedCamera(const Result& r, const std::string& path, const ExportOptions& o,
-                  const std::optional<ExportDatasetInfo>& d, ExportFormat f) {
-  const std::string why = std::string("the ") + ExportFormatName(f) + " export needs the camera intrinsics";
-  const std::string model = d && !d->lens_model.empty() ? d->lens_model : r.Find("camera.k4") ? "equidistant"
-                                                                                               : "pinhole-radtan";
+                  const std::optional<ExportDatasetInfo>& d, ExportFormat f, int k = 0) {
+  const std::string pre = CameraPrefix(k) + "camera.";
+  const std::string why = std::string("the ") + ExportFormatName(f) + " export needs the intrinsics of camera " +
+                          std::to_string(k);
+  const bool known = d && k < static_cast<int>(d->cameras.size()) && !d->cameras[k].lens_model.empty();
+  const std::string model = known ? d->cameras[k].lens_model : r.Find(pre + "k4") ? "equidistant" : "pinhole-radtan";
   if (model != "pinhole-radtan" && model != "equidistant")
     throw InputError(path, "camera", "the lens model '" + model + "' cannot be exported");
   Camera c;
@@ -94,28 +96,28 @@ Camera NeedCamera(const Result& r, const std::string& path, const ExportOptions&
     throw InputError(path, "camera",
                      "mrcal 2.2 has no equidistant (Kannala-Brandt) lens model; export this lens with --format opencv "
                      "(cv::fisheye), kalibr (pinhole-equi) or ros (equidistant)");
-  c.fx = Need(r, path, "camera.fx", why);
-  c.fy = Need(r, path, "camera.fy", why);
-  c.cx = Need(r, path, "camera.cx", why);
-  c.cy = Need(r, path, "camera.cy", why);
-  c.k1 = Need(r, path, "camera.k1", why);
-  c.k2 = Need(r, path, "camera.k2", why);
-  c.k3 = Need(r, path, "camera.k3", why);
+  c.fx = Need(r, path, pre + "fx", why);
+  c.fy = Need(r, path, pre + "fy", why);
+  c.cx = Need(r, path, pre + "cx", why);
+  c.cy = Need(r, path, pre + "cy", why);
+  c.k1 = Need(r, path, pre + "k1", why);
+  c.k2 = Need(r, path, pre + "k2", why);
+  c.k3 = Need(r, path, pre + "k3", why);
   if (c.equidistant) {
-    c.k4 = Need(r, path, "camera.k4", why);
+    c.k4 = Need(r, path, pre + "k4", why);
   } else {
-    c.p1 = Need(r, path, "camera.p1", why);
-    c.p2 = Need(r, path, "camera.p2", why);
+    c.p1 = Need(r, path, pre + "p1", why);
+    c.p2 = Need(r, path, pre + "p2", why);
   }
-  if (!(c.fx > 0) || !(c.fy > 0)) throw InputError(path, "camera.fx", "focal lengths must be positive");
+  if (!(c.fx > 0) || !(c.fy > 0)) throw InputError(path, pre + "fx", "focal lengths must be positive");
   if ((o.width > 0) != (o.height > 0))
     throw InputError("command line", "option --width/--height", "give both --width and --height, or neither");
   if (o.width > 0) {
     c.width = o.width;
     c.height = o.height;
-  } else if (d && d->width > 0 && d->height > 0) {
-    c.width = d->width;
-    c.height = d->height;
+  } else if (d && k < static_cast<int>(d->cameras.size()) && d->cameras[k].width > 0 && d->cameras[k].height > 0) {
+    c.width = d->cameras[k].width;
+    c.height = d->cameras[k].height;
   } else {
     throw InputError(path, "dataset",
                      "the image size is needed and the dataset '" + r.dataset +
@@ -123,6 +125,20 @@ Camera NeedCamera(const Result& r, const std::string& path, const ExportOptions&
                          "and --height");
   }
   return c;
+}
+
+// The number of cameras of a result: 1 + the k >= 1 with camK.camera.fx.
+int ResultCameras(const Result& r) {
+  int n = 1;
+  while (r.Find(CameraPrefix(n) + "camera.fx")) ++n;
+  return n;
+}
+
+// T_cam0_camk of a multi-camera result (identity for camera 0).
+Eigen::Matrix4d Cam0CamK(const Result& r, const std::string& path, int k) {
+  if (k == 0) return Eigen::Matrix4d::Identity();
+  const std::string g = "T_cam0_cam" + std::to_string(k);
+  return NeedPose(r, path, g, "the pose of camera " + std::to_string(k) + " in camera 0");
 }
 
 // Largest pixel displacement that dropping k3 causes inside the image: k3 adds (x, y) k3 r^6 to the normalised
@@ -154,7 +170,43 @@ std::string Header(const Result& r, const std::string& path, ExportFormat f, cha
 }
 
 // ---- opencv: written by cv::FileStorage itself (doubles with 17 significant digits).
-std::string ExportOpenCv(const Result& r, const std::string& path, const Camera& c) {
+cv::Mat CvMatrix(const Eigen::MatrixXd& E) {
+  cv::Mat M(static_cast<int>(E.rows()), static_cast<int>(E.cols()), CV_64F);
+  for (int i = 0; i < E.rows(); ++i)
+    for (int j = 0; j < E.cols(); ++j) M.at<double>(i, j) = E(i, j);
+  return M;
+}
+
+cv::Mat CvK(const Camera& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0); }
+cv::Mat CvD(const Camera& c) {
+  if (c.equidistant) return (cv::Mat_<double>(1, 4) << c.k1, c.k2, c.k3, c.k4);
+  return (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3);
+}
+
+// ---- opencv-stereo: cameras 0 and k with R, T = T_camk_cam0 (cv::stereoCalibrate's convention).
+std::string ExportOpenCvStereo(const Result& r, const std::string& path, const Camera& c0, const Camera& ck, int k) {
+  const Eigen::Matrix4d T_k0 = Cam0CamK(r, path, k).inverse();
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  fs.writeComment("exported by rigcal export --format opencv-stereo from " + path + " (method " + r.method +
+                  "): camera 0 (_0) and camera " + std::to_string(k) + " (_1)");
+  fs.writeComment("R, T as cv::stereoCalibrate gives them: p_cam" + std::to_string(k) +
+                  " = R p_cam0 + T (T in m), i.e. T_cam" + std::to_string(k) + "_cam0 = T_cam0_cam" +
+                  std::to_string(k) + "^-1; pixel (0,0) = centre of the upper-left pixel");
+  fs << "distortion_model" << (c0.equidistant ? "fisheye" : "plumb_bob");
+  const Camera* cams[2] = {&c0, &ck};
+  for (int i = 0; i < 2; ++i) {
+    const std::string s = "_" + std::to_string(i);
+    fs << "image_width" + s << cams[i]->width;
+    fs << "image_height" + s << cams[i]->height;
+    fs << "camera_matrix" + s << CvK(*cams[i]);
+    fs << "distortion_coefficients" + s << CvD(*cams[i]);
+  }
+  fs << "R" << CvMatrix(T_k0.topLeftCorner<3, 3>());
+  fs << "T" << CvMatrix(T_k0.topRightCorner<3, 1>());
+  return fs.releaseAndGetString();
+}
+
+std::string ExportOpenCv(const Result& r, const std::string& path, const Camera& c, int k = 0) {
   cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   fs.writeComment("exported by rigcal export --format opencv from " + path + " (method " + r.method + ")");
   fs.writeComment(c.equidistant ? "equidistant (Kannala-Brandt): cv::fisheye (projectPoints, undistortPoints), "
@@ -180,6 +232,12 @@ std::string ExportOpenCv(const Result& r, const std::string& path, const Camera&
     fs.writeComment(std::string(g) + (g[2] == 'b' ? ": the camera in the robot base (eye-to-hand), p_base = T p_cam, m"
                                                   : ": the camera on the robot tool (eye-in-hand), p_tool = T p_cam, m"));
     fs << g << M;
+  }
+  if (k > 0) {
+    const std::string g = "T_cam0_cam" + std::to_string(k);
+    fs.writeComment(g + ": this camera (camera " + std::to_string(k) + ") in camera 0, p_cam0 = T p_cam" +
+                    std::to_string(k) + ", m");
+    fs << g << CvMatrix(Cam0CamK(r, path, k));
   }
   return fs.releaseAndGetString();
 }
@@ -231,10 +289,18 @@ std::string ExportRos(const Result& r, const std::string& path, const Camera& c,
 }
 
 // ---- mrcal .cameramodel (Python literal).
-std::string ExportMrcal(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o) {
+std::string ExportMrcal(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o,
+                        int k = 0) {
   Eigen::Matrix4d T_cam_ref = Eigen::Matrix4d::Identity();
   std::string ref_note = "reference = the camera itself (rt_cam_ref = 0)";
-  if (o.mrcal_reference == "tool") {
+  if (o.mrcal_reference == "cam" && ResultCameras(r) > 1) {
+    T_cam_ref = Cam0CamK(r, path, k).inverse();
+    ref_note = "reference = camera 0 (rt_cam_ref = T_cam" + std::to_string(k) + "_cam0" +
+               (k == 0 ? ", zeros)" : " = T_cam0_cam" + std::to_string(k) + "^-1)");
+  } else if (k > 0 && o.mrcal_reference != "cam") {
+    throw InputError("command line", "option --mrcal-reference",
+                     "camera " + std::to_string(k) + " is exported with camera 0 as its reference (cam)");
+  } else if (o.mrcal_reference == "tool") {
     T_cam_ref = NeedPose(r, path, "T_tool_cam", "--mrcal-reference tool").inverse();
     ref_note = "reference = the robot tool frame (rt_cam_ref = T_cam_tool = T_tool_cam^-1)";
   } else if (o.mrcal_reference == "imu") {
@@ -261,19 +327,63 @@ std::string ExportMrcal(const Result& r, const std::string& path, const Camera& 
 }
 
 // ---- kalibr camchain-imucam + imu0.
+// The intrinsics lines of one camera of a Kalibr camchain (indent two spaces).
+std::string KalibrCameraLines(const Camera& c, int k) {
+  std::string y;
+  y += "  camera_model: pinhole\n";
+  if (c.equidistant) {
+    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.k3, c.k4}) + "\n";
+    y += "  distortion_model: equidistant\n";
+  } else {
+    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.p1, c.p2}) + "\n";
+    y += "  distortion_model: radtan\n";
+  }
+  y += "  intrinsics: " + NumList({c.fx, c.fy, c.cx, c.cy}) + "\n";
+  y += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  y += "  rostopic: /cam" + std::to_string(k) + "/image_raw\n";
+  return y;
+}
+
+// A k3 that radtan cannot carry: refused beyond the tolerance unless forced (then a warning).
+void CheckKalibrK3(const Camera& c, const std::string& path, const std::string& name, const ExportOptions& o,
+                   std::vector<std::string>* warnings) {
+  const double k3_px = c.equidistant ? 0.0 : K3DisplacementPx(c);
+  if (k3_px <= o.k3_tolerance_px) return;
+  char msg[256];
+  std::snprintf(msg, sizeof msg,
+                "Kalibr's radtan model has no k3; dropping %s = %.6g moves image points by up to %.3g px "
+                "(tolerance %.3g px)",
+                name.c_str(), c.k3, k3_px, o.k3_tolerance_px);
+  if (!o.force) throw InputError(path, name, std::string(msg) + ": refused (use --force to drop it)");
+  warnings->push_back(std::string(msg) + ": dropped (--force)");
+}
+
+// ---- kalibr camchain of a multi-camera result without an IMU (kalibr_calibrate_cameras' camchain.yaml).
+std::string ExportKalibrCamchain(const Result& r, const std::string& path, const std::vector<Camera>& cams,
+                                 const ExportOptions& o, std::vector<std::string>* warnings) {
+  std::string y = Header(r, path, ExportFormat::kKalibr);
+  y += "# camchain (cameras only): camN.T_cn_cnm1 maps camera N-1 to camera N, p_cn = T_cn_cnm1 * p_cnm1 (m)\n";
+  for (size_t k = 0; k < cams.size(); ++k) {
+    CheckKalibrK3(cams[k], path, CameraPrefix(static_cast<int>(k)) + "camera.k3", o, warnings);
+    y += "cam" + std::to_string(k) + ":\n";
+    if (k > 0) {
+      const Eigen::Matrix4d T = Cam0CamK(r, path, static_cast<int>(k)).inverse() * Cam0CamK(r, path, static_cast<int>(k) - 1);
+      y += "  T_cn_cnm1:\n" + Matrix4Rows(T, "  ");
+    }
+    std::string overlaps = "[";
+    for (size_t j = 0; j < cams.size(); ++j)
+      if (j != k) overlaps += (overlaps.size() > 1 ? ", " : "") + std::to_string(j);
+    y += "  cam_overlaps: " + overlaps + "]\n";
+    y += KalibrCameraLines(cams[k], static_cast<int>(k));
+  }
+  return y;
+}
+
 std::string ExportKalibr(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o,
                          const std::optional<ExportDatasetInfo>& d, std::vector<std::string>* warnings) {
   const Eigen::Matrix4d T_cam_imu = NeedPose(r, path, "T_cam_imu", "the kalibr export needs T_cam_imu");
   const double k3_px = c.equidistant ? 0.0 : K3DisplacementPx(c);  // pinhole-equi carries k1..k4
-  if (k3_px > o.k3_tolerance_px) {
-    char msg[256];
-    std::snprintf(msg, sizeof msg,
-                  "Kalibr's radtan model has no k3; dropping camera.k3 = %.6g moves image points by up to %.3g px "
-                  "(tolerance %.3g px)",
-                  c.k3, k3_px, o.k3_tolerance_px);
-    if (!o.force) throw InputError(path, "camera.k3", std::string(msg) + ": refused (use --force to drop it)");
-    warnings->push_back(std::string(msg) + ": dropped (--force)");
-  }
+  CheckKalibrK3(c, path, "camera.k3", o, warnings);
   const Estimate* lat = r.Find("clock.camera_latency");
   const double latency = lat ? lat->value : 0.0;
   // t_imu = t_cam + shift; t_true = t_cam - latency on the shared PC clock (+ 0.0: no "-0.0" in the file).
@@ -289,17 +399,7 @@ std::string ExportKalibr(const Result& r, const std::string& path, const Camera&
   y += "cam0:\n";
   y += "  T_cam_imu:\n" + Matrix4Rows(T_cam_imu, "  ");
   y += "  cam_overlaps: []\n";
-  y += "  camera_model: pinhole\n";
-  if (c.equidistant) {
-    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.k3, c.k4}) + "\n";
-    y += "  distortion_model: equidistant\n";
-  } else {
-    y += "  distortion_coeffs: " + NumList({c.k1, c.k2, c.p1, c.p2}) + "\n";
-    y += "  distortion_model: radtan\n";
-  }
-  y += "  intrinsics: " + NumList({c.fx, c.fy, c.cx, c.cy}) + "\n";
-  y += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
-  y += "  rostopic: /cam0/image_raw\n";
+  y += KalibrCameraLines(c, 0);
   y += "  timeshift_cam_imu: " + Num(shift) + "\n";
 
   // imu0: Kalibr's imu.yaml fields; the IMU frame is Kalibr's body frame (T_i_b = I).
@@ -351,10 +451,10 @@ std::string ExportKalibr(const Result& r, const std::string& path, const Camera&
 
 ExportFormat ParseExportFormat(const std::string& name) {
   for (const ExportFormat f : {ExportFormat::kOpenCv, ExportFormat::kKalibr, ExportFormat::kRos, ExportFormat::kMrcal,
-                               ExportFormat::kRosTf})
+                               ExportFormat::kRosTf, ExportFormat::kOpenCvStereo})
     if (name == ExportFormatName(f)) return f;
   throw InputError("command line", "option --format",
-                   "expected opencv, kalibr, ros, mrcal or ros-tf, got '" + name + "'");
+                   "expected opencv, kalibr, ros, mrcal, ros-tf or opencv-stereo, got '" + name + "'");
 }
 
 const char* ExportFormatName(ExportFormat format) {
@@ -364,6 +464,7 @@ const char* ExportFormatName(ExportFormat format) {
     case ExportFormat::kRos: return "ros";
     case ExportFormat::kMrcal: return "mrcal";
     case ExportFormat::kRosTf: return "ros-tf";
+    case ExportFormat::kOpenCvStereo: return "opencv-stereo";
   }
   return "?";
 }
@@ -382,6 +483,8 @@ std::optional<ExportDatasetInfo> FindExportDataset(const Result& result, const s
     info.width = d.camera.width;
     info.height = d.camera.height;
     info.lens_model = d.camera.model;
+    for (int k = 0; k < d.camera_count(); ++k)
+      info.cameras.push_back({d.camera_spec(k).width, d.camera_spec(k).height, d.camera_spec(k).model});
     info.noise = d.noise;
     if (d.imu.size() > 1) {
       const double span = (d.imu.back().stamp_ns - d.imu.front().stamp_ns) * 1e-9;
@@ -401,13 +504,31 @@ ExportOutput ExportResult(const Result& result, const std::string& result_path, 
     out.text = ExportRosTf(result, result_path, options);
     return out;
   }
-  const Camera c = NeedCamera(result, result_path, options, dataset, format);
+  const int n_cam = ResultCameras(result);
+  const int k = options.camera >= 0 ? options.camera : format == ExportFormat::kOpenCvStereo ? 1 : 0;
+  if (k >= n_cam)
+    throw InputError("command line", "option --camera",
+                     "camera " + std::to_string(k) + ": the result has " + std::to_string(n_cam) + " camera" +
+                         (n_cam == 1 ? "" : "s") + " (0 .. " + std::to_string(n_cam - 1) + ")");
+  if (format == ExportFormat::kOpenCvStereo && k == 0)
+    throw InputError("command line", "option --camera", "opencv-stereo pairs camera 0 with another: give 1 or more");
+  const Camera c = NeedCamera(result, result_path, options, dataset, format, k);
   switch (format) {
-    case ExportFormat::kOpenCv: out.text = ExportOpenCv(result, result_path, c); break;
+    case ExportFormat::kOpenCv: out.text = ExportOpenCv(result, result_path, c, k); break;
+    case ExportFormat::kOpenCvStereo:
+      out.text = ExportOpenCvStereo(result, result_path, NeedCamera(result, result_path, options, dataset, format, 0),
+                                    c, k);
+      break;
     case ExportFormat::kRos: out.text = ExportRos(result, result_path, c, options); break;
-    case ExportFormat::kMrcal: out.text = ExportMrcal(result, result_path, c, options); break;
+    case ExportFormat::kMrcal: out.text = ExportMrcal(result, result_path, c, options, k); break;
     case ExportFormat::kKalibr:
-      out.text = ExportKalibr(result, result_path, c, options, dataset, &out.warnings);
+      if (n_cam > 1 && !result.Find("T_cam_imu.tx")) {
+        std::vector<Camera> cams;
+        for (int j = 0; j < n_cam; ++j) cams.push_back(NeedCamera(result, result_path, options, dataset, format, j));
+        out.text = ExportKalibrCamchain(result, result_path, cams, options, &out.warnings);
+      } else {
+        out.text = ExportKalibr(result, result_path, c, options, dataset, &out.warnings);
+      }
       break;
     case ExportFormat::kRosTf: break;  // above
   }

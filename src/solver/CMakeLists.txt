@@ -1,6 +1,7 @@
 rigcal_add_module(solver
   SOURCES
     calib_state.cc
+    camera_rig.cc
     pose_only.cc
     pose_pairs.cc
     problem_choice.cc

@@ -36,6 +36,7 @@
 #include "rigcal/residuals/camera_from_target.h"
 #include "rigcal/residuals/station_residual.h"
 #include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/init.h"
 #include "rigcal/solver/joint_config.h"
 #include "rigcal/solver/projection_uncertainty.h"
@@ -1005,7 +1006,14 @@ static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
   return c;
 }
 
-Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv) {
+Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv,
+                   CameraOnlySolution* solution) {
+  if (!d.more_cameras.empty()) {
+    if (c_in.kind == StaticKind::kCameraOnly) return SolveCameraRig(d, c_in, residuals_csv);
+    throw InputError(d.problem_file, "key more_cameras",
+                     "hand_eye takes one camera; this dataset has " + std::to_string(d.camera_count()) +
+                         " (solve camera_only for the rig of cameras, or leave more_cameras out)");
+  }
   StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
   c.rig = HandEyeRigOf(d.rig);
   const double t0 = WallSeconds();
@@ -1028,7 +1036,28 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   const StaticSolve o = select ? SolveSelectingLens(d, &c_final, cfg, method, &cs, &in, &s, &log, &lens_selection)
                                : SolveRejecting(d, c, cfg, method, &cs, &in, &s, &log);
   if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, cs, log);
-  return MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
+  Result r = MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
+  if (solution) {
+    solution->lens = s.lens;
+    const int n_intr = s.lens == LensModel::kEquidistant ? 8 : 9;
+    for (int k = 0; k < 9; ++k) {
+      solution->intrinsics[k] = s.intr[k];
+      solution->held[k] = !c_final.estimate_intrinsics || k >= n_intr || Has(c_final.fixed_intrinsics, IntrinsicName(s.lens, k));
+    }
+    solution->corner_px = o.sigma_used;
+    solution->images.clear();
+    for (size_t i = 0; i < cs.full.ims.size(); ++i) {  // the images in use (cs.full and `in` parallel)
+      CameraOnlyImage im;
+      im.stamp_ns = d.images[cs.full.ims[i].index].stamp_ns;
+      im.T_cam_target = CameraTarget(c_final, s, cs.full, i);
+      im.ids = cs.full.ims[i].ids;
+      im.points = cs.full.ims[i].points;
+      im.uv = cs.full.ims[i].uv;
+      im.outlier = cs.outlier[i];
+      solution->images.push_back(std::move(im));
+    }
+  }
+  return r;
 }
 
 }  // namespace rigcal

@@ -185,6 +185,39 @@ TEST(BoardPoseResidual, HuberScalesOnlyTheCornerBeyondItsScale) {
     if (j != 7) EXPECT_LT(r.segment<2>(2 * j).norm(), 1e-9) << j;
 }
 
+// Camera k of a rig sees the board through T_cam0_camk: T_camk_target = T_cam0_camk^-1 T_cam0_target, written here
+// with the Pose algebra and projected by OpenCV.
+const Pose kCam0Cam1 = Pose::FromRotVec(Eigen::Vector3d(0.01, -0.02, 0.005), Eigen::Vector3d(0.11, 0.002, -0.001));
+
+TEST(RigBoardPoseResidual, KnownOffsetThroughTheSecondCamerasPose) {
+  const auto pts = BoardPoints();
+  const Pose T_0t = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(0.02, -0.04, 0.5));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, kCam0Cam1.Inverse() * T_0t);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= Offset(j);
+  std::unique_ptr<ceres::CostFunction> cf(
+      RigBoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
+  ASSERT_EQ(cf->num_residuals(), 2 * static_cast<int>(pts.size()));
+  Params p;
+  p.AddPose(T_0t);
+  p.AddPose(kCam0Cam1);
+  p.AddIntrinsics();
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  for (size_t j = 0; j < pts.size(); ++j) {
+    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
+    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
+  }
+  // With T_cam0_camk the identity the residual is camera 0's (BoardPoseResidual) exactly.
+  std::unique_ptr<ceres::CostFunction> cf0(
+      BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
+  Params p0, pi;
+  p0.AddPose(T_0t);
+  p0.AddIntrinsics();
+  pi.AddPose(T_0t);
+  pi.AddPose(Pose());
+  pi.AddIntrinsics();
+  EXPECT_LT((Residual(*cf0, &p0) - Residual(*cf, &pi)).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 TEST(StationResidual, KnownOffsetThroughTheHandEyeChain) {
   const auto pts = BoardPoints();
   const Pose T_bg = BaseTarget();
@@ -246,6 +279,15 @@ TEST(StationResiduals, JacobiansMatchCentralDifferencesInTheTangentSpaces) {
           BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, l));
       Params p;
       p.AddPose((kBaseTool * kToolCam).Inverse() * T_bg);
+      p.AddIntrinsics();
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+    {
+      std::unique_ptr<ceres::CostFunction> cf(
+          RigBoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, l));
+      Params p;
+      p.AddPose(kCam0Cam1 * (kBaseTool * kToolCam).Inverse() * T_bg);
+      p.AddPose(kCam0Cam1);
       p.AddIntrinsics();
       ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
     }

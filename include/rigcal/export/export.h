@@ -28,6 +28,17 @@
 //           (default tool0); child = ExportOptions::child_frame (default <camera_name>_optical_frame: rigcal's
 //           camera frame is the optical one, z forward, x right, y down). Translation in m, quaternion x y z w of
 //           R_parent_child. No intrinsics needed.
+//   opencv-stereo  cv::FileStorage YAML of a pair of cameras of a multi-camera result, camera 0 and camera k
+//           (ExportOptions::camera, default 1): image_width_0/1, image_height_0/1, camera_matrix_0/1,
+//           distortion_coefficients_0/1 and R, T as cv::stereoCalibrate gives them (p_camk = R p_cam0 + T, T in m:
+//           R, T = T_camk_cam0 = T_cam0_camk^-1), for cv::stereoRectify (cv::fisheye::stereoRectify for
+//           equidistant lenses).
+// Several cameras (results with camK.camera.* and T_cam0_camK): ExportOptions::camera picks the camera the
+// one-camera formats export (0 by default). The opencv file of camera k > 0 also has T_cam0_camK (4x4, m); mrcal's
+// reference "cam" is then camera 0's frame (rt_cam_ref = T_camk_cam0, zeros for camera 0), so that the models of
+// all cameras load with their relative poses; kalibr without an IMU in the result writes a camchain (Kalibr's
+// kalibr_calibrate_cameras output): every camera with its intrinsics, camera k > 0 with T_cn_cnm1 =
+// T_camk_cam(k-1) (p_cn = T_cn_cnm1 p_cnm1) and cam_overlaps.
 // All the camera files use OpenCV's pixel convention ((0, 0) = centre of the upper-left pixel), as rigcal does, so the
 // intrinsics need no shift. Only the pinhole-radtan lens model is exported (an equidistant result is refused).
 //
@@ -45,9 +56,10 @@
 
 namespace rigcal {
 
-enum class ExportFormat { kOpenCv, kKalibr, kRos, kMrcal, kRosTf };
+enum class ExportFormat { kOpenCv, kKalibr, kRos, kMrcal, kRosTf, kOpenCvStereo };
 
-// "opencv", "kalibr", "ros", "mrcal", "ros-tf"; InputError ("command line", option --format) otherwise.
+// "opencv", "kalibr", "ros", "mrcal", "ros-tf", "opencv-stereo"; InputError ("command line", option --format)
+// otherwise.
 ExportFormat ParseExportFormat(const std::string& name);
 const char* ExportFormatName(ExportFormat format);
 
@@ -60,13 +72,19 @@ struct ExportOptions {
   std::string mrcal_reference = "cam";  // "cam", "tool" or "imu"
   std::string parent_frame;             // ros-tf: "" = base_link (T_base_cam) or tool0 (T_tool_cam)
   std::string child_frame;              // ros-tf: "" = <camera_name>_optical_frame
+  int camera = -1;                      // several cameras: which one (-1: 0, for opencv-stereo 1)
 };
 
 // What the dataset adds to an export (all optional).
+struct ExportCameraInfo {
+  int width = 0, height = 0;  // px
+  std::string lens_model;
+};
 struct ExportDatasetInfo {
   std::string path;  // "" when no dataset was found
-  int width = 0, height = 0;
-  std::string lens_model;
+  int width = 0, height = 0;  // camera 0's
+  std::string lens_model;     // camera 0's
+  std::vector<ExportCameraInfo> cameras;  // every camera, 0 first
   NoiseSpec noise;
   double imu_rate_hz = 0.0;  // 0 when the dataset has no IMU
 };

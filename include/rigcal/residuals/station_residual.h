@@ -81,6 +81,35 @@ struct BoardPoseResidual {
   TargetCorners corners_;
 };
 
+// camera_only with several cameras: the board pose is that of camera 0 at the instant, T_cam0_target_i, and camera
+// k sees it through its pose relative to camera 0:
+//   T_camk_target = T_cam0_camk^-1 T_cam0_target_i  (R = R_0k^T R_0t, p = R_0k^T (p_0t - p_0k)).
+// Parameters: q_cam0_target (4), p_cam0_target (3), q_cam0_camk (4), p_cam0_camk (3), camera k's intrinsics (9).
+// Residuals: 2 per corner.
+struct RigBoardPoseResidual {
+  explicit RigBoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
+
+  template <typename T>
+  bool operator()(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, T* r) const {
+    const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
+    const Vec3<T> p_ct = q_k0 * (Vec3<T>(p_0t[0], p_0t[1], p_0t[2]) - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
+    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r);
+  }
+
+  static ceres::CostFunction* Create(LensModel lens,
+                                     std::vector<Eigen::Vector3d> points,
+                                     std::vector<Eigen::Vector2d> uv,
+                                     double sigma_px,
+                                     RobustLoss loss) {
+    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
+    const int m = c.rows();
+    return new ceres::AutoDiffCostFunction<RigBoardPoseResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9>(
+        new RigBoardPoseResidual(std::move(c)), m);
+  }
+
+  TargetCorners corners_;
+};
+
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
 //   T_cam_target = (T_base_tool T_tool_cam)^-1 T_base_target   (camera_from_target.h).
 // Parameters: q_tool_cam, p_tool_cam, q_base_target, p_base_target, intrinsics. Residuals: 2 per corner.

@@ -40,7 +40,9 @@
 
 #include <Eigen/Core>
 
+#include "rigcal/core/pose.h"
 #include "rigcal/io/dataset.h"
+#include "rigcal/models/camera.h"
 #include "rigcal/io/result.h"
 #include "rigcal/problem/outliers.h"
 #include "rigcal/residuals/robust.h"
@@ -106,10 +108,32 @@ bool IsStaticProblemConfig(const std::string& config_path);
 // Strict reader (InputError with file, line and key; unknown keys rejected).
 StaticConfig LoadStaticConfig(const std::string& path);
 
+// What a camera_only solve of one camera hands to the solve of several cameras (camera_rig.h): the lens, the
+// intrinsics and which entries were held (by the configuration or the lens selection), the pixel noise used, and
+// for every image used its stamp, board pose T_cam_target and corners with the outlier rounds' verdict.
+struct CameraOnlyImage {
+  int64_t stamp_ns = 0;
+  Pose T_cam_target;
+  std::vector<int> ids;
+  std::vector<Eigen::Vector3d> points;  // target frame, m
+  std::vector<Eigen::Vector2d> uv;      // px
+  std::vector<bool> outlier;            // rejected by the outlier rounds
+};
+struct CameraOnlySolution {
+  LensModel lens = LensModel::kPinholeRadTan;
+  double intrinsics[9] = {0};
+  bool held[9] = {false};
+  double corner_px = 0;  // px, the noise the sigmas were stated at
+  std::vector<CameraOnlyImage> images;
+};
+
 // Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye. With
 // `residuals_csv`, also the content of residuals_camera.csv: stamp_ns, corner_id, u, v, du, dv (px, du = u_pred -
-// u_meas) and outlier (1: rejected by the outlier rounds) for every corner of the images used.
-Result SolveStatic(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr);
+// u_meas) and outlier (1: rejected by the outlier rounds) for every corner of the images used. camera_only on a
+// dataset with several cameras (more_cameras:) is the multi-camera solve of camera_rig.h; hand_eye refuses one.
+// `solution` (camera_only, one camera): filled with the solve's state.
+Result SolveStatic(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr,
+                   CameraOnlySolution* solution = nullptr);
 Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet,
                           std::string* residuals_csv = nullptr);
 

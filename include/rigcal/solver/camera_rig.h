@@ -1,0 +1,38 @@
+// camera_only with several cameras (problem.yaml more_cameras:): a multi-camera (stereo) calibration with board
+// poses shared by the cameras at the same instants (configs/camera_only.yaml, the same keys as one camera).
+//
+// Unknowns: every camera's intrinsics (each its own lens model, models/camera.h layout), the pose of camera k in
+// camera 0 for k >= 1, T_cam0_camk (p_cam0 = T_cam0_camk p_camk), and one board pose per instant,
+// T_cam0_target_i. An instant is one stamp: the images of every camera with that stamp (synchronised cameras,
+// paired by the importer).
+// Camera k's corner j at instant i, target point X_j:
+//   u = Project(intrinsics_k, T_cam0_camk^-1 T_cam0_target_i X_j)   (residuals/station_residual.h:
+//       RigBoardPoseResidual; camera 0: BoardPoseResidual),
+//   r = (u - u_meas) / sigma_k.
+// The solve, in three stages:
+//  1. camera_only on each camera alone, with the configuration's policy (Zhang's start, lens selection, outlier
+//     rounds, pixel noise): camera k's intrinsics and held entries, its pixel noise sigma_k and its inlier corners.
+//  2. T_cam0_camk starts at the mean over the instants both cameras see of T_cam0_target_i T_camk_target_i^-1
+//     (quaternions averaged with their signs aligned, translations averaged); an instant camera 0 does not see
+//     starts from the first camera that does. A camera that shares no instant with camera 0 is an input error.
+//  3. everything in one problem (problem layer; board poses eliminated as 6x6 blocks in the covariance). With
+//     noise.estimate_from_residuals (the default) the covariance is scaled by the joint problem's variance factor
+//     chi2 / (rows - parameters), the sigma_k being the single-camera a-posteriori figures.
+// Names in result.yaml: camera 0 keeps camera.fx ...; camera k has camK.camera.fx ... and T_cam0_camK.tx .. rz
+// (rotation vector of R_cam0_camk, rad; translation m). result.yaml cameras: the per-camera figures and each
+// camera's stage-1 lens selection and outliers. Residual files: residuals_camera.csv (camera 0) and
+// residuals_camK.csv, returned in Result::files except camera 0's (in *residuals_csv).
+// Not computed with several cameras: the projection-uncertainty grid (camera_only with one camera has it).
+#pragma once
+
+#include <string>
+
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "rigcal/solver/static_problems.h"
+
+namespace rigcal {
+
+Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv);
+
+}  // namespace rigcal

@@ -1,0 +1,355 @@
+// camera_only with several cameras (conventions and stages in rigcal/solver/camera_rig.h), on the problem layer:
+// the block table, the block-diagonal Schur elimination of the per-instant board poses, the observability path and
+// the result builder shared with the one-camera solve.
+#include "rigcal/solver/camera_rig.h"
+
+#include <ceres/ceres.h>
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rigcal/core/error.h"
+#include "rigcal/core/lie.h"
+#include "rigcal/core/pose.h"
+#include "rigcal/core/progress.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/problem/common.h"
+#include "rigcal/problem/information.h"
+#include "rigcal/problem/observability.h"
+#include "rigcal/problem/problem.h"
+#include "rigcal/problem/result_builder.h"
+#include "rigcal/residuals/station_residual.h"
+#include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/solver_options.h"
+
+namespace rigcal {
+
+namespace {
+
+// As the one-camera solve: a direction of the scaled information below this fraction of the largest eigenvalue is
+// one the data cannot determine.
+constexpr double kUnobservableRatio = 1e-12;
+
+// The dataset as camera k alone (camera 0's place taken by camera k), for stage 1.
+Dataset OneCamera(const Dataset& d, int k) {
+  Dataset dk = d;
+  dk.camera = d.camera_spec(k);
+  dk.images = d.images_of(k);
+  dk.more_cameras.clear();
+  return dk;
+}
+
+// The mean of poses: quaternions summed with their signs aligned to the first and normalised (the chordal mean
+// for rotations close together), translations averaged.
+Pose MeanPose(const std::vector<Pose>& poses) {
+  Eigen::Vector4d qs = Eigen::Vector4d::Zero();
+  Eigen::Vector3d ps = Eigen::Vector3d::Zero();
+  const Eigen::Vector4d q0 = poses.front().q.coeffs();
+  for (const Pose& T : poses) {
+    const Eigen::Vector4d q = T.q.coeffs();
+    qs += q.dot(q0) < 0 ? Eigen::Vector4d(-q) : q;
+    ps += T.p;
+  }
+  return Pose(Eigen::Quaterniond(qs[3], qs[0], qs[1], qs[2]).normalized(), ps / static_cast<double>(poses.size()));
+}
+
+std::string PoseName(int k) { return "T_cam0_cam" + std::to_string(k); }
+
+struct RigState {
+  std::vector<std::array<double, 9>> intr;              // per camera
+  std::vector<std::array<double, 4>> q_0k;              // per camera (camera 0's unused)
+  std::vector<std::array<double, 3>> p_0k;
+  std::vector<std::array<double, 4>> q;                 // per instant: T_cam0_target
+  std::vector<std::array<double, 3>> p;
+};
+
+// One image of camera k in the joint problem: its instant and its inlier corners.
+struct RigImage {
+  int camera = 0;
+  int instant = 0;
+  const CameraOnlyImage* image = nullptr;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> uv;
+};
+
+Pose CameraTargetOf(const RigState& s, const RigImage& im) {
+  const Pose T_0t = GetPose(s.q[im.instant].data(), s.p[im.instant].data());
+  if (im.camera == 0) return T_0t;
+  return GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()).Inverse() * T_0t;
+}
+
+// u_pred - u_meas (px) of corner j of `im` (inliers and outliers alike); infinite when it does not project.
+Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct, const Eigen::Vector3d& X,
+                            const Eigen::Vector2d& uv) {
+  double u[2];
+  if (!Project(lens, intr, Eigen::Vector3d(T_ct * X), u))
+    return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  return Eigen::Vector2d(u[0] - uv.x(), u[1] - uv.y());
+}
+
+YAML::Node PoseNode(const Pose& T) {
+  YAML::Node n;
+  const Eigen::Vector3d rv = T.RotVec();
+  for (int i = 0; i < 3; ++i) n[std::string("t") + "xyz"[i]] = T.p[i];
+  for (int i = 0; i < 3; ++i) n[std::string("r") + "xyz"[i]] = rv[i];
+  return n;
+}
+
+}  // namespace
+
+Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
+  const double t0 = WallSeconds();
+  const int n_cam = d.camera_count();
+  // ---- stage 1: each camera alone ----
+  std::vector<CameraOnlySolution> sol(n_cam);
+  std::vector<Result> solo(n_cam);
+  for (int k = 0; k < n_cam; ++k) {
+    StaticConfig ck = c;
+    ck.projection_uncertainty.reset();
+    if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
+    if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
+                               d.camera_spec(k).detections_file.c_str());
+    solo[k] = SolveStatic(OneCamera(d, k), ck, nullptr, &sol[k]);
+  }
+  const double t_stage1 = WallSeconds() - t0;
+
+  // ---- stage 2: instants, T_cam0_camk, board poses ----
+  std::map<int64_t, int> instant_of;
+  std::vector<int64_t> instant_stamp;
+  std::vector<RigImage> ims;
+  for (int k = 0; k < n_cam; ++k)
+    for (const CameraOnlyImage& im : sol[k].images) {
+      RigImage ri;
+      ri.camera = k;
+      ri.image = &im;
+      for (size_t j = 0; j < im.points.size(); ++j)
+        if (!im.outlier[j]) {
+          ri.points.push_back(im.points[j]);
+          ri.uv.push_back(im.uv[j]);
+        }
+      auto it = instant_of.find(im.stamp_ns);
+      if (it == instant_of.end()) {
+        it = instant_of.emplace(im.stamp_ns, static_cast<int>(instant_stamp.size())).first;
+        instant_stamp.push_back(im.stamp_ns);
+      }
+      ri.instant = it->second;
+      ims.push_back(std::move(ri));
+    }
+  const int n_inst = static_cast<int>(instant_stamp.size());
+  RigState s;
+  s.intr.resize(n_cam);
+  s.q_0k.assign(n_cam, {0, 0, 0, 1});
+  s.p_0k.assign(n_cam, {0, 0, 0});
+  s.q.resize(n_inst);
+  s.p.resize(n_inst);
+  std::vector<bool> has_pose(n_inst, false);
+  std::map<int64_t, Pose> cam0_at;
+  for (const CameraOnlyImage& im : sol[0].images) cam0_at[im.stamp_ns] = im.T_cam_target;
+  std::vector<int> shared(n_cam, 0);
+  shared[0] = static_cast<int>(sol[0].images.size());
+  for (int k = 0; k < n_cam; ++k) {
+    for (int e = 0; e < 9; ++e) s.intr[k][e] = sol[k].intrinsics[e];
+    if (k == 0) continue;
+    std::vector<Pose> rel;
+    for (const CameraOnlyImage& im : sol[k].images) {
+      const auto it = cam0_at.find(im.stamp_ns);
+      if (it != cam0_at.end()) rel.push_back(it->second * im.T_cam_target.Inverse());
+    }
+    shared[k] = static_cast<int>(rel.size());
+    if (rel.empty())
+      throw InputError(d.problem_file, "key more_cameras[" + std::to_string(k - 1) + "].detections",
+                       "camera " + std::to_string(k) + " has no image (with >= 4 corners) at the stamp of one of "
+                       "camera 0's: the cameras are tied together by the instants both see the target (images of "
+                       "one instant share one stamp)");
+    SetPose(MeanPose(rel), s.q_0k[k].data(), s.p_0k[k].data());
+    if (!c.quiet) {
+      const Pose T = GetPose(s.q_0k[k].data(), s.p_0k[k].data());
+      std::fprintf(stderr, "init: %s from %d shared instants: t = (%.5f %.5f %.5f) m, |r| %.4f deg\n",
+                   PoseName(k).c_str(), shared[k], T.p.x(), T.p.y(), T.p.z(), T.RotVec().norm() * 180 / M_PI);
+    }
+  }
+  for (const RigImage& im : ims) {
+    if (has_pose[im.instant]) continue;
+    const Pose T_0t = im.camera == 0 ? im.image->T_cam_target
+                                     : GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()) *
+                                           im.image->T_cam_target;
+    SetPose(T_0t, s.q[im.instant].data(), s.p[im.instant].data());
+    has_pose[im.instant] = true;
+  }
+
+  // ---- stage 3: one problem ----
+  auto pb = std::make_unique<Problem>();
+  for (int i = 0; i < n_inst; ++i) {
+    pb->AddNuisance("image_pose.rotation", s.q[i].data(), 4, ManifoldKind::kQuaternion);
+    pb->AddNuisance("image_pose.translation", s.p[i].data(), 3, ManifoldKind::kVector);
+  }
+  std::vector<LensModel> lens(n_cam);
+  for (int k = 0; k < n_cam; ++k) {
+    lens[k] = sol[k].lens;
+    const std::string pre = CameraPrefix(k);
+    std::vector<std::string> names;
+    for (int e = 0; e < 9; ++e) names.push_back(pre + "camera." + IntrinsicName(lens[k], e));
+    ParamBlock& b = pb->AddCalibration(pre + "camera.intrinsics", s.intr[k].data(), 9, ManifoldKind::kVector, names);
+    for (int e = 0; e < 9; ++e)
+      if (sol[k].held[e]) pb->table().Fix(&b, e);
+    if (k == 0) continue;
+    const std::string pn = PoseName(k);
+    pb->AddCalibration(pn + ".rotation", s.q_0k[k].data(), 4, ManifoldKind::kQuaternion,
+                       {pn + ".rx", pn + ".ry", pn + ".rz"});
+    pb->AddCalibration(pn + ".translation", s.p_0k[k].data(), 3, ManifoldKind::kVector,
+                       {pn + ".tx", pn + ".ty", pn + ".tz"});
+  }
+  for (size_t n = 0; n < ims.size(); ++n) {
+    const RigImage& im = ims[n];
+    const double sigma = sol[im.camera].corner_px;
+    const int idx = static_cast<int>(n);
+    if (im.camera == 0) {
+      pb->AddResidual(BoardPoseResidual::Create(lens[0], im.points, im.uv, sigma, c.loss),
+                      {s.q[im.instant].data(), s.p[im.instant].data(), s.intr[0].data()}, Family::kCorners, idx);
+    } else {
+      pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], im.points, im.uv, sigma, c.loss),
+                      {s.q[im.instant].data(), s.p[im.instant].data(), s.q_0k[im.camera].data(),
+                       s.p_0k[im.camera].data(), s.intr[im.camera].data()},
+                      Family::kCorners, idx);
+    }
+  }
+  pb->Finalize();
+  const ceres::Solver::Summary sum = SolveWithSolverKeys(c, ceres::DENSE_SCHUR, &pb->ceres());
+  const int iterations = static_cast<int>(sum.iterations.size()) - 1;
+  if (!c.quiet)
+    std::fprintf(stderr, "solve: camera_only, %d cameras together: %d instants, %zu images, %d iterations, cost %.6e "
+                 "-> %.6e (%s)\n", n_cam, n_inst, ims.size(), iterations, sum.initial_cost, sum.final_cost,
+                 ceres::TerminationTypeToString(sum.termination_type));
+  if (sum.termination_type == ceres::FAILURE)
+    throw SolveError("camera_only (several cameras): the solver failed: " + sum.message);
+
+  // ---- covariance and result ----
+  const double t_cov0 = WallSeconds();
+  InformationOptions io;
+  io.elimination = Elimination::kBlockDiagonal;
+  io.block = 6;
+  io.threads = 1;
+  io.throw_on_failed_evaluation = true;
+  const Information info = ComputeInformation(*pb, io);
+  const Marginal m = Marginalise(info.S, pb->table().CalibrationNames(), kUnobservableRatio);
+  if (!c.quiet) WarnObservability(m);
+  const long n_params = pb->num_calibration() + pb->num_nuisance();
+  const double vf = VarianceFactor(info.chi2, info.num_residuals, n_params);
+  const double scale2 = c.estimate_noise ? vf : 1.0;
+  const double t_cov = WallSeconds() - t_cov0;
+
+  Result r;
+  r.method = "camera_only";
+  r.dataset = d.problem_file;
+  for (int k = 0; k < n_cam; ++k) {
+    const int n_intr = lens[k] == LensModel::kEquidistant ? 8 : 9;
+    for (int e = 0; e < n_intr; ++e)
+      AppendEstimate(&r.estimates, CameraPrefix(k) + "camera." + IntrinsicName(lens[k], e), s.intr[k][e],
+                     e < 4 ? "px" : "1");
+  }
+  for (int k = 1; k < n_cam; ++k)
+    AppendPoseEstimates(&r.estimates, PoseName(k), GetPose(s.q_0k[k].data(), s.p_0k[k].data()));
+  FillEstimates(m, nullptr, nullptr, &r, scale2);
+  r.extra["observability"] = m.observability;
+  r.variance_factor = vf;
+
+  // Residuals per camera at the solution (inliers; the stage-1 outliers listed in the files).
+  ResidualStats stats;
+  std::vector<double> ss(n_cam, 0.0);
+  std::vector<long> corners(n_cam, 0);
+  std::vector<std::string> csv(n_cam, "stamp_ns,corner_id,u,v,du,dv,outlier\n");
+  char buf[160];
+  for (const RigImage& im : ims) {
+    const int k = im.camera;
+    const Pose T_ct = CameraTargetOf(s, im);
+    const CameraOnlyImage& src = *im.image;
+    for (size_t j = 0; j < src.points.size(); ++j) {
+      const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j]);
+      if (!std::isfinite(e.x())) continue;
+      std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f,%d\n", static_cast<long long>(src.stamp_ns),
+                    src.ids[j], src.uv[j].x(), src.uv[j].y(), e.x(), e.y(), src.outlier[j] ? 1 : 0);
+      csv[k] += buf;
+      if (src.outlier[j]) continue;
+      ss[k] += e.squaredNorm();
+      ++corners[k];
+      stats.Add(CameraPrefix(k) + sensor_key::kCamera, "px", e.squaredNorm(), 2, sol[k].corner_px, &c.loss);
+    }
+  }
+  r.residuals = stats.Finish();
+  if (residuals_csv) *residuals_csv = csv[0];
+  for (int k = 1; k < n_cam; ++k) r.files["residuals_cam" + std::to_string(k) + ".csv"] = csv[k];
+
+  YAML::Node cams;
+  for (int k = 0; k < n_cam; ++k) {
+    YAML::Node n;
+    n["camera"] = k;
+    n["prefix"] = CameraPrefix(k);
+    n["detections"] = d.camera_spec(k).detections_file;
+    n["lens_model"] = LensModelName(lens[k]);
+    n["width"] = d.camera_spec(k).width;
+    n["height"] = d.camera_spec(k).height;
+    n["images_used"] = static_cast<int>(sol[k].images.size());
+    n["instants_shared_with_camera_0"] = shared[k];
+    n["corners"] = corners[k];
+    n["rms_px"] = corners[k] > 0 ? std::sqrt(ss[k] / (2.0 * corners[k])) : 0.0;
+    n["corner_px"] = sol[k].corner_px;
+    n["corner_px_source"] = c.estimate_noise ? "camera k alone (stage 1): sqrt(sum |e|^2 / (2 N - n))"
+                                             : "configured";
+    if (solo[k].extra["lens_selection"]) n["lens_selection"] = solo[k].extra["lens_selection"];
+    n["outliers"] = solo[k].extra["outliers"];
+    cams.push_back(n);
+  }
+  r.extra["cameras"] = cams;
+  YAML::Node noise;
+  noise["variance_factor_joint"] = vf;
+  noise["covariance_scaled_by"] = scale2;
+  noise["note"] = c.estimate_noise
+                      ? "each camera's corners weighted by its own pixel noise (cameras: corner_px, from its solve "
+                        "alone); every sigma = sqrt(diag(S^-1) * variance_factor_joint), board poses marginalised"
+                      : "each camera's corners weighted by the configured pixel noise; sigmas not rescaled";
+  r.extra["noise"] = noise;
+  YAML::Node instants;
+  for (int i = 0; i < n_inst; ++i) {
+    YAML::Node n;
+    n["stamp_ns"] = instant_stamp[i];
+    YAML::Node seen(YAML::NodeType::Sequence);
+    for (const RigImage& im : ims)
+      if (im.instant == i) seen.push_back(im.camera);
+    seen.SetStyle(YAML::EmitterStyle::Flow);
+    n["cameras"] = seen;
+    n["T_cam0_target"] = PoseNode(GetPose(s.q[i].data(), s.p[i].data()));
+    instants.push_back(n);
+  }
+  r.extra["instants"] = instants;
+  YAML::Node solver;
+  solver["problem"] = "camera_only";
+  solver["cameras"] = n_cam;
+  solver["instants"] = n_inst;
+  solver["images_used"] = static_cast<int>(ims.size());
+  solver["iterations"] = iterations;
+  solver["termination"] = ceres::TerminationTypeToString(sum.termination_type);
+  solver["message"] = sum.message;
+  solver["final_cost"] = sum.final_cost;
+  solver["loss"] = LossName(c.loss.type);
+  solver["loss_scale_sigmas"] = c.loss.scale;
+  solver["init"] = "each camera alone (camera_only: Zhang, lens selection, outlier rounds), T_cam0_camk the mean "
+                   "over shared instants";
+  solver["covariance_method"] = "Schur complement over the 6x6 per-instant board pose blocks (problem layer)";
+  solver["projection_uncertainty"] = "not computed with several cameras";
+  YAML::Node times;
+  times["cameras_alone_s"] = t_stage1;
+  times["covariance_s"] = t_cov;
+  times["total_s"] = WallSeconds() - t0;
+  solver["times"] = times;
+  r.solver = solver;
+  return r;
+}
+
+}  // namespace rigcal

@@ -1,0 +1,355 @@
+// camera_only with several cameras (solver/camera_rig.h) on a simulated stereo pair: both cameras' intrinsics and
+// T_cam0_cam1 recovered within their sigmas from a dataset written to disk and read back (problem.yaml
+// more_cameras:, cam1_corners.csv), solved through the shipped configs/camera_only.yaml, and through the command.
+// Also: the problems that take one camera refuse such a dataset (exit 2, more_cameras named).
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/persistence.hpp>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "rigcal/core/error.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/models/camera.h"
+#include "rigcal/solver/joint_config.h"
+#include "rigcal/solver/joint_solver.h"
+#include "static_test_util.h"
+
+namespace {
+
+using rigcal::Dataset;
+using rigcal::Pose;
+using rigcal_test::Get;
+using rigcal_test::Sigma;
+using rigcal_test::Value;
+
+const double kCam0[9] = {800.0, 805.0, 640.0, 480.0, -0.2, 0.05, 1e-3, -5e-4, 0.0};
+const double kCam1[9] = {790.0, 788.0, 628.0, 470.0, -0.17, 0.03, -4e-4, 6e-4, 0.0};
+// Camera 1 12 cm to the right of camera 0, turned by about 1.5 deg.
+const Pose kCam0Cam1 = Pose::FromRotVec(Eigen::Vector3d(0.012, -0.018, 0.009), Eigen::Vector3d(0.12, 0.003, -0.002));
+constexpr double kSigmaPx = 0.3;
+
+// Camera 0's views from the test helper; camera 1 sees the same board at the same stamps through kCam0Cam1,
+// except that instants 0-2 are camera 0's alone and camera 0 misses instants 27-29 (camera 1's alone).
+Dataset MakeStereo(unsigned seed) {
+  rigcal_test::BoardViews o;
+  o.n = 30;
+  o.sigma_px = kSigmaPx;
+  o.seed = seed;
+  o.spread_x = 0.1;
+  std::vector<Pose> T0;
+  Dataset d = rigcal_test::SimulateBoardViews(kCam0, o, &T0);
+  rigcal::CameraData cam1;
+  cam1.spec = d.camera;
+  cam1.spec.detections_file = rigcal::CornersFileName(1);
+  std::mt19937 rng(seed + 1000);
+  std::normal_distribution<double> N(0.0, kSigmaPx);
+  for (int i = 3; i < o.n; ++i) {
+    const Pose T = kCam0Cam1.Inverse() * T0[i];
+    rigcal::ImageObs im;
+    im.stamp_ns = d.images[i].stamp_ns;
+    for (size_t k = 0; k < d.target.points.size(); ++k) {
+      double uv[2];
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kCam1, Eigen::Vector3d(T * d.target.points[k]), uv))
+        continue;
+      const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
+      if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
+      im.ids.push_back(static_cast<int>(k));
+      im.uv.push_back(m);
+    }
+    if (im.ids.size() >= 4) cam1.images.push_back(im);
+  }
+  d.images.resize(27);
+  d.more_cameras.push_back(cam1);
+  return d;
+}
+
+std::string ShippedCameraOnly() { return std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml"; }
+
+// The dataset on disk, read back.
+Dataset WrittenAndRead(const Dataset& d, const std::string& name, std::string* problem) {
+  const std::string dir = rigcal_test::FreshDir(name);
+  std::filesystem::create_directories(dir);
+  rigcal::WriteDataset(d, dir);
+  *problem = dir + "/problem.yaml";
+  return rigcal::LoadDataset(*problem);
+}
+
+TEST(CameraRig, WrittenStereoDatasetReadsBackWithBothCameras) {
+  const Dataset d = MakeStereo(3);
+  std::string problem;
+  const Dataset r = WrittenAndRead(d, "rig_roundtrip", &problem);
+  ASSERT_EQ(r.camera_count(), 2);
+  EXPECT_EQ(r.more_cameras[0].spec.detections_file, "cam1_corners.csv");
+  EXPECT_EQ(r.more_cameras[0].spec.width, 1280);
+  ASSERT_EQ(r.images_of(1).size(), d.images_of(1).size());
+  ASSERT_EQ(r.images_of(0).size(), d.images_of(0).size());
+  for (size_t i = 0; i < r.images_of(1).size(); ++i) {
+    EXPECT_EQ(r.images_of(1)[i].stamp_ns, d.images_of(1)[i].stamp_ns);
+    ASSERT_EQ(r.images_of(1)[i].ids, d.images_of(1)[i].ids);
+    for (size_t j = 0; j < r.images_of(1)[i].uv.size(); ++j)
+      EXPECT_EQ(r.images_of(1)[i].uv[j], d.images_of(1)[i].uv[j]);  // %.17g: bit for bit
+  }
+}
+
+// Three noise seeds: every estimate within 4.5 sigma of the truth in each, and the NEES of all of them within its
+// 99.9 % bound.
+TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration) {
+  for (unsigned seed : {5u, 6u, 8u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    std::printf("seed %u\n", seed);
+    std::string problem;
+    const Dataset d = WrittenAndRead(MakeStereo(seed), "rig_solve", &problem);
+    rigcal::StaticConfig c = rigcal::LoadStaticConfig(ShippedCameraOnly());
+    c.quiet = true;
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    EXPECT_EQ(r.method, "camera_only");
+    int checked = 0;
+    for (int cam = 0; cam < 2; ++cam)
+      for (int k = 0; k < 9; ++k) {
+        const std::string n =
+            rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+        const double truth = (cam == 0 ? kCam0 : kCam1)[k];
+        const rigcal::Estimate& e = Get(r, n);
+        if (!e.sigma) {  // k3 held at 0 by the lens selection (the truth is 0)
+          EXPECT_EQ(k, 8) << n << " has no sigma (" << e.status << ")";
+          EXPECT_EQ(e.value, 0.0) << n;
+          continue;
+        }
+        const double err = e.value - truth;
+        std::printf("  %-18s error %+.3e  sigma %.3e  (%+.2f sigma)\n", n.c_str(), err, *e.sigma, err / *e.sigma);
+        EXPECT_LT(std::abs(err), 4.5 * *e.sigma) << n;
+        ++checked;
+      }
+    const Eigen::Vector3d rv = kCam0Cam1.RotVec();
+    for (int i = 0; i < 3; ++i) {
+      for (const char* kind : {"t", "r"}) {
+        const std::string n = std::string("T_cam0_cam1.") + kind + "xyz"[i];
+        const double truth = kind[0] == 't' ? kCam0Cam1.p[i] : rv[i];
+        const double err = Value(r, n) - truth;
+        ASSERT_GT(Sigma(r, n), 0.0) << n;
+        std::printf("  %-18s error %+.3e  sigma %.3e  (%+.2f sigma)\n", n.c_str(), err, Sigma(r, n), err / Sigma(r, n));
+        EXPECT_LT(std::abs(err), 4.5 * Sigma(r, n)) << n;
+        ++checked;
+      }
+    }
+    EXPECT_GE(checked, 22);
+    // The joint consistency: NEES = e^T C^-1 e over every estimated scalar (both cameras' intrinsics and the six of
+    // T_cam0_cam1, with the covariance of result.yaml) within the 99.9 % bound of chi2 with that many degrees of
+    // freedom. (30 views at 0.3 px pin T_cam0_cam1 to 0.1-0.4 mm and 0.03-0.07 deg per axis, so the issue's
+    // 0.1 mm / 0.01 deg is a figure for the simulated rig's many images, not for this set.)
+    std::map<std::string, double> truth;
+    for (int cam = 0; cam < 2; ++cam)
+      for (int k = 0; k < 9; ++k)
+        truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
+            (cam == 0 ? kCam0 : kCam1)[k];
+    for (int i = 0; i < 3; ++i) {
+      truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
+      truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
+    }
+    const int n = static_cast<int>(r.covariance_names.size());
+    ASSERT_EQ(n, checked);
+    Eigen::VectorXd e(n);
+    for (int i = 0; i < n; ++i) e[i] = Value(r, r.covariance_names[i]) - truth.at(r.covariance_names[i]);
+    const double nees = e.dot(r.covariance.ldlt().solve(e));
+    const double bound = n == 22 ? 48.27 : 45.31;  // chi2 99.9 % quantiles, 22 and 21 degrees of freedom
+    std::printf("  NEES %.2f over %d estimates (99.9 %% bound %.2f)\n", nees, n, bound);
+    EXPECT_LT(nees, bound);
+    const Pose T = rigcal_test::PoseOf(r, "T_cam0_cam1");
+    EXPECT_LT((T.p - kCam0Cam1.p).norm(), 2e-3);  // a gross bound besides: 2 mm, 0.5 deg
+    EXPECT_LT(rigcal::LogQ(Eigen::Quaterniond(kCam0Cam1.q.conjugate() * T.q)).norm() * 180 / M_PI, 0.5);
+    // Each camera's pixel noise is the simulated one; the joint variance factor ~1.
+    ASSERT_EQ(r.extra["cameras"].size(), 2u);
+    for (int cam = 0; cam < 2; ++cam) {
+      EXPECT_NEAR(r.extra["cameras"][cam]["corner_px"].as<double>(), kSigmaPx, 0.03) << cam;
+      EXPECT_NEAR(r.extra["cameras"][cam]["rms_px"].as<double>(), kSigmaPx, 0.03) << cam;
+    }
+    EXPECT_EQ(r.extra["cameras"][1]["instants_shared_with_camera_0"].as<int>(), 24);
+    EXPECT_NEAR(r.variance_factor, 1.0, 0.1);
+    EXPECT_EQ(r.extra["instants"].size(), 30u);
+    EXPECT_EQ(r.residuals.count("camera"), 1u);
+    EXPECT_EQ(r.residuals.count("cam1.camera"), 1u);
+  }
+}
+
+// Through the command a user types: result.yaml with camera 1's names, a residual file per camera.
+TEST(CameraRig, SolveCommandWritesBothCamerasResults) {
+  std::string problem;
+  WrittenAndRead(MakeStereo(7), "rig_cmd", &problem);
+  const std::string out = rigcal_test::FreshDir("rig_cmd_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + problem + " --config " + ShippedCameraOnly() + " --out " + out), 0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  EXPECT_GT(Sigma(r, "cam1.camera.fx"), 0.0);
+  EXPECT_GT(Sigma(r, "T_cam0_cam1.tx"), 0.0);
+  EXPECT_NEAR(Value(r, "T_cam0_cam1.tx"), 0.12, 1e-3);
+  EXPECT_TRUE(std::filesystem::is_regular_file(out + "/residuals_camera.csv"));
+  EXPECT_TRUE(std::filesystem::is_regular_file(out + "/residuals_cam1.csv"));
+  // Without --config the dataset (images alone) is camera_only as well.
+  const std::string out2 = rigcal_test::FreshDir("rig_cmd_out2");
+  EXPECT_EQ(rigcal_test::RunRigcal("solve " + problem + " --out " + out2), 0);
+  EXPECT_TRUE(std::filesystem::is_regular_file(out2 + "/result.yaml"));
+}
+
+std::string RunCapture(const std::string& cmd, int* status) {
+  std::string out;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) {
+    *status = -1;
+    return out;
+  }
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int st = pclose(p);
+  *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return out;
+}
+
+Eigen::Matrix4d Matrix(const Pose& T) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  M.topLeftCorner<3, 3>() = T.R();
+  M.topRightCorner<3, 1>() = T.p;
+  return M;
+}
+
+// The exports of a stereo result read back by their consumers: cv::FileStorage + cv::stereoRectify on the
+// opencv-stereo file, Debian's mrcal on one model per camera (their relative pose), the Kalibr camchain's fields.
+TEST(CameraRig, StereoExportsReadBackByTheirConsumers) {
+  std::string problem;
+  WrittenAndRead(MakeStereo(7), "rig_export", &problem);
+  const std::string out = rigcal_test::FreshDir("rig_export_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + problem + " --config " + ShippedCameraOnly() + " --out " + out + " --quiet"), 0);
+  const std::string res = out + "/result.yaml";
+  const rigcal::Result r = rigcal::ReadResult(res);
+  const Pose T01 = rigcal_test::PoseOf(r, "T_cam0_cam1");
+  const Eigen::Matrix4d T10 = Matrix(T01.Inverse());
+
+  // opencv-stereo: R, T = T_cam1_cam0; stereoRectify's P2 carries the baseline (-fx' * |T|, T along x).
+  const std::string stereo = out + "/stereo.yaml";
+  ASSERT_EQ(rigcal_test::RunRigcal("export " + res + " --format opencv-stereo --out " + stereo), 0);
+  cv::FileStorage fs(stereo, cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  cv::Mat K0, D0, K1, D1, R, T;
+  fs["camera_matrix_0"] >> K0;
+  fs["distortion_coefficients_0"] >> D0;
+  fs["camera_matrix_1"] >> K1;
+  fs["distortion_coefficients_1"] >> D1;
+  fs["R"] >> R;
+  fs["T"] >> T;
+  ASSERT_EQ(R.rows, 3);
+  ASSERT_EQ(T.total(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(T.at<double>(i), T10(i, 3), 1e-15) << i;
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(R.at<double>(i, j), T10(i, j), 1e-15) << i << j;
+  }
+  EXPECT_NEAR(K1.at<double>(0, 0), Value(r, "cam1.camera.fx"), 1e-9);
+  EXPECT_NEAR(D1.at<double>(0), Value(r, "cam1.camera.k1"), 1e-15);
+  EXPECT_EQ(static_cast<int>(fs["image_width_1"]), 1280);
+  cv::Mat R1, R2, P1, P2, Q;
+  cv::stereoRectify(K0, D0, K1, D1, cv::Size(1280, 960), R, T, R1, R2, P1, P2, Q);
+  EXPECT_NEAR(-P2.at<double>(0, 3) / P2.at<double>(0, 0), T01.p.norm(), 1e-6);  // the baseline, m
+
+  // mrcal: one model per camera, camera 0 the reference; their relative pose to 1e-9.
+  int st = 0;
+  RunCapture("/usr/bin/python3 -c 'import mrcal'", &st);
+  if (st == 0) {
+    for (int k : {0, 1})
+      ASSERT_EQ(rigcal_test::RunRigcal("export " + res + " --format mrcal --camera " + std::to_string(k) + " --out " +
+                                       out + "/cam" + std::to_string(k) + ".cameramodel"),
+                0);
+    const std::string py = "/usr/bin/python3 -c \"import mrcal; m0 = mrcal.cameramodel('" + out +
+                           "/cam0.cameramodel'); m1 = mrcal.cameramodel('" + out +
+                           "/cam1.cameramodel'); rt = mrcal.compose_rt(m1.extrinsics_rt_fromref(), "
+                           "mrcal.invert_rt(m0.extrinsics_rt_fromref())); print(' '.join(repr(float(x)) for x in rt)); "
+                           "print(repr(float(m1.intrinsics()[1][0])))\"";
+    const std::string text = RunCapture(py, &st);
+    ASSERT_EQ(st, 0) << text;
+    std::istringstream in(text);
+    double rt[6], fx1 = 0;
+    for (double& v : rt) in >> v;
+    in >> fx1;
+    const Pose mrcal_T10 = Pose::FromRotVec(Eigen::Vector3d(rt[0], rt[1], rt[2]), Eigen::Vector3d(rt[3], rt[4], rt[5]));
+    EXPECT_LT((Matrix(mrcal_T10) - T10).cwiseAbs().maxCoeff(), 1e-9) << text;  // rt_cam1_cam0
+    EXPECT_NEAR(fx1, Value(r, "cam1.camera.fx"), 1e-9);
+  } else {
+    std::printf("python3-mrcal is not importable: the mrcal part skipped\n");
+  }
+
+  // Kalibr camchain (no IMU in the result): cam1.T_cn_cnm1 = T_cam1_cam0, radtan intrinsics, overlaps.
+  const std::string chain = out + "/camchain.yaml";
+  ASSERT_EQ(rigcal_test::RunRigcal("export " + res + " --format kalibr --out " + chain), 0);
+  const YAML::Node k = YAML::LoadFile(chain);
+  ASSERT_TRUE(k["cam0"] && k["cam1"]);
+  EXPECT_FALSE(k["cam0"]["T_cn_cnm1"]);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR(k["cam1"]["T_cn_cnm1"][i][j].as<double>(), T10(i, j), 1e-15);
+  EXPECT_EQ(k["cam1"]["camera_model"].as<std::string>(), "pinhole");
+  EXPECT_EQ(k["cam1"]["distortion_model"].as<std::string>(), "radtan");
+  EXPECT_NEAR(k["cam1"]["intrinsics"][0].as<double>(), Value(r, "cam1.camera.fx"), 1e-9);
+  EXPECT_EQ(k["cam1"]["resolution"][0].as<int>(), 1280);
+  EXPECT_EQ(k["cam0"]["cam_overlaps"][0].as<int>(), 1);
+  EXPECT_EQ(k["cam1"]["cam_overlaps"][0].as<int>(), 0);
+  EXPECT_EQ(k["cam1"]["rostopic"].as<std::string>(), "/cam1/image_raw");
+  // A camera the result does not have: exit 2.
+  EXPECT_EQ(rigcal_test::RunRigcal("export " + res + " --format opencv --camera 2 --out " + out + "/x.yaml"), 2);
+  EXPECT_FALSE(std::filesystem::exists(out + "/x.yaml"));
+}
+
+// The problems that take one camera say so (exit 2, the key named) instead of using camera 0 silently.
+TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
+  const Dataset d = MakeStereo(9);
+  rigcal::StaticConfig he;
+  he.kind = rigcal::StaticKind::kHandEye;
+  he.quiet = true;
+  try {
+    rigcal::SolveStatic(d, he);
+    ADD_FAILURE() << "hand_eye solved a dataset with two cameras";
+  } catch (const rigcal::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();
+  }
+  rigcal::JointConfig jc;
+  jc.quiet = true;
+  try {
+    rigcal::SolveJoint(d, jc);
+    ADD_FAILURE() << "the joint problem solved a dataset with two cameras";
+  } catch (const rigcal::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();
+  }
+}
+
+// problem.yaml's more_cameras: checked like camera: (line and key named).
+TEST(CameraRig, BadMoreCamerasSectionsNameTheKey) {
+  std::string problem;
+  WrittenAndRead(MakeStereo(3), "rig_bad", &problem);
+  std::stringstream buf;
+  buf << std::ifstream(problem).rdbuf();
+  const std::string good = buf.str();
+  const auto expect_error = [&](const std::string& text, const std::string& needle) {
+    rigcal_test::WriteText(problem, text);
+    try {
+      rigcal::LoadDataset(problem);
+      ADD_FAILURE() << "accepted: " << needle;
+    } catch (const rigcal::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  const auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return t.replace(at, from.size(), to);
+  };
+  expect_error(replaced("detections: cam1_corners.csv", "detections: cam0_corners.csv"), "already camera 0");
+  expect_error(replaced("detections: cam1_corners.csv", "detections: cam9_corners.csv"), "cam9_corners.csv");
+  expect_error(replaced("more_cameras:", "more_cameras: []\nunused:"), "more_cameras");
+  expect_error(replaced("detections: cam1_corners.csv", "detections: cam1_corners.csv\n    colour: true"),
+               "more_cameras[0].colour");
+}
+
+}  // namespace

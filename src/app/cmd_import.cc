@@ -103,7 +103,7 @@ int RunImport(const Args& args) {
               "  ethz     SRC = ../shared/data/ethz_robot_arm: hinge poses -> robot poses, target_ir -> T_cam_target\n"
               "  euroc-april SRC = ../shared/data/euroc_imu_april (AprilGrid detections, imu0.csv, config.yaml):\n"
               "           target points (id = tag_id * 4 + corner_idx), camera + IMU, no robot; stamps as recorded\n"
-              "           (PC clock); --camera cam0 (default) or cam1; EuRoC's intrinsics of that camera in\n"
+              "           (PC clock); --camera cam0 (default), cam1 or cam0,cam1 (both); EuRoC's intrinsics of each in\n"
               "           problem.yaml (camera.nominal_intrinsics) and DIR/euroc_reference.yaml (with EuRoC's\n"
               "           T_imu_cam, for cam1 also the stereo T_cam0_cam1), printed\n"
               "  euroc    SRC = a EuRoC/ASL folder: mav0/imu0/data.csv, mav0/cam0/data.csv (+ data/ images, chessboard\n"
@@ -142,7 +142,9 @@ int RunImport(const Args& args) {
               "images: Kalibr's target.yaml (target_type 'aprilgrid', tagCols, tagRows, tagSize, tagSpacing)");
   p.AddOption("--board", "COLSxROWS", "", "vnl: corners of mrcal's grid along x and y, e.g. 10x10");
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
-  p.AddOption("--camera", "NAME", "cam0", "euroc-april: cam0 or cam1 (that camera's detections, intrinsics, T_BS)");
+  p.AddOption("--camera", "NAME", "cam0",
+              "euroc-april: cam0 or cam1 (that camera's detections, intrinsics, T_BS), or cam0,cam1 for both\n"
+              "(camera 0 and camera 1 of the dataset: a stereo rig, more_cameras: in problem.yaml)");
   p.AddOption("--rig", "NAME", "", "moveit: eye_to_hand (camera fixed, target on the tool) | eye_in_hand (camera on the tool)");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");

@@ -37,13 +37,17 @@ double NonNegative(const YamlMap& m, const std::string& k) {
 }
 
 // config.yaml (yac's settings): the keys used are read strictly, the rest is marked as known. Fills the IMU
-// noise, gravity and the camera (`cam`: resolution, pinhole + radtan4, EuRoC's intrinsics as nominal).
-AprilGrid ReadAprilConfig(const std::string& cfg_file, const std::string& cam, Dataset* d) {
+// noise and gravity, and returns the camera spec of each of `cams` (resolution, pinhole + radtan4, EuRoC's
+// intrinsics as nominal).
+AprilGrid ReadAprilConfig(const std::string& cfg_file, const std::vector<std::string>& cams, Dataset* d,
+                          std::vector<CameraSpec>* specs) {
   const YamlMap cfg = YamlMap::LoadFile(cfg_file);
   cfg.Ignore("settings");
-  cfg.Ignore(cam == "cam0" ? "cam1" : "cam0");
+  const auto wanted = [&](const std::string& c) { return std::find(cams.begin(), cams.end(), c) != cams.end(); };
+  for (const char* c : {"cam0", "cam1"})
+    if (!wanted(c)) cfg.Ignore(c);
   AprilGrid grid;
-  if (cam == "cam1") {
+  if (wanted("cam1")) {
     const YamlMap t = cfg.GetMap("T_cam0_cam1");
     if (t.GetInt("rows") != 4 || t.GetInt("cols") != 4) t.Fail("rows", "expected a 4x4 matrix");
     grid.T_cam0_cam1 = t.GetVector("data", 16);
@@ -71,23 +75,28 @@ AprilGrid ReadAprilConfig(const std::string& cfg_file, const std::string& cam, D
   d->gravity_magnitude = imu0.GetDouble("g");
   if (!(d->gravity_magnitude > 0)) imu0.Fail("g", "must be > 0");
   d->noise.corner_px = 0.5;  // config.yaml gives none
-  const YamlMap c = cfg.GetMap(cam);
-  const Eigen::VectorXd res = c.GetVector("resolution", 2);
-  if (c.GetString("proj_model") != "pinhole") c.Fail("proj_model", "expected 'pinhole'");
-  if (c.GetString("dist_model") != "radtan4") c.Fail("dist_model", "expected 'radtan4'");
-  const Eigen::VectorXd proj = c.GetVector("proj_params", 4);
-  const Eigen::VectorXd dist = c.GetVector("dist_params", 4);
-  if (!(res[0] >= 1 && res[1] >= 1 && res[0] == std::floor(res[0]) && res[1] == std::floor(res[1])))
-    c.Fail("resolution", "expected [width, height] in px, positive integers");
+  for (size_t k = 0; k < cams.size(); ++k) {
+    const std::string& cam = cams[k];
+    const YamlMap c = cfg.GetMap(cam);
+    const Eigen::VectorXd res = c.GetVector("resolution", 2);
+    if (c.GetString("proj_model") != "pinhole") c.Fail("proj_model", "expected 'pinhole'");
+    if (c.GetString("dist_model") != "radtan4") c.Fail("dist_model", "expected 'radtan4'");
+    const Eigen::VectorXd proj = c.GetVector("proj_params", 4);
+    const Eigen::VectorXd dist = c.GetVector("dist_params", 4);
+    if (!(res[0] >= 1 && res[1] >= 1 && res[0] == std::floor(res[0]) && res[1] == std::floor(res[1])))
+      c.Fail("resolution", "expected [width, height] in px, positive integers");
+    CameraSpec spec;
+    spec.model = "pinhole-radtan";
+    spec.width = static_cast<int>(res[0]);
+    spec.height = static_cast<int>(res[1]);
+    spec.detections_file = CornersFileName(static_cast<int>(k));
+    NominalIntrinsics nominal;
+    nominal.values << proj[0], proj[1], proj[2], proj[3], dist[0], dist[1], dist[2], dist[3], 0.0;
+    nominal.source = "config.yaml " + cam + ": EuRoC's calibration (pinhole, radtan4; k3 = 0)";
+    spec.nominal_intrinsics = nominal;
+    specs->push_back(spec);
+  }
   cfg.Finish();
-  d->camera.model = "pinhole-radtan";
-  d->camera.width = static_cast<int>(res[0]);
-  d->camera.height = static_cast<int>(res[1]);
-  d->camera.detections_file = "cam0_corners.csv";
-  NominalIntrinsics nominal;
-  nominal.values << proj[0], proj[1], proj[2], proj[3], dist[0], dist[1], dist[2], dist[3], 0.0;
-  nominal.source = "config.yaml " + cam + ": EuRoC's calibration (pinhole, radtan4; k3 = 0)";
-  d->camera.nominal_intrinsics = nominal;
   return grid;
 }
 
@@ -152,9 +161,9 @@ void ReadAprilDetections(const std::string& det_file, const AprilGrid& grid, int
 // Every frame of the frame list: used (with its corner count) or skipped (no detections); every frame with
 // detections must be listed.
 void LogAprilFrames(const std::string& frames_file, const std::string& cam, int64_t shift,
-                    const std::set<int64_t>& frames_with, ImportOutput* out) {
+                    const std::set<int64_t>& frames_with, const std::vector<ImageObs>& images, ImportOutput* out) {
   std::map<int64_t, int> corners_of;
-  for (const auto& im : out->dataset.images) corners_of[im.stamp_ns - shift] = static_cast<int>(im.ids.size());
+  for (const auto& im : images) corners_of[im.stamp_ns - shift] = static_cast<int>(im.ids.size());
   std::set<int64_t> listed;
   ReadCsvRows(frames_file, 1, [&](const std::vector<std::string>& f, int ln) {
     const int64_t stamp = ParseInt64(f[0], frames_file, ln, "ts_ns");
@@ -215,25 +224,63 @@ std::string EurocReferenceText(const std::string& cam, const NominalIntrinsics& 
   return s;
 }
 
+// The published T_imu_cam of a further camera, appended to camera 0's euroc_reference.yaml.
+std::string FurtherCameraReference(const std::string& cam, int k) {
+  return "# camera " + std::to_string(k) + " of the dataset (more_cameras): EuRoC's published T_BS = T_imu_" + cam +
+         " (mav0/" + cam + "/sensor.yaml; rows, m)\nreference_T_imu_" + cam + ": " +
+         (cam == "cam0" ? kEurocTimuCam0 : kEurocTimuCam1);
+}
+
 }  // namespace
 
 ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
   ImportOutput out = import_internal::NewImport("euroc-april", src);
   if (!fs::is_directory(src)) throw InputError(src, "", "not a folder");
-  const std::string cam = o.camera;
-  if (cam != "cam0" && cam != "cam1") throw InputError("command line", "--camera", "expected cam0 or cam1, got '" + cam + "'");
+  // --camera: cam0, cam1, or both as a list (cam0,cam1): the first is the dataset's camera 0, the next camera 1.
+  std::vector<std::string> cams;
+  for (size_t a = 0; a <= o.camera.size();) {
+    const size_t b = std::min(o.camera.find(',', a), o.camera.size());
+    cams.push_back(o.camera.substr(a, b - a));
+    a = b + 1;
+  }
+  for (size_t k = 0; k < cams.size(); ++k) {
+    if (cams[k] != "cam0" && cams[k] != "cam1")
+      throw InputError("command line", "--camera", "expected cam0, cam1 or cam0,cam1, got '" + o.camera + "'");
+    if (std::find(cams.begin(), cams.begin() + k, cams[k]) != cams.begin() + k)
+      throw InputError("command line", "--camera", cams[k] + " given twice in '" + o.camera + "'");
+  }
   const std::string cfg_file = (fs::path(src) / "config.yaml").string();
-  const std::string det_file = (fs::path(src) / (cam + "_detections.csv")).string();
-  const std::string frames_file = (fs::path(src) / (cam + "_frames.csv")).string();
   const std::string imu_file = (fs::path(src) / "imu0.csv").string();
-  out.inputs = {cfg_file, det_file, frames_file, imu_file};
+  out.inputs = {cfg_file, imu_file};
+  for (const std::string& cam : cams) {
+    out.inputs.push_back((fs::path(src) / (cam + "_detections.csv")).string());
+    out.inputs.push_back((fs::path(src) / (cam + "_frames.csv")).string());
+  }
   Dataset& d = out.dataset;
   d.name = o.name.empty() ? import_internal::DefaultName(src) : o.name;
-  const AprilGrid grid = ReadAprilConfig(cfg_file, cam, &d);
+  std::vector<CameraSpec> specs;
+  const AprilGrid grid = ReadAprilConfig(cfg_file, cams, &d, &specs);
   const int64_t shift = import_internal::ShiftNs(o.camera_shift_s);
-  std::set<int64_t> frames_with;
-  ReadAprilDetections(det_file, grid, shift, &d, &frames_with);
-  LogAprilFrames(frames_file, cam, shift, frames_with, &out);
+  for (size_t k = 0; k < cams.size(); ++k) {
+    const std::string det_file = (fs::path(src) / (cams[k] + "_detections.csv")).string();
+    Dataset one;
+    one.camera = specs[k];
+    std::set<int64_t> frames_with;
+    ReadAprilDetections(det_file, grid, shift, &one, &frames_with);
+    LogAprilFrames((fs::path(src) / (cams[k] + "_frames.csv")).string(), cams[k], shift, frames_with, one.images,
+                   &out);
+    if (k == 0) {
+      d.camera = one.camera;
+      d.images = std::move(one.images);
+      d.target = one.target;
+      continue;
+    }
+    for (size_t id = 0; id < d.target.points.size(); ++id)
+      if ((d.target.points[id] - one.target.points[id]).cwiseAbs().maxCoeff() > 1e-9)
+        throw InputError(det_file, "", "corner id " + std::to_string(id) + " lies elsewhere on the target than in " +
+                                           cams[0] + "_detections.csv");
+    d.more_cameras.push_back({one.camera, std::move(one.images)});
+  }
   d.imu = import_internal::ReadImu7(imu_file);
   d.imu_file = "imu0.csv";
   int outside = 0;
@@ -245,9 +292,16 @@ ImportOutput ImportEurocApril(const std::string& src, const ImportOptions& o) {
   out.notes.push_back("noise.corner_px 0.5 px assumed (config.yaml gives no corner noise)");
   out.notes.push_back("IMU noise from config.yaml imu0.sigma_g_c, sigma_a_c, sigma_gw_c, sigma_aw_c; gravity imu0.g");
   out.notes.push_back(std::to_string(outside) + " frames with detections lie outside the IMU's time span");
-  if (cam != "cam0") out.notes.push_back(cam + " of the stereo pair: " + cam + "_detections.csv, " + cam +
-                                           "_frames.csv, config.yaml " + cam + " (written as the dataset's camera)");
-  out.extra_files.emplace_back("euroc_reference.yaml", EurocReferenceText(cam, *d.camera.nominal_intrinsics, grid));
+  if (cams.size() > 1) {
+    out.notes.push_back("cameras: " + cams[0] + " is camera 0 (camera:), " + cams[1] +
+                        " camera 1 (more_cameras:, cam1_corners.csv); images of one instant share its stamp");
+  } else if (cams[0] != "cam0") {
+    out.notes.push_back(cams[0] + " of the stereo pair: " + cams[0] + "_detections.csv, " + cams[0] +
+                        "_frames.csv, config.yaml " + cams[0] + " (written as the dataset's camera)");
+  }
+  std::string ref = EurocReferenceText(cams[0], *d.camera.nominal_intrinsics, grid);
+  for (size_t k = 1; k < cams.size(); ++k) ref += FurtherCameraReference(cams[k], static_cast<int>(k));
+  out.extra_files.emplace_back("euroc_reference.yaml", ref);
   return out;
 }
 

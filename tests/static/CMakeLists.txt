@@ -8,3 +8,7 @@ rigcal_add_test(static_outliers_test SOURCES outliers_test.cc LIBS rigcal::solve
 add_dependencies(static_outliers_test rigcal)
 rigcal_add_test(stations_sim_test SOURCES stations_sim_test.cc LIBS rigcal::solver rigcal::io ${OpenCV_LIBS} LABELS slow)
 add_dependencies(stations_sim_test rigcal)
+rigcal_add_test(camera_rig_test SOURCES camera_rig_test.cc LIBS rigcal::solver rigcal::io ${OpenCV_LIBS})
+add_dependencies(camera_rig_test rigcal)
+rigcal_add_test(euroc_stereo_test SOURCES euroc_stereo_test.cc LIBS rigcal::solver rigcal::io ${OpenCV_LIBS} LABELS slow)
+add_dependencies(euroc_stereo_test rigcal)

@@ -111,7 +111,7 @@ struct ImportOptions {
   int width = 0, height = 0;                 // bouguet: image size when no image can be read
   bool quiet = false;
   double camera_shift_s = 0.0;               // euroc-april, euroc: s added to every camera stamp
-  std::string camera = "cam0";               // euroc-april: which camera of the stereo pair, cam0 or cam1
+  std::string camera = "cam0";               // euroc-april: cam0, cam1, or both (cam0,cam1: camera 0, camera 1)
 };
 
 ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o);

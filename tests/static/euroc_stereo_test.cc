@@ -1,0 +1,188 @@
+// EuRoC imu_april's stereo pair (../shared/data/euroc_imu_april, cam0 + cam1; skipped when absent), as a user runs
+// it: `rigcal import euroc-april SRC --camera cam0,cam1`, then `rigcal solve problem.yaml --config
+// configs/camera_only.yaml` (the shipped configuration).
+//  - Side by side with an independent tool: on every 10th instant both cameras see (their common corners),
+//    rigcal's camera_only with OpenCV's model and estimator (k3 held, every corner, one pixel noise for both
+//    cameras) and cv::stereoCalibrate (intrinsics from cv::calibrateCamera, refined) must reach the same optimum.
+//  - The whole recording with the shipped configuration, against EuRoC's published stereo calibration
+//    (config.yaml T_cam0_cam1, in the importer's euroc_reference.yaml): printed, with a gross bound of 3 mm and
+//    0.3 deg. Issue 15 asks for 1 mm / 0.1 deg; this recording gives 1.5 mm / 0.14 deg with the intrinsics
+//    estimated from it (EuRoC's come from its own calibration sequence; cx differs by 7 px), see README.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <set>
+
+#include "rigcal/core/lie.h"
+#include "rigcal/io/dataset.h"
+#include "rigcal/io/result.h"
+#include "static_test_util.h"
+
+namespace {
+
+using rigcal_test::Sigma;
+using rigcal_test::Value;
+
+Eigen::Matrix4d Matrix(const YAML::Node& rows) {
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = rows[r][c].as<double>();
+  return T;
+}
+
+// The import of both cameras (once per test program).
+std::string ImportedStereo() {
+  static std::string problem;
+  if (!problem.empty()) return problem;
+  const std::string src = rigcal_test::SharedData("euroc_imu_april");
+  const std::string data = rigcal_test::FreshDir("euroc_stereo_import");
+  if (rigcal_test::RunRigcal("import euroc-april " + src + " --camera cam0,cam1 --quiet --out " + data) == 0)
+    problem = data + "/problem.yaml";
+  return problem;
+}
+
+TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
+  const std::string src = rigcal_test::SharedData("euroc_imu_april");
+  if (!std::filesystem::exists(src + "/cam1_detections.csv")) GTEST_SKIP() << src << "/cam1_detections.csv absent";
+  const std::string problem = ImportedStereo();
+  ASSERT_FALSE(problem.empty());
+  const std::string data = std::filesystem::path(problem).parent_path().string();
+  const rigcal::Dataset d = rigcal::LoadDataset(problem);
+  ASSERT_EQ(d.camera_count(), 2);
+  long corners1 = 0;
+  for (const auto& im : d.images_of(1)) corners1 += static_cast<long>(im.ids.size());
+  EXPECT_EQ(corners1, 178764);  // the folder README's count for cam1
+  EXPECT_EQ(d.images_of(1).size(), 1416u);
+  ASSERT_TRUE(d.camera_spec(1).nominal_intrinsics.has_value());
+  EXPECT_EQ(d.camera_spec(1).nominal_intrinsics->values[0], 457.587);  // config.yaml cam1 proj_params
+  const YAML::Node ref = YAML::LoadFile(data + "/euroc_reference.yaml");
+  const Eigen::Matrix4d T_ref = Matrix(ref["reference_T_cam0_cam1"]);
+  const Eigen::Matrix4d T_imu_cam0 = Matrix(ref["reference_T_imu_cam0"]);
+  const Eigen::Matrix4d T_imu_cam1 = Matrix(ref["reference_T_imu_cam1"]);
+  EXPECT_LT((T_imu_cam0.inverse() * T_imu_cam1 - T_ref).cwiseAbs().maxCoeff(), 2e-6);
+
+  const std::string out = rigcal_test::FreshDir("euroc_stereo_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --config " + std::string(RIGCAL_SOURCE_DIR) +
+                                   "/configs/camera_only.yaml --out " + out),
+            0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  const rigcal::Pose T = rigcal_test::PoseOf(r, "T_cam0_cam1");
+  const Eigen::Quaterniond q_ref(Eigen::Matrix3d(T_ref.topLeftCorner<3, 3>()));
+  const Eigen::Vector3d dp = T.p - T_ref.topRightCorner<3, 1>();
+  const double dr_deg = rigcal::LogQ(Eigen::Quaterniond(q_ref.conjugate() * T.q)).norm() * 180 / M_PI;
+  std::printf("T_cam0_cam1: t = (%.5f %.5f %.5f) m, EuRoC (%.5f %.5f %.5f) m: |dt| %.3f mm; rotation %.4f deg off\n",
+              T.p.x(), T.p.y(), T.p.z(), T_ref(0, 3), T_ref(1, 3), T_ref(2, 3), dp.norm() * 1e3, dr_deg);
+  std::printf("sigmas: tx %.4f ty %.4f tz %.4f mm, rx %.4f ry %.4f rz %.4f deg; cam0 fx %.3f +- %.3f, cam1 fx %.3f "
+              "+- %.3f px (EuRoC 458.654, 457.587)\n",
+              Sigma(r, "T_cam0_cam1.tx") * 1e3, Sigma(r, "T_cam0_cam1.ty") * 1e3, Sigma(r, "T_cam0_cam1.tz") * 1e3,
+              Sigma(r, "T_cam0_cam1.rx") * 180 / M_PI, Sigma(r, "T_cam0_cam1.ry") * 180 / M_PI,
+              Sigma(r, "T_cam0_cam1.rz") * 180 / M_PI, Value(r, "camera.fx"), Sigma(r, "camera.fx"),
+              Value(r, "cam1.camera.fx"), Sigma(r, "cam1.camera.fx"));
+  EXPECT_LT(dp.norm(), 3e-3);  // gross bound; issue 15's 1 mm / 0.1 deg is not met here (see the header)
+  EXPECT_LT(dr_deg, 0.3);
+  for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
+}
+
+TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {
+  const std::string src = rigcal_test::SharedData("euroc_imu_april");
+  if (!std::filesystem::exists(src + "/cam1_detections.csv")) GTEST_SKIP() << src << "/cam1_detections.csv absent";
+  const std::string problem = ImportedStereo();
+  ASSERT_FALSE(problem.empty());
+  const rigcal::Dataset d = rigcal::LoadDataset(problem);
+  // Every 10th instant both cameras see, each with the corners both see.
+  std::map<int64_t, const rigcal::ImageObs*> at1;
+  for (const auto& im : d.images_of(1)) at1[im.stamp_ns] = &im;
+  rigcal::Dataset sub = d;
+  sub.images.clear();
+  sub.more_cameras[0].images.clear();
+  sub.imu.clear();
+  sub.imu_file.clear();
+  std::vector<std::vector<cv::Point3f>> obj;
+  std::vector<std::vector<cv::Point2f>> ip[2];
+  int shared = 0;
+  for (const auto& im0 : d.images) {
+    const auto it = at1.find(im0.stamp_ns);
+    if (it == at1.end() || shared++ % 10 != 0) continue;
+    const rigcal::ImageObs& im1 = *it->second;
+    std::map<int, Eigen::Vector2d> uv1;
+    for (size_t j = 0; j < im1.ids.size(); ++j) uv1[im1.ids[j]] = im1.uv[j];
+    rigcal::ImageObs a, b;
+    a.stamp_ns = b.stamp_ns = im0.stamp_ns;
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> p0, p1;
+    for (size_t j = 0; j < im0.ids.size(); ++j) {
+      const auto u1 = uv1.find(im0.ids[j]);
+      if (u1 == uv1.end()) continue;
+      a.ids.push_back(im0.ids[j]);
+      a.uv.push_back(im0.uv[j]);
+      b.ids.push_back(im0.ids[j]);
+      b.uv.push_back(u1->second);
+      const Eigen::Vector3d& X = d.target.points[im0.ids[j]];
+      o.emplace_back(X.x(), X.y(), X.z());
+      p0.emplace_back(im0.uv[j].x(), im0.uv[j].y());
+      p1.emplace_back(u1->second.x(), u1->second.y());
+    }
+    if (o.size() < 20) continue;
+    sub.images.push_back(a);
+    sub.more_cameras[0].images.push_back(b);
+    obj.push_back(o);
+    ip[0].push_back(p0);
+    ip[1].push_back(p1);
+  }
+  ASSERT_GT(obj.size(), 100u);
+  const std::string dir = rigcal_test::FreshDir("euroc_stereo_sub");
+  std::filesystem::create_directories(dir);
+  rigcal::WriteDataset(sub, dir);
+  // OpenCV's model and estimator: radtan with k3 held, every corner, equal weights (one configured pixel noise).
+  const std::string cfg = rigcal_test::WriteText(
+      dir + "/opencv_like.yaml",
+      "format: rigcal-camera-only-1\nfixed_intrinsics: [k3]\noutliers: {reject: false}\n"
+      "noise: {corner_px: 0.3, estimate_from_residuals: false}\nprojection_uncertainty: {enabled: false}\n"
+      "solver: {max_iterations: 300, function_tolerance: 1.0e-15, gradient_tolerance: 1.0e-15, "
+      "parameter_tolerance: 1.0e-14}\n");
+  const std::string out = rigcal_test::FreshDir("euroc_stereo_sub_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + dir + "/problem.yaml --config " + cfg + " --out " + out), 0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+
+  const cv::Size size(d.camera.width, d.camera.height);
+  cv::Mat K[2], D[2];
+  for (int c = 0; c < 2; ++c) {
+    std::vector<cv::Mat> rv, tv;
+    cv::calibrateCamera(obj, ip[c], size, K[c], D[c], rv, tv, cv::CALIB_FIX_K3);
+  }
+  cv::Mat R, T, E, F;
+  const double rms = cv::stereoCalibrate(obj, ip[0], ip[1], K[0], D[0], K[1], D[1], size, R, T, E, F,
+                                         cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+                                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-15));
+  // rigcal's T_cam0_cam1 inverted is OpenCV's R, T (p_cam1 = R p_cam0 + T).
+  const rigcal::Pose T01 = rigcal_test::PoseOf(r, "T_cam0_cam1");
+  const rigcal::Pose T10 = T01.Inverse();
+  double dt = 0, dr = 0;
+  for (int i = 0; i < 3; ++i) {
+    dt = std::max(dt, std::abs(T10.p[i] - T.at<double>(i)));
+    for (int j = 0; j < 3; ++j) dr = std::max(dr, std::abs(T10.R()(i, j) - R.at<double>(i, j)));
+  }
+  std::printf("%zu instants, stereoCalibrate RMS %.4f px: rigcal vs OpenCV T %.2e m, R %.2e\n", obj.size(), rms, dt, dr);
+  const char* names[9] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+  for (int c = 0; c < 2; ++c) {
+    const double cv_values[9] = {K[c].at<double>(0, 0), K[c].at<double>(1, 1), K[c].at<double>(0, 2),
+                                 K[c].at<double>(1, 2), D[c].at<double>(0),    D[c].at<double>(1),
+                                 D[c].at<double>(2),    D[c].at<double>(3),    D[c].at<double>(4)};
+    for (int k = 0; k < 9; ++k) {
+      const std::string n = rigcal::CameraPrefix(c) + "camera." + names[k];
+      std::printf("  %-16s rigcal %.6f  OpenCV %.6f  sigma %.2e\n", n.c_str(), Value(r, n), cv_values[k],
+                  Sigma(r, n) > 0 ? Sigma(r, n) : 0.0);
+      // float32 points in OpenCV: agreement to a few hundredths of a sigma (sigma ~0.2 px, ~1e-3 for k1).
+      if (k < 4) EXPECT_NEAR(Value(r, n), cv_values[k], 2e-3) << n;
+      else EXPECT_NEAR(Value(r, n), cv_values[k], 2e-5) << n;
+    }
+  }
+  EXPECT_LT(dt, 2e-6);  // m
+  EXPECT_LT(dr, 2e-6);
+}
+
+}  // namespace

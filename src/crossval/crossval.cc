@@ -16,6 +16,7 @@
 #include "rigcal/solver/pose_only.h"
 #include "rigcal/solver/pose_pairs.h"
 #include "rigcal/solver/problem_choice.h"
+#include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/static_problems.h"
 
 namespace rigcal {

@@ -94,4 +94,12 @@ std::string TargetPoseResidualRow(int64_t stamp_ns, const Eigen::Matrix<double, 
   return buf;
 }
 
+YAML::Node PoseNode(const Pose& T) {
+  YAML::Node n;
+  const Eigen::Vector3d rv = T.RotVec();
+  for (int i = 0; i < 3; ++i) n[std::string("t") + "xyz"[i]] = T.p[i];
+  for (int i = 0; i < 3; ++i) n[std::string("r") + "xyz"[i]] = rv[i];
+  return n;
+}
+
 }  // namespace rigcal

@@ -94,14 +94,6 @@ Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct
   return Eigen::Vector2d(u[0] - uv.x(), u[1] - uv.y());
 }
 
-YAML::Node PoseNode(const Pose& T) {
-  YAML::Node n;
-  const Eigen::Vector3d rv = T.RotVec();
-  for (int i = 0; i < 3; ++i) n[std::string("t") + "xyz"[i]] = T.p[i];
-  for (int i = 0; i < 3; ++i) n[std::string("r") + "xyz"[i]] = rv[i];
-  return n;
-}
-
 }  // namespace
 
 Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
@@ -350,6 +342,17 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   solver["times"] = times;
   r.solver = solver;
   return r;
+}
+
+Result SolveStaticCameras(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
+  if (c.kind == StaticKind::kCameraOnly && !d.more_cameras.empty()) return SolveCameraRig(d, c, residuals_csv);
+  return SolveStatic(d, c, residuals_csv);
+}
+
+Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet, std::string* residuals_csv) {
+  StaticConfig c = LoadStaticConfig(config_path);
+  c.quiet = quiet;
+  return SolveStaticCameras(d, c, residuals_csv);
 }
 
 }  // namespace rigcal

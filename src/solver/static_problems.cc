@@ -36,7 +36,6 @@
 #include "rigcal/residuals/camera_from_target.h"
 #include "rigcal/residuals/station_residual.h"
 #include "rigcal/solver/calib_state.h"
-#include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/init.h"
 #include "rigcal/solver/joint_config.h"
 #include "rigcal/solver/projection_uncertainty.h"
@@ -700,14 +699,6 @@ std::string ResidualsCsv(const Dataset& d, const StaticConfig& c, const StaticSt
   return out;
 }
 
-YAML::Node PoseNode(const Pose& T) {
-  YAML::Node n;
-  const Eigen::Vector3d rv = T.RotVec();
-  for (int i = 0; i < 3; ++i) n[std::string("t") + "xyz"[i]] = T.p[i];
-  for (int i = 0; i < 3; ++i) n[std::string("r") + "xyz"[i]] = rv[i];
-  return n;
-}
-
 // result.yaml noise: the pixel noise used for the sigmas, where it comes from, and the robot's variance components.
 YAML::Node NoiseNode(const StaticConfig& c, const StaticSolve& o, long corners) {
   YAML::Node noise;
@@ -978,12 +969,6 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   return c;
 }
 
-Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet, std::string* residuals_csv) {
-  StaticConfig c = LoadStaticConfig(config_path);
-  c.quiet = quiet;
-  return SolveStatic(d, c, residuals_csv);
-}
-
 // hand_eye `intrinsics: dataset`: the dataset's published intrinsics held when it has them (and the
 // configuration gives none of its own), estimated otherwise.
 static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
@@ -1008,12 +993,13 @@ static StaticConfig ResolveDatasetIntrinsics(const Dataset& d, StaticConfig c) {
 
 Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* residuals_csv,
                    CameraOnlySolution* solution) {
-  if (!d.more_cameras.empty()) {
-    if (c_in.kind == StaticKind::kCameraOnly) return SolveCameraRig(d, c_in, residuals_csv);
+  if (!d.more_cameras.empty())
     throw InputError(d.problem_file, "key more_cameras",
-                     "hand_eye takes one camera; this dataset has " + std::to_string(d.camera_count()) +
+                     std::string(c_in.kind == StaticKind::kCameraOnly
+                                     ? "camera_only of several cameras is the rig solve (camera_rig.h)"
+                                     : "hand_eye takes one camera") +
+                         "; this dataset has " + std::to_string(d.camera_count()) +
                          " (solve camera_only for the rig of cameras, or leave more_cameras out)");
-  }
   StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
   c.rig = HandEyeRigOf(d.rig);
   const double t0 = WallSeconds();

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "../io/rigcal_run.h"
 #include "../io/test_dataset.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
@@ -23,6 +24,8 @@
 
 namespace rigcal {
 namespace {
+
+using rigcal::testing_run::RunCapture;
 
 namespace fs = std::filesystem;
 using testing_io::MakeSmallDataset;
@@ -84,20 +87,6 @@ std::string Export(const std::string& result_path, ExportFormat f, const ExportO
   return out;
 }
 
-std::string RunCapture(const std::string& cmd, int* status) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) {
-    *status = -1;
-    return out;
-  }
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int st = pclose(p);
-  *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
-}
 
 TEST(Export, OpenCvFileStorageReadsTheSameCameraMatrixAndDistortion) {
   const std::string out = Export(WriteCase(MakeResult(kIntr[8]), true), ExportFormat::kOpenCv);

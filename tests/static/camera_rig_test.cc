@@ -14,14 +14,18 @@
 #include <random>
 #include <sstream>
 
+#include "../io/rigcal_run.h"
 #include "rigcal/core/error.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/models/camera.h"
+#include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/joint_config.h"
 #include "rigcal/solver/joint_solver.h"
 #include "static_test_util.h"
 
 namespace {
+
+using rigcal::testing_run::RunCapture;
 
 using rigcal::Dataset;
 using rigcal::Pose;
@@ -108,7 +112,7 @@ TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration
     const Dataset d = WrittenAndRead(MakeStereo(seed), "rig_solve", &problem);
     rigcal::StaticConfig c = rigcal::LoadStaticConfig(ShippedCameraOnly());
     c.quiet = true;
-    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    const rigcal::Result r = rigcal::SolveStaticCameras(d, c);
     EXPECT_EQ(r.method, "camera_only");
     int checked = 0;
     for (int cam = 0; cam < 2; ++cam)
@@ -196,20 +200,6 @@ TEST(CameraRig, SolveCommandWritesBothCamerasResults) {
   EXPECT_TRUE(std::filesystem::is_regular_file(out2 + "/result.yaml"));
 }
 
-std::string RunCapture(const std::string& cmd, int* status) {
-  std::string out;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) {
-    *status = -1;
-    return out;
-  }
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int st = pclose(p);
-  *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
-}
 
 Eigen::Matrix4d Matrix(const Pose& T) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
@@ -308,7 +298,7 @@ TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
   he.kind = rigcal::StaticKind::kHandEye;
   he.quiet = true;
   try {
-    rigcal::SolveStatic(d, he);
+    rigcal::SolveStaticCameras(d, he);
     ADD_FAILURE() << "hand_eye solved a dataset with two cameras";
   } catch (const rigcal::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "rigcal/core/pose.h"
 #include "rigcal/io/result.h"
 #include "rigcal/problem/observability.h"
 #include "rigcal/residuals/robust.h"
@@ -64,6 +65,10 @@ class ResidualStats {
 // applied, priors included), rows the residual rows, parameters the free tangent coordinates (calibration and
 // nuisance). 0 when rows <= parameters. 1 when the configured noise is right.
 double VarianceFactor(double chi2, long rows, long parameters);
+
+// A pose as result.yaml's extra sections list one (a per-image board pose): {tx, ty, tz (m), rx, ry, rz (rotation
+// vector of R, rad)}.
+YAML::Node PoseNode(const Pose& T);
 
 // Derived scalars (e.g. gravity.x from the two tilt coordinates): name -> (tangent name, d scalar / d coordinate)
 // terms; empty for a scalar that is itself a tangent coordinate.

@@ -57,6 +57,13 @@ inline TargetCorners MakeTargetCorners(LensModel lens,
   return TargetCorners{lens, std::move(points), std::move(uv), 1.0 / sigma_px, loss};
 }
 
+// The autodiff cost of a functor F built on `corners` alone (2 rows per corner), parameter blocks of sizes N...
+template <class F, int... N>
+ceres::CostFunction* CornerCost(TargetCorners corners) {
+  const int m = corners.rows();
+  return new ceres::AutoDiffCostFunction<F, ceres::DYNAMIC, N...>(new F(std::move(corners)), m);
+}
+
 // camera_only: the image's own board pose T_cam_target_i is the unknown.
 // Parameters: q_cam_target (4), p_cam_target (3), intrinsics (9). Residuals: 2 per corner.
 struct BoardPoseResidual {
@@ -72,10 +79,7 @@ struct BoardPoseResidual {
                                      std::vector<Eigen::Vector2d> uv,
                                      double sigma_px,
                                      RobustLoss loss) {
-    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
-    const int m = c.rows();
-    return new ceres::AutoDiffCostFunction<BoardPoseResidual, ceres::DYNAMIC, 4, 3, 9>(
-        new BoardPoseResidual(std::move(c)), m);
+    return CornerCost<BoardPoseResidual, 4, 3, 9>(MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss));
   }
 
   TargetCorners corners_;
@@ -101,10 +105,8 @@ struct RigBoardPoseResidual {
                                      std::vector<Eigen::Vector2d> uv,
                                      double sigma_px,
                                      RobustLoss loss) {
-    TargetCorners c = MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss);
-    const int m = c.rows();
-    return new ceres::AutoDiffCostFunction<RigBoardPoseResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9>(
-        new RigBoardPoseResidual(std::move(c)), m);
+    return CornerCost<RigBoardPoseResidual, 4, 3, 4, 3, 9>(
+        MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss));
   }
 
   TargetCorners corners_;

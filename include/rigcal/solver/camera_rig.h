@@ -35,4 +35,11 @@ namespace rigcal {
 
 Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv);
 
+// The static problems (camera_only, hand_eye) for any number of cameras: SolveCameraRig for camera_only on a
+// dataset with several, SolveStatic otherwise (hand_eye with several cameras: its InputError).
+Result SolveStaticCameras(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr);
+// The same from a configuration file (what `rigcal solve --config` and crossval run).
+Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet,
+                          std::string* residuals_csv = nullptr);
+
 }  // namespace rigcal

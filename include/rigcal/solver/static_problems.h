@@ -129,12 +129,11 @@ struct CameraOnlySolution {
 
 // Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye. With
 // `residuals_csv`, also the content of residuals_camera.csv: stamp_ns, corner_id, u, v, du, dv (px, du = u_pred -
-// u_meas) and outlier (1: rejected by the outlier rounds) for every corner of the images used. camera_only on a
-// dataset with several cameras (more_cameras:) is the multi-camera solve of camera_rig.h; hand_eye refuses one.
-// `solution` (camera_only, one camera): filled with the solve's state.
+// u_meas) and outlier (1: rejected by the outlier rounds) for every corner of the images used. One camera: a
+// dataset with several (more_cameras:) is an InputError; camera_rig.h's SolveStaticCameras and
+// SolveStaticProblem take any number (camera_only of several cameras is the rig solve there).
+// `solution` (camera_only): filled with the solve's state.
 Result SolveStatic(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr,
                    CameraOnlySolution* solution = nullptr);
-Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet,
-                          std::string* residuals_csv = nullptr);
 
 }  // namespace rigcal

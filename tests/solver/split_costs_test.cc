@@ -5,6 +5,8 @@
 
 #include <random>
 
+#include "rigcal/core/pose.h"
+#include "rigcal/residuals/rig_image_residual.h"
 #include "rigcal/residuals/split_costs.h"
 
 namespace rigcal {
@@ -200,6 +202,118 @@ TEST(ImageCost, MatchesAutodiffOfTheReferenceFunctor) {
     }
     MakeQuaternions(&x, {8, 10}, &rng, 0.05);
     ExpectSameEvaluation(ref, fast, x);
+  }
+}
+
+
+// Camera k of a rig (rig_image_residual.h): the blocks of one image at a typical pose (the tool 0.6 m above the
+// target looking down, camera 1 12 cm beside camera 0), perturbed by the trial's random numbers.
+Blocks RigBlocks(std::mt19937* rng) {
+  std::vector<std::vector<double>> fixed(17);
+  fixed[9] = {0.01, -0.02, 0.05};
+  const Eigen::Quaterniond q0k = ExpQ(Eigen::Vector3d(0.01, -0.03, 0.02));
+  fixed[10] = {q0k.x(), q0k.y(), q0k.z(), q0k.w()};
+  fixed[11] = {0.12, 0.002, -0.001};
+  fixed[13] = {0.0, 0.0, 0.0};
+  fixed[14] = {655, 653, 630, 515, -0.11, 0.07, -2e-4, 5e-4, -0.02};
+  fixed[15] = {0.02, 1e-5, 0.004};
+  fixed[16] = {-0.003};
+  Blocks x = RandomBlocks(std::vector<int>(std::begin(RigImageResidual::kBlockSizes),
+                                           std::end(RigImageResidual::kBlockSizes)),
+                          rng, fixed);
+  std::normal_distribution<double> n(0.0, 0.05);
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())) *
+                                 ExpQ(Eigen::Vector3d(n(*rng), n(*rng), n(*rng)));
+    x.data[k] = {q.x(), q.y(), q.z(), q.w()};
+    x.data[4 + k] = {0.05 + n(*rng), 0.1 + n(*rng), 0.6 + n(*rng)};
+  }
+  MakeQuaternions(&x, {8, 12}, rng, 0.05);
+  return x;
+}
+
+std::vector<Eigen::Vector3d> RigPoints() {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 12; ++i) pts.emplace_back(0.05 * (i % 4), 0.05 * (i / 4), 0.0);
+  return pts;
+}
+std::vector<Eigen::Vector2d> RigPixels() {
+  std::vector<Eigen::Vector2d> uv;
+  for (int i = 0; i < 12; ++i) uv.emplace_back(500 + 10 * i, 500 - 7 * i);
+  return uv;
+}
+
+// Known value: camera k's residuals are ImageCost's for T_X_camk = T_X_cam0 T_cam0_camk composed with Pose's own
+// arithmetic, and the clock (offset, drift, camera k's latency); camera 0's latency in the clock block plays no part.
+TEST(RigImageCost, IsTheImageCostOfTheComposedCameraWithItsOwnLatency) {
+  std::mt19937 rng(41);
+  for (int trial = 0; trial < 4; ++trial) {
+    const ImageResidual f(LensModel::kPinholeRadTan, RigPoints(), RigPixels(), 0.77, 0.75, 25.0, 0.5,
+                          RobustLoss{LossType::kHuber, 3.0}, trial % 2 == 1);
+    const RigImageCost rig(f);
+    const ImageCost one(f);
+    Blocks x = RigBlocks(&rng);
+    const Pose T_x0(QuatFromArray(x.ptrs[8]), Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(x.ptrs[9])));
+    const Pose T_0k(QuatFromArray(x.ptrs[10]), Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(x.ptrs[11])));
+    const Pose T_xk = T_x0 * T_0k;
+    const double q_xk[4] = {T_xk.q.x(), T_xk.q.y(), T_xk.q.z(), T_xk.q.w()};
+    const double clock_k[3] = {x.ptrs[15][0], x.ptrs[15][1], x.ptrs[16][0]};
+    const double* xi[14] = {x.ptrs[0], x.ptrs[1], x.ptrs[2], x.ptrs[3], x.ptrs[4],  x.ptrs[5],  x.ptrs[6],
+                            x.ptrs[7], q_xk,      T_xk.p.data(), x.ptrs[12], x.ptrs[13], x.ptrs[14], clock_k};
+    const int m = f.num_residuals();
+    std::vector<double> ra(m), rb(m);
+    ASSERT_TRUE(rig.Evaluate(x.ptrs.data(), ra.data(), nullptr));
+    ASSERT_TRUE(one.Evaluate(xi, rb.data(), nullptr));
+    for (int i = 0; i < m; ++i) EXPECT_NEAR(ra[i], rb[i], 1e-9) << "row " << i;
+    // Camera 0's latency changed: camera k's residuals stay; camera k's latency changed: they move.
+    x.data[15][2] += 0.01;
+    std::vector<double> rc(m);
+    ASSERT_TRUE(rig.Evaluate(x.ptrs.data(), rc.data(), nullptr));
+    for (int i = 0; i < m; ++i) EXPECT_EQ(rc[i], ra[i]) << "row " << i;
+    x.data[16][0] += 0.01;
+    ASSERT_TRUE(rig.Evaluate(x.ptrs.data(), rc.data(), nullptr));
+    double moved = 0;
+    for (int i = 0; i < m; ++i) moved = std::max(moved, std::abs(rc[i] - ra[i]));
+    EXPECT_GT(moved, 1e-3);
+  }
+}
+
+// The chain rule of RigImageCost against autodiff through the whole chain (RigImageResidual), eye-in-hand and
+// eye-to-hand, and against central differences of its own residuals in every ambient coordinate of every block.
+TEST(RigImageCost, JacobiansMatchAutodiffAndCentralDifferences) {
+  std::mt19937 rng(43);
+  for (int trial = 0; trial < 6; ++trial) {
+    const ImageResidual f(LensModel::kPinholeRadTan, RigPoints(), RigPixels(), 0.77, 0.75, 25.0, 0.5,
+                          RobustLoss{LossType::kHuber, 3.0}, trial % 2 == 1);
+    const RigImageCost fast(f);
+    std::unique_ptr<ceres::CostFunction> ref(RigImageResidual::Create(f));
+    Blocks x = RigBlocks(&rng);
+    ExpectSameEvaluation(*ref, fast, x);
+    const int m = fast.num_residuals();
+    const auto& sizes = fast.parameter_block_sizes();
+    std::vector<std::vector<double>> jac(sizes.size());
+    std::vector<double*> pj;
+    for (size_t b = 0; b < sizes.size(); ++b) {
+      jac[b].resize(m * sizes[b]);
+      pj.push_back(jac[b].data());
+    }
+    std::vector<double> r0(m), rp(m), rm(m);
+    ASSERT_TRUE(fast.Evaluate(x.ptrs.data(), r0.data(), pj.data()));
+    for (size_t b = 0; b < sizes.size(); ++b)
+      for (int c = 0; c < sizes[b]; ++c) {
+        const double h = 1e-6 * std::max(1.0, std::abs(x.data[b][c]));
+        const double keep = x.data[b][c];
+        x.data[b][c] = keep + h;
+        ASSERT_TRUE(fast.Evaluate(x.ptrs.data(), rp.data(), nullptr));
+        x.data[b][c] = keep - h;
+        ASSERT_TRUE(fast.Evaluate(x.ptrs.data(), rm.data(), nullptr));
+        x.data[b][c] = keep;
+        for (int i = 0; i < m; ++i) {
+          const double num = (rp[i] - rm[i]) / (2 * h), an = jac[b][i * sizes[b] + c];
+          EXPECT_NEAR(an, num, 1e-5 * std::max(1.0, std::abs(num)))
+              << "trial " << trial << " block " << b << " entry " << c << " row " << i;
+        }
+      }
   }
 }
 

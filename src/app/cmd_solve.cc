@@ -30,7 +30,8 @@ void PrintEstimates(const Result& r) {
     std::string unit = e.unit;
     if (e.unit == "m") scale = 1e3, unit = "mm";
     if (e.unit == "rad") scale = 180.0 / M_PI, unit = "deg";
-    if (e.name.rfind("clock.", 0) == 0 && e.unit == "s") scale = 1e3, unit = "ms";
+    if ((e.name.rfind("clock.", 0) == 0 || e.name.find(".clock.") != std::string::npos) && e.unit == "s")
+      scale = 1e3, unit = "ms";  // clock.*, and camK.clock.camera_latency
     char sig[32];
     if (e.sigma)
       std::snprintf(sig, sizeof sig, "%12.6g", *e.sigma * scale);

@@ -299,7 +299,8 @@ void RequireOneCamera(const Dataset& d, const std::string& problem) {
   if (d.more_cameras.empty()) return;
   throw InputError(d.problem_file, "key more_cameras",
                    problem + " takes one camera; this dataset has " + std::to_string(d.camera_count()) +
-                       " (camera_only calibrates several; leave more_cameras out to use camera 0 alone)");
+                       " (camera_only, joint and camera_imu calibrate several; leave more_cameras out to use camera 0 "
+                       "alone)");
 }
 
 Dataset LoadDataset(const std::string& problem_yaml) {

@@ -50,10 +50,10 @@ ParamBlock& Problem::AddCalibration(const std::string& name,
   return table_.Add(name, data, ambient, manifold, BlockRole::kCalibration, std::move(tangent_names), choice);
 }
 
-void Problem::AddResidual(
-    ceres::CostFunction* cost, const std::vector<double*>& params, Family family, int index, int segment) {
+void Problem::AddResidual(ceres::CostFunction* cost, const std::vector<double*>& params, Family family, int index,
+                          int segment, int camera) {
   problem_->AddResidualBlock(cost, nullptr, params);
-  records_.push_back({cost, params, family, index, segment});
+  records_.push_back({cost, params, family, index, segment, camera});
   for (double* p : params) table_.MarkUsed(p);
 }
 

@@ -38,6 +38,7 @@ void AppendPoseEstimates(std::vector<Estimate>* out, const std::string& prefix, 
 Pose CalibState::T_tool_cam() const { return GetPose(q_tool_cam, p_tool_cam); }
 Pose CalibState::T_base_target() const { return GetPose(q_base_target, p_base_target); }
 Pose CalibState::T_cam_imu() const { return GetPose(q_cam_imu, p_cam_imu); }
+Pose ExtraCamera::T_cam0_cam() const { return GetPose(q_cam0_cam, p_cam0_cam); }
 
 const char* CalibState::SlotName(int slot) const {
   static const char* kEyeInHand[3] = {"T_tool_cam", "T_base_target", "T_cam_imu"};
@@ -91,6 +92,14 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
       AddPose(&out, s.SlotName(0), s.T_tool_cam());
       AddPose(&out, s.SlotName(1), s.T_base_target());
     }
+    for (size_t k = 1; k <= s.cams.size(); ++k) {
+      const ExtraCamera& cam = s.cams[k - 1];
+      const std::string prefix = "cam" + std::to_string(k) + ".";
+      const int nk = cam.lens == LensModel::kEquidistant ? 8 : 9;
+      for (int i = 0; i < nk; ++i)
+        Add(&out, prefix + "camera." + IntrinsicName(cam.lens, i), cam.intrinsics[i], i < 4 ? "px" : "1");
+      AddPose(&out, "T_cam0_cam" + std::to_string(k), cam.T_cam0_cam());
+    }
   }
   if (with_imu) {
     AddPose(&out, s.SlotName(2), s.T_cam_imu());
@@ -115,6 +124,9 @@ std::vector<Estimate> StateEstimates(const CalibState& s, bool with_camera, bool
   Add(&out, "clock.offset", s.AbsoluteOffset(), "s");
   Add(&out, "clock.drift", s.clock[1], "1");
   Add(&out, "clock.camera_latency", s.clock[2], "s");
+  if (with_camera)
+    for (size_t k = 1; k <= s.cams.size(); ++k)
+      Add(&out, "cam" + std::to_string(k) + ".clock.camera_latency", s.cams[k - 1].latency[0], "s");
   return out;
 }
 

@@ -46,20 +46,6 @@ Dataset OneCamera(const Dataset& d, int k) {
   return dk;
 }
 
-// The mean of poses: quaternions summed with their signs aligned to the first and normalised (the chordal mean
-// for rotations close together), translations averaged.
-Pose MeanPose(const std::vector<Pose>& poses) {
-  Eigen::Vector4d qs = Eigen::Vector4d::Zero();
-  Eigen::Vector3d ps = Eigen::Vector3d::Zero();
-  const Eigen::Vector4d q0 = poses.front().q.coeffs();
-  for (const Pose& T : poses) {
-    const Eigen::Vector4d q = T.q.coeffs();
-    qs += q.dot(q0) < 0 ? Eigen::Vector4d(-q) : q;
-    ps += T.p;
-  }
-  return Pose(Eigen::Quaterniond(qs[3], qs[0], qs[1], qs[2]).normalized(), ps / static_cast<double>(poses.size()));
-}
-
 std::string PoseName(int k) { return "T_cam0_cam" + std::to_string(k); }
 
 struct RigState {

@@ -6,11 +6,13 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
 #include "rigcal/core/error.h"
 #include "rigcal/models/camera.h"
+#include "rigcal/problem/common.h"
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/residuals/robot_pose_residual.h"
 
@@ -205,6 +207,63 @@ void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitR
   for (const auto& v : views) vp.push_back(&v);
   report->zhang_rms_px = ZhangIntrinsics(s->lens, vp, d.camera.width, d.camera.height, zo.fixed, s->intrinsics);
   report->images_zhang = static_cast<int>(pick.size());
+}
+
+void InitExtraCameras(const Dataset& d, const JointConfig& c, CalibState* s, bool quiet) {
+  const int n_cam = d.camera_count();
+  s->cams.assign(n_cam > 1 ? n_cam - 1 : 0, ExtraCamera{});
+  std::map<int64_t, const ImageObs*> cam0;
+  for (const ImageObs& im : d.images) cam0[im.stamp_ns] = &im;
+  for (int k = 1; k < n_cam; ++k) {
+    ExtraCamera& cam = s->cams[k - 1];
+    const CameraSpec& spec = d.camera_spec(k);
+    Dataset dk = d;
+    dk.camera = spec;
+    dk.images = d.images_of(k);
+    dk.more_cameras.clear();
+    CalibState sk;
+    cam.lens = LensModelFromString(spec.model);
+    sk.lens = cam.lens;
+    const char* source = "by Zhang's method";
+    if (spec.nominal_intrinsics && c.dataset_intrinsics != "ignore") {
+      for (int i = 0; i < kNumIntrinsics; ++i) sk.intrinsics[i] = spec.nominal_intrinsics->values[i];
+      source = "the dataset's nominal";
+    } else {
+      JointConfig ck = c;
+      ck.blocks.intrinsics = BlockChoice{};
+      InitReport rep;
+      InitIntrinsics(dk, ck, &sk, &rep);
+    }
+    std::copy(sk.intrinsics, sk.intrinsics + kNumIntrinsics, cam.intrinsics);
+    std::vector<Pose> rel;
+    for (const ImageObs& im : dk.images) {
+      const auto it = cam0.find(im.stamp_ns);
+      Pose T_0t, T_kt;
+      if (it == cam0.end() || !ImagePose(d, *it->second, *s, &T_0t) || !ImagePose(dk, im, sk, &T_kt)) continue;
+      rel.push_back(T_0t * T_kt.Inverse());
+    }
+    if (rel.empty())
+      throw InputError(d.problem_file, "key more_cameras",
+                       "camera " + std::to_string(k) +
+                           " shares no image stamp with camera 0 (with a pose from both): its pose in camera 0 "
+                           "cannot be started");
+    Pose mean = MeanPose(rel);
+    std::vector<double> dist;
+    for (const Pose& T : rel) dist.push_back((T.p - mean.p).norm());
+    const double keep = std::max(5e-3, 3.0 * Median(dist));
+    std::vector<Pose> kept;
+    for (size_t i = 0; i < rel.size(); ++i)
+      if (dist[i] <= keep) kept.push_back(rel[i]);
+    if (!kept.empty()) mean = MeanPose(kept);
+    SetPose(mean, cam.q_cam0_cam, cam.p_cam0_cam);
+    cam.latency[0] = s->clock[2];
+    if (!quiet)
+      std::fprintf(stderr,
+                   "init: camera %d: intrinsics %s (fx %.2f fy %.2f cx %.2f cy %.2f); T_cam0_cam%d from %zu of %zu "
+                   "shared images: t = (%.4f %.4f %.4f) m\n",
+                   k, source, cam.intrinsics[0], cam.intrinsics[1], cam.intrinsics[2], cam.intrinsics[3], k,
+                   kept.size(), rel.size(), mean.p.x(), mean.p.y(), mean.p.z());
+  }
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include "rigcal/residuals/bias_walk.h"
 #include "rigcal/residuals/image_residual.h"
 #include "rigcal/residuals/imu_residual.h"
+#include "rigcal/residuals/rig_image_residual.h"
 #include "rigcal/residuals/robot_pose_residual.h"
 #include "rigcal/residuals/split_costs.h"
 
@@ -113,7 +114,41 @@ void JointProblem::DefineBlocks(const std::map<std::string, double>& holds) {
   if (sel.clock_camera_latency.mode == BlockMode::kFixed || !d_.has_camera() || !c_.use_camera) table.Fix(&clk, 2);
   // Without a robot clock the offset has no meaning: hold it.
   if (!d_.has_robot() || !c_.use_robot) table.Fix(&clk, 0);
+  DefineCameraBlocks();
   table.ApplyHolds(holds);
+}
+
+// Cameras 1, 2, ... (problem.yaml more_cameras:): each camera's intrinsics (held when dataset_intrinsics: fixed holds
+// its own nominal ones; the entries fixed_intrinsics names and the lens's unused ones held as camera 0's), its pose
+// in camera 0 and its latency (held when camera 0's is: at its start, camera 0's latency).
+void JointProblem::DefineCameraBlocks() {
+  if (!d_.has_camera() || !c_.use_camera) return;
+  const BlockSelection& sel = c_.blocks;
+  BlockTable& table = problem_.table();
+  const ManifoldKind vec = ManifoldKind::kVector, quat = ManifoldKind::kQuaternion;
+  camera_choices_.assign(s_->cams.size(), BlockChoice{});
+  for (size_t k = 1; k <= s_->cams.size(); ++k) {
+    ExtraCamera& cam = s_->cams[k - 1];
+    const std::string prefix = CameraPrefix(static_cast<int>(k));
+    BlockChoice& choice = camera_choices_[k - 1];
+    if (c_.dataset_intrinsics == "fixed" && d_.camera_spec(static_cast<int>(k)).nominal_intrinsics)
+      choice.mode = BlockMode::kFixed;
+    std::vector<std::string> names;
+    for (int i = 0; i < kNumIntrinsics; ++i) names.push_back(prefix + "camera." + IntrinsicName(cam.lens, i));
+    ParamBlock& intr =
+        problem_.AddCalibration(prefix + "camera.intrinsics", cam.intrinsics, kNumIntrinsics, vec, names, &choice);
+    if (choice.mode != BlockMode::kFixed)
+      for (int i = 0; i < kNumIntrinsics; ++i) {
+        const std::string n = IntrinsicName(cam.lens, i);
+        if (n == "unused" || sel.IntrinsicFixed(n)) table.Fix(&intr, i);
+      }
+    const std::string pose = "T_cam0_cam" + std::to_string(k);
+    problem_.AddCalibration(pose + ".rotation", cam.q_cam0_cam, 4, quat, Suffixed(pose, {".rx", ".ry", ".rz"}));
+    problem_.AddCalibration(pose + ".translation", cam.p_cam0_cam, 3, vec, Suffixed(pose, {".tx", ".ty", ".tz"}));
+    ParamBlock& lat =
+        problem_.AddCalibration(prefix + "clock.camera_latency", cam.latency, 1, vec, {prefix + "clock.camera_latency"});
+    if (sel.clock_camera_latency.mode == BlockMode::kFixed) table.Fix(&lat, 0);
+  }
 }
 
 std::vector<double*> JointProblem::Knots(int seg) {
@@ -136,23 +171,37 @@ void JointProblem::AddRobotResiduals() {
 
 void JointProblem::AddImageResiduals() {
   const PoseSpline& sp = s_->spline;
-  for (int i = 0; i < static_cast<int>(d_.images.size()); ++i) {
-    const ImageObs& im = d_.images[i];
-    const double t_pc = s_->PcTime(im.stamp_ns);
-    int seg;
-    double u;
-    if (im.ids.empty() || !sp.Locate(RobotTime(s_->clock, t_pc, true), &seg, &u)) {
-      ++skipped_images_;
-      continue;
+  const int n_cam = 1 + static_cast<int>(s_->cams.size());
+  for (int k = 0; k < n_cam; ++k) {
+    const std::vector<ImageObs>& images = d_.images_of(k);
+    ExtraCamera* cam = k == 0 ? nullptr : &s_->cams[k - 1];
+    for (int i = 0; i < static_cast<int>(images.size()); ++i) {
+      const ImageObs& im = images[i];
+      const double t_pc = s_->PcTime(im.stamp_ns);
+      int seg;
+      double u;
+      const double clock_k[3] = {s_->clock[0], s_->clock[1], cam ? cam->latency[0] : s_->clock[2]};
+      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k, t_pc, true), &seg, &u)) {
+        ++skipped_images_;
+        continue;
+      }
+      std::vector<Eigen::Vector3d> pts;
+      for (int id : im.ids) pts.push_back(d_.target.points[id]);
+      const ImageResidual f(cam ? cam->lens : s_->lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt,
+                            noise_.corner_px, c_.camera_loss, s_->eye_to_hand);
+      std::vector<double*> params = Knots(seg);
+      if (!cam) {
+        for (double* p :
+             {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics, s_->clock})
+          params.push_back(p);
+        problem_.AddResidual(new ImageCost(f), params, Family::kCorners, i, seg);
+        continue;
+      }
+      for (double* p : {s_->q_tool_cam, s_->p_tool_cam, cam->q_cam0_cam, cam->p_cam0_cam, s_->q_base_target,
+                        s_->p_base_target, cam->intrinsics, s_->clock, cam->latency})
+        params.push_back(p);
+      problem_.AddResidual(new RigImageCost(f), params, Family::kCorners, i, seg, k);
     }
-    std::vector<Eigen::Vector3d> pts;
-    for (int id : im.ids) pts.push_back(d_.target.points[id]);
-    const ImageResidual f(s_->lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.corner_px,
-                          c_.camera_loss, s_->eye_to_hand);
-    std::vector<double*> params = Knots(seg);
-    for (double* p : {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics, s_->clock})
-      params.push_back(p);
-    problem_.AddResidual(new ImageCost(f), params, Family::kCorners, i, seg);
   }
 }
 
@@ -225,10 +274,13 @@ int JointProblem::SegmentChanges() const {
   for (const auto& r : problem_.records()) {
     if (r.family != Family::kCorners && r.family != Family::kImu) continue;
     const bool image = r.family == Family::kCorners;
-    const double t_pc = image ? s_->PcTime(d_.images[r.index].stamp_ns) : s_->PcTime(d_.imu[r.index].stamp_ns);
+    const double t_pc =
+        image ? s_->PcTime(d_.images_of(r.camera)[r.index].stamp_ns) : s_->PcTime(d_.imu[r.index].stamp_ns);
+    const double clock_k[3] = {s_->clock[0], s_->clock[1],
+                               image && r.camera > 0 ? s_->cams[r.camera - 1].latency[0] : s_->clock[2]};
     int seg;
     double u;
-    if (!s_->spline.Locate(RobotTime(s_->clock, t_pc, image), &seg, &u) || seg != r.segment) ++changed;
+    if (!s_->spline.Locate(RobotTime(clock_k, t_pc, image), &seg, &u) || seg != r.segment) ++changed;
   }
   return changed;
 }

@@ -48,6 +48,7 @@ class JointProblem {
 
  private:
   void DefineBlocks(const std::map<std::string, double>& holds);
+  void DefineCameraBlocks();
   std::vector<double*> Knots(int seg);
   void AddRobotResiduals();
   void AddImageResiduals();
@@ -60,6 +61,7 @@ class JointProblem {
   NoiseStd noise_;
   CalibState* s_;
   Problem problem_;
+  std::vector<BlockChoice> camera_choices_;  // cameras 1, 2, ...: their intrinsics' choices (the table points here)
   int skipped_images_ = 0, skipped_imu_ = 0;
 };
 

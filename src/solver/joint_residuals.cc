@@ -1,4 +1,5 @@
 // The joint problem's residuals per measurement (raw, for statistics and the residual files).
+#include <algorithm>
 #include <cstdio>
 #include <functional>
 
@@ -7,6 +8,7 @@
 #include "rigcal/problem/result_builder.h"
 #include "rigcal/residuals/image_residual.h"
 #include "rigcal/residuals/imu_residual.h"
+#include "rigcal/residuals/rig_image_residual.h"
 #include "rigcal/solver/joint_solver.h"
 
 namespace rigcal {
@@ -17,7 +19,7 @@ namespace {
 // spline's span: camera (image index, corner index, du, dv in px), IMU (sample index, predicted
 // gyro and accel), robot (pose index, position error m, rotation error rad).
 struct ResidualVisitor {
-  std::function<void(int, int, double, double)> corner;
+  std::function<void(int, int, int, double, double)> corner;  // camera, image index in its stream, corner, du, dv
   std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> imu;
   std::function<void(int, const Eigen::Vector3d&, const Eigen::Vector3d&)> robot;
 };
@@ -30,24 +32,33 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
       p[k] = sp.p[seg + k].data();
     }
   };
-  if (v.corner && d.has_camera()) {
-    for (int i = 0; i < static_cast<int>(d.images.size()); ++i) {
-      const ImageObs& im = d.images[i];
+  const int n_cam = d.has_camera() ? 1 + static_cast<int>(s.cams.size()) : 0;
+  for (int k = 0; v.corner && k < n_cam; ++k) {
+    const std::vector<ImageObs>& images = d.images_of(k);
+    const ExtraCamera* cam = k == 0 ? nullptr : &s.cams[k - 1];
+    // Camera k: T_X_camk = T_X_cam0 T_cam0_camk and its own latency (residuals/rig_image_residual.h).
+    double q_x[4], p_x[3];
+    std::copy(s.q_tool_cam, s.q_tool_cam + 4, q_x);
+    std::copy(s.p_tool_cam, s.p_tool_cam + 3, p_x);
+    if (cam) rig_detail::ComposeCamera(s.q_tool_cam, s.p_tool_cam, cam->q_cam0_cam, cam->p_cam0_cam, q_x, p_x);
+    const double clock_k[3] = {s.clock[0], s.clock[1], cam ? cam->latency[0] : s.clock[2]};
+    for (int i = 0; i < static_cast<int>(images.size()); ++i) {
+      const ImageObs& im = images[i];
       const double t_pc = s.PcTime(im.stamp_ns);
       int seg;
       double u;
-      if (im.ids.empty() || !sp.Locate(RobotTime(s.clock, t_pc, true), &seg, &u)) continue;
+      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k, t_pc, true), &seg, &u)) continue;
       std::vector<Eigen::Vector3d> pts;
       for (int id : im.ids) pts.push_back(d.target.points[id]);
-      ImageResidual f(s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0, RobustLoss{},
-                      s.eye_to_hand);
+      ImageResidual f(cam ? cam->lens : s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0,
+                      RobustLoss{}, s.eye_to_hand);
       const double *q[4], *p[4];
       knots(seg, q, p);
       std::vector<double> r(2 * pts.size());
-      if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], s.q_tool_cam, s.p_tool_cam, s.q_base_target,
-             s.p_base_target, s.intrinsics, s.clock, r.data()))
+      if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], q_x, p_x, s.q_base_target, s.p_base_target,
+             cam ? cam->intrinsics : s.intrinsics, clock_k, r.data()))
         continue;
-      for (size_t j = 0; j < pts.size(); ++j) v.corner(i, static_cast<int>(j), r[2 * j], r[2 * j + 1]);
+      for (size_t j = 0; j < pts.size(); ++j) v.corner(k, i, static_cast<int>(j), r[2 * j], r[2 * j + 1]);
     }
   }
   if (v.imu && d.has_imu()) {
@@ -88,8 +99,8 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
   const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
   ResidualStats st;
   ResidualVisitor v;
-  v.corner = [&](int, int, double du, double dv) {
-    st.Add(k::kCamera, "px", du * du + dv * dv, 2, noise.corner_px, &c.camera_loss);
+  v.corner = [&](int cam, int, int, double du, double dv) {
+    st.Add(CameraPrefix(cam) + k::kCamera, "px", du * du + dv * dv, 2, noise.corner_px, &c.camera_loss);
   };
   v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
     st.Add(k::kGyro, "rad/s", (w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, &c.gyro_loss);
@@ -105,17 +116,19 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
 
 void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::string& dir) {
   const CalibState& s = jo.state;
-  std::string cam = "stamp_ns,corner_id,u,v,du,dv\n", imu;
+  const std::string cam_header = "stamp_ns,corner_id,u,v,du,dv\n";
+  std::vector<std::string> cam(d.has_camera() ? 1 + s.cams.size() : 0, cam_header);
+  std::string imu;
   imu =
       "stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,"
       "accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z\n";
   char buf[512];
   ResidualVisitor v;
-  v.corner = [&](int i, int j, double du, double dv) {
-    const ImageObs& im = d.images[i];
+  v.corner = [&](int k, int i, int j, double du, double dv) {
+    const ImageObs& im = d.images_of(k)[i];
     std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f\n", static_cast<long long>(im.stamp_ns), im.ids[j],
                   im.uv[j].x(), im.uv[j].y(), du, dv);
-    cam += buf;
+    cam[k] += buf;
   };
   v.imu = [&](int i, const Eigen::Vector3d& w, const Eigen::Vector3d& a) {
     const ImuSample& m = d.imu[i];
@@ -131,7 +144,9 @@ void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::stri
     robot += buf;
   };
   VisitResiduals(d, s, v);
-  if (d.has_camera()) WriteFileAtomic(dir + "/residuals_camera.csv", cam);
+  // Camera 0's corners in residuals_camera.csv, camera k's in residuals_camK.csv (as camera_only's rig).
+  for (size_t k = 0; k < cam.size(); ++k)
+    WriteFileAtomic(dir + (k == 0 ? "/residuals_camera.csv" : "/residuals_cam" + std::to_string(k) + ".csv"), cam[k]);
   if (d.has_robot()) WriteFileAtomic(dir + "/residuals_robot.csv", robot);
   if (d.has_imu()) WriteFileAtomic(dir + "/residuals_imu.csv", imu);
   if (!jo.init.clock.lags.empty()) {

@@ -313,6 +313,7 @@ void InitialiseExtrinsics(JointRun* r) {
     InitHandEye(d, c, &s, &init);
   }
   if (r->use_imu && !c.blocks.cam_imu_rotation.nominal) InitCamImuRotation(d, &s, &init);
+  if (r->use_camera) InitExtraCameras(r->d_in, c, &s, c.quiet);
 }
 
 // camera_imu: the image poses are noisy and sparser than the knots: fitted directly they would give the spline wild
@@ -1131,7 +1132,6 @@ void RefitTrajectory(const Dataset& d, const JointConfig& c, CalibState* s) {
 }
 
 JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
-  RequireOneCamera(d_in, "the joint problem (joint, camera_imu)");
   JointOutput out;
   JointRun run(d_in, c_in, &out);
   run.t_start = WallSeconds();

@@ -21,6 +21,7 @@
 #include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/joint_config.h"
 #include "rigcal/solver/joint_solver.h"
+#include "rigcal/solver/pose_only.h"
 #include "static_test_util.h"
 
 namespace {
@@ -303,11 +304,12 @@ TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
   } catch (const rigcal::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();
   }
-  rigcal::JointConfig jc;
-  jc.quiet = true;
+  // (The joint and camera_imu problems take several cameras: tests/solver/stereo_joint_test.cc.)
+  rigcal::PoseOnlyConfig po;
+  po.quiet = true;
   try {
-    rigcal::SolveJoint(d, jc);
-    ADD_FAILURE() << "the joint problem solved a dataset with two cameras";
+    rigcal::SolvePoseOnly(d, po);
+    ADD_FAILURE() << "pose_only solved a dataset with two cameras";
   } catch (const rigcal::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();
   }

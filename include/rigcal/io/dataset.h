@@ -163,7 +163,7 @@ inline HandEyeRig HandEyeRigOf(const std::string& rig) {
   return {};
 }
 
-// For the problems that take one camera (all but camera_only): an InputError naming problem.yaml's more_cameras key
+// For the problems that take one camera (all but camera_only, joint and camera_imu): an InputError naming problem.yaml's more_cameras key
 // when the dataset has several. `problem` names the problem in the message.
 void RequireOneCamera(const Dataset& d, const std::string& problem);
 

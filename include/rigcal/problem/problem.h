@@ -39,6 +39,7 @@ struct ResidualRecord {
   Family family;
   int index;    // into the dataset stream (or the problem's own list), -1 for priors
   int segment;  // spline segment, -1 when none
+  int camera = 0;  // kCorners: the camera (0, or k of problem.yaml more_cameras:); index is into its images
 };
 
 class Problem {
@@ -63,8 +64,8 @@ class Problem {
                              std::vector<std::string> tangent_names,
                              const BlockChoice* choice = nullptr);
   // A residual block (robust losses live inside the functors, residuals/robust.h).
-  void AddResidual(
-      ceres::CostFunction* cost, const std::vector<double*>& params, Family family, int index = -1, int segment = -1);
+  void AddResidual(ceres::CostFunction* cost, const std::vector<double*>& params, Family family, int index = -1,
+                   int segment = -1, int camera = 0);
   // The priors of the selection: every used calibration block whose choice is kPrior, at choice->PriorMean()
   // with choice->prior_sigma (RotationPrior for a quaternion, VectorPrior otherwise); InputError naming `file`
   // and priors.<name>.mean when neither mean nor nominal is given.

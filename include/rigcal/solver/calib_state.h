@@ -38,6 +38,17 @@ struct BiasWalk {
 //   q/p_cam_imu    T_cam_imu        T_target_imu
 // so that T_cam_target = (S X)^-1 Z with S = T_base_tool (eye_in_hand) or T_base_tool^-1 (eye_to_hand), and the
 // IMU hangs from the pose the tool carries (its "mount": T_tool_cam, or T_tool_target): T_tool_imu = mount * slot 3.
+// Camera k >= 1 of a rig with several cameras (problem.yaml more_cameras:; residuals/rig_image_residual.h): its
+// lens and intrinsics, its pose in camera 0 (p_cam0 = T_cam0_camk p_camk) and its latency (s, as clock[2] is camera
+// 0's). result.yaml: camK.camera.fx .., T_cam0_camK.tx .. rz, camK.clock.camera_latency.
+struct ExtraCamera {
+  LensModel lens = LensModel::kPinholeRadTan;
+  double intrinsics[kNumIntrinsics] = {0};
+  double q_cam0_cam[4] = {0, 0, 0, 1}, p_cam0_cam[3] = {0, 0, 0};
+  double latency[1] = {0};
+  Pose T_cam0_cam() const;
+};
+
 struct CalibState {
   bool eye_to_hand = false;
   LensModel lens = LensModel::kPinholeRadTan;
@@ -53,6 +64,8 @@ struct CalibState {
   double gravity_magnitude = 9.81;
   PoseSpline spline;  // T_base_tool(t_robot), t_robot in s from robot_ref_ns
   BiasWalk gyro_walk, accel_walk;  // off (constant biases) unless imu_bias chose the random walk
+  // Cameras 1, 2, ... (empty: one camera). Sized before a problem is built on the state (its blocks point here).
+  std::vector<ExtraCamera> cams;
 
   // Knot k of a walk's bias (k = 0: gyro_bias / accel_bias).
   double* GyroKnot(int k) { return k == 0 ? gyro_bias : gyro_walk.rest[k - 1].data(); }

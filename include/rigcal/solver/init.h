@@ -72,6 +72,13 @@ double ZhangIntrinsics(LensModel lens, const std::vector<const TargetView*>& vie
 bool PoseFromView(LensModel lens, const double* intrinsics, const TargetView& v, Pose* T_cam_target);
 
 void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitReport* report);
+// Cameras 1, 2, ... of a dataset with several cameras (problem.yaml more_cameras:), after camera 0's intrinsics:
+// s->cams sized and started. Each camera's intrinsics: its dataset nominal ones (problem.yaml more_cameras[k-1].
+// nominal_intrinsics, unless dataset_intrinsics: ignore), else Zhang's method on its images as camera 0's;
+// T_cam0_camk from the images both cameras took at one stamp: T_cam0_target T_camk_target^-1 by solvePnP on each,
+// averaged (MeanPose), the pairs more than max(5 mm, 3 x the median) from the first mean dropped and averaged again;
+// the latency at camera 0's. InputError naming more_cameras when a camera shares no stamp with camera 0.
+void InitExtraCameras(const Dataset& d, const JointConfig& c, CalibState* s, bool quiet);
 ClockInit InitClockOffset(const Dataset& d, const JointConfig& c, const CalibState& s);
 // The same from the specific force |a - g| (accelerometer norm against the robot's second differences):
 // for motion without rotation. Throws SolveError when nothing correlates.

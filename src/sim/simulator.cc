@@ -50,6 +50,16 @@ std::vector<TruthBinding> BindTruth(SimTruth* t, LensModel lens, bool eye_to_han
   b.push_back({"clock.offset", &t->clock_offset, "s"});
   b.push_back({"clock.drift", &t->clock_drift, "1"});
   b.push_back({"clock.camera_latency", &t->camera_latency, "s"});
+  for (size_t k = 1; k <= t->cams.size(); ++k) {
+    SimTruth::Camera& cam = t->cams[k - 1];
+    const std::string prefix = "cam" + std::to_string(k) + ".";
+    for (int i = 0; i < kNumIntrinsics; ++i) {
+      const std::string n = IntrinsicName(cam.lens, i);
+      if (n != "unused") b.push_back({prefix + "camera." + n, &cam.intrinsics[i], i < 4 ? "px" : "1"});
+    }
+    pose("T_cam0_cam" + std::to_string(k), cam.T_cam0_cam);
+    b.push_back({prefix + "clock.camera_latency", &cam.camera_latency, "s"});
+  }
   return b;
 }
 
@@ -144,24 +154,47 @@ void ParseTrajectory(const YamlMap& y, SimConfig* c) {
                {"ramp", &o.experiment_ramp, Range::kNonNegative}});
 }
 
+// A camera's lens, size and intrinsics (camera: and each entry of more_cameras:).
+void ReadLens(const YamlMap& cam, LensModel* lens, int* width, int* height, double* intrinsics) {
+  *lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
+  *width = IntAtLeast(cam, "width", *width, 1, "must be > 0");
+  *height = IntAtLeast(cam, "height", *height, 1, "must be > 0");
+  ReadScalars(cam, {{"fx", &intrinsics[0], Range::kPositive},
+                    {"fy", &intrinsics[1], Range::kPositive},
+                    {"cx", &intrinsics[2], Range::kAny},
+                    {"cy", &intrinsics[3], Range::kAny}});
+  if (*lens == LensModel::kEquidistant) {
+    double d[4] = {0.0, 0.0, 0.0, 0.0};
+    ReadVector(cam, "distortion", d, 4);
+    for (int i = 0; i < 4; ++i) intrinsics[4 + i] = d[i];
+    intrinsics[8] = 0.0;
+  } else {
+    ReadVector(cam, "distortion", intrinsics + 4, 5);
+  }
+}
+
+// more_cameras: cameras 1, 2, ... as camera: (without the noise keys) plus T_cam0_cam and camera_latency.
+void ParseMoreCameras(const YamlMap& y, SimConfig* c) {
+  if (!y.Has("more_cameras")) return;
+  const std::vector<YamlMap> list = y.GetMapList("more_cameras");
+  if (list.empty()) y.Fail("more_cameras", "is empty (leave the key out for one camera)");
+  if (list.size() > 15) y.Fail("more_cameras", "at most 15 further cameras, got " + std::to_string(list.size()));
+  for (const YamlMap& m : list) {
+    SimTruth::Camera cam;
+    SimConfig::CameraSize size;
+    ReadLens(m, &cam.lens, &size.width, &size.height, cam.intrinsics);
+    ReadPose(m, "T_cam0_cam", cam.T_cam0_cam);
+    ReadScalars(m, {{"camera_latency", &cam.camera_latency, Range::kAny}});
+    m.Finish();
+    c->nominal.cams.push_back(cam);
+    c->more_cameras.push_back(size);
+  }
+}
+
 void ParseCameraAndTarget(const YamlMap& y, SimConfig* c) {
   SimTruth& t = c->nominal;
   const YamlMap cam = Section(y, "camera");
-  c->lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
-  c->width = IntAtLeast(cam, "width", c->width, 1, "must be > 0");
-  c->height = IntAtLeast(cam, "height", c->height, 1, "must be > 0");
-  ReadScalars(cam, {{"fx", &t.intrinsics[0], Range::kPositive},
-                    {"fy", &t.intrinsics[1], Range::kPositive},
-                    {"cx", &t.intrinsics[2], Range::kAny},
-                    {"cy", &t.intrinsics[3], Range::kAny}});
-  if (c->lens == LensModel::kEquidistant) {
-    double d[4] = {0.0, 0.0, 0.0, 0.0};
-    ReadVector(cam, "distortion", d, 4);
-    for (int i = 0; i < 4; ++i) t.intrinsics[4 + i] = d[i];
-    t.intrinsics[8] = 0.0;
-  } else {
-    ReadVector(cam, "distortion", t.intrinsics + 4, 5);
-  }
+  ReadLens(cam, &c->lens, &c->width, &c->height, t.intrinsics);
   ReadScalars(cam, {{"corner_noise", &c->corner_px, Range::kNonNegative},
                     {"corner_noise_correlation", &c->corner_correlation_s, Range::kNonNegative}});
   c->min_corners = IntAtLeast(cam, "min_corners", c->min_corners, 1, "must be >= 1");
@@ -238,7 +271,7 @@ void ParseOutliers(const YamlMap& y, SimConfig* c) {
 // Ground-truth overrides by DESIGN.md name.
 void ParseTruthOverrides(const YamlMap& y, SimConfig* c) {
   const YamlMap tm = Section(y, "truth");
-  SimTruth scratch;
+  SimTruth scratch = c->nominal;
   const auto bindings = BindTruth(&scratch, c->lens, c->eye_to_hand);
   for (const std::string& key : tm.Keys()) {
     const bool known =
@@ -272,6 +305,7 @@ SimConfig ParseSimConfig(const YamlMap& y) {
               {{"pc_lead", &c.pc_lead, Range::kNonNegative}, {"pc_tail", &c.pc_tail, Range::kNonNegative}});
   ParseTrajectory(y, &c);
   ParseCameraAndTarget(y, &c);
+  ParseMoreCameras(y, &c);
   ParseImuAndGravity(y, &c);
   ReadPose(y, SimPoseName(c.eye_to_hand, 0), c.nominal.T_tool_cam);
   ReadPose(y, SimPoseName(c.eye_to_hand, 1), c.nominal.T_base_target);
@@ -345,6 +379,26 @@ std::string SimConfigToYaml(const SimConfig& c) {
   if (c.corner_correlation_s > 0) e << YAML::Key << "corner_noise_correlation" << YAML::Value << c.corner_correlation_s;
   e << YAML::Key << "min_corners" << YAML::Value
     << c.min_corners << YAML::EndMap;
+  if (!t.cams.empty()) {
+    e << YAML::Key << "more_cameras" << YAML::Value << YAML::BeginSeq;
+    for (size_t k = 0; k < t.cams.size(); ++k) {
+      const SimTruth::Camera& cam = t.cams[k];
+      e << YAML::BeginMap;
+      e << YAML::Key << "model" << YAML::Value << LensModelName(cam.lens);
+      e << YAML::Key << "width" << YAML::Value << c.more_cameras[k].width << YAML::Key << "height" << YAML::Value
+        << c.more_cameras[k].height;
+      e << YAML::Key << "fx" << YAML::Value << cam.intrinsics[0] << YAML::Key << "fy" << YAML::Value
+        << cam.intrinsics[1];
+      e << YAML::Key << "cx" << YAML::Value << cam.intrinsics[2] << YAML::Key << "cy" << YAML::Value
+        << cam.intrinsics[3];
+      e << YAML::Key << "distortion" << YAML::Value;
+      EmitSeq(e, cam.intrinsics + 4, cam.lens == LensModel::kEquidistant ? 4 : 5);
+      EmitPose(e, "T_cam0_cam", cam.T_cam0_cam);
+      e << YAML::Key << "camera_latency" << YAML::Value << cam.camera_latency;
+      e << YAML::EndMap;
+    }
+    e << YAML::EndSeq;
+  }
   e << YAML::Key << "target" << YAML::Value << YAML::BeginMap << YAML::Key << "rows" << YAML::Value << c.target_rows
     << YAML::Key << "cols" << YAML::Value << c.target_cols << YAML::Key << "square" << YAML::Value << c.target_square
     << YAML::EndMap;
@@ -505,6 +559,14 @@ void DescribeDataset(const SimConfig& c, const SimTruth& truth, const SimTraject
   ds->camera.width = c.width;
   ds->camera.height = c.height;
   ds->camera.detections_file = "cam0_corners.csv";
+  for (size_t k = 1; k <= truth.cams.size(); ++k) {
+    CameraData cam;
+    cam.spec.model = LensModelName(truth.cams[k - 1].lens);
+    cam.spec.width = c.more_cameras[k - 1].width;
+    cam.spec.height = c.more_cameras[k - 1].height;
+    cam.spec.detections_file = CornersFileName(static_cast<int>(k));
+    ds->more_cameras.push_back(cam);
+  }
   ds->imu_file = "imu0.csv";
   ds->robot_file = "robot_poses.csv";
   ds->ground_truth_file = "ground_truth.yaml";
@@ -628,8 +690,15 @@ struct CornerNoiseState {
   }
 };
 
+// One camera's projection: lens, intrinsics and image size.
+struct SimLens {
+  LensModel lens;
+  const double* intrinsics;
+  int width, height;
+};
+
 ImageObs ProjectCorners(const SimConfig& c,
-                        const SimTruth& truth,
+                        const SimLens& cam,
                         const Pose& T_cam_target,
                         double r_limit,
                         const std::vector<Eigen::Vector3d>& points,
@@ -639,7 +708,7 @@ ImageObs ProjectCorners(const SimConfig& c,
                         CornerNoiseState* correlated) {
   std::normal_distribution<double>& normal = draw.normal;
   std::uniform_real_distribution<double>& uniform = draw.uniform;
-  const double umax = c.width - 1.0, vmax = c.height - 1.0;
+  const double umax = cam.width - 1.0, vmax = cam.height - 1.0;
   auto inside = [&](const Eigen::Vector2d& uv) {
     return uv.x() >= 0.0 && uv.x() <= umax && uv.y() >= 0.0 && uv.y() <= vmax;
   };
@@ -648,9 +717,9 @@ ImageObs ProjectCorners(const SimConfig& c,
     const Eigen::Vector3d X = T_cam_target * points[j];
     if (X.z() <= 1e-6) continue;
     const double rn = std::hypot(X.x(), X.y()) / X.z();
-    if ((c.lens == LensModel::kEquidistant ? std::atan(rn) : rn) > r_limit) continue;
+    if ((cam.lens == LensModel::kEquidistant ? std::atan(rn) : rn) > r_limit) continue;
     Eigen::Vector2d uv;
-    if (!Project(c.lens, truth.intrinsics, X, uv.data())) continue;
+    if (!Project(cam.lens, cam.intrinsics, X, uv.data())) continue;
     // Noise is drawn for every projected corner, so the noise of one corner does not depend on others.
     const double nu = normal(rng);
     const double nv = normal(rng);
@@ -679,22 +748,33 @@ void SimulateCamera(const SimConfig& c,
                     const SimClocks& k,
                     SimDraws& draw,
                     Dataset* ds) {
-  std::mt19937_64 rng = Engine(c.seed, 3);
-  const Pose T_tool_cam = PoseFrom6(truth.T_tool_cam), T_base_target = PoseFrom6(truth.T_base_target);
-  const double r_limit = MonotoneLimit(c.lens, truth.intrinsics);
-  CornerNoiseState correlated;
-  correlated.tau = c.corner_correlation_s;
-  for (int64_t i = 0; i < k.cam_count; ++i) {
-    const int64_t stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
-    const double t = k.RobotTime(stamp_ns * 1e-9 - k.latency);
-    const Pose T_bt = traj.Evaluate(t).T_base_tool;
-    // eye_to_hand: T_tool_cam holds T_base_cam and T_base_target T_tool_target (SimPoseName).
-    const Pose T_cam_target = c.eye_to_hand ? T_tool_cam.Inverse() * T_bt * T_base_target
-                                            : (T_bt * T_tool_cam).Inverse() * T_base_target;
-    ImageObs im = ProjectCorners(c, truth, T_cam_target, r_limit, ds->target.points, rng, draw, t, &correlated);
-    im.stamp_ns = stamp_ns;
-    if (static_cast<int>(im.ids.size()) >= c.min_corners) ds->images.push_back(std::move(im));
-    draw.Tick(1024);
+  const Pose T_tool_cam0 = PoseFrom6(truth.T_tool_cam), T_base_target = PoseFrom6(truth.T_base_target);
+  // Camera k >= 1 (more_cameras): T_X_camk = T_X_cam0 T_cam0_camk, at camera 0's stamps with its own latency, its
+  // own random stream.
+  for (size_t cam = 0; cam <= truth.cams.size(); ++cam) {
+    const SimTruth::Camera* extra = cam == 0 ? nullptr : &truth.cams[cam - 1];
+    const SimLens lens = extra ? SimLens{extra->lens, extra->intrinsics, c.more_cameras[cam - 1].width,
+                                         c.more_cameras[cam - 1].height}
+                               : SimLens{c.lens, truth.intrinsics, c.width, c.height};
+    const Pose T_tool_cam = extra ? T_tool_cam0 * PoseFrom6(extra->T_cam0_cam) : T_tool_cam0;
+    const double latency = extra ? extra->camera_latency : k.latency;
+    std::mt19937_64 rng = Engine(c.seed, cam == 0 ? 3u : 100u + static_cast<uint32_t>(cam));
+    const double r_limit = MonotoneLimit(lens.lens, lens.intrinsics);
+    CornerNoiseState correlated;
+    correlated.tau = c.corner_correlation_s;
+    std::vector<ImageObs>& images = cam == 0 ? ds->images : ds->more_cameras[cam - 1].images;
+    for (int64_t i = 0; i < k.cam_count; ++i) {
+      const int64_t stamp_ns = k.pc_start_ns + std::llround(i * 1e9 / c.camera_rate);
+      const double t = k.RobotTime(stamp_ns * 1e-9 - latency);
+      const Pose T_bt = traj.Evaluate(t).T_base_tool;
+      // eye_to_hand: T_tool_cam holds T_base_cam and T_base_target T_tool_target (SimPoseName).
+      const Pose T_cam_target = c.eye_to_hand ? T_tool_cam.Inverse() * T_bt * T_base_target
+                                              : (T_bt * T_tool_cam).Inverse() * T_base_target;
+      ImageObs im = ProjectCorners(c, lens, T_cam_target, r_limit, ds->target.points, rng, draw, t, &correlated);
+      im.stamp_ns = stamp_ns;
+      if (static_cast<int>(im.ids.size()) >= c.min_corners) images.push_back(std::move(im));
+      if (cam == 0) draw.Tick(1024);
+    }
   }
 }
 

@@ -8,3 +8,7 @@ rigcal_add_test(joint_config_test SOURCES joint_config_test.cc LIBS rigcal::solv
 rigcal_add_test(bias_walk_solve_test SOURCES bias_walk_solve_test.cc LIBS rigcal::solver rigcal::sim)
 rigcal_add_test(eye_to_hand_joint_test SOURCES eye_to_hand_joint_test.cc LIBS rigcal::io LABELS slow)
 add_dependencies(eye_to_hand_joint_test rigcal)
+rigcal_add_test(stereo_joint_test SOURCES stereo_joint_test.cc LIBS rigcal::io LABELS slow)
+add_dependencies(stereo_joint_test rigcal)
+rigcal_add_test(euroc_stereo_imu_test SOURCES euroc_stereo_imu_test.cc LIBS rigcal::io LABELS slow)
+add_dependencies(euroc_stereo_imu_test rigcal)

@@ -58,6 +58,14 @@ struct SimTruth {
   double clock_offset = -3.7;                       // s
   double clock_drift = 0.0;                         // 1
   double camera_latency = 0.0;                      // s
+  // Cameras 1, 2, ... (the configuration's more_cameras:): each rides with camera 0, p_cam0 = T_cam0_cam p_cam.
+  struct Camera {
+    LensModel lens = LensModel::kPinholeRadTan;
+    double intrinsics[kNumIntrinsics] = {650.0, 648.0, 641.3, 508.7, -0.12, 0.08, 4e-4, -3e-4, -0.02};
+    double T_cam0_cam[6] = {0.12, 0.0, 0.0, 0.0, 0.0, 0.0};  // m, rad
+    double camera_latency = 0.0;                            // s
+  };
+  std::vector<Camera> cams;
 };
 
 struct TruthBinding {
@@ -66,7 +74,7 @@ struct TruthBinding {
   std::string unit;
 };
 // The DESIGN.md name, storage and unit of every scalar of `truth` (camera names follow `lens`; the three poses are
-// named by the rig, SimPoseName).
+// named by the rig, SimPoseName; camera k >= 1: camK.camera.fx .., T_cam0_camK.tx .. rz, camK.clock.camera_latency).
 std::vector<TruthBinding> BindTruth(SimTruth* truth, LensModel lens, bool eye_to_hand = false);
 std::vector<TruthValue> TruthList(const SimTruth& truth, LensModel lens, bool eye_to_hand = false);
 // The name of SimTruth's pose slot 0, 1, 2 (T_tool_cam, T_base_target, T_cam_imu; eye_to_hand: T_base_cam,
@@ -102,6 +110,12 @@ struct SimConfig {
   // process per target corner, as a lens or target model a little off gives along a slowly changing view.
   double corner_correlation_s = 0.0;
   int min_corners = 8;     // images with fewer corners are dropped
+  // Cameras 1, 2, ... (more_cameras:; their lens, intrinsics, pose and latency in nominal.cams): the image size of
+  // each. They expose at camera 0's stamps (each its own latency), with camera 0's corner noise and min_corners.
+  struct CameraSize {
+    int width = 1280, height = 1024;  // px
+  };
+  std::vector<CameraSize> more_cameras;
   // Target (checkerboard on the floor).
   int target_rows = 6;          // inner corners along target y
   int target_cols = 9;          // inner corners along target x

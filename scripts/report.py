@@ -328,7 +328,8 @@ def sensor_sigma(res, sensor):
     """The noise the sigmas use: estimated by the variance components when result.yaml has them, else the
     configured figure (rms / normalised rms)."""
     groups = ((res.get("variance_components") or {}).get("groups") or {})
-    g = groups.get(VC_GROUP.get(sensor, ""))
+    # Camera K's corners (camK.camera) share the joint problem's corners group with camera 0's.
+    g = groups.get(VC_GROUP.get("camera" if sensor.endswith(".camera") else sensor, ""))
     if g and g.get("estimated"):
         return float(g["estimated"])
     s = (res.get("residuals") or {}).get(sensor)
@@ -383,14 +384,17 @@ def imu_bias_section(rep, res, path):
         rep.figure(fig, "imu_bias_%s.png" % sensor, "%s bias over the recording (imu_bias.csv)" % sensor)
 
 
-def image_size(res, result_path):
+def image_size(res, result_path, cam=0):
+    """Camera cam's image size from the result's problem.yaml (camera:, or more_cameras[cam - 1]), or None."""
     ds = res.get("dataset") or ""
     for cand in (ds, os.path.join(os.path.dirname(result_path), ds)):
         if ds and os.path.isfile(cand):
             try:
-                cam = (load_yaml(cand) or {}).get("camera") or {}
-                return int(cam["width"]), int(cam["height"])
-            except (BadInput, KeyError, TypeError, ValueError):
+                prob = load_yaml(cand) or {}
+                spec = prob.get("camera") if cam == 0 else (prob.get("more_cameras") or [])[cam - 1]
+                spec = spec or {}
+                return int(spec["width"]), int(spec["height"])
+            except (BadInput, KeyError, TypeError, ValueError, IndexError):
                 return None
     return None
 
@@ -511,8 +515,11 @@ def gaussian_hist(ax, z, title):
     ax.legend(fontsize=7)
 
 
-def camera_residuals_section(rep, res, path, size):
-    rep.h(2, "Reprojection residuals")
+def camera_residuals_section(rep, res, path, size, cam=0):
+    """Camera cam's corners (residuals_camera.csv for camera 0, residuals_camK.csv for camera K); its figures are
+    prefixed camK_ for K >= 1."""
+    rep.h(2, "Reprojection residuals" + (" of camera %d" % cam if cam else ""))
+    fig_name = (lambda n: n) if cam == 0 else (lambda n: "cam%d_%s" % (cam, n))
     cols = ["stamp_ns", "corner_id", "u", "v", "du", "dv"]
     rows = section_rows(rep, path, cols)
     if not rows:
@@ -552,7 +559,7 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_ylabel("v [px]")
     fig.colorbar(sc, ax=ax, label="|residual| [px]")
     ax.set_title("Reprojection residual vectors over the image (x %.0f)" % gain)
-    rep.figure(fig, "reprojection_scatter.png",
+    rep.figure(fig, fig_name("reprojection_scatter.png"),
                "Residual vectors (predicted - measured) at the corners, magnified %.0f times, coloured by their length "
                "(px)%s" % (gain, "" if step == 1 else "; every %d-th corner" % step))
 
@@ -564,7 +571,7 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_xlabel("du [px]")
     ax.set_ylabel("dv [px]")
     ax.set_title("Reprojection residuals")
-    rep.figure(fig, "reprojection_residuals.png", "Reprojection residual vectors (predicted - measured)")
+    rep.figure(fig, fig_name("reprojection_residuals.png"), "Reprojection residual vectors (predicted - measured)")
 
     order = np.argsort(stamp, kind="stable")
     stamp, du2 = stamp[order], (du * du + dv * dv)[order]
@@ -578,18 +585,18 @@ def camera_residuals_section(rep, res, path, size):
     ax.set_ylabel("RMS per axis [px]")
     ax.set_title("Per-image RMS reprojection error (%d images)" % len(keys))
     ax.grid(alpha=0.3)
-    rep.figure(fig, "reprojection_rms_per_image.png", "Per-image RMS reprojection error")
+    rep.figure(fig, fig_name("reprojection_rms_per_image.png"), "Per-image RMS reprojection error")
     worst = np.argsort(-rms, kind="stable")[:min(5, len(keys))]
     rep.p("The worst images (RMS per axis over the corners kept):")
     rep.table(["image stamp [ns]", "t [s]", "corners", "RMS [px]", "RMS / median"],
               [[str(int(keys[k])), "%.3f" % ((keys[k] - keys[0]) * 1e-9), str(int(counts[k])), "%.4f" % rms[k],
                 "%.2f" % (rms[k] / np.median(rms))] for k in worst])
 
-    sig = sensor_sigma(res, "camera")
+    sig = sensor_sigma(res, "camera") if cam == 0 else sensor_sigma(res, "cam%d.camera" % cam)
     if sig:
         fig, ax = plt.subplots(figsize=(5, 3.5))
         gaussian_hist(ax, np.concatenate([du, dv]) / sig, "camera (sigma %.3g px)" % sig)
-        rep.figure(fig, "hist_camera.png", "Normalised reprojection residuals against the unit Gaussian")
+        rep.figure(fig, fig_name("hist_camera.png"), "Normalised reprojection residuals against the unit Gaussian")
 
 
 def imu_residuals_section(rep, res, path):
@@ -861,6 +868,13 @@ def main(argv):
                 present.append(name)
                 if name == "residuals_camera.csv":
                     camera_residuals_section(rep, res, p, size)
+                    # Cameras 1, 2, ... of a rig (problem.yaml more_cameras:): residuals_camK.csv beside it.
+                    k = 1
+                    while os.path.isfile(os.path.join(folder, "residuals_cam%d.csv" % k)):
+                        present.append("residuals_cam%d.csv" % k)
+                        camera_residuals_section(rep, res, os.path.join(folder, "residuals_cam%d.csv" % k),
+                                                 image_size(res, result_path, k), k)
+                        k += 1
                 elif name == "residuals_imu.csv":
                     imu_residuals_section(rep, res, p)
                     clock_alignment_section(rep, res, p)

@@ -379,28 +379,40 @@ std::string ExportKalibrCamchain(const Result& r, const std::string& path, const
   return y;
 }
 
-std::string ExportKalibr(const Result& r, const std::string& path, const Camera& c, const ExportOptions& o,
-                         const std::optional<ExportDatasetInfo>& d, std::vector<std::string>* warnings) {
+// camchain-imucam: every camera with T_cam_imu (camera k: T_camk_imu = T_cam0_camk^-1 T_cam0_imu), camera k >= 1
+// with T_cn_cnm1, and each camera's timeshift_cam_imu from its own latency.
+std::string ExportKalibr(const Result& r, const std::string& path, const std::vector<Camera>& cams,
+                         const ExportOptions& o, const std::optional<ExportDatasetInfo>& d,
+                         std::vector<std::string>* warnings) {
   const Eigen::Matrix4d T_cam_imu = NeedPose(r, path, "T_cam_imu", "the kalibr export needs T_cam_imu");
-  const double k3_px = c.equidistant ? 0.0 : K3DisplacementPx(c);  // pinhole-equi carries k1..k4
-  CheckKalibrK3(c, path, "camera.k3", o, warnings);
-  const Estimate* lat = r.Find("clock.camera_latency");
-  const double latency = lat ? lat->value : 0.0;
-  // t_imu = t_cam + shift; t_true = t_cam - latency on the shared PC clock (+ 0.0: no "-0.0" in the file).
-  const double shift = -latency + 0.0;
-
   std::string y = Header(r, path, ExportFormat::kKalibr);
-  y += "# cam0.T_cam_imu: p_cam = T_cam_imu * p_imu (m). timeshift_cam_imu (s): t_imu = t_cam + shift;\n";
-  y += "# rigcal: t_true = t_cam_stamp - clock.camera_latency on the PC clock shared with the IMU, so\n";
-  y += "# shift = -clock.camera_latency";
-  if (!lat) y += " (the result has no clock.camera_latency: 0)";
+  y += "# camN.T_cam_imu: p_camN = T_cam_imu * p_imu (m). timeshift_cam_imu (s): t_imu = t_cam + shift;\n";
+  y += "# rigcal: t_true = t_cam_stamp - clock.camera_latency (camera N >= 1: camN.clock.camera_latency) on the PC\n";
+  y += "# clock shared with the IMU, so shift = -latency";
+  if (!r.Find("clock.camera_latency")) y += " (the result has no clock.camera_latency: 0)";
   y += ".\n";
-  if (k3_px > 0.0) y += "# camera.k3 = " + Num(c.k3) + " is not representable in radtan and was dropped\n";
-  y += "cam0:\n";
-  y += "  T_cam_imu:\n" + Matrix4Rows(T_cam_imu, "  ");
-  y += "  cam_overlaps: []\n";
-  y += KalibrCameraLines(c, 0);
-  y += "  timeshift_cam_imu: " + Num(shift) + "\n";
+  if (cams.size() > 1) y += "# camN.T_cn_cnm1 maps camera N-1 to camera N: p_cn = T_cn_cnm1 * p_cnm1 (m)\n";
+  for (size_t k = 0; k < cams.size(); ++k) {
+    const Camera& c = cams[k];
+    const std::string pre = CameraPrefix(static_cast<int>(k));
+    const double k3_px = c.equidistant ? 0.0 : K3DisplacementPx(c);  // pinhole-equi carries k1..k4
+    CheckKalibrK3(c, path, pre + "camera.k3", o, warnings);
+    if (k3_px > 0.0) y += "# " + pre + "camera.k3 = " + Num(c.k3) + " is not representable in radtan and was dropped\n";
+    const Estimate* lat = r.Find(pre + "clock.camera_latency");
+    // t_imu = t_cam + shift; t_true = t_cam - latency on the shared PC clock (+ 0.0: no "-0.0" in the file).
+    const double shift = -(lat ? lat->value : 0.0) + 0.0;
+    const Eigen::Matrix4d T_0k = Cam0CamK(r, path, static_cast<int>(k));
+    y += "cam" + std::to_string(k) + ":\n";
+    y += "  T_cam_imu:\n" + Matrix4Rows(T_0k.inverse() * T_cam_imu, "  ");
+    if (k > 0)
+      y += "  T_cn_cnm1:\n" + Matrix4Rows(T_0k.inverse() * Cam0CamK(r, path, static_cast<int>(k) - 1), "  ");
+    std::string overlaps = "[";
+    for (size_t j = 0; j < cams.size(); ++j)
+      if (j != k) overlaps += (overlaps.size() > 1 ? ", " : "") + std::to_string(j);
+    y += "  cam_overlaps: " + overlaps + "]\n";
+    y += KalibrCameraLines(c, static_cast<int>(k));
+    y += "  timeshift_cam_imu: " + Num(shift) + "\n";
+  }
 
   // imu0: Kalibr's imu.yaml fields; the IMU frame is Kalibr's body frame (T_i_b = I).
   y += "# imu0: Kalibr imu.yaml fields (noise from the dataset) and rigcal's IMU intrinsics:\n";
@@ -522,12 +534,14 @@ ExportOutput ExportResult(const Result& result, const std::string& result_path, 
     case ExportFormat::kRos: out.text = ExportRos(result, result_path, c, options); break;
     case ExportFormat::kMrcal: out.text = ExportMrcal(result, result_path, c, options, k); break;
     case ExportFormat::kKalibr:
-      if (n_cam > 1 && !result.Find("T_cam_imu.tx")) {
+      if (n_cam > 1) {
         std::vector<Camera> cams;
         for (int j = 0; j < n_cam; ++j) cams.push_back(NeedCamera(result, result_path, options, dataset, format, j));
-        out.text = ExportKalibrCamchain(result, result_path, cams, options, &out.warnings);
+        out.text = result.Find("T_cam_imu.tx")
+                       ? ExportKalibr(result, result_path, cams, options, dataset, &out.warnings)
+                       : ExportKalibrCamchain(result, result_path, cams, options, &out.warnings);
       } else {
-        out.text = ExportKalibr(result, result_path, c, options, dataset, &out.warnings);
+        out.text = ExportKalibr(result, result_path, {c}, options, dataset, &out.warnings);
       }
       break;
     case ExportFormat::kRosTf: break;  // above

@@ -27,6 +27,7 @@
 #include "rigcal/problem/result_builder.h"
 #include "rigcal/residuals/station_residual.h"
 #include "rigcal/solver/calib_state.h"
+#include "rigcal/solver/projection_uncertainty.h"
 #include "rigcal/solver/solver_options.h"
 
 namespace rigcal {
@@ -306,6 +307,17 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     instants.push_back(n);
   }
   r.extra["instants"] = instants;
+  // Each camera's projection uncertainty from its intrinsics' covariance (the board poses' part, which camera_only
+  // with one camera propagates as mrcal's mean frames, is left out here: the point is fixed in the camera frame).
+  for (int k = 0; k < n_cam; ++k) {
+    const std::string pre = CameraPrefix(k);
+    if (!r.Find(pre + "camera.fx") || !r.Find(pre + "camera.fx")->sigma) continue;
+    const ProjectionUncertaintyGrid g = ProjectionUncertaintyOfResult(
+        r, lens[k], d.camera_spec(k).width, d.camera_spec(k).height, ProjectionUncertaintyOptions{}, pre);
+    YAML::Node pu = ProjectionUncertaintySummary(g, ProjectionUncertaintyFile(k));
+    pu["grid_rows"] = ProjectionUncertaintyGridNode(g);
+    r.extra[ProjectionUncertaintySection(k)] = pu;
+  }
   YAML::Node solver;
   solver["problem"] = "camera_only";
   solver["cameras"] = n_cam;
@@ -320,7 +332,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   solver["init"] = "each camera alone (camera_only: Zhang, lens selection, outlier rounds), T_cam0_camk the mean "
                    "over shared instants";
   solver["covariance_method"] = "Schur complement over the 6x6 per-instant board pose blocks (problem layer)";
-  solver["projection_uncertainty"] = "not computed with several cameras";
+  solver["projection_uncertainty"] = "per camera from its intrinsics' covariance (board poses left out)";
   YAML::Node times;
   times["cameras_alone_s"] = t_stage1;
   times["covariance_s"] = t_cov;

@@ -145,8 +145,8 @@ void JointProblem::DefineCameraBlocks() {
     const std::string pose = "T_cam0_cam" + std::to_string(k);
     problem_.AddCalibration(pose + ".rotation", cam.q_cam0_cam, 4, quat, Suffixed(pose, {".rx", ".ry", ".rz"}));
     problem_.AddCalibration(pose + ".translation", cam.p_cam0_cam, 3, vec, Suffixed(pose, {".tx", ".ty", ".tz"}));
-    ParamBlock& lat =
-        problem_.AddCalibration(prefix + "clock.camera_latency", cam.latency, 1, vec, {prefix + "clock.camera_latency"});
+    const std::string latency = prefix + "clock.camera_latency";
+    ParamBlock& lat = problem_.AddCalibration(latency, cam.latency, 1, vec, {latency});
     if (sel.clock_camera_latency.mode == BlockMode::kFixed) table.Fix(&lat, 0);
   }
 }

@@ -1105,6 +1105,17 @@ void FillSections(JointRun* r) {
     pu["grid_rows"] = ProjectionUncertaintyGridNode(g);
     res.extra["projection_uncertainty"] = pu;
   }
+  // Cameras 1, 2, ...: each its own grid (projection_uncertainty_camK, projection_uncertainty_camK.csv).
+  for (int k = 1; r->use_camera && k <= static_cast<int>(s.cams.size()); ++k) {
+    const std::string pre = CameraPrefix(k);
+    if (!res.Find(pre + "camera.fx") || !res.Find(pre + "camera.fx")->sigma) continue;
+    const CameraSpec& spec = r->d_in.camera_spec(k);
+    const ProjectionUncertaintyGrid g = ProjectionUncertaintyOfResult(res, s.cams[k - 1].lens, spec.width,
+                                                                      spec.height, ProjectionUncertaintyOptions{}, pre);
+    YAML::Node pu = ProjectionUncertaintySummary(g, ProjectionUncertaintyFile(k));
+    pu["grid_rows"] = ProjectionUncertaintyGridNode(g);
+    res.extra[ProjectionUncertaintySection(k)] = pu;
+  }
   if (r->camera_imu) {
     YAML::Node rig;
     rig["rig"] = "camera_imu";

@@ -119,12 +119,15 @@ ProjectionUncertaintyGrid ComputeProjectionUncertainty(LensModel lens, const dou
 }
 
 PixelCovarianceFn IntrinsicsOnlyCovariance(LensModel lens, const double* intr, const std::vector<std::string>& names,
-                                           const Eigen::MatrixXd& cov) {
+                                           const Eigen::MatrixXd& cov, const std::string& prefix) {
   // Rows of the covariance that are intrinsics, and their index in the 9-vector.
   std::vector<int> rows, idx;
   for (size_t r = 0; r < names.size(); ++r)
     for (int k = 0; k < kNumIntrinsics; ++k)
-      if (names[r] == std::string("camera.") + IntrinsicName(lens, k)) rows.push_back(static_cast<int>(r)), idx.push_back(k);
+      if (names[r] == prefix + "camera." + IntrinsicName(lens, k)) {
+        rows.push_back(static_cast<int>(r));
+        idx.push_back(k);
+      }
   Eigen::MatrixXd C(rows.size(), rows.size());
   for (size_t a = 0; a < rows.size(); ++a)
     for (size_t b = 0; b < rows.size(); ++b) C(a, b) = cov(rows[a], rows[b]);
@@ -140,16 +143,25 @@ PixelCovarianceFn IntrinsicsOnlyCovariance(LensModel lens, const double* intr, c
 }
 
 ProjectionUncertaintyGrid ProjectionUncertaintyOfResult(const Result& r, LensModel lens, int width, int height,
-                                                        const ProjectionUncertaintyOptions& o) {
+                                                        const ProjectionUncertaintyOptions& o,
+                                                        const std::string& prefix) {
   double in[9] = {0};
   for (int k = 0; k < kNumIntrinsics; ++k) {
-    const Estimate* e = r.Find(std::string("camera.") + IntrinsicName(lens, k));
+    const Estimate* e = r.Find(prefix + "camera." + IntrinsicName(lens, k));
     if (e) in[k] = e->value;
-    else if (k < 4) throw std::invalid_argument("projection uncertainty: the result has no camera intrinsics");
+    else if (k < 4)
+      throw std::invalid_argument("projection uncertainty: the result has no " + prefix + "camera intrinsics");
   }
   return ComputeProjectionUncertainty(lens, in, width, height, o,
-                                      IntrinsicsOnlyCovariance(lens, in, r.covariance_names, r.covariance),
+                                      IntrinsicsOnlyCovariance(lens, in, r.covariance_names, r.covariance, prefix),
                                       "intrinsics only (result covariance); the point fixed in the camera frame");
+}
+
+std::string ProjectionUncertaintyFile(int camera) {
+  return camera == 0 ? kProjectionUncertaintyFile : "projection_uncertainty_cam" + std::to_string(camera) + ".csv";
+}
+std::string ProjectionUncertaintySection(int camera) {
+  return camera == 0 ? "projection_uncertainty" : "projection_uncertainty_cam" + std::to_string(camera);
 }
 
 YAML::Node ProjectionUncertaintySummary(const ProjectionUncertaintyGrid& g, const std::string& grid_file) {
@@ -198,25 +210,30 @@ YAML::Node ProjectionUncertaintyGridNode(const ProjectionUncertaintyGrid& g) {
 }
 
 void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir) {
-  if (!r->extra || !r->extra.IsMap() || !r->extra["projection_uncertainty"]) return;
-  YAML::Node pu = r->extra["projection_uncertainty"];
-  if (!pu.IsMap() || !pu["grid_rows"]) return;
-  const std::string path = dir + "/" + kProjectionUncertaintyFile;
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path);
-  std::fprintf(f, "#u [px],v [px],worst_stdev [px],rms_stdev [px]\n");
-  for (const auto& row : pu["grid_rows"]) {
-    std::string line;
-    for (size_t k = 0; k < row.size(); ++k) {
-      char b[40];
-      std::snprintf(b, sizeof b, "%.17g", row[k].as<double>());
-      line += (k ? "," : "") + std::string(b);
+  if (!r->extra || !r->extra.IsMap()) return;
+  for (int cam = 0; cam < 16; ++cam) {  // camera 0 and at most 15 more (problem.yaml more_cameras:)
+    const std::string section = ProjectionUncertaintySection(cam);
+    if (!r->extra[section]) continue;
+    YAML::Node pu = r->extra[section];
+    if (!pu.IsMap() || !pu["grid_rows"]) continue;
+    const std::string file = ProjectionUncertaintyFile(cam);
+    const std::string path = dir + "/" + file;
+    FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw std::runtime_error("cannot write " + path);
+    std::fprintf(f, "#u [px],v [px],worst_stdev [px],rms_stdev [px]\n");
+    for (const auto& row : pu["grid_rows"]) {
+      std::string line;
+      for (size_t k = 0; k < row.size(); ++k) {
+        char b[40];
+        std::snprintf(b, sizeof b, "%.17g", row[k].as<double>());
+        line += (k ? "," : "") + std::string(b);
+      }
+      std::fprintf(f, "%s\n", line.c_str());
     }
-    std::fprintf(f, "%s\n", line.c_str());
+    std::fclose(f);
+    pu.remove("grid_rows");
+    pu["grid_file"] = file;
   }
-  std::fclose(f);
-  pu.remove("grid_rows");
-  pu["grid_file"] = kProjectionUncertaintyFile;
 }
 
 // Mean-frames propagation: see the header.

@@ -126,6 +126,20 @@ TEST(StereoJoint, SimulatedStereoRigSolvedThroughTheCommandsRecoversBothCamerasW
   EXPECT_GT(rows, 10000);
   ASSERT_TRUE(r.residuals.count("cam1.camera"));
   EXPECT_NEAR(r.residuals.at("cam1.camera").rms, 0.3, 0.03);
+  // Each camera's projection-uncertainty grid (16 x 12 pixels and a header), its summary in result.yaml.
+  for (const char* f : {"projection_uncertainty.csv", "projection_uncertainty_cam1.csv"}) {
+    std::ifstream grid(out + "/" + f);
+    int lines = 0;
+    for (std::string line; std::getline(grid, line);) ++lines;
+    EXPECT_EQ(lines, 1 + 16 * 12) << f;
+  }
+  ASSERT_TRUE(r.extra["projection_uncertainty_cam1"]);
+  EXPECT_GT(r.extra["projection_uncertainty_cam1"]["centre"].as<double>(), 0.0);
+  EXPECT_EQ(r.extra["projection_uncertainty_cam1"]["grid_file"].as<std::string>(), "projection_uncertainty_cam1.csv");
+  // The report draws each camera's reprojection plots.
+  ASSERT_EQ(RunCmd("report " + out, &said), 0) << said;
+  for (const char* f : {"reprojection_scatter.png", "cam1_reprojection_scatter.png", "cam1_hist_camera.png"})
+    EXPECT_TRUE(fs::exists(out + "/report/" + f)) << f;
 }
 
 }  // namespace

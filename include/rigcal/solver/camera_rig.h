@@ -22,7 +22,9 @@
 // (rotation vector of R_cam0_camk, rad; translation m). result.yaml cameras: the per-camera figures and each
 // camera's stage-1 lens selection and outliers. Residual files: residuals_camera.csv (camera 0) and
 // residuals_camK.csv, returned in Result::files except camera 0's (in *residuals_csv).
-// Not computed with several cameras: the projection-uncertainty grid (camera_only with one camera has it).
+// Projection uncertainty: per camera from its intrinsics' covariance alone (result.yaml projection_uncertainty and
+// projection_uncertainty_camK, the grids in projection_uncertainty.csv / projection_uncertainty_camK.csv);
+// camera_only with one camera propagates the board poses too (mrcal's mean frames).
 #pragma once
 
 #include <string>

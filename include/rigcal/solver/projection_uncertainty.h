@@ -75,14 +75,17 @@ ProjectionUncertaintyGrid ComputeProjectionUncertainty(LensModel lens, const dou
 // Var(q) from the covariance of the intrinsics alone: Var(q) = J Cov J^T with J = dq/d(intrinsics)[:, free].
 // `names` are the covariance's rows as in result.yaml (camera.fx, ...); rows that are not intrinsics are ignored
 // (so a joint result's whole covariance can be passed). Intrinsics not listed are treated as exact.
+// prefix: camera k's names (CameraPrefix: "camK." for camK.camera.fx, ...; "" for camera 0).
 PixelCovarianceFn IntrinsicsOnlyCovariance(LensModel lens, const double* intr, const std::vector<std::string>& names,
-                                           const Eigen::MatrixXd& cov);
+                                           const Eigen::MatrixXd& cov, const std::string& prefix = "");
 
 // Convenience for a solved result (joint or static): reads camera.* values from r.estimates and the covariance
 // rows of the intrinsics, and computes the grid with IntrinsicsOnlyCovariance. Throws std::invalid_argument when
 // the result has no camera.
+// With `prefix` ("camK.") camera k's camK.camera.* of a result with several cameras.
 ProjectionUncertaintyGrid ProjectionUncertaintyOfResult(const Result& r, LensModel lens, int width, int height,
-                                                        const ProjectionUncertaintyOptions& o);
+                                                        const ProjectionUncertaintyOptions& o,
+                                                        const std::string& prefix = "");
 
 // result.yaml section `projection_uncertainty:` (range, grid size, centre, mean, worst, unit, covariance, and
 // the file name of the grid) -- put it in Result::extra["projection_uncertainty"].
@@ -91,12 +94,16 @@ YAML::Node ProjectionUncertaintySummary(const ProjectionUncertaintyGrid& g, cons
 // The grid as CSV: `#u [px],v [px],worst_stdev [px],rms_stdev [px]` (%.17g; invalid pixels written as nan).
 void WriteProjectionUncertaintyCsv(const ProjectionUncertaintyGrid& g, const std::string& path);
 
-// Name of the grid file beside result.yaml.
+// Name of the grid file beside result.yaml (camera 0), and its result.yaml section; camera k >= 1 of a result with
+// several cameras: projection_uncertainty_camK.csv and section projection_uncertainty_camK.
 constexpr const char* kProjectionUncertaintyFile = "projection_uncertainty.csv";
+std::string ProjectionUncertaintyFile(int camera);
+std::string ProjectionUncertaintySection(int camera);
 
-// For `rigcal solve`: when the result carries a projection-uncertainty grid (Result::extra
-// ["projection_uncertainty"]["grid_rows"], a list of [u, v, worst, rms] rows put there by the solver), writes it to
-// DIR/projection_uncertainty.csv and removes the list from the result (the summary stays). No-op otherwise.
+// For `rigcal solve`: for each projection-uncertainty section of the result (Result::extra
+// ["projection_uncertainty"] and ["projection_uncertainty_camK"], with ["grid_rows"] a list of [u, v, worst, rms]
+// rows put there by the solver), writes the grid to DIR/<its file> and removes the list from the result (the
+// summary stays). No-op otherwise.
 void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir);
 
 // The pixel covariance Var(q) as mrcal 2.2 computes it for a camera at the reference (camera_only): the state b = [intrinsics (free

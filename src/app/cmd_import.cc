@@ -144,7 +144,9 @@ int RunImport(const Args& args) {
   p.AddOption("--spacing", "METERS", "", "vnl: corner spacing, m");
   p.AddOption("--camera", "NAME", "cam0",
               "euroc-april: cam0 or cam1 (that camera's detections, intrinsics, T_BS), or cam0,cam1 for both\n"
-              "(camera 0 and camera 1 of the dataset: a stereo rig, more_cameras: in problem.yaml)");
+              "(camera 0 and camera 1 of the dataset: a stereo rig, more_cameras: in problem.yaml);\n"
+              "images: subfolders of SRC, one per camera (A,B: SRC/A is camera 0, SRC/B camera 1), images of one\n"
+              "file name in several folders taken at one instant");
   p.AddOption("--rig", "NAME", "", "moveit: eye_to_hand (camera fixed, target on the tool) | eye_in_hand (camera on the tool)");
   p.AddOption("--camera-shift", "SECONDS", "0", "euroc-april, euroc: s added to every camera stamp (a test of the time offset)");
   p.AddFlag("--quiet", "no progress output");
@@ -179,6 +181,18 @@ int RunImport(const Args& args) {
   if (p.Given("--spacing")) o.board.square = p.GetDouble("--spacing");
   o.camera_shift_s = p.GetDouble("--camera-shift");
   o.camera = p.Get("--camera");
+  if (format == "images" && p.Given("--camera")) {  // A,B,...: one subfolder of SRC per camera
+    std::string name;
+    for (const char ch : o.camera + ",") {
+      if (ch != ',') {
+        name += ch;
+        continue;
+      }
+      if (name.empty()) throw InputError("command line", "--camera", "an empty folder name in '" + o.camera + "'");
+      o.camera_folders.push_back(name);
+      name.clear();
+    }
+  }
   if (p.Given("--size")) ParseSize(p.Get("--size"), "--size", &o.width, &o.height);
   // Every missing required option and every contradiction in one message: the command's --out and the importer's own.
   RequireImportOptions(format, o,

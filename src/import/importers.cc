@@ -522,14 +522,14 @@ void RequireImportOptions(const std::string& format, const ImportOptions& o, std
 // ---------------------------------------------------------------------------
 // images
 
-ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
-  ImportOutput out = NewImport("images", src);
-  RequireFolder(src);
-  RequireImportOptions("images", o);
+namespace {
+
+// The file names of `dir` that match --glob, in natural order; InputError naming `dir` when none does.
+std::vector<std::string> ImageNames(const std::string& dir, const ImportOptions& o) {
   std::vector<std::string> patterns;
   for (const auto& p : Split(o.glob, ',')) if (!Trim(p).empty()) patterns.push_back(Trim(p));
   std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(src)) {
+  for (const auto& e : fs::directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
     const std::string n = e.path().filename().string();
     for (const auto& p : patterns)
@@ -539,7 +539,73 @@ ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
       }
   }
   std::sort(names.begin(), names.end(), NaturalLess);
-  if (names.empty()) throw InputError(src, "", "no file matches --glob '" + o.glob + "'");
+  if (names.empty()) throw InputError(dir, "", "no file matches --glob '" + o.glob + "'");
+  return names;
+}
+
+// import images --camera A,B,...: each subfolder as one camera, paired by file name (ImportImages in import.h).
+ImportOutput ImportImageFolders(const std::string& src, const ImportOptions& o) {
+  ImportOutput out = NewImport("images", src);
+  const std::vector<std::string>& cams = o.camera_folders;
+  if (cams.size() > 16) throw InputError("command line", "--camera", "at most 16 cameras");
+  std::vector<std::vector<std::string>> names(cams.size());
+  std::vector<std::string> all;
+  for (size_t k = 0; k < cams.size(); ++k) {
+    for (size_t j = 0; j < k; ++j)
+      if (cams[j] == cams[k]) throw InputError("command line", "--camera", "folder '" + cams[k] + "' given twice");
+    const std::string dir = (fs::path(src) / cams[k]).string();
+    RequireFolder(dir);
+    names[k] = ImageNames(dir, o);
+    all.insert(all.end(), names[k].begin(), names[k].end());
+  }
+  std::sort(all.begin(), all.end(), NaturalLess);
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  std::map<std::string, int64_t> stamp_of;
+  for (size_t k = 0; k < all.size(); ++k) stamp_of[all[k]] = static_cast<int64_t>(k) * kSecond;
+  out.dataset.name = o.name.empty() ? DefaultName(src) : o.name;
+  FillTarget(&out.dataset, o.board);
+  for (size_t k = 0; k < cams.size(); ++k) {
+    ImportOutput one = NewImport("images", src);
+    one.dataset.target = out.dataset.target;
+    std::vector<std::string> files;
+    std::vector<int64_t> stamps;
+    for (const std::string& n : names[k]) {
+      files.push_back((fs::path(src) / cams[k] / n).string());
+      stamps.push_back(stamp_of.at(n));
+    }
+    if (!o.quiet) std::fprintf(stderr, "import images: camera %zu is %s (%zu images)\n", k, cams[k].c_str(), files.size());
+    DetectChessboardImages(files, stamps, o, &one);
+    for (ImportLogEntry& e : one.log) {
+      e.file = cams[k] + "/" + e.file;
+      out.log.push_back(e);
+    }
+    out.inputs.insert(out.inputs.end(), one.inputs.begin(), one.inputs.end());
+    if (k == 0) {
+      out.dataset.camera = one.dataset.camera;
+      out.dataset.images = one.dataset.images;
+    } else {
+      CameraData cam;
+      cam.spec = one.dataset.camera;
+      cam.spec.detections_file = CornersFileName(static_cast<int>(k));
+      cam.images = one.dataset.images;
+      out.dataset.more_cameras.push_back(cam);
+    }
+  }
+  std::string folders;
+  for (size_t k = 0; k < cams.size(); ++k) folders += (k ? ", " : "") + std::string("camera ") + std::to_string(k) + " = " + cams[k];
+  out.notes.push_back("cameras: " + folders + "; images with one file name in several folders are one instant");
+  out.stamps_note = "k s for the k-th file name of the union of the cameras' folders (natural order)";
+  return out;
+}
+
+}  // namespace
+
+ImportOutput ImportImages(const std::string& src, const ImportOptions& o) {
+  RequireFolder(src);
+  RequireImportOptions("images", o);
+  if (!o.camera_folders.empty()) return ImportImageFolders(src, o);
+  ImportOutput out = NewImport("images", src);
+  const std::vector<std::string> names = ImageNames(src, o);
   std::vector<std::string> files;
   std::vector<int64_t> stamps;
   for (size_t k = 0; k < names.size(); ++k) {

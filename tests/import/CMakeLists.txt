@@ -11,3 +11,5 @@ rigcal_add_test(import_images_aprilgrid_test SOURCES images_aprilgrid_test.cc LI
 # the importers' fuzz findings (scripts/fuzz): reproducers that must give an InputError / exit 2
 rigcal_add_test(import_fuzz_findings_test SOURCES fuzz_findings_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
 add_dependencies(import_fuzz_findings_test rigcal)
+rigcal_add_test(import_images_stereo_test SOURCES images_stereo_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
+add_dependencies(import_images_stereo_test rigcal)

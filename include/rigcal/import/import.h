@@ -112,9 +112,15 @@ struct ImportOptions {
   bool quiet = false;
   double camera_shift_s = 0.0;               // euroc-april, euroc: s added to every camera stamp
   std::string camera = "cam0";               // euroc-april: cam0, cam1, or both (cam0,cam1: camera 0, camera 1)
+  // images: the cameras' subfolders of SRC (camera 0, 1, ...; `--camera A,B`); empty: SRC holds one camera's images.
+  std::vector<std::string> camera_folders;
 };
 
 ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o);
+// images: SRC's image files (--glob), natural order, stamp k s for the k-th; the target detected in each. With
+// o.camera_folders (A, B, ...): SRC/A is camera 0, SRC/B camera 1, ...; images of one file name in several folders
+// are one instant (one stamp: k s for the k-th name of the union of the folders' names in natural order), each
+// camera's image size its own; more_cameras: in problem.yaml, camK_corners.csv, import_log.yaml entries "B/name".
 ImportOutput ImportImages(const std::string& src, const ImportOptions& o);
 ImportOutput ImportVisp(const std::string& src, const ImportOptions& o);
 

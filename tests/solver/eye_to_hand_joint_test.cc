@@ -12,6 +12,7 @@
 #include <map>
 #include <sstream>
 
+#include "joint_truth_util.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/io/result.h"
 
@@ -19,30 +20,11 @@ namespace rigcal {
 namespace {
 
 namespace fs = std::filesystem;
+using joint_truth::Chi2;
 
-std::string Fresh(const std::string& name) {
-  const fs::path p = fs::path(testing::TempDir()) / ("rigcal_e2h_joint_" + name);
-  fs::remove_all(p);
-  return p.string();
-}
-
-// Exit status of `rigcal ARGS`; its stdout and stderr in *said.
+std::string Fresh(const std::string& name) { return joint_truth::Fresh("rigcal_e2h_joint_", name); }
 int RunCmd(const std::string& args, std::string* said = nullptr) {
-  const std::string log = Fresh("log.txt");
-  const int rc = std::system((std::string(RIGCAL_BINARY) + " " + args + " > " + log + " 2>&1").c_str());
-  if (said) {
-    std::ifstream in(log);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    *said = ss.str();
-  }
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-}
-
-// Chi-square quantile by Wilson and Hilferty (z = 3.090: 99.9 %; -3.090: 0.1 %), within 0.5 % for n >= 20.
-double Chi2(int n, double z) {
-  const double a = 2.0 / (9.0 * n);
-  return n * std::pow(1.0 - a + z * std::sqrt(a), 3);
+  return joint_truth::RunCmd(args, Fresh("log.txt"), said);
 }
 
 TEST(EyeToHandJoint, SimulatedAndSolvedThroughTheCommandsRecoversTheTruthWithinItsSigmas) {
@@ -59,50 +41,13 @@ TEST(EyeToHandJoint, SimulatedAndSolvedThroughTheCommandsRecoversTheTruthWithinI
   for (const char* absent : {"T_tool_cam.tx", "T_base_target.tx", "T_cam_imu.tx"})
     EXPECT_EQ(r.Find(absent), nullptr) << absent << ": an eye-in-hand name in an eye-to-hand result";
 
-  std::map<std::string, double> truth;
-  for (const TruthValue& t : ReadTruth(data + "/ground_truth.yaml")) truth[t.name] = t.value;
-  // Errors truth - estimate; rotations as Log(R_true R_est^T) per pose (the covariance's tangent).
-  std::map<std::string, double> err;
-  for (const Estimate& e : r.estimates) {
-    if (!e.sigma || !truth.count(e.name) || e.name == "gravity.z") continue;  // gravity has 2 dof
-    const std::string comp = e.name.substr(e.name.rfind('.') + 1), grp = e.name.substr(0, e.name.rfind('.'));
-    if (grp.rfind("T_", 0) == 0 && comp[0] == 'r') {
-      Eigen::Vector3d rt, re;
-      for (int k = 0; k < 3; ++k) {
-        const std::string n = grp + ".r" + "xyz"[k];
-        rt[k] = truth.at(n);
-        re[k] = r.Find(n)->value;
-      }
-      err[e.name] = RotationErrorLeft(ExpQ(rt), ExpQ(re))[comp[1] - 'x'];
-    } else {
-      err[e.name] = truth.at(e.name) - e.value;
-    }
-  }
+  const std::map<std::string, double> err = joint_truth::Errors(r, data + "/ground_truth.yaml");
   for (const char* pre : {"T_base_cam", "T_tool_target", "T_target_imu"})
     for (const char* c : {".tx", ".ty", ".tz", ".rx", ".ry", ".rz"})
       EXPECT_TRUE(err.count(std::string(pre) + c)) << pre << c << " not estimated with a sigma";
-  std::vector<std::string> names;
-  for (const auto& [n, e] : err) {
-    const double s = *r.Find(n)->sigma;
-    std::printf("%-22s error %+.3e  sigma %.3e  z %+.2f\n", n.c_str(), e, s, e / s);
-    EXPECT_LT(std::abs(e), 4.5 * s) << n;
-    names.push_back(n);
-  }
-  const int n = static_cast<int>(names.size());
+  int n = 0;
+  const double nees = joint_truth::CheckSigmasAndNees(r, err, &n);
   ASSERT_GE(n, 45);
-  std::vector<int> idx;
-  for (const std::string& nm : names) {
-    const auto it = std::find(r.covariance_names.begin(), r.covariance_names.end(), nm);
-    ASSERT_TRUE(it != r.covariance_names.end()) << nm << " not in the covariance";
-    idx.push_back(static_cast<int>(it - r.covariance_names.begin()));
-  }
-  Eigen::VectorXd e(n);
-  Eigen::MatrixXd P(n, n);
-  for (int a = 0; a < n; ++a) {
-    e[a] = err.at(names[a]);
-    for (int b = 0; b < n; ++b) P(a, b) = r.covariance(idx[a], idx[b]);
-  }
-  const double nees = e.dot(P.ldlt().solve(e));
   std::printf("eye-to-hand joint: NEES %.2f for %d estimates (0.1 %% / 99.9 %% bounds %.1f / %.1f)\n", nees, n,
               Chi2(n, -3.09), Chi2(n, 3.09));
   EXPECT_LT(nees, Chi2(n, 3.09));

@@ -38,15 +38,6 @@ namespace {
 // one the data cannot determine.
 constexpr double kUnobservableRatio = 1e-12;
 
-// The dataset as camera k alone (camera 0's place taken by camera k), for stage 1.
-Dataset OneCamera(const Dataset& d, int k) {
-  Dataset dk = d;
-  dk.camera = d.camera_spec(k);
-  dk.images = d.images_of(k);
-  dk.more_cameras.clear();
-  return dk;
-}
-
 std::string PoseName(int k) { return "T_cam0_cam" + std::to_string(k); }
 
 struct RigState {
@@ -95,7 +86,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
     if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
                                d.camera_spec(k).detections_file.c_str());
-    solo[k] = SolveStatic(OneCamera(d, k), ck, nullptr, &sol[k]);
+    solo[k] = SolveStatic(d.CameraAlone(k), ck, nullptr, &sol[k]);
   }
   const double t_stage1 = WallSeconds() - t0;
 

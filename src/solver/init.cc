@@ -217,10 +217,7 @@ void InitExtraCameras(const Dataset& d, const JointConfig& c, CalibState* s, boo
   for (int k = 1; k < n_cam; ++k) {
     ExtraCamera& cam = s->cams[k - 1];
     const CameraSpec& spec = d.camera_spec(k);
-    Dataset dk = d;
-    dk.camera = spec;
-    dk.images = d.images_of(k);
-    dk.more_cameras.clear();
+    const Dataset dk = d.CameraAlone(k);
     CalibState sk;
     cam.lens = LensModelFromString(spec.model);
     sk.lens = cam.lens;

@@ -180,8 +180,8 @@ void JointProblem::AddImageResiduals() {
       const double t_pc = s_->PcTime(im.stamp_ns);
       int seg;
       double u;
-      const double clock_k[3] = {s_->clock[0], s_->clock[1], cam ? cam->latency[0] : s_->clock[2]};
-      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k, t_pc, true), &seg, &u)) {
+      const std::array<double, 3> clock_k = s_->CameraClock(k);
+      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k.data(), t_pc, true), &seg, &u)) {
         ++skipped_images_;
         continue;
       }
@@ -276,11 +276,10 @@ int JointProblem::SegmentChanges() const {
     const bool image = r.family == Family::kCorners;
     const double t_pc =
         image ? s_->PcTime(d_.images_of(r.camera)[r.index].stamp_ns) : s_->PcTime(d_.imu[r.index].stamp_ns);
-    const double clock_k[3] = {s_->clock[0], s_->clock[1],
-                               image && r.camera > 0 ? s_->cams[r.camera - 1].latency[0] : s_->clock[2]};
+    const std::array<double, 3> clock_k = s_->CameraClock(image ? r.camera : 0);
     int seg;
     double u;
-    if (!s_->spline.Locate(RobotTime(clock_k, t_pc, image), &seg, &u) || seg != r.segment) ++changed;
+    if (!s_->spline.Locate(RobotTime(clock_k.data(), t_pc, image), &seg, &u) || seg != r.segment) ++changed;
   }
   return changed;
 }

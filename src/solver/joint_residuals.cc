@@ -41,13 +41,13 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
     std::copy(s.q_tool_cam, s.q_tool_cam + 4, q_x);
     std::copy(s.p_tool_cam, s.p_tool_cam + 3, p_x);
     if (cam) rig_detail::ComposeCamera(s.q_tool_cam, s.p_tool_cam, cam->q_cam0_cam, cam->p_cam0_cam, q_x, p_x);
-    const double clock_k[3] = {s.clock[0], s.clock[1], cam ? cam->latency[0] : s.clock[2]};
+    const std::array<double, 3> clock_k = s.CameraClock(k);
     for (int i = 0; i < static_cast<int>(images.size()); ++i) {
       const ImageObs& im = images[i];
       const double t_pc = s.PcTime(im.stamp_ns);
       int seg;
       double u;
-      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k, t_pc, true), &seg, &u)) continue;
+      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k.data(), t_pc, true), &seg, &u)) continue;
       std::vector<Eigen::Vector3d> pts;
       for (int id : im.ids) pts.push_back(d.target.points[id]);
       ImageResidual f(cam ? cam->lens : s.lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, 1.0,
@@ -56,7 +56,7 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
       knots(seg, q, p);
       std::vector<double> r(2 * pts.size());
       if (!f(q[0], q[1], q[2], q[3], p[0], p[1], p[2], p[3], q_x, p_x, s.q_base_target, s.p_base_target,
-             cam ? cam->intrinsics : s.intrinsics, clock_k, r.data()))
+             cam ? cam->intrinsics : s.intrinsics, clock_k.data(), r.data()))
         continue;
       for (size_t j = 0; j < pts.size(); ++j) v.corner(k, i, static_cast<int>(j), r[2 * j], r[2 * j + 1]);
     }

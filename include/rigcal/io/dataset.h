@@ -140,6 +140,22 @@ struct Dataset {
   // Camera k (0 = camera / images) and its images.
   const CameraSpec& camera_spec(int k) const { return k == 0 ? camera : more_cameras.at(k - 1).spec; }
   const std::vector<ImageObs>& images_of(int k) const { return k == 0 ? images : more_cameras.at(k - 1).images; }
+  // The dataset as camera k alone, in camera 0's place: its spec and images with the target, the noise and the
+  // files' names, without the other cameras and without the IMU, robot and target-pose streams (a camera-only view
+  // for a camera's own start or solve).
+  Dataset CameraAlone(int k) const {
+    Dataset dk;
+    dk.name = name;
+    dk.dir = dir;
+    dk.problem_file = problem_file;
+    dk.target = target;
+    dk.camera = camera_spec(k);
+    dk.images = images_of(k);
+    dk.rig = rig;
+    dk.noise = noise;
+    dk.gravity_magnitude = gravity_magnitude;
+    return dk;
+  }
 };
 
 // The result.yaml prefix of camera k's parameters: "" for camera 0 (camera.fx, T_tool_cam, ...), "camK." otherwise

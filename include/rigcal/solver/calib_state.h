@@ -82,6 +82,10 @@ struct CalibState {
 
   double RobotTime(int64_t stamp_ns) const { return static_cast<double>(stamp_ns - robot_ref_ns) * 1e-9; }
   double PcTime(int64_t stamp_ns) const { return static_cast<double>(stamp_ns - pc_ref_ns) * 1e-9; }
+  // The clock of camera k's images: {clock[0], clock[1], camera k's latency} (camera 0: clock itself).
+  std::array<double, 3> CameraClock(int k) const {
+    return {clock[0], clock[1], k == 0 ? clock[2] : cams.at(k - 1).latency[0]};
+  }
   double RefDifference() const { return static_cast<double>(robot_ref_ns - pc_ref_ns) * 1e-9; }
   double AbsoluteOffset() const { return clock[0] + RefDifference(); }
   void SetAbsoluteOffset(double offset) { clock[0] = offset - RefDifference(); }

@@ -3,6 +3,7 @@ rigcal_add_module(problem
     blocks.cc
     common.cc
     convergence.cc
+    covariance_widening.cc
     information.cc
     observability.cc
     outliers.cc

@@ -179,8 +179,9 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
     c.time_correlation = s->GetBool("time_correlation", c.time_correlation);
     c.correlation_bin_s = s->GetDouble("correlation_bin", c.correlation_bin_s);
     c.correlation_lags = s->GetInt("correlation_lags", c.correlation_lags);
-    if (!(c.correlation_bin_s > 0)) s->Fail("correlation_bin", "must be > 0 (s)");
-    if (c.correlation_lags < 0) s->Fail("correlation_lags", "must be >= 0");
+    if (!(c.correlation_bin_s >= 1e-3 && c.correlation_bin_s <= 1e6))
+      s->Fail("correlation_bin", "must be in [0.001, 1e6] s");
+    if (c.correlation_lags < 0 || c.correlation_lags > 100000) s->Fail("correlation_lags", "must be in [0, 100000]");
   }
 }
 

@@ -861,24 +861,12 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
     return node;
   }
   Eigen::MatrixXd& C = r->marg.cov;
-  const Eigen::MatrixXd& G = bs.G[0];
-  if (C.rows() != G.rows()) return node;
-  const int L = std::min(c.correlation_lags, nb - 1);
-  const Eigen::MatrixXd M = NeweyWestMeat(G, L);
-  int used = 0;
-  for (long n : bs.rows[0]) used += n > 0;
-  const double se = NeweyWestNullSpread(L, used);
-  const Eigen::VectorXd q = (C * M * C).diagonal().cwiseQuotient(C.diagonal().cwiseMax(1e-300));
-  std::vector<Eigen::Index> flagged;
-  for (Eigen::Index i = 0; i < C.rows(); ++i)
-    if (C(i, i) > 0 && q[i] > 1.0 + 3.0 * se) flagged.push_back(i);
-  std::sort(flagged.begin(), flagged.end(), [&q](Eigen::Index a, Eigen::Index b) { return q[a] > q[b]; });
-  const Eigen::VectorXd model_var = C.diagonal();
+  if (C.rows() != bs.G[0].rows()) return node;
+  const LongRunWidening w = WidenByLongRunScores(&C, bs.G[0], bs.rows[0], c.correlation_lags);
+  const double se = w.null_se;
+  const Eigen::VectorXd& model_var = w.model_var;
   YAML::Node widened;
-  for (const Eigen::Index i : flagged) {
-    WidenAlongInformation(&C, i, q[i] * model_var[i]);
-    widened[r->marg.tangent_names[i]] = std::sqrt(q[i]);
-  }
+  for (const auto& [i, f] : w.flagged) widened[r->marg.tangent_names[i]] = f;
   // Every sigma that moved (the flagged ones by sqrt(q_i), the others by their correlation with them).
   YAML::Node moved;
   for (Eigen::Index i = 0; i < C.rows(); ++i)
@@ -888,11 +876,11 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   node["widened"] = static_cast<int>(widened.size());
   node["sigma_factors"] = widened;
   node["sigma_factors_with_correlated"] = moved;
-  if (!c.quiet && !flagged.empty())  // flagged is sorted by q, largest first
+  if (!c.quiet && !w.flagged.empty())  // sorted by q, largest first
     std::fprintf(stderr,
                  "time correlation: %zu sigmas widened beyond their groups' factors (largest %.2f), %zu with the "
                  "parameters correlated with them\n",
-                 flagged.size(), std::sqrt(q[flagged.front()]), moved.size());
+                 w.flagged.size(), w.flagged.front().second, moved.size());
   return node;
 }
 

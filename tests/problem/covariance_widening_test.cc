@@ -99,5 +99,40 @@ TEST(CovarianceWidening, AnErrorAlongAPinnedCombinationIsNotJudgedWorseWhereRowA
   EXPECT_GT(nees(scaled), 10.0 * nees(C0)) << "model " << nees(C0) << " scaled " << nees(scaled);
 }
 
+// WidenByLongRunScores on known scores: parameter 0's score is +3 in each of 10 bins (an error that persists),
+// parameter 1's alternates +-0.05 (small). With 0 lags M = G G^T, so q_0 = C_00 M_00 = 90 (beyond 1 + 3 sqrt(2 / 10))
+// and q_1 = C_11 M_11 = 4 * 0.025 = 0.1; parameter 0 is widened to 90, parameter 1 left. Reported as 2 C (a variance
+// factor of 2 applied after the solve), the same scores give q_0 = (C M C)_00 / (2 C_00) = 45, and C_00 becomes 45:
+// reported, 90, the sandwich's variance again.
+TEST(CovarianceWidening, LongRunScoresWidenTheParameterWhoseScoresPersist) {
+  Eigen::MatrixXd G(2, 10);
+  for (int b = 0; b < 10; ++b) {
+    G(0, b) = 3.0;
+    G(1, b) = b % 2 ? 0.05 : -0.05;
+  }
+  const std::vector<long> rows(10, 4);
+  Eigen::MatrixXd C = Eigen::Vector2d(1.0, 4.0).asDiagonal();
+  const LongRunWidening w = WidenByLongRunScores(&C, G, rows, 0);
+  EXPECT_EQ(w.bins, 10);
+  EXPECT_EQ(w.lags, 0);
+  EXPECT_NEAR(w.null_se, std::sqrt(0.2), 1e-12);
+  EXPECT_NEAR(w.q[0], 90.0, 1e-9);
+  EXPECT_NEAR(w.q[1], 0.1, 1e-12);
+  ASSERT_EQ(w.flagged.size(), 1u);
+  EXPECT_EQ(w.flagged[0].first, 0);
+  EXPECT_NEAR(w.flagged[0].second, std::sqrt(90.0), 1e-9);
+  EXPECT_NEAR(C(0, 0), 90.0, 1e-9);
+  EXPECT_NEAR(C(1, 1), 4.0, 1e-12);
+  EXPECT_NEAR(C(0, 1), 0.0, 1e-12);
+  Eigen::MatrixXd C2 = Eigen::Vector2d(1.0, 4.0).asDiagonal();
+  const LongRunWidening w2 = WidenByLongRunScores(&C2, G, rows, 0, 2.0);
+  EXPECT_NEAR(w2.q[0], 45.0, 1e-9);
+  EXPECT_NEAR(C2(0, 0), 45.0, 1e-9);
+  // Bins without rows do not count, and the lags stop at the bins there are.
+  const LongRunWidening w3 = WidenByLongRunScores(&C2, G.leftCols(3), {4, 0, 4}, 9, 2.0);
+  EXPECT_EQ(w3.bins, 2);
+  EXPECT_EQ(w3.lags, 2);
+}
+
 }  // namespace
 }  // namespace rigcal

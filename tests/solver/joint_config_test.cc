@@ -95,6 +95,8 @@ TEST(JointConfigCovarianceAndRig, TimeCorrelationKeysAndEyeToHandBlockNames) {
   EXPECT_EQ(c.correlation_lags, 2);
   EXPECT_NE(Error("covariance:\n  correlation_bin: 0\n").find("correlation_bin"), std::string::npos);
   EXPECT_NE(Error("covariance:\n  correlation_lags: -1\n").find("correlation_lags"), std::string::npos);
+  // A bin far below any sensor's sample spacing would make billions of bins (an int overflow): refused.
+  EXPECT_NE(Error("covariance:\n  correlation_bin: 1.0e-300\n").find("correlation_bin"), std::string::npos);
   EXPECT_NE(Error("covariance:\n  time_correlation: maybe\n").find("time_correlation"), std::string::npos);
   // T_base_cam / T_tool_target / T_target_imu select the same blocks as T_tool_cam / T_base_target / T_cam_imu.
   const JointConfig e = LoadJointConfig(

@@ -15,6 +15,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <utility>
+#include <vector>
 
 namespace rigcal {
 
@@ -27,5 +29,26 @@ inline bool WidenAlongInformation(Eigen::MatrixXd* C, Eigen::Index i, double tar
   *C += ((target - v) / (v * v)) * (u * u.transpose());
   return true;
 }
+
+// Sigmas under errors correlated in time (the joint problem's time_correlation.parameters and the static problems'
+// covariance.time_correlation; README, Sigmas under errors correlated in time). C = H^-1 is the inverse information
+// of the problem's whitened residuals, and the covariance reported is reported_scale C (a variance factor applied
+// after the solve; 1 when the weights already carry the noise). G (parameters x bins) holds the reduced scores of
+// the rows summed per bin of time (ComputeBinnedScores). With the Newey-West (Bartlett, `lags` bins) meat M of G,
+// C M C is the long-run (sandwich) covariance, and per parameter
+//   q_i = (C M C)_ii / (reported_scale C_ii)
+// is 1 within null_se = sqrt(2 sum_l w_l^2 / bins) (NeweyWestNullSpread; bins: those with rows) when the errors are
+// independent between rows, and larger when they persist over several rows. Every parameter with
+// q_i > 1 + 3 null_se (0.1 % by chance) is widened to q_i C_ii along its own coordinate (WidenAlongInformation),
+// largest q_i first; one that the earlier ones already widened enough is left as it is.
+struct LongRunWidening {
+  double null_se = 0;
+  int bins = 0, lags = 0;
+  Eigen::VectorXd q;                                    // per parameter (0 where C_ii is 0)
+  Eigen::VectorXd model_var;                            // C's diagonal before
+  std::vector<std::pair<Eigen::Index, double>> flagged;  // (parameter, sqrt(q_i)) beyond 1 + 3 null_se, largest first
+};
+LongRunWidening WidenByLongRunScores(Eigen::MatrixXd* C, const Eigen::MatrixXd& G, const std::vector<long>& rows,
+                                     int lags, double reported_scale = 1.0);
 
 }  // namespace rigcal

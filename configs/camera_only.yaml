@@ -26,6 +26,15 @@ noise:
   # corner_px: 0.5                # px; default the dataset's noise.corner_px
   estimate_from_residuals: true   # sigma_px = sqrt(sum |e|^2 / (2 N - n)) (stated in result.yaml noise:)
 
+
+# Sigmas under errors correlated between images (README, Sigmas under errors correlated in time): the images are
+# grouped in blocks of correlation_block s of their stamps (an image folder's images are 1 s apart: one image per
+# block; a 20 Hz recording: 20 images), and a cluster-robust sandwich over the blocks measures how much the
+# estimates vary; where a parameter's sandwich variance exceeds its reported one beyond chance (3 standard errors)
+# the covariance becomes the larger of the two in every direction. Nothing moves when the errors are independent;
+# what moved is in result.yaml time_correlation:.
+covariance: {time_correlation: true, correlation_block: 1.0}   # s
+
 # Projection uncertainty (mrcal's definition, mean-frames propagation through the board poses): worst-direction
 # stdev of the re-projected pixel on a grid; summary in result.yaml projection_uncertainty:, the grid in
 # DIR/projection_uncertainty.csv.

@@ -10,5 +10,6 @@ rigcal_add_module(problem
     problem.cc
     result_builder.cc
     selection.cc
+    time_correlation.cc
   PUBLIC rigcal::io rigcal::core Ceres::ceres cholmod)
 target_include_directories(rigcal_problem PRIVATE /usr/include/suitesparse)

@@ -25,6 +25,7 @@
 #include "rigcal/problem/observability.h"
 #include "rigcal/problem/problem.h"
 #include "rigcal/problem/result_builder.h"
+#include "rigcal/problem/time_correlation.h"
 #include "rigcal/residuals/station_residual.h"
 #include "rigcal/solver/calib_state.h"
 #include "rigcal/solver/projection_uncertainty.h"
@@ -208,11 +209,14 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   io.threads = 1;
   io.throw_on_failed_evaluation = true;
   const Information info = ComputeInformation(*pb, io);
-  const Marginal m = Marginalise(info.S, pb->table().CalibrationNames(), kUnobservableRatio);
+  Marginal m = Marginalise(info.S, pb->table().CalibrationNames(), kUnobservableRatio);
   if (!c.quiet) WarnObservability(m);
   const long n_params = pb->num_calibration() + pb->num_nuisance();
   const double vf = VarianceFactor(info.chi2, info.num_residuals, n_params);
   const double scale2 = c.estimate_noise ? vf : 1.0;
+  const YAML::Node correlation = WidenForTimeCorrelation(
+      *pb, io, [&](const ResidualRecord& rec) { return ims[rec.index].image->stamp_ns; }, m.tangent_names, scale2,
+      c.time_correlation, c.quiet, &m.cov);
   const double t_cov = WallSeconds() - t_cov0;
 
   Result r;
@@ -228,6 +232,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     AppendPoseEstimates(&r.estimates, PoseName(k), GetPose(s.q_0k[k].data(), s.p_0k[k].data()));
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
+  if (correlation) r.extra["time_correlation"] = correlation;
   r.variance_factor = vf;
 
   // Residuals per camera at the solution (inliers; the stage-1 outliers listed in the files).

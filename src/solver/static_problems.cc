@@ -244,14 +244,18 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
 }
 
 // The information of the calibration blocks with the per-image / per-station poses eliminated (6 x 6 blocks).
-Information StaticInformation(const Problem& pb, const StaticConfig& c, bool keep_blocks,
-                              std::function<void(const RecordJacobian&)> visit = nullptr) {
+InformationOptions StaticInformationOptions(const StaticConfig& c, bool keep_blocks) {
   InformationOptions io;
   io.elimination = HasLocalPoses(c) ? Elimination::kBlockDiagonal : Elimination::kNone;
   io.block = 6;
   io.threads = 1;
   io.throw_on_failed_evaluation = true;
   io.keep_blocks = keep_blocks;
+  return io;
+}
+Information StaticInformation(const Problem& pb, const StaticConfig& c, bool keep_blocks,
+                              std::function<void(const RecordJacobian&)> visit = nullptr) {
+  InformationOptions io = StaticInformationOptions(c, keep_blocks);
   io.visit = std::move(visit);
   return ComputeInformation(pb, io);
 }
@@ -813,9 +817,15 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
   const double t_cov0 = WallSeconds();
   const bool with_pu = c.kind == StaticKind::kCameraOnly && c.projection_uncertainty && o.pb->num_calibration() > 0;
   const Information info = StaticInformation(*o.pb, c, with_pu);
-  const Marginal m = Marginalise(info.S, o.pb->table().CalibrationNames(), kUnobservableRatio);
+  Marginal m = Marginalise(info.S, o.pb->table().CalibrationNames(), kUnobservableRatio);
   if (!c.quiet) WarnObservability(m);
   const double scale2 = (o.sigma_used / o.sigma_built) * (o.sigma_used / o.sigma_built);
+  const YAML::Node correlation = WidenForTimeCorrelation(
+      *o.pb, StaticInformationOptions(c, false),
+      [&](const ResidualRecord& rec) {
+        return rec.family == Family::kCorners ? d.images[in.ims[rec.index].index].stamp_ns : int64_t{-1};
+      },
+      m.tangent_names, scale2, c.time_correlation, c.quiet, &m.cov);
   const double t_cov = WallSeconds() - t_cov0;
   Result r;
   r.method = method;
@@ -830,6 +840,7 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
   }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
+  if (correlation) r.extra["time_correlation"] = correlation;
   const PixelStats px = Pixels(c, s, in, o.sigma_used, o.sigma_rot, o.sigma_pos);
   r.residuals = px.stats.Finish();
   r.variance_factor = VarianceFactor(info.chi2, info.num_residuals, o.n_params);
@@ -935,6 +946,12 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   }
   if (auto s = root.GetOptionalMap("solver")) {
     ReadSolverKeys(*s, &c);
+  }
+  if (auto cv = root.GetOptionalMap("covariance")) {
+    TimeCorrelationOptions& tc = c.time_correlation;
+    tc.enabled = cv->GetBool("time_correlation", tc.enabled);
+    tc.block_s = cv->GetDouble("correlation_block", tc.block_s);
+    if (!(tc.block_s >= 1e-3 && tc.block_s <= 1e6)) cv->Fail("correlation_block", "must be in [0.001, 1e6] s");
   }
   if (auto pu = root.GetOptionalMap("projection_uncertainty")) {
     if (!pu->GetBool("enabled", true)) {

@@ -12,3 +12,4 @@ rigcal_add_test(camera_rig_test SOURCES camera_rig_test.cc LIBS rigcal::solver r
 add_dependencies(camera_rig_test rigcal)
 rigcal_add_test(euroc_stereo_test SOURCES euroc_stereo_test.cc LIBS rigcal::solver rigcal::io ${OpenCV_LIBS} LABELS slow)
 add_dependencies(euroc_stereo_test rigcal)
+rigcal_add_test(static_time_correlation_test SOURCES time_correlation_test.cc LIBS rigcal::solver rigcal::io)

@@ -140,14 +140,23 @@ TEST(RealData, BouguetCalibExampleMatchesTheToolbox) {
   const char* names[8] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"};
   const double ref[8] = {657.46236, 657.94604, 303.13743, 242.56993, -0.254025, 0.121428, -0.000209, 0.0000196};
   const double err3[8] = {0.31817, 0.34044, 0.64678, 0.59215, 0.0024826, 0.0098631, 0.00013383, 0.00013217};
-  std::printf("%-6s %14s %14s %12s %12s %12s %8s\n", "", "rigcal", "toolbox", "difference", "sigma", "error/3", "ratio");
+  // The toolbox's errors are the model's (independent corner errors); rigcal's reported sigmas are widened where
+  // the images disagree by more than that (covariance.time_correlation, shipped): the model's sigma is the reported
+  // one over its factor in time_correlation.sigma_factors_with_correlated.
+  const YAML::Node factors = r.extra["time_correlation"]["sigma_factors_with_correlated"];
+  ASSERT_TRUE(factors.IsMap());
+  std::printf("%-6s %14s %14s %12s %12s %12s %8s %9s\n", "", "rigcal", "toolbox", "difference", "model sigma",
+              "error/3", "ratio", "widened");
   for (int k = 0; k < 8; ++k) {
     const std::string n = std::string("camera.") + names[k];
     const double diff = Get(r, n).value - ref[k];
-    std::printf("%-6s %14.8g %14.8g %+12.3e %12.4e %12.4e %8.4f\n", names[k], Get(r, n).value, ref[k], diff,
-                Sigma(r, n), err3[k] / 3, Sigma(r, n) / (err3[k] / 3));
+    const double f = factors[n] ? factors[n].as<double>() : 1.0;
+    const double model = Sigma(r, n) / f;
+    std::printf("%-6s %14.8g %14.8g %+12.3e %12.4e %12.4e %8.4f %8.2fx\n", names[k], Get(r, n).value, ref[k], diff,
+                model, err3[k] / 3, model / (err3[k] / 3), f);
     EXPECT_LT(std::abs(diff), k < 4 ? 0.05 : 1e-4) << n;
-    EXPECT_NEAR(Sigma(r, n) / (err3[k] / 3), 1.0, 0.10) << n;
+    EXPECT_NEAR(model / (err3[k] / 3), 1.0, 0.10) << n;
+    EXPECT_GE(f, 1.0) << n;
   }
   std::printf("pixel noise: rigcal %.5f px (sqrt(chi2 / (2N - n))), toolbox err_std [0.11688 0.11499]\n",
               r.extra["noise"]["corner_px"].as<double>());

@@ -223,6 +223,31 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
   // The shipped configurations read.
   EXPECT_NO_THROW(rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml"));
   EXPECT_NO_THROW(rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/hand_eye.yaml"));
+  // covariance: the time-correlation check, on by default (and in the shipped files), its block length in s.
+  const rigcal::StaticConfig def = rigcal::LoadStaticConfig(good);
+  EXPECT_TRUE(def.time_correlation.enabled);
+  EXPECT_DOUBLE_EQ(def.time_correlation.block_s, 1.0);
+  const rigcal::StaticConfig shipped =
+      rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml");
+  EXPECT_TRUE(shipped.time_correlation.enabled);
+  const rigcal::StaticConfig off = rigcal::LoadStaticConfig(rigcal_test::WriteText(
+      dir + "/off.yaml", "format: rigcal-camera-only-1\ncovariance: {time_correlation: false, correlation_block: 5}\n"));
+  EXPECT_FALSE(off.time_correlation.enabled);
+  EXPECT_DOUBLE_EQ(off.time_correlation.block_s, 5.0);
+  for (const char* bad : {"covariance: {correlation_block: 0}", "covariance: {correlation_block: .nan}",
+                          "covariance: {correlation_lags: 4}"}) {
+    try {
+      rigcal::LoadStaticConfig(
+          rigcal_test::WriteText(dir + "/bad.yaml", std::string("format: rigcal-camera-only-1\n") + bad + "\n"));
+      ADD_FAILURE() << bad << ": no error";
+    } catch (const rigcal::InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("line 2"), std::string::npos) << m;
+      EXPECT_NE(m.find(std::string(bad).find("lags") != std::string::npos ? "correlation_lags" : "correlation_block"),
+                std::string::npos)
+          << m;
+    }
+  }
 }
 
 TEST(Import, GlobMatchesStarAndQuestionMark) {

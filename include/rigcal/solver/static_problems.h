@@ -45,6 +45,7 @@
 #include "rigcal/models/camera.h"
 #include "rigcal/io/result.h"
 #include "rigcal/problem/outliers.h"
+#include "rigcal/problem/time_correlation.h"
 #include "rigcal/residuals/robust.h"
 #include "rigcal/solver/projection_uncertainty.h"
 
@@ -98,6 +99,10 @@ struct StaticConfig {
   // camera_only: projection uncertainty over a grid (projection_uncertainty.h), key projection_uncertainty:
   // {enabled: true, range: infinity | m, grid: [16, 12]}; unset = not computed.
   std::optional<ProjectionUncertaintyOptions> projection_uncertainty = ProjectionUncertaintyOptions{};
+  // covariance: {time_correlation: true, correlation_block: 1.0 (s)}: the sigmas widened where the corner errors are
+  // correlated between images beyond chance (a sandwich over blocks of the images' stamps,
+  // problem/time_correlation.h); result.yaml time_correlation: says what moved.
+  TimeCorrelationOptions time_correlation;
 };
 
 // True when `config_path` is a static-problem configuration (its `format:` is rigcal-camera-only-1 or

@@ -1,0 +1,251 @@
+#include "rigcal/problem/time_correlation.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <string>
+
+#include "rigcal/core/error.h"
+
+namespace rigcal {
+
+namespace {
+
+// Per block of time: the calibration part of its information and gradient (H_cc,b, g_c,b), and per nuisance block
+// (a board pose) the parts that its elimination needs (H_nn,j, H_cn,j, g_n,j) with the block it belongs to.
+struct BlockSums {
+  Eigen::MatrixXd Hcc;
+  Eigen::VectorXd gc;
+  long rows = 0;
+};
+struct PoseSums {
+  Eigen::MatrixXd Hnn, Hcn;
+  Eigen::VectorXd gn;
+  int block = -1;
+};
+
+}  // namespace
+
+YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& information,
+                                   const std::function<int64_t(const ResidualRecord&)>& stamp_ns,
+                                   const std::vector<std::string>& names, double reported_scale,
+                                   const TimeCorrelationOptions& options, bool quiet, Eigen::MatrixXd* cov) {
+  YAML::Node node;
+  if (!options.enabled) return node;
+  const int nc = p.num_calibration();
+  if (cov->rows() != nc || static_cast<int>(names.size()) != nc || nc == 0) return node;
+  int64_t first = std::numeric_limits<int64_t>::max(), last = std::numeric_limits<int64_t>::min();
+  for (const ResidualRecord& r : p.records()) {
+    const int64_t t = stamp_ns(r);
+    if (t < 0) continue;
+    first = std::min(first, t);
+    last = std::max(last, t);
+  }
+  if (first > last) return node;
+  // At most kMaxBlocks blocks (a long recording with short blocks): wider blocks keep the work bounded.
+  constexpr double kMaxBlocks = 20000;
+  double block_ns = std::max(options.block_s, 1e-3) * 1e9;
+  const double span_ns = static_cast<double>(last - first);
+  if (span_ns / block_ns + 1 > kMaxBlocks) block_ns = span_ns / (kMaxBlocks - 1);
+  const auto block_of = [&](const ResidualRecord& r) {
+    const int64_t t = stamp_ns(r);
+    return t < 0 ? -1 : static_cast<int>(std::floor(static_cast<double>(t - first) / block_ns));
+  };
+  const int width = information.elimination == Elimination::kBlockDiagonal ? information.block : 0;
+  std::map<int, BlockSums> blocks;
+  std::map<int, PoseSums> poses;  // by first nuisance column
+  bool split = false;             // a pose observed in two blocks
+  InformationOptions io = information;
+  io.keep_blocks = false;
+  io.threads = 1;
+  io.visit = [&](const RecordJacobian& rj) {
+    const int b = block_of(p.records()[rj.record]);
+    if (b < 0) return;
+    BlockSums& bs = blocks[b];
+    if (bs.rows == 0) {
+      bs.Hcc = Eigen::MatrixXd::Zero(nc, nc);
+      bs.gc = Eigen::VectorXd::Zero(nc);
+    }
+    bs.Hcc.noalias() += rj.jc.transpose() * rj.jc;
+    bs.gc.noalias() += rj.jc.transpose() * rj.res;
+    bs.rows += rj.res.size();
+    for (const auto& [col, Jn] : rj.jn) {
+      const int j0 = width > 0 ? col - col % width : col;
+      PoseSums& ps = poses[j0];
+      if (ps.block < 0) {
+        ps.block = b;
+        ps.Hnn = Eigen::MatrixXd::Zero(std::max(width, 1), std::max(width, 1));
+        ps.Hcn = Eigen::MatrixXd::Zero(nc, std::max(width, 1));
+        ps.gn = Eigen::VectorXd::Zero(std::max(width, 1));
+      } else if (ps.block != b) {
+        split = true;
+      }
+      const int off = col - j0;
+      if (width == 0 || off + Jn.cols() > width) {
+        split = true;
+        continue;
+      }
+      ps.Hcn.middleCols(off, Jn.cols()).noalias() += rj.jc.transpose() * Jn;
+      ps.gn.segment(off, Jn.cols()).noalias() += Jn.transpose() * rj.res;
+      for (const auto& [col2, Jn2] : rj.jn) {
+        const int off2 = col2 - j0;
+        if (off2 < 0 || off2 + Jn2.cols() > width) continue;
+        ps.Hnn.block(off, off2, Jn.cols(), Jn2.cols()).noalias() += Jn.transpose() * Jn2;
+      }
+    }
+  };
+  try {
+    ComputeInformation(p, io);
+  } catch (const SolveError& e) {
+    std::fprintf(stderr, "warning: the time-correlation check failed (%s); the sigmas are the model's\n", e.what());
+    return node;
+  }
+  if (split) {
+    std::fprintf(stderr, "warning: the time-correlation check skipped: a pose is observed in two blocks of time\n");
+    return node;
+  }
+  // Each block's reduced information S_b and score s_b (its poses eliminated), over the observable coordinates O.
+  std::vector<int> obs;
+  for (int i = 0; i < nc; ++i)
+    if ((*cov)(i, i) > 0) obs.push_back(i);
+  const int no = static_cast<int>(obs.size());
+  const int G = static_cast<int>(blocks.size());
+  if (no == 0 || G < 3) return node;
+  std::map<int, int> index;
+  for (const auto& [b, bs] : blocks) index.emplace(b, static_cast<int>(index.size()));
+  std::vector<Eigen::MatrixXd> Sb(G);
+  std::vector<Eigen::VectorXd> sb(G);
+  for (const auto& [b, bs] : blocks) {
+    Sb[index[b]] = bs.Hcc;
+    sb[index[b]] = bs.gc;
+  }
+  for (const auto& [j0, ps] : poses) {
+    const Eigen::LDLT<Eigen::MatrixXd> l(ps.Hnn);
+    const int k = index[ps.block];
+    Sb[k].noalias() -= ps.Hcn * l.solve(ps.Hcn.transpose());
+    sb[k].noalias() -= ps.Hcn * l.solve(ps.gn);
+  }
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(no, no);
+  std::vector<Eigen::MatrixXd> So(G);
+  std::vector<Eigen::VectorXd> so(G);
+  for (int k = 0; k < G; ++k) {
+    So[k].resize(no, no);
+    so[k].resize(no);
+    for (int a = 0; a < no; ++a) {
+      so[k][a] = sb[k][obs[a]];
+      for (int c = 0; c < no; ++c) So[k](a, c) = Sb[k](obs[a], obs[c]);
+    }
+    S += So[k];
+  }
+  // The cluster-robust (sandwich) covariance over the blocks with the CR2 leverage correction (Bell and McCaffrey
+  // 2002): with the symmetric leverage of block b, M_b = S^-1/2 S_b S^-1/2 (eigenvalues in [0, 1)),
+  //   u_b = S^-1/2 (I - M_b)^-1/2 S^-1/2 s_b,    V = sum_b u_b u_b^T.
+  // Under independent errors of equal variance V is unbiased; the uncorrected sandwich (u_b = S^-1 s_b) is too
+  // small where a block carries much of a parameter's information, and the delete-one-block jackknife
+  // ((S - S_b)^-1 s_b) too large (a 12-image set with 8 intrinsics: 2x in variance).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es_s(0.5 * (S + S.transpose()));
+  if (es_s.info() != Eigen::Success || !(es_s.eigenvalues().minCoeff() > 0)) return node;
+  const Eigen::MatrixXd S_mhalf =
+      es_s.eigenvectors() * es_s.eigenvalues().cwiseInverse().cwiseSqrt().asDiagonal() * es_s.eigenvectors().transpose();
+  Eigen::MatrixXd D(no, G);
+  int used = 0;
+  for (int k = 0; k < G; ++k) {
+    const Eigen::MatrixXd Mb = S_mhalf * So[k] * S_mhalf;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (Mb + Mb.transpose()));
+    // A block that alone determines a direction (leverage 1) has no residual there to learn from: left out.
+    if (es.info() != Eigen::Success || es.eigenvalues().maxCoeff() > 0.99) continue;
+    const Eigen::VectorXd a = (Eigen::VectorXd::Ones(no) - es.eigenvalues().cwiseMax(0.0)).cwiseInverse().cwiseSqrt();
+    D.col(used++) = S_mhalf * (es.eigenvectors() * (a.asDiagonal() * (es.eigenvectors().transpose() * (S_mhalf * so[k]))));
+  }
+  // A sandwich over G blocks has rank at most G, and its figures are noisy when G is small: with fewer than
+  // max(10, parameters + 2) blocks the check says so and leaves the covariance as it is.
+  const int min_blocks = std::max(10, no + 2);
+  if (used < min_blocks) {
+    node["skipped"] = "too few blocks (" + std::to_string(used) + ", at least " + std::to_string(min_blocks) +
+                      " for " + std::to_string(no) + " parameters): the sigmas are the model's";
+    node["block_s"] = block_ns * 1e-9;
+    node["blocks"] = used;
+    return node;
+  }
+  D.conservativeResize(no, used);
+  const Eigen::MatrixXd& Dc = D;
+  const Eigen::MatrixXd V = D * D.transpose();
+  // The null spread of each q_i: the relative standard error of a sum of `used` squared terms,
+  // sqrt((kurtosis - 1) / (used - 1)), from the terms' own kurtosis (a few blocks that hold most of a parameter's
+  // information make it heavy-tailed), and never below the Gaussian sqrt(2 / (used - 1)).
+  const Eigen::VectorXd model_var = cov->diagonal();
+  std::vector<std::pair<int, double>> flagged;  // (coordinate, q)
+  double se_min = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < no; ++a) {
+    const int i = obs[a];
+    const Eigen::ArrayXd d2 = Dc.row(a).array().square();
+    const double m2 = d2.mean(), m4 = d2.square().mean();
+    const double kurtosis = m2 > 0 ? m4 / (m2 * m2) : 3.0;
+    const double se = std::sqrt(std::max(kurtosis - 1.0, 2.0) / (used - 1));
+    se_min = std::min(se_min, se);
+    const double q = V(a, a) / (reported_scale * model_var[i]);
+    if (q > 1.0 + 3.0 * se) flagged.push_back({i, q});
+  }
+  const double se = se_min;
+  std::sort(flagged.begin(), flagged.end(), [](const auto& x, const auto& y) { return x.second > y.second; });
+  // Where some parameter is beyond chance, the covariance becomes the larger of the reported one and the
+  // sandwich in every direction: with R = reported_scale C_OO = L L^T and L^-1 V L^-T = U diag(lambda) U^T,
+  //   C'_OO = L U diag(max(lambda_k, 1)) U^T L^T / reported_scale,
+  // so no combination of parameters becomes more certain than the model says, and where the images disagree more
+  // than the model allows the sandwich's variance holds, correlations with it (widening one coordinate after
+  // another, as the joint problem does, overshot it for parameters correlated with several widened ones: the
+  // Bouguet example's cy by 3.6x).
+  YAML::Node widened(YAML::NodeType::Map), moved(YAML::NodeType::Map);
+  int directions = 0;
+  if (!flagged.empty()) {
+    Eigen::MatrixXd R(no, no);
+    for (int a = 0; a < no; ++a)
+      for (int c = 0; c < no; ++c) R(a, c) = reported_scale * (*cov)(obs[a], obs[c]);
+    const Eigen::LLT<Eigen::MatrixXd> llt(R);
+    if (llt.info() == Eigen::Success) {
+      const Eigen::MatrixXd L = llt.matrixL();
+      const Eigen::MatrixXd W = L.triangularView<Eigen::Lower>().solve(
+          L.triangularView<Eigen::Lower>().solve(V).transpose());
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (W + W.transpose()));
+      Eigen::VectorXd lambda = es.eigenvalues();
+      for (Eigen::Index k = 0; k < lambda.size(); ++k) {
+        if (lambda[k] > 1.0) ++directions;
+        lambda[k] = std::max(lambda[k], 1.0);
+      }
+      const Eigen::MatrixXd LU = L * es.eigenvectors();
+      const Eigen::MatrixXd Rn = LU * lambda.asDiagonal() * LU.transpose();
+      for (int a = 0; a < no; ++a)
+        for (int c = 0; c < no; ++c) (*cov)(obs[a], obs[c]) = Rn(a, c) / reported_scale;
+      for (const auto& [i, q] : flagged) widened[names[i]] = std::sqrt(q);
+    } else {
+      flagged.clear();
+    }
+  }
+  for (int i = 0; i < nc; ++i)
+    if (model_var[i] > 0 && (*cov)(i, i) > model_var[i] * (1.0 + 1e-6))
+      moved[names[i]] = std::sqrt((*cov)(i, i) / model_var[i]);
+  node["method"] =
+      "cluster-robust sandwich over blocks of block_s of the images' stamps (each block's score and information with "
+      "its poses eliminated, CR2 leverage correction); where a parameter's sandwich variance exceeds the reported "
+      "one beyond 1 + 3 of its standard errors (from the terms' kurtosis; null_se: the smallest), the covariance "
+      "becomes the larger of the two in every direction";
+  node["block_s"] = block_ns * 1e-9;
+  node["blocks"] = used;
+  node["null_se"] = se;
+  node["widened"] = static_cast<int>(flagged.size());
+  node["directions_widened"] = directions;
+  node["sigma_factors"] = widened;
+  node["sigma_factors_with_correlated"] = moved;
+  if (!quiet && !flagged.empty())
+    std::fprintf(stderr,
+                 "time correlation: the images disagree beyond their corners' noise for %zu parameters (largest "
+                 "x%.2f, %s): %zu sigmas widened\n",
+                 flagged.size(), std::sqrt(flagged.front().second), names[flagged.front().first].c_str(),
+                 moved.size());
+  return node;
+}
+
+}  // namespace rigcal

@@ -168,6 +168,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
                       " for " + std::to_string(no) + " parameters): the sigmas are the model's";
     node["block_s"] = block_ns * 1e-9;
     node["blocks"] = used;
+    if (!quiet) std::fprintf(stderr, "time correlation: skipped, %s\n", node["skipped"].as<std::string>().c_str());
     return node;
   }
   D.conservativeResize(no, used);

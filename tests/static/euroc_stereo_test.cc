@@ -85,6 +85,20 @@ TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
   EXPECT_LT(dp.norm(), 3e-3);  // gross bound; issue 15's 1 mm / 0.1 deg is not met here (see the header)
   EXPECT_LT(dr_deg, 0.3);
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
+  // The corner errors of this recording are correlated between images far beyond their white noise: the shipped
+  // time-correlation check widens the sigmas (session 12: tz's by 4.1x, fx's by 19x), which brings EuRoC's tz
+  // from 30 of the model's sigmas to 7.
+  const YAML::Node tc = r.extra["time_correlation"];
+  ASSERT_TRUE(tc && tc["sigma_factors_with_correlated"]) << "no time_correlation node";
+  const YAML::Node f = tc["sigma_factors_with_correlated"];
+  for (const char* n : {"T_cam0_cam1.tz", "T_cam0_cam1.ry", "camera.fx", "cam1.camera.fx"}) {
+    ASSERT_TRUE(f[n]) << n << " not widened";
+    std::printf("  %-16s sigma widened x%.2f\n", n, f[n].as<double>());
+    EXPECT_GT(f[n].as<double>(), 2.0) << n;
+  }
+  const double dz = T_ref(2, 3) - T.p.z();
+  std::printf("EuRoC's tz - rigcal's: %+.3f mm = %.1f sigma (%.1f of the model's)\n", dz * 1e3,
+              dz / Sigma(r, "T_cam0_cam1.tz"), dz / Sigma(r, "T_cam0_cam1.tz") * f["T_cam0_cam1.tz"].as<double>());
 }
 
 TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {

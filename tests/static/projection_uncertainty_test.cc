@@ -151,6 +151,9 @@ TEST(ProjectionUncertainty, CameraOnlyMatchesMrcalOnBouguetCorners) {
     rigcal::StaticConfig c =
         rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only_bouguet.yaml");
     c.quiet = true;
+    // mrcal propagates independent corner noise: the model's covariance is compared (the shipped time-correlation
+    // check widens it 1.5-5.7x on these corners; README, Sigmas under errors correlated between images).
+    c.time_correlation.enabled = false;
     rigcal::ProjectionUncertaintyOptions o;
     o.range_m = range == "inf" ? std::numeric_limits<double>::infinity() : std::stod(range);
     o.grid_width = 16;

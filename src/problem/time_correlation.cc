@@ -40,7 +40,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   int64_t first = std::numeric_limits<int64_t>::max(), last = std::numeric_limits<int64_t>::min();
   for (const ResidualRecord& r : p.records()) {
     const int64_t t = stamp_ns(r);
-    if (t < 0) continue;
+    if (t == kNoStamp) continue;
     first = std::min(first, t);
     last = std::max(last, t);
   }
@@ -52,7 +52,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   if (span_ns / block_ns + 1 > kMaxBlocks) block_ns = span_ns / (kMaxBlocks - 1);
   const auto block_of = [&](const ResidualRecord& r) {
     const int64_t t = stamp_ns(r);
-    return t < 0 ? -1 : static_cast<int>(std::floor(static_cast<double>(t - first) / block_ns));
+    return t == kNoStamp ? -1 : static_cast<int>(std::floor(static_cast<double>(t - first) / block_ns));
   };
   const int width = information.elimination == Elimination::kBlockDiagonal ? information.block : 0;
   std::map<int, BlockSums> blocks;

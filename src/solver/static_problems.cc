@@ -823,7 +823,7 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
   const YAML::Node correlation = WidenForTimeCorrelation(
       *o.pb, StaticInformationOptions(c, false),
       [&](const ResidualRecord& rec) {
-        return rec.family == Family::kCorners ? d.images[in.ims[rec.index].index].stamp_ns : int64_t{-1};
+        return rec.family == Family::kCorners ? d.images[in.ims[rec.index].index].stamp_ns : kNoStamp;
       },
       m.tangent_names, scale2, c.time_correlation, c.quiet, &m.cov);
   const double t_cov = WallSeconds() - t_cov0;

@@ -22,12 +22,16 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "rigcal/problem/information.h"
 
 namespace rigcal {
+
+// What stamp_ns returns for a record that belongs to no image (left out of the blocks).
+constexpr int64_t kNoStamp = std::numeric_limits<int64_t>::min();
 
 struct TimeCorrelationOptions {
   bool enabled = true;
@@ -36,7 +40,7 @@ struct TimeCorrelationOptions {
 
 // Widens *cov (the Marginal's covariance, H^-1 of the problem's whitened residuals, reported as reported_scale
 // *cov) as above. `information` is the problem's covariance pass (its elimination: none, or block diagonal with one
-// pose per block); stamp_ns(record) gives the stamp of a record's image (or a negative value: the record left out);
+// pose per block); stamp_ns(record) gives the stamp of a record's image (or kNoStamp: the record left out);
 // `names` are cov's coordinates (BlockTable::CalibrationNames). Returns result.yaml's time_correlation node (with
 // what moved, or why it was skipped); a null node when options.enabled is false. Prints a line when
 // sigmas moved and !quiet.

@@ -29,6 +29,12 @@ struct PoseSums {
 
 }  // namespace
 
+void AddSigmaFactorsThatMoved(const Eigen::MatrixXd& C, const Eigen::VectorXd& before,
+                              const std::vector<std::string>& names, YAML::Node* out) {
+  for (Eigen::Index i = 0; i < C.rows(); ++i)
+    if (before[i] > 0 && C(i, i) > before[i] * (1.0 + 1e-6)) (*out)[names[i]] = std::sqrt(C(i, i) / before[i]);
+}
+
 YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& information,
                                    const std::function<int64_t(const ResidualRecord&)>& stamp_ns,
                                    const std::vector<std::string>& names, double reported_scale,
@@ -172,7 +178,6 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     return node;
   }
   D.conservativeResize(no, used);
-  const Eigen::MatrixXd& Dc = D;
   const Eigen::MatrixXd V = D * D.transpose();
   // The null spread of each q_i: the relative standard error of a sum of `used` squared terms,
   // sqrt((kurtosis - 1) / (used - 1)), from the terms' own kurtosis (a few blocks that hold most of a parameter's
@@ -182,7 +187,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   double se_min = std::numeric_limits<double>::infinity();
   for (int a = 0; a < no; ++a) {
     const int i = obs[a];
-    const Eigen::ArrayXd d2 = Dc.row(a).array().square();
+    const Eigen::ArrayXd d2 = D.row(a).array().square();
     const double m2 = d2.mean(), m4 = d2.square().mean();
     const double kurtosis = m2 > 0 ? m4 / (m2 * m2) : 3.0;
     const double se = std::sqrt(std::max(kurtosis - 1.0, 2.0) / (used - 1));
@@ -225,9 +230,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
       flagged.clear();
     }
   }
-  for (int i = 0; i < nc; ++i)
-    if (model_var[i] > 0 && (*cov)(i, i) > model_var[i] * (1.0 + 1e-6))
-      moved[names[i]] = std::sqrt((*cov)(i, i) / model_var[i]);
+  AddSigmaFactorsThatMoved(*cov, model_var, names, &moved);
   node["method"] =
       "cluster-robust sandwich over blocks of block_s of the images' stamps (each block's score and information with "
       "its poses eliminated, CR2 leverage correction); where a parameter's sandwich variance exceeds the reported "

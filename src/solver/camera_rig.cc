@@ -84,6 +84,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   for (int k = 0; k < n_cam; ++k) {
     StaticConfig ck = c;
     ck.projection_uncertainty.reset();
+    ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
     if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
     if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
                                d.camera_spec(k).detections_file.c_str());

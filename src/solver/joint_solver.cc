@@ -21,6 +21,7 @@
 #include "rigcal/models/imu_model.h"
 #include "rigcal/problem/convergence.h"
 #include "rigcal/problem/covariance_widening.h"
+#include "rigcal/problem/time_correlation.h"
 #include "rigcal/problem/observability.h"
 #include "rigcal/problem/result_builder.h"
 #include "rigcal/solver/projection_uncertainty.h"
@@ -864,14 +865,11 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
   if (C.rows() != bs.G[0].rows()) return node;
   const LongRunWidening w = WidenByLongRunScores(&C, bs.G[0], bs.rows[0], c.correlation_lags);
   const double se = w.null_se;
-  const Eigen::VectorXd& model_var = w.model_var;
   YAML::Node widened;
   for (const auto& [i, f] : w.flagged) widened[r->marg.tangent_names[i]] = f;
   // Every sigma that moved (the flagged ones by sqrt(q_i), the others by their correlation with them).
   YAML::Node moved;
-  for (Eigen::Index i = 0; i < C.rows(); ++i)
-    if (model_var[i] > 0 && C(i, i) > model_var[i] * (1.0 + 1e-6))
-      moved[r->marg.tangent_names[i]] = std::sqrt(C(i, i) / model_var[i]);
+  AddSigmaFactorsThatMoved(C, w.model_var, r->marg.tangent_names, &moved);
   node["null_se"] = se;
   node["widened"] = static_cast<int>(widened.size());
   node["sigma_factors"] = widened;

@@ -30,8 +30,8 @@ inline bool WidenAlongInformation(Eigen::MatrixXd* C, Eigen::Index i, double tar
   return true;
 }
 
-// Sigmas under errors correlated in time (the joint problem's time_correlation.parameters and the static problems'
-// covariance.time_correlation; README, Sigmas under errors correlated in time). C = H^-1 is the inverse information
+// Sigmas under errors correlated in time (the joint problem's time_correlation.parameters; README, Sigmas under
+// errors correlated in time; the static problems use the sandwich of problem/time_correlation.h instead). C = H^-1 is the inverse information
 // of the problem's whitened residuals, and the covariance reported is reported_scale C (a variance factor applied
 // after the solve; 1 when the weights already carry the noise). G (parameters x bins) holds the reduced scores of
 // the rows summed per bin of time (ComputeBinnedScores). With the Newey-West (Bartlett, `lags` bins) meat M of G,

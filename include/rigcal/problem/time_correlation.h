@@ -44,6 +44,11 @@ struct TimeCorrelationOptions {
 // `names` are cov's coordinates (BlockTable::CalibrationNames). Returns result.yaml's time_correlation node (with
 // what moved, or why it was skipped); a null node when options.enabled is false. Prints a line when
 // sigmas moved and !quiet.
+// Adds to *out, per coordinate i whose variance grew beyond `before` (by more than 1e-6 of it), names[i]: its sigma
+// factor sqrt(C_ii / before_i). result.yaml's sigma_factors_with_correlated of both time-correlation checks.
+void AddSigmaFactorsThatMoved(const Eigen::MatrixXd& C, const Eigen::VectorXd& before,
+                              const std::vector<std::string>& names, YAML::Node* out);
+
 YAML::Node WidenForTimeCorrelation(const Problem& problem, const InformationOptions& information,
                                    const std::function<int64_t(const ResidualRecord&)>& stamp_ns,
                                    const std::vector<std::string>& names, double reported_scale,

@@ -15,7 +15,9 @@ fixed_intrinsics: auto
 # Corner outliers (a bad detection, a corner on the wrong square): after a solve, sigma_robust = median(|e|) /
 # sqrt(2 ln 2) (px per coordinate), every corner with |e| > threshold_sigmas * sigma_robust rejected and the problem
 # solved again, until none is new (at most max_rounds). Listed in result.yaml outliers: (stamp, corner id, du, dv).
-outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10}
+# scale: image judges each image of >= 8 corners against its own spread when that is larger (at most 4 x
+# sigma_robust): the blurred frames of a moving camera scatter twice as widely and are not truncated; all: one scale.
+outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10, scale: image}
 
 # nominal:
 #   camera.intrinsics: [600, 600, 320, 240, 0, 0, 0, 0, 0]   # start value; default: Zhang's method

@@ -11,7 +11,7 @@ fixed_intrinsics: auto            # when estimated: k3 held at 0 or free as the 
                                   # a list holds exactly those entries at their start value
 
 # Corner outliers rejected beyond threshold_sigmas robust sigmas, solved again until none is new (camera_only.yaml).
-outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10}
+outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10, scale: image}
 
 # nominal:
 #   camera.intrinsics: [607.5931, 607.5750, 323.4628, 243.2553, 0, 0, 0, 0, 0]   # fx fy cx cy k1 k2 p1 p2 k3

@@ -1,5 +1,6 @@
 #include "rigcal/problem/outliers.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <yaml-cpp/yaml.h>
@@ -18,6 +19,7 @@ OutlierOptions ReadOutlierOptions(const YamlMap& root, OutlierOptions def) {
     m->Fail("threshold_sigmas", "must be a number > 1 (robust sigmas)");
   def.max_rounds = m->GetInt("max_rounds", def.max_rounds);
   if (def.max_rounds < 1) m->Fail("max_rounds", "must be >= 1");
+  def.per_image = m->GetEnum("scale", {"image", "all"}, def.per_image ? "image" : "all") == "image";
   return def;
 }
 
@@ -26,17 +28,36 @@ double RobustSigma2d(const std::vector<double>& norms) {
   return Median(norms) / std::sqrt(2.0 * std::log(2.0));
 }
 
+double ImageOutlierScale(const OutlierOptions& o, double sigma_all, const std::vector<double>& image_norms) {
+  if (!o.per_image || image_norms.size() < static_cast<size_t>(kMinCornersForImageScale)) return sigma_all;
+  const double own = RobustSigma2d(image_norms);
+  return std::min(std::max(sigma_all, own), kMaxImageScale * sigma_all);
+}
+
 YAML::Node OutlierNode(const OutlierLog& log) {
   YAML::Node n;
   n["reject"] = log.options.enabled;
   n["threshold_sigmas"] = log.options.threshold_sigmas;
-  n["rule"] = "|u_pred - u_meas| > threshold_sigmas * sigma_robust, sigma_robust = median(|e|) / sqrt(2 ln 2) "
-              "(px per coordinate); every corner classified again after each solve, until the set no longer changes";
+  n["scale"] = log.options.per_image ? "image" : "all";
+  n["rule"] =
+      log.options.per_image
+          ? "|u_pred - u_meas| > threshold_sigmas * sigma_i, sigma_i = min(max(sigma_robust, sigma_robust of the "
+            "image), 4 sigma_robust) for an image of >= 8 corners (else sigma_robust), sigma_robust = median(|e|) / "
+            "sqrt(2 ln 2) of all corners (px per coordinate); every corner classified again after each solve, until "
+            "the set no longer changes"
+          : "|u_pred - u_meas| > threshold_sigmas * sigma_robust, sigma_robust = median(|e|) / sqrt(2 ln 2) "
+            "(px per coordinate); every corner classified again after each solve, until the set no longer changes";
   n["rounds"] = log.rounds;
   YAML::Node sr(YAML::NodeType::Sequence);
   for (double s : log.sigma_robust) sr.push_back(s);
   sr.SetStyle(YAML::EmitterStyle::Flow);
   n["sigma_robust_px"] = sr;
+  if (log.options.per_image) {
+    YAML::Node own(YAML::NodeType::Sequence);
+    for (long k : log.images_own_scale) own.push_back(k);
+    own.SetStyle(YAML::EmitterStyle::Flow);
+    n["images_with_own_scale"] = own;  // per round: images judged against their own (larger) scale
+  }
   n["measurements"] = log.measurements;
   std::vector<RejectedCorner> all = log.rejected;
   all.insert(all.end(), log.dropped_rejected.begin(), log.dropped_rejected.end());

@@ -496,8 +496,8 @@ StaticInput Inliers(const CornerSets& cs) {
   return in;
 }
 
-// Classifies every corner of cs->full at the state s: an outlier when |e| > k sigma_robust (sigma_robust of all of
-// them), so a corner rejected while the fit was pulled by the others comes back once it fits. An image left with
+// Classifies every corner of cs->full at the state s: an outlier when |e| > k sigma_i (sigma_robust of all of
+// them, or with scale: image the image's own within [1, 4] times that; problem/outliers.h), so a corner rejected while the fit was pulled by the others comes back once it fits. An image left with
 // fewer than 4 inliers is dropped with its pose (and station) for good. Returns how many corners changed class;
 // log->rejected becomes the current outliers.
 long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* cs, StaticState* s, OutlierLog* log) {
@@ -507,14 +507,19 @@ long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* 
     for (const auto& r : im) norms.push_back(r.norm());
   const double sr = RobustSigma2d(norms);
   log->sigma_robust.push_back(sr);
-  const double lim = c.outliers.threshold_sigmas * sr;
   long changed = 0;
+  long own_scale = 0;
   std::vector<bool> keep_image(cs->full.ims.size(), true);
   log->rejected.clear();
   for (size_t i = 0; i < cs->full.ims.size(); ++i) {
     const ImageData& im = cs->full.ims[i];
     const int64_t stamp = d.images[im.index].stamp_ns;
     size_t inliers = 0;
+    std::vector<double> image_norms;
+    for (const auto& r : e[i]) image_norms.push_back(r.norm());
+    const double si = ImageOutlierScale(c.outliers, sr, image_norms);
+    own_scale += si > sr;
+    const double lim = c.outliers.threshold_sigmas * si;
     for (size_t j = 0; j < im.points.size(); ++j) {
       const bool out = !(e[i][j].norm() <= lim);
       changed += out != cs->outlier[i][j];
@@ -529,6 +534,7 @@ long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* 
     }
     if (inliers < 4) keep_image[i] = false;
   }
+  log->images_own_scale.push_back(own_scale);
   // Images dropped: their outliers stay listed (with the residual they had), the image is recorded.
   size_t w = 0;
   for (size_t i = 0; i < cs->full.ims.size(); ++i) {
@@ -578,10 +584,10 @@ StaticSolve SolveRejecting(const Dataset& d, const StaticConfig& c, const std::s
     const long changed = Reclassify(d, c, log->rounds, cs, s, log);
     if (!c.quiet)
       std::fprintf(stderr,
-                   "solve: %s outliers round %d: sigma_robust %.4f px, %zu corner(s) beyond %.1f sigma, %ld changed "
-                   "class%s\n",
-                   method, log->rounds, log->sigma_robust.back(), log->rejected.size(), c.outliers.threshold_sigmas,
-                   changed, changed > 0 ? "; solving again" : "");
+                   "solve: %s outliers round %d: sigma_robust %.4f px (%ld image(s) judged against their own larger "
+                   "spread), %zu corner(s) beyond %.1f sigma, %ld changed class%s\n",
+                   method, log->rounds, log->sigma_robust.back(), log->images_own_scale.back(), log->rejected.size(),
+                   c.outliers.threshold_sigmas, changed, changed > 0 ? "; solving again" : "");
     if (changed == 0) break;
     *in = Inliers(*cs);
     o = Solve(d, c, cfg, *in, method, s);

@@ -4,6 +4,9 @@
 //  - real corners (Bouguet's clicked corners, the OpenCV left*.jpg detections) with 3 % of them moved by 20-50 px
 //    in a random direction (as a bad detection does): fx, fy, cx, cy within 1 sigma of the clean solve's, at least
 //    90 % of the moved corners among the rejected and fewer than 1 % of the clean ones;
+//  - scale: image (problem/outliers.h) on known values, and on simulated views of which every third scatters three
+//    times as widely (a blurred frame): with the shipped scale: image the moved corners are rejected and almost no
+//    clean one, where one scale for all rejects a fifth of the blurred images' clean corners;
 //  - fixed_intrinsics: auto on simulated corners: k3 freed when the lens has one, held when it has none, and the
 //    evidence in result.yaml.
 #include <gtest/gtest.h>
@@ -63,8 +66,12 @@ TEST(Outliers, ReaderKeysAndTheirErrors) {
   EXPECT_EQ(o.threshold_sigmas, 5.0);
   EXPECT_EQ(o.max_rounds, 3);
   EXPECT_TRUE(read("{}\n").enabled);
+  EXPECT_TRUE(read("{}\n").per_image);
+  EXPECT_FALSE(read("outliers: {scale: all}\n").per_image);
+  EXPECT_TRUE(read("outliers: {scale: image}\n").per_image);
   for (const char* bad : {"outliers: {threshold_sigmas: 0.5}\n", "outliers: {max_rounds: 0}\n",
-                          "outliers: {rejct: true}\n", "outliers: {threshold_sigmas: .nan}\n"}) {
+                          "outliers: {rejct: true}\n", "outliers: {threshold_sigmas: .nan}\n",
+                          "outliers: {scale: images}\n"}) {
     try {
       read(bad);
       ADD_FAILURE() << "accepted: " << bad;
@@ -73,6 +80,20 @@ TEST(Outliers, ReaderKeysAndTheirErrors) {
       EXPECT_NE(std::string(e.what()).find("outliers"), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(Outliers, ImageScaleOnKnownValues) {
+  const double s = std::sqrt(2.0 * std::log(2.0));  // norms of median s: an image of sigma_robust 1
+  const std::vector<double> unit(9, s), twice(9, 2.0 * s), far(9, 10.0 * s), small(9, 0.5 * s), few(7, 3.0 * s);
+  rigcal::OutlierOptions o;
+  EXPECT_TRUE(o.per_image);  // the default
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, unit), 1.0, 1e-12);
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, twice), 2.0, 1e-12);
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, far), rigcal::kMaxImageScale, 1e-12);  // capped
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, small), 1.0, 1e-12);  // never stricter than one scale
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, few), 1.0, 1e-12);    // 7 corners: too few for its own
+  o.per_image = false;
+  EXPECT_NEAR(rigcal::ImageOutlierScale(o, 1.0, twice), 1.0, 1e-12);
 }
 
 // cam0_corners.csv rows: stamp, id, u, v (the header kept as it is).
@@ -207,6 +228,100 @@ TEST(Outliers, OpenCvLeftImagesWithThreePercentMovedAreRejectedAndTheIntrinsicsH
                       " --glob 'left*.jpg' --chessboard 9x6 --square 0.025 --quiet --out " + ds),
             0);
   ExpectOutliersRejected(ds, "outliers_left");
+}
+
+// ---- scale: image on views of unequal noise ----
+
+// 30 simulated views (10x8 board): every third with 0.6 px noise (a blurred frame), the others 0.2 px; 1 % of the
+// corners moved by 4-8 px (20-40 sharp sigmas). Solved with the shipped configuration (scale: image) and with it
+// changed to scale: all.
+TEST(Outliers, ImageScaleKeepsTheBlurredImagesCornersAndStillRejectsTheMovedOnes) {
+  const double intr[9] = {800, 805, 640, 480, -0.25, 0.08, 1e-3, -5e-4, 0.0};
+  rigcal_test::BoardViews o;
+  o.n = 30;
+  o.sigma_px = 0.0;
+  o.seed = 21;
+  o.spread_x = 0.25;
+  o.spread_y = 0.18;
+  o.distance = 0.6;
+  o.distance_spread = 0.15;
+  o.first_stamp_ns = 1700000000000000000LL;
+  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, o);
+  d.name = "sim_blurred";
+  d.noise.corner_px = 0.2;
+  std::mt19937 rng(22);
+  std::normal_distribution<double> N(0.0, 1.0);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::set<std::pair<long long, int>> moved, blurred;
+  for (size_t i = 0; i < d.images.size(); ++i) {
+    rigcal::ImageObs& im = d.images[i];
+    const double sigma = i % 3 == 0 ? 0.6 : 0.2;
+    for (size_t k = 0; k < im.uv.size(); ++k) {
+      im.uv[k] += sigma * Eigen::Vector2d(N(rng), N(rng));
+      if (sigma > 0.3) blurred.insert({im.stamp_ns, im.ids[k]});
+      if (U(rng) < 0.01) {
+        const double r = 4.0 + 4.0 * U(rng), a = 2.0 * M_PI * U(rng);
+        im.uv[k] += r * Eigen::Vector2d(std::cos(a), std::sin(a));
+        moved.insert({im.stamp_ns, im.ids[k]});
+      }
+    }
+  }
+  const std::string ds = FreshDir("outliers_blurred");
+  fs::create_directories(ds);
+  rigcal::WriteDataset(d, ds);
+  std::string shipped;
+  {
+    std::ifstream f(kShipped);
+    shipped.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  }
+  const std::string key = "scale: image}";
+  ASSERT_NE(shipped.find(key), std::string::npos) << "the shipped camera_only.yaml no longer says " << key;
+  const std::string all_cfg = ds + "_all.yaml";
+  {
+    std::string t = shipped;
+    t.replace(t.find(key), key.size(), "scale: all}");
+    std::ofstream(all_cfg) << t;
+  }
+  long total = 0;
+  for (const auto& im : d.images) total += static_cast<long>(im.uv.size());
+  struct Count {
+    long moved = 0, blurred_clean = 0, sharp_clean = 0;
+  };
+  const auto solve = [&](const std::string& cfg, const std::string& tag, rigcal::Result* r) {
+    const std::string out = FreshDir(tag);
+    EXPECT_EQ(RunRigcal("solve " + ds + "/problem.yaml --config " + cfg + " --out " + out + " --quiet"), 0);
+    const YAML::Node y = YAML::LoadFile(out + "/result.yaml");
+    Count c;
+    for (const auto& row : y["outliers"]["rejected"]) {
+      const std::pair<long long, int> k{row[0].as<long long>(), row[1].as<int>()};
+      if (moved.count(k))
+        ++c.moved;
+      else
+        ++(blurred.count(k) ? c.blurred_clean : c.sharp_clean);
+    }
+    *r = rigcal::ReadResult(out + "/result.yaml");
+    return c;
+  };
+  rigcal::Result img, all;
+  const Count ci = solve(kShipped, "outliers_blurred_image", &img);
+  const Count ca = solve(all_cfg, "outliers_blurred_all", &all);
+  const double nb = static_cast<double>(blurred.size()), ns = static_cast<double>(total) - nb;
+  std::printf("%ld corners, %zu moved, %zu in blurred images\n", total, moved.size(), blurred.size());
+  for (const auto& [name, c] : {std::make_pair("image", ci), std::make_pair("all", ca)})
+    std::printf("  scale: %-5s rejected %ld of the moved, %ld clean blurred (%.2f %%), %ld clean sharp (%.3f %%)\n", name,
+                c.moved, c.blurred_clean, 100.0 * c.blurred_clean / nb, c.sharp_clean, 100.0 * c.sharp_clean / ns);
+  EXPECT_GE(ci.moved, static_cast<long>(std::ceil(0.9 * static_cast<double>(moved.size()))));
+  EXPECT_LT(static_cast<double>(ci.blurred_clean), 0.005 * nb);
+  EXPECT_LT(static_cast<double>(ci.sharp_clean), 0.005 * ns);
+  EXPECT_GT(static_cast<double>(ca.blurred_clean), 0.05 * nb);  // what the single scale does to them
+  for (int k = 0; k < 4; ++k) {
+    const std::string n = std::string("camera.") + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+    const rigcal::Estimate& e = rigcal_test::Get(img, n);
+    ASSERT_TRUE(e.sigma) << n;
+    std::printf("  %s: true %.3f, scale image %.3f +- %.3f (%+.2f sigma), scale all %.3f\n", n.c_str(), intr[k],
+                e.value, *e.sigma, (e.value - intr[k]) / *e.sigma, rigcal_test::Get(all, n).value);
+    EXPECT_LT(std::abs(e.value - intr[k]), 4.5 * *e.sigma) << n;
+  }
 }
 
 // ---- fixed_intrinsics: auto on simulated corners (a 10x8 board, 25 views, 0.2 px noise) ----

@@ -1,0 +1,2 @@
+format: rigcal-hand-eye-1
+outliers: {reject: true, scale: all}

@@ -37,8 +37,10 @@ init:
 # block; a 20 Hz recording: 20 images), and a cluster-robust sandwich over the blocks measures how much the
 # estimates vary; where a parameter's sandwich variance exceeds its reported one beyond chance (3 standard errors)
 # the covariance becomes the larger of the two in every direction. Nothing moves when the errors are independent;
-# what moved is in result.yaml time_correlation:.
-covariance: {time_correlation: true, correlation_block: 1.0}   # s
+# what moved is in result.yaml time_correlation:. correlation_lags: blocks up to that many apart enter with Bartlett
+# weights (Newey-West, as configs/camera_imu.yaml's check), for errors that persist over a stretch of a recording
+# (or neighbouring images of a folder); 0: each block on its own.
+covariance: {time_correlation: true, correlation_block: 1.0, correlation_lags: 4}   # s, blocks
 
 solver:
   max_iterations: 200

@@ -157,6 +157,12 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   const Eigen::MatrixXd S_mhalf =
       es_s.eigenvectors() * es_s.eigenvalues().cwiseInverse().cwiseSqrt().asDiagonal() * es_s.eigenvectors().transpose();
   Eigen::MatrixXd D(no, G);
+  std::vector<int> col_block;  // D's column -> its block of time (for the lags)
+  std::vector<int> block_index(G);
+  {
+    int k = 0;
+    for (const auto& [b, bs] : blocks) block_index[k++] = b;
+  }
   int used = 0;
   for (int k = 0; k < G; ++k) {
     const Eigen::MatrixXd Mb = S_mhalf * So[k] * S_mhalf;
@@ -165,6 +171,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     if (es.info() != Eigen::Success || es.eigenvalues().maxCoeff() > 0.99) continue;
     const Eigen::VectorXd a = (Eigen::VectorXd::Ones(no) - es.eigenvalues().cwiseMax(0.0)).cwiseInverse().cwiseSqrt();
     D.col(used++) = S_mhalf * (es.eigenvectors() * (a.asDiagonal() * (es.eigenvectors().transpose() * (S_mhalf * so[k]))));
+    col_block.push_back(block_index[k]);
   }
   // A sandwich over G blocks has rank at most G, and its figures are noisy when G is small: with fewer than
   // max(10, parameters + 2) blocks the check says so and leaves the covariance as it is.
@@ -178,10 +185,31 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     return node;
   }
   D.conservativeResize(no, used);
-  const Eigen::MatrixXd V = D * D.transpose();
+  // Errors that persist beyond one block (a stretch of a recording): the Bartlett (Newey-West) weights over `lags`
+  // blocks of time, as the joint problem's check, w_l = 1 - l / (lags + 1):
+  //   V = sum_b u_b u_b^T + sum_{l=1..lags} w_l sum_{b' - b = l} (u_b u_b'^T + u_b' u_b^T),
+  // positive semidefinite for any scores. lags = 0 is the plain cluster sandwich.
+  Eigen::MatrixXd V = D * D.transpose();
+  const int lags = std::max(0, options.lags);
+  double w2 = 0;  // sum_l w_l^2
+  if (lags > 0) {
+    std::map<int, int> col_of;
+    for (int k = 0; k < used; ++k) col_of[col_block[k]] = k;
+    for (int l = 1; l <= lags; ++l) {
+      const double w = 1.0 - static_cast<double>(l) / (lags + 1);
+      w2 += w * w;
+      Eigen::MatrixXd X = Eigen::MatrixXd::Zero(no, no);
+      for (int k = 0; k < used; ++k) {
+        const auto it = col_of.find(col_block[k] + l);
+        if (it != col_of.end()) X.noalias() += D.col(k) * D.col(it->second).transpose();
+      }
+      V += w * (X + X.transpose());
+    }
+  }
   // The null spread of each q_i: the relative standard error of a sum of `used` squared terms,
   // sqrt((kurtosis - 1) / (used - 1)), from the terms' own kurtosis (a few blocks that hold most of a parameter's
-  // information make it heavy-tailed), and never below the Gaussian sqrt(2 / (used - 1)).
+  // information make it heavy-tailed), and never below the Gaussian sqrt(2 / (used - 1)); the lag terms add
+  // 4 sum_l w_l^2 / (used - 1) (a product of two independent scores has the variance of their squares' mean).
   const Eigen::VectorXd model_var = cov->diagonal();
   std::vector<std::pair<int, double>> flagged;  // (coordinate, q)
   double se_min = std::numeric_limits<double>::infinity();
@@ -190,7 +218,7 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     const Eigen::ArrayXd d2 = D.row(a).array().square();
     const double m2 = d2.mean(), m4 = d2.square().mean();
     const double kurtosis = m2 > 0 ? m4 / (m2 * m2) : 3.0;
-    const double se = std::sqrt(std::max(kurtosis - 1.0, 2.0) / (used - 1));
+    const double se = std::sqrt((std::max(kurtosis - 1.0, 2.0) + 4.0 * w2) / (used - 1));
     se_min = std::min(se_min, se);
     const double q = V(a, a) / (reported_scale * model_var[i]);
     if (q > 1.0 + 3.0 * se) flagged.push_back({i, q});
@@ -233,11 +261,12 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   AddSigmaFactorsThatMoved(*cov, model_var, names, &moved);
   node["method"] =
       "cluster-robust sandwich over blocks of block_s of the images' stamps (each block's score and information with "
-      "its poses eliminated, CR2 leverage correction); where a parameter's sandwich variance exceeds the reported "
+      "its poses eliminated, CR2 leverage correction; Bartlett weights over `lags` neighbouring blocks); where a parameter's sandwich variance exceeds the reported "
       "one beyond 1 + 3 of its standard errors (from the terms' kurtosis; null_se: the smallest), the covariance "
       "becomes the larger of the two in every direction";
   node["block_s"] = block_ns * 1e-9;
   node["blocks"] = used;
+  node["lags"] = lags;
   node["null_se"] = se;
   node["widened"] = static_cast<int>(flagged.size());
   node["directions_widened"] = directions;

@@ -958,6 +958,8 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     tc.enabled = cv->GetBool("time_correlation", tc.enabled);
     tc.block_s = cv->GetDouble("correlation_block", tc.block_s);
     if (!(tc.block_s >= 1e-3 && tc.block_s <= 1e6)) cv->Fail("correlation_block", "must be in [0.001, 1e6] s");
+    tc.lags = cv->GetInt("correlation_lags", tc.lags);
+    if (tc.lags < 0 || tc.lags > 1000) cv->Fail("correlation_lags", "must be in [0, 1000] blocks");
   }
   if (auto pu = root.GetOptionalMap("projection_uncertainty")) {
     if (!pu->GetBool("enabled", true)) {

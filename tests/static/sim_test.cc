@@ -230,12 +230,18 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
   const rigcal::StaticConfig shipped =
       rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml");
   EXPECT_TRUE(shipped.time_correlation.enabled);
+  EXPECT_EQ(shipped.time_correlation.lags, 4);
+  EXPECT_EQ(def.time_correlation.lags, 0);  // without the key: each block on its own
+  EXPECT_TRUE(shipped.outliers.per_image);
   const rigcal::StaticConfig off = rigcal::LoadStaticConfig(rigcal_test::WriteText(
-      dir + "/off.yaml", "format: rigcal-camera-only-1\ncovariance: {time_correlation: false, correlation_block: 5}\n"));
+      dir + "/off.yaml",
+      "format: rigcal-camera-only-1\ncovariance: {time_correlation: false, correlation_block: 5, correlation_lags: 2}\n"));
   EXPECT_FALSE(off.time_correlation.enabled);
   EXPECT_DOUBLE_EQ(off.time_correlation.block_s, 5.0);
+  EXPECT_EQ(off.time_correlation.lags, 2);
   for (const char* bad : {"covariance: {correlation_block: 0}", "covariance: {correlation_block: .nan}",
-                          "covariance: {correlation_lags: 4}"}) {
+                          "covariance: {correlation_lags: -1}", "covariance: {correlation_lags: 1001}",
+                          "covariance: {correlation_lag: 4}"}) {
     try {
       rigcal::LoadStaticConfig(
           rigcal_test::WriteText(dir + "/bad.yaml", std::string("format: rigcal-camera-only-1\n") + bad + "\n"));
@@ -243,9 +249,8 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
     } catch (const rigcal::InputError& e) {
       const std::string m = e.what();
       EXPECT_NE(m.find("line 2"), std::string::npos) << m;
-      EXPECT_NE(m.find(std::string(bad).find("lags") != std::string::npos ? "correlation_lags" : "correlation_block"),
-                std::string::npos)
-          << m;
+      const std::string b = bad, key = b.substr(b.find('{') + 1, b.find(':', b.find('{')) - b.find('{') - 1);
+      EXPECT_NE(m.find("covariance." + key), std::string::npos) << m;
     }
   }
 }

@@ -10,7 +10,9 @@
 // cluster-robust (sandwich) covariance over the blocks with the CR2 leverage correction (Bell and McCaffrey 2002):
 //   u_b = S^-1/2 (I - S^-1/2 S_b S^-1/2)^-1/2 S^-1/2 s_b,    V = sum_b u_b u_b^T
 // (S_b, s_b: block b's information and score with its board poses eliminated; S = sum_b S_b). Under independent
-// errors V is unbiased. Per parameter q_i = V_ii / reported variance; where some q_i exceeds 1 + 3 of its standard
+// errors V is unbiased. With `lags` > 0 the products of blocks up to `lags` apart enter with Bartlett weights
+// w_l = 1 - l / (lags + 1) (Newey-West, as the joint problem's check), for errors that persist over a stretch of a
+// recording longer than one block. Per parameter q_i = V_ii / reported variance; where some q_i exceeds 1 + 3 of its standard
 // errors (from the terms' kurtosis, at least the Gaussian sqrt(2 / (G - 1)), G blocks) the covariance becomes the
 // larger of the reported one and V in every direction: no combination of parameters becomes more certain than the
 // model says. With independent errors nothing moves but by chance. With fewer than max(10, parameters + 2) blocks
@@ -36,6 +38,7 @@ constexpr int64_t kNoStamp = std::numeric_limits<int64_t>::min();
 struct TimeCorrelationOptions {
   bool enabled = true;
   double block_s = 1.0;  // s
+  int lags = 0;          // blocks (Bartlett window); 0: each block on its own
 };
 
 // Widens *cov (the Marginal's covariance, H^-1 of the problem's whitened residuals, reported as reported_scale

@@ -230,6 +230,20 @@ TEST(Outliers, OpenCvLeftImagesWithThreePercentMovedAreRejectedAndTheIntrinsicsH
   ExpectOutliersRejected(ds, "outliers_left");
 }
 
+// Views of a 10x8 board close enough (distance +- 0.15 m) that it reaches the image corners.
+rigcal_test::BoardViews CloseViews(int n, double sigma_px, unsigned seed, double distance) {
+  rigcal_test::BoardViews o;
+  o.n = n;
+  o.sigma_px = sigma_px;
+  o.seed = seed;
+  o.spread_x = 0.25;
+  o.spread_y = 0.18;
+  o.distance = distance;
+  o.distance_spread = 0.15;
+  o.first_stamp_ns = 1700000000000000000LL;
+  return o;
+}
+
 // ---- scale: image on views of unequal noise ----
 
 // 30 simulated views (10x8 board): every third with 0.6 px noise (a blurred frame), the others 0.2 px; 1 % of the
@@ -237,16 +251,7 @@ TEST(Outliers, OpenCvLeftImagesWithThreePercentMovedAreRejectedAndTheIntrinsicsH
 // changed to scale: all.
 TEST(Outliers, ImageScaleKeepsTheBlurredImagesCornersAndStillRejectsTheMovedOnes) {
   const double intr[9] = {800, 805, 640, 480, -0.25, 0.08, 1e-3, -5e-4, 0.0};
-  rigcal_test::BoardViews o;
-  o.n = 30;
-  o.sigma_px = 0.0;
-  o.seed = 21;
-  o.spread_x = 0.25;
-  o.spread_y = 0.18;
-  o.distance = 0.6;
-  o.distance_spread = 0.15;
-  o.first_stamp_ns = 1700000000000000000LL;
-  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, o);
+  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, CloseViews(30, 0.0, 21, 0.6));
   d.name = "sim_blurred";
   d.noise.corner_px = 0.2;
   std::mt19937 rng(22);
@@ -329,16 +334,7 @@ TEST(Outliers, ImageScaleKeepsTheBlurredImagesCornersAndStillRejectsTheMovedOnes
 // Writes a camera-only dataset of the lens `intr` (pinhole-radtan) into `dir`: 25 views, 0.2 px, close enough
 // (0.55 +- 0.15 m) that the board reaches the image corners, where k3 shows.
 void WriteSimulated(const std::string& dir, const double* intr, unsigned seed) {
-  rigcal_test::BoardViews o;
-  o.n = 25;
-  o.sigma_px = 0.2;
-  o.seed = seed;
-  o.spread_x = 0.25;
-  o.spread_y = 0.18;
-  o.distance = 0.55;
-  o.distance_spread = 0.15;
-  o.first_stamp_ns = 1700000000000000000LL;
-  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, o);
+  rigcal::Dataset d = rigcal_test::SimulateBoardViews(intr, CloseViews(25, 0.2, seed, 0.55));
   d.name = "sim_lens";
   rigcal::WriteDataset(d, dir);
 }

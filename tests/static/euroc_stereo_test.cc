@@ -86,8 +86,8 @@ TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
   EXPECT_LT(dr_deg, 0.3);
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
   // The corner errors of this recording are correlated between images far beyond their white noise: the shipped
-  // time-correlation check widens the sigmas (session 12: tz's by 4.1x, fx's by 19x), which brings EuRoC's tz
-  // from 30 of the model's sigmas to 7.
+  // time-correlation check widens the sigmas (session 13, with 4 lags: tz's by 5.0x, ry's by 4.4x, fx's by 24x),
+  // which brings EuRoC's tz from 26 of the model's sigmas to 5 (session 12, without lags: 30 to 7).
   const YAML::Node tc = r.extra["time_correlation"];
   ASSERT_TRUE(tc && tc["sigma_factors_with_correlated"]) << "no time_correlation node";
   const YAML::Node f = tc["sigma_factors_with_correlated"];

@@ -261,9 +261,10 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   AddSigmaFactorsThatMoved(*cov, model_var, names, &moved);
   node["method"] =
       "cluster-robust sandwich over blocks of block_s of the images' stamps (each block's score and information with "
-      "its poses eliminated, CR2 leverage correction; Bartlett weights over `lags` neighbouring blocks); where a parameter's sandwich variance exceeds the reported "
-      "one beyond 1 + 3 of its standard errors (from the terms' kurtosis; null_se: the smallest), the covariance "
-      "becomes the larger of the two in every direction";
+      "its poses eliminated, CR2 leverage correction; Bartlett weights over `lags` neighbouring blocks); where a "
+      "parameter's sandwich variance exceeds the reported one beyond 1 + 3 of its standard errors (from the terms' "
+      "kurtosis and the lags; null_se: the smallest), the covariance becomes the larger of the two in every "
+      "direction";
   node["block_s"] = block_ns * 1e-9;
   node["blocks"] = used;
   node["lags"] = lags;

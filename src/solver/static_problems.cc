@@ -497,9 +497,10 @@ StaticInput Inliers(const CornerSets& cs) {
 }
 
 // Classifies every corner of cs->full at the state s: an outlier when |e| > k sigma_i (sigma_robust of all of
-// them, or with scale: image the image's own within [1, 4] times that; problem/outliers.h), so a corner rejected while the fit was pulled by the others comes back once it fits. An image left with
-// fewer than 4 inliers is dropped with its pose (and station) for good. Returns how many corners changed class;
-// log->rejected becomes the current outliers.
+// them, or with scale: image the image's own within [1, 4] times that; problem/outliers.h), so a corner rejected
+// while the fit was pulled by the others comes back once it fits. An image left with fewer than 4 inliers is
+// dropped with its pose (and station) for good. Returns how many corners changed class; log->rejected becomes the
+// current outliers.
 long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* cs, StaticState* s, OutlierLog* log) {
   const auto e = CornerResiduals(c, *s, cs->full);
   std::vector<double> norms;

@@ -313,8 +313,9 @@ TEST(Outliers, ImageScaleKeepsTheBlurredImagesCornersAndStillRejectsTheMovedOnes
   const double nb = static_cast<double>(blurred.size()), ns = static_cast<double>(total) - nb;
   std::printf("%ld corners, %zu moved, %zu in blurred images\n", total, moved.size(), blurred.size());
   for (const auto& [name, c] : {std::make_pair("image", ci), std::make_pair("all", ca)})
-    std::printf("  scale: %-5s rejected %ld of the moved, %ld clean blurred (%.2f %%), %ld clean sharp (%.3f %%)\n", name,
-                c.moved, c.blurred_clean, 100.0 * c.blurred_clean / nb, c.sharp_clean, 100.0 * c.sharp_clean / ns);
+    std::printf("  scale: %-5s rejected %ld of the moved, %ld clean blurred (%.2f %%), %ld clean sharp (%.3f %%)\n",
+                name, c.moved, c.blurred_clean, 100.0 * c.blurred_clean / nb, c.sharp_clean,
+                100.0 * c.sharp_clean / ns);
   EXPECT_GE(ci.moved, static_cast<long>(std::ceil(0.9 * static_cast<double>(moved.size()))));
   EXPECT_LT(static_cast<double>(ci.blurred_clean), 0.005 * nb);
   EXPECT_LT(static_cast<double>(ci.sharp_clean), 0.005 * ns);

@@ -235,7 +235,8 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
   EXPECT_TRUE(shipped.outliers.per_image);
   const rigcal::StaticConfig off = rigcal::LoadStaticConfig(rigcal_test::WriteText(
       dir + "/off.yaml",
-      "format: rigcal-camera-only-1\ncovariance: {time_correlation: false, correlation_block: 5, correlation_lags: 2}\n"));
+      "format: rigcal-camera-only-1\n"
+      "covariance: {time_correlation: false, correlation_block: 5, correlation_lags: 2}\n"));
   EXPECT_FALSE(off.time_correlation.enabled);
   EXPECT_DOUBLE_EQ(off.time_correlation.block_s, 5.0);
   EXPECT_EQ(off.time_correlation.lags, 2);

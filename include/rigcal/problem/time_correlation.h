@@ -12,11 +12,11 @@
 // (S_b, s_b: block b's information and score with its board poses eliminated; S = sum_b S_b). Under independent
 // errors V is unbiased. With `lags` > 0 the products of blocks up to `lags` apart enter with Bartlett weights
 // w_l = 1 - l / (lags + 1) (Newey-West, as the joint problem's check), for errors that persist over a stretch of a
-// recording longer than one block. Per parameter q_i = V_ii / reported variance; where some q_i exceeds 1 + 3 of its standard
-// errors (from the terms' kurtosis, at least the Gaussian sqrt(2 / (G - 1)), G blocks) the covariance becomes the
-// larger of the reported one and V in every direction: no combination of parameters becomes more certain than the
-// model says. With independent errors nothing moves but by chance. With fewer than max(10, parameters + 2) blocks
-// (a hand-eye set of 8 stations) the check is skipped and says so.
+// recording longer than one block. Per parameter q_i = V_ii / reported variance; where some q_i exceeds 1 + 3 of
+// its standard errors (from the terms' kurtosis and the lags, at least the Gaussian sqrt(2 / (G - 1)), G blocks)
+// the covariance becomes the larger of the reported one and V in every direction: no combination of parameters
+// becomes more certain than the model says. With independent errors nothing moves but by chance. With fewer than
+// max(10, parameters + 2) blocks (a hand-eye set of 8 stations) the check is skipped and says so.
 #pragma once
 
 #include <yaml-cpp/yaml.h>

@@ -189,22 +189,15 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   // blocks of time, as the joint problem's check, w_l = 1 - l / (lags + 1):
   //   V = sum_b u_b u_b^T + sum_{l=1..lags} w_l sum_{b' - b = l} (u_b u_b'^T + u_b' u_b^T),
   // positive semidefinite for any scores. lags = 0 is the plain cluster sandwich.
-  Eigen::MatrixXd V = D * D.transpose();
   const int lags = std::max(0, options.lags);
-  double w2 = 0;  // sum_l w_l^2
-  if (lags > 0) {
-    std::map<int, int> col_of;
-    for (int k = 0; k < used; ++k) col_of[col_block[k]] = k;
-    for (int l = 1; l <= lags; ++l) {
-      const double w = 1.0 - static_cast<double>(l) / (lags + 1);
-      w2 += w * w;
-      Eigen::MatrixXd X = Eigen::MatrixXd::Zero(no, no);
-      for (int k = 0; k < used; ++k) {
-        const auto it = col_of.find(col_block[k] + l);
-        if (it != col_of.end()) X.noalias() += D.col(k) * D.col(it->second).transpose();
-      }
-      V += w * (X + X.transpose());
-    }
+  Eigen::MatrixXd V;
+  if (lags == 0) {
+    V = D * D.transpose();
+  } else {  // the scores in time order, a zero column for a block without one (NeweyWestMeat pairs columns)
+    const int first_block = col_block.front();
+    Eigen::MatrixXd T = Eigen::MatrixXd::Zero(no, col_block.back() - first_block + 1);
+    for (int k = 0; k < used; ++k) T.col(col_block[k] - first_block) = D.col(k);
+    V = NeweyWestMeat(T, lags);
   }
   // The null spread of each q_i: the relative standard error of a sum of `used` squared terms,
   // sqrt((kurtosis - 1) / (used - 1)), from the terms' own kurtosis (a few blocks that hold most of a parameter's
@@ -218,7 +211,9 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     const Eigen::ArrayXd d2 = D.row(a).array().square();
     const double m2 = d2.mean(), m4 = d2.square().mean();
     const double kurtosis = m2 > 0 ? m4 / (m2 * m2) : 3.0;
-    const double se = std::sqrt((std::max(kurtosis - 1.0, 2.0) + 4.0 * w2) / (used - 1));
+    // (max(kurtosis - 1, 2) + 4 sum_l w_l^2) / (used - 1), the Gaussian part being NeweyWestNullSpread's.
+    const double nw = NeweyWestNullSpread(lags, used - 1);
+    const double se = std::sqrt((std::max(kurtosis - 1.0, 2.0) - 2.0) / (used - 1) + nw * nw);
     se_min = std::min(se_min, se);
     const double q = V(a, a) / (reported_scale * model_var[i]);
     if (q > 1.0 + 3.0 * se) flagged.push_back({i, q});

@@ -503,9 +503,13 @@ StaticInput Inliers(const CornerSets& cs) {
 // current outliers.
 long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* cs, StaticState* s, OutlierLog* log) {
   const auto e = CornerResiduals(c, *s, cs->full);
+  std::vector<std::vector<double>> image_norms(e.size());  // |e| per image, and of all images
   std::vector<double> norms;
-  for (const auto& im : e)
-    for (const auto& r : im) norms.push_back(r.norm());
+  for (size_t i = 0; i < e.size(); ++i)
+    for (const auto& r : e[i]) {
+      image_norms[i].push_back(r.norm());
+      norms.push_back(image_norms[i].back());
+    }
   const double sr = RobustSigma2d(norms);
   log->sigma_robust.push_back(sr);
   long changed = 0;
@@ -516,13 +520,11 @@ long Reclassify(const Dataset& d, const StaticConfig& c, int round, CornerSets* 
     const ImageData& im = cs->full.ims[i];
     const int64_t stamp = d.images[im.index].stamp_ns;
     size_t inliers = 0;
-    std::vector<double> image_norms;
-    for (const auto& r : e[i]) image_norms.push_back(r.norm());
-    const double si = ImageOutlierScale(c.outliers, sr, image_norms);
+    const double si = ImageOutlierScale(c.outliers, sr, image_norms[i]);
     own_scale += si > sr;
     const double lim = c.outliers.threshold_sigmas * si;
     for (size_t j = 0; j < im.points.size(); ++j) {
-      const bool out = !(e[i][j].norm() <= lim);
+      const bool out = !(image_norms[i][j] <= lim);
       changed += out != cs->outlier[i][j];
       cs->outlier[i][j] = out;
       if (!out) {

@@ -80,7 +80,8 @@ double ValueOr(const Result& r, const std::string& name, double def) {
 std::pair<int64_t, int64_t> PcSpan(const Dataset& d) {
   int64_t lo = std::numeric_limits<int64_t>::max(), hi = std::numeric_limits<int64_t>::min();
   auto see = [&](int64_t t) { lo = std::min(lo, t), hi = std::max(hi, t); };
-  for (const auto& im : d.images) see(im.stamp_ns);
+  for (int k = 0; k < d.camera_count(); ++k)
+    for (const auto& im : d.images_of(k)) see(im.stamp_ns);
   for (const auto& s : d.imu) see(s.stamp_ns);
   for (const auto& p : d.target_poses) see(p.stamp_ns);
   if (lo > hi) throw InputError(d.problem_file, "", "crossval: the dataset has no camera, IMU or target-pose stamps");
@@ -92,12 +93,19 @@ bool Continuous(const Dataset& d) {
   return d.has_imu() || d.has_target_poses() || (d.has_robot() && !d.robot_discrete);
 }
 
+// The instants of the images of every camera (several cameras: one instant per stamp), in order.
+std::set<int64_t> ImageInstants(const Dataset& d) {
+  std::set<int64_t> stamps;
+  for (int k = 0; k < d.camera_count(); ++k)
+    for (const auto& im : d.images_of(k)) stamps.insert(im.stamp_ns);
+  return stamps;
+}
+
 // The default cut: the middle of the PC recording, or for stations and image sets the stamp that leaves
-// half of the images (rounded down) before it.
+// half of the instants (rounded down) before it.
 int64_t DefaultCut(const Dataset& d, int64_t first, int64_t last) {
   if (Continuous(d)) return first + (last - first) / 2;
-  std::set<int64_t> stamps;
-  for (const auto& im : d.images) stamps.insert(im.stamp_ns);
+  const std::set<int64_t> stamps = ImageInstants(d);
   auto it = stamps.begin();
   std::advance(it, stamps.size() / 2);
   return *it;
@@ -117,7 +125,9 @@ void CheckHalf(const Dataset& d, const Dataset& half, const char* which) {
     throw InputError("command line", "--cut",
                      std::string("the ") + which + " half has no " + stream + " (move the cut or reduce --margin)");
   };
-  if (d.has_camera() && !half.has_camera()) fail("images");
+  for (int k = 0; k < d.camera_count(); ++k)
+    if (!d.images_of(k).empty() && half.images_of(k).empty())
+      fail(k == 0 ? std::string("images") : "images of camera " + std::to_string(k));
   if (d.has_imu() && !half.has_imu()) fail("IMU samples");
   if (d.has_robot() && !half.has_robot()) fail("robot poses");
   if (d.has_target_poses() && !half.has_target_poses()) fail("target poses");
@@ -130,6 +140,8 @@ SplitClock SplitClockOf(const Result& r) {
   c.offset = ValueOr(r, "clock.offset", 0.0);
   c.drift = ValueOr(r, "clock.drift", 0.0);
   c.camera_latency = ValueOr(r, "clock.camera_latency", 0.0);
+  for (int k = 1; r.Find(CameraPrefix(k) + "clock.camera_latency"); ++k)
+    c.more_camera_latencies.push_back(r.Find(CameraPrefix(k) + "clock.camera_latency")->value);
   return c;
 }
 
@@ -160,6 +172,8 @@ HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesO
   auto before = [&](int64_t t) { return t < end1; };
   auto after = [&](int64_t t) { return t >= start2; };
   auto image_t = [&](const ImageObs& im) { return im.stamp_ns - latency_ns; };
+  std::vector<int64_t> more_latency_ns;  // cameras 1, 2, ...: each camera's images at their own exposure
+  for (int k = 1; k < d.camera_count(); ++k) more_latency_ns.push_back(std::llround(clock.LatencyOf(k) * 1e9));
   auto imu_t = [](const ImuSample& x) { return x.stamp_ns; };
   auto pose_t = [](const TargetPoseObs& x) { return x.stamp_ns; };
   auto robot_t = [](const RobotPose& x) { return x.stamp_ns; };
@@ -167,6 +181,12 @@ HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesO
     const bool one = h == &s.first;
     *h = d;
     h->images = one ? Select(d.images, image_t, before) : Select(d.images, image_t, after);
+    for (size_t k = 0; k < d.more_cameras.size(); ++k) {
+      const int64_t lk = more_latency_ns[k];
+      auto image_tk = [lk](const ImageObs& im) { return im.stamp_ns - lk; };
+      const std::vector<ImageObs>& all = d.more_cameras[k].images;
+      h->more_cameras[k].images = one ? Select(all, image_tk, before) : Select(all, image_tk, after);
+    }
     h->imu = one ? Select(d.imu, imu_t, before) : Select(d.imu, imu_t, after);
     h->target_poses = one ? Select(d.target_poses, pose_t, before) : Select(d.target_poses, pose_t, after);
     h->robot = Select(d.robot, robot_t, [&](int64_t t) { return (t < s.cut_robot_ns) == one; });
@@ -260,7 +280,7 @@ StationSet Stations(const Dataset& d) {
     s.robot = true;
     for (const auto& rp : d.robot) s.stamps.push_back(rp.stamp_ns);
   } else if (!d.has_robot() && !d.has_imu() && d.has_camera()) {
-    for (const auto& im : d.images) s.stamps.push_back(im.stamp_ns);
+    for (int64_t t : ImageInstants(d)) s.stamps.push_back(t);  // several cameras: one station per instant
   } else {
     throw InputError("command line", "--split",
                      "jackknife needs robot stations (robot.discrete, the hand_eye problem) or a set of images "
@@ -280,6 +300,7 @@ Dataset WithoutStation(const Dataset& d, const StationSet& stations, int k) {
   };
   if (stations.robot) out.robot.erase(out.robot.begin() + k);
   drop(out.images);
+  for (CameraData& cam : out.more_cameras) drop(cam.images);
   drop(out.target_poses);
   return out;
 }
@@ -320,7 +341,11 @@ namespace {
 
 std::string Sizes(const Dataset& d) {
   std::ostringstream s;
-  s << d.images.size() << " images, " << d.imu.size() << " IMU samples, " << d.robot.size() << " robot poses, "
+  s << d.images.size() << " images";
+  for (size_t k = 0; k < d.more_cameras.size(); ++k)
+    s << (k == 0 ? " (camera 0; " : ", ") << d.more_cameras[k].images.size() << " of camera " << k + 1
+      << (k + 1 == d.more_cameras.size() ? ")" : "");
+  s << ", " << d.imu.size() << " IMU samples, " << d.robot.size() << " robot poses, "
     << d.target_poses.size() << " target poses";
   return s.str();
 }
@@ -365,7 +390,8 @@ void RunJackknife(const Dataset& d, const std::string& config, const CrossvalOpt
 }  // namespace
 
 CrossvalOutput RunCrossval(const Dataset& d, const std::string& config_file, const CrossvalOptions& o) {
-  RequireOneCamera(d, "crossval");
+  // Several cameras: each camera's images are split at the same instant (or left out with their station); the
+  // problem that solves the parts refuses several cameras where it takes one (exit 2, more_cameras named).
   CrossvalOutput out;
   out.split = o.split;
   if (o.split == SplitKind::kHalves)

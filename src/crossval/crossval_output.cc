@@ -70,7 +70,10 @@ std::string Num(double v) {
 
 void EmitHalf(YAML::Emitter& e, const char* key, const Dataset& d, const Result& r) {
   e << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  e << YAML::Key << "images" << YAML::Value << d.images.size() << YAML::Key << "imu_samples" << YAML::Value
+  e << YAML::Key << "images" << YAML::Value << d.images.size();
+  for (size_t k = 0; k < d.more_cameras.size(); ++k)
+    e << YAML::Key << "images_cam" + std::to_string(k + 1) << YAML::Value << d.more_cameras[k].images.size();
+  e << YAML::Key << "imu_samples" << YAML::Value
     << d.imu.size() << YAML::Key << "robot_poses" << YAML::Value << d.robot.size() << YAML::Key << "target_poses"
     << YAML::Value << d.target_poses.size();
   e << YAML::Key << "method" << YAML::Value << r.method << YAML::Key << "variance_factor" << YAML::Value

@@ -160,6 +160,80 @@ TEST(LeaveOneStationOut, DropsTheStationsRobotPoseAndItsImages) {
   EXPECT_THROW(Stations(d), InputError);
 }
 
+// Several cameras: camera 1's images are cut at the same instant on its own exposure clock (its latency from the
+// result's cam1.clock.camera_latency, camera 0's when the result has none), and leave-one-out takes each instant
+// of any camera as one station, with every camera's image of it.
+TEST(SplitHalves, EachCamerasImagesAreCutAtTheSameInstantWithItsOwnLatency) {
+  Dataset d = Recording();
+  CameraData cam1;
+  for (int k = 0; k <= 50; ++k) {
+    ImageObs im;
+    im.stamp_ns = kEpoch + k * 200 * kMs + 100 * kMs;  // stamped 100 ms after camera 0's images
+    cam1.images.push_back(im);
+  }
+  d.more_cameras.push_back(cam1);
+  Result r;
+  Estimate l0, l1;
+  l0.name = "clock.camera_latency";
+  l0.value = 0.0;
+  l1.name = "cam1.clock.camera_latency";
+  l1.value = 0.1;  // s: camera 1's exposure is at its stamp - 100 ms, camera 0's instant
+  r.estimates = {l0, l1};
+  const SplitClock clock = SplitClockOf(r);
+  ASSERT_EQ(clock.more_camera_latencies.size(), 1u);
+  EXPECT_EQ(clock.LatencyOf(1), 0.1);
+  EXPECT_EQ(clock.LatencyOf(2), 0.0);  // a camera the result has no latency for: camera 0's
+  HalvesOptions o;
+  o.cut_s = 5.0;
+  o.margin_s = 0.5;
+  const HalvesSplit s = SplitHalves(d, clock, o);
+  ASSERT_EQ(s.first.more_cameras.size(), 1u);
+  // Camera 0: images before 4.5 s and from 5.5 s; camera 1 the same exposures, 100 ms later on its stamps.
+  EXPECT_EQ(Span(s.first.images), P(0, 4400 * kMs));
+  EXPECT_EQ(Span(s.second.images), P(5600 * kMs, 10000 * kMs));
+  EXPECT_EQ(Span(s.first.more_cameras[0].images), P(100 * kMs, 4500 * kMs));
+  EXPECT_EQ(Span(s.second.more_cameras[0].images), P(5700 * kMs, 10100 * kMs));
+  // On camera 0's latency instead (0), camera 1's image stamped 4.5 s falls into the margin and the one stamped
+  // 5.5 s (exposed at 5.4 s, in the margin) into the second half.
+  const HalvesSplit s0 = SplitHalves(d, SplitClock(), o);
+  EXPECT_EQ(Span(s0.first.more_cameras[0].images), P(100 * kMs, 4300 * kMs));
+  EXPECT_EQ(Span(s0.second.more_cameras[0].images), P(5500 * kMs, 10100 * kMs));
+  // A half without camera 1's images names the camera.
+  Dataset gap = d;
+  gap.more_cameras[0].images.resize(10);  // camera 1 only in the first 2 s
+  try {
+    SplitHalves(gap, clock, o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where(), "--cut");
+    EXPECT_NE(std::string(e.what()).find("images of camera 1"), std::string::npos) << e.what();
+  }
+}
+
+TEST(LeaveOneStationOut, SeveralCamerasHaveOneStationPerInstantOfAnyCamera) {
+  Dataset d;
+  CameraData cam1;
+  for (int k = 0; k < 4; ++k) {
+    ImageObs im;
+    im.stamp_ns = 10 * k;  // camera 0 at 0, 10, 20, 30
+    d.images.push_back(im);
+    im.stamp_ns = 10 * k + 10;  // camera 1 at 10, 20, 30, 40
+    cam1.images.push_back(im);
+  }
+  d.more_cameras.push_back(cam1);
+  const StationSet s = Stations(d);
+  EXPECT_FALSE(s.robot);
+  EXPECT_EQ(s.stamps, (std::vector<int64_t>{0, 10, 20, 30, 40}));
+  const Dataset w = WithoutStation(d, s, 2);  // the instant 20 ns: both cameras' images of it
+  ASSERT_EQ(w.images.size(), 3u);
+  ASSERT_EQ(w.more_cameras[0].images.size(), 3u);
+  for (const auto* v : {&w.images, &w.more_cameras[0].images})
+    for (const ImageObs& im : *v) EXPECT_NE(im.stamp_ns, 20);
+  const Dataset last = WithoutStation(d, s, 4);  // camera 1's lone instant
+  EXPECT_EQ(last.images.size(), 4u);
+  EXPECT_EQ(last.more_cameras[0].images.size(), 3u);
+}
+
 Estimate E(const std::string& name, double value, std::optional<double> sigma, const std::string& unit) {
   Estimate e;
   e.name = name;

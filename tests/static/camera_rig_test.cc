@@ -293,6 +293,37 @@ TEST(CameraRig, StereoExportsReadBackByTheirConsumers) {
 }
 
 // The problems that take one camera say so (exit 2, the key named) instead of using camera 0 silently.
+// `rigcal crossval --split halves` of a stereo image set with the shipped camera_only: each camera's images are cut
+// at the same instant (cameras 0 and 1 see instants 0-26 and 3-29: 15 / 12 images of each camera in the halves),
+// each half is a stereo calibration, and the halves agree on both cameras' intrinsics and T_cam0_cam1 within their
+// combined sigmas (simulated, honest noise: the agreement the command is there to test on real data).
+TEST(CameraRig, CrossvalHalvesOfAStereoSetAgreeWithinTheirCombinedSigmas) {
+  std::string problem;
+  WrittenAndRead(MakeStereo(5), "rig_crossval_data", &problem);
+  const std::string out = rigcal_test::FreshDir("rig_crossval_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("crossval " + problem + " --config " + ShippedCameraOnly() +
+                                   " --split halves --quiet --out " + out),
+            0);
+  const YAML::Node y = YAML::LoadFile(out + "/crossval.yaml");
+  EXPECT_EQ(y["first_half"]["images"].as<int>(), 15);
+  EXPECT_EQ(y["first_half"]["images_cam1"].as<int>(), 12);
+  EXPECT_EQ(y["second_half"]["images"].as<int>(), 12);
+  EXPECT_EQ(y["second_half"]["images_cam1"].as<int>(), 15);
+  std::map<std::string, double> ratio;
+  for (const auto& row : y["table"]) ratio[row["name"].as<std::string>()] = row["diff_over_sigma"].as<double>();
+  int compared = 0;
+  for (const auto& [name, z] : ratio) {
+    const bool rig = name.rfind("T_cam0_cam1.", 0) == 0 || name.rfind("cam1.camera.", 0) == 0;
+    if (!rig && name.rfind("camera.", 0) != 0) continue;
+    std::printf("  %-20s diff / combined sigma %+.2f\n", name.c_str(), z);
+    EXPECT_LT(std::abs(z), 4.0) << name;
+    ++compared;
+  }
+  for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "cam1.camera.fx", "camera.fx"})
+    EXPECT_TRUE(ratio.count(n)) << n << " not compared";
+  EXPECT_GE(compared, 6 + 2 * 8);  // the pose and 8 intrinsics of each camera (k3 may be held)
+}
+
 TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
   const Dataset d = MakeStereo(9);
   rigcal::StaticConfig he;

@@ -197,6 +197,44 @@ TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {
   }
   EXPECT_LT(dt, 2e-6);  // m
   EXPECT_LT(dr, 2e-6);
+
+  // The same OpenCV stereo calibration against EuRoC's published T_cam0_cam1: with the intrinsics estimated from
+  // these corners (as any camera-only calibration must) and with EuRoC's own intrinsics held (from its calibration
+  // sequence). Session 14, on this subsample: 0.47 mm / 0.31 deg estimated, 0.36 mm / 0.032 deg held; over the ten
+  // disjoint subsamples (every 10th instant from offsets 0..9) 0.47-1.55 mm / 0.14-0.34 deg estimated and
+  // 0.34-0.38 mm / 0.029-0.033 deg held. So the recording's corners reproduce EuRoC's stereo pose only through
+  // EuRoC's intrinsics (README, Several cameras).
+  const YAML::Node ref = YAML::LoadFile(std::filesystem::path(problem).parent_path().string() + "/euroc_reference.yaml");
+  const Eigen::Matrix4d T_ref = Matrix(ref["reference_T_cam0_cam1"]);
+  const auto off_reference = [&](const cv::Mat& R10, const cv::Mat& t10, double* mm, double* deg) {
+    Eigen::Matrix3d Rm;
+    Eigen::Vector3d tv;
+    for (int i = 0; i < 3; ++i) {
+      tv[i] = t10.at<double>(i);
+      for (int j = 0; j < 3; ++j) Rm(i, j) = R10.at<double>(i, j);
+    }
+    const Eigen::Matrix3d R01 = Rm.transpose();  // p_cam1 = R p_cam0 + T, so T_cam0_cam1 = (R^T, -R^T T)
+    *mm = (-R01 * tv - T_ref.topRightCorner<3, 1>()).norm() * 1e3;
+    *deg = Eigen::AngleAxisd(Eigen::Matrix3d(T_ref.topLeftCorner<3, 3>().transpose() * R01)).angle() * 180 / M_PI;
+  };
+  double free_mm = 0, free_deg = 0, held_mm = 0, held_deg = 0;
+  off_reference(R, T, &free_mm, &free_deg);
+  cv::Mat Kn[2], Dn[2];
+  for (int c = 0; c < 2; ++c) {
+    ASSERT_TRUE(d.camera_spec(c).nominal_intrinsics.has_value()) << "camera " << c;
+    const Eigen::VectorXd v = Eigen::VectorXd(d.camera_spec(c).nominal_intrinsics->values);
+    Kn[c] = (cv::Mat_<double>(3, 3) << v[0], 0, v[2], 0, v[1], v[3], 0, 0, 1);
+    Dn[c] = (cv::Mat_<double>(1, 5) << v[4], v[5], v[6], v[7], v[8]);
+  }
+  cv::Mat Rh, Th;
+  cv::stereoCalibrate(obj, ip[0], ip[1], Kn[0], Dn[0], Kn[1], Dn[1], size, Rh, Th, E, F, cv::CALIB_FIX_INTRINSIC,
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-15));
+  off_reference(Rh, Th, &held_mm, &held_deg);
+  std::printf("OpenCV vs EuRoC's T_cam0_cam1: intrinsics estimated %.3f mm / %.4f deg, EuRoC's held %.3f mm / %.4f "
+              "deg\n", free_mm, free_deg, held_mm, held_deg);
+  // Held: the import's conventions and EuRoC's reference agree (issue 15's bound, 1 mm / 0.1 deg).
+  EXPECT_LT(held_mm, 1.0);
+  EXPECT_LT(held_deg, 0.1);
 }
 
 }  // namespace

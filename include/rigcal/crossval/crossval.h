@@ -51,6 +51,12 @@ struct SplitClock {
   double offset = 0.0;          // s, clock.offset: t_robot = t_pc + offset + drift (t_pc - t_pc_first)
   double drift = 0.0;           // 1, clock.drift
   double camera_latency = 0.0;  // s, clock.camera_latency
+  // s, camK.clock.camera_latency of cameras 1, 2, ... (a camera the result has no latency for: camera 0's)
+  std::vector<double> more_camera_latencies;
+  double LatencyOf(int camera) const {
+    return camera > 0 && camera <= static_cast<int>(more_camera_latencies.size()) ? more_camera_latencies[camera - 1]
+                                                                                 : camera_latency;
+  }
 };
 // The clock estimates of a result (0 where it has none).
 SplitClock SplitClockOf(const Result& r);

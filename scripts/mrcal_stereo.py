@@ -6,9 +6,10 @@ Usage:
 
 Runs mrcal.optimize (mrcal 2.2, Debian python3-mrcal) on every N-th instant (default 10) that both cameras see
 with >= 20 corners: camera 0 at the reference, one board pose per instant, outlier rejection and regularisation off
-(regularisation on for the splined models). A planar `points` target (an AprilGrid) is put on mrcal's uniform
-board grid: the grid unit is the greatest common divisor of the points' coordinates (EuRoC's AprilGrid: 8.8 mm, a
-tag 10 units, a gap 3), the grid points no corner stands on get weight -1. --warp estimates mrcal's board warp
+(regularisation on for the splined models). A checkerboard is mrcal's board grid (corner id = row * cols + col). A
+planar `points` target (an AprilGrid) is put on a uniform board grid: the grid unit is the greatest common divisor
+of the points' coordinates (EuRoC's AprilGrid: 8.8 mm, a tag 10 units, a gap 3), the grid points no corner stands on
+get weight -1. --warp estimates mrcal's board warp
 (calobject_warp: z = w_x (1 - x_r^2) + w_y (1 - y_r^2), x_r, y_r in [-1, 1] over the board). Seeds: the datasets'
 nominal intrinsics, solvePnP in camera 0, T_cam0_cam1 from --reference (else a 0.1 m baseline along x).
 Prints T_cam0_cam1 (m, cam1 coordinates to cam0's) and, with --reference, its distance from the reference's
@@ -50,15 +51,20 @@ def main():
     if p.get("format") != "rigcal-problem-1" or len(p.get("more_cameras", [])) != 1:
         sys.exit(f"{a.problem}: needs a rigcal-problem-1 dataset with two cameras (more_cameras: one entry)")
     t = p["target"]
-    if t.get("type") != "points":
-        sys.exit(f"{a.problem}: key target.type: needs 'points' (checkerboards: the board grid directly)")
-    xyz = np.loadtxt(os.path.join(base, t["points_file"]), delimiter=",", comments="#", ndmin=2)
-    if np.abs(xyz[:, 3]).max() > 1e-9:
-        sys.exit(f"{t['points_file']}: the target is not planar (z != 0)")
-    tenth_mm = np.round(xyz[:, 1:3] * 1e4).astype(np.int64)
-    unit = int(np.gcd.reduce(tenth_mm[tenth_mm > 0])) * 1e-4
-    grid = {int(i): (int(round(x / unit)), int(round(y / unit))) for i, x, y in xyz[:, :3]}
-    n = max(max(g) for g in grid.values()) + 1
+    if t.get("type") == "checkerboard":
+        unit, cols, rows = float(t["square"]), int(t["cols"]), int(t["rows"])
+        grid = {r * cols + c: (c, r) for r in range(rows) for c in range(cols)}
+    elif t.get("type") == "points":
+        xyz = np.loadtxt(os.path.join(base, t["points_file"]), delimiter=",", comments="#", ndmin=2)
+        if np.abs(xyz[:, 3]).max() > 1e-9:
+            sys.exit(f"{t['points_file']}: the target is not planar (z != 0)")
+        tenth_mm = np.round(xyz[:, 1:3] * 1e4).astype(np.int64)
+        unit = int(np.gcd.reduce(tenth_mm[tenth_mm > 0])) * 1e-4
+        grid = {int(i): (int(round(x / unit)), int(round(y / unit))) for i, x, y in xyz[:, :3]}
+    else:
+        sys.exit(f"{a.problem}: key target.type: needs 'checkerboard' or 'points'")
+    nx = max(g[0] for g in grid.values()) + 1
+    ny = max(g[1] for g in grid.values()) + 1
     cams = [p["camera"], p["more_cameras"][0]]
     c = [corners(os.path.join(base, cam["detections"])) for cam in cams]
     W, H = cams[0]["width"], cams[0]["height"]
@@ -81,7 +87,7 @@ def main():
                                  np.array([c[0][s][k] for k in ids]), K0, np.array(v[4:9]))
         frames.append(np.r_[rv.ravel(), tv.ravel()])
         for k in (0, 1):
-            o = np.zeros((n, n, 3))
+            o = np.zeros((ny, nx, 3))
             o[..., 2] = -1.0
             for cid, uv in c[k][s].items():
                 gx, gy = grid[cid]
@@ -117,7 +123,9 @@ def main():
     rms = math.sqrt(np.mean(resid ** 2))
     print(f"mrcal {a.lens}{' + board warp' if a.warp else ''}: {len(shared)} instants (every {a.step}th shared), "
           f"{resid.size // 2} corners, RMS {rms:.4f} px per coordinate, {time.time() - t0:.0f} s")
-    print(f"  T_cam0_cam1 t = ({t01[0]:.6f} {t01[1]:.6f} {t01[2]:.6f}) m")
+    r01 = cv2.Rodrigues(R01)[0].ravel()
+    print(f"  T_cam0_cam1 t = ({t01[0]:.9f} {t01[1]:.9f} {t01[2]:.9f}) m, r = ({r01[0]:.9f} {r01[1]:.9f} "
+          f"{r01[2]:.9f}) rad")
     if T_ref is not None:
         dt = (t01 - T_ref[:3, 3]) * 1e3
         dR = T_ref[:3, :3].T @ R01
@@ -126,10 +134,10 @@ def main():
               f"dz {dt[2]:+.3f}), rotation {ang:.4f} deg")
     for k in (0, 1):
         i = oi["intrinsics"][k]
-        print(f"  camera {k}: fx {i[0]:.3f} fy {i[1]:.3f} cx {i[2]:.3f} cy {i[3]:.3f} px")
+        print(f"  camera {k}: fx {i[0]:.6f} fy {i[1]:.6f} cx {i[2]:.6f} cy {i[3]:.6f} px")
     if a.warp:
         w = oi["calobject_warp"]
-        print(f"  board warp: w_x {w[0] * 1e3:+.3f} mm, w_y {w[1] * 1e3:+.3f} mm (board {(n - 1) * unit:.3f} m)")
+        print(f"  board warp: w_x {w[0] * 1e3:+.3f} mm, w_y {w[1] * 1e3:+.3f} mm (board {(nx - 1) * unit:.3f} x {(ny - 1) * unit:.3f} m)")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
+#include <iomanip>
 
 #include "../io/rigcal_run.h"
 #include "rigcal/core/error.h"
@@ -322,6 +324,83 @@ TEST(CameraRig, CrossvalHalvesOfAStereoSetAgreeWithinTheirCombinedSigmas) {
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "cam1.camera.fx", "camera.fx"})
     EXPECT_TRUE(ratio.count(n)) << n << " not compared";
   EXPECT_GE(compared, 6 + 2 * 8);  // the pose and 8 intrinsics of each camera (k3 may be held)
+}
+
+// scripts/mrcal_stereo.py (mrcal's stereo calibration, the independent tool of the README's EuRoC figures) and rigcal
+// reach the same optimum on the same corners: a simulated stereo pair at its shared instants, mrcal's
+// LENSMODEL_OPENCV5 against rigcal's camera_only with the same model (k3 free), every corner, equal weights.
+TEST(CameraRig, MrcalStereoScriptReachesRigcalsOptimumOnTheSameCorners) {
+  int st = 0;
+  RunCapture("/usr/bin/python3 -c 'import mrcal'", &st);
+  if (st != 0) GTEST_SKIP() << "python3-mrcal is not importable";
+  Dataset d = MakeStereo(6);
+  std::map<int64_t, size_t> n1;
+  for (const auto& im : d.more_cameras[0].images) n1[im.stamp_ns] = im.ids.size();
+  const auto keep = [&](const rigcal::ImageObs& im) { return n1.count(im.stamp_ns) && n1[im.stamp_ns] >= 20; };
+  std::vector<rigcal::ImageObs> shared0, shared1;
+  std::set<int64_t> stamps;
+  for (const auto& im : d.images)
+    if (keep(im) && im.ids.size() >= 20) shared0.push_back(im), stamps.insert(im.stamp_ns);
+  for (const auto& im : d.more_cameras[0].images)
+    if (stamps.count(im.stamp_ns)) shared1.push_back(im);
+  d.images = shared0;
+  d.more_cameras[0].images = shared1;
+  ASSERT_GE(d.images.size(), 20u);
+  ASSERT_EQ(d.images.size(), d.more_cameras[0].images.size());
+  for (int c = 0; c < 2; ++c) {  // the script's seeds: the truth a few pixels off
+    rigcal::NominalIntrinsics ni;
+    for (int k = 0; k < 9; ++k) ni.values[k] = (c == 0 ? kCam0 : kCam1)[k];
+    ni.values[0] += 6.0;
+    ni.values[2] -= 4.0;
+    ni.values[8] = 0.0;
+    ni.source = "test seed";
+    (c == 0 ? d.camera : d.more_cameras[0].spec).nominal_intrinsics = ni;
+  }
+  std::string problem;
+  WrittenAndRead(d, "rig_mrcal_script", &problem);
+  const std::string dir = std::filesystem::path(problem).parent_path().string();
+  const Eigen::Matrix4d T = Matrix(kCam0Cam1);
+  std::ostringstream ref;
+  ref << "reference_T_cam0_cam1: [";
+  for (int r = 0; r < 4; ++r)
+    ref << (r ? ", " : "") << "[" << std::setprecision(17) << T(r, 0) << ", " << T(r, 1) << ", " << T(r, 2) << ", "
+        << T(r, 3) << "]";
+  ref << "]\n";
+  rigcal_test::WriteText(dir + "/reference.yaml", ref.str());
+  const std::string text = RunCapture("/usr/bin/python3 " + std::string(RIGCAL_SOURCE_DIR) + "/scripts/mrcal_stereo.py " +
+                                          problem + " --step 1 --reference " + dir + "/reference.yaml",
+                                      &st);
+  ASSERT_EQ(st, 0) << text;
+  std::printf("%s", text.c_str());
+  double t[3], r[3], fx0 = 0, fx1 = 0;
+  ASSERT_EQ(std::sscanf(text.c_str() + text.find("T_cam0_cam1 t = ("), "T_cam0_cam1 t = (%lf %lf %lf) m, r = (%lf %lf %lf)",
+                        &t[0], &t[1], &t[2], &r[0], &r[1], &r[2]),
+            6)
+      << text;
+  ASSERT_EQ(std::sscanf(text.c_str() + text.find("camera 0: fx "), "camera 0: fx %lf", &fx0), 1) << text;
+  ASSERT_EQ(std::sscanf(text.c_str() + text.find("camera 1: fx "), "camera 1: fx %lf", &fx1), 1) << text;
+
+  const std::string cfg = rigcal_test::WriteText(
+      dir + "/opencv5.yaml",
+      "format: rigcal-camera-only-1\nfixed_intrinsics: []\noutliers: {reject: false}\n"
+      "noise: {corner_px: 0.3, estimate_from_residuals: false}\nprojection_uncertainty: {enabled: false}\n"
+      "covariance: {time_correlation: false}\n"
+      "solver: {max_iterations: 300, function_tolerance: 1.0e-15, gradient_tolerance: 1.0e-15, "
+      "parameter_tolerance: 1.0e-14}\n");
+  const std::string out = rigcal_test::FreshDir("rig_mrcal_script_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + problem + " --config " + cfg + " --quiet --out " + out), 0);
+  const rigcal::Result res = rigcal::ReadResult(out + "/result.yaml");
+  const Pose T01 = rigcal_test::PoseOf(res, "T_cam0_cam1");
+  const Pose mrcal_T01 = Pose::FromRotVec(Eigen::Vector3d(r[0], r[1], r[2]), Eigen::Vector3d(t[0], t[1], t[2]));
+  const double dt = (T01.p - mrcal_T01.p).norm();
+  const double dr = rigcal::LogQ(Eigen::Quaterniond(T01.q.conjugate() * mrcal_T01.q)).norm();
+  std::printf("rigcal vs mrcal: T_cam0_cam1 %.2e m, %.2e rad; fx %.6f / %.6f, cam1 fx %.6f / %.6f px\n", dt, dr,
+              Value(res, "camera.fx"), fx0, Value(res, "cam1.camera.fx"), fx1);
+  // The same optimum: far inside the sigmas (0.07-0.4 mm, 1e-4 to 1e-3 rad, fx 0.3 px).
+  EXPECT_LT(dt, 1e-6);
+  EXPECT_LT(dr, 1e-6);
+  EXPECT_NEAR(Value(res, "camera.fx"), fx0, 1e-3);
+  EXPECT_NEAR(Value(res, "cam1.camera.fx"), fx1, 1e-3);
 }
 
 TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {

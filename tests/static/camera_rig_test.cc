@@ -380,16 +380,7 @@ TEST(CameraRig, MrcalStereoScriptReachesRigcalsOptimumOnTheSameCorners) {
   ASSERT_EQ(std::sscanf(text.c_str() + text.find("camera 0: fx "), "camera 0: fx %lf", &fx0), 1) << text;
   ASSERT_EQ(std::sscanf(text.c_str() + text.find("camera 1: fx "), "camera 1: fx %lf", &fx1), 1) << text;
 
-  const std::string cfg = rigcal_test::WriteText(
-      dir + "/opencv5.yaml",
-      "format: rigcal-camera-only-1\nfixed_intrinsics: []\noutliers: {reject: false}\n"
-      "noise: {corner_px: 0.3, estimate_from_residuals: false}\nprojection_uncertainty: {enabled: false}\n"
-      "covariance: {time_correlation: false}\n"
-      "solver: {max_iterations: 300, function_tolerance: 1.0e-15, gradient_tolerance: 1.0e-15, "
-      "parameter_tolerance: 1.0e-14}\n");
-  const std::string out = rigcal_test::FreshDir("rig_mrcal_script_out");
-  ASSERT_EQ(rigcal_test::RunRigcal("solve " + problem + " --config " + cfg + " --quiet --out " + out), 0);
-  const rigcal::Result res = rigcal::ReadResult(out + "/result.yaml");
+  const rigcal::Result res = rigcal_test::SolveCameraOnlyAsOpenCv(problem, "[]", "rig_mrcal_script_out");
   const Pose T01 = rigcal_test::PoseOf(res, "T_cam0_cam1");
   const Pose mrcal_T01 = Pose::FromRotVec(Eigen::Vector3d(r[0], r[1], r[2]), Eigen::Vector3d(t[0], t[1], t[2]));
   const double dt = (T01.p - mrcal_T01.p).norm();

@@ -152,15 +152,7 @@ TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {
   std::filesystem::create_directories(dir);
   rigcal::WriteDataset(sub, dir);
   // OpenCV's model and estimator: radtan with k3 held, every corner, equal weights (one configured pixel noise).
-  const std::string cfg = rigcal_test::WriteText(
-      dir + "/opencv_like.yaml",
-      "format: rigcal-camera-only-1\nfixed_intrinsics: [k3]\noutliers: {reject: false}\n"
-      "noise: {corner_px: 0.3, estimate_from_residuals: false}\nprojection_uncertainty: {enabled: false}\n"
-      "solver: {max_iterations: 300, function_tolerance: 1.0e-15, gradient_tolerance: 1.0e-15, "
-      "parameter_tolerance: 1.0e-14}\n");
-  const std::string out = rigcal_test::FreshDir("euroc_stereo_sub_out");
-  ASSERT_EQ(rigcal_test::RunRigcal("solve " + dir + "/problem.yaml --config " + cfg + " --out " + out), 0);
-  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  const rigcal::Result r = rigcal_test::SolveCameraOnlyAsOpenCv(dir + "/problem.yaml", "[k3]", "euroc_stereo_sub_out");
 
   const cv::Size size(d.camera.width, d.camera.height);
   cv::Mat K[2], D[2];

@@ -41,6 +41,27 @@ inline int RunRigcal(const std::string& args) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
+// `rigcal solve PROBLEM` with camera_only as OpenCV (and mrcal) estimate: every corner, one configured pixel noise
+// (0.3 px), no time-correlation widening or projection uncertainty, tolerances near machine precision, and the
+// intrinsics `fixed` held (a YAML list: "[k3]" for OpenCV's default model, "[]" for none). The configuration goes to
+// FreshDir(OUT + "_config"), the output to FreshDir(OUT); the result read back (runtime_error when the solve fails).
+inline rigcal::Result SolveCameraOnlyAsOpenCv(const std::string& problem, const std::string& fixed,
+                                              const std::string& out_name) {
+  const std::string cdir = FreshDir(out_name + "_config");
+  std::filesystem::create_directories(cdir);
+  const std::string cfg = WriteText(
+      cdir + "/camera_only_as_opencv.yaml",
+      "format: rigcal-camera-only-1\nfixed_intrinsics: " + fixed + "\noutliers: {reject: false}\n"
+      "noise: {corner_px: 0.3, estimate_from_residuals: false}\nprojection_uncertainty: {enabled: false}\n"
+      "covariance: {time_correlation: false}\n"
+      "solver: {max_iterations: 300, function_tolerance: 1.0e-15, gradient_tolerance: 1.0e-15, "
+      "parameter_tolerance: 1.0e-14}\n");
+  const std::string out = FreshDir(out_name);
+  if (RunRigcal("solve " + problem + " --config " + cfg + " --out " + out) != 0)
+    throw std::runtime_error("rigcal solve " + problem + " --config " + cfg + " failed");
+  return rigcal::ReadResult(out + "/result.yaml");
+}
+
 inline const rigcal::Estimate& Get(const rigcal::Result& r, const std::string& name) {
   const rigcal::Estimate* e = r.Find(name);
   if (!e) throw std::runtime_error("no estimate " + name);

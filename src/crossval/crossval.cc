@@ -140,8 +140,11 @@ SplitClock SplitClockOf(const Result& r) {
   c.offset = ValueOr(r, "clock.offset", 0.0);
   c.drift = ValueOr(r, "clock.drift", 0.0);
   c.camera_latency = ValueOr(r, "clock.camera_latency", 0.0);
-  for (int k = 1; r.Find(CameraPrefix(k) + "clock.camera_latency"); ++k)
-    c.more_camera_latencies.push_back(r.Find(CameraPrefix(k) + "clock.camera_latency")->value);
+  for (int k = 1;; ++k) {
+    const Estimate* e = r.Find(CameraPrefix(k) + "clock.camera_latency");
+    if (!e) break;
+    c.more_camera_latencies.push_back(e->value);
+  }
   return c;
 }
 
@@ -167,26 +170,24 @@ HalvesSplit SplitHalves(const Dataset& d, const SplitClock& clock, const HalvesO
   const double robot_shift = SplitNeedsClock(d) ? clock.offset + clock.drift * (s.cut_pc_ns - first) * 1e-9 : 0.0;
   s.cut_robot_ns = s.cut_pc_ns + std::llround(robot_shift * 1e9);
   const int64_t margin_ns = std::llround(s.margin_s * 1e9);
-  const int64_t latency_ns = std::llround(clock.camera_latency * 1e9);
   const int64_t end1 = s.cut_pc_ns - margin_ns, start2 = s.cut_pc_ns + margin_ns;
   auto before = [&](int64_t t) { return t < end1; };
   auto after = [&](int64_t t) { return t >= start2; };
-  auto image_t = [&](const ImageObs& im) { return im.stamp_ns - latency_ns; };
-  std::vector<int64_t> more_latency_ns;  // cameras 1, 2, ...: each camera's images at their own exposure
-  for (int k = 1; k < d.camera_count(); ++k) more_latency_ns.push_back(std::llround(clock.LatencyOf(k) * 1e9));
+  // Camera k's images of one half, by their exposure t_stamp - latency_k.
+  auto images_of_half = [&](const std::vector<ImageObs>& all, int camera, bool one) {
+    const int64_t latency_ns = std::llround(clock.LatencyOf(camera) * 1e9);
+    auto image_t = [latency_ns](const ImageObs& im) { return im.stamp_ns - latency_ns; };
+    return one ? Select(all, image_t, before) : Select(all, image_t, after);
+  };
   auto imu_t = [](const ImuSample& x) { return x.stamp_ns; };
   auto pose_t = [](const TargetPoseObs& x) { return x.stamp_ns; };
   auto robot_t = [](const RobotPose& x) { return x.stamp_ns; };
   for (Dataset* h : {&s.first, &s.second}) {
     const bool one = h == &s.first;
     *h = d;
-    h->images = one ? Select(d.images, image_t, before) : Select(d.images, image_t, after);
-    for (size_t k = 0; k < d.more_cameras.size(); ++k) {
-      const int64_t lk = more_latency_ns[k];
-      auto image_tk = [lk](const ImageObs& im) { return im.stamp_ns - lk; };
-      const std::vector<ImageObs>& all = d.more_cameras[k].images;
-      h->more_cameras[k].images = one ? Select(all, image_tk, before) : Select(all, image_tk, after);
-    }
+    h->images = images_of_half(d.images, 0, one);
+    for (size_t k = 0; k < d.more_cameras.size(); ++k)
+      h->more_cameras[k].images = images_of_half(d.more_cameras[k].images, static_cast<int>(k) + 1, one);
     h->imu = one ? Select(d.imu, imu_t, before) : Select(d.imu, imu_t, after);
     h->target_poses = one ? Select(d.target_poses, pose_t, before) : Select(d.target_poses, pose_t, after);
     h->robot = Select(d.robot, robot_t, [&](int64_t t) { return (t < s.cut_robot_ns) == one; });

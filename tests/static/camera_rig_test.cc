@@ -12,9 +12,9 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <iomanip>
 #include <set>
 #include <sstream>
-#include <iomanip>
 
 #include "../io/rigcal_run.h"
 #include "rigcal/core/error.h"
@@ -294,7 +294,6 @@ TEST(CameraRig, StereoExportsReadBackByTheirConsumers) {
   EXPECT_FALSE(std::filesystem::exists(out + "/x.yaml"));
 }
 
-// The problems that take one camera say so (exit 2, the key named) instead of using camera 0 silently.
 // `rigcal crossval --split halves` of a stereo image set with the shipped camera_only: each camera's images are cut
 // at the same instant (cameras 0 and 1 see instants 0-26 and 3-29: 15 / 12 images of each camera in the halves),
 // each half is a stereo calibration, and the halves agree on both cameras' intrinsics and T_cam0_cam1 within their
@@ -394,6 +393,7 @@ TEST(CameraRig, MrcalStereoScriptReachesRigcalsOptimumOnTheSameCorners) {
   EXPECT_NEAR(Value(res, "cam1.camera.fx"), fx1, 1e-3);
 }
 
+// The problems that take one camera say so (exit 2, the key named) instead of using camera 0 silently.
 TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
   const Dataset d = MakeStereo(9);
   rigcal::StaticConfig he;

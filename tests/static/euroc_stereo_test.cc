@@ -34,6 +34,24 @@ Eigen::Matrix4d Matrix(const YAML::Node& rows) {
   return T;
 }
 
+// How far T_cam0_cam1 is from EuRoC's T_ref: |dt| (mm) and the angle of the rotation between them (deg).
+std::pair<double, double> OffReference(const rigcal::Pose& T, const Eigen::Matrix4d& T_ref) {
+  const Eigen::Quaterniond q_ref(Eigen::Matrix3d(T_ref.topLeftCorner<3, 3>()));
+  return {(T.p - T_ref.topRightCorner<3, 1>()).norm() * 1e3,
+          rigcal::LogQ(Eigen::Quaterniond(q_ref.conjugate() * T.q)).norm() * 180 / M_PI};
+}
+
+// OpenCV's stereo pose (p_cam1 = R p_cam0 + T) as T_cam0_cam1.
+rigcal::Pose FromOpenCvStereo(const cv::Mat& R, const cv::Mat& T) {
+  Eigen::Matrix3d Rm;
+  Eigen::Vector3d t;
+  for (int i = 0; i < 3; ++i) {
+    t[i] = T.at<double>(i);
+    for (int j = 0; j < 3; ++j) Rm(i, j) = R.at<double>(i, j);
+  }
+  return rigcal::Pose(Eigen::Quaterniond(Rm), t).Inverse();
+}
+
 // The import of both cameras (once per test program).
 std::string ImportedStereo() {
   static std::string problem;
@@ -71,18 +89,16 @@ TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
             0);
   const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
   const rigcal::Pose T = rigcal_test::PoseOf(r, "T_cam0_cam1");
-  const Eigen::Quaterniond q_ref(Eigen::Matrix3d(T_ref.topLeftCorner<3, 3>()));
-  const Eigen::Vector3d dp = T.p - T_ref.topRightCorner<3, 1>();
-  const double dr_deg = rigcal::LogQ(Eigen::Quaterniond(q_ref.conjugate() * T.q)).norm() * 180 / M_PI;
+  const auto [dt_mm, dr_deg] = OffReference(T, T_ref);
   std::printf("T_cam0_cam1: t = (%.5f %.5f %.5f) m, EuRoC (%.5f %.5f %.5f) m: |dt| %.3f mm; rotation %.4f deg off\n",
-              T.p.x(), T.p.y(), T.p.z(), T_ref(0, 3), T_ref(1, 3), T_ref(2, 3), dp.norm() * 1e3, dr_deg);
+              T.p.x(), T.p.y(), T.p.z(), T_ref(0, 3), T_ref(1, 3), T_ref(2, 3), dt_mm, dr_deg);
   std::printf("sigmas: tx %.4f ty %.4f tz %.4f mm, rx %.4f ry %.4f rz %.4f deg; cam0 fx %.3f +- %.3f, cam1 fx %.3f "
               "+- %.3f px (EuRoC 458.654, 457.587)\n",
               Sigma(r, "T_cam0_cam1.tx") * 1e3, Sigma(r, "T_cam0_cam1.ty") * 1e3, Sigma(r, "T_cam0_cam1.tz") * 1e3,
               Sigma(r, "T_cam0_cam1.rx") * 180 / M_PI, Sigma(r, "T_cam0_cam1.ry") * 180 / M_PI,
               Sigma(r, "T_cam0_cam1.rz") * 180 / M_PI, Value(r, "camera.fx"), Sigma(r, "camera.fx"),
               Value(r, "cam1.camera.fx"), Sigma(r, "cam1.camera.fx"));
-  EXPECT_LT(dp.norm(), 3e-3);  // gross bound; issue 15's 1 mm / 0.1 deg is not met here (see the header)
+  EXPECT_LT(dt_mm, 3.0);  // gross bound; issue 15's 1 mm / 0.1 deg is not met here (see the header)
   EXPECT_LT(dr_deg, 0.3);
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
   // The corner errors of this recording are correlated between images far beyond their white noise: the shipped
@@ -198,19 +214,7 @@ TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {
   // EuRoC's intrinsics (README, Several cameras).
   const YAML::Node ref = YAML::LoadFile(std::filesystem::path(problem).parent_path().string() + "/euroc_reference.yaml");
   const Eigen::Matrix4d T_ref = Matrix(ref["reference_T_cam0_cam1"]);
-  const auto off_reference = [&](const cv::Mat& R10, const cv::Mat& t10, double* mm, double* deg) {
-    Eigen::Matrix3d Rm;
-    Eigen::Vector3d tv;
-    for (int i = 0; i < 3; ++i) {
-      tv[i] = t10.at<double>(i);
-      for (int j = 0; j < 3; ++j) Rm(i, j) = R10.at<double>(i, j);
-    }
-    const Eigen::Matrix3d R01 = Rm.transpose();  // p_cam1 = R p_cam0 + T, so T_cam0_cam1 = (R^T, -R^T T)
-    *mm = (-R01 * tv - T_ref.topRightCorner<3, 1>()).norm() * 1e3;
-    *deg = Eigen::AngleAxisd(Eigen::Matrix3d(T_ref.topLeftCorner<3, 3>().transpose() * R01)).angle() * 180 / M_PI;
-  };
-  double free_mm = 0, free_deg = 0, held_mm = 0, held_deg = 0;
-  off_reference(R, T, &free_mm, &free_deg);
+  const auto [free_mm, free_deg] = OffReference(FromOpenCvStereo(R, T), T_ref);
   cv::Mat Kn[2], Dn[2];
   for (int c = 0; c < 2; ++c) {
     ASSERT_TRUE(d.camera_spec(c).nominal_intrinsics.has_value()) << "camera " << c;
@@ -221,7 +225,7 @@ TEST(EurocStereo, SameOptimumAsOpenCvsStereoCalibrateOnTheSameCorners) {
   cv::Mat Rh, Th;
   cv::stereoCalibrate(obj, ip[0], ip[1], Kn[0], Dn[0], Kn[1], Dn[1], size, Rh, Th, E, F, cv::CALIB_FIX_INTRINSIC,
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 300, 1e-15));
-  off_reference(Rh, Th, &held_mm, &held_deg);
+  const auto [held_mm, held_deg] = OffReference(FromOpenCvStereo(Rh, Th), T_ref);
   std::printf("OpenCV vs EuRoC's T_cam0_cam1: intrinsics estimated %.3f mm / %.4f deg, EuRoC's held %.3f mm / %.4f "
               "deg\n", free_mm, free_deg, held_mm, held_deg);
   // Held: the import's conventions and EuRoC's reference agree (issue 15's bound, 1 mm / 0.1 deg).

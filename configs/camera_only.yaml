@@ -12,6 +12,16 @@ format: rigcal-camera-only-1
 # OpenCV's default model (configs/camera_only_bouguet.yaml).
 fixed_intrinsics: auto
 
+# The target's flatness. estimate: a planar target bent as mrcal's board warp (calobject_warp) bends it, a
+# paraboloid along each of its axes, z = warp_x (1 - x_r^2) + warp_y (1 - y_r^2), x_r, y_r in [-1, 1] over the
+# target's extent (m; z along the target's z = x cross y), estimated with the intrinsics: target.warp_x and
+# target.warp_y in result.yaml. none: the target taken as flat. auto: the warped model against the flat one on the
+# same corners by BIC (as fixed_intrinsics: auto), the choice and both criteria in result.yaml warp_selection:
+# (several cameras: in the joint solve of all of them). A printed board is rarely flat to a tenth of a millimetre:
+# on EuRoC's AprilGrid the warp is 0.5 / 1.0 mm and taking it into account brings the stereo rotation from 0.13 to
+# 0.05 deg of EuRoC's (README, Board warp).
+target_warp: auto
+
 # Corner outliers (a bad detection, a corner on the wrong square): after a solve, sigma_robust = median(|e|) /
 # sqrt(2 ln 2) (px per coordinate), every corner with |e| > threshold_sigmas * sigma_robust rejected and the problem
 # solved again, until none is new (at most max_rounds). Listed in result.yaml outliers: (stamp, corner id, du, dv).

@@ -47,6 +47,7 @@ struct RigState {
   std::vector<std::array<double, 3>> p_0k;
   std::vector<std::array<double, 4>> q;                 // per instant: T_cam0_target
   std::vector<std::array<double, 3>> p;
+  std::array<double, 2> warp{0.0, 0.0};                 // target.warp_x, _y (m), with target_warp: estimate
 };
 
 // One image of camera k in the joint problem: its instant and its inlier corners.
@@ -65,10 +66,12 @@ Pose CameraTargetOf(const RigState& s, const RigImage& im) {
 }
 
 // u_pred - u_meas (px) of corner j of `im` (inliers and outliers alike); infinite when it does not project.
+// With a warp (null: flat), the target point bent as the solve bends it.
 Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct, const Eigen::Vector3d& X,
-                            const Eigen::Vector2d& uv) {
+                            const Eigen::Vector2d& uv, const BoardWarp& extent, const double* warp) {
   double u[2];
-  if (!Project(lens, intr, Eigen::Vector3d(T_ct * X), u))
+  const Eigen::Vector3d Xb = warp ? extent.Bend(X, warp) : X;
+  if (!Project(lens, intr, Eigen::Vector3d(T_ct * Xb), u))
     return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   return Eigen::Vector2d(u[0] - uv.x(), u[1] - uv.y());
 }
@@ -84,7 +87,8 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   for (int k = 0; k < n_cam; ++k) {
     StaticConfig ck = c;
     ck.projection_uncertainty.reset();
-    ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
+    ck.time_correlation.enabled = false;
+    ck.estimate_warp = false;  // the warp is the rig's: estimated in stage 3 from every camera's corners  // stage 1's sigmas are not reported: the rig's covariance has the check
     if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
     if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
                                d.camera_spec(k).detections_file.c_str());
@@ -156,51 +160,112 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     has_pose[im.instant] = true;
   }
 
-  // ---- stage 3: one problem ----
-  auto pb = std::make_unique<Problem>();
-  for (int i = 0; i < n_inst; ++i) {
-    pb->AddNuisance("image_pose.rotation", s.q[i].data(), 4, ManifoldKind::kQuaternion);
-    pb->AddNuisance("image_pose.translation", s.p[i].data(), 3, ManifoldKind::kVector);
-  }
+  // ---- stage 3: one problem (with target_warp: auto, flat and warped, chosen by BIC) ----
   std::vector<LensModel> lens(n_cam);
-  for (int k = 0; k < n_cam; ++k) {
-    lens[k] = sol[k].lens;
-    const std::string pre = CameraPrefix(k);
-    std::vector<std::string> names;
-    for (int e = 0; e < 9; ++e) names.push_back(pre + "camera." + IntrinsicName(lens[k], e));
-    ParamBlock& b = pb->AddCalibration(pre + "camera.intrinsics", s.intr[k].data(), 9, ManifoldKind::kVector, names);
-    for (int e = 0; e < 9; ++e)
-      if (sol[k].held[e]) pb->table().Fix(&b, e);
-    if (k == 0) continue;
-    const std::string pn = PoseName(k);
-    pb->AddCalibration(pn + ".rotation", s.q_0k[k].data(), 4, ManifoldKind::kQuaternion,
-                       {pn + ".rx", pn + ".ry", pn + ".rz"});
-    pb->AddCalibration(pn + ".translation", s.p_0k[k].data(), 3, ManifoldKind::kVector,
-                       {pn + ".tx", pn + ".ty", pn + ".tz"});
-  }
-  for (size_t n = 0; n < ims.size(); ++n) {
-    const RigImage& im = ims[n];
-    const double sigma = sol[im.camera].corner_px;
-    const int idx = static_cast<int>(n);
-    if (im.camera == 0) {
-      pb->AddResidual(BoardPoseResidual::Create(lens[0], im.points, im.uv, sigma, c.loss),
-                      {s.q[im.instant].data(), s.p[im.instant].data(), s.intr[0].data()}, Family::kCorners, idx);
-    } else {
-      pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], im.points, im.uv, sigma, c.loss),
-                      {s.q[im.instant].data(), s.p[im.instant].data(), s.q_0k[im.camera].data(),
-                       s.p_0k[im.camera].data(), s.intr[im.camera].data()},
-                      Family::kCorners, idx);
+  for (int k = 0; k < n_cam; ++k) lens[k] = sol[k].lens;
+  BoardWarp extent;
+  if (c.estimate_warp) extent = TargetWarpExtent(d, c);
+  // The problem on state `st`, the target bent by st->warp when `warped`, solved.
+  const auto solve_rig = [&](RigState* st, bool warped, ceres::Solver::Summary* summary) {
+    auto pb = std::make_unique<Problem>();
+    for (int i = 0; i < n_inst; ++i) {
+      pb->AddNuisance("image_pose.rotation", st->q[i].data(), 4, ManifoldKind::kQuaternion);
+      pb->AddNuisance("image_pose.translation", st->p[i].data(), 3, ManifoldKind::kVector);
+    }
+    for (int k = 0; k < n_cam; ++k) {
+      const std::string pre = CameraPrefix(k);
+      std::vector<std::string> names;
+      for (int e = 0; e < 9; ++e) names.push_back(pre + "camera." + IntrinsicName(lens[k], e));
+      ParamBlock& b =
+          pb->AddCalibration(pre + "camera.intrinsics", st->intr[k].data(), 9, ManifoldKind::kVector, names);
+      for (int e = 0; e < 9; ++e)
+        if (sol[k].held[e]) pb->table().Fix(&b, e);
+      if (k == 0) continue;
+      const std::string pn = PoseName(k);
+      pb->AddCalibration(pn + ".rotation", st->q_0k[k].data(), 4, ManifoldKind::kQuaternion,
+                         {pn + ".rx", pn + ".ry", pn + ".rz"});
+      pb->AddCalibration(pn + ".translation", st->p_0k[k].data(), 3, ManifoldKind::kVector,
+                         {pn + ".tx", pn + ".ty", pn + ".tz"});
+    }
+    if (warped)
+      pb->AddCalibration("target.warp", st->warp.data(), 2, ManifoldKind::kVector, {"target.warp_x", "target.warp_y"});
+    for (size_t n = 0; n < ims.size(); ++n) {
+      const RigImage& im = ims[n];
+      const double sigma = sol[im.camera].corner_px;
+      const int idx = static_cast<int>(n);
+      double* q0t = st->q[im.instant].data();
+      double* p0t = st->p[im.instant].data();
+      double* intr = st->intr[im.camera].data();
+      if (warped) {
+        TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
+        tc.extent = extent;
+        if (im.camera == 0)
+          pb->AddResidual(WarpedBoardPoseResidual::Create(std::move(tc)), {q0t, p0t, intr, st->warp.data()},
+                          Family::kCorners, idx);
+        else
+          pb->AddResidual(WarpedRigBoardPoseResidual::Create(std::move(tc)),
+                          {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()},
+                          Family::kCorners, idx);
+      } else if (im.camera == 0) {
+        pb->AddResidual(BoardPoseResidual::Create(lens[0], im.points, im.uv, sigma, c.loss), {q0t, p0t, intr},
+                        Family::kCorners, idx);
+      } else {
+        pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], im.points, im.uv, sigma, c.loss),
+                        {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr},
+                        Family::kCorners, idx);
+      }
+    }
+    pb->Finalize();
+    *summary = SolveWithSolverKeys(c, ceres::DENSE_SCHUR, &pb->ceres());
+    if (!c.quiet)
+      std::fprintf(stderr, "solve: camera_only, %d cameras together%s: %d instants, %zu images, %d iterations, cost "
+                   "%.6e -> %.6e (%s)\n", n_cam, warped ? " (target warped)" : "", n_inst, ims.size(),
+                   static_cast<int>(summary->iterations.size()) - 1, summary->initial_cost, summary->final_cost,
+                   ceres::TerminationTypeToString(summary->termination_type));
+    if (summary->termination_type == ceres::FAILURE)
+      throw SolveError("camera_only (several cameras): the solver failed: " + summary->message);
+    return pb;
+  };
+  ceres::Solver::Summary sum;
+  RigState s_flat = s;
+  std::unique_ptr<Problem> pb = solve_rig(&s, c.estimate_warp, &sum);
+  bool warped = c.estimate_warp;
+  YAML::Node warp_selection;
+  if (c.estimate_warp && c.select_warp) {
+    // BIC on the same corners (each camera's whitened by its own noise): chi2 / vf + parameters * ln(rows), vf the
+    // warped model's variance factor.
+    ceres::Solver::Summary sum_flat;
+    const std::unique_ptr<Problem> pb_flat = solve_rig(&s_flat, false, &sum_flat);
+    const double rows = static_cast<double>(sum.num_residuals);
+    const long par_w = pb->num_calibration() + pb->num_nuisance();
+    const long par_f = pb_flat->num_calibration() + pb_flat->num_nuisance();
+    const double vf = 2.0 * sum.final_cost / (rows - static_cast<double>(par_w));
+    const double bic_w = 2.0 * sum.final_cost / vf + static_cast<double>(par_w) * std::log(rows);
+    const double bic_f = 2.0 * sum_flat.final_cost / vf + static_cast<double>(par_f) * std::log(rows);
+    warped = bic_w < bic_f;
+    if (!c.quiet)
+      std::fprintf(stderr, "solve: target: %s (BIC flat %.1f, warped %.1f; warp %.3f %.3f mm)\n",
+                   warped ? "warped" : "flat", bic_f, bic_w, s.warp[0] * 1e3, s.warp[1] * 1e3);
+    warp_selection["chosen"] = warped ? "warped (target.warp_x, target.warp_y estimated)" : "flat";
+    warp_selection["criterion"] =
+        "BIC = chi2 / variance_factor + parameters * ln(rows) of the joint solve on the same corners (each camera's "
+        "whitened by its noise), variance_factor = chi2 / (rows - parameters) of the warped model; the lower wins";
+    warp_selection["flat"]["parameters"] = par_f;
+    warp_selection["flat"]["bic"] = bic_f;
+    warp_selection["warped"]["parameters"] = par_w;
+    warp_selection["warped"]["bic"] = bic_w;
+    warp_selection["warped"]["warp_m"].push_back(s.warp[0]);
+    warp_selection["warped"]["warp_m"].push_back(s.warp[1]);
+    warp_selection["warped"]["warp_m"].SetStyle(YAML::EmitterStyle::Flow);
+    warp_selection["rows"] = static_cast<long>(rows);
+    warp_selection["bic_flat_minus_warped"] = bic_f - bic_w;
+    if (!warped) {  // solved again on `s` (pb_flat points into s_flat), from the flat optimum
+      s = s_flat;
+      pb = solve_rig(&s, false, &sum);
     }
   }
-  pb->Finalize();
-  const ceres::Solver::Summary sum = SolveWithSolverKeys(c, ceres::DENSE_SCHUR, &pb->ceres());
   const int iterations = static_cast<int>(sum.iterations.size()) - 1;
-  if (!c.quiet)
-    std::fprintf(stderr, "solve: camera_only, %d cameras together: %d instants, %zu images, %d iterations, cost %.6e "
-                 "-> %.6e (%s)\n", n_cam, n_inst, ims.size(), iterations, sum.initial_cost, sum.final_cost,
-                 ceres::TerminationTypeToString(sum.termination_type));
-  if (sum.termination_type == ceres::FAILURE)
-    throw SolveError("camera_only (several cameras): the solver failed: " + sum.message);
+  const double* warp = warped ? s.warp.data() : nullptr;
 
   // ---- covariance and result ----
   const double t_cov0 = WallSeconds();
@@ -231,9 +296,14 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   }
   for (int k = 1; k < n_cam; ++k)
     AppendPoseEstimates(&r.estimates, PoseName(k), GetPose(s.q_0k[k].data(), s.p_0k[k].data()));
+  if (warp) {
+    AppendEstimate(&r.estimates, "target.warp_x", s.warp[0], "m");
+    AppendEstimate(&r.estimates, "target.warp_y", s.warp[1], "m");
+  }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
   if (correlation) r.extra["time_correlation"] = correlation;
+  if (warp_selection) r.extra["warp_selection"] = warp_selection;
   r.variance_factor = vf;
 
   // Residuals per camera at the solution (inliers; the stage-1 outliers listed in the files).
@@ -247,7 +317,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     const Pose T_ct = CameraTargetOf(s, im);
     const CameraOnlyImage& src = *im.image;
     for (size_t j = 0; j < src.points.size(); ++j) {
-      const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j]);
+      const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp);
       if (!std::isfinite(e.x())) continue;
       std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f,%d\n", static_cast<long long>(src.stamp_ns),
                     src.ids[j], src.uv[j].x(), src.uv[j].y(), e.x(), e.y(), src.outlier[j] ? 1 : 0);

@@ -253,7 +253,7 @@ PixelCovarianceFn MeanFramesCovariance(LensModel lens, const double* intr, const
     if (!ProjectionJacobians(lens, in.data(), p, &Ji, &Jp)) return Eigen::Matrix2d::Constant(NAN).eval();
     const int ng = static_cast<int>(free.size());
     const double invn = 1.0 / static_cast<double>(h_ll.size());
-    Eigen::MatrixXd rhs(ng, 2);
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(s_inv.rows(), 2);  // rows past the intrinsics: dq/dwarp = 0
     for (int k = 0; k < ng; ++k) rhs.row(k) = Ji.col(free[k]).transpose();
     Eigen::Matrix2d local = Eigen::Matrix2d::Zero();
     for (size_t i = 0; i < h_ll.size(); ++i) {

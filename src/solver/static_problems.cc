@@ -71,6 +71,9 @@ struct StaticState {
   std::vector<std::array<double, 3>> p;
   double q_tc[4] = {0, 0, 0, 1}, p_tc[3] = {0, 0, 0};
   double q_bg[4] = {0, 0, 0, 1}, p_bg[3] = {0, 0, 0};
+  bool warped = false;  // camera_only with target_warp: estimate
+  BoardWarp extent;     // the target's extent for the warp
+  double warp[2] = {0, 0};  // target.warp_x, _y (m)
 };
 
 // The images used (>= 4 corners) and, for hand_eye, the robot station paired with each (same stamp).
@@ -223,9 +226,16 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
                          {p + ".tx", p + ".ty", p + ".tz"});
     }
   }
+  if (s->warped)
+    pb->AddCalibration("target.warp", s->warp, 2, ManifoldKind::kVector, {"target.warp_x", "target.warp_y"});
   for (size_t i = 0; i < ims.size(); ++i) {
     const int idx = static_cast<int>(i);
-    if (c.kind == StaticKind::kCameraOnly) {
+    if (c.kind == StaticKind::kCameraOnly && s->warped) {
+      TargetCorners tc = MakeTargetCorners(s->lens, ims[i].points, ims[i].uv, sigma_px, c.loss);
+      tc.extent = s->extent;
+      pb->AddResidual(WarpedBoardPoseResidual::Create(std::move(tc)), {s->q[i].data(), s->p[i].data(), s->intr, s->warp},
+                      Family::kCorners, idx);
+    } else if (c.kind == StaticKind::kCameraOnly) {
       pb->AddResidual(BoardPoseResidual::Create(s->lens, ims[i].points, ims[i].uv, sigma_px, c.loss),
                       {s->q[i].data(), s->p[i].data(), s->intr}, Family::kCorners, idx);
     } else if (c.robot_poses_estimated) {
@@ -325,7 +335,8 @@ std::vector<std::vector<Eigen::Vector2d>> CornerResiduals(const StaticConfig& c,
     for (size_t j = 0; j < im.points.size(); ++j) {
       double uv[2];
       const double inf = std::numeric_limits<double>::infinity();
-      e[i].push_back(Project(s.lens, s.intr, Eigen::Vector3d(T * im.points[j]), uv)
+      const Eigen::Vector3d X = s.warped ? s.extent.Bend(im.points[j], s.warp) : im.points[j];
+      e[i].push_back(Project(s.lens, s.intr, Eigen::Vector3d(T * X), uv)
                          ? Eigen::Vector2d(uv[0] - im.uv[j].x(), uv[1] - im.uv[j].y())
                          : Eigen::Vector2d(inf, inf));
     }
@@ -685,6 +696,58 @@ StaticSolve SolveSelectingLens(const Dataset& d, StaticConfig* c, const std::str
   return SolveRejecting(d, *c, cfg, method, cs, in, s, log);
 }
 
+// target_warp: auto — the solve with the board warp estimated (`o`, on state `s`, after its lens selection and
+// outlier rounds) against the same corners with the target flat, by BIC as the lens selection (sigma^2 that of
+// the warped model); the flat model, when it wins, gets its own outlier rounds. The choice and both criteria in
+// `selection` (result.yaml warp_selection:).
+StaticSolve SelectWarp(const Dataset& d, const StaticConfig& c, const std::string& cfg, const char* method,
+                       CornerSets* cs, StaticInput* in, StaticState* s, OutlierLog* log, StaticSolve o,
+                       YAML::Node* selection) {
+  StaticState s_flat = *s;
+  s_flat.warped = false;
+  s_flat.warp[0] = s_flat.warp[1] = 0.0;
+  StaticSolve o_flat = Solve(d, c, cfg, *in, method, &s_flat);
+  LensCandidate k[2];  // [flat, warped]
+  const StaticState* st[2] = {&s_flat, s};
+  const StaticSolve* os[2] = {&o_flat, &o};
+  for (int i = 0; i < 2; ++i) {
+    const PixelStats px = Pixels(c, *st[i], *in, 1.0, 1.0, 1.0);
+    k[i].parameters = os[i]->n_params;
+    k[i].rows = 2 * px.corners;
+    k[i].ss = px.ss;
+  }
+  const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
+  for (auto& ki : k) ki.bic = ki.ss / sigma2 + static_cast<double>(ki.parameters) * std::log(double(ki.rows));
+  const bool warped = k[1].bic < k[0].bic;
+  if (!c.quiet)
+    std::fprintf(stderr, "solve: target: %s (BIC flat %.1f, warped %.1f; warp %.3f %.3f mm; RMS %.4f / %.4f px)\n",
+                 warped ? "warped" : "flat", k[0].bic, k[1].bic, s->warp[0] * 1e3, s->warp[1] * 1e3,
+                 std::sqrt(k[0].ss / k[0].rows), std::sqrt(k[1].ss / k[1].rows));
+  YAML::Node n;
+  n["chosen"] = warped ? "warped (target.warp_x, target.warp_y estimated)" : "flat";
+  n["criterion"] = "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the "
+                   "inliers of the warped model), sigma^2 = ss / (rows - parameters) of the warped model; the lower "
+                   "wins";
+  for (int i = 0; i < 2; ++i) {
+    YAML::Node e;
+    e["parameters"] = k[i].parameters;
+    e["rows"] = k[i].rows;
+    e["rms_px"] = std::sqrt(k[i].ss / static_cast<double>(k[i].rows));
+    e["bic"] = k[i].bic;
+    n[i == 0 ? "flat" : "warped"] = e;
+  }
+  n["warped"]["warp_m"] = YAML::Node(YAML::NodeType::Sequence);
+  n["warped"]["warp_m"].push_back(s->warp[0]);
+  n["warped"]["warp_m"].push_back(s->warp[1]);
+  n["warped"]["warp_m"].SetStyle(YAML::EmitterStyle::Flow);
+  n["bic_flat_minus_warped"] = k[0].bic - k[1].bic;
+  *selection = n;
+  if (warped) return o;
+  // Solved again on `s` (o_flat's problem points into s_flat), from the flat optimum, with its own outlier rounds.
+  *s = s_flat;
+  return SolveRejecting(d, c, cfg, method, cs, in, s, log);
+}
+
 // residuals_camera.csv of the final state: every corner of every image used (stamp_ns, corner_id, u, v, du, dv in
 // px, du = u_pred - u_meas, as the joint writes it) with a last column `outlier` (1: rejected by the outlier rounds;
 // a rejected corner of an image dropped by them keeps the residual it had when it was rejected).
@@ -757,18 +820,21 @@ YAML::Node ProjectionUncertaintyNode(const Dataset& d, const StaticConfig& c, co
   const ParamBlock* intr = pb.table().Find(s.intr);
   const std::vector<int> free = intr->FreeEntries();
   const int nf = static_cast<int>(free.size());
+  // The calibration columns: the free intrinsics, then the board warp's two (camera_only has no other block).
+  const int ng = nf + (s.warped ? 2 : 0);
+  if (info.S.rows() != ng) throw SolveError("projection uncertainty: unexpected calibration columns");
   std::vector<Eigen::Matrix<double, 6, 6>> h_ll;
   std::vector<Eigen::MatrixXd> h_gl;
   std::vector<Eigen::Vector3d> p_ct;
   for (size_t i = 0; i < s.q.size(); ++i) {
     h_ll.push_back(info.h_nn_blocks[i]);
-    h_gl.push_back(info.h_cn.block(0, 6 * i, nf, 6));
+    h_gl.push_back(info.h_cn.block(0, 6 * i, ng, 6));
     p_ct.emplace_back(s.p[i][0], s.p[i][1], s.p[i][2]);
   }
   const Eigen::MatrixXd cov = scale2 * m.cov;
   const ProjectionUncertaintyGrid g = ComputeProjectionUncertainty(
       s.lens, s.intr, d.camera.width, d.camera.height, *c.projection_uncertainty,
-      MeanFramesCovariance(s.lens, s.intr, free, cov.topLeftCorner(nf, nf), h_ll, h_gl, p_ct, scale2),
+      MeanFramesCovariance(s.lens, s.intr, free, cov.topLeftCorner(ng, ng), h_ll, h_gl, p_ct, scale2),
       "intrinsics and every board pose, sigma_px = noise.corner_px; the point mapped through the mean of the "
       "board-pose perturbations (mrcal 2.2's method)");
   const ProjectionUncertaintyGrid gi =
@@ -847,6 +913,10 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
     AppendPoseEstimates(&r.estimates, c.rig.z_name, GetPose(s.q_bg, s.p_bg));
     r.extra["rig"] = c.rig.name();
   }
+  if (s.warped) {
+    AppendEstimate(&r.estimates, "target.warp_x", s.warp[0], "m");
+    AppendEstimate(&r.estimates, "target.warp_y", s.warp[1], "m");
+  }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
   r.extra["observability"] = m.observability;
   if (correlation) r.extra["time_correlation"] = correlation;
@@ -880,6 +950,18 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
 }  // namespace
 
 // ---------------------------------------------------------------------------
+
+BoardWarp TargetWarpExtent(const Dataset& d, const StaticConfig& c) {
+  const std::string key = "key target_warp";
+  for (const Eigen::Vector3d& X : d.target.points)
+    if (std::abs(X.z()) > 1e-12)
+      throw InputError(c.file, key, "estimate needs a planar target (z = 0 in its frame); " + d.problem_file +
+                                        "'s target has a point at z = " + std::to_string(X.z()) + " m");
+  BoardWarp w;
+  if (!BoardWarp::Of(d.target.points, &w))
+    throw InputError(c.file, key, "estimate needs a target that spans its x and y axes (" + d.problem_file + ")");
+  return w;
+}
 
 bool IsStaticProblemConfig(const std::string& config_path) {
   const std::string f = PeekFormat(config_path);
@@ -930,6 +1012,14 @@ StaticConfig LoadStaticConfig(const std::string& path) {
     root.Fail("fixed_intrinsics", "must be 'auto' or a list of intrinsic names (fx fy cx cy k1 k2 p1 p2 k3 k4)");
   }
   c.outliers = ReadOutlierOptions(root, c.outliers);
+  if (root.Has("target_warp")) {
+    if (c.kind != StaticKind::kCameraOnly) root.Fail("target_warp", "only camera_only estimates a board warp");
+    const std::string w = root.GetEnum("target_warp", {"auto", "estimate", "none"}, "none");
+    c.estimate_warp = w != "none";
+    c.select_warp = w == "auto";
+  } else {
+    root.Ignore("target_warp");
+  }
   if (auto nm = root.GetOptionalMap("nominal")) {
     if (nm->Has("camera.intrinsics")) c.nominal_intrinsics = nm->GetVector("camera.intrinsics", 9);
     else nm->Ignore("camera.intrinsics");
@@ -1036,6 +1126,10 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   if (!d.has_camera()) throw InputError(d.problem_file, "key camera", std::string(method) + " needs camera corners");
   StaticState s;
   s.lens = LensModelFromString(d.camera.model);
+  if (c.kind == StaticKind::kCameraOnly && c.estimate_warp) {
+    s.extent = TargetWarpExtent(d, c);
+    s.warped = true;
+  }
   StaticInput in = CollectImages(d, c, method);
   CornerSets cs = AllCorners(in);
   OutlierLog log;
@@ -1047,10 +1141,14 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   const double t_init = WallSeconds() - t0;
   YAML::Node lens_selection;
   StaticConfig c_final = c;
-  const StaticSolve o = select ? SolveSelectingLens(d, &c_final, cfg, method, &cs, &in, &s, &log, &lens_selection)
-                               : SolveRejecting(d, c, cfg, method, &cs, &in, &s, &log);
+  StaticSolve o = select ? SolveSelectingLens(d, &c_final, cfg, method, &cs, &in, &s, &log, &lens_selection)
+                         : SolveRejecting(d, c, cfg, method, &cs, &in, &s, &log);
+  YAML::Node warp_selection;
+  if (s.warped && c.select_warp)
+    o = SelectWarp(d, c_final, cfg, method, &cs, &in, &s, &log, std::move(o), &warp_selection);
   if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, cs, log);
   Result r = MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
+  if (warp_selection) r.extra["warp_selection"] = warp_selection;
   if (solution) {
     solution->lens = s.lens;
     const int n_intr = s.lens == LensModel::kEquidistant ? 8 : 9;

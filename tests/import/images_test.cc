@@ -1,7 +1,7 @@
 // rigcal import images as a user runs it on opencv-doc's examples/data (skipped when absent): an image without
 // the target, one of another size or an unreadable one is skipped with its reason in import_log.yaml and the rest
 // imported; camera_only (configs/camera_only.yaml) on the import agrees with cv::calibrateCamera on the same
-// corners and the same lens model; when no image shows the target the error says why.
+// corners and the same lens model (and the same board warp); when no image shows the target the error says why.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
@@ -108,6 +108,19 @@ TEST(ImportImages, LeftStarImportsTheThirteenViewsLogsLeftJpgAndCameraOnlyAgrees
   for (const auto& row : y["outliers"]["rejected"]) rejected.insert({row[0].as<int64_t>(), row[1].as<int>()});
   std::printf("lens selection: %s; %zu corner(s) rejected\n", y["lens_selection"]["chosen"].as<std::string>().c_str(),
               rejected.size());
+  // The shipped target_warp: auto finds this board bent (by 0.06 / -0.16 mm; BIC in warp_selection). OpenCV takes
+  // its object points as given: they are bent here by rigcal's warp (mrcal's paraboloid over the board's extent,
+  // written out), which is the same model with the warp held at rigcal's value, so the intrinsics' optimum is the
+  // same. Non-planar points need a start: rigcal's intrinsics moved by a few pixels, the distortion at 0.
+  std::printf("target: %s\n", y["warp_selection"]["chosen"].as<std::string>().c_str());
+  const rigcal::Estimate* wx = r.Find("target.warp_x");
+  const rigcal::Estimate* wy = r.Find("target.warp_y");
+  double lo[2] = {1e9, 1e9}, hi[2] = {-1e9, -1e9};
+  for (const Eigen::Vector3d& X : d.target.points)
+    for (int a = 0; a < 2; ++a) {
+      lo[a] = std::min(lo[a], X[a]);
+      hi[a] = std::max(hi[a], X[a]);
+    }
   std::vector<std::vector<cv::Point3f>> obj;
   std::vector<std::vector<cv::Point2f>> pix;
   for (const auto& im : d.images) {
@@ -116,13 +129,25 @@ TEST(ImportImages, LeftStarImportsTheThirteenViewsLogsLeftJpgAndCameraOnlyAgrees
     for (size_t j = 0; j < im.ids.size(); ++j) {
       if (rejected.count({im.stamp_ns, im.ids[j]})) continue;
       const Eigen::Vector3d& X = d.target.points[im.ids[j]];
-      obj.back().emplace_back(X.x(), X.y(), X.z());
+      double z = X.z();
+      if (wx) {
+        const double xr = (2 * X.x() - lo[0] - hi[0]) / (hi[0] - lo[0]), yr = (2 * X.y() - lo[1] - hi[1]) / (hi[1] - lo[1]);
+        z += wx->value * (1 - xr * xr) + wy->value * (1 - yr * yr);
+      }
+      obj.back().emplace_back(X.x(), X.y(), z);
       pix.back().emplace_back(im.uv[j].x(), im.uv[j].y());
     }
   }
   cv::Mat K, dist;
+  int flags = FlagsOfFixed(r);
+  if (wx) {
+    K = (cv::Mat_<double>(3, 3) << r.Find("camera.fx")->value + 4, 0, r.Find("camera.cx")->value - 3, 0,
+         r.Find("camera.fy")->value - 4, r.Find("camera.cy")->value + 3, 0, 0, 1);
+    dist = cv::Mat::zeros(5, 1, CV_64F);
+    flags |= cv::CALIB_USE_INTRINSIC_GUESS;
+  }
   std::vector<cv::Mat> rv, tv;
-  cv::calibrateCamera(obj, pix, cv::Size(d.camera.width, d.camera.height), K, dist, rv, tv, FlagsOfFixed(r),
+  cv::calibrateCamera(obj, pix, cv::Size(d.camera.width, d.camera.height), K, dist, rv, tv, flags,
                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 500, DBL_EPSILON));
   const char* names[4] = {"fx", "fy", "cx", "cy"};
   const double cvv[4] = {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2), K.at<double>(1, 2)};

@@ -313,6 +313,108 @@ TEST(StationResiduals, JacobiansMatchCentralDifferencesInTheTangentSpaces) {
   }
 }
 
+// A board bent by a known warp, written independently: the board's 4 x 5 corners span x in [0, 0.12], y in
+// [0, 0.09], so corner (c, r) has x_r = c / 2 - 1, y_r = 2 r / 3 - 1 and moves along the target's z by
+// w_x (1 - x_r^2) + w_y (1 - y_r^2). OpenCV projects the bent points; the warped residual of the flat board's
+// points with the warp as its block gives the known offsets over sigma, and the unwarped one does not.
+TEST(WarpedBoardPoseResidual, KnownWarpBendsTheBoardAsMrcalsParaboloid) {
+  const auto pts = BoardPoints();
+  const double w[2] = {0.002, -0.0015};  // m
+  std::vector<Eigen::Vector3d> bent;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 5; ++c) {
+      const double xr = c / 2.0 - 1.0, yr = 2.0 * r / 3.0 - 1.0;
+      bent.emplace_back(0.03 * c, 0.03 * r, w[0] * (1 - xr * xr) + w[1] * (1 - yr * yr));
+    }
+  EXPECT_NEAR(bent[2].z(), w[0] * 1.0 + w[1] * 0.0, 1e-15);  // the middle of the top edge: x_r = 0, y_r = -1
+  const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= Offset(j);
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{});
+  tc.extent = extent;
+  std::unique_ptr<ceres::CostFunction> cf(WarpedBoardPoseResidual::Create(tc));
+  Params p;
+  p.AddPose(T_ct);
+  p.AddIntrinsics();
+  p.values.push_back({w[0], w[1]});
+  p.quaternion.push_back(false);
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  for (size_t j = 0; j < pts.size(); ++j) {
+    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
+    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
+  }
+  // The same corners seen as a flat board are off by the warp's parallax (pixels, not hundredths).
+  std::unique_ptr<ceres::CostFunction> flat(
+      BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
+  Params pf;
+  pf.AddPose(T_ct);
+  pf.AddIntrinsics();
+  EXPECT_GT((Residual(*flat, &pf) - r).cwiseAbs().maxCoeff(), 0.5);
+  // Camera k of a rig: the bent board through T_cam0_camk.
+  const std::vector<Eigen::Vector2d> uv1 = OpenCvPixels(bent, kCam0Cam1.Inverse() * T_ct);
+  TargetCorners tc1 = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv1, kSigmaPx, RobustLoss{});
+  tc1.extent = extent;
+  std::unique_ptr<ceres::CostFunction> cf1(WarpedRigBoardPoseResidual::Create(tc1));
+  Params p1;
+  p1.AddPose(T_ct);
+  p1.AddPose(kCam0Cam1);
+  p1.AddIntrinsics();
+  p1.values.push_back({w[0], w[1]});
+  p1.quaternion.push_back(false);
+  EXPECT_LT(Residual(*cf1, &p1).cwiseAbs().maxCoeff(), 1e-8);
+}
+
+TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) {
+  const auto pts = BoardPoints();
+  const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  // As JacobiansMatchCentralDifferencesInTheTangentSpaces: half of the corners within 1 sigma, half 7 sigma off,
+  // away from Huber's kink (the pixels those of the board bent by the warp the Jacobians are taken at).
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  const double w[2] = {0.0012, -0.0007};
+  std::vector<Eigen::Vector3d> bent;
+  for (const auto& X : pts) bent.push_back(extent.Bend(X, w));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  for (LossType loss : {LossType::kNone, LossType::kHuber}) {
+    SCOPED_TRACE(LossName(loss));
+    TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{loss, 1.0});
+    tc.extent = extent;
+    {
+      std::unique_ptr<ceres::CostFunction> cf(WarpedBoardPoseResidual::Create(tc));
+      Params p;
+      p.AddPose(T_ct);
+      p.AddIntrinsics();
+      p.values.push_back({w[0], w[1]});
+      p.quaternion.push_back(false);
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+    {
+      std::unique_ptr<ceres::CostFunction> cf(WarpedRigBoardPoseResidual::Create(tc));
+      Params p;
+      p.AddPose(kCam0Cam1 * T_ct);
+      p.AddPose(kCam0Cam1);
+      p.AddIntrinsics();
+      p.values.push_back({w[0], w[1]});
+      p.quaternion.push_back(false);
+      ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+    }
+  }
+}
+
+TEST(BoardWarp, ExtentNeedsBothAxes) {
+  BoardWarp w;
+  EXPECT_FALSE(BoardWarp::Of({}, &w));
+  EXPECT_FALSE(BoardWarp::Of({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.1, 0, 0)}, &w));  // a line
+  ASSERT_TRUE(BoardWarp::Of({Eigen::Vector3d(0.1, 0.2, 0), Eigen::Vector3d(0.5, 0.3, 0)}, &w));
+  const double flat[2] = {0.001, 0.0};
+  // The corners of the extent do not move; its middle moves by w_x + w_y.
+  EXPECT_NEAR(w.Bend(Eigen::Vector3d(0.1, 0.2, 0), flat).z(), 0.0, 1e-15);
+  EXPECT_NEAR(w.Bend(Eigen::Vector3d(0.3, 0.25, 0), flat).z(), 0.001, 1e-15);
+}
+
 TEST(StationResiduals, EquidistantModelJacobianMatches) {
   const auto pts = BoardPoints();
   const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));

@@ -44,8 +44,10 @@ constexpr double kSigmaPx = 0.3;
 
 // Camera 0's views from the test helper; camera 1 sees the same board at the same stamps through kCam0Cam1,
 // except that instants 0-2 are camera 0's alone and camera 0 misses instants 27-29 (camera 1's alone).
-Dataset MakeStereo(unsigned seed) {
+// With `warp` (m), the board bent as BoardViews::warp bends it, for both cameras.
+Dataset MakeStereo(unsigned seed, const double* warp = nullptr) {
   rigcal_test::BoardViews o;
+  if (warp) std::copy(warp, warp + 2, o.warp);
   o.n = 30;
   o.sigma_px = kSigmaPx;
   o.seed = seed;
@@ -63,7 +65,8 @@ Dataset MakeStereo(unsigned seed) {
     im.stamp_ns = d.images[i].stamp_ns;
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
-      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kCam1, Eigen::Vector3d(T * d.target.points[k]), uv))
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kCam1,
+                           Eigen::Vector3d(T * rigcal_test::BentBoardPoint(static_cast<int>(k), o.warp)), uv))
         continue;
       const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
       if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
@@ -182,6 +185,52 @@ TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration
     EXPECT_EQ(r.extra["instants"].size(), 30u);
     EXPECT_EQ(r.residuals.count("camera"), 1u);
     EXPECT_EQ(r.residuals.count("cam1.camera"), 1u);
+  }
+}
+
+// A stereo pair on a board bent by 1.5 / -1 mm, solved with target_warp: estimate: the warp, T_cam0_cam1 and both
+// cameras' intrinsics within 4.5 sigma, NEES of all of them within its 99.9 % bound; taken as flat the same
+// corners fit worse.
+TEST(CameraRig, WarpedBoardOfAStereoPairRecoveredWithinItsSigmas) {
+  const double warp[2] = {0.0015, -0.001};
+  std::string problem;
+  const Dataset d = WrittenAndRead(MakeStereo(5, warp), "rig_warp", &problem);
+  rigcal::StaticConfig c = rigcal::LoadStaticConfig(ShippedCameraOnly());
+  c.quiet = true;
+  c.estimate_warp = true;
+  const rigcal::Result r = rigcal::SolveStaticCameras(d, c);
+  std::map<std::string, double> truth;
+  for (int cam = 0; cam < 2; ++cam)
+    for (int k = 0; k < 9; ++k)
+      truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
+          (cam == 0 ? kCam0 : kCam1)[k];
+  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
+  for (int i = 0; i < 3; ++i) {
+    truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
+    truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
+  }
+  truth["target.warp_x"] = warp[0];
+  truth["target.warp_y"] = warp[1];
+  const int n = static_cast<int>(r.covariance_names.size());
+  Eigen::VectorXd e(n);
+  for (int i = 0; i < n; ++i) {
+    const std::string& name = r.covariance_names[i];
+    e[i] = Value(r, name) - truth.at(name);
+    std::printf("  %-18s error %+.3e  sigma %.3e  (%+.2f sigma)\n", name.c_str(), e[i], Sigma(r, name),
+                e[i] / Sigma(r, name));
+    EXPECT_LT(std::abs(e[i]), 4.5 * Sigma(r, name)) << name;
+  }
+  EXPECT_GE(n, 23);
+  EXPECT_EQ(r.Find("target.warp_x")->unit, "m");
+  const double nees = e.dot(r.covariance.ldlt().solve(e));
+  const double bound = n == 24 ? 51.18 : 49.73;  // chi2 99.9 % quantiles, 24 and 23 degrees of freedom
+  std::printf("  NEES %.2f over %d estimates (99.9 %% bound %.2f)\n", nees, n, bound);
+  EXPECT_LT(nees, bound);
+  c.estimate_warp = false;
+  const rigcal::Result flat = rigcal::SolveStaticCameras(d, c);
+  for (const char* cam : {"camera", "cam1.camera"}) {
+    std::printf("  %s RMS warped %.4f px, flat %.4f px\n", cam, r.residuals.at(cam).rms, flat.residuals.at(cam).rms);
+    EXPECT_GT(flat.residuals.at(cam).rms, r.residuals.at(cam).rms) << cam;
   }
 }
 

@@ -1,10 +1,12 @@
 // Simulated static datasets (known intrinsics, poses, hand-eye) recovered within their sigmas, and the
 // configuration reader's strictness.
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 
 #include "rigcal/core/error.h"
@@ -59,6 +61,76 @@ TEST(CameraOnly, RecoversSimulatedIntrinsicsWithinTheirSigmas) {
   const double sigma_hat = r.extra["noise"]["corner_px"].as<double>();
   EXPECT_NEAR(sigma_hat, 0.3, 0.03);
   EXPECT_NEAR(r.residuals.at("camera").rms, 0.3, 0.03);
+}
+
+// A board bent by 1.5 mm along x and -1 mm along y (mrcal's calobject_warp, the size measured on EuRoC's
+// AprilGrid): with target_warp: estimate the warp and every intrinsic come back within 4 sigma and the residuals are
+// the simulated noise; taken as flat, the same corners leave a systematic residual and a worse fit.
+TEST(CameraOnly, RecoversASimulatedBoardWarpWithinItsSigmas) {
+  rigcal_test::BoardViews o;
+  o.n = 30;
+  o.sigma_px = 0.2;
+  o.seed = 21;
+  o.warp[0] = 0.0015;
+  o.warp[1] = -0.001;
+  const Dataset d = rigcal_test::SimulateBoardViews(kTruth, o);
+  rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+  c.estimate_warp = true;
+  const rigcal::Result r = rigcal::SolveStatic(d, c);
+  for (int k = 0; k < 2; ++k) {
+    const std::string n = k == 0 ? "target.warp_x" : "target.warp_y";
+    const double err = Get(r, n).value - o.warp[k];
+    ASSERT_GT(Sigma(r, n), 0.0) << n;
+    std::printf("%-14s %.6f m  error %+.3e  sigma %.3e  (%.2f sigma)\n", n.c_str(), Get(r, n).value, err,
+                Sigma(r, n), err / Sigma(r, n));
+    EXPECT_LT(std::abs(err), 4.0 * Sigma(r, n)) << n;
+    EXPECT_LT(Sigma(r, n), 2e-4) << n;  // a warp of 1 mm is well determined by 30 views
+  }
+  EXPECT_EQ(Get(r, "target.warp_x").unit, "m");
+  for (int k = 0; k < 8; ++k) {
+    const std::string n = std::string("camera.") + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+    const double err = Get(r, n).value - kTruth[k];
+    EXPECT_LT(std::abs(err), 4.0 * Sigma(r, n)) << n << " error " << err << " sigma " << Sigma(r, n);
+  }
+  EXPECT_NEAR(r.residuals.at("camera").rms, 0.2, 0.02);
+  ASSERT_TRUE(r.extra["projection_uncertainty"]);
+  c.estimate_warp = false;
+  const rigcal::Result flat = rigcal::SolveStatic(d, c);
+  std::printf("RMS warped %.4f px, flat %.4f px\n", r.residuals.at("camera").rms, flat.residuals.at("camera").rms);
+  EXPECT_GT(flat.residuals.at("camera").rms, 1.2 * r.residuals.at("camera").rms);
+  EXPECT_EQ(flat.Find("target.warp_x"), nullptr);
+}
+
+// target_warp: auto picks the warped model on the warped board and the flat one on the flat board (the same views
+// and noise), and says so in result.yaml warp_selection:.
+TEST(CameraOnly, WarpSelectionChoosesTheWarpOnlyWhereTheBoardIsBent) {
+  for (bool bent : {true, false}) {
+    SCOPED_TRACE(bent ? "bent" : "flat");
+    rigcal_test::BoardViews o;
+    o.n = 30;
+    o.sigma_px = 0.2;
+    o.seed = 22;
+    if (bent) {
+      o.warp[0] = 0.0015;
+      o.warp[1] = -0.001;
+    }
+    const Dataset d = rigcal_test::SimulateBoardViews(kTruth, o);
+    rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+    c.estimate_warp = c.select_warp = true;
+    const rigcal::Result r = rigcal::SolveStatic(d, c);
+    const YAML::Node ws = r.extra["warp_selection"];
+    ASSERT_TRUE(ws) << "no warp_selection";
+    const double diff = ws["bic_flat_minus_warped"].as<double>();
+    std::printf("%s board: %s, BIC flat - warped %.1f\n", bent ? "bent" : "flat", ws["chosen"].as<std::string>().c_str(),
+                diff);
+    EXPECT_EQ(diff > 0, bent);
+    EXPECT_EQ(r.Find("target.warp_x") != nullptr, bent);
+    EXPECT_NEAR(ws["flat"]["bic"].as<double>() - ws["warped"]["bic"].as<double>(), diff, 1e-6);
+    for (int k = 0; k < 8; ++k) {
+      const std::string n = std::string("camera.") + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k);
+      EXPECT_LT(std::abs(Get(r, n).value - kTruth[k]), 4.0 * Sigma(r, n)) << n;
+    }
+  }
 }
 
 // Views all parallel to the image plane cannot separate the focal length from the board's distance (f and every
@@ -253,6 +325,47 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
       const std::string b = bad, key = b.substr(b.find('{') + 1, b.find(':', b.find('{')) - b.find('{') - 1);
       EXPECT_NE(m.find("covariance." + key), std::string::npos) << m;
     }
+  }
+}
+
+// target_warp: estimate | none, camera_only only; a target it cannot bend is an InputError naming the key.
+TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
+  const std::string dir = rigcal_test::FreshDir("static_cfg_warp");
+  std::filesystem::create_directories(dir);
+  const auto load = [&](const std::string& text) {
+    return rigcal::LoadStaticConfig(rigcal_test::WriteText(dir + "/w.yaml", text));
+  };
+  EXPECT_FALSE(load("format: rigcal-camera-only-1\n").estimate_warp);
+  EXPECT_TRUE(load("format: rigcal-camera-only-1\ntarget_warp: estimate\n").estimate_warp);
+  EXPECT_FALSE(load("format: rigcal-camera-only-1\ntarget_warp: none\n").estimate_warp);
+  const rigcal::StaticConfig a = load("format: rigcal-camera-only-1\ntarget_warp: auto\n");
+  EXPECT_TRUE(a.estimate_warp && a.select_warp);
+  const rigcal::StaticConfig shipped =
+      rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml");
+  EXPECT_TRUE(shipped.estimate_warp && shipped.select_warp);
+  for (const char* bad : {"format: rigcal-camera-only-1\ntarget_warp: yes\n",
+                          "format: rigcal-hand-eye-1\ntarget_warp: estimate\n"}) {
+    try {
+      load(bad);
+      ADD_FAILURE() << bad << ": no error";
+    } catch (const rigcal::InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("line 2, key target_warp"), std::string::npos) << m;
+    }
+  }
+  rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+  c.estimate_warp = true;
+  c.file = "w.yaml";
+  Dataset d = MakeStatic(6, 0.3, 3, nullptr);
+  d.target.points[5].z() = 0.002;  // not planar
+  try {
+    rigcal::SolveStatic(d, c);
+    ADD_FAILURE() << "a non-planar target bent";
+  } catch (const rigcal::InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("w.yaml"), std::string::npos) << m;
+    EXPECT_NE(m.find("target_warp"), std::string::npos) << m;
+    EXPECT_NE(m.find("planar"), std::string::npos) << m;
   }
 }
 

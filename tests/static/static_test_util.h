@@ -94,7 +94,17 @@ struct BoardViews {
   double spread_x = 0.15, spread_y = 0.1;
   double distance = 0.8, distance_spread = 0.2;
   int64_t first_stamp_ns = 0;
+  // The board bent as mrcal's calobject_warp (m): corner (c, r) of the 10 x 8 board moves along the target's z by
+  // warp[0] (1 - x_r^2) + warp[1] (1 - y_r^2), x_r = 2 c / 9 - 1, y_r = 2 r / 7 - 1. {0, 0}: flat.
+  double warp[2] = {0.0, 0.0};
 };
+
+// Point k of SimulateBoardViews' 10 x 8 board (id = row * 10 + col, 40 mm squares) bent by `warp` (m).
+inline Eigen::Vector3d BentBoardPoint(int k, const double* warp) {
+  const int c = k % 10, r = k / 10;
+  const double xr = 2.0 * c / 9.0 - 1.0, yr = 2.0 * r / 7.0 - 1.0;
+  return Eigen::Vector3d(0.04 * c, 0.04 * r, warp[0] * (1.0 - xr * xr) + warp[1] * (1.0 - yr * yr));
+}
 
 inline rigcal::Dataset SimulateBoardViews(const double* intr, const BoardViews& o,
                                           std::vector<rigcal::Pose>* T_cam_target = nullptr) {
@@ -124,7 +134,8 @@ inline rigcal::Dataset SimulateBoardViews(const double* intr, const BoardViews& 
     im.stamp_ns = o.first_stamp_ns + static_cast<int64_t>(i) * 1000000000LL;
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
-      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr, Eigen::Vector3d(T * d.target.points[k]), uv))
+      if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr,
+                           Eigen::Vector3d(T * BentBoardPoint(static_cast<int>(k), o.warp)), uv))
         continue;
       const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
       if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;

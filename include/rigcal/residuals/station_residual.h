@@ -23,22 +23,60 @@
 
 namespace rigcal {
 
+// A planar target (z = 0 in its frame) bent as mrcal's board warp (calobject_warp) bends it: a paraboloid along
+// each of the target's axes,
+//   z = w_x (1 - x_r^2) + w_y (1 - y_r^2),   x_r = (x - x_mid) / x_half,  y_r = (y - y_mid) / y_half,
+// x_r, y_r in [-1, 1] over the target's extent (the bounding box of all of its points, not only those one image
+// sees); w_x, w_y (m) the sag of the middle of the board along z (the target's z = x cross y, away from a camera
+// that sees its printed face) against its edges. Flat: w = 0.
+struct BoardWarp {
+  double x_mid = 0, inv_x_half = 0, y_mid = 0, inv_y_half = 0;
+
+  // The extent of a planar target's points; false (and a flat extent) when they do not span both axes.
+  static bool Of(const std::vector<Eigen::Vector3d>& target_points, BoardWarp* w) {
+    *w = BoardWarp{};
+    if (target_points.empty()) return false;
+    Eigen::Vector3d lo = target_points[0], hi = target_points[0];
+    for (const auto& p : target_points) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    if (!(hi.x() - lo.x() > 0) || !(hi.y() - lo.y() > 0)) return false;
+    w->x_mid = 0.5 * (lo.x() + hi.x());
+    w->inv_x_half = 2.0 / (hi.x() - lo.x());
+    w->y_mid = 0.5 * (lo.y() + hi.y());
+    w->inv_y_half = 2.0 / (hi.y() - lo.y());
+    return true;
+  }
+
+  // The bent point: (x, y, z + w_x (1 - x_r^2) + w_y (1 - y_r^2)).
+  template <typename T>
+  Vec3<T> Bend(const Eigen::Vector3d& X, const T* w) const {
+    const double xr = (X.x() - x_mid) * inv_x_half, yr = (X.y() - y_mid) * inv_y_half;
+    return Vec3<T>(T(X.x()), T(X.y()), T(X.z()) + w[0] * (1.0 - xr * xr) + w[1] * (1.0 - yr * yr));
+  }
+};
+
 // The corners of one image and their whitening, shared by the three residuals below: operator() gives the
 // whitened corner rows above from a camera-from-target pose (q_ct, p_ct); false when a point does not project
 // (behind the camera).
+// With a board warp (`warp`, 2 entries, m; null: a flat target), the target's point j is bent off its plane as
+// mrcal's calobject_warp bends a board (BoardWarp below).
 struct TargetCorners {
   LensModel lens = LensModel::kPinholeRadTan;
   std::vector<Eigen::Vector3d> points;  // target frame, m
   std::vector<Eigen::Vector2d> uv;      // px
   double inv_sigma = 1.0;               // 1 / sigma_px
   RobustLoss loss;
+  BoardWarp extent;                     // the target's extent, for a warp
 
   int rows() const { return 2 * static_cast<int>(points.size()); }
 
   template <typename T>
-  bool operator()(const Quat<T>& q_ct, const Vec3<T>& p_ct, const T* intrinsics, T* r) const {
+  bool operator()(const Quat<T>& q_ct, const Vec3<T>& p_ct, const T* intrinsics, T* r,
+                  const T* warp = nullptr) const {
     for (size_t j = 0; j < points.size(); ++j) {
-      const Vec3<T> x_cam = q_ct * points[j].cast<T>() + p_ct;
+      const Vec3<T> x_cam = q_ct * (warp ? extent.Bend(points[j], warp) : Vec3<T>(points[j].cast<T>())) + p_ct;
       T uvp[2];
       if (!Project(lens, intrinsics, x_cam, uvp)) return false;
       r[2 * j] = (uvp[0] - T(uv[j].x())) * T(inv_sigma);
@@ -54,7 +92,7 @@ inline TargetCorners MakeTargetCorners(LensModel lens,
                                        std::vector<Eigen::Vector2d> uv,
                                        double sigma_px,
                                        RobustLoss loss) {
-  return TargetCorners{lens, std::move(points), std::move(uv), 1.0 / sigma_px, loss};
+  return TargetCorners{lens, std::move(points), std::move(uv), 1.0 / sigma_px, loss, BoardWarp{}};
 }
 
 // The autodiff cost of a functor F built on `corners` alone (2 rows per corner), parameter blocks of sizes N...
@@ -107,6 +145,41 @@ struct RigBoardPoseResidual {
                                      RobustLoss loss) {
     return CornerCost<RigBoardPoseResidual, 4, 3, 4, 3, 9>(
         MakeTargetCorners(lens, std::move(points), std::move(uv), sigma_px, loss));
+  }
+
+  TargetCorners corners_;
+};
+
+// camera_only on a warped board (BoardWarp): BoardPoseResidual with the warp's 2 entries (m) as a last block.
+struct WarpedBoardPoseResidual {
+  explicit WarpedBoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
+
+  template <typename T>
+  bool operator()(const T* q_ct, const T* p_ct, const T* intrinsics, const T* warp, T* r) const {
+    return corners_(QuatFromArray(q_ct), Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r, warp);
+  }
+
+  static ceres::CostFunction* Create(TargetCorners corners) {
+    return CornerCost<WarpedBoardPoseResidual, 4, 3, 9, 2>(std::move(corners));
+  }
+
+  TargetCorners corners_;
+};
+
+// RigBoardPoseResidual on a warped board: the warp's 2 entries (m) as a last block.
+struct WarpedRigBoardPoseResidual {
+  explicit WarpedRigBoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
+
+  template <typename T>
+  bool operator()(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
+                  T* r) const {
+    const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
+    const Vec3<T> p_ct = q_k0 * (Vec3<T>(p_0t[0], p_0t[1], p_0t[2]) - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
+    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r, warp);
+  }
+
+  static ceres::CostFunction* Create(TargetCorners corners) {
+    return CornerCost<WarpedRigBoardPoseResidual, 4, 3, 4, 3, 9, 2>(std::move(corners));
   }
 
   TargetCorners corners_;

@@ -116,7 +116,9 @@ void MoveProjectionUncertaintyGridToFile(Result* r, const std::string& dir);
 // the block elimination of F H^-1 F^T with S the Schur complement (S^-1 = cov / sigma^2 as computed).
 // free: the intrinsics entries estimated (cov_g's order), h_ll / h_gl: per board pose its 6x6 information block and
 // its (free intrinsics x 6) coupling, p_ct: the board origins in the camera frame, sigma2_scale: the factor that
-// turns S^-1 into cov_g (cov_g = sigma2_scale S^-1).
+// turns S^-1 into cov_g (cov_g = sigma2_scale S^-1). cov_g and h_gl may go on past the free intrinsics with
+// calibration entries the projection does not depend on (camera_only's board warp: F_g = 0 there), which still
+// couple the intrinsics to the board poses through S^-1 and h_gl.
 PixelCovarianceFn MeanFramesCovariance(LensModel lens, const double* intr, const std::vector<int>& free,
                                        const Eigen::MatrixXd& cov_g,
                                        const std::vector<Eigen::Matrix<double, 6, 6>>& h_ll,

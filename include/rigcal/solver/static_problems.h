@@ -103,6 +103,13 @@ struct StaticConfig {
   // correlated between images beyond chance (a sandwich over blocks of the images' stamps,
   // problem/time_correlation.h); result.yaml time_correlation: says what moved.
   TimeCorrelationOptions time_correlation;
+  // camera_only: target_warp: auto | estimate | none. estimate: the planar target's two warp entries (m, mrcal's
+  // calobject_warp; BoardWarp in residuals/station_residual.h) are calibration unknowns, target.warp_x and
+  // target.warp_y in result.yaml; none (the reader's default without the key): the target is flat; auto: the
+  // warped model against the flat one on the same corners by BIC, the choice and both criteria in result.yaml
+  // warp_selection: (with several cameras: in stage 3, the joint solve).
+  bool estimate_warp = false;
+  bool select_warp = false;  // auto (with estimate_warp)
 };
 
 // True when `config_path` is a static-problem configuration (its `format:` is rigcal-camera-only-1 or
@@ -131,6 +138,11 @@ struct CameraOnlySolution {
   double corner_px = 0;  // px, the noise the sigmas were stated at
   std::vector<CameraOnlyImage> images;
 };
+
+struct BoardWarp;  // residuals/station_residual.h
+// target_warp: estimate — the extent of the dataset's target for the warp (BoardWarp); an InputError naming the
+// configuration's key when the target is not planar (z != 0) or does not span both of its axes.
+BoardWarp TargetWarpExtent(const Dataset& d, const StaticConfig& c);
 
 // Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye. With
 // `residuals_csv`, also the content of residuals_camera.csv: stamp_ns, corner_id, u, v, du, dv (px, du = u_pred -

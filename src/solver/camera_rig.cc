@@ -87,8 +87,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   for (int k = 0; k < n_cam; ++k) {
     StaticConfig ck = c;
     ck.projection_uncertainty.reset();
-    ck.time_correlation.enabled = false;
-    ck.estimate_warp = false;  // the warp is the rig's: estimated in stage 3 from every camera's corners  // stage 1's sigmas are not reported: the rig's covariance has the check
+    ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
     if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
     if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
                                d.camera_spec(k).detections_file.c_str());
@@ -159,6 +158,15 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     SetPose(T_0t, s.q[im.instant].data(), s.p[im.instant].data());
     has_pose[im.instant] = true;
   }
+
+  // The board's warp starts from the cameras' own (those whose solve alone chose it).
+  int n_warped = 0;
+  for (int k = 0; k < n_cam; ++k)
+    if (sol[k].warped) {
+      for (int e = 0; e < 2; ++e) s.warp[e] += sol[k].warp[e];
+      ++n_warped;
+    }
+  for (int e = 0; e < 2 && n_warped > 0; ++e) s.warp[e] /= n_warped;
 
   // ---- stage 3: one problem (with target_warp: auto, flat and warped, chosen by BIC) ----
   std::vector<LensModel> lens(n_cam);

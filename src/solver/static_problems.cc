@@ -1157,6 +1157,9 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
       solution->held[k] = !c_final.estimate_intrinsics || k >= n_intr || Has(c_final.fixed_intrinsics, IntrinsicName(s.lens, k));
     }
     solution->corner_px = o.sigma_used;
+    solution->warped = s.warped;
+    solution->warp[0] = s.warp[0];
+    solution->warp[1] = s.warp[1];
     solution->images.clear();
     for (size_t i = 0; i < cs.full.ims.size(); ++i) {  // the images in use (cs.full and `in` parallel)
       CameraOnlyImage im;

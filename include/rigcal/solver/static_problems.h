@@ -136,6 +136,8 @@ struct CameraOnlySolution {
   double intrinsics[9] = {0};
   bool held[9] = {false};
   double corner_px = 0;  // px, the noise the sigmas were stated at
+  bool warped = false;   // the target's warp estimated (and chosen), warp (m)
+  double warp[2] = {0, 0};
   std::vector<CameraOnlyImage> images;
 };
 

@@ -224,7 +224,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       }
     }
     pb->Finalize();
-    *summary = SolveWithSolverKeys(c, ceres::DENSE_SCHUR, &pb->ceres());
+    *summary = SolveWithSolverKeys(c, ceres::SPARSE_SCHUR, &pb->ceres());  // as static_problems.cc's RunSolver
     if (!c.quiet)
       std::fprintf(stderr, "solve: camera_only, %d cameras together%s: %d instants, %zu images, %d iterations, cost "
                    "%.6e -> %.6e (%s)\n", n_cam, warped ? " (target warped)" : "", n_inst, ims.size(),

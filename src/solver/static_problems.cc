@@ -273,7 +273,7 @@ Information StaticInformation(const Problem& pb, const StaticConfig& c, bool kee
 // One LM solve under the layer's convergence policy. With per-image poses: SPARSE_SCHUR. Each pose is two blocks
 // (q, p) in one residual, so Ceres's Schur elimination can take only one of them per image and the reduced system
 // keeps the other: 3 columns per image beside the intrinsics, an arrow matrix that DENSE_SCHUR factors as a dense
-// (3 n + 9)^2 matrix (EuRoC's 740 images: 94 % of camera_only's time, 2.5 min) and SPARSE_SCHUR in O(n) (16 s; the
+// (3 n + 9)^2 matrix (EuRoC's 1,416 images: 90 % of camera_only's 2.5 min) and SPARSE_SCHUR in O(n) (16 s; the
 // same optimum to 1e-13).
 ceres::Solver::Summary RunSolver(Problem* pb, const StaticConfig& c) {
   return SolveWithSolverKeys(c, HasLocalPoses(c) ? ceres::SPARSE_SCHUR : ceres::DENSE_QR, &pb->ceres());

@@ -5,9 +5,10 @@
 //    rigcal's camera_only with OpenCV's model and estimator (k3 held, every corner, one pixel noise for both
 //    cameras) and cv::stereoCalibrate (intrinsics from cv::calibrateCamera, refined) must reach the same optimum.
 //  - The whole recording with the shipped configuration, against EuRoC's published stereo calibration
-//    (config.yaml T_cam0_cam1, in the importer's euroc_reference.yaml): printed, with a gross bound of 3 mm and
-//    0.3 deg. Issue 15 asks for 1 mm / 0.1 deg; this recording gives 1.5 mm / 0.14 deg with the intrinsics
-//    estimated from it (EuRoC's come from its own calibration sequence; cx differs by 7 px), see README.
+//    (config.yaml T_cam0_cam1, in the importer's euroc_reference.yaml). Issue 15 asks for 1 mm / 0.1 deg: the
+//    rotation is held to it (0.044 deg with the shipped board-warp selection, 0.125 deg flat); the translation to a
+//    gross 3 mm, since this recording gives 1.34 mm with the intrinsics estimated from it (EuRoC's come from its own
+//    calibration sequence; cx differs by 7 px), see README.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
@@ -52,12 +53,14 @@ rigcal::Pose FromOpenCvStereo(const cv::Mat& R, const cv::Mat& T) {
   return rigcal::Pose(Eigen::Quaterniond(Rm), t).Inverse();
 }
 
-// The import of both cameras (once per test program).
+// The import of both cameras (once per test program), in a folder of the test's own: ctest runs each test as its
+// own process, two of them at once with -j2, and one folder shared by both was removed under the other.
 std::string ImportedStereo() {
   static std::string problem;
   if (!problem.empty()) return problem;
   const std::string src = rigcal_test::SharedData("euroc_imu_april");
-  const std::string data = rigcal_test::FreshDir("euroc_stereo_import");
+  const std::string data = rigcal_test::FreshDir(std::string("euroc_stereo_import_") +
+                                                 ::testing::UnitTest::GetInstance()->current_test_info()->name());
   if (rigcal_test::RunRigcal("import euroc-april " + src + " --camera cam0,cam1 --quiet --out " + data) == 0)
     problem = data + "/problem.yaml";
   return problem;
@@ -98,8 +101,12 @@ TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
               Sigma(r, "T_cam0_cam1.rx") * 180 / M_PI, Sigma(r, "T_cam0_cam1.ry") * 180 / M_PI,
               Sigma(r, "T_cam0_cam1.rz") * 180 / M_PI, Value(r, "camera.fx"), Sigma(r, "camera.fx"),
               Value(r, "cam1.camera.fx"), Sigma(r, "cam1.camera.fx"));
-  EXPECT_LT(dt_mm, 3.0);  // gross bound; issue 15's 1 mm / 0.1 deg is not met here (see the header)
-  EXPECT_LT(dr_deg, 0.3);
+  EXPECT_LT(dt_mm, 3.0);   // gross bound; issue 15's 1 mm is not met here (see the header)
+  EXPECT_LT(dr_deg, 0.1);  // issue 15's bound
+  const YAML::Node ws = r.extra["warp_selection"];
+  ASSERT_TRUE(ws) << "the shipped configuration no longer selects a board warp";
+  std::printf("target: %s, BIC flat - warped %.1f\n", ws["chosen"].as<std::string>().c_str(),
+              ws["bic_flat_minus_warped"].as<double>());
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
   // The corner errors of this recording are correlated between images far beyond their white noise: the shipped
   // time-correlation check widens the sigmas (session 13, with 4 lags: tz's by 5.0x, ry's by 4.4x, fx's by 24x),

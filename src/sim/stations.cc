@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
@@ -59,6 +60,16 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
   c.rows = tg.GetInt("rows", c.rows);
   if (c.cols < 2 || c.rows < 2 || c.cols > 1000 || c.rows > 1000) tg.Fail("cols", "cols and rows must be in [2, 1000]");
   c.square = Positive(tg, "square", c.square, "m");
+  if (tg.Has("warp")) {
+    const Eigen::VectorXd w = tg.GetVector("warp", 2);
+    for (int k = 0; k < 2; ++k)
+      if (!(std::abs(w[k]) <= 0.1)) tg.Fail("warp", "each entry must be within +-0.1 m (a sag of the board, m)");
+    c.has_warp = true;
+    c.warp[0] = w[0];
+    c.warp[1] = w[1];
+  } else {
+    tg.Ignore("warp");
+  }
   c.X = GetPoseKey(root, c.rig.x_name);
   c.Z = GetPoseKey(root, c.rig.z_name);
   if (auto rn = root.GetOptionalMap("robot_noise")) {
@@ -93,6 +104,13 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
   d.target.rows = c.rows;
   d.target.square = c.square;
   MakeCheckerboardPoints(&d.target);
+  // The points the camera sees: the board bent by the warp (the dataset's target stays the flat design).
+  std::vector<Eigen::Vector3d> seen = d.target.points;
+  for (size_t k = 0; k < seen.size(); ++k) {
+    const int col = static_cast<int>(k) % c.cols, row = static_cast<int>(k) / c.cols;
+    const double xr = 2.0 * col / (c.cols - 1) - 1.0, yr = 2.0 * row / (c.rows - 1) - 1.0;
+    seen[k].z() += c.warp[0] * (1.0 - xr * xr) + c.warp[1] * (1.0 - yr * yr);
+  }
   d.camera.model = LensModelName(c.lens);
   d.camera.width = c.width;
   d.camera.height = c.height;
@@ -118,7 +136,7 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     im.stamp_ns = stamp;
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
-      if (!Project(c.lens, c.intrinsics, Eigen::Vector3d(T_ct * d.target.points[k]), uv)) continue;
+      if (!Project(c.lens, c.intrinsics, Eigen::Vector3d(T_ct * seen[k]), uv)) continue;
       const double u = uv[0] + c.corner_px * N(rng), v = uv[1] + c.corner_px * N(rng);
       if (u < 0 || v < 0 || u > c.width - 1 || v > c.height - 1) continue;
       im.ids.push_back(static_cast<int>(k));
@@ -133,6 +151,10 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     out.truth.push_back({std::string("camera.") + IntrinsicName(c.lens, k), c.intrinsics[k], k < 4 ? "px" : "1"});
   AppendPoseTruth(&out.truth, c.rig.x_name, c.X);
   AppendPoseTruth(&out.truth, c.rig.z_name, c.Z);
+  if (c.has_warp) {
+    out.truth.push_back({"target.warp_x", c.warp[0], "m"});
+    out.truth.push_back({"target.warp_y", c.warp[1], "m"});
+  }
   return out;
 }
 

@@ -4,6 +4,7 @@
 // ground_truth.yaml: every estimated entry within 4.5 sigma and the NEES of all of them within its 99.9 % bound.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -98,6 +99,61 @@ TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverThe
 
 TEST(StationSim, EyeInHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
   SimulateSolveCheck("eye_in_hand");
+}
+
+// A board bent by 1.5 / -1.0 mm (configs/sim/stations_warped.yaml), its images solved as a user would calibrate the
+// camera: `rigcal solve --config configs/camera_only.yaml` (target_warp: auto). The warp is chosen, and the warp and
+// every intrinsic come back within 4.5 sigma of ground_truth.yaml, their NEES within its bound; with the board
+// taken as flat (target_warp: none) the same corners fit worse by far more than chance (BIC).
+TEST(StationSim, WarpedBoardSimulatedAndSolvedCameraOnlyThroughTheCommandsRecoversTheWarp) {
+  const std::string data = rigcal_test::FreshDir("stations_warped"), out = data + "_out";
+  fs::remove_all(out);
+  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) +
+                                   "/configs/sim/stations_warped.yaml --out " + data + " --quiet"),
+            0);
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --config " + std::string(RIGCAL_SOURCE_DIR) +
+                                   "/configs/camera_only.yaml --out " + out + " --quiet"),
+            0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  EXPECT_EQ(r.method, "camera_only");
+  ASSERT_TRUE(r.extra["warp_selection"]);
+  std::printf("target: %s, BIC flat - warped %.1f\n", r.extra["warp_selection"]["chosen"].as<std::string>().c_str(),
+              r.extra["warp_selection"]["bic_flat_minus_warped"].as<double>());
+  EXPECT_GT(r.extra["warp_selection"]["bic_flat_minus_warped"].as<double>(), 100.0);
+  const std::vector<rigcal::TruthValue> truth = rigcal::ReadTruth(data + "/ground_truth.yaml");
+  std::vector<std::string> names;
+  std::vector<double> errs;
+  bool saw_warp = false;
+  for (const auto& t : truth) {
+    const rigcal::Estimate* e = r.Find(t.name);
+    if (t.name.rfind("camera.", 0) != 0 && t.name.rfind("target.", 0) != 0) continue;  // the hand-eye poses
+    ASSERT_NE(e, nullptr) << t.name;
+    if (!e->sigma) continue;  // k3, held by the lens selection
+    saw_warp = saw_warp || t.name == "target.warp_x";
+    names.push_back(t.name);
+    errs.push_back(e->value - t.value);
+  }
+  ASSERT_TRUE(saw_warp) << "ground_truth.yaml has no target.warp_x";
+  const int n = static_cast<int>(names.size());
+  Eigen::VectorXd e(n);
+  Eigen::MatrixXd P(n, n);
+  for (int a = 0; a < n; ++a) {
+    e[a] = errs[a];
+    const double s = *r.Find(names[a])->sigma;
+    std::printf("warped %-16s error %+.3e  sigma %.3e  z %+.2f\n", names[a].c_str(), errs[a], s, errs[a] / s);
+    EXPECT_LT(std::abs(errs[a]), 4.5 * s) << names[a];
+    for (int b = 0; b < n; ++b) {
+      const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
+      const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
+      ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end()) << names[a] << " " << names[b];
+      P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
+    }
+  }
+  EXPECT_EQ(n, 10);  // 8 intrinsics (k3 held) and the warp's two
+  const double nees = e.dot(P.ldlt().solve(e));
+  std::printf("warped: NEES %.2f for %d estimates (99.9 %% bound %.2f)\n", nees, n, Chi2_999(n));
+  ASSERT_GT(Chi2_999(n), 0);
+  EXPECT_LT(nees, Chi2_999(n));
 }
 
 // A fisheye lens (equidistant, 153 deg across, corners up to 78 deg off the axis) at eye-in-hand stations: every

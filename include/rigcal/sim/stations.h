@@ -36,6 +36,11 @@ struct StationSimConfig {
   double corner_px = 0.3;                  // px per axis
   int cols = 10, rows = 8;                 // inner corners
   double square = 0.04;                    // m
+  // target.warp: [w_x, w_y] (m), the board bent as mrcal's calobject_warp: corner (c, r) moves along the target's
+  // z by w_x (1 - x_r^2) + w_y (1 - y_r^2), x_r = 2 c / (cols - 1) - 1, y_r = 2 r / (rows - 1) - 1; written to the
+  // truth as target.warp_x, target.warp_y when the key is given.
+  bool has_warp = false;
+  double warp[2] = {0.0, 0.0};
   Pose X;  // T_tool_cam (eye_in_hand) or T_base_cam (eye_to_hand)
   Pose Z;  // T_base_target (eye_in_hand) or T_tool_target (eye_to_hand)
   double robot_rotation_rad = 0.0, robot_position_m = 0.0;  // noise of the reported robot poses

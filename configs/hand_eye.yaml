@@ -9,6 +9,9 @@ intrinsics: dataset               # dataset (held at the dataset's camera.nomina
                                   # estimated otherwise) | estimate | fixed (needs nominal.camera.intrinsics)
 fixed_intrinsics: auto            # when estimated: k3 held at 0 or free as the data say (BIC; camera_only.yaml);
                                   # a list holds exactly those entries at their start value
+target_warp: auto                 # the board bent as mrcal's board warp (target.warp_x, _y in m) or flat, as the
+                                  # data say (BIC; camera_only.yaml) | estimate | none. On ViSP's 8 stations: warped
+                                  # (0.19 mm), T_tool_cam 0.38 mm from ViSP's eMc against 0.54 mm flat
 
 # Corner outliers rejected beyond threshold_sigmas robust sigmas, solved again until none is new (camera_only.yaml).
 outliers: {reject: true, threshold_sigmas: 4.0, max_rounds: 10, scale: image}

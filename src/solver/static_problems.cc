@@ -238,6 +238,17 @@ std::unique_ptr<Problem> BuildProblem(const StaticConfig& c, const StaticInput& 
     } else if (c.kind == StaticKind::kCameraOnly) {
       pb->AddResidual(BoardPoseResidual::Create(s->lens, ims[i].points, ims[i].uv, sigma_px, c.loss),
                       {s->q[i].data(), s->p[i].data(), s->intr}, Family::kCorners, idx);
+    } else if (s->warped) {
+      TargetCorners tc = MakeTargetCorners(s->lens, ims[i].points, ims[i].uv, sigma_px, c.loss);
+      tc.extent = s->extent;
+      if (c.robot_poses_estimated)
+        pb->AddResidual(WarpedMeasuredStationResidual::Create(std::move(tc), in.stations[i], sigma_rot, sigma_pos,
+                                                              c.rig.eye_to_hand),
+                        {s->q[i].data(), s->p[i].data(), s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr, s->warp},
+                        Family::kCorners, idx);
+      else
+        pb->AddResidual(WarpedStationResidual::Create(std::move(tc), c.rig.Station(in.stations[i])),
+                        {s->q_tc, s->p_tc, s->q_bg, s->p_bg, s->intr, s->warp}, Family::kCorners, idx);
     } else if (c.robot_poses_estimated) {
       pb->AddResidual(MeasuredStationResidual::Create(s->lens, ims[i].points, ims[i].uv, in.stations[i], sigma_px,
                                                       sigma_rot, sigma_pos, c.loss, c.rig.eye_to_hand),
@@ -1017,7 +1028,6 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   }
   c.outliers = ReadOutlierOptions(root, c.outliers);
   if (root.Has("target_warp")) {
-    if (c.kind != StaticKind::kCameraOnly) root.Fail("target_warp", "only camera_only estimates a board warp");
     const std::string w = root.GetEnum("target_warp", {"auto", "estimate", "none"}, "none");
     c.estimate_warp = w != "none";
     c.select_warp = w == "auto";
@@ -1130,7 +1140,7 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   if (!d.has_camera()) throw InputError(d.problem_file, "key camera", std::string(method) + " needs camera corners");
   StaticState s;
   s.lens = LensModelFromString(d.camera.model);
-  if (c.kind == StaticKind::kCameraOnly && c.estimate_warp) {
+  if (c.estimate_warp) {
     s.extent = TargetWarpExtent(d, c);
     s.warped = true;
   }

@@ -404,6 +404,57 @@ TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) 
   }
 }
 
+// The hand-eye chain on a warped board: WarpedStationResidual is WarpedBoardPoseResidual of the composed pose, and
+// WarpedMeasuredStationResidual adds the robot rows of MeasuredStationResidual; Jacobians of every block.
+TEST(WarpedStationResidual, IsTheWarpedBoardResidualOfTheComposedPoseAndItsJacobiansMatch) {
+  const auto pts = BoardPoints();
+  const Pose T_bg = BaseTarget();
+  const Pose T_ct = (kBaseTool * kToolCam).Inverse() * T_bg;
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  const double w[2] = {0.0012, -0.0007};
+  std::vector<Eigen::Vector3d> bent;
+  for (const auto& X : pts) bent.push_back(extent.Bend(X, w));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  const Pose meas(kBaseTool.q * ExpQ(Eigen::Vector3d(0.003, 0.001, -0.002)), kBaseTool.p + Eigen::Vector3d(1e-3, 0, 0));
+  for (LossType loss : {LossType::kNone, LossType::kHuber}) {
+    SCOPED_TRACE(LossName(loss));
+    TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{loss, 1.0});
+    tc.extent = extent;
+    std::unique_ptr<ceres::CostFunction> board(WarpedBoardPoseResidual::Create(tc));
+    std::unique_ptr<ceres::CostFunction> st(WarpedStationResidual::Create(tc, kBaseTool));
+    std::unique_ptr<ceres::CostFunction> ms(WarpedMeasuredStationResidual::Create(tc, meas, 0.002, 0.0005));
+    Params pb, ps, pm;
+    pb.AddPose(T_ct);
+    pb.AddIntrinsics();
+    ps.AddPose(kToolCam);
+    ps.AddPose(T_bg);
+    ps.AddIntrinsics();
+    pm.AddPose(kBaseTool);
+    pm.AddPose(kToolCam);
+    pm.AddPose(T_bg);
+    pm.AddIntrinsics();
+    for (Params* p : {&pb, &ps, &pm}) {
+      p->values.push_back({w[0], w[1]});
+      p->quaternion.push_back(false);
+    }
+    const Eigen::VectorXd rb = Residual(*board, &pb), rs = Residual(*st, &ps), rm = Residual(*ms, &pm);
+    EXPECT_LT((rb - rs).cwiseAbs().maxCoeff(), 1e-8);
+    EXPECT_LT((rb - rm.head(rb.size())).cwiseAbs().maxCoeff(), 1e-8);
+    // The robot rows are MeasuredStationResidual's.
+    std::unique_ptr<ceres::CostFunction> flat(
+        MeasuredStationResidual::Create(LensModel::kPinholeRadTan, pts, uv, meas, kSigmaPx, 0.002, 0.0005,
+                                        RobustLoss{loss, 1.0}));
+    Params pf = pm;
+    pf.values.pop_back();
+    pf.quaternion.pop_back();
+    EXPECT_LT((Residual(*flat, &pf).tail(6) - rm.tail(6)).cwiseAbs().maxCoeff(), 1e-12);
+    ExpectTangentJacobiansMatch(*st, &ps, 2e-5);
+    ExpectTangentJacobiansMatch(*ms, &pm, 2e-5);
+  }
+}
+
 TEST(BoardWarp, ExtentNeedsBothAxes) {
   BoardWarp w;
   EXPECT_FALSE(BoardWarp::Of({}, &w));

@@ -328,7 +328,7 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
   }
 }
 
-// target_warp: estimate | none, camera_only only; a target it cannot bend is an InputError naming the key.
+// target_warp: auto | estimate | none (camera_only, hand_eye); a target it cannot bend is an InputError naming the key.
 TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
   const std::string dir = rigcal_test::FreshDir("static_cfg_warp");
   std::filesystem::create_directories(dir);
@@ -343,8 +343,11 @@ TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
   const rigcal::StaticConfig shipped =
       rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml");
   EXPECT_TRUE(shipped.estimate_warp && shipped.select_warp);
+  EXPECT_TRUE(load("format: rigcal-hand-eye-1\ntarget_warp: estimate\n").estimate_warp);
+  const rigcal::StaticConfig he = rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/hand_eye.yaml");
+  EXPECT_TRUE(he.estimate_warp && he.select_warp);
   for (const char* bad : {"format: rigcal-camera-only-1\ntarget_warp: yes\n",
-                          "format: rigcal-hand-eye-1\ntarget_warp: estimate\n"}) {
+                          "format: rigcal-hand-eye-1\ntarget_warp: [estimate]\n"}) {
     try {
       load(bad);
       ADD_FAILURE() << bad << ": no error";

@@ -156,6 +156,17 @@ TEST(StationSim, WarpedBoardSimulatedAndSolvedCameraOnlyThroughTheCommandsRecove
   EXPECT_LT(nees, Chi2_999(n));
 }
 
+// The same bent board at eye-in-hand stations, `rigcal solve` without --config (hand_eye, the shipped
+// configs/hand_eye.yaml: target_warp: auto): T_tool_cam, T_base_target, the intrinsics and the warp within 4.5 sigma,
+// NEES within its bound.
+TEST(StationSim, WarpedBoardAtStationsHandEyeRecoversTheWarpWithTheHandEye) {
+  std::string out;
+  SimulateSolveCheck("eye_in_hand", "warped", &out);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  ASSERT_TRUE(r.extra["warp_selection"]);
+  EXPECT_NE(r.Find("target.warp_x"), nullptr);
+}
+
 // A fisheye lens (equidistant, 153 deg across, corners up to 78 deg off the axis) at eye-in-hand stations: every
 // estimate within 4.5 sigma and the NEES within its bound (above); then `rigcal export --format opencv` read back by
 // cv::FileStorage projects with cv::fisheye::projectPoints to within 1e-6 px of rigcal's own projection, at points

@@ -221,6 +221,32 @@ struct StationResidual {
   Pose T_base_tool_;
 };
 
+// hand_eye on a warped board (BoardWarp): StationResidual with the warp's 2 entries (m) as a last block.
+struct WarpedStationResidual {
+  WarpedStationResidual(TargetCorners corners, const Pose& T_base_tool)
+      : corners_(std::move(corners)), T_base_tool_(T_base_tool) {}
+
+  template <typename T>
+  bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, const T* warp,
+                  T* r) const {
+    Quat<T> q_ct;
+    Vec3<T> p_ct;
+    CameraFromTarget<T>(T_base_tool_.q.cast<T>(), T_base_tool_.p.cast<T>(), QuatFromArray(q_tc),
+                        Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg), Vec3<T>(p_bg[0], p_bg[1], p_bg[2]),
+                        &q_ct, &p_ct);
+    return corners_(q_ct, p_ct, intrinsics, r, warp);
+  }
+
+  static ceres::CostFunction* Create(TargetCorners corners, const Pose& T_base_tool) {
+    const int m = corners.rows();
+    return new ceres::AutoDiffCostFunction<WarpedStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9, 2>(
+        new WarpedStationResidual(std::move(corners), T_base_tool), m);
+  }
+
+  TargetCorners corners_;
+  Pose T_base_tool_;
+};
+
 // hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a
 // variable measured by the controller (T_meas) with noise sigma_rot (rad) and sigma_pos (m). The corner rows as
 // StationResidual with T_base_tool_i, then the robot pose residual (DESIGN.md):
@@ -247,6 +273,13 @@ struct MeasuredStationResidual {
                   const T* p_bg,
                   const T* intrinsics,
                   T* r) const {
+    return Evaluate(q_bt, p_bt, q_tc, p_tc, q_bg, p_bg, intrinsics, static_cast<const T*>(nullptr), r);
+  }
+
+  // The rows with the target bent by `warp` (null: flat).
+  template <typename T>
+  bool Evaluate(const T* q_bt, const T* p_bt, const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg,
+                const T* intrinsics, const T* warp, T* r) const {
     const Quat<T> qbt = QuatFromArray(q_bt);
     const Vec3<T> pbt(p_bt[0], p_bt[1], p_bt[2]);
     Quat<T> q_ct;
@@ -255,7 +288,7 @@ struct MeasuredStationResidual {
     const Vec3<T> p_s = eye_to_hand_ ? Vec3<T>(-(qbt.conjugate() * pbt)) : pbt;
     CameraFromTarget<T>(q_s, p_s, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
                         Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
-    if (!corners_(q_ct, p_ct, intrinsics, r)) return false;
+    if (!corners_(q_ct, p_ct, intrinsics, r, warp)) return false;
     T* rr = r + corners_.rows();
     const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * qbt));
     for (int k = 0; k < 3; ++k) rr[k] = e_rot[k] * T(inv_sigma_rot_);
@@ -282,6 +315,28 @@ struct MeasuredStationResidual {
   Pose T_meas_;
   double inv_sigma_rot_, inv_sigma_pos_;
   bool eye_to_hand_ = false;
+};
+
+// MeasuredStationResidual on a warped board (BoardWarp): the warp's 2 entries (m) as a last block.
+struct WarpedMeasuredStationResidual {
+  explicit WarpedMeasuredStationResidual(MeasuredStationResidual base) : base_(std::move(base)) {}
+
+  template <typename T>
+  bool operator()(const T* q_bt, const T* p_bt, const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg,
+                  const T* intrinsics, const T* warp, T* r) const {
+    return base_.Evaluate(q_bt, p_bt, q_tc, p_tc, q_bg, p_bg, intrinsics, warp, r);
+  }
+
+  static ceres::CostFunction* Create(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot,
+                                     double sigma_pos, bool eye_to_hand = false) {
+    const int m = corners.rows() + 6;
+    return new ceres::AutoDiffCostFunction<WarpedMeasuredStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9, 2>(
+        new WarpedMeasuredStationResidual(
+            MeasuredStationResidual(std::move(corners), T_base_tool_meas, sigma_rot, sigma_pos, eye_to_hand)),
+        m);
+  }
+
+  MeasuredStationResidual base_;
 };
 
 }  // namespace rigcal

@@ -103,7 +103,7 @@ struct StaticConfig {
   // correlated between images beyond chance (a sandwich over blocks of the images' stamps,
   // problem/time_correlation.h); result.yaml time_correlation: says what moved.
   TimeCorrelationOptions time_correlation;
-  // camera_only: target_warp: auto | estimate | none. estimate: the planar target's two warp entries (m, mrcal's
+  // camera_only and hand_eye: target_warp: auto | estimate | none. estimate: the planar target's two warp entries (m, mrcal's
   // calobject_warp; BoardWarp in residuals/station_residual.h) are calibration unknowns, target.warp_x and
   // target.warp_y in result.yaml; none (the reader's default without the key): the target is flat; auto: the
   // warped model against the flat one on the same corners by BIC, the choice and both criteria in result.yaml

@@ -1,0 +1,3 @@
+format: rigcal-hand-eye-1
+target_warp: estimate
+robot_poses: estimated

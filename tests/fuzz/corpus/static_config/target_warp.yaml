@@ -1,0 +1,3 @@
+format: rigcal-camera-only-1
+target_warp: auto
+fixed_intrinsics: auto

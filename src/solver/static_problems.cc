@@ -648,8 +648,23 @@ struct LensCandidate {
   double ss = 0, bic = 0;
 };
 
-// BIC of each candidate on the same corners: sum |e|^2 / sigma^2 + parameters * ln(rows), sigma^2 that of the
-// larger model (ss / (rows - parameters)).
+// Two candidate models solved on the same corners `in` (k[0] the smaller, k[1] the larger; their configuration,
+// state and solve): each one's rows, parameters, sum of squared pixel errors and its
+// BIC = sum |e|^2 / sigma^2 + parameters * ln(rows), sigma^2 that of the larger model (ss / (rows - parameters)).
+void ScoreByBic(const StaticInput& in, const StaticConfig* const cfgs[2], const StaticState* const st[2],
+                const StaticSolve* const os[2], LensCandidate k[2]) {
+  for (int i = 0; i < 2; ++i) {
+    const PixelStats px = Pixels(*cfgs[i], *st[i], in, 1.0, 1.0, 1.0);
+    k[i].parameters = os[i]->n_params;
+    k[i].rows = 2 * px.corners;
+    k[i].ss = px.ss;
+  }
+  const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
+  for (int i = 0; i < 2; ++i)
+    k[i].bic = k[i].ss / sigma2 + static_cast<double>(k[i].parameters) * std::log(double(k[i].rows));
+}
+
+// The lens selection's result.yaml node.
 YAML::Node LensSelectionNode(const LensCandidate& held, const LensCandidate& free, bool chose_free) {
   YAML::Node n;
   n["entry"] = held.entry;
@@ -684,16 +699,11 @@ StaticSolve SolveSelectingLens(const Dataset& d, StaticConfig* c, const std::str
   const StaticState* st[2] = {&s_held, s};
   const StaticSolve* os[2] = {&o_held, &o_free};
   const StaticConfig* cfgs[2] = {&c_held, &c_free};
+  ScoreByBic(*in, cfgs, st, os, k);
   for (int i = 0; i < 2; ++i) {
-    const PixelStats px = Pixels(*cfgs[i], *st[i], *in, 1.0, 1.0, 1.0);
     k[i].entry = entry;
     k[i].held = i == 0;
-    k[i].parameters = os[i]->n_params;
-    k[i].rows = 2 * px.corners;
-    k[i].ss = px.ss;
   }
-  const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
-  for (auto& ki : k) ki.bic = ki.ss / sigma2 + static_cast<double>(ki.parameters) * std::log(double(ki.rows));
   const bool chose_free = k[1].bic < k[0].bic;
   if (!c->quiet)
     std::fprintf(stderr, "solve: lens model: %s (BIC held %.1f, free %.1f; RMS %.4f / %.4f px)\n",
@@ -725,14 +735,8 @@ StaticSolve SelectWarp(const Dataset& d, const StaticConfig& c, const std::strin
   LensCandidate k[2];  // [flat, warped]
   const StaticState* st[2] = {&s_flat, s};
   const StaticSolve* os[2] = {&o_flat, &o};
-  for (int i = 0; i < 2; ++i) {
-    const PixelStats px = Pixels(c, *st[i], *in, 1.0, 1.0, 1.0);
-    k[i].parameters = os[i]->n_params;
-    k[i].rows = 2 * px.corners;
-    k[i].ss = px.ss;
-  }
-  const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
-  for (auto& ki : k) ki.bic = ki.ss / sigma2 + static_cast<double>(ki.parameters) * std::log(double(ki.rows));
+  const StaticConfig* cfgs[2] = {&c, &c};
+  ScoreByBic(*in, cfgs, st, os, k);
   const bool warped = k[1].bic < k[0].bic;
   if (!c.quiet)
     std::fprintf(stderr, "solve: target: %s (BIC flat %.1f, warped %.1f; warp %.3f %.3f mm; RMS %.4f / %.4f px)\n",

@@ -63,8 +63,9 @@ struct Params {
     values.push_back({T.p.x(), T.p.y(), T.p.z()});
     quaternion.push_back(false);
   }
-  void AddIntrinsics() {
-    values.emplace_back(kIntrinsics, kIntrinsics + 9);
+  void AddIntrinsics() { AddVector(std::vector<double>(kIntrinsics, kIntrinsics + 9)); }
+  void AddVector(std::vector<double> v) {  // a Euclidean block (the board warp's 2 entries, m)
+    values.push_back(std::move(v));
     quaternion.push_back(false);
   }
   std::vector<double*> Pointers() {
@@ -79,6 +80,14 @@ Eigen::VectorXd Residual(const ceres::CostFunction& cf, Params* p) {
   const std::vector<double*> ptr = p->Pointers();
   EXPECT_TRUE(cf.Evaluate(ptr.data(), r.data(), nullptr));
   return r;
+}
+
+// The corner rows of `r` are the known offsets over sigma (Offset(j) / kSigmaPx) for the first n corners.
+void ExpectKnownOffsets(const Eigen::VectorXd& r, size_t n, double tol) {
+  for (size_t j = 0; j < n; ++j) {
+    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, tol) << j;
+    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, tol) << j;
+  }
 }
 
 // Tangent-space Jacobians (analytic by autodiff, through PlusJacobian on quaternions) against central
@@ -162,10 +171,7 @@ TEST(BoardPoseResidual, KnownOffsetGivesOffsetOverSigma) {
   p.AddPose(T_ct);
   p.AddIntrinsics();
   const Eigen::VectorXd r = Residual(*cf, &p);
-  for (size_t j = 0; j < pts.size(); ++j) {
-    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-9) << j;
-    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-9) << j;
-  }
+  ExpectKnownOffsets(r, pts.size(), 1e-9);
 }
 
 TEST(BoardPoseResidual, HuberScalesOnlyTheCornerBeyondItsScale) {
@@ -202,10 +208,7 @@ TEST(RigBoardPoseResidual, KnownOffsetThroughTheSecondCamerasPose) {
   p.AddPose(kCam0Cam1);
   p.AddIntrinsics();
   const Eigen::VectorXd r = Residual(*cf, &p);
-  for (size_t j = 0; j < pts.size(); ++j) {
-    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
-    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
-  }
+  ExpectKnownOffsets(r, pts.size(), 1e-8);
   // With T_cam0_camk the identity the residual is camera 0's (BoardPoseResidual) exactly.
   std::unique_ptr<ceres::CostFunction> cf0(
       BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
@@ -231,10 +234,7 @@ TEST(StationResidual, KnownOffsetThroughTheHandEyeChain) {
   p.AddPose(T_bg);
   p.AddIntrinsics();
   const Eigen::VectorXd r = Residual(*cf, &p);
-  for (size_t j = 0; j < pts.size(); ++j) {
-    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
-    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
-  }
+  ExpectKnownOffsets(r, pts.size(), 1e-8);
 }
 
 TEST(MeasuredStationResidual, RobotRowsAreTheMeasurementErrorOverSigma) {
@@ -338,13 +338,9 @@ TEST(WarpedBoardPoseResidual, KnownWarpBendsTheBoardAsMrcalsParaboloid) {
   Params p;
   p.AddPose(T_ct);
   p.AddIntrinsics();
-  p.values.push_back({w[0], w[1]});
-  p.quaternion.push_back(false);
+  p.AddVector({w[0], w[1]});
   const Eigen::VectorXd r = Residual(*cf, &p);
-  for (size_t j = 0; j < pts.size(); ++j) {
-    EXPECT_NEAR(r[2 * j], Offset(j).x() / kSigmaPx, 1e-8) << j;
-    EXPECT_NEAR(r[2 * j + 1], Offset(j).y() / kSigmaPx, 1e-8) << j;
-  }
+  ExpectKnownOffsets(r, pts.size(), 1e-8);
   // The same corners seen as a flat board are off by the warp's parallax (pixels, not hundredths).
   std::unique_ptr<ceres::CostFunction> flat(
       BoardPoseResidual::Create(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}));
@@ -361,8 +357,7 @@ TEST(WarpedBoardPoseResidual, KnownWarpBendsTheBoardAsMrcalsParaboloid) {
   p1.AddPose(T_ct);
   p1.AddPose(kCam0Cam1);
   p1.AddIntrinsics();
-  p1.values.push_back({w[0], w[1]});
-  p1.quaternion.push_back(false);
+  p1.AddVector({w[0], w[1]});
   EXPECT_LT(Residual(*cf1, &p1).cwiseAbs().maxCoeff(), 1e-8);
 }
 
@@ -387,8 +382,7 @@ TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) 
       Params p;
       p.AddPose(T_ct);
       p.AddIntrinsics();
-      p.values.push_back({w[0], w[1]});
-      p.quaternion.push_back(false);
+      p.AddVector({w[0], w[1]});
       ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
     }
     {
@@ -397,8 +391,7 @@ TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) 
       p.AddPose(kCam0Cam1 * T_ct);
       p.AddPose(kCam0Cam1);
       p.AddIntrinsics();
-      p.values.push_back({w[0], w[1]});
-      p.quaternion.push_back(false);
+      p.AddVector({w[0], w[1]});
       ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
     }
   }
@@ -435,10 +428,7 @@ TEST(WarpedStationResidual, IsTheWarpedBoardResidualOfTheComposedPoseAndItsJacob
     pm.AddPose(kToolCam);
     pm.AddPose(T_bg);
     pm.AddIntrinsics();
-    for (Params* p : {&pb, &ps, &pm}) {
-      p->values.push_back({w[0], w[1]});
-      p->quaternion.push_back(false);
-    }
+    for (Params* p : {&pb, &ps, &pm}) p->AddVector({w[0], w[1]});
     const Eigen::VectorXd rb = Residual(*board, &pb), rs = Residual(*st, &ps), rm = Residual(*ms, &pm);
     EXPECT_LT((rb - rs).cwiseAbs().maxCoeff(), 1e-8);
     EXPECT_LT((rb - rm.head(rb.size())).cwiseAbs().maxCoeff(), 1e-8);

@@ -31,6 +31,31 @@ double Chi2_999(int n) {
   return n < static_cast<int>(sizeof q / sizeof q[0]) ? q[n] : -1;
 }
 
+// Every error within 4.5 of its sigma and the NEES of all of them (with result.yaml's covariance) within its 99.9 %
+// bound; `label` prefixes the printed rows.
+void ExpectConsistent(const rigcal::Result& r, const std::vector<std::string>& names, const std::vector<double>& errs,
+                      const std::string& label) {
+  const int n = static_cast<int>(names.size());
+  Eigen::VectorXd e(n);
+  Eigen::MatrixXd P(n, n);
+  for (int a = 0; a < n; ++a) {
+    e[a] = errs[a];
+    const double s = *r.Find(names[a])->sigma;
+    std::printf("%s %-18s error %+.3e  sigma %.3e  z %+.2f\n", label.c_str(), names[a].c_str(), errs[a], s, errs[a] / s);
+    EXPECT_LT(std::abs(errs[a]), 4.5 * s) << names[a];
+    for (int b = 0; b < n; ++b) {
+      const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
+      const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
+      ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end()) << names[a] << " " << names[b];
+      P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
+    }
+  }
+  const double nees = e.dot(P.ldlt().solve(e));
+  std::printf("%s: NEES %.2f for %d estimates (99.9 %% bound %.2f)\n", label.c_str(), nees, n, Chi2_999(n));
+  ASSERT_GT(Chi2_999(n), 0);
+  EXPECT_LT(nees, Chi2_999(n));
+}
+
 // configs/sim/stations_<config>.yaml simulated and solved; the result folder is returned in *out_dir.
 void SimulateSolveCheck(const std::string& rig, const std::string& config = "", std::string* out_dir = nullptr) {
   const std::string name = config.empty() ? rig : config;
@@ -72,25 +97,7 @@ void SimulateSolveCheck(const std::string& rig, const std::string& config = "", 
       errs.push_back(phi[k]);
     }
   }
-  const int n = static_cast<int>(names.size());
-  Eigen::VectorXd e(n);
-  Eigen::MatrixXd P(n, n);
-  for (int a = 0; a < n; ++a) {
-    e[a] = errs[a];
-    const double s = *r.Find(names[a])->sigma;
-    std::printf("%s %-18s error %+.3e  sigma %.3e  z %+.2f\n", rig.c_str(), names[a].c_str(), errs[a], s, errs[a] / s);
-    EXPECT_LT(std::abs(errs[a]), 4.5 * s) << names[a];
-    for (int b = 0; b < n; ++b) {
-      const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
-      const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
-      ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end()) << names[a] << " " << names[b];
-      P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
-    }
-  }
-  const double nees = e.dot(P.ldlt().solve(e));
-  std::printf("%s: NEES %.2f for %d estimates (99.9 %% bound %.2f)\n", rig.c_str(), nees, n, Chi2_999(n));
-  ASSERT_GT(Chi2_999(n), 0);
-  EXPECT_LT(nees, Chi2_999(n));
+  ExpectConsistent(r, names, errs, rig);
 }
 
 TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
@@ -134,26 +141,8 @@ TEST(StationSim, WarpedBoardSimulatedAndSolvedCameraOnlyThroughTheCommandsRecove
     errs.push_back(e->value - t.value);
   }
   ASSERT_TRUE(saw_warp) << "ground_truth.yaml has no target.warp_x";
-  const int n = static_cast<int>(names.size());
-  Eigen::VectorXd e(n);
-  Eigen::MatrixXd P(n, n);
-  for (int a = 0; a < n; ++a) {
-    e[a] = errs[a];
-    const double s = *r.Find(names[a])->sigma;
-    std::printf("warped %-16s error %+.3e  sigma %.3e  z %+.2f\n", names[a].c_str(), errs[a], s, errs[a] / s);
-    EXPECT_LT(std::abs(errs[a]), 4.5 * s) << names[a];
-    for (int b = 0; b < n; ++b) {
-      const auto fa = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[a]);
-      const auto fb = std::find(r.covariance_names.begin(), r.covariance_names.end(), names[b]);
-      ASSERT_TRUE(fa != r.covariance_names.end() && fb != r.covariance_names.end()) << names[a] << " " << names[b];
-      P(a, b) = r.covariance(fa - r.covariance_names.begin(), fb - r.covariance_names.begin());
-    }
-  }
-  EXPECT_EQ(n, 10);  // 8 intrinsics (k3 held) and the warp's two
-  const double nees = e.dot(P.ldlt().solve(e));
-  std::printf("warped: NEES %.2f for %d estimates (99.9 %% bound %.2f)\n", nees, n, Chi2_999(n));
-  ASSERT_GT(Chi2_999(n), 0);
-  EXPECT_LT(nees, Chi2_999(n));
+  EXPECT_EQ(names.size(), 10u);  // 8 intrinsics (k3 held) and the warp's two
+  ExpectConsistent(r, names, errs, "warped camera_only");
 }
 
 // The same bent board at eye-in-hand stations, `rigcal solve` without --config (hand_eye, the shipped

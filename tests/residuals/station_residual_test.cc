@@ -361,6 +361,18 @@ TEST(WarpedBoardPoseResidual, KnownWarpBendsTheBoardAsMrcalsParaboloid) {
   EXPECT_LT(Residual(*cf1, &p1).cwiseAbs().maxCoeff(), 1e-8);
 }
 
+// The warp the Jacobian tests take theirs at (m), and the pixels of the board bent by it through T_ct: corners 0 .. 9
+// Offset(j) from the prediction, 10 .. 19 about 7 sigma off (as JacobiansMatchCentralDifferencesInTheTangentSpaces).
+const double kWarp[2] = {0.0012, -0.0007};
+std::vector<Eigen::Vector2d> BentPixelsForJacobians(const std::vector<Eigen::Vector3d>& pts, const BoardWarp& extent,
+                                                    const Pose& T_ct) {
+  std::vector<Eigen::Vector3d> bent;
+  for (const auto& X : pts) bent.push_back(extent.Bend(X, kWarp));
+  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
+  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  return uv;
+}
+
 TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) {
   const auto pts = BoardPoints();
   const Pose T_ct = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
@@ -368,11 +380,8 @@ TEST(WarpedBoardPoseResidual, JacobiansMatchCentralDifferencesWithTheWarpBlock) 
   // away from Huber's kink (the pixels those of the board bent by the warp the Jacobians are taken at).
   BoardWarp extent;
   ASSERT_TRUE(BoardWarp::Of(pts, &extent));
-  const double w[2] = {0.0012, -0.0007};
-  std::vector<Eigen::Vector3d> bent;
-  for (const auto& X : pts) bent.push_back(extent.Bend(X, w));
-  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
-  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  const double w[2] = {kWarp[0], kWarp[1]};
+  const std::vector<Eigen::Vector2d> uv = BentPixelsForJacobians(pts, extent, T_ct);
   for (LossType loss : {LossType::kNone, LossType::kHuber}) {
     SCOPED_TRACE(LossName(loss));
     TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{loss, 1.0});
@@ -405,11 +414,8 @@ TEST(WarpedStationResidual, IsTheWarpedBoardResidualOfTheComposedPoseAndItsJacob
   const Pose T_ct = (kBaseTool * kToolCam).Inverse() * T_bg;
   BoardWarp extent;
   ASSERT_TRUE(BoardWarp::Of(pts, &extent));
-  const double w[2] = {0.0012, -0.0007};
-  std::vector<Eigen::Vector3d> bent;
-  for (const auto& X : pts) bent.push_back(extent.Bend(X, w));
-  std::vector<Eigen::Vector2d> uv = OpenCvPixels(bent, T_ct);
-  for (size_t j = 0; j < uv.size(); ++j) uv[j] -= j < 10 ? Offset(j) : Eigen::Vector2d(3.0, -2.0);
+  const double w[2] = {kWarp[0], kWarp[1]};
+  const std::vector<Eigen::Vector2d> uv = BentPixelsForJacobians(pts, extent, T_ct);
   const Pose meas(kBaseTool.q * ExpQ(Eigen::Vector3d(0.003, 0.001, -0.002)), kBaseTool.p + Eigen::Vector3d(1e-3, 0, 0));
   for (LossType loss : {LossType::kNone, LossType::kHuber}) {
     SCOPED_TRACE(LossName(loss));

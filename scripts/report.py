@@ -279,10 +279,10 @@ def residual_section(rep, res):
 def lens_and_outliers_section(rep, res):
     """camera_only / hand_eye: the lens model the data chose (result.yaml lens_selection:) and the outlier rounds
     (outliers:)."""
-    ls, ol = res.get("lens_selection"), res.get("outliers")
-    if not isinstance(ls, dict) and not isinstance(ol, dict):
+    ls, ol, ws = res.get("lens_selection"), res.get("outliers"), res.get("warp_selection")
+    if not isinstance(ls, dict) and not isinstance(ol, dict) and not isinstance(ws, dict):
         return
-    rep.h(2, "Lens model and outliers")
+    rep.h(2, "Lens model, board warp and outliers")
     if isinstance(ls, dict):
         rep.p("Lens model chosen by the data: <b>%s</b> (%s)." % (html.escape(str(ls.get("chosen"))),
                                                                   html.escape(str(ls.get("criterion")))))
@@ -292,6 +292,18 @@ def lens_and_outliers_section(rep, res):
             rows.append(["%s %s" % (ls.get("entry"), "held at 0" if key == "held" else "free"),
                          str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5), fmt(c.get("bic"), 7)])
         rep.table(["model", "parameters", "rows", "RMS [px]", "BIC"], rows)
+    if isinstance(ws, dict):
+        w = (ws.get("warped") or {}).get("warp_m") or []
+        rep.p("Board warp chosen by the data: <b>%s</b> (%s). The warped model's warp: %s mm (target.warp_x, "
+              "target.warp_y: z = w_x (1 - x_r^2) + w_y (1 - y_r^2) over the target)." % (
+                  html.escape(str(ws.get("chosen"))), html.escape(str(ws.get("criterion"))),
+                  " / ".join("%+.3f" % (1e3 * float(x)) for x in w)))
+        rows = []
+        for key in ("flat", "warped"):
+            c = ws.get(key) or {}
+            rows.append([key, str(c.get("parameters")), str(c.get("rows", ws.get("rows"))), fmt(c.get("rms_px"), 5),
+                         fmt(c.get("bic"), 7)])
+        rep.table(["target", "parameters", "rows", "RMS [px]", "BIC"], rows)
     if isinstance(ol, dict):
         sig = ol.get("sigma_robust_px") or []
         rep.p("Outlier rejection %s: %s of %s corners rejected (%.3f %%) beyond %s robust sigmas, %s rounds; "

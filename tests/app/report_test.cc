@@ -247,6 +247,9 @@ TEST(Report, CameraOnlySolveOfBouguetsCornersDrawsTheResidualPlots) {
   EXPECT_NE(html.find("The worst images"), std::string::npos);
   EXPECT_NE(html.find("corner(s) rejected as outliers"), std::string::npos);  // Bouguet's clicked corners: 25
   EXPECT_NE(html.find("Lens model chosen by the data: <b>k3 held at 0</b>"), std::string::npos);
+  // The shipped target_warp: auto finds Bouguet's board bent by 0.23 mm (README, Board warp).
+  EXPECT_NE(html.find("Board warp chosen by the data: <b>warped"), std::string::npos);
+  EXPECT_NE(html.find("+0.234 / +0.027 mm"), std::string::npos);
   EXPECT_NE(html.find("Outlier rejection on: "), std::string::npos);
   fs::remove_all(dir);
 }

@@ -301,7 +301,7 @@ def lens_and_outliers_section(rep, res):
         rows = []
         for key in ("flat", "warped"):
             c = ws.get(key) or {}
-            rows.append([key, str(c.get("parameters")), str(c.get("rows", ws.get("rows"))), fmt(c.get("rms_px"), 5),
+            rows.append([key, str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5),
                          fmt(c.get("bic"), 7)])
         rep.table(["target", "parameters", "rows", "RMS [px]", "BIC"], rows)
     if isinstance(ol, dict):

@@ -234,39 +234,30 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       throw SolveError("camera_only (several cameras): the solver failed: " + summary->message);
     return pb;
   };
+  const bool select = c.estimate_warp && c.select_warp;
+  RigState s_flat;
+  if (select) s_flat = s;  // the flat candidate's start
   ceres::Solver::Summary sum;
-  RigState s_flat = s;
   std::unique_ptr<Problem> pb = solve_rig(&s, c.estimate_warp, &sum);
   bool warped = c.estimate_warp;
   YAML::Node warp_selection;
-  if (c.estimate_warp && c.select_warp) {
-    // BIC on the same corners (each camera's whitened by its own noise): chi2 / vf + parameters * ln(rows), vf the
-    // warped model's variance factor.
+  if (select) {
+    // BIC on the same corners, each camera's whitened by its own noise: ss = chi2 = 2 * final cost.
     ceres::Solver::Summary sum_flat;
     const std::unique_ptr<Problem> pb_flat = solve_rig(&s_flat, false, &sum_flat);
-    const double rows = static_cast<double>(sum.num_residuals);
-    const long par_w = pb->num_calibration() + pb->num_nuisance();
-    const long par_f = pb_flat->num_calibration() + pb_flat->num_nuisance();
-    const double vf = 2.0 * sum.final_cost / (rows - static_cast<double>(par_w));
-    const double bic_w = 2.0 * sum.final_cost / vf + static_cast<double>(par_w) * std::log(rows);
-    const double bic_f = 2.0 * sum_flat.final_cost / vf + static_cast<double>(par_f) * std::log(rows);
-    warped = bic_w < bic_f;
+    ModelScore k[2];  // [flat, warped]
+    k[0] = {pb_flat->num_calibration() + pb_flat->num_nuisance(), sum_flat.num_residuals, 2.0 * sum_flat.final_cost};
+    k[1] = {pb->num_calibration() + pb->num_nuisance(), sum.num_residuals, 2.0 * sum.final_cost};
+    ScoreByBic(k);
+    warped = k[1].bic < k[0].bic;
     if (!c.quiet)
       std::fprintf(stderr, "solve: target: %s (BIC flat %.1f, warped %.1f; warp %.3f %.3f mm)\n",
-                   warped ? "warped" : "flat", bic_f, bic_w, s.warp[0] * 1e3, s.warp[1] * 1e3);
-    warp_selection["chosen"] = warped ? "warped (target.warp_x, target.warp_y estimated)" : "flat";
-    warp_selection["criterion"] =
-        "BIC = chi2 / variance_factor + parameters * ln(rows) of the joint solve on the same corners (each camera's "
-        "whitened by its noise), variance_factor = chi2 / (rows - parameters) of the warped model; the lower wins";
-    warp_selection["flat"]["parameters"] = par_f;
-    warp_selection["flat"]["bic"] = bic_f;
-    warp_selection["warped"]["parameters"] = par_w;
-    warp_selection["warped"]["bic"] = bic_w;
-    warp_selection["warped"]["warp_m"].push_back(s.warp[0]);
-    warp_selection["warped"]["warp_m"].push_back(s.warp[1]);
-    warp_selection["warped"]["warp_m"].SetStyle(YAML::EmitterStyle::Flow);
-    warp_selection["rows"] = static_cast<long>(rows);
-    warp_selection["bic_flat_minus_warped"] = bic_f - bic_w;
+                   warped ? "warped" : "flat", k[0].bic, k[1].bic, s.warp[0] * 1e3, s.warp[1] * 1e3);
+    warp_selection = WarpSelectionNode(
+        k[0], k[1], s.warp.data(),
+        "BIC = chi2 / sigma^2 + parameters * ln(rows) of the joint solve on the same corners (each camera's "
+        "whitened by its noise), sigma^2 = chi2 / (rows - parameters) of the warped model; the lower wins",
+        "rms_whitened");
     if (!warped) {  // solved again on `s` (pb_flat points into s_flat), from the flat optimum
       s = s_flat;
       pb = solve_rig(&s, false, &sum);

@@ -641,48 +641,67 @@ StaticConfig WithEntry(StaticConfig c, const std::string& entry, bool held) {
   return c;
 }
 
-struct LensCandidate {
-  std::string entry;
-  bool held = false;
-  long parameters = 0, rows = 0;
-  double ss = 0, bic = 0;
-};
-
 // Two candidate models solved on the same corners `in` (k[0] the smaller, k[1] the larger; their configuration,
-// state and solve): each one's rows, parameters, sum of squared pixel errors and its
-// BIC = sum |e|^2 / sigma^2 + parameters * ln(rows), sigma^2 that of the larger model (ss / (rows - parameters)).
-void ScoreByBic(const StaticInput& in, const StaticConfig* const cfgs[2], const StaticState* const st[2],
-                const StaticSolve* const os[2], LensCandidate k[2]) {
+// state and solve): each one's parameters, rows (2 per corner) and sum of squared pixel errors, then ScoreByBic.
+void ScorePixelsByBic(const StaticInput& in, const StaticConfig* const cfgs[2], const StaticState* const st[2],
+                      const StaticSolve* const os[2], ModelScore k[2]) {
   for (int i = 0; i < 2; ++i) {
     const PixelStats px = Pixels(*cfgs[i], *st[i], in, 1.0, 1.0, 1.0);
     k[i].parameters = os[i]->n_params;
     k[i].rows = 2 * px.corners;
     k[i].ss = px.ss;
   }
+  ScoreByBic(k);
+}
+
+// A candidate's parameters, rows, RMS and BIC for result.yaml.
+YAML::Node CandidateNode(const ModelScore& k, const char* rms_key) {
+  YAML::Node e;
+  e["parameters"] = k.parameters;
+  e["rows"] = k.rows;
+  e[rms_key] = std::sqrt(k.ss / static_cast<double>(k.rows));
+  e["bic"] = k.bic;
+  return e;
+}
+
+// The lens selection's result.yaml node.
+YAML::Node LensSelectionNode(const std::string& entry, const ModelScore& held, const ModelScore& free,
+                             bool chose_free) {
+  YAML::Node n;
+  n["entry"] = entry;
+  n["chosen"] = chose_free ? entry + " free" : entry + " held at 0";
+  n["criterion"] = "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the "
+                   "inliers of the larger model), sigma^2 = ss / (rows - parameters) of the larger model; the "
+                   "lower wins";
+  n["held"] = CandidateNode(held, "rms_px");
+  n["free"] = CandidateNode(free, "rms_px");
+  n["bic_held_minus_free"] = held.bic - free.bic;
+  return n;
+}
+
+}  // namespace
+
+void ScoreByBic(ModelScore k[2]) {
   const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);
   for (int i = 0; i < 2; ++i)
     k[i].bic = k[i].ss / sigma2 + static_cast<double>(k[i].parameters) * std::log(double(k[i].rows));
 }
 
-// The lens selection's result.yaml node.
-YAML::Node LensSelectionNode(const LensCandidate& held, const LensCandidate& free, bool chose_free) {
+YAML::Node WarpSelectionNode(const ModelScore& flat, const ModelScore& warped, const double warp[2],
+                             const std::string& criterion, const char* rms_key) {
   YAML::Node n;
-  n["entry"] = held.entry;
-  n["chosen"] = chose_free ? held.entry + " free" : held.entry + " held at 0";
-  n["criterion"] = "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the "
-                   "inliers of the larger model), sigma^2 = ss / (rows - parameters) of the larger model; the "
-                   "lower wins";
-  for (const LensCandidate* k : {&held, &free}) {
-    YAML::Node e;
-    e["parameters"] = k->parameters;
-    e["rows"] = k->rows;
-    e["rms_px"] = std::sqrt(k->ss / static_cast<double>(k->rows));
-    e["bic"] = k->bic;
-    n[k->held ? "held" : "free"] = e;
-  }
-  n["bic_held_minus_free"] = held.bic - free.bic;
+  n["chosen"] = warped.bic < flat.bic ? "warped (target.warp_x, target.warp_y estimated)" : "flat";
+  n["criterion"] = criterion;
+  n["flat"] = CandidateNode(flat, rms_key);
+  n["warped"] = CandidateNode(warped, rms_key);
+  n["warped"]["warp_m"].push_back(warp[0]);
+  n["warped"]["warp_m"].push_back(warp[1]);
+  n["warped"]["warp_m"].SetStyle(YAML::EmitterStyle::Flow);
+  n["bic_flat_minus_warped"] = flat.bic - warped.bic;
   return n;
 }
+
+namespace {
 
 // fixed_intrinsics: auto — the model with the selected entry free (after its outlier rounds) against the same
 // with the entry held at 0 on the same corners; the held model, when it wins, gets its own outlier rounds.
@@ -695,21 +714,17 @@ StaticSolve SolveSelectingLens(const Dataset& d, StaticConfig* c, const std::str
   StaticState s_held = *s;
   s_held.intr[IntrinsicIndex(s->lens, entry)] = 0.0;
   StaticSolve o_held = Solve(d, c_held, cfg, *in, method, &s_held);
-  LensCandidate k[2];
+  ModelScore k[2];  // [held, free]
   const StaticState* st[2] = {&s_held, s};
   const StaticSolve* os[2] = {&o_held, &o_free};
   const StaticConfig* cfgs[2] = {&c_held, &c_free};
-  ScoreByBic(*in, cfgs, st, os, k);
-  for (int i = 0; i < 2; ++i) {
-    k[i].entry = entry;
-    k[i].held = i == 0;
-  }
+  ScorePixelsByBic(*in, cfgs, st, os, k);
   const bool chose_free = k[1].bic < k[0].bic;
   if (!c->quiet)
     std::fprintf(stderr, "solve: lens model: %s (BIC held %.1f, free %.1f; RMS %.4f / %.4f px)\n",
                  chose_free ? (entry + " free").c_str() : (entry + " held at 0").c_str(), k[0].bic, k[1].bic,
                  std::sqrt(k[0].ss / k[0].rows), std::sqrt(k[1].ss / k[1].rows));
-  *selection = LensSelectionNode(k[0], k[1], chose_free);
+  *selection = LensSelectionNode(entry, k[0], k[1], chose_free);
   if (chose_free) {
     *c = c_free;
     return o_free;
@@ -732,35 +747,21 @@ StaticSolve SelectWarp(const Dataset& d, const StaticConfig& c, const std::strin
   s_flat.warped = false;
   s_flat.warp[0] = s_flat.warp[1] = 0.0;
   StaticSolve o_flat = Solve(d, c, cfg, *in, method, &s_flat);
-  LensCandidate k[2];  // [flat, warped]
+  ModelScore k[2];  // [flat, warped]
   const StaticState* st[2] = {&s_flat, s};
   const StaticSolve* os[2] = {&o_flat, &o};
   const StaticConfig* cfgs[2] = {&c, &c};
-  ScoreByBic(*in, cfgs, st, os, k);
+  ScorePixelsByBic(*in, cfgs, st, os, k);
   const bool warped = k[1].bic < k[0].bic;
   if (!c.quiet)
     std::fprintf(stderr, "solve: target: %s (BIC flat %.1f, warped %.1f; warp %.3f %.3f mm; RMS %.4f / %.4f px)\n",
                  warped ? "warped" : "flat", k[0].bic, k[1].bic, s->warp[0] * 1e3, s->warp[1] * 1e3,
                  std::sqrt(k[0].ss / k[0].rows), std::sqrt(k[1].ss / k[1].rows));
-  YAML::Node n;
-  n["chosen"] = warped ? "warped (target.warp_x, target.warp_y estimated)" : "flat";
-  n["criterion"] = "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the "
-                   "inliers of the warped model), sigma^2 = ss / (rows - parameters) of the warped model; the lower "
-                   "wins";
-  for (int i = 0; i < 2; ++i) {
-    YAML::Node e;
-    e["parameters"] = k[i].parameters;
-    e["rows"] = k[i].rows;
-    e["rms_px"] = std::sqrt(k[i].ss / static_cast<double>(k[i].rows));
-    e["bic"] = k[i].bic;
-    n[i == 0 ? "flat" : "warped"] = e;
-  }
-  n["warped"]["warp_m"] = YAML::Node(YAML::NodeType::Sequence);
-  n["warped"]["warp_m"].push_back(s->warp[0]);
-  n["warped"]["warp_m"].push_back(s->warp[1]);
-  n["warped"]["warp_m"].SetStyle(YAML::EmitterStyle::Flow);
-  n["bic_flat_minus_warped"] = k[0].bic - k[1].bic;
-  *selection = n;
+  *selection = WarpSelectionNode(
+      k[0], k[1], s->warp,
+      "BIC = sum |u_pred - u_meas|^2 / sigma^2 + parameters * ln(rows) on the same corners (the inliers of the "
+      "warped model), sigma^2 = ss / (rows - parameters) of the warped model; the lower wins",
+      "rms_px");
   if (warped) return o;
   // Solved again on `s` (o_flat's problem points into s_flat), from the flat optimum, with its own outlier rounds.
   *s = s_flat;

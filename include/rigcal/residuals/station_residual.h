@@ -133,9 +133,16 @@ struct RigBoardPoseResidual {
 
   template <typename T>
   bool operator()(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, T* r) const {
+    return Evaluate(q_0t, p_0t, q_0k, p_0k, intrinsics, static_cast<const T*>(nullptr), r);
+  }
+
+  // The rows with the target bent by `warp` (null: flat).
+  template <typename T>
+  bool Evaluate(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
+                T* r) const {
     const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
     const Vec3<T> p_ct = q_k0 * (Vec3<T>(p_0t[0], p_0t[1], p_0t[2]) - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
-    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r);
+    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r, warp);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -168,21 +175,19 @@ struct WarpedBoardPoseResidual {
 
 // RigBoardPoseResidual on a warped board: the warp's 2 entries (m) as a last block.
 struct WarpedRigBoardPoseResidual {
-  explicit WarpedRigBoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
+  explicit WarpedRigBoardPoseResidual(TargetCorners corners) : base_(std::move(corners)) {}
 
   template <typename T>
   bool operator()(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
                   T* r) const {
-    const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
-    const Vec3<T> p_ct = q_k0 * (Vec3<T>(p_0t[0], p_0t[1], p_0t[2]) - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
-    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r, warp);
+    return base_.Evaluate(q_0t, p_0t, q_0k, p_0k, intrinsics, warp, r);
   }
 
   static ceres::CostFunction* Create(TargetCorners corners) {
     return CornerCost<WarpedRigBoardPoseResidual, 4, 3, 4, 3, 9, 2>(std::move(corners));
   }
 
-  TargetCorners corners_;
+  RigBoardPoseResidual base_;
 };
 
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
@@ -197,12 +202,19 @@ struct StationResidual {
 
   template <typename T>
   bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, T* r) const {
+    return Evaluate(q_tc, p_tc, q_bg, p_bg, intrinsics, static_cast<const T*>(nullptr), r);
+  }
+
+  // The rows with the target bent by `warp` (null: flat).
+  template <typename T>
+  bool Evaluate(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, const T* warp,
+                T* r) const {
     Quat<T> q_ct;
     Vec3<T> p_ct;
     CameraFromTarget<T>(T_base_tool_.q.cast<T>(), T_base_tool_.p.cast<T>(), QuatFromArray(q_tc),
                         Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg), Vec3<T>(p_bg[0], p_bg[1], p_bg[2]),
                         &q_ct, &p_ct);
-    return corners_(q_ct, p_ct, intrinsics, r);
+    return corners_(q_ct, p_ct, intrinsics, r, warp);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -223,28 +235,21 @@ struct StationResidual {
 
 // hand_eye on a warped board (BoardWarp): StationResidual with the warp's 2 entries (m) as a last block.
 struct WarpedStationResidual {
-  WarpedStationResidual(TargetCorners corners, const Pose& T_base_tool)
-      : corners_(std::move(corners)), T_base_tool_(T_base_tool) {}
+  explicit WarpedStationResidual(StationResidual base) : base_(std::move(base)) {}
 
   template <typename T>
   bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, const T* warp,
                   T* r) const {
-    Quat<T> q_ct;
-    Vec3<T> p_ct;
-    CameraFromTarget<T>(T_base_tool_.q.cast<T>(), T_base_tool_.p.cast<T>(), QuatFromArray(q_tc),
-                        Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg), Vec3<T>(p_bg[0], p_bg[1], p_bg[2]),
-                        &q_ct, &p_ct);
-    return corners_(q_ct, p_ct, intrinsics, r, warp);
+    return base_.Evaluate(q_tc, p_tc, q_bg, p_bg, intrinsics, warp, r);
   }
 
   static ceres::CostFunction* Create(TargetCorners corners, const Pose& T_base_tool) {
     const int m = corners.rows();
     return new ceres::AutoDiffCostFunction<WarpedStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9, 2>(
-        new WarpedStationResidual(std::move(corners), T_base_tool), m);
+        new WarpedStationResidual(StationResidual(std::move(corners), T_base_tool)), m);
   }
 
-  TargetCorners corners_;
-  Pose T_base_tool_;
+  StationResidual base_;
 };
 
 // hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a

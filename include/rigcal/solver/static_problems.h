@@ -39,6 +39,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <yaml-cpp/yaml.h>
 
 #include "rigcal/core/pose.h"
 #include "rigcal/io/dataset.h"
@@ -140,6 +141,21 @@ struct CameraOnlySolution {
   double warp[2] = {0, 0};
   std::vector<CameraOnlyImage> images;
 };
+
+// A candidate model of a selection by BIC (the lens selection, the board-warp selection): its parameters, its
+// rows and its sum of squared errors (pixel or whitened) on the corners both candidates share.
+struct ModelScore {
+  long parameters = 0, rows = 0;
+  double ss = 0, bic = 0;
+};
+// BIC of both candidates (k[0] the smaller model, k[1] the larger): ss / sigma^2 + parameters * ln(rows),
+// sigma^2 = ss / (rows - parameters) of the larger.
+void ScoreByBic(ModelScore k[2]);
+// result.yaml warp_selection: (camera_only with one camera or several, hand_eye): the choice, the criterion, each
+// candidate's parameters, rows, RMS (under `rms_key`: rms_px for pixel errors, rms_whitened for whitened ones) and
+// BIC, the warped model's warp (m) and bic_flat_minus_warped.
+YAML::Node WarpSelectionNode(const ModelScore& flat, const ModelScore& warped, const double warp[2],
+                             const std::string& criterion, const char* rms_key);
 
 struct BoardWarp;  // residuals/station_residual.h
 // target_warp: estimate — the extent of the dataset's target for the warp (BoardWarp); an InputError naming the

@@ -292,7 +292,9 @@ def lens_and_outliers_section(rep, res):
             rows.append(["%s %s" % (ls.get("entry"), "held at 0" if key == "held" else "free"),
                          str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5), fmt(c.get("bic"), 7)])
         rep.table(["model", "parameters", "rows", "RMS [px]", "BIC"], rows)
-    if isinstance(ws, dict):
+    if isinstance(ws, dict) and ws.get("reason"):
+        rep.p("Board warp not applicable (target taken as given): %s." % html.escape(str(ws.get("reason"))))
+    elif isinstance(ws, dict):
         w = (ws.get("warped") or {}).get("warp_m") or []
         rep.p("Board warp chosen by the data: <b>%s</b> (%s). The warped model's warp: %s mm (target.warp_x, "
               "target.warp_y: z = w_x (1 - x_r^2) + w_y (1 - y_r^2) over the target)." % (

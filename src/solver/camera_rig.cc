@@ -172,7 +172,8 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   std::vector<LensModel> lens(n_cam);
   for (int k = 0; k < n_cam; ++k) lens[k] = sol[k].lens;
   BoardWarp extent;
-  if (c.estimate_warp) extent = TargetWarpExtent(d, c);
+  std::string no_warp;  // target_warp: auto on a target the warp does not apply to: why
+  const bool estimate_warp = c.estimate_warp && TargetWarpExtent(d, c, &extent, &no_warp);
   // The problem on state `st`, the target bent by st->warp when `warped`, solved.
   const auto solve_rig = [&](RigState* st, bool warped, ceres::Solver::Summary* summary) {
     auto pb = std::make_unique<Problem>();
@@ -234,13 +235,14 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       throw SolveError("camera_only (several cameras): the solver failed: " + summary->message);
     return pb;
   };
-  const bool select = c.estimate_warp && c.select_warp;
+  const bool select = estimate_warp && c.select_warp;
   RigState s_flat;
   if (select) s_flat = s;  // the flat candidate's start
   ceres::Solver::Summary sum;
-  std::unique_ptr<Problem> pb = solve_rig(&s, c.estimate_warp, &sum);
-  bool warped = c.estimate_warp;
+  std::unique_ptr<Problem> pb = solve_rig(&s, estimate_warp, &sum);
+  bool warped = estimate_warp;
   YAML::Node warp_selection;
+  if (!no_warp.empty()) warp_selection = WarpNotApplicableNode(no_warp);
   if (select) {
     // BIC on the same corners, each camera's whitened by its own noise: ss = chi2 = 2 * final cost.
     ceres::Solver::Summary sum_flat;

@@ -971,16 +971,28 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
 
 // ---------------------------------------------------------------------------
 
-BoardWarp TargetWarpExtent(const Dataset& d, const StaticConfig& c) {
-  const std::string key = "key target_warp";
+bool TargetWarpExtent(const Dataset& d, const StaticConfig& c, BoardWarp* w, std::string* why) {
+  *w = BoardWarp{};
+  std::string reason;
   for (const Eigen::Vector3d& X : d.target.points)
-    if (std::abs(X.z()) > 1e-12)
-      throw InputError(c.file, key, "estimate needs a planar target (z = 0 in its frame); " + d.problem_file +
-                                        "'s target has a point at z = " + std::to_string(X.z()) + " m");
-  BoardWarp w;
-  if (!BoardWarp::Of(d.target.points, &w))
-    throw InputError(c.file, key, "estimate needs a target that spans its x and y axes (" + d.problem_file + ")");
-  return w;
+    if (std::abs(X.z()) > 1e-12) {
+      reason = "a board warp needs a planar target (z = 0 in its frame); " + d.problem_file +
+               "'s target has a point at z = " + std::to_string(X.z()) + " m";
+      break;
+    }
+  if (reason.empty() && !BoardWarp::Of(d.target.points, w))
+    reason = "a board warp needs a target that spans its x and y axes (" + d.problem_file + ")";
+  if (reason.empty()) return true;
+  if (!c.select_warp) throw InputError(c.file, "key target_warp", "estimate: " + reason);
+  if (why) *why = reason + "; the target taken as given (target_warp: auto)";
+  return false;
+}
+
+YAML::Node WarpNotApplicableNode(const std::string& why) {
+  YAML::Node n;
+  n["chosen"] = "flat";
+  n["reason"] = why;
+  return n;
 }
 
 bool IsStaticProblemConfig(const std::string& config_path) {
@@ -1145,10 +1157,9 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
   if (!d.has_camera()) throw InputError(d.problem_file, "key camera", std::string(method) + " needs camera corners");
   StaticState s;
   s.lens = LensModelFromString(d.camera.model);
-  if (c.estimate_warp) {
-    s.extent = TargetWarpExtent(d, c);
-    s.warped = true;
-  }
+  std::string no_warp;  // target_warp: auto on a target the warp does not apply to: why
+  s.warped = c.estimate_warp && TargetWarpExtent(d, c, &s.extent, &no_warp);
+  if (!no_warp.empty() && !c.quiet) std::fprintf(stderr, "solve: target: flat (%s)\n", no_warp.c_str());
   StaticInput in = CollectImages(d, c, method);
   CornerSets cs = AllCorners(in);
   OutlierLog log;
@@ -1167,6 +1178,7 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
     o = SelectWarp(d, c_final, cfg, method, &cs, &in, &s, &log, std::move(o), &warp_selection);
   if (residuals_csv) *residuals_csv = ResidualsCsv(d, c_final, s, cs, log);
   Result r = MakeResult(d, c_final, method, s, in, init, o, log, lens_selection, t0, t_init);
+  if (!no_warp.empty()) warp_selection = WarpNotApplicableNode(no_warp);
   if (warp_selection) r.extra["warp_selection"] = warp_selection;
   if (solution) {
     solution->lens = s.lens;

@@ -328,7 +328,8 @@ TEST(StaticConfig, IsStrictAndRecognisedByItsFormat) {
   }
 }
 
-// target_warp: auto | estimate | none (camera_only, hand_eye); a target it cannot bend is an InputError naming the key.
+// target_warp: auto | estimate | none (camera_only, hand_eye); a target it cannot bend is an InputError naming the key
+// with estimate, and taken as given (flat, with the reason) with auto.
 TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
   const std::string dir = rigcal_test::FreshDir("static_cfg_warp");
   std::filesystem::create_directories(dir);
@@ -370,6 +371,15 @@ TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
     EXPECT_NE(m.find("target_warp"), std::string::npos) << m;
     EXPECT_NE(m.find("planar"), std::string::npos) << m;
   }
+  // auto (the shipped default) on the same target: solved as given, and result.yaml says why there is no warp.
+  // (A non-planar target needs a start for the intrinsics: Zhang's method takes planar ones only.)
+  c.select_warp = true;
+  c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
+  const rigcal::Result r = rigcal::SolveStatic(d, c);
+  EXPECT_EQ(r.Find("target.warp_x"), nullptr);
+  ASSERT_TRUE(r.extra["warp_selection"]);
+  EXPECT_EQ(r.extra["warp_selection"]["chosen"].as<std::string>(), "flat");
+  EXPECT_NE(r.extra["warp_selection"]["reason"].as<std::string>().find("planar"), std::string::npos);
 }
 
 TEST(Import, GlobMatchesStarAndQuestionMark) {

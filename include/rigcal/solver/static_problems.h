@@ -158,9 +158,12 @@ YAML::Node WarpSelectionNode(const ModelScore& flat, const ModelScore& warped, c
                              const std::string& criterion, const char* rms_key);
 
 struct BoardWarp;  // residuals/station_residual.h
-// target_warp: estimate — the extent of the dataset's target for the warp (BoardWarp); an InputError naming the
-// configuration's key when the target is not planar (z != 0) or does not span both of its axes.
-BoardWarp TargetWarpExtent(const Dataset& d, const StaticConfig& c);
+// target_warp: estimate or auto — true with the extent of the dataset's target for the warp (BoardWarp) in *w.
+// A target the warp does not apply to (not planar, z != 0, or not spanning both of its axes): with estimate an
+// InputError naming the configuration's key; with auto false, and *why says so (the target is taken as given).
+bool TargetWarpExtent(const Dataset& d, const StaticConfig& c, BoardWarp* w, std::string* why);
+// result.yaml warp_selection: of target_warp: auto on such a target: chosen flat and the reason.
+YAML::Node WarpNotApplicableNode(const std::string& why);
 
 // Solves the problem the configuration names; result.yaml content with method camera_only or hand_eye. With
 // `residuals_csv`, also the content of residuals_camera.csv: stamp_ns, corner_id, u, v, du, dv (px, du = u_pred -

@@ -116,6 +116,21 @@ bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose*
   return PoseFromView(s.lens, s.intrinsics, ImageView(d, img), T_cam_target);
 }
 
+void RequireZhangTarget(const std::vector<Eigen::Vector3d>& target_points, const std::string& file) {
+  constexpr double kOffPlane = 1e-6;  // m; OpenCV's own test is 1e-5 on the mean and spread of z
+  for (size_t i = 0; i < target_points.size(); ++i) {
+    const double z = target_points[i].z();
+    if (std::isfinite(z) && std::abs(z) <= kOffPlane) continue;
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "no start for the intrinsics: Zhang's method needs a planar target (every point at z = 0 in the "
+                  "target frame), and target point id %zu has z = %.6g m; give the intrinsics to start from here "
+                  "(9 values: fx fy cx cy in px, then the distortion)",
+                  i, z);
+    throw InputError(file.empty() ? "configuration" : file, "key nominal.camera.intrinsics", buf);
+  }
+}
+
 std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o) {
   size_t most = 0;
   for (size_t n : corner_counts) most = std::max(most, n);
@@ -193,6 +208,7 @@ void InitIntrinsics(const Dataset& d, const JointConfig& c, CalibState* s, InitR
                      "camera.intrinsics is fixed but no nominal value is given");
   // Zhang's method needs many corners per view: images with most (3/4) of the board; OpenCV holds only k3
   // (pinhole) at 0 (ZhangOptions).
+  RequireZhangTarget(d.target.points, c.file);
   ZhangOptions zo;
   zo.min_corner_fraction = 0.75;
   zo.max_images = c.init_max_images;

@@ -162,6 +162,7 @@ InitInfo Initialise(const Dataset& d, const StaticConfig& c, const std::string& 
     for (const char* k : {"fx", "fy", "cx", "cy"})
       if (Has(c.fixed_intrinsics, k))
         throw InputError(cfg, "key fixed_intrinsics", std::string(k) + " is fixed but nominal.camera.intrinsics is not given");
+    RequireZhangTarget(d.target.points, cfg);
     info.zhang_rms = ZhangInit(s->lens, in.ims, d.camera.width, d.camera.height, c, s->intr, &info.zhang_images);
     for (int k = 4; k < 9; ++k)
       if (k >= n_intr || Has(c.fixed_intrinsics, IntrinsicName(s->lens, k))) s->intr[k] = 0.0;

@@ -372,8 +372,18 @@ TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
     EXPECT_NE(m.find("planar"), std::string::npos) << m;
   }
   // auto (the shipped default) on the same target: solved as given, and result.yaml says why there is no warp.
-  // (A non-planar target needs a start for the intrinsics: Zhang's method takes planar ones only.)
+  // A non-planar target needs a start for the intrinsics (Zhang's method takes planar ones only): without one,
+  // bad input naming the key to give, not OpenCV's failure.
   c.select_warp = true;
+  try {
+    rigcal::SolveStatic(d, c);
+    ADD_FAILURE() << "Zhang's method on a non-planar target";
+  } catch (const rigcal::InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("w.yaml"), std::string::npos) << m;
+    EXPECT_NE(m.find("nominal.camera.intrinsics"), std::string::npos) << m;
+    EXPECT_NE(m.find("target point id 5 has z = 0.002 m"), std::string::npos) << m;
+  }
   c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
   const rigcal::Result r = rigcal::SolveStatic(d, c);
   EXPECT_EQ(r.Find("target.warp_x"), nullptr);

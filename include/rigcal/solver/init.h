@@ -59,6 +59,11 @@ struct ZhangOptions {
   int max_images = 40;
   std::vector<std::string> fixed;
 };
+// Zhang's method starts from a homography per view, so it takes only a target whose points all lie in its own
+// z = 0 plane (OpenCV refuses any other: "For non-planar calibration rigs the initial intrinsic matrix must be
+// specified"). InputError naming `file` and the key nominal.camera.intrinsics (the start to give instead) and the
+// first point more than 1 um off that plane, when this target is not so.
+void RequireZhangTarget(const std::vector<Eigen::Vector3d>& target_points, const std::string& file);
 // Indices (into corner_counts) of the images Zhang's method uses.
 std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o);
 // Intrinsics (models/camera.h layout, 9) from the views; returns OpenCV's RMS reprojection error (px).

@@ -2,6 +2,8 @@
 # T_base_target and optionally the intrinsics from the corners of one image per station; image i is paired
 # with the robot pose of the same stamp. By default the robot poses are measurements with an estimated noise and the
 # intrinsics are the dataset's published ones when it carries them (camera.nominal_intrinsics), estimated otherwise.
+# Several cameras (problem.yaml more_cameras:, e.g. a stereo head on the tool): the same keys; each camera is solved
+# alone first, then together with T_cam0_camK (README, Several cameras). nominal.camera.intrinsics is camera 0's.
 # rigcal solve problem.yaml --config configs/hand_eye.yaml --out DIR
 format: rigcal-hand-eye-1
 

@@ -28,6 +28,38 @@ void AppendPoseTruth(std::vector<TruthValue>* t, const std::string& name, const 
   for (int k = 0; k < 3; ++k) t->push_back({name + ".r" + ax[k], rv[k], "rad"});
 }
 
+// camera: (and each entry of more_cameras:): model, width, height (px), intrinsics (pinhole-radtan fx fy cx cy k1 k2
+// p1 p2 k3; equidistant fx fy cx cy k1 k2 k3 k4).
+void ReadCamera(const YamlMap& cam, LensModel* lens, int* width, int* height, double* intrinsics) {
+  *width = cam.GetInt("width", *width);
+  *height = cam.GetInt("height", *height);
+  if (*width < 16 || *height < 16 || *width > 100000 || *height > 100000)
+    cam.Fail("width", "width and height must be in [16, 100000] px");
+  *lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
+  const int n = *lens == LensModel::kEquidistant ? 8 : 9;
+  const Eigen::VectorXd in = cam.GetVector("intrinsics", n);
+  for (int k = 0; k < 9; ++k) intrinsics[k] = k < n ? in[k] : 0.0;
+  if (!(in[0] > 0 && in[1] > 0)) cam.Fail("intrinsics", "fx and fy must be > 0 (px)");
+}
+
+// The corners one camera sees of the (bent) board through T_cam_target, with pixel noise; those off the sensor or
+// behind the camera left out.
+ImageObs Image(int64_t stamp, LensModel lens, const double* intrinsics, int width, int height, double corner_px,
+               const Pose& T_ct, const std::vector<Eigen::Vector3d>& seen, std::mt19937_64* rng) {
+  std::normal_distribution<double> N(0.0, 1.0);
+  ImageObs im;
+  im.stamp_ns = stamp;
+  for (size_t k = 0; k < seen.size(); ++k) {
+    double uv[2];
+    if (!Project(lens, intrinsics, Eigen::Vector3d(T_ct * seen[k]), uv)) continue;
+    const double u = uv[0] + corner_px * N(*rng), v = uv[1] + corner_px * N(*rng);
+    if (u < 0 || v < 0 || u > width - 1 || v > height - 1) continue;
+    im.ids.push_back(static_cast<int>(k));
+    im.uv.emplace_back(u, v);
+  }
+  return im;
+}
+
 }  // namespace
 
 bool IsStationSimConfig(const std::string& path) { return PeekFormat(path) == kFormat; }
@@ -44,16 +76,7 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
   c.stations = root.GetInt("stations", c.stations);
   if (c.stations < 3 || c.stations > 100000) root.Fail("stations", "must be in [3, 100000]");
   const YamlMap cam = root.GetMap("camera");
-  c.width = cam.GetInt("width", c.width);
-  c.height = cam.GetInt("height", c.height);
-  if (c.width < 16 || c.height < 16 || c.width > 100000 || c.height > 100000)
-    cam.Fail("width", "width and height must be in [16, 100000] px");
-  c.lens = LensModelFromString(cam.GetEnum("model", {"pinhole-radtan", "equidistant"}, "pinhole-radtan"));
-  // pinhole-radtan: fx fy cx cy k1 k2 p1 p2 k3; equidistant: fx fy cx cy k1 k2 k3 k4.
-  const int n = c.lens == LensModel::kEquidistant ? 8 : 9;
-  const Eigen::VectorXd in = cam.GetVector("intrinsics", n);
-  for (int k = 0; k < 9; ++k) c.intrinsics[k] = k < n ? in[k] : 0.0;
-  if (!(in[0] > 0 && in[1] > 0)) cam.Fail("intrinsics", "fx and fy must be > 0 (px)");
+  ReadCamera(cam, &c.lens, &c.width, &c.height, c.intrinsics);
   c.corner_px = Positive(cam, "corner_px", c.corner_px, "px");
   const YamlMap tg = root.GetMap("target");
   c.cols = tg.GetInt("cols", c.cols);
@@ -69,6 +92,19 @@ StationSimConfig LoadStationSimConfig(const std::string& path) {
     c.warp[1] = w[1];
   } else {
     tg.Ignore("warp");
+  }
+  if (root.Has("more_cameras")) {
+    const std::vector<YamlMap> list = root.GetMapList("more_cameras");
+    if (list.empty() || list.size() > 15) root.Fail("more_cameras", "1 to 15 further cameras (leave the key out for one)");
+    for (const YamlMap& m : list) {
+      StationSimCamera k;
+      ReadCamera(m, &k.lens, &k.width, &k.height, k.intrinsics);
+      k.T_cam0_cam = GetPoseKey(m, "T_cam0_cam");
+      m.Finish();
+      c.more_cameras.push_back(k);
+    }
+  } else {
+    root.Ignore("more_cameras");
   }
   c.X = GetPoseKey(root, c.rig.x_name);
   c.Z = GetPoseKey(root, c.rig.z_name);
@@ -124,6 +160,17 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
   std::mt19937_64 rng(c.seed);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   std::normal_distribution<double> N(0.0, 1.0);
+  std::vector<std::mt19937_64> cam_rng;
+  for (size_t k = 0; k < c.more_cameras.size(); ++k) {
+    const StationSimCamera& ck = c.more_cameras[k];
+    CameraData cd;
+    cd.spec.model = LensModelName(ck.lens);
+    cd.spec.width = ck.width;
+    cd.spec.height = ck.height;
+    cd.spec.detections_file = CornersFileName(static_cast<int>(k) + 1);
+    d.more_cameras.push_back(cd);
+    cam_rng.emplace_back(c.seed * 1000003ULL + 7919ULL * (k + 1));
+  }
   const Eigen::Vector3d centre(0.5 * c.square * (c.cols - 1), 0.5 * c.square * (c.rows - 1), 0.0);
   for (int i = 0; i < c.stations; ++i) {
     const double tx = c.tilt * U(rng), ty = c.tilt * U(rng), rz = 0.3 * U(rng);
@@ -132,17 +179,12 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     const Pose T_ct(q, Eigen::Vector3d(ax, ay, az) - q * centre);
     const Pose T_bt = c.rig.eye_to_hand ? c.X * T_ct * c.Z.Inverse() : c.Z * T_ct.Inverse() * c.X.Inverse();
     const int64_t stamp = 1700000000000000000LL + static_cast<int64_t>(i) * 1000000000LL;
-    ImageObs im;
-    im.stamp_ns = stamp;
-    for (size_t k = 0; k < d.target.points.size(); ++k) {
-      double uv[2];
-      if (!Project(c.lens, c.intrinsics, Eigen::Vector3d(T_ct * seen[k]), uv)) continue;
-      const double u = uv[0] + c.corner_px * N(rng), v = uv[1] + c.corner_px * N(rng);
-      if (u < 0 || v < 0 || u > c.width - 1 || v > c.height - 1) continue;
-      im.ids.push_back(static_cast<int>(k));
-      im.uv.emplace_back(u, v);
+    d.images.push_back(Image(stamp, c.lens, c.intrinsics, c.width, c.height, c.corner_px, T_ct, seen, &rng));
+    for (size_t k = 0; k < c.more_cameras.size(); ++k) {  // their own noise stream: camera 0's data as without them
+      const StationSimCamera& ck = c.more_cameras[k];
+      d.more_cameras[k].images.push_back(Image(stamp, ck.lens, ck.intrinsics, ck.width, ck.height, c.corner_px,
+                                               ck.T_cam0_cam.Inverse() * T_ct, seen, &cam_rng[k]));
     }
-    d.images.push_back(im);
     const Eigen::Vector3d dr(N(rng), N(rng), N(rng)), dp(N(rng), N(rng), N(rng));
     const Eigen::Vector3d rot_noise = c.robot_rotation_rad * dr;
     d.robot.push_back(RobotPose{stamp, Pose(ExpQ(rot_noise) * T_bt.q, T_bt.p + c.robot_position_m * dp)});
@@ -151,6 +193,13 @@ StationSimOutput SimulateStations(const StationSimConfig& c) {
     out.truth.push_back({std::string("camera.") + IntrinsicName(c.lens, k), c.intrinsics[k], k < 4 ? "px" : "1"});
   AppendPoseTruth(&out.truth, c.rig.x_name, c.X);
   AppendPoseTruth(&out.truth, c.rig.z_name, c.Z);
+  for (size_t k = 0; k < c.more_cameras.size(); ++k) {
+    const StationSimCamera& ck = c.more_cameras[k];
+    const std::string pre = CameraPrefix(static_cast<int>(k) + 1);
+    for (int e = 0; e < (ck.lens == LensModel::kEquidistant ? 8 : 9); ++e)
+      out.truth.push_back({pre + "camera." + IntrinsicName(ck.lens, e), ck.intrinsics[e], e < 4 ? "px" : "1"});
+    AppendPoseTruth(&out.truth, "T_cam0_cam" + std::to_string(k + 1), ck.T_cam0_cam);
+  }
   if (c.has_warp) {
     out.truth.push_back({"target.warp_x", c.warp[0], "m"});
     out.truth.push_back({"target.warp_y", c.warp[1], "m"});

@@ -45,9 +45,20 @@ struct RigState {
   std::vector<std::array<double, 9>> intr;              // per camera
   std::vector<std::array<double, 4>> q_0k;              // per camera (camera 0's unused)
   std::vector<std::array<double, 3>> p_0k;
-  std::vector<std::array<double, 4>> q;                 // per instant: T_cam0_target
+  // Per instant: camera_only T_cam0_target; hand_eye with robot_poses: estimated the station T_base_tool_i.
+  std::vector<std::array<double, 4>> q;
   std::vector<std::array<double, 3>> p;
+  std::array<double, 4> q_x{0, 0, 0, 1}, q_z{0, 0, 0, 1};  // hand_eye: X, Z (HandEyeRig)
+  std::array<double, 3> p_x{0, 0, 0}, p_z{0, 0, 0};
   std::array<double, 2> warp{0.0, 0.0};                 // target.warp_x, _y (m), with target_warp: estimate
+};
+
+// The rig's problem kind: camera_only (board poses per instant) or hand_eye (the robot's stations).
+struct RigKind {
+  bool hand_eye = false;
+  bool stations_estimated = false;  // hand_eye with robot_poses: estimated
+  HandEyeRig rig;
+  std::vector<Pose> station;        // per instant: the measured T_base_tool (hand_eye)
 };
 
 // One image of camera k in the joint problem: its instant and its inlier corners.
@@ -59,8 +70,13 @@ struct RigImage {
   std::vector<Eigen::Vector2d> uv;
 };
 
-Pose CameraTargetOf(const RigState& s, const RigImage& im) {
-  const Pose T_0t = GetPose(s.q[im.instant].data(), s.p[im.instant].data());
+Pose CameraTargetOf(const RigKind& kind, const RigState& s, const RigImage& im) {
+  Pose T_0t = GetPose(s.q[im.instant].data(), s.p[im.instant].data());
+  if (kind.hand_eye) {
+    const Pose T_bt = kind.stations_estimated ? T_0t : kind.station[im.instant];
+    T_0t = CameraFromTarget(kind.rig.Station(T_bt), GetPose(s.q_x.data(), s.p_x.data()),
+                            GetPose(s.q_z.data(), s.p_z.data()));
+  }
   if (im.camera == 0) return T_0t;
   return GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()).Inverse() * T_0t;
 }
@@ -81,6 +97,11 @@ Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct
 Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
   const double t0 = WallSeconds();
   const int n_cam = d.camera_count();
+  RigKind kind;
+  kind.hand_eye = c.kind == StaticKind::kHandEye;
+  kind.stations_estimated = kind.hand_eye && c.robot_poses_estimated;
+  kind.rig = HandEyeRigOf(d.rig);
+  const char* method = kind.hand_eye ? "hand_eye" : "camera_only";
   // ---- stage 1: each camera alone ----
   std::vector<CameraOnlySolution> sol(n_cam);
   std::vector<Result> solo(n_cam);
@@ -89,9 +110,15 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     ck.projection_uncertainty.reset();
     ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
     if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
-    if (!c.quiet) std::fprintf(stderr, "solve: camera_only, camera %d of %d alone (%s)\n", k, n_cam,
+    if (!c.quiet) std::fprintf(stderr, "solve: %s, camera %d of %d alone (%s)\n", method, k, n_cam,
                                d.camera_spec(k).detections_file.c_str());
-    solo[k] = SolveStatic(d.CameraAlone(k), ck, nullptr, &sol[k]);
+    Dataset dk = d.CameraAlone(k);
+    if (kind.hand_eye) {  // the robot's stations with each camera
+      dk.robot = d.robot;
+      dk.robot_discrete = d.robot_discrete;
+      dk.robot_file = d.robot_file;
+    }
+    solo[k] = SolveStatic(dk, ck, nullptr, &sol[k]);
   }
   const double t_stage1 = WallSeconds() - t0;
 
@@ -113,6 +140,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       if (it == instant_of.end()) {
         it = instant_of.emplace(im.stamp_ns, static_cast<int>(instant_stamp.size())).first;
         instant_stamp.push_back(im.stamp_ns);
+        kind.station.push_back(im.T_base_tool);
       }
       ri.instant = it->second;
       ims.push_back(std::move(ri));
@@ -138,6 +166,16 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       if (it != cam0_at.end()) rel.push_back(it->second * im.T_cam_target.Inverse());
     }
     shared[k] = static_cast<int>(rel.size());
+    if (kind.hand_eye) {  // the robot ties the cameras together: T_cam0_camk = X_0^-1 X_k from their solves alone
+      SetPose(sol[0].X.Inverse() * sol[k].X, s.q_0k[k].data(), s.p_0k[k].data());
+      if (!c.quiet) {
+        const Pose T = GetPose(s.q_0k[k].data(), s.p_0k[k].data());
+        std::fprintf(stderr, "init: %s from the cameras' %s alone: t = (%.5f %.5f %.5f) m, |r| %.4f deg\n",
+                     PoseName(k).c_str(), kind.rig.x_name.c_str(), T.p.x(), T.p.y(), T.p.z(),
+                     T.RotVec().norm() * 180 / M_PI);
+      }
+      continue;
+    }
     if (rel.empty())
       throw InputError(d.problem_file, "key more_cameras[" + std::to_string(k - 1) + "].detections",
                        "camera " + std::to_string(k) + " has no image (with >= 4 corners) at the stamp of one of "
@@ -150,8 +188,15 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
                    PoseName(k).c_str(), shared[k], T.p.x(), T.p.y(), T.p.z(), T.RotVec().norm() * 180 / M_PI);
     }
   }
+  SetPose(sol[0].X, s.q_x.data(), s.p_x.data());
+  SetPose(sol[0].Z, s.q_z.data(), s.p_z.data());
   for (const RigImage& im : ims) {
     if (has_pose[im.instant]) continue;
+    if (kind.hand_eye) {  // the station (only used when estimated) starts at the robot's measurement
+      SetPose(kind.station[im.instant], s.q[im.instant].data(), s.p[im.instant].data());
+      has_pose[im.instant] = true;
+      continue;
+    }
     const Pose T_0t = im.camera == 0 ? im.image->T_cam_target
                                      : GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()) *
                                            im.image->T_cam_target;
@@ -177,10 +222,20 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   // The problem on state `st`, the target bent by st->warp when `warped`, solved.
   const auto solve_rig = [&](RigState* st, bool warped, ceres::Solver::Summary* summary) {
     auto pb = std::make_unique<Problem>();
-    for (int i = 0; i < n_inst; ++i) {
-      pb->AddNuisance("image_pose.rotation", st->q[i].data(), 4, ManifoldKind::kQuaternion);
-      pb->AddNuisance("image_pose.translation", st->p[i].data(), 3, ManifoldKind::kVector);
-    }
+    if (!kind.hand_eye || kind.stations_estimated)
+      for (int i = 0; i < n_inst; ++i) {
+        const char* what = kind.hand_eye ? "station_pose" : "image_pose";
+        pb->AddNuisance(std::string(what) + ".rotation", st->q[i].data(), 4, ManifoldKind::kQuaternion);
+        pb->AddNuisance(std::string(what) + ".translation", st->p[i].data(), 3, ManifoldKind::kVector);
+      }
+    if (kind.hand_eye)
+      for (const std::string& pn : {kind.rig.x_name, kind.rig.z_name}) {
+        const bool x = pn == kind.rig.x_name;
+        pb->AddCalibration(pn + ".rotation", x ? st->q_x.data() : st->q_z.data(), 4, ManifoldKind::kQuaternion,
+                           {pn + ".rx", pn + ".ry", pn + ".rz"});
+        pb->AddCalibration(pn + ".translation", x ? st->p_x.data() : st->p_z.data(), 3, ManifoldKind::kVector,
+                           {pn + ".tx", pn + ".ty", pn + ".tz"});
+      }
     for (int k = 0; k < n_cam; ++k) {
       const std::string pre = CameraPrefix(k);
       std::vector<std::string> names;
@@ -205,7 +260,24 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       double* q0t = st->q[im.instant].data();
       double* p0t = st->p[im.instant].data();
       double* intr = st->intr[im.camera].data();
-      if (warped) {
+      if (kind.hand_eye) {
+        TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
+        tc.extent = extent;
+        RigStationResidual::Layout layout;
+        layout.station_variable = kind.stations_estimated;
+        layout.eye_to_hand = kind.rig.eye_to_hand;
+        layout.camera_pose = im.camera > 0;
+        layout.warped = warped;
+        std::vector<double*> blocks;
+        if (layout.station_variable) blocks.insert(blocks.end(), {q0t, p0t});
+        blocks.insert(blocks.end(), {st->q_x.data(), st->p_x.data(), st->q_z.data(), st->p_z.data()});
+        if (layout.camera_pose) blocks.insert(blocks.end(), {st->q_0k[im.camera].data(), st->p_0k[im.camera].data()});
+        blocks.push_back(intr);
+        if (warped) blocks.push_back(st->warp.data());
+        pb->AddResidual(
+            RigStationResidual::Create(std::move(tc), kind.rig.Station(kind.station[im.instant]), layout), blocks,
+            Family::kCorners, idx);
+      } else if (warped) {
         TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
         tc.extent = extent;
         if (im.camera == 0)
@@ -224,15 +296,22 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
                         Family::kCorners, idx);
       }
     }
+    if (kind.stations_estimated)  // each station's robot rows once, whichever cameras see it
+      for (int i = 0; i < n_inst; ++i)
+        pb->AddResidual(StationMeasurementResidual::Create(kind.station[i], sol[0].robot_rotation_rad,
+                                                           sol[0].robot_position_m),
+                        {st->q[i].data(), st->p[i].data()}, Family::kRobotPose, i);
     pb->Finalize();
-    *summary = SolveWithSolverKeys(c, ceres::SPARSE_SCHUR, &pb->ceres());  // as static_problems.cc's RunSolver
+    // As static_problems.cc's RunSolver: Schur elimination of the per-instant poses, dense without them.
+    *summary = SolveWithSolverKeys(c, pb->num_nuisance() > 0 ? ceres::SPARSE_SCHUR : ceres::DENSE_QR, &pb->ceres());
     if (!c.quiet)
-      std::fprintf(stderr, "solve: camera_only, %d cameras together%s: %d instants, %zu images, %d iterations, cost "
-                   "%.6e -> %.6e (%s)\n", n_cam, warped ? " (target warped)" : "", n_inst, ims.size(),
+      std::fprintf(stderr, "solve: %s, %d cameras together%s: %d %s, %zu images, %d iterations, cost "
+                   "%.6e -> %.6e (%s)\n", method, n_cam, warped ? " (target warped)" : "", n_inst,
+                   kind.hand_eye ? "stations" : "instants", ims.size(),
                    static_cast<int>(summary->iterations.size()) - 1, summary->initial_cost, summary->final_cost,
                    ceres::TerminationTypeToString(summary->termination_type));
     if (summary->termination_type == ceres::FAILURE)
-      throw SolveError("camera_only (several cameras): the solver failed: " + summary->message);
+      throw SolveError(std::string(method) + " (several cameras): the solver failed: " + summary->message);
     return pb;
   };
   const bool select = estimate_warp && c.select_warp;
@@ -271,7 +350,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   // ---- covariance and result ----
   const double t_cov0 = WallSeconds();
   InformationOptions io;
-  io.elimination = Elimination::kBlockDiagonal;
+  io.elimination = pb->num_nuisance() > 0 ? Elimination::kBlockDiagonal : Elimination::kNone;
   io.block = 6;
   io.threads = 1;
   io.throw_on_failed_evaluation = true;
@@ -282,18 +361,26 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   const double vf = VarianceFactor(info.chi2, info.num_residuals, n_params);
   const double scale2 = c.estimate_noise ? vf : 1.0;
   const YAML::Node correlation = WidenForTimeCorrelation(
-      *pb, io, [&](const ResidualRecord& rec) { return ims[rec.index].image->stamp_ns; }, m.tangent_names, scale2,
+      *pb, io,
+      [&](const ResidualRecord& rec) {
+        return rec.family == Family::kCorners ? ims[rec.index].image->stamp_ns : instant_stamp[rec.index];
+      },
+      m.tangent_names, scale2,
       c.time_correlation, c.quiet, &m.cov);
   const double t_cov = WallSeconds() - t_cov0;
 
   Result r;
-  r.method = "camera_only";
+  r.method = method;
   r.dataset = d.problem_file;
   for (int k = 0; k < n_cam; ++k) {
     const int n_intr = lens[k] == LensModel::kEquidistant ? 8 : 9;
     for (int e = 0; e < n_intr; ++e)
       AppendEstimate(&r.estimates, CameraPrefix(k) + "camera." + IntrinsicName(lens[k], e), s.intr[k][e],
                      e < 4 ? "px" : "1");
+  }
+  if (kind.hand_eye) {
+    AppendPoseEstimates(&r.estimates, kind.rig.x_name, GetPose(s.q_x.data(), s.p_x.data()));
+    AppendPoseEstimates(&r.estimates, kind.rig.z_name, GetPose(s.q_z.data(), s.p_z.data()));
   }
   for (int k = 1; k < n_cam; ++k)
     AppendPoseEstimates(&r.estimates, PoseName(k), GetPose(s.q_0k[k].data(), s.p_0k[k].data()));
@@ -302,6 +389,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     AppendEstimate(&r.estimates, "target.warp_y", s.warp[1], "m");
   }
   FillEstimates(m, nullptr, nullptr, &r, scale2);
+  if (kind.hand_eye) r.extra["rig"] = kind.rig.name();
   r.extra["observability"] = m.observability;
   if (correlation) r.extra["time_correlation"] = correlation;
   if (warp_selection) r.extra["warp_selection"] = warp_selection;
@@ -315,7 +403,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   char buf[160];
   for (const RigImage& im : ims) {
     const int k = im.camera;
-    const Pose T_ct = CameraTargetOf(s, im);
+    const Pose T_ct = CameraTargetOf(kind, s, im);
     const CameraOnlyImage& src = *im.image;
     for (size_t j = 0; j < src.points.size(); ++j) {
       const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp);
@@ -329,6 +417,14 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       stats.Add(CameraPrefix(k) + sensor_key::kCamera, "px", e.squaredNorm(), 2, sol[k].corner_px, &c.loss);
     }
   }
+  if (kind.stations_estimated)
+    for (int i = 0; i < n_inst; ++i) {
+      const Pose T = GetPose(s.q[i].data(), s.p[i].data());
+      stats.Add(sensor_key::kRobotRotation, "rad",
+                LogQ(Eigen::Quaterniond(kind.station[i].q.conjugate() * T.q)).squaredNorm(), 3,
+                sol[0].robot_rotation_rad);
+      stats.Add(sensor_key::kRobotPosition, "m", (T.p - kind.station[i].p).squaredNorm(), 3, sol[0].robot_position_m);
+    }
   r.residuals = stats.Finish();
   if (residuals_csv) *residuals_csv = csv[0];
   for (int k = 1; k < n_cam; ++k) r.files["residuals_cam" + std::to_string(k) + ".csv"] = csv[k];
@@ -371,10 +467,15 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       if (im.instant == i) seen.push_back(im.camera);
     seen.SetStyle(YAML::EmitterStyle::Flow);
     n["cameras"] = seen;
-    n["T_cam0_target"] = PoseNode(GetPose(s.q[i].data(), s.p[i].data()));
+    if (!kind.hand_eye) {
+      n["T_cam0_target"] = PoseNode(GetPose(s.q[i].data(), s.p[i].data()));
+    } else {
+      n["T_base_tool_measured"] = PoseNode(kind.station[i]);
+      if (kind.stations_estimated) n["T_base_tool_estimated"] = PoseNode(GetPose(s.q[i].data(), s.p[i].data()));
+    }
     instants.push_back(n);
   }
-  r.extra["instants"] = instants;
+  r.extra[kind.hand_eye ? "stations" : "instants"] = instants;
   // Each camera's projection uncertainty from its intrinsics' covariance (the board poses' part, which camera_only
   // with one camera propagates as mrcal's mean frames, is left out here: the point is fixed in the camera frame).
   for (int k = 0; k < n_cam; ++k) {
@@ -387,7 +488,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     r.extra[ProjectionUncertaintySection(k)] = pu;
   }
   YAML::Node solver;
-  solver["problem"] = "camera_only";
+  solver["problem"] = method;
   solver["cameras"] = n_cam;
   solver["instants"] = n_inst;
   solver["images_used"] = static_cast<int>(ims.size());
@@ -397,9 +498,25 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   solver["final_cost"] = sum.final_cost;
   solver["loss"] = LossName(c.loss.type);
   solver["loss_scale_sigmas"] = c.loss.scale;
-  solver["init"] = "each camera alone (camera_only: Zhang, lens selection, outlier rounds), T_cam0_camk the mean "
-                   "over shared instants";
-  solver["covariance_method"] = "Schur complement over the 6x6 per-instant board pose blocks (problem layer)";
+  if (kind.hand_eye) {
+    solver["init"] = std::string("each camera alone (hand_eye: Zhang, Shah's hand-eye, lens selection, outlier "
+                                 "rounds, robot noise), ") + kind.rig.x_name + " and " + kind.rig.z_name +
+                     " camera 0's, T_cam0_camk = X_0^-1 X_k";
+    solver["rig"] = kind.rig.name();
+    solver["robot_poses"] = kind.stations_estimated ? "estimated" : "exact";
+    if (kind.stations_estimated) {
+      solver["robot_noise_rotation_rad"] = sol[0].robot_rotation_rad;
+      solver["robot_noise_position_m"] = sol[0].robot_position_m;
+      solver["robot_noise_source"] = "camera 0's solve alone (its variance components)";
+    }
+    solver["covariance_method"] = kind.stations_estimated
+                                      ? "Schur complement over the 6x6 station pose blocks (problem layer)"
+                                      : "inverse of the information (no per-station unknowns: the robot poses exact)";
+  } else {
+    solver["init"] = "each camera alone (camera_only: Zhang, lens selection, outlier rounds), T_cam0_camk the mean "
+                     "over shared instants";
+    solver["covariance_method"] = "Schur complement over the 6x6 per-instant board pose blocks (problem layer)";
+  }
   solver["projection_uncertainty"] = "per camera from its intrinsics' covariance (board poses left out)";
   YAML::Node times;
   times["cameras_alone_s"] = t_stage1;
@@ -411,7 +528,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
 }
 
 Result SolveStaticCameras(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
-  if (c.kind == StaticKind::kCameraOnly && !d.more_cameras.empty()) return SolveCameraRig(d, c, residuals_csv);
+  if (!d.more_cameras.empty()) return SolveCameraRig(d, c, residuals_csv);
   return SolveStatic(d, c, residuals_csv);
 }
 

@@ -1145,11 +1145,8 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
                    CameraOnlySolution* solution) {
   if (!d.more_cameras.empty())
     throw InputError(d.problem_file, "key more_cameras",
-                     std::string(c_in.kind == StaticKind::kCameraOnly
-                                     ? "camera_only of several cameras is the rig solve (camera_rig.h)"
-                                     : "hand_eye takes one camera") +
-                         "; this dataset has " + std::to_string(d.camera_count()) +
-                         " (solve camera_only for the rig of cameras, or leave more_cameras out)");
+                     "SolveStatic takes one camera (several cameras are the rig solve, camera_rig.h); this "
+                     "dataset has " + std::to_string(d.camera_count()));
   StaticConfig c = ResolveDatasetIntrinsics(d, c_in);
   c.rig = HandEyeRigOf(d.rig);
   const double t0 = WallSeconds();
@@ -1192,11 +1189,16 @@ Result SolveStatic(const Dataset& d, const StaticConfig& c_in, std::string* resi
     solution->warped = s.warped;
     solution->warp[0] = s.warp[0];
     solution->warp[1] = s.warp[1];
+    solution->X = GetPose(s.q_tc, s.p_tc);
+    solution->Z = GetPose(s.q_bg, s.p_bg);
+    solution->robot_rotation_rad = o.sigma_rot;
+    solution->robot_position_m = o.sigma_pos;
     solution->images.clear();
     for (size_t i = 0; i < cs.full.ims.size(); ++i) {  // the images in use (cs.full and `in` parallel)
       CameraOnlyImage im;
       im.stamp_ns = d.images[cs.full.ims[i].index].stamp_ns;
       im.T_cam_target = CameraTarget(c_final, s, cs.full, i);
+      if (c_final.kind == StaticKind::kHandEye) im.T_base_tool = cs.full.stations[i];
       im.ids = cs.full.ims[i].ids;
       im.points = cs.full.ims[i].points;
       im.uv = cs.full.ims[i].uv;

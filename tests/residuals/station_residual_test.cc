@@ -475,5 +475,132 @@ TEST(StationResiduals, EquidistantModelJacobianMatches) {
   ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
 }
 
+// The rig's station residual (hand_eye with several cameras): camera k's T_camk_target = T_cam0_camk^-1 (S X)^-1 Z,
+// written here with the Pose algebra (eye_in_hand S = T_base_tool, X = T_tool_cam0, Z = T_base_target; eye_to_hand
+// T_camk_target = T_cam0_camk^-1 X^-1 T_base_tool Z with X = T_base_cam0, Z = T_tool_target) and projected by
+// OpenCV; every layout (station constant or a variable, camera 0 or k, either rig) gives the known offsets.
+struct RigLayoutCase {
+  bool station_variable, eye_to_hand, camera_pose;
+};
+const RigLayoutCase kRigLayouts[] = {{false, false, false}, {false, false, true}, {true, false, false},
+                                     {true, false, true},   {false, true, true},  {true, true, true}};
+
+// X and Z of the case's rig (the eye-to-hand pair: the camera 1.2 m from the base, the target on the tool).
+void RigPoses(bool eye_to_hand, Pose* X, Pose* Z) {
+  if (!eye_to_hand) {
+    *X = kToolCam;
+    *Z = BaseTarget();
+    return;
+  }
+  const Pose T_cam_target = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  *X = Pose::FromRotVec(Eigen::Vector3d(2.5, 0.3, 0.2), Eigen::Vector3d(1.2, 0.1, 0.6));
+  *Z = kBaseTool.Inverse() * *X * T_cam_target;  // T_tool_target
+}
+
+ceres::CostFunction* RigCost(const RigLayoutCase& lc, TargetCorners tc, bool warped, Params* p, const Pose& X,
+                             const Pose& Z) {
+  RigStationResidual::Layout layout;
+  layout.station_variable = lc.station_variable;
+  layout.eye_to_hand = lc.eye_to_hand;
+  layout.camera_pose = lc.camera_pose;
+  layout.warped = warped;
+  if (lc.station_variable) p->AddPose(kBaseTool);
+  p->AddPose(X);
+  p->AddPose(Z);
+  if (lc.camera_pose) p->AddPose(kCam0Cam1);
+  p->AddIntrinsics();
+  if (warped) p->AddVector({kWarp[0], kWarp[1]});
+  return RigStationResidual::Create(std::move(tc), lc.eye_to_hand ? kBaseTool.Inverse() : kBaseTool, layout);
+}
+
+Pose RigCameraTarget(const RigLayoutCase& lc, const Pose& X, const Pose& Z) {
+  const Pose T_0t = lc.eye_to_hand ? X.Inverse() * kBaseTool * Z : (kBaseTool * X).Inverse() * Z;
+  return lc.camera_pose ? kCam0Cam1.Inverse() * T_0t : T_0t;
+}
+
+TEST(RigStationResidual, KnownOffsetThroughEveryLayoutOfTheChain) {
+  const auto pts = BoardPoints();
+  for (const RigLayoutCase& lc : kRigLayouts) {
+    SCOPED_TRACE(::testing::Message() << "station variable " << lc.station_variable << ", eye_to_hand "
+                                      << lc.eye_to_hand << ", camera k " << lc.camera_pose);
+    Pose X, Z;
+    RigPoses(lc.eye_to_hand, &X, &Z);
+    std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, RigCameraTarget(lc, X, Z));
+    for (size_t j = 0; j < uv.size(); ++j) uv[j] -= Offset(j);
+    Params p;
+    std::unique_ptr<ceres::CostFunction> cf(
+        RigCost(lc, MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{}), false, &p, X, Z));
+    ASSERT_EQ(cf->num_residuals(), 2 * static_cast<int>(pts.size()));
+    ASSERT_EQ(cf->parameter_block_sizes().size(), p.values.size());
+    ExpectKnownOffsets(Residual(*cf, &p), pts.size(), 1e-8);
+  }
+}
+
+// On a warped board, camera 0 at a constant eye-in-hand station is WarpedStationResidual's rows exactly; the
+// Jacobians of every block of every layout, flat and warped, no loss and Huber, against central differences.
+TEST(RigStationResidual, WarpedLayoutIsTheWarpedStationResidualAndEveryJacobianMatches) {
+  const auto pts = BoardPoints();
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  {
+    Pose X, Z;
+    RigPoses(false, &X, &Z);
+    const std::vector<Eigen::Vector2d> uv = BentPixelsForJacobians(pts, extent, RigCameraTarget(kRigLayouts[0], X, Z));
+    TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{LossType::kHuber, 1.0});
+    tc.extent = extent;
+    Params p, q;
+    std::unique_ptr<ceres::CostFunction> rig(RigCost(kRigLayouts[0], tc, true, &p, X, Z));
+    std::unique_ptr<ceres::CostFunction> one(WarpedStationResidual::Create(tc, kBaseTool));
+    q.AddPose(X);
+    q.AddPose(Z);
+    q.AddIntrinsics();
+    q.AddVector({kWarp[0], kWarp[1]});
+    EXPECT_LT((Residual(*rig, &p) - Residual(*one, &q)).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  for (const RigLayoutCase& lc : kRigLayouts)
+    for (bool warped : {false, true})
+      for (LossType loss : {LossType::kNone, LossType::kHuber}) {
+        SCOPED_TRACE(::testing::Message() << "station variable " << lc.station_variable << ", eye_to_hand "
+                                          << lc.eye_to_hand << ", camera k " << lc.camera_pose << ", warped "
+                                          << warped << ", " << LossName(loss));
+        Pose X, Z;
+        RigPoses(lc.eye_to_hand, &X, &Z);
+        const std::vector<Eigen::Vector2d> uv = BentPixelsForJacobians(pts, extent, RigCameraTarget(lc, X, Z));
+        TargetCorners tc = MakeTargetCorners(LensModel::kPinholeRadTan, pts, uv, kSigmaPx, RobustLoss{loss, 1.0});
+        tc.extent = extent;
+        Params p;
+        std::unique_ptr<ceres::CostFunction> cf(RigCost(lc, tc, warped, &p, X, Z));
+        ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+      }
+}
+
+// A station's robot rows alone: the controller reports R_meas = R_i Exp(-phi), p_meas = p_i - dp, so the rows are
+// phi / sigma_rot and dp / sigma_pos; they are MeasuredStationResidual's last six; the Jacobian matches.
+TEST(StationMeasurementResidual, RowsAreTheMeasurementErrorOverSigmaAndItsJacobianMatches) {
+  const Eigen::Vector3d phi(0.004, -0.002, 0.003), dp(0.001, 0.002, -0.0015);
+  const Pose meas(kBaseTool.q * ExpQ(Eigen::Vector3d(-phi)), kBaseTool.p - dp);
+  const double s_rot = 0.002, s_pos = 0.0005;
+  std::unique_ptr<ceres::CostFunction> cf(StationMeasurementResidual::Create(meas, s_rot, s_pos));
+  ASSERT_EQ(cf->num_residuals(), 6);
+  Params p;
+  p.AddPose(kBaseTool);
+  const Eigen::VectorXd r = Residual(*cf, &p);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r[k], phi[k] / s_rot, 1e-9) << k;
+    EXPECT_NEAR(r[3 + k], dp[k] / s_pos, 1e-9) << k;
+  }
+  const auto pts = BoardPoints();
+  const std::vector<Eigen::Vector2d> uv = OpenCvPixels(pts, (kBaseTool * kToolCam).Inverse() * BaseTarget());
+  std::unique_ptr<ceres::CostFunction> whole(
+      MeasuredStationResidual::Create(LensModel::kPinholeRadTan, pts, uv, meas, kSigmaPx, s_rot, s_pos, RobustLoss{}));
+  Params q;
+  q.AddPose(kBaseTool);
+  q.AddPose(kToolCam);
+  q.AddPose(BaseTarget());
+  q.AddIntrinsics();
+  EXPECT_LT((Residual(*whole, &q).tail<6>() - r).cwiseAbs().maxCoeff(), 1e-12);
+  ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+}
+
 }  // namespace
 }  // namespace rigcal

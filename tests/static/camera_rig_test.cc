@@ -448,11 +448,12 @@ TEST(CameraRig, OneCameraProblemsRefuseSeveralCameras) {
   rigcal::StaticConfig he;
   he.kind = rigcal::StaticKind::kHandEye;
   he.quiet = true;
+  // hand_eye takes several cameras (tests/static/stations_sim_test.cc), and without robot stations says so.
   try {
     rigcal::SolveStaticCameras(d, he);
-    ADD_FAILURE() << "hand_eye solved a dataset with two cameras";
+    ADD_FAILURE() << "hand_eye solved a dataset without robot poses";
   } catch (const rigcal::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("more_cameras"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("key robot"), std::string::npos) << e.what();
   }
   // (The joint and camera_imu problems take several cameras: tests/solver/stereo_joint_test.cc.)
   rigcal::PoseOnlyConfig po;

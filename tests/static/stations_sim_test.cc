@@ -27,7 +27,9 @@ namespace fs = std::filesystem;
 // chi-square 99.9 % quantiles for the dimensions these solves have (scipy.stats.chi2.ppf(0.999, n)).
 double Chi2_999(int n) {
   static const double q[] = {0, 10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12, 27.88, 29.59, 31.26, 32.91,
-                             34.53, 36.12, 37.70, 39.25, 40.79, 42.31, 43.82, 45.31, 46.80, 48.27};
+                             34.53, 36.12, 37.70, 39.25, 40.79, 42.31, 43.82, 45.31, 46.80, 48.27, 49.73, 51.18,
+                             52.62, 54.05, 55.48, 56.89, 58.30, 59.70, 61.10, 62.49, 63.87, 65.25, 66.62, 67.99,
+                             69.35, 70.70, 72.05, 73.40};
   return n < static_cast<int>(sizeof q / sizeof q[0]) ? q[n] : -1;
 }
 
@@ -56,34 +58,70 @@ void ExpectConsistent(const rigcal::Result& r, const std::vector<std::string>& n
   EXPECT_LT(nees, Chi2_999(n));
 }
 
-// configs/sim/stations_<config>.yaml simulated and solved; the result folder is returned in *out_dir.
-void SimulateSolveCheck(const std::string& rig, const std::string& config = "", std::string* out_dir = nullptr) {
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// `text` with each `from` replaced by its `to` (every `from` must occur).
+std::string Edited(std::string text, const std::vector<std::pair<std::string, std::string>>& edits) {
+  for (const auto& [from, to] : edits) {
+    const size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  }
+  return text;
+}
+
+// configs/sim/stations_<config>.yaml simulated and solved; the result folder is returned in *out_dir. With
+// `sim_text`, that simulation configuration instead (written into the test's folder), and with `solve_text` a
+// solve configuration (otherwise none: the dataset chooses hand_eye's shipped one).
+void SimulateSolveCheck(const std::string& rig, const std::string& config = "", std::string* out_dir = nullptr,
+                        const std::string& sim_text = "", const std::string& solve_text = "") {
   const std::string name = config.empty() ? rig : config;
   const std::string data = rigcal_test::FreshDir("stations_" + name), out = data + "_out";
   if (out_dir) *out_dir = out;
   fs::remove_all(out);
-  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_" + name +
-                                   ".yaml --out " + data + " --quiet"),
-            0);
-  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --out " + out + " --quiet"), 0);
+  std::string sim = std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_" + name + ".yaml";
+  std::string solve_cfg;
+  if (!sim_text.empty() || !solve_text.empty()) {
+    const std::string cfg_dir = data + "_cfg";
+    fs::remove_all(cfg_dir);
+    fs::create_directories(cfg_dir);
+    if (!sim_text.empty()) {
+      sim = cfg_dir + "/sim.yaml";
+      rigcal_test::WriteText(sim, sim_text);
+    }
+    if (!solve_text.empty()) {
+      rigcal_test::WriteText(cfg_dir + "/solve.yaml", solve_text);
+      solve_cfg = " --config " + cfg_dir + "/solve.yaml";
+    }
+  }
+  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + sim + " --out " + data + " --quiet"), 0);
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml" + solve_cfg + " --out " + out + " --quiet"), 0);
   const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
   EXPECT_EQ(r.method, "hand_eye");
   EXPECT_EQ(r.extra["rig"].as<std::string>(), rig);
   const std::vector<rigcal::TruthValue> truth = rigcal::ReadTruth(data + "/ground_truth.yaml");
   std::vector<std::string> names;
   std::vector<double> errs;
+  std::vector<std::string> poses;  // T_tool_cam, T_base_target (eye_to_hand: T_base_cam, T_tool_target), T_cam0_camK
   for (const auto& t : truth) {
     const rigcal::Estimate* e = r.Find(t.name);
     ASSERT_NE(e, nullptr) << t.name;
     if (!e->sigma) continue;  // held (k3 by the lens selection)
     double err = t.value - e->value;
-    if (t.name.find(".r") != std::string::npos && t.name.rfind("camera.", 0) != 0) continue;  // rotations below
+    const bool pose = t.name.rfind("T_", 0) == 0;
+    if (pose && t.name.size() > 3 && t.name.compare(t.name.size() - 3, 2, ".r") == 0) {  // rotations below
+      if (t.name.back() == 'x') poses.push_back(t.name.substr(0, t.name.size() - 3));
+      continue;
+    }
     names.push_back(t.name);
     errs.push_back(err);
   }
+  EXPECT_GE(poses.size(), 2u);
   // Rotations as the left-perturbation error Log(R_true R_est^T), the covariance's tangent.
-  for (const char* pre : {rig == "eye_to_hand" ? "T_base_cam" : "T_tool_cam",
-                          rig == "eye_to_hand" ? "T_tool_target" : "T_base_target"}) {
+  for (const std::string& pre : poses) {
     Eigen::Vector3d rt, re;
     for (int k = 0; k < 3; ++k) {
       const std::string n = std::string(pre) + ".r" + "xyz"[k];
@@ -97,7 +135,7 @@ void SimulateSolveCheck(const std::string& rig, const std::string& config = "", 
       errs.push_back(phi[k]);
     }
   }
-  ExpectConsistent(r, names, errs, rig);
+  ExpectConsistent(r, names, errs, rig + (config.empty() ? "" : " " + config));
 }
 
 TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
@@ -106,6 +144,56 @@ TEST(StationSim, EyeToHandStationsSimulatedAndSolvedThroughTheCommandsRecoverThe
 
 TEST(StationSim, EyeInHandStationsSimulatedAndSolvedThroughTheCommandsRecoverTheTruth) {
   SimulateSolveCheck("eye_in_hand");
+}
+
+// A stereo head on the tool (configs/sim/stations_stereo.yaml: camera 1 12 cm beside camera 0), `rigcal solve`
+// without --config (hand_eye with several cameras, the shipped configs/hand_eye.yaml): both cameras' intrinsics,
+// T_tool_cam, T_base_target and T_cam0_cam1 within 4.5 sigma of the truth, the NEES of all 34 within its bound;
+// the result lists both cameras and every station once; the stereo pose is far better determined than either
+// camera's hand-eye pose (the robot's noise enters T_tool_cam, not T_cam0_cam1).
+TEST(StationSim, StereoHeadAtStationsRecoversBothCamerasAndTheirRelativePose) {
+  std::string out;
+  SimulateSolveCheck("eye_in_hand", "stereo", &out);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  ASSERT_TRUE(r.extra["cameras"]);
+  EXPECT_EQ(r.extra["cameras"].size(), 2u);
+  EXPECT_EQ(r.extra["stations"].size(), 20u);
+  EXPECT_EQ(r.solver["problem"].as<std::string>(), "hand_eye");
+  EXPECT_EQ(r.solver["robot_poses"].as<std::string>(), "estimated");
+  for (const char* ax : {"tx", "ty"})
+    EXPECT_LT(*r.Find(std::string("T_cam0_cam1.") + ax)->sigma, 0.2 * *r.Find(std::string("T_tool_cam.") + ax)->sigma)
+        << ax;
+  EXPECT_NE(r.Find("cam1.camera.fx"), nullptr);
+  EXPECT_TRUE(fs::exists(out + "/residuals_cam1.csv"));
+}
+
+// The other layouts of the rig's station chain through the commands: a second camera fixed beside the first in the
+// cell (eye_to_hand) with exact robot poses (the simulated controller noiseless, robot_poses: exact), and the
+// stereo head on a bent board (the shipped target_warp: auto choosing the warp for the board both cameras see).
+// Every estimate within 4.5 sigma and the NEES within its bound in both.
+TEST(StationSim, StereoRigsEyeToHandWithExactPosesAndOnAWarpedBoardRecoverTheTruth) {
+  const std::string cfg = std::string(RIGCAL_SOURCE_DIR) + "/configs/";
+  const std::string camera1 =
+      "more_cameras:\n  - {width: 1280, height: 960, intrinsics: [790, 792, 650, 470, -0.18, 0.04, -0.0008, 0.0004, "
+      "0.0], T_cam0_cam: [-0.15, 0.01, 0.02, -0.02, 0.05, 0.01]}\ntarget:";
+  SimulateSolveCheck(
+      "eye_to_hand", "eye_to_hand_stereo_exact", nullptr,
+      Edited(ReadText(cfg + "sim/stations_eye_to_hand.yaml"),
+             {{"name: stations_eye_to_hand", "name: stations_eye_to_hand_stereo_exact"},
+              {"target:", camera1},
+              {"robot_noise: {rotation_rad: 0.0035, position_m: 0.002}", "robot_noise: {rotation_rad: 0, position_m: 0}"}}),
+      Edited(ReadText(cfg + "hand_eye.yaml"), {{"robot_poses: estimated", "robot_poses: exact"}}));
+  std::string out;
+  SimulateSolveCheck("eye_in_hand", "stereo_warped", &out,
+                     Edited(ReadText(cfg + "sim/stations_stereo.yaml"),
+                            {{"name: stations_stereo", "name: stations_stereo_warped"},
+                             {"target: {cols: 10, rows: 8, square: 0.04}",
+                              "target: {cols: 10, rows: 8, square: 0.04, warp: [0.0015, -0.001]}"}}));
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  ASSERT_TRUE(r.extra["warp_selection"]);
+  EXPECT_EQ(r.extra["warp_selection"]["chosen"].as<std::string>().rfind("warped", 0), 0u);
+  EXPECT_GT(r.extra["warp_selection"]["bic_flat_minus_warped"].as<double>(), 100.0);
+  EXPECT_NE(r.Find("target.warp_x"), nullptr);
 }
 
 // A board bent by 1.5 / -1.0 mm (configs/sim/stations_warped.yaml), its images solved as a user would calibrate the

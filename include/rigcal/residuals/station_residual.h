@@ -10,6 +10,7 @@
 #pragma once
 
 #include <ceres/ceres.h>
+#include <ceres/dynamic_autodiff_cost_function.h>
 
 #include <Eigen/Core>
 #include <utility>
@@ -252,6 +253,31 @@ struct WarpedStationResidual {
   StationResidual base_;
 };
 
+// The robot's measurement of a station (DESIGN.md's robot pose residual at a station): the station's pose
+// T_base_tool_i, a variable, against the controller's T_meas with noise sigma_rot (rad) and sigma_pos (m):
+//   r_rot = Log(R_meas^T R_i) / sigma_rot,   r_pos = (p_i - p_meas) / sigma_pos   (6 rows, no robust loss).
+// Parameters: q_base_tool_i (4), p_base_tool_i (3).
+struct StationMeasurementResidual {
+  StationMeasurementResidual(const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos)
+      : T_meas_(T_base_tool_meas), inv_sigma_rot_(1.0 / sigma_rot), inv_sigma_pos_(1.0 / sigma_pos) {}
+
+  template <typename T>
+  bool operator()(const T* q_bt, const T* p_bt, T* r) const {
+    const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * QuatFromArray(q_bt)));
+    for (int k = 0; k < 3; ++k) r[k] = e_rot[k] * T(inv_sigma_rot_);
+    for (int k = 0; k < 3; ++k) r[3 + k] = (p_bt[k] - T(T_meas_.p[k])) * T(inv_sigma_pos_);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos) {
+    return new ceres::AutoDiffCostFunction<StationMeasurementResidual, 6, 4, 3>(
+        new StationMeasurementResidual(T_base_tool_meas, sigma_rot, sigma_pos));
+  }
+
+  Pose T_meas_;
+  double inv_sigma_rot_, inv_sigma_pos_;
+};
+
 // hand_eye with the robot poses estimated (robot_poses: estimated): the station's pose T_base_tool_i is a
 // variable measured by the controller (T_meas) with noise sigma_rot (rad) and sigma_pos (m). The corner rows as
 // StationResidual with T_base_tool_i, then the robot pose residual (DESIGN.md):
@@ -263,11 +289,7 @@ struct WarpedStationResidual {
 struct MeasuredStationResidual {
   MeasuredStationResidual(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot, double sigma_pos,
                           bool eye_to_hand = false)
-      : corners_(std::move(corners)),
-        T_meas_(T_base_tool_meas),
-        inv_sigma_rot_(1.0 / sigma_rot),
-        inv_sigma_pos_(1.0 / sigma_pos),
-        eye_to_hand_(eye_to_hand) {}
+      : corners_(std::move(corners)), robot_(T_base_tool_meas, sigma_rot, sigma_pos), eye_to_hand_(eye_to_hand) {}
 
   template <typename T>
   bool operator()(const T* q_bt,
@@ -294,11 +316,7 @@ struct MeasuredStationResidual {
     CameraFromTarget<T>(q_s, p_s, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
                         Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
     if (!corners_(q_ct, p_ct, intrinsics, r, warp)) return false;
-    T* rr = r + corners_.rows();
-    const Vec3<T> e_rot = LogQ(Quat<T>(T_meas_.q.conjugate().cast<T>() * qbt));
-    for (int k = 0; k < 3; ++k) rr[k] = e_rot[k] * T(inv_sigma_rot_);
-    for (int k = 0; k < 3; ++k) rr[3 + k] = (pbt[k] - T(T_meas_.p[k])) * T(inv_sigma_pos_);
-    return true;
+    return robot_(q_bt, p_bt, r + corners_.rows());
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -317,8 +335,7 @@ struct MeasuredStationResidual {
   }
 
   TargetCorners corners_;
-  Pose T_meas_;
-  double inv_sigma_rot_, inv_sigma_pos_;
+  StationMeasurementResidual robot_;
   bool eye_to_hand_ = false;
 };
 
@@ -342,6 +359,79 @@ struct WarpedMeasuredStationResidual {
   }
 
   MeasuredStationResidual base_;
+};
+
+// hand_eye with several cameras (the rig solve, solver/camera_rig.h): camera k's image at station i, with the
+// chain of camera 0 and camera k's pose relative to camera 0,
+//   T_cam0_target = (S_i X)^-1 Z   (StationResidual's chain: X = T_tool_cam0, Z = T_base_target, S_i = T_base_tool_i;
+//                                   eye_to_hand X = T_base_cam0, Z = T_tool_target, S_i = T_base_tool_i^-1),
+//   T_camk_target = T_cam0_camk^-1 T_cam0_target   (RigBoardPoseResidual's step),
+// the corner rows only (a station's robot rows are StationMeasurementResidual, once per station whatever the
+// cameras that see it). Parameter blocks, in this order, those the options name:
+//   [q_base_tool_i (4), p_base_tool_i (3)]   when the station is a variable (robot_poses: estimated; otherwise S_i
+//                                            is the constant `station`, already inverted for eye_to_hand),
+//   q_X (4), p_X (3), q_Z (4), p_Z (3),
+//   [q_cam0_camk (4), p_cam0_camk (3)]       for a camera k > 0,
+//   camera k's intrinsics (9),
+//   [warp (2), m]                            on a warped board (corners.extent).
+// Residuals: 2 per corner. Dynamic autodiff: one functor for the eight layouts (a station problem is small).
+struct RigStationResidual {
+  struct Layout {
+    bool station_variable = false;
+    bool eye_to_hand = false;
+    bool camera_pose = false;  // camera k > 0
+    bool warped = false;
+  };
+
+  RigStationResidual(TargetCorners corners, const Pose& station, Layout layout)
+      : corners_(std::move(corners)), station_(station), layout_(layout) {}
+
+  template <typename T>
+  bool operator()(T const* const* b, T* r) const {
+    int i = 0;
+    Quat<T> q_s = station_.q.cast<T>();
+    Vec3<T> p_s = station_.p.cast<T>();
+    if (layout_.station_variable) {
+      const Quat<T> q_bt = QuatFromArray(b[0]);
+      const Vec3<T> p_bt(b[1][0], b[1][1], b[1][2]);
+      q_s = layout_.eye_to_hand ? q_bt.conjugate() : q_bt;
+      p_s = layout_.eye_to_hand ? Vec3<T>(-(q_bt.conjugate() * p_bt)) : p_bt;
+      i = 2;
+    }
+    Quat<T> q_ct;
+    Vec3<T> p_ct;
+    CameraFromTarget<T>(q_s, p_s, QuatFromArray(b[i]), Vec3<T>(b[i + 1][0], b[i + 1][1], b[i + 1][2]),
+                        QuatFromArray(b[i + 2]), Vec3<T>(b[i + 3][0], b[i + 3][1], b[i + 3][2]), &q_ct, &p_ct);
+    i += 4;
+    if (layout_.camera_pose) {
+      const Quat<T> q_k0 = QuatFromArray(b[i]).conjugate();
+      p_ct = q_k0 * (p_ct - Vec3<T>(b[i + 1][0], b[i + 1][1], b[i + 1][2]));
+      q_ct = q_k0 * q_ct;
+      i += 2;
+    }
+    const T* intrinsics = b[i++];
+    return corners_(q_ct, p_ct, intrinsics, r, layout_.warped ? b[i] : static_cast<const T*>(nullptr));
+  }
+
+  // `station`: S_i when it is a constant (ignored with layout.station_variable).
+  static ceres::CostFunction* Create(TargetCorners corners, const Pose& station, Layout layout) {
+    const int m = corners.rows();
+    auto* cf = new ceres::DynamicAutoDiffCostFunction<RigStationResidual, 4>(
+        new RigStationResidual(std::move(corners), station, layout));
+    std::vector<int> sizes;
+    if (layout.station_variable) sizes.insert(sizes.end(), {4, 3});
+    sizes.insert(sizes.end(), {4, 3, 4, 3});
+    if (layout.camera_pose) sizes.insert(sizes.end(), {4, 3});
+    sizes.push_back(9);
+    if (layout.warped) sizes.push_back(2);
+    for (int n : sizes) cf->AddParameterBlock(n);
+    cf->SetNumResiduals(m);
+    return cf;
+  }
+
+  TargetCorners corners_;
+  Pose station_;
+  Layout layout_;
 };
 
 }  // namespace rigcal

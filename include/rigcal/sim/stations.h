@@ -23,6 +23,15 @@
 
 namespace rigcal {
 
+// A further camera of a stations simulation (more_cameras: entries): riding with camera 0 (eye_in_hand: a stereo
+// head on the tool; eye_to_hand: a second camera fixed beside the first). Camera 0's corner noise.
+struct StationSimCamera {
+  LensModel lens = LensModel::kPinholeRadTan;
+  int width = 1280, height = 960;  // px
+  double intrinsics[9] = {800, 805, 640, 480, -0.2, 0.05, 1e-3, -5e-4, 0.0};
+  Pose T_cam0_cam;                 // p_cam0 = T_cam0_cam p_camk
+};
+
 struct StationSimConfig {
   std::string file;
   std::string name = "stations";
@@ -45,6 +54,7 @@ struct StationSimConfig {
   Pose Z;  // T_base_target (eye_in_hand) or T_tool_target (eye_to_hand)
   double robot_rotation_rad = 0.0, robot_position_m = 0.0;  // noise of the reported robot poses
   double distance = 0.8, distance_spread = 0.2, spread_x = 0.15, spread_y = 0.1, tilt = 0.5;  // m, m, m, m, rad
+  std::vector<StationSimCamera> more_cameras;  // cameras 1, 2, ... (problem.yaml more_cameras:)
   bool quiet = false;
 };
 

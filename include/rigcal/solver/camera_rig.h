@@ -1,5 +1,6 @@
-// camera_only with several cameras (problem.yaml more_cameras:): a multi-camera (stereo) calibration with board
-// poses shared by the cameras at the same instants (configs/camera_only.yaml, the same keys as one camera).
+// camera_only and hand_eye with several cameras (problem.yaml more_cameras:). camera_only: a multi-camera (stereo)
+// calibration with board poses shared by the cameras at the same instants (configs/camera_only.yaml, the same keys
+// as one camera); hand_eye below.
 //
 // Unknowns: every camera's intrinsics (each its own lens model, models/camera.h layout), the pose of camera k in
 // camera 0 for k >= 1, T_cam0_camk (p_cam0 = T_cam0_camk p_camk), and one board pose per instant,
@@ -25,6 +26,22 @@
 // Projection uncertainty: per camera from its intrinsics' covariance alone (result.yaml projection_uncertainty and
 // projection_uncertainty_camK, the grids in projection_uncertainty.csv / projection_uncertainty_camK.csv);
 // camera_only with one camera propagates the board poses too (mrcal's mean frames).
+//
+// hand_eye with several cameras (robot stations, configs/hand_eye.yaml; a stereo head on the tool, or cameras fixed
+// in the cell for eye_to_hand): the same three stages with the robot's chain in place of the board poses. Camera
+// 0 keeps X and Z (T_tool_cam, T_base_target; eye_to_hand T_base_cam, T_tool_target) and camera k sees the target
+// through T_cam0_camk:
+//   T_camk_target = T_cam0_camk^-1 (S_i X)^-1 Z   (residuals/station_residual.h: RigStationResidual),
+// S_i the station's T_base_tool (eye_to_hand its inverse). An instant is a station: the images with its stamp.
+//  1. hand_eye on each camera alone (Zhang, Shah's hand-eye, lens selection, outlier rounds, the robot noise's
+//     variance components): camera k's intrinsics, pixel noise, inlier corners and X_k.
+//  2. T_cam0_camk = X_0^-1 X_k (the robot ties the cameras together: no instant needs to be shared); X, Z camera
+//     0's; with robot_poses: estimated each station starts at the robot's measurement.
+//  3. one problem: every camera's corners, and with robot_poses: estimated one station pose per station with its
+//     robot rows once (StationMeasurementResidual at camera 0's robot noise from stage 1), eliminated as 6x6 blocks
+//     in the covariance. Warp selection, variance factor and time-correlation check as camera_only.
+// result.yaml: method hand_eye, rig, X and Z under their names, T_cam0_camK, stations: (each station's measured
+// and estimated T_base_tool and the cameras that saw it) in place of instants:.
 #pragma once
 
 #include <string>
@@ -37,8 +54,8 @@ namespace rigcal {
 
 Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* residuals_csv);
 
-// The static problems (camera_only, hand_eye) for any number of cameras: SolveCameraRig for camera_only on a
-// dataset with several, SolveStatic otherwise (hand_eye with several cameras: its InputError).
+// The static problems (camera_only, hand_eye) for any number of cameras: SolveCameraRig on a dataset with several,
+// SolveStatic otherwise.
 Result SolveStaticCameras(const Dataset& d, const StaticConfig& c, std::string* residuals_csv = nullptr);
 // The same from a configuration file (what `rigcal solve --config` and crossval run).
 Result SolveStaticProblem(const Dataset& d, const std::string& config_path, bool quiet,

@@ -123,10 +123,12 @@ StaticConfig LoadStaticConfig(const std::string& path);
 
 // What a camera_only solve of one camera hands to the solve of several cameras (camera_rig.h): the lens, the
 // intrinsics and which entries were held (by the configuration or the lens selection), the pixel noise used, and
-// for every image used its stamp, board pose T_cam_target and corners with the outlier rounds' verdict.
+// for every image used its stamp, board pose T_cam_target and corners with the outlier rounds' verdict; a
+// hand_eye solve also its X and Z (HandEyeRig's names), the robot noise it used and each image's station.
 struct CameraOnlyImage {
   int64_t stamp_ns = 0;
   Pose T_cam_target;
+  Pose T_base_tool;                     // hand_eye: the robot's measured station pose at the stamp
   std::vector<int> ids;
   std::vector<Eigen::Vector3d> points;  // target frame, m
   std::vector<Eigen::Vector2d> uv;      // px
@@ -140,6 +142,9 @@ struct CameraOnlySolution {
   bool warped = false;   // the target's warp estimated (and chosen), warp (m)
   double warp[2] = {0, 0};
   std::vector<CameraOnlyImage> images;
+  Pose X, Z;                        // hand_eye: T_tool_cam, T_base_target (eye_to_hand: T_base_cam, T_tool_target)
+  double robot_rotation_rad = 0;    // hand_eye, robot_poses: estimated: the robot noise of the solve (rad, m)
+  double robot_position_m = 0;
 };
 
 // A candidate model of a selection by BIC (the lens selection, the board-warp selection): its parameters, its

@@ -305,6 +305,19 @@ TEST(StationSim, BadConfigurationIsExitTwoNamingTheKeyAndWritesNothing) {
     EXPECT_EQ(rigcal_test::RunRigcal("simulate " + dir + "/bad.yaml --out " + dir + "/out --quiet"), 2) << to;
     EXPECT_FALSE(fs::exists(dir + "/out")) << to;
   }
+  // more_cameras: entries checked as camera: (and their pose as a pose key).
+  const std::string stereo = ReadText(std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/stations_stereo.yaml");
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"intrinsics: [790", "intrinsics: [-790"},
+           {"    height: 960\n", "    height: 960\n    colour: red\n"},
+           {"T_cam0_cam: [0.12, 0.002", "T_cam0_cam: [0.12, .nan"},
+           {"  - width: 1280\n    height: 960\n    intrinsics: [790, 792, 650, 470, -0.18, 0.04, -0.0008, 0.0004, 0.0]\n"
+            "    T_cam0_cam: [0.12, 0.002, -0.001, 0.01, -0.03, 0.02]   # camera 1 in camera 0: a 12 cm baseline along x\n",
+            "  []\n"}}) {
+    rigcal_test::WriteText(dir + "/bad.yaml", Edited(stereo, {{from, to}}));
+    EXPECT_EQ(rigcal_test::RunRigcal("simulate " + dir + "/bad.yaml --out " + dir + "/out --quiet"), 2) << to;
+    EXPECT_FALSE(fs::exists(dir + "/out")) << to;
+  }
 }
 
 }  // namespace

@@ -268,12 +268,14 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
         layout.eye_to_hand = kind.rig.eye_to_hand;
         layout.camera_pose = im.camera > 0;
         layout.warped = warped;
+        // The blocks in RigStationResidual's order, those of this layout.
+        double* all[] = {q0t, p0t, st->q_x.data(), st->p_x.data(), st->q_z.data(), st->p_z.data(),
+                         st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()};
+        const bool used[] = {layout.station_variable, layout.station_variable, true, true, true, true,
+                             layout.camera_pose, layout.camera_pose, true, warped};
         std::vector<double*> blocks;
-        if (layout.station_variable) blocks.insert(blocks.end(), {q0t, p0t});
-        blocks.insert(blocks.end(), {st->q_x.data(), st->p_x.data(), st->q_z.data(), st->p_z.data()});
-        if (layout.camera_pose) blocks.insert(blocks.end(), {st->q_0k[im.camera].data(), st->p_0k[im.camera].data()});
-        blocks.push_back(intr);
-        if (warped) blocks.push_back(st->warp.data());
+        for (int b = 0; b < 10; ++b)
+          if (used[b]) blocks.push_back(all[b]);
         pb->AddResidual(
             RigStationResidual::Create(std::move(tc), kind.rig.Station(kind.station[im.instant]), layout), blocks,
             Family::kCorners, idx);

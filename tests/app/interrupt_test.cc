@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../io/rigcal_run.h"
+#include "../io/temp_dirs.h"
 
 namespace rigcal {
 namespace {
@@ -25,7 +26,9 @@ const std::string kOpencvImages = "/usr/share/doc/opencv-doc/examples/data";
 
 std::string TempDir(const std::string& tag) {
   std::string t = (fs::temp_directory_path() / ("rigcal_interrupt_" + tag + "_XXXXXX")).string();
-  return mkdtemp(t.data()) ? t : std::string();
+  if (!mkdtemp(t.data())) return std::string();
+  testing_io::TempDirs().dirs.push_back(t);  // removed at the end (temp_dirs.h)
+  return t;
 }
 
 // Stands for "the staging folder exists" in place of a marker in stderr.

@@ -8,9 +8,11 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "rigcal/core/lie.h"
+#include "temp_dirs.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
 
@@ -78,10 +80,11 @@ inline Dataset MakeSmallDataset(unsigned seed = 7) {
   return d;
 }
 
-// A fresh folder under the system's temporary folder.
+// A fresh folder under the system's temporary folder (removed at the test executable's end: TempDirRegistry).
 inline std::string MakeTempDir() {
   std::string tmpl = (std::filesystem::temp_directory_path() / "rigcal_io_XXXXXX").string();
   if (!mkdtemp(tmpl.data())) return "";
+  TempDirs().dirs.push_back(tmpl);
   return tmpl;
 }
 

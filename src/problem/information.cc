@@ -298,7 +298,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
 
 GroupRedundancy ComputeGroupRedundancy(const Problem& p,
                                        const InformationOptions& o,
-                                       const std::function<int(Family, int)>& group,
+                                       const RowGroup& group,
                                        int num_groups,
                                        int probes) {
   if (o.elimination != Elimination::kBanded) throw SolveError("group redundancy: banded elimination only");
@@ -343,7 +343,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
     for (const auto& b : tj) calibration_only = calibration_only && b.first >= 0;
     Eigen::RowVectorXd y(probes);
     for (int row = 0; row < static_cast<int>(res.size()); ++row) {
-      const int g = group(r.family, row);
+      const int g = group(r, row);
       if (g < 0 || g >= num_groups) continue;
       q.ss[g] += res[row] * res[row];
       q.rows[g] += 1;
@@ -409,7 +409,7 @@ BinnedScores ComputeBinnedScores(const Problem& p,
                                  const InformationOptions& o,
                                  const std::function<int(const ResidualRecord&)>& bin,
                                  int num_bins,
-                                 const std::function<int(Family, int)>& group,
+                                 const RowGroup& group,
                                  int num_groups) {
   if (o.elimination != Elimination::kBanded) throw SolveError("binned scores: banded elimination only");
   const int nc = p.num_calibration(), nn = p.num_nuisance();
@@ -433,7 +433,7 @@ BinnedScores ComputeBinnedScores(const Problem& p,
     BinnedScores& q = parts[t];
     Eigen::VectorXd g(nc);
     for (int row = 0; row < static_cast<int>(res.size()); ++row) {
-      const int k = group(r.family, row);
+      const int k = group(r, row);
       if (k < 0 || k >= num_groups) continue;
       g.setZero();
       for (const auto& [code, J] : tj) {

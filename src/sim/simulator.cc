@@ -173,7 +173,8 @@ void ReadLens(const YamlMap& cam, LensModel* lens, int* width, int* height, doub
   }
 }
 
-// more_cameras: cameras 1, 2, ... as camera: (without the noise keys) plus T_cam0_cam and camera_latency.
+// more_cameras: cameras 1, 2, ... as camera: (without its other noise keys) plus T_cam0_cam, camera_latency and
+// optionally corner_noise (px; camera 0's when absent; the correlation time is camera 0's).
 void ParseMoreCameras(const YamlMap& y, SimConfig* c) {
   if (!y.Has("more_cameras")) return;
   const std::vector<YamlMap> list = y.GetMapList("more_cameras");
@@ -185,6 +186,7 @@ void ParseMoreCameras(const YamlMap& y, SimConfig* c) {
     ReadLens(m, &cam.lens, &size.width, &size.height, cam.intrinsics);
     ReadPose(m, "T_cam0_cam", cam.T_cam0_cam);
     ReadScalars(m, {{"camera_latency", &cam.camera_latency, Range::kAny}});
+    if (m.Has("corner_noise")) ReadScalars(m, {{"corner_noise", &size.corner_px, Range::kNonNegative}});
     m.Finish();
     c->nominal.cams.push_back(cam);
     c->more_cameras.push_back(size);
@@ -387,6 +389,7 @@ std::string SimConfigToYaml(const SimConfig& c) {
       e << YAML::Key << "model" << YAML::Value << LensModelName(cam.lens);
       e << YAML::Key << "width" << YAML::Value << c.more_cameras[k].width << YAML::Key << "height" << YAML::Value
         << c.more_cameras[k].height;
+      if (c.more_cameras[k].corner_px >= 0) e << YAML::Key << "corner_noise" << YAML::Value << c.more_cameras[k].corner_px;
       e << YAML::Key << "fx" << YAML::Value << cam.intrinsics[0] << YAML::Key << "fy" << YAML::Value
         << cam.intrinsics[1];
       e << YAML::Key << "cx" << YAML::Value << cam.intrinsics[2] << YAML::Key << "cy" << YAML::Value
@@ -699,6 +702,7 @@ struct SimLens {
 
 ImageObs ProjectCorners(const SimConfig& c,
                         const SimLens& cam,
+                        double corner_px,
                         const Pose& T_cam_target,
                         double r_limit,
                         const std::vector<Eigen::Vector3d>& points,
@@ -723,7 +727,7 @@ ImageObs ProjectCorners(const SimConfig& c,
     // Noise is drawn for every projected corner, so the noise of one corner does not depend on others.
     const double nu = normal(rng);
     const double nv = normal(rng);
-    Eigen::Vector2d meas = uv + c.corner_px * correlated->Next(static_cast<int>(j), t, Eigen::Vector2d(nu, nv));
+    Eigen::Vector2d meas = uv + corner_px * correlated->Next(static_cast<int>(j), t, Eigen::Vector2d(nu, nv));
     if (c.corner_outlier_fraction > 0.0 && uniform(rng) < c.corner_outlier_fraction) {
       for (int attempt = 0; attempt < 32; ++attempt) {
         const double d = c.corner_outlier_min_px + (c.corner_outlier_max_px - c.corner_outlier_min_px) * uniform(rng);
@@ -770,7 +774,9 @@ void SimulateCamera(const SimConfig& c,
       // eye_to_hand: T_tool_cam holds T_base_cam and T_base_target T_tool_target (SimPoseName).
       const Pose T_cam_target = c.eye_to_hand ? T_tool_cam.Inverse() * T_bt * T_base_target
                                               : (T_bt * T_tool_cam).Inverse() * T_base_target;
-      ImageObs im = ProjectCorners(c, lens, T_cam_target, r_limit, ds->target.points, rng, draw, t, &correlated);
+      const double corner_px =
+          extra && c.more_cameras[cam - 1].corner_px >= 0 ? c.more_cameras[cam - 1].corner_px : c.corner_px;
+      ImageObs im = ProjectCorners(c, lens, corner_px, T_cam_target, r_limit, ds->target.points, rng, draw, t, &correlated);
       im.stamp_ns = stamp_ns;
       if (static_cast<int>(im.ids.size()) >= c.min_corners) images.push_back(std::move(im));
       if (cam == 0) draw.Tick(1024);

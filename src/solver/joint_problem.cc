@@ -38,6 +38,7 @@ NoiseStd Whitening(const Dataset& d, const NoiseSpec& n) {
   w.robot_rot = n.robot_rotation_rad;
   w.gyro_walk = n.gyro_bias_random_walk;
   w.accel_walk = n.accel_bias_random_walk;
+  w.cam_corner_px.assign(d.more_cameras.size(), n.corner_px);
   return w;
 }
 
@@ -188,7 +189,7 @@ void JointProblem::AddImageResiduals() {
       std::vector<Eigen::Vector3d> pts;
       for (int id : im.ids) pts.push_back(d_.target.points[id]);
       const ImageResidual f(cam ? cam->lens : s_->lens, pts, im.uv, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt,
-                            noise_.corner_px, c_.camera_loss, s_->eye_to_hand);
+                            noise_.Corner(k), c_.camera_loss, s_->eye_to_hand);
       std::vector<double*> params = Knots(seg);
       if (!cam) {
         for (double* p :

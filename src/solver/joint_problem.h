@@ -19,6 +19,12 @@ namespace rigcal {
 // rad, and the bias walks' densities (rad/s^2/sqrt(Hz), m/s^3/sqrt(Hz)).
 struct NoiseStd {
   double corner_px = 1, gyro = 1, accel = 1, robot_pos = 1, robot_rot = 1, gyro_walk = 0, accel_walk = 0;
+  // Cameras 1, 2, ... (more_cameras): each its own pixel noise (px; the variance components estimate each camera's);
+  // a camera not listed has camera 0's corner_px.
+  std::vector<double> cam_corner_px;
+  double Corner(int camera) const {
+    return camera >= 1 && camera <= static_cast<int>(cam_corner_px.size()) ? cam_corner_px[camera - 1] : corner_px;
+  }
 };
 
 NoiseStd Whitening(const Dataset& d, const NoiseSpec& n);

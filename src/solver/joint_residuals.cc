@@ -100,7 +100,7 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
   ResidualStats st;
   ResidualVisitor v;
   v.corner = [&](int cam, int, int, double du, double dv) {
-    st.Add(CameraPrefix(cam) + k::kCamera, "px", du * du + dv * dv, 2, noise.corner_px, &c.camera_loss);
+    st.Add(CameraPrefix(cam) + k::kCamera, "px", du * du + dv * dv, 2, noise.Corner(cam), &c.camera_loss);
   };
   v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
     st.Add(k::kGyro, "rad/s", (w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, &c.gyro_loss);

@@ -540,13 +540,16 @@ void SolveRounds(JointRun* r) {
   r->solve_clock.cpu += CpuSeconds() - cpu0;
 }
 
-// The variance-component groups of the joint problem's rows.
+// The variance-component groups of the joint problem's rows: the sensors', then camera k's corners (k >= 1) as
+// group kVcGroups + k - 1 (each camera its own pixel noise).
 enum VcGroup { kVcCorners, kVcGyro, kVcAccel, kVcRobotRot, kVcRobotPos, kVcGyroWalk, kVcAccelWalk, kVcGroups };
 
-int VcGroupOf(Family f, int row) {
-  switch (f) {
+int NumVcGroups(const NoiseStd& n) { return kVcGroups + static_cast<int>(n.cam_corner_px.size()); }
+
+int VcGroupOf(const ResidualRecord& rec, int row) {
+  switch (rec.family) {
     case Family::kCorners:
-      return kVcCorners;
+      return rec.camera > 0 ? kVcGroups + rec.camera - 1 : kVcCorners;
     case Family::kImu:
       return row < 3 ? kVcGyro : kVcAccel;
     case Family::kRobotPose:
@@ -561,9 +564,22 @@ int VcGroupOf(Family f, int row) {
 }
 
 double* VcSigma(NoiseStd* n, int g) {
+  if (g >= kVcGroups) return &n->cam_corner_px.at(g - kVcGroups);
   double* p[kVcGroups] = {&n->corner_px, &n->gyro, &n->accel, &n->robot_rot, &n->robot_pos, &n->gyro_walk,
                           &n->accel_walk};
   return p[g];
+}
+
+// result.yaml's name and unit of group g.
+std::string VcName(int g) {
+  static const char* kName[kVcGroups] = {"corners",        "gyro",          "accel",          "robot_rotation",
+                                         "robot_position", "gyro_bias_walk", "accel_bias_walk"};
+  return g < kVcGroups ? kName[g] : CameraPrefix(g - kVcGroups + 1) + "corners";
+}
+const char* VcUnit(int g) {
+  static const char* kUnit[kVcGroups] = {"px",  "rad/s", "m/s^2", "rad", "m", "rad/s^2/sqrt(Hz)",
+                                         "m/s^3/sqrt(Hz)"};
+  return g < kVcGroups ? kUnit[g] : "px";
 }
 
 // Helmert's variance components: per group sigma_k <- sigma_k sqrt(ss_k / redundancy_k), solving again until
@@ -572,32 +588,29 @@ void EstimateVarianceComponents(JointRun* r) {
   const JointConfig& c = r->c;
   if (!c.estimate_variance) return;
   const double t0 = WallSeconds();
-  static const char* kName[kVcGroups] = {"corners",        "gyro",          "accel",          "robot_rotation",
-                                         "robot_position", "gyro_bias_walk", "accel_bias_walk"};
-  static const char* kUnit[kVcGroups] = {"px",  "rad/s", "m/s^2", "rad", "m", "rad/s^2/sqrt(Hz)",
-                                         "m/s^3/sqrt(Hz)"};
   const NoiseStd configured = r->noise;
+  const int n_groups = NumVcGroups(r->noise);
   YAML::Node node, rounds;
   bool converged = false;
   GroupRedundancy gr;
-  double f[kVcGroups];
+  std::vector<double> f(n_groups, 1.0);
   for (int round = 1; round <= c.variance_max_rounds; ++round) {
     InformationOptions io;
     io.elimination = Elimination::kBanded;
     io.band = 48;
     io.threads = c.threads;
     const bool walks = c.estimate_walk_variance;
-    const auto group = [walks](Family f, int row) {
-      const int g = VcGroupOf(f, row);
+    const auto group = [walks](const ResidualRecord& rec, int row) {
+      const int g = VcGroupOf(rec, row);
       return (g == kVcGyroWalk || g == kVcAccelWalk) && !walks ? -1 : g;
     };
-    gr = ComputeGroupRedundancy(r->jp->problem(), io, group, kVcGroups, c.variance_probes);
+    gr = ComputeGroupRedundancy(r->jp->problem(), io, group, n_groups, c.variance_probes);
     // Settled when every factor is within the tolerance of 1, or within its own standard error
     // 1 / sqrt(2 redundancy) (a walk's density rests on a few hundred rows: iterating below that chases noise).
     bool settled = true;
     std::string line;
     YAML::Node rn;
-    for (int g = 0; g < kVcGroups; ++g) {
+    for (int g = 0; g < n_groups; ++g) {
       f[g] = 1.0;
       if (gr.rows[g] == 0) continue;
       const double red = gr.Redundancy(g);
@@ -609,9 +622,9 @@ void EstimateVarianceComponents(JointRun* r) {
       if (std::abs(f[g] - 1) >= std::max(c.variance_tolerance, 1.0 / std::sqrt(2.0 * std::max(red, 1.0))))
         settled = false;
       char buf[96];
-      std::snprintf(buf, sizeof buf, " %s %.3f", kName[g], f[g]);
+      std::snprintf(buf, sizeof buf, " %s %.3f", VcName(g).c_str(), f[g]);
       line += buf;
-      rn[kName[g]] = f[g];
+      rn[VcName(g)] = f[g];
     }
     rounds.push_back(rn);
     if (!c.quiet) std::fprintf(stderr, "variance components, round %d: noise factor%s\n", round, line.c_str());
@@ -620,7 +633,7 @@ void EstimateVarianceComponents(JointRun* r) {
       break;
     }
     if (round == c.variance_max_rounds) break;
-    for (int g = 0; g < kVcGroups; ++g) *VcSigma(&r->noise, g) *= f[g];
+    for (int g = 0; g < n_groups; ++g) *VcSigma(&r->noise, g) *= f[g];
     r->free_info.reset();
     SolveRounds(r);
   }
@@ -639,18 +652,18 @@ void EstimateVarianceComponents(JointRun* r) {
   node["rounds"] = rounds;
   YAML::Node groups;
   NoiseStd cfg = configured;
-  for (int g = 0; g < kVcGroups; ++g) {
+  for (int g = 0; g < n_groups; ++g) {
     if (gr.rows[g] == 0) continue;
     YAML::Node gn;
     gn["configured"] = *VcSigma(&cfg, g);
     gn["estimated"] = *VcSigma(&r->noise, g);
-    gn["unit"] = kUnit[g];
+    gn["unit"] = VcUnit(g);
     gn["factor"] = *VcSigma(&r->noise, g) / *VcSigma(&cfg, g);
     gn["last_round_factor"] = f[g];
     gn["rows"] = gr.rows[g];
     gn["sum_of_squares"] = gr.ss[g];
     gn["redundancy"] = gr.Redundancy(g);
-    groups[kName[g]] = gn;
+    groups[VcName(g)] = gn;
   }
   node["groups"] = groups;
   node["note"] =
@@ -708,7 +721,7 @@ void RecheckHolds(JointRun* r, const CalibState& s_start) {
 // The reduced scores of the joint problem's rows per group (group(family, row)) in time bins of
 // covariance.correlation_bin s (ComputeBinnedScores; priors, which have no segment, left out). False, with a
 // warning, when the trajectory's elimination fails.
-bool TimeBinnedScores(JointRun* r, const std::function<int(Family, int)>& group, int num_groups, BinnedScores* out,
+bool TimeBinnedScores(JointRun* r, const RowGroup& group, int num_groups, BinnedScores* out,
                       int* num_bins) {
   const PoseSpline& sp = r->s.spline;
   const double bin_s = r->c.correlation_bin_s;
@@ -751,14 +764,17 @@ void EstimateTimeCorrelation(JointRun* r) {
   if (!c.time_correlation || c.covariance_method == "ceres") return;
   const double t0 = WallSeconds();
   ComputeMarginal(r);
-  constexpr int kGroups = kVcRobotPos + 1;  // the measurement groups (the walks' priors are not in time)
-  const auto group = [](Family f, int row) {
-    const int g = VcGroupOf(f, row);
-    return g < kGroups ? g : -1;
+  // The measurement groups (the walks' priors are not in time): the sensors', then cameras 1, 2, ...'s corners.
+  constexpr int kSensorGroups = kVcRobotPos + 1;
+  const int n_groups = kSensorGroups + static_cast<int>(r->noise.cam_corner_px.size());
+  const auto vc_group = [](int g) { return g < kSensorGroups ? g : kVcGroups + (g - kSensorGroups); };
+  const auto group = [](const ResidualRecord& rec, int row) {
+    const int g = VcGroupOf(rec, row);
+    return g < kSensorGroups ? g : g >= kVcGroups ? kSensorGroups + (g - kVcGroups) : -1;
   };
   BinnedScores bs;
   int nb = 0;
-  if (!TimeBinnedScores(r, group, kGroups, &bs, &nb)) return;
+  if (!TimeBinnedScores(r, group, n_groups, &bs, &nb)) return;
   r->group_scores = bs;
   r->group_bins = nb;
   // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
@@ -767,14 +783,12 @@ void EstimateTimeCorrelation(JointRun* r) {
   if (Cd.size() != bs.row_meat.rows() || Cd.size() != static_cast<Eigen::Index>(r->marg.tangent_names.size())) return;
   for (Eigen::Index i = 0; i < Cd.size(); ++i)
     if (r->marg.tangent_names[i].find("_knot") != std::string::npos) Cd[i] = 0.0;
-  static const char* kName[kGroups] = {"corners", "gyro", "accel", "robot_rotation", "robot_position"};
   const int L = std::min(c.correlation_lags, nb - 1);
   YAML::Node groups;
   bool any = false;
-  double factor[kGroups];
+  std::vector<double> factor(n_groups, 1.0);
   std::string line;
-  for (int g = 0; g < kGroups; ++g) {
-    factor[g] = 1.0;
+  for (int g = 0; g < n_groups; ++g) {
     const Eigen::MatrixXd& G = bs.G[g];
     int used = 0;
     for (long n : bs.rows[g]) used += n > 0;
@@ -793,9 +807,9 @@ void EstimateTimeCorrelation(JointRun* r) {
     gn["null_se"] = se;
     gn["bins"] = used;
     gn["noise_factor"] = factor[g];
-    groups[kName[g]] = gn;
+    groups[VcName(vc_group(g))] = gn;
     char buf[96];
-    std::snprintf(buf, sizeof buf, " %s %.2f", kName[g], rho);
+    std::snprintf(buf, sizeof buf, " %s %.2f", VcName(vc_group(g)).c_str(), rho);
     line += buf;
   }
   YAML::Node node;
@@ -810,15 +824,15 @@ void EstimateTimeCorrelation(JointRun* r) {
   if (!c.quiet) std::fprintf(stderr, "time correlation: long-run ratio%s\n", line.c_str());
   if (any) {
     std::string scaled;
-    for (int g = 0; g < kGroups; ++g)
+    for (int g = 0; g < n_groups; ++g)
       if (factor[g] > 1.0) {
-        *VcSigma(&r->noise, g) *= factor[g];
+        *VcSigma(&r->noise, vc_group(g)) *= factor[g];
         // An IMU sensor's error model is scaled as a whole: its bias walk's density with its white noise (the prior
         // between the knots keeps its strength against the sensor's data, as Kalibr's users inflate both figures).
         if (g == kVcGyro) r->noise.gyro_walk *= factor[g];
         if (g == kVcAccel) r->noise.accel_walk *= factor[g];
         char buf[64];
-        std::snprintf(buf, sizeof buf, " %s x%.2f", kName[g], factor[g]);
+        std::snprintf(buf, sizeof buf, " %s x%.2f", VcName(vc_group(g)).c_str(), factor[g]);
         scaled += buf;
       }
     if (!c.quiet)
@@ -843,9 +857,9 @@ void EstimateTimeCorrelation(JointRun* r) {
 YAML::Node WidenRemainingCorrelation(JointRun* r) {
   const JointConfig& c = r->c;
   YAML::Node node;
-  const auto all = [](Family f, int row) {
-    const int g = VcGroupOf(f, row);
-    return g >= 0 && g <= kVcRobotPos ? 0 : -1;
+  const auto all = [](const ResidualRecord& rec, int row) {  // the measurement rows (EstimateTimeCorrelation's)
+    const int g = VcGroupOf(rec, row);
+    return (g >= 0 && g <= kVcRobotPos) || g >= kVcGroups ? 0 : -1;
   };
   BinnedScores bs;
   int nb = 0;

@@ -214,7 +214,8 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
   problem.AddResidual(new VectorPrior(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.01, 0.02, 0.5)), {v},
                       Family::kGyroWalk, 0);
   problem.Finalize();
-  const auto group = [](Family f, int) {
+  const auto group = [](const ResidualRecord& rec, int) {
+    const Family f = rec.family;
     return f == Family::kRobotPose ? 0 : f == Family::kImu ? 1 : f == Family::kGyroWalk ? 2 : -1;
   };
   // Dense J (rows x [calibration, nuisance]) from the records.
@@ -225,7 +226,7 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(r.res.size(), np);
     J.leftCols(nc) = r.jc;
     for (const auto& [col, Jn] : r.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
-    const int g = group(problem.records()[r.record].family, 0);
+    const int g = group(problem.records()[r.record], 0);
     Eigen::MatrixXd& A = Jg[g];
     A.conservativeResize(A.rows() + J.rows(), np);
     A.bottomRows(J.rows()) = J;
@@ -261,7 +262,7 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
   InformationOptions o = ChainBand();
   const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn, nb = 5;
   const auto bin = [](const ResidualRecord& r) { return r.index / 6; };
-  const auto group = [](Family f, int) { return f == Family::kRobotPose ? 0 : 1; };
+  const auto group = [](const ResidualRecord& rec, int) { return rec.family == Family::kRobotPose ? 0 : 1; };
   struct Row {
     Eigen::VectorXd j;
     double r;
@@ -275,7 +276,7 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
     for (const auto& [col, Jn] : rec.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
     H += J.transpose() * J;
     const ResidualRecord& rr = problem.records()[rec.record];
-    for (int i = 0; i < J.rows(); ++i) rows.push_back({J.row(i).transpose(), rec.res[i], group(rr.family, i), bin(rr)});
+    for (int i = 0; i < J.rows(); ++i) rows.push_back({J.row(i).transpose(), rec.res[i], group(rr, i), bin(rr)});
   };
   ComputeInformation(problem, o);
   o.visit = nullptr;
@@ -331,7 +332,7 @@ TEST(Information, CachedInformationFollowsTheValuesAndThreadsAgree) {
   EXPECT_GT((c.S - b.S).norm(), 1e-6 * b.S.norm());
   EXPECT_LT(RelativeCovarianceError(c.S, ComputeCeresInformation(problem).S), 1e-8);
   // Threads: the group redundancies and the binned scores of 1 and 2 threads agree.
-  const auto group = [](Family f, int) { return f == Family::kRobotPose ? 0 : 1; };
+  const auto group = [](const ResidualRecord& rec, int) { return rec.family == Family::kRobotPose ? 0 : 1; };
   const auto bin = [](const ResidualRecord& r) { return r.index / 6; };
   InformationOptions o2 = o;
   o2.threads = 2;

@@ -12,6 +12,8 @@
 #include <map>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "joint_truth_util.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/io/result.h"
@@ -85,6 +87,41 @@ TEST(StereoJoint, SimulatedStereoRigSolvedThroughTheCommandsRecoversBothCamerasW
   ASSERT_EQ(RunCmd("report " + out, &said), 0) << said;
   for (const char* f : {"reprojection_scatter.png", "cam1_reprojection_scatter.png", "cam1_hist_camera.png"})
     EXPECT_TRUE(fs::exists(out + "/report/" + f)) << f;
+}
+
+// Two cameras of different noise (camera 1's corners at 0.6 px, camera 0's at 0.3; the simulation's
+// more_cameras[0].corner_noise), solved as shipped: the variance components give each camera its own pixel noise
+// (result.yaml variance_components.groups: corners and cam1.corners, each within 2 % of the truth; its standard error
+// here is 0.2 %), and with each camera weighted by its own noise every estimate is within 4.5 sigma and the NEES
+// within its bounds. (One noise for both cameras, as before, would weigh camera 1's corners as camera 0's.)
+TEST(StereoJoint, CamerasOfDifferentNoiseGetEachItsOwnPixelNoise) {
+  const std::string data = Fresh("noisy_data"), out = Fresh("noisy_out"), cfg = Fresh("noisy_sim.yaml");
+  std::ifstream in(std::string(RIGCAL_SOURCE_DIR) + "/configs/sim/seed_protocol_tiny_stereo.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string latency = "    camera_latency: 0.0";
+  const size_t at = text.find(latency);
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at, "    corner_noise: 0.6\n");
+  std::ofstream(cfg) << text;
+  ASSERT_EQ(RunCmd("simulate " + cfg + " --out " + data + " --quiet"), 0);
+  std::string said;
+  ASSERT_EQ(RunCmd("solve " + data + "/problem.yaml --out " + out + " --quiet", &said), 0) << said;
+  const Result r = ReadResult(out + "/result.yaml");
+  const YAML::Node groups = r.extra["variance_components"]["groups"];
+  ASSERT_TRUE(groups["corners"] && groups["cam1.corners"]);
+  const double px0 = groups["corners"]["estimated"].as<double>(), px1 = groups["cam1.corners"]["estimated"].as<double>();
+  std::printf("stereo joint, cameras at 0.3 / 0.6 px: estimated %.4f / %.4f px\n", px0, px1);
+  EXPECT_NEAR(px0, 0.3, 0.006);
+  EXPECT_NEAR(px1, 0.6, 0.012);
+  EXPECT_EQ(groups["cam1.corners"]["unit"].as<std::string>(), "px");
+  const std::map<std::string, double> err = joint_truth::Errors(r, data + "/ground_truth.yaml");
+  int n = 0;
+  const double nees = joint_truth::CheckSigmasAndNees(r, err, &n);
+  ASSERT_GE(n, 60);
+  std::printf("stereo joint, cameras at 0.3 / 0.6 px: NEES %.2f for %d estimates (0.1 %% / 99.9 %% bounds %.1f / %.1f)\n",
+              nees, n, Chi2(n, -3.09), Chi2(n, 3.09));
+  EXPECT_LT(nees, Chi2(n, 3.09));
+  EXPECT_GT(nees, Chi2(n, -3.09)) << "sigmas far too large?";
 }
 
 }  // namespace

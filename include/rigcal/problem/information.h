@@ -67,7 +67,7 @@ Information ComputeInformation(const Problem& problem, const InformationOptions&
 // of all rows sum to the number of parameters). share_g is estimated with `probes` Rademacher vectors z
 // (Hutchinson): share_g ~ mean over z of z^T H^-1 H_g z; for H_g's eigenvalues relative to H in [0, 1] its standard
 // error is at most sqrt(2 share_g / probes) (parameters), small against redundancies of thousands of rows.
-// `group(family, row)` maps a record's row to its group (0 .. num_groups - 1) or -1 (not a component: priors).
+// `group(record, row)` maps a record's row to its group (0 .. num_groups - 1) or -1 (not a component: priors).
 // Banded elimination only (the joint problem's); deterministic (seeded probes).
 // Records on calibration blocks alone (priors between bias knots) get their share exactly, J S^-1 J^T per row.
 struct GroupRedundancy {
@@ -81,9 +81,11 @@ struct GroupRedundancy {
   // and 0.1 % of its sum of squares at k = 4. 1 when the group says nothing (redundancy below 0.5).
   double TrimmedFactor(int g, double k, int* rejected = nullptr) const;
 };
+// A row's group: from its record (family, camera, ...) and its row within the record; -1 for none.
+using RowGroup = std::function<int(const ResidualRecord& record, int row)>;
 GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
                                        const InformationOptions& options,
-                                       const std::function<int(Family, int)>& group,
+                                       const RowGroup& group,
                                        int num_groups,
                                        int probes);
 
@@ -91,7 +93,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
 // eliminated: for row j (whitened residual r_j, tangent Jacobian rows J_c,j and J_n,j) its reduced score is
 //   g_j = J_c,j^T r_j - H_cn H_nn^-1 J_n,j^T r_j                (num_calibration)
 // (summed over all rows it is the reduced gradient, which vanishes at a least-squares solution). G[k] (num_calibration
-// x num_bins) sums the g_j of group k's rows (group(family, row) = k) in each bin (bin(record) = b; -1 leaves a
+// x num_bins) sums the g_j of group k's rows (group(record, row) = k) in each bin (bin(record) = b; -1 leaves a
 // record out), and row_meat (num_calibration x num_groups) the squares g_j^2 of each group's rows. With errors
 // independent between rows the Newey-West meat of the binned scores, sum over |b - b'| <= L of
 // (1 - |b - b'| / (L + 1)) G_b G_b'^T, has the row meat's diagonal in expectation; with errors correlated in time it
@@ -105,7 +107,7 @@ BinnedScores ComputeBinnedScores(const Problem& problem,
                                  const InformationOptions& options,
                                  const std::function<int(const ResidualRecord&)>& bin,
                                  int num_bins,
-                                 const std::function<int(Family, int)>& group,
+                                 const RowGroup& group,
                                  int num_groups);
 
 // The Newey-West (Bartlett) meat of time-ordered scores, the columns of G (parameters x times):

@@ -114,6 +114,7 @@ struct SimConfig {
   // each. They expose at camera 0's stamps (each its own latency), with camera 0's corner noise and min_corners.
   struct CameraSize {
     int width = 1280, height = 1024;  // px
+    double corner_px = -1;            // px, its own corner noise (more_cameras[k].corner_noise); < 0: camera 0's
   };
   std::vector<CameraSize> more_cameras;
   // Target (checkerboard on the floor).

@@ -299,8 +299,8 @@ void RequireOneCamera(const Dataset& d, const std::string& problem) {
   if (d.more_cameras.empty()) return;
   throw InputError(d.problem_file, "key more_cameras",
                    problem + " takes one camera; this dataset has " + std::to_string(d.camera_count()) +
-                       " (camera_only, joint and camera_imu calibrate several; leave more_cameras out to use camera 0 "
-                       "alone)");
+                       " (camera_only, hand_eye, joint, camera_imu and stepwise calibrate several; leave more_cameras "
+                       "out to use camera 0 alone)");
 }
 
 Dataset LoadDataset(const std::string& problem_yaml) {

@@ -92,11 +92,13 @@ struct GroupDef {
   bool angle;     // members form a rotation vector error: norm = angle
 };
 
-std::vector<GroupDef> GroupDefs() {
+// The summary's groups; with several cameras (T_cam0_camK in either result) also camera K's pose in camera 0 and
+// its intrinsics.
+std::vector<GroupDef> GroupDefs(const Result& a, const Result& b) {
   const double kDeg = 180.0 / 3.14159265358979323846;
   auto t = [](const std::string& g) { return std::vector<std::string>{g + ".tx", g + ".ty", g + ".tz"}; };
   auto r = [](const std::string& g) { return std::vector<std::string>{g + ".rx", g + ".ry", g + ".rz"}; };
-  return {
+  std::vector<GroupDef> defs = {
       {"lever arm", "|p_cam_imu error|", t("T_cam_imu"), "mm", 1e3, false},
       {"clock offset", "|offset error|", {"clock.offset"}, "ms", 1e3, false},
       {"target pose", "translation error", t("T_base_target"), "mm", 1e3, false},
@@ -108,6 +110,16 @@ std::vector<GroupDef> GroupDefs() {
       {"intrinsics", "|(k1, k2, p1, p2, k3) error|",
        {"camera.k1", "camera.k2", "camera.p1", "camera.p2", "camera.k3"}, "1", 1.0, false},
   };
+  for (int k = 1; k <= 15; ++k) {
+    const std::string pose = "T_cam0_cam" + std::to_string(k), cam = "cam" + std::to_string(k);
+    if (!a.Find(pose + ".tx") && !b.Find(pose + ".tx")) continue;
+    const std::string pre = cam + ".camera.";
+    defs.push_back({cam + " in cam0", "translation error", t(pose), "mm", 1e3, false});
+    defs.push_back({cam + " in cam0", "rotation error angle", r(pose), "deg", kDeg, true});
+    defs.push_back({cam + " intrinsics", "|(fx, fy, cx, cy) error|", {pre + "fx", pre + "fy", pre + "cx", pre + "cy"},
+                    "px", 1.0, false});
+  }
+  return defs;
 }
 
 // Norm of the group's errors; nullopt when a member has no error (not estimated or no truth).
@@ -177,7 +189,7 @@ Comparison Compare(const Result& a, const Result& b, const std::vector<TruthValu
     if (fa.count(n) || fb.count(n)) row.note = "rotation group incomplete: component difference";
     c.rows.push_back(row);
   }
-  for (const auto& g : GroupDefs()) {
+  for (const auto& g : GroupDefs(a, b)) {
     GroupVerdict v;
     v.group = g.group;
     v.measure = g.measure + " [" + g.display_unit + "]";
@@ -243,13 +255,16 @@ std::string SummaryLines(const Comparison& c, bool markdown) {
   } else {
     s += "summary (error norms against the truth):\n";
   }
+  int group_width = 13;  // the widest group name (camera K's with several cameras)
+  for (const auto& v : c.summary) group_width = std::max(group_width, static_cast<int>(v.group.size()));
   for (const auto& v : c.summary) {
     if (markdown) {
       s += "| " + v.group + " | " + v.measure + " | " + Fmt(v.a_error, "%.4g") + " | " + Fmt(v.b_error, "%.4g") + " | " +
            v.verdict + " |\n";
     } else {
       char buf[256];
-      std::snprintf(buf, sizeof(buf), "  %-13s %-36s %s %-10s %s %-10s -> %s\n", v.group.c_str(), v.measure.c_str(),
+      std::snprintf(buf, sizeof(buf), "  %-*s %-36s %s %-10s %s %-10s -> %s\n", group_width, v.group.c_str(),
+                    v.measure.c_str(),
                     c.a_label.c_str(), (v.a_error ? Fmt(v.a_error, "%.4g") : "-").c_str(), c.b_label.c_str(),
                     (v.b_error ? Fmt(v.b_error, "%.4g") : "-").c_str(), v.verdict.c_str());
       s += buf;

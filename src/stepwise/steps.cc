@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -367,6 +368,66 @@ Eigen::Quaterniond AverageRotations(const std::vector<Eigen::Quaterniond>& q) {
   return r.normalized();
 }
 
+namespace {
+
+// The mean of per-image estimates of one rigid pose (rotations by AverageRotations) and their spread: the sample
+// covariance / n of the translations and of the rotation errors Log(R_i R_mean^T) (images taken as independent).
+struct PoseSampleMean {
+  Pose T;
+  Eigen::Matrix3d cov_t, cov_r;
+  double spread_t = 0, spread_r = 0;
+};
+PoseSampleMean MeanOfPoseSamples(const std::vector<Eigen::Quaterniond>& q, const std::vector<Eigen::Vector3d>& t) {
+  const size_t n = q.size();
+  const Eigen::Quaterniond qm = AverageRotations(q);
+  Eigen::Vector3d tm = Eigen::Vector3d::Zero();
+  for (const auto& ti : t) tm += ti / double(n);
+  Eigen::Matrix3d ct = Eigen::Matrix3d::Zero(), cr = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d dt = t[i] - tm;
+    const Eigen::Vector3d dr = RotationErrorLeft(q[i], qm);
+    ct += dt * dt.transpose();
+    cr += dr * dr.transpose();
+  }
+  PoseSampleMean m;
+  m.spread_t = std::sqrt(ct.trace() / n);
+  m.spread_r = std::sqrt(cr.trace() / n);
+  m.cov_t = ct / double(n - 1) / double(n);
+  m.cov_r = cr / double(n - 1) / double(n);
+  m.T = Pose(qm, tm);
+  return m;
+}
+
+}  // namespace
+
+CameraInCamera0Result EstimateCameraInCamera0(const std::vector<ImagePose>& poses0,
+                                              const std::vector<ImageObs>& images0,
+                                              const std::vector<ImagePose>& posesk,
+                                              const std::vector<ImageObs>& imagesk) {
+  std::map<int64_t, const ImagePose*> at;
+  for (const ImagePose& p : poses0) at[images0.at(p.image).stamp_ns] = &p;
+  std::vector<Eigen::Quaterniond> q;
+  std::vector<Eigen::Vector3d> t;
+  for (const ImagePose& p : posesk) {
+    const auto it = at.find(imagesk.at(p.image).stamp_ns);
+    if (it == at.end()) continue;
+    const Pose T = it->second->T_cam_target * p.T_cam_target.Inverse();
+    q.push_back(T.q);
+    t.push_back(T.p);
+  }
+  if (q.size() < 2)
+    throw SolveError("camera in camera 0: fewer than 2 images that both cameras took (same stamp) with a pose");
+  const PoseSampleMean m = MeanOfPoseSamples(q, t);
+  CameraInCamera0Result r;
+  r.T_cam0_cam = m.T;
+  r.cov_t = m.cov_t;
+  r.cov_r = m.cov_r;
+  r.spread_t = m.spread_t;
+  r.spread_r = m.spread_r;
+  r.images_used = static_cast<int>(q.size());
+  return r;
+}
+
 HandEyeResult EstimateToolCam(const std::vector<RobotPose>& robot, const std::vector<ImagePose>& poses_in,
                               const Pose& T_base_target, double clock_offset, const HandEyeOptions& o) {
   std::vector<ImagePose> poses;
@@ -388,21 +449,12 @@ HandEyeResult EstimateToolCam(const std::vector<RobotPose>& robot, const std::ve
     }
     const size_t n = q.size();
     if (n < 2) throw SolveError("camera in tool frame: fewer than 2 images with a robot pose at their time");
-    const Eigen::Quaterniond qm = AverageRotations(q);
-    Eigen::Vector3d tm = Eigen::Vector3d::Zero();
-    for (const auto& ti : t) tm += ti / double(n);
-    Eigen::Matrix3d ct = Eigen::Matrix3d::Zero(), cr = Eigen::Matrix3d::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d dt = t[i] - tm;
-      const Eigen::Vector3d dr = RotationErrorLeft(q[i], qm);
-      ct += dt * dt.transpose();
-      cr += dr * dr.transpose();
-    }
-    r.spread_t = std::sqrt(ct.trace() / n);
-    r.spread_r = std::sqrt(cr.trace() / n);
-    r.cov_t = ct / double(n - 1) / double(n);
-    r.cov_r = cr / double(n - 1) / double(n);
-    r.T_tool_cam = Pose(qm, tm);
+    const PoseSampleMean m = MeanOfPoseSamples(q, t);
+    r.spread_t = m.spread_t;
+    r.spread_r = m.spread_r;
+    r.cov_t = m.cov_t;
+    r.cov_r = m.cov_r;
+    r.T_tool_cam = m.T;
     r.images_used = static_cast<int>(n);
   } else if (o.method == "calibrate_hand_eye") {
     std::vector<cv::Mat> Rg, tg, Rc, tc;

@@ -283,7 +283,6 @@ void AddEstimates(const StepResults& s, const StepwiseOptions& o, Result* res) {
 }  // namespace
 
 Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool quiet) {
-  RequireOneCamera(ds, "the stepwise protocol");
   const std::string& file = ds.problem_file;
   if (ds.rig == "eye_to_hand")
     throw InputError(file, "key rig",
@@ -317,6 +316,32 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
       s.zhang.intrinsics[2], s.zhang.intrinsics[3]);
   const std::vector<ImagePose> poses = EstimateImagePoses(ds, s.zhang.intrinsics, o.camera.min_corners);
   diag["zhang"] = ZhangDiagnostics(s.zhang, poses, o);
+  // Cameras 1, 2, ... (more_cameras): step 2 on each camera's own images, then its pose in camera 0 from the images
+  // both took (steps.h, EstimateCameraInCamera0); their estimates listed after camera 0's.
+  Result more;
+  for (int k = 1; k < ds.camera_count(); ++k) {
+    const Dataset dk = ds.CameraAlone(k);
+    const ZhangResult zk = CalibrateZhang(dk, o.camera);
+    const std::vector<ImagePose> pk = EstimateImagePoses(dk, zk.intrinsics, o.camera.min_corners);
+    const CameraInCamera0Result ck = EstimateCameraInCamera0(poses, ds.images, pk, dk.images);
+    const std::string pre = CameraPrefix(k), pose = "T_cam0_cam" + std::to_string(k);
+    Say(quiet, "stepwise 2/6 camera %d: Zhang on %zu images, RMS %.3f px, fx %.2f; %s from %d shared images, "
+        "spread %.2f mm %.3f deg", k, zk.images_used.size(), zk.rms_px, zk.intrinsics[0], pose.c_str(),
+        ck.images_used, ck.spread_t * 1e3, ck.spread_r * kRadToDeg);
+    for (int e = 0; e < 9; ++e)
+      Add(&more, pre + "camera." + IntrinsicName(LensModel::kPinholeRadTan, e), zk.intrinsics[e], zk.sigma[e],
+          e < 4 ? "px" : "1", zk.sigma[e] ? "estimated" : "fixed");
+    AddPose(&more, pose, ck.T_cam0_cam, SqrtDiag(ck.cov_t), SqrtDiag(ck.cov_r), "estimated");
+    YAML::Node dn = ZhangDiagnostics(zk, pk, o);
+    dn["camera"] = k;
+    dn["detections"] = dk.camera.detections_file;
+    dn[pose]["images_used"] = ck.images_used;
+    dn[pose]["spread_translation_mm"] = ck.spread_t * 1e3;
+    dn[pose]["spread_rotation_deg"] = ck.spread_r * kRadToDeg;
+    dn[pose]["method"] = "per shared image T_cam0_target T_camk_target^-1 (solvePnP, each camera's Zhang intrinsics), "
+                         "averaged; sigma the sample std / sqrt(n) (images assumed independent)";
+    diag["more_cameras"].push_back(dn);
+  }
 
   // Step 6 (before 3 and 4: both need the robot time of PC-stamped data).
   s.clock = EstimateClockOffset(ds, o.imu_axes.R_tool_imu_nominal, o.clock);
@@ -346,6 +371,7 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
   diag["lever_arm"]["p_cam_imu_m"] = Vec(s.lever.p_cam_imu);
 
   AddEstimates(s, o, &res);
+  res.estimates.insert(res.estimates.end(), more.estimates.begin(), more.estimates.end());
   diag["config"] = StepwiseOptionsToYaml(o);
   res.extra["stepwise"] = diag;
   return res;

@@ -295,6 +295,53 @@ TEST(HandEye, ParkRecoversToolCamWithoutTheTargetPose) {
   EXPECT_FALSE(r.cov_t.has_value());
 }
 
+// Camera k in camera 0 from the images both took: exact poses give T_cam0_camk exactly; per-image perturbations
+// of known spread give their mean and the sample std / sqrt(n) sigma; images of camera k at stamps camera 0 has no
+// pose for are left out; fewer than 2 shared images fail.
+TEST(CameraInCamera0, AveragesThePerImagePosesOfTheSharedStamps) {
+  const Pose T_0k = Pose::FromRotVec(Eigen::Vector3d(0.01, -0.03, 0.02), Eigen::Vector3d(0.12, 0.002, -0.001));
+  std::vector<ImageObs> im0, imk;
+  std::vector<ImagePose> p0, pk;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Vector3d dt_sum = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 50; ++i) {
+    ImageObs o;
+    o.stamp_ns = 1000000000LL * i;
+    im0.push_back(o);
+    imk.push_back(o);
+    const Pose T_0t = Pose::FromRotVec(Eigen::Vector3d(0.2 * std::sin(i), 0.1, 0.3 * std::cos(i)),
+                                       Eigen::Vector3d(0.05 * i / 50.0, -0.02, 0.8));
+    ImagePose a;
+    a.image = i;
+    a.T_cam_target = T_0t;
+    p0.push_back(a);
+    // Camera k's pose with a translation error of 1 mm per axis (in camera 0's frame after the composition).
+    const Eigen::Vector3d dt(1e-3 * n(rng), 1e-3 * n(rng), 1e-3 * n(rng));
+    dt_sum += dt;
+    const Pose T_0k_i(T_0k.q, T_0k.p + dt);
+    ImagePose b;
+    b.image = i;
+    b.T_cam_target = T_0k_i.Inverse() * T_0t;
+    pk.push_back(b);
+  }
+  // A camera-k image at a stamp camera 0 has no pose for: left out.
+  ImageObs lone;
+  lone.stamp_ns = 999;
+  imk.push_back(lone);
+  ImagePose c;
+  c.image = imk.size() - 1;
+  c.T_cam_target = Pose::FromRotVec(Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(5, 5, 5));
+  pk.push_back(c);
+  const CameraInCamera0Result r = EstimateCameraInCamera0(p0, im0, pk, imk);
+  EXPECT_EQ(r.images_used, 50);
+  EXPECT_LT((r.T_cam0_cam.p - (T_0k.p + dt_sum / 50.0)).norm(), 1e-12);
+  EXPECT_LT(RotationErrorLeft(T_0k.q, r.T_cam0_cam.q).norm(), 1e-12);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(std::sqrt(r.cov_t(a, a)), 1e-3 / std::sqrt(50.0), 0.35e-3 / std::sqrt(50.0));
+  EXPECT_LT(r.cov_r.norm(), 1e-20);
+  EXPECT_THROW(EstimateCameraInCamera0(p0, im0, {pk.back()}, imk), SolveError);
+}
+
 TEST(HandEye, AverageRotationsIsTheChordalMean) {
   const Eigen::Quaterniond c = ExpQ<double>(Eigen::Vector3d(0.3, -1.0, 2.0));
   std::vector<Eigen::Quaterniond> q;

@@ -160,6 +160,24 @@ Eigen::Quaterniond AverageRotations(const std::vector<Eigen::Quaterniond>& q);
 HandEyeResult EstimateToolCam(const std::vector<RobotPose>& robot, const std::vector<ImagePose>& poses,
                               const Pose& T_base_target, double clock_offset, const HandEyeOptions& options);
 
+// ---------------------------------------------------------------- several cameras: camera k in camera 0
+// The protocol has one camera. A stereo head is calibrated as a checkerboard toolbox's stereo step does it, in the
+// manner of step 3: each camera's intrinsics by step 2 on its own images, then per image both cameras took (one
+// stamp) T_cam0_camk,i = T_cam0_target,i T_camk_target,i^-1 from each camera's solvePnP pose, averaged, with
+// step 3's sigma (sample covariance / n, images assumed independent).
+struct CameraInCamera0Result {
+  Pose T_cam0_cam;
+  Eigen::Matrix3d cov_t = Eigen::Matrix3d::Zero(), cov_r = Eigen::Matrix3d::Zero();
+  int images_used = 0;
+  double spread_t = 0.0, spread_r = 0.0;  // m, rad: RMS of the per-image estimates about the mean
+};
+// poses0 / posesk: step 2's poses of camera 0 and k, their `image` indices into images0 / imagesk (paired by
+// stamp). SolveError with fewer than 2 shared images.
+CameraInCamera0Result EstimateCameraInCamera0(const std::vector<ImagePose>& poses0,
+                                              const std::vector<ImageObs>& images0,
+                                              const std::vector<ImagePose>& posesk,
+                                              const std::vector<ImageObs>& imagesk);
+
 // ---------------------------------------------------------------- step 4: IMU axes
 struct ImuAxesOptions {
   // "seed_rule" (the seed: "within 1 % ... consequently, no correction"): R_tool_imu = nominal;

@@ -6,6 +6,7 @@
 #include "rigcal/solver/joint_solver.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -344,6 +345,14 @@ std::string ComparisonToCsv(const Comparison& c) {
 std::string ResidualSectionHook(const Result& a, const Result& b, const std::string& problem_yaml) {
   const std::string problem = !problem_yaml.empty() ? problem_yaml : a.dataset.empty() ? b.dataset : a.dataset;
   if (problem.empty()) return "";
+  // The dataset as result.yaml names it is relative to where solve ran: from elsewhere the section is left out
+  // (with --problem a missing file is bad input, as any input).
+  if (problem_yaml.empty() && !std::filesystem::exists(problem)) {
+    std::fprintf(stderr, "compare: warning: the data '%s' (result.yaml's dataset) is not found from here; the "
+                 "residual section is left out (pass --problem FILE)\n", problem.c_str());
+    return "## Residuals on the same data\n\nNot computed: the data '" + problem +
+           "' (result.yaml's dataset, relative to where solve ran) is not found from here; pass --problem FILE.\n";
+  }
   const Dataset d = LoadDataset(problem);
   if (!d.has_robot()) return "";
   const JointConfig config = LoadJointConfig("");

@@ -1,6 +1,7 @@
 // rigcal compare's conventions: error = truth - estimate, rotations as phi = Log(R_true R_est^T).
 #include <gtest/gtest.h>
 
+#include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/stepwise/compare.h"
 
@@ -92,6 +93,20 @@ TEST(Compare, WithoutATruthNothingIsSaidOfATruth) {
   EXPECT_NE(with.find("error = truth - estimate"), std::string::npos) << with;
 }
 
+// The data result.yaml names is relative to where solve ran: compare from elsewhere leaves the residual section
+// out with a note; a --problem file that is missing is bad input.
+TEST(Compare, ResidualSectionWithTheDataNotFoundIsLeftOutUnlessAsked) {
+  Result a, b;
+  a.method = "joint";
+  b.method = "stepwise";
+  a.dataset = b.dataset = "no/such/folder/problem.yaml";
+  const std::string s = ResidualSectionHook(a, b, "");
+  EXPECT_NE(s.find("Not computed"), std::string::npos) << s;
+  EXPECT_NE(s.find("--problem"), std::string::npos) << s;
+  EXPECT_THROW(ResidualSectionHook(a, b, "no/such/folder/problem.yaml"), InputError);
+}
+
 }  // namespace
+
 }  // namespace stepwise
 }  // namespace rigcal

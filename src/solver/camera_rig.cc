@@ -109,7 +109,22 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     StaticConfig ck = c;
     ck.projection_uncertainty.reset();
     ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
-    if (k > 0) ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
+    if (k > 0) {
+      ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
+      // hand_eye intrinsics: fixed holds given intrinsics: camera k's are its dataset's nominal ones, or none.
+      if (!ck.estimate_intrinsics && !ck.intrinsics_from_dataset) {
+        const auto& nk = d.camera_spec(k).nominal_intrinsics;
+        if (!nk)
+          throw InputError(c.file.empty() ? std::string("hand_eye configuration") : c.file, "key intrinsics",
+                           "'fixed' holds nominal.camera.intrinsics, which are camera 0's; camera " +
+                               std::to_string(k) + " has no intrinsics to hold (problem.yaml more_cameras[" +
+                               std::to_string(k - 1) + "].nominal_intrinsics): give them there, or use intrinsics: "
+                               "dataset (held where the dataset has them, estimated otherwise) or estimate");
+        ck.nominal_intrinsics = Eigen::VectorXd(nk->values);
+        ck.intrinsics_source = "held at the dataset's more_cameras[" + std::to_string(k - 1) +
+                               "].nominal_intrinsics (" + nk->source + ")";
+      }
+    }
     if (!c.quiet) std::fprintf(stderr, "solve: %s, camera %d of %d alone (%s)\n", method, k, n_cam,
                                d.camera_spec(k).detections_file.c_str());
     Dataset dk = d.CameraAlone(k);

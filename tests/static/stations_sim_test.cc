@@ -167,6 +167,47 @@ TEST(StationSim, StereoHeadAtStationsRecoversBothCamerasAndTheirRelativePose) {
   EXPECT_TRUE(fs::exists(out + "/residuals_cam1.csv"));
 }
 
+// hand_eye `intrinsics: fixed` holds given intrinsics, and nominal.camera.intrinsics are camera 0's: camera 1's are
+// the dataset's more_cameras[0].nominal_intrinsics. Without them: exit 2 naming the key, nothing written; with them
+// (the simulation's true values written into problem.yaml): both cameras held at their values, no sigma.
+TEST(StationSim, StereoHandEyeWithFixedIntrinsicsHoldsEachCamerasOwnOrSaysSo) {
+  const std::string data = rigcal_test::FreshDir("stations_stereo_fixed"), out = data + "_out", cfg = data + "_cfg";
+  fs::remove_all(out);
+  fs::remove_all(cfg);
+  fs::create_directories(cfg);
+  ASSERT_EQ(rigcal_test::RunRigcal("simulate " + std::string(RIGCAL_SOURCE_DIR) +
+                                   "/configs/sim/stations_stereo.yaml --out " + data + " --quiet"),
+            0);
+  rigcal_test::WriteText(
+      cfg + "/fixed.yaml",
+      Edited(ReadText(std::string(RIGCAL_SOURCE_DIR) + "/configs/hand_eye.yaml"),
+             {{"intrinsics: dataset ", "intrinsics: fixed "},
+              {"format: rigcal-hand-eye-1\n",
+               "format: rigcal-hand-eye-1\nnominal:\n  camera.intrinsics: [800, 805, 640, 480, -0.2, 0.05, 0.001, "
+               "-0.0005, 0.0]\n"}}));
+  EXPECT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --config " + cfg + "/fixed.yaml --out " + out +
+                                   " --quiet"),
+            2);
+  EXPECT_FALSE(fs::exists(out));
+  const std::string problem = ReadText(data + "/problem.yaml");
+  rigcal_test::WriteText(
+      data + "/problem.yaml",
+      Edited(problem, {{"    detections: cam1_corners.csv\n",
+                        "    detections: cam1_corners.csv\n    nominal_intrinsics:\n      model: pinhole-radtan\n"
+                        "      values: [790, 792, 650, 470, -0.18, 0.04, -0.0008, 0.0004, 0.0]\n"
+                        "      source: \"the simulation's truth\"\n"}}));
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + data + "/problem.yaml --config " + cfg + "/fixed.yaml --out " + out +
+                                   " --quiet"),
+            0);
+  const rigcal::Result r = rigcal::ReadResult(out + "/result.yaml");
+  ASSERT_NE(r.Find("cam1.camera.fx"), nullptr);
+  EXPECT_EQ(r.Find("cam1.camera.fx")->value, 790.0);
+  EXPECT_FALSE(r.Find("cam1.camera.fx")->sigma.has_value());
+  EXPECT_EQ(r.Find("camera.cx")->value, 640.0);
+  ASSERT_TRUE(r.Find("T_cam0_cam1.tx")->sigma.has_value());
+  EXPECT_NEAR(r.Find("T_cam0_cam1.tx")->value, 0.12, 4.5 * *r.Find("T_cam0_cam1.tx")->sigma);
+}
+
 // The other layouts of the rig's station chain through the commands: a second camera fixed beside the first in the
 // cell (eye_to_hand) with exact robot poses (the simulated controller noiseless, robot_poses: exact), and the
 // stereo head on a bent board (the shipped target_warp: auto choosing the warp for the board both cameras see).

@@ -25,8 +25,9 @@ namespace fs = std::filesystem;
 using joint_truth::Chi2;
 
 std::string Fresh(const std::string& name) { return joint_truth::Fresh("rigcal_stereo_joint_", name); }
-int RunCmd(const std::string& args, std::string* said = nullptr) {
-  return joint_truth::RunCmd(args, Fresh("log.txt"), said);
+// `log`: the file stderr goes to, one per test (ctest -j runs this file's tests side by side).
+int RunCmd(const std::string& args, std::string* said = nullptr, const std::string& log = "log.txt") {
+  return joint_truth::RunCmd(args, Fresh(log), said);
 }
 
 // Every estimate with a truth within 4.5 sigma, the NEES of all of them within its 0.1 % / 99.9 % bounds, and the
@@ -103,9 +104,9 @@ TEST(StereoJoint, CamerasOfDifferentNoiseGetEachItsOwnPixelNoise) {
   ASSERT_NE(at, std::string::npos);
   text.insert(at, "    corner_noise: 0.6\n");
   std::ofstream(cfg) << text;
-  ASSERT_EQ(RunCmd("simulate " + cfg + " --out " + data + " --quiet"), 0);
   std::string said;
-  ASSERT_EQ(RunCmd("solve " + data + "/problem.yaml --out " + out + " --quiet", &said), 0) << said;
+  ASSERT_EQ(RunCmd("simulate " + cfg + " --out " + data + " --quiet", &said, "noisy_log.txt"), 0) << said;
+  ASSERT_EQ(RunCmd("solve " + data + "/problem.yaml --out " + out + " --quiet", &said, "noisy_log.txt"), 0) << said;
   const Result r = ReadResult(out + "/result.yaml");
   const YAML::Node groups = r.extra["variance_components"]["groups"];
   ASSERT_TRUE(groups["corners"] && groups["cam1.corners"]);

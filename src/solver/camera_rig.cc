@@ -167,7 +167,6 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   s.p_0k.assign(n_cam, {0, 0, 0});
   s.q.resize(n_inst);
   s.p.resize(n_inst);
-  std::vector<bool> has_pose(n_inst, false);
   std::map<int64_t, Pose> cam0_at;
   for (const CameraOnlyImage& im : sol[0].images) cam0_at[im.stamp_ns] = im.T_cam_target;
   std::vector<int> shared(n_cam, 0);
@@ -205,18 +204,18 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   }
   SetPose(sol[0].X, s.q_x.data(), s.p_x.data());
   SetPose(sol[0].Z, s.q_z.data(), s.p_z.data());
-  for (const RigImage& im : ims) {
-    if (has_pose[im.instant]) continue;
-    if (kind.hand_eye) {  // the station (only used when estimated) starts at the robot's measurement
-      SetPose(kind.station[im.instant], s.q[im.instant].data(), s.p[im.instant].data());
+  if (kind.hand_eye) {  // each station (used when estimated) starts at the robot's measurement
+    for (int i = 0; i < n_inst; ++i) SetPose(kind.station[i], s.q[i].data(), s.p[i].data());
+  } else {  // each instant's board pose from the first camera that sees it
+    std::vector<bool> has_pose(n_inst, false);
+    for (const RigImage& im : ims) {
+      if (has_pose[im.instant]) continue;
+      const Pose T_0t = im.camera == 0 ? im.image->T_cam_target
+                                       : GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()) *
+                                             im.image->T_cam_target;
+      SetPose(T_0t, s.q[im.instant].data(), s.p[im.instant].data());
       has_pose[im.instant] = true;
-      continue;
     }
-    const Pose T_0t = im.camera == 0 ? im.image->T_cam_target
-                                     : GetPose(s.q_0k[im.camera].data(), s.p_0k[im.camera].data()) *
-                                           im.image->T_cam_target;
-    SetPose(T_0t, s.q[im.instant].data(), s.p[im.instant].data());
-    has_pose[im.instant] = true;
   }
 
   // The board's warp starts from the cameras' own (those whose solve alone chose it).
@@ -283,14 +282,9 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
         layout.eye_to_hand = kind.rig.eye_to_hand;
         layout.camera_pose = im.camera > 0;
         layout.warped = warped;
-        // The blocks in RigStationResidual's order, those of this layout.
-        double* all[] = {q0t, p0t, st->q_x.data(), st->p_x.data(), st->q_z.data(), st->p_z.data(),
-                         st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()};
-        const bool used[] = {layout.station_variable, layout.station_variable, true, true, true, true,
-                             layout.camera_pose, layout.camera_pose, true, warped};
-        std::vector<double*> blocks;
-        for (int b = 0; b < 10; ++b)
-          if (used[b]) blocks.push_back(all[b]);
+        const std::vector<double*> blocks = RigStationResidual::InLayout<double*>(
+            layout, {q0t, p0t, st->q_x.data(), st->p_x.data(), st->q_z.data(), st->p_z.data(),
+                     st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()});
         pb->AddResidual(
             RigStationResidual::Create(std::move(tc), kind.rig.Station(kind.station[im.instant]), layout), blocks,
             Family::kCorners, idx);

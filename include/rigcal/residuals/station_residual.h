@@ -13,6 +13,7 @@
 #include <ceres/dynamic_autodiff_cost_function.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <utility>
 #include <vector>
 
@@ -103,6 +104,46 @@ ceres::CostFunction* CornerCost(TargetCorners corners) {
   return new ceres::AutoDiffCostFunction<F, ceres::DYNAMIC, N...>(new F(std::move(corners)), m);
 }
 
+// A flat residual F on a warped board (BoardWarp): F's parameter blocks, then the warp's 2 entries (m); its rows are
+// F::Evaluate(blocks..., warp, r), F's rows with the target bent by the warp.
+template <class F>
+struct WarpedResidual {
+  explicit WarpedResidual(F flat) : flat_(std::move(flat)) {}
+
+  template <typename... A>
+  bool operator()(A... blocks_warp_r) const {
+    return flat_.Evaluate(blocks_warp_r...);
+  }
+
+  F flat_;
+};
+
+// The autodiff cost of `flat` on a warped board, parameter blocks of sizes N... (the warp's 2 last), `rows` rows.
+template <class F, int... N>
+ceres::CostFunction* WarpedCost(F flat, int rows) {
+  return new ceres::AutoDiffCostFunction<WarpedResidual<F>, ceres::DYNAMIC, N...>(
+      new WarpedResidual<F>(std::move(flat)), rows);
+}
+
+// The robot side S of the hand-eye chain from the station's T_base_tool (a variable): itself, or its inverse for
+// eye_to_hand (StationResidual below).
+template <typename T>
+void StationSide(const T* q_bt, const T* p_bt, bool eye_to_hand, Quat<T>* q_s, Vec3<T>* p_s) {
+  const Quat<T> q = QuatFromArray(q_bt);
+  const Vec3<T> p(p_bt[0], p_bt[1], p_bt[2]);
+  *q_s = eye_to_hand ? q.conjugate() : q;
+  *p_s = eye_to_hand ? Vec3<T>(-(q.conjugate() * p)) : p;
+}
+
+// Camera k's view of the target from camera 0's and camera k's pose in camera 0:
+//   T_camk_target = T_cam0_camk^-1 T_cam0_target  (R = R_0k^T R_0t, p = R_0k^T (p_0t - p_0k)), in place.
+template <typename T>
+void CameraKFromCamera0(const T* q_0k, const T* p_0k, Quat<T>* q_ct, Vec3<T>* p_ct) {
+  const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
+  *p_ct = q_k0 * (*p_ct - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
+  *q_ct = q_k0 * *q_ct;
+}
+
 // camera_only: the image's own board pose T_cam_target_i is the unknown.
 // Parameters: q_cam_target (4), p_cam_target (3), intrinsics (9). Residuals: 2 per corner.
 struct BoardPoseResidual {
@@ -110,7 +151,13 @@ struct BoardPoseResidual {
 
   template <typename T>
   bool operator()(const T* q_ct, const T* p_ct, const T* intrinsics, T* r) const {
-    return corners_(QuatFromArray(q_ct), Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r);
+    return Evaluate(q_ct, p_ct, intrinsics, static_cast<const T*>(nullptr), r);
+  }
+
+  // The rows with the target bent by `warp` (null: flat).
+  template <typename T>
+  bool Evaluate(const T* q_ct, const T* p_ct, const T* intrinsics, const T* warp, T* r) const {
+    return corners_(QuatFromArray(q_ct), Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r, warp);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -141,9 +188,10 @@ struct RigBoardPoseResidual {
   template <typename T>
   bool Evaluate(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
                 T* r) const {
-    const Quat<T> q_k0 = QuatFromArray(q_0k).conjugate();
-    const Vec3<T> p_ct = q_k0 * (Vec3<T>(p_0t[0], p_0t[1], p_0t[2]) - Vec3<T>(p_0k[0], p_0k[1], p_0k[2]));
-    return corners_(Quat<T>(q_k0 * QuatFromArray(q_0t)), p_ct, intrinsics, r, warp);
+    Quat<T> q_ct = QuatFromArray(q_0t);
+    Vec3<T> p_ct(p_0t[0], p_0t[1], p_0t[2]);
+    CameraKFromCamera0(q_0k, p_0k, &q_ct, &p_ct);
+    return corners_(q_ct, p_ct, intrinsics, r, warp);
   }
 
   static ceres::CostFunction* Create(LensModel lens,
@@ -160,35 +208,18 @@ struct RigBoardPoseResidual {
 
 // camera_only on a warped board (BoardWarp): BoardPoseResidual with the warp's 2 entries (m) as a last block.
 struct WarpedBoardPoseResidual {
-  explicit WarpedBoardPoseResidual(TargetCorners corners) : corners_(std::move(corners)) {}
-
-  template <typename T>
-  bool operator()(const T* q_ct, const T* p_ct, const T* intrinsics, const T* warp, T* r) const {
-    return corners_(QuatFromArray(q_ct), Vec3<T>(p_ct[0], p_ct[1], p_ct[2]), intrinsics, r, warp);
-  }
-
   static ceres::CostFunction* Create(TargetCorners corners) {
-    return CornerCost<WarpedBoardPoseResidual, 4, 3, 9, 2>(std::move(corners));
+    const int m = corners.rows();
+    return WarpedCost<BoardPoseResidual, 4, 3, 9, 2>(BoardPoseResidual(std::move(corners)), m);
   }
-
-  TargetCorners corners_;
 };
 
 // RigBoardPoseResidual on a warped board: the warp's 2 entries (m) as a last block.
 struct WarpedRigBoardPoseResidual {
-  explicit WarpedRigBoardPoseResidual(TargetCorners corners) : base_(std::move(corners)) {}
-
-  template <typename T>
-  bool operator()(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
-                  T* r) const {
-    return base_.Evaluate(q_0t, p_0t, q_0k, p_0k, intrinsics, warp, r);
-  }
-
   static ceres::CostFunction* Create(TargetCorners corners) {
-    return CornerCost<WarpedRigBoardPoseResidual, 4, 3, 4, 3, 9, 2>(std::move(corners));
+    const int m = corners.rows();
+    return WarpedCost<RigBoardPoseResidual, 4, 3, 4, 3, 9, 2>(RigBoardPoseResidual(std::move(corners)), m);
   }
-
-  RigBoardPoseResidual base_;
 };
 
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):
@@ -236,21 +267,10 @@ struct StationResidual {
 
 // hand_eye on a warped board (BoardWarp): StationResidual with the warp's 2 entries (m) as a last block.
 struct WarpedStationResidual {
-  explicit WarpedStationResidual(StationResidual base) : base_(std::move(base)) {}
-
-  template <typename T>
-  bool operator()(const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg, const T* intrinsics, const T* warp,
-                  T* r) const {
-    return base_.Evaluate(q_tc, p_tc, q_bg, p_bg, intrinsics, warp, r);
-  }
-
   static ceres::CostFunction* Create(TargetCorners corners, const Pose& T_base_tool) {
     const int m = corners.rows();
-    return new ceres::AutoDiffCostFunction<WarpedStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 9, 2>(
-        new WarpedStationResidual(StationResidual(std::move(corners), T_base_tool)), m);
+    return WarpedCost<StationResidual, 4, 3, 4, 3, 9, 2>(StationResidual(std::move(corners), T_base_tool), m);
   }
-
-  StationResidual base_;
 };
 
 // The robot's measurement of a station (DESIGN.md's robot pose residual at a station): the station's pose
@@ -307,12 +327,9 @@ struct MeasuredStationResidual {
   template <typename T>
   bool Evaluate(const T* q_bt, const T* p_bt, const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg,
                 const T* intrinsics, const T* warp, T* r) const {
-    const Quat<T> qbt = QuatFromArray(q_bt);
-    const Vec3<T> pbt(p_bt[0], p_bt[1], p_bt[2]);
-    Quat<T> q_ct;
-    Vec3<T> p_ct;
-    const Quat<T> q_s = eye_to_hand_ ? qbt.conjugate() : qbt;
-    const Vec3<T> p_s = eye_to_hand_ ? Vec3<T>(-(qbt.conjugate() * pbt)) : pbt;
+    Quat<T> q_s, q_ct;
+    Vec3<T> p_s, p_ct;
+    StationSide(q_bt, p_bt, eye_to_hand_, &q_s, &p_s);
     CameraFromTarget<T>(q_s, p_s, QuatFromArray(q_tc), Vec3<T>(p_tc[0], p_tc[1], p_tc[2]), QuatFromArray(q_bg),
                         Vec3<T>(p_bg[0], p_bg[1], p_bg[2]), &q_ct, &p_ct);
     if (!corners_(q_ct, p_ct, intrinsics, r, warp)) return false;
@@ -341,24 +358,12 @@ struct MeasuredStationResidual {
 
 // MeasuredStationResidual on a warped board (BoardWarp): the warp's 2 entries (m) as a last block.
 struct WarpedMeasuredStationResidual {
-  explicit WarpedMeasuredStationResidual(MeasuredStationResidual base) : base_(std::move(base)) {}
-
-  template <typename T>
-  bool operator()(const T* q_bt, const T* p_bt, const T* q_tc, const T* p_tc, const T* q_bg, const T* p_bg,
-                  const T* intrinsics, const T* warp, T* r) const {
-    return base_.Evaluate(q_bt, p_bt, q_tc, p_tc, q_bg, p_bg, intrinsics, warp, r);
-  }
-
   static ceres::CostFunction* Create(TargetCorners corners, const Pose& T_base_tool_meas, double sigma_rot,
                                      double sigma_pos, bool eye_to_hand = false) {
     const int m = corners.rows() + 6;
-    return new ceres::AutoDiffCostFunction<WarpedMeasuredStationResidual, ceres::DYNAMIC, 4, 3, 4, 3, 4, 3, 9, 2>(
-        new WarpedMeasuredStationResidual(
-            MeasuredStationResidual(std::move(corners), T_base_tool_meas, sigma_rot, sigma_pos, eye_to_hand)),
-        m);
+    return WarpedCost<MeasuredStationResidual, 4, 3, 4, 3, 4, 3, 9, 2>(
+        MeasuredStationResidual(std::move(corners), T_base_tool_meas, sigma_rot, sigma_pos, eye_to_hand), m);
   }
-
-  MeasuredStationResidual base_;
 };
 
 // hand_eye with several cameras (the rig solve, solver/camera_rig.h): camera k's image at station i, with the
@@ -392,10 +397,7 @@ struct RigStationResidual {
     Quat<T> q_s = station_.q.cast<T>();
     Vec3<T> p_s = station_.p.cast<T>();
     if (layout_.station_variable) {
-      const Quat<T> q_bt = QuatFromArray(b[0]);
-      const Vec3<T> p_bt(b[1][0], b[1][1], b[1][2]);
-      q_s = layout_.eye_to_hand ? q_bt.conjugate() : q_bt;
-      p_s = layout_.eye_to_hand ? Vec3<T>(-(q_bt.conjugate() * p_bt)) : p_bt;
+      StationSide(b[0], b[1], layout_.eye_to_hand, &q_s, &p_s);
       i = 2;
     }
     Quat<T> q_ct;
@@ -404,13 +406,24 @@ struct RigStationResidual {
                         QuatFromArray(b[i + 2]), Vec3<T>(b[i + 3][0], b[i + 3][1], b[i + 3][2]), &q_ct, &p_ct);
     i += 4;
     if (layout_.camera_pose) {
-      const Quat<T> q_k0 = QuatFromArray(b[i]).conjugate();
-      p_ct = q_k0 * (p_ct - Vec3<T>(b[i + 1][0], b[i + 1][1], b[i + 1][2]));
-      q_ct = q_k0 * q_ct;
+      CameraKFromCamera0(b[i], b[i + 1], &q_ct, &p_ct);
       i += 2;
     }
     const T* intrinsics = b[i++];
     return corners_(q_ct, p_ct, intrinsics, r, layout_.warped ? b[i] : static_cast<const T*>(nullptr));
+  }
+
+  // Those of the ten blocks q_base_tool, p_base_tool, q_X, p_X, q_Z, p_Z, q_cam0_camk, p_cam0_camk, intrinsics,
+  // warp (or their sizes) that `layout` has, in the residual's order: the one list of the layouts' blocks, for
+  // Create and for the caller's parameter pointers.
+  template <class B>
+  static std::vector<B> InLayout(const Layout& layout, const std::array<B, 10>& all) {
+    const bool used[10] = {layout.station_variable, layout.station_variable, true, true, true, true,
+                           layout.camera_pose,      layout.camera_pose,      true, layout.warped};
+    std::vector<B> out;
+    for (int k = 0; k < 10; ++k)
+      if (used[k]) out.push_back(all[k]);
+    return out;
   }
 
   // `station`: S_i when it is a constant (ignored with layout.station_variable).
@@ -418,13 +431,7 @@ struct RigStationResidual {
     const int m = corners.rows();
     auto* cf = new ceres::DynamicAutoDiffCostFunction<RigStationResidual, 4>(
         new RigStationResidual(std::move(corners), station, layout));
-    std::vector<int> sizes;
-    if (layout.station_variable) sizes.insert(sizes.end(), {4, 3});
-    sizes.insert(sizes.end(), {4, 3, 4, 3});
-    if (layout.camera_pose) sizes.insert(sizes.end(), {4, 3});
-    sizes.push_back(9);
-    if (layout.warped) sizes.push_back(2);
-    for (int n : sizes) cf->AddParameterBlock(n);
+    for (int n : InLayout<int>(layout, {4, 3, 4, 3, 4, 3, 4, 3, 9, 2})) cf->AddParameterBlock(n);
     cf->SetNumResiduals(m);
     return cf;
   }

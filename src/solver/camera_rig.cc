@@ -429,13 +429,9 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     }
   }
   if (kind.stations_estimated)
-    for (int i = 0; i < n_inst; ++i) {
-      const Pose T = GetPose(s.q[i].data(), s.p[i].data());
-      stats.Add(sensor_key::kRobotRotation, "rad",
-                LogQ(Eigen::Quaterniond(kind.station[i].q.conjugate() * T.q)).squaredNorm(), 3,
-                sol[0].robot_rotation_rad);
-      stats.Add(sensor_key::kRobotPosition, "m", (T.p - kind.station[i].p).squaredNorm(), 3, sol[0].robot_position_m);
-    }
+    for (int i = 0; i < n_inst; ++i)
+      AddStationRobotResiduals(kind.station[i], GetPose(s.q[i].data(), s.p[i].data()), sol[0].robot_rotation_rad,
+                               sol[0].robot_position_m, &stats);
   r.residuals = stats.Finish();
   if (residuals_csv) *residuals_csv = csv[0];
   for (int k = 1; k < n_cam; ++k) r.files["residuals_cam" + std::to_string(k) + ".csv"] = csv[k];

@@ -387,13 +387,9 @@ PixelStats Pixels(const StaticConfig& c, const StaticState& s, const StaticInput
     st.ss += iss;
     st.corners += static_cast<long>(im.points.size());
     st.image_rms.push_back(im.points.empty() ? 0.0 : std::sqrt(iss / (2.0 * im.points.size())));
-    if (c.robot_poses_estimated) {
-      const Pose Ti = GetPose(s.q[i].data(), s.p[i].data());
-      const double er2 = LogQ(Eigen::Quaterniond(in.stations[i].q.conjugate() * Ti.q)).squaredNorm();
-      st.robot_rotation_ss += er2;
-      st.stats.Add(sensor_key::kRobotRotation, "rad", er2, 3, sigma_rot);
-      st.stats.Add(sensor_key::kRobotPosition, "m", (Ti.p - in.stations[i].p).squaredNorm(), 3, sigma_pos);
-    }
+    if (c.robot_poses_estimated)
+      st.robot_rotation_ss += AddStationRobotResiduals(in.stations[i], GetPose(s.q[i].data(), s.p[i].data()),
+                                                       sigma_rot, sigma_pos, &st.stats);
   }
   return st;
 }
@@ -681,6 +677,14 @@ YAML::Node LensSelectionNode(const std::string& entry, const ModelScore& held, c
 }
 
 }  // namespace
+
+double AddStationRobotResiduals(const Pose& measured, const Pose& estimated, double sigma_rot, double sigma_pos,
+                                ResidualStats* stats) {
+  const double er2 = LogQ(Eigen::Quaterniond(measured.q.conjugate() * estimated.q)).squaredNorm();
+  stats->Add(sensor_key::kRobotRotation, "rad", er2, 3, sigma_rot);
+  stats->Add(sensor_key::kRobotPosition, "m", (estimated.p - measured.p).squaredNorm(), 3, sigma_pos);
+  return er2;
+}
 
 void ScoreByBic(ModelScore k[2]) {
   const double sigma2 = k[1].ss / static_cast<double>(k[1].rows - k[1].parameters);

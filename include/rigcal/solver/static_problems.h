@@ -162,7 +162,14 @@ void ScoreByBic(ModelScore k[2]);
 YAML::Node WarpSelectionNode(const ModelScore& flat, const ModelScore& warped, const double warp[2],
                              const std::string& criterion, const char* rms_key);
 
-struct BoardWarp;  // residuals/station_residual.h
+struct BoardWarp;      // residuals/station_residual.h
+class ResidualStats;  // problem/result_builder.h
+
+// A station's robot rows (robot_poses: estimated) in the residual statistics: the rotation error
+// Log(R_meas^T R_est) (rad) at sigma_rot and the position error (m) at sigma_pos, under the keys robot_rotation and
+// robot_position; returns the squared rotation error (rad^2).
+double AddStationRobotResiduals(const Pose& measured, const Pose& estimated, double sigma_rot, double sigma_pos,
+                                ResidualStats* stats);
 // target_warp: estimate or auto — true with the extent of the dataset's target for the warp (BoardWarp) in *w.
 // A target the warp does not apply to (not planar, z != 0, or not spanning both of its axes): with estimate an
 // InputError naming the configuration's key; with auto false, and *why says so (the target is taken as given).

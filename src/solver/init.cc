@@ -118,17 +118,15 @@ bool ImagePose(const Dataset& d, const ImageObs& img, const CalibState& s, Pose*
 
 void RequireZhangTarget(const std::vector<Eigen::Vector3d>& target_points, const std::string& file) {
   constexpr double kOffPlane = 1e-6;  // m; OpenCV's own test is 1e-5 on the mean and spread of z
-  for (size_t i = 0; i < target_points.size(); ++i) {
-    const double z = target_points[i].z();
-    if (std::isfinite(z) && std::abs(z) <= kOffPlane) continue;
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "no start for the intrinsics: Zhang's method needs a planar target (every point at z = 0 in the "
-                  "target frame), and target point id %zu has z = %.6g m; give the intrinsics to start from here "
-                  "(9 values: fx fy cx cy in px, then the distortion)",
-                  i, z);
-    throw InputError(file.empty() ? "configuration" : file, "key nominal.camera.intrinsics", buf);
-  }
+  const int i = FirstPointOffPlane(target_points, kOffPlane);
+  if (i < 0) return;
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "no start for the intrinsics: Zhang's method needs a planar target (every point at z = 0 in the "
+                "target frame), and target point id %d has z = %.6g m; give the intrinsics to start from here "
+                "(9 values: fx fy cx cy in px, then the distortion)",
+                i, target_points[i].z());
+  throw InputError(file.empty() ? "configuration" : file, "key nominal.camera.intrinsics", buf);
 }
 
 std::vector<int> ZhangImages(const std::vector<size_t>& corner_counts, const ZhangOptions& o) {

@@ -979,12 +979,10 @@ Result MakeResult(const Dataset& d, const StaticConfig& c, const char* method, c
 bool TargetWarpExtent(const Dataset& d, const StaticConfig& c, BoardWarp* w, std::string* why) {
   *w = BoardWarp{};
   std::string reason;
-  for (const Eigen::Vector3d& X : d.target.points)
-    if (std::abs(X.z()) > 1e-12) {
-      reason = "a board warp needs a planar target (z = 0 in its frame); " + d.problem_file +
-               "'s target has a point at z = " + std::to_string(X.z()) + " m";
-      break;
-    }
+  const int off = FirstPointOffPlane(d.target.points, 1e-12);
+  if (off >= 0)
+    reason = "a board warp needs a planar target (z = 0 in its frame); " + d.problem_file +
+             "'s target has a point at z = " + std::to_string(d.target.points[off].z()) + " m";
   if (reason.empty() && !BoardWarp::Of(d.target.points, w))
     reason = "a board warp needs a target that spans its x and y axes (" + d.problem_file + ")";
   if (reason.empty()) return true;

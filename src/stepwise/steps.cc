@@ -112,9 +112,7 @@ ZhangResult CalibrateZhang(const Dataset& dataset, const ZhangOptions& options) 
                      "Zhang's method needs at least 3 images with >= " + std::to_string(options.min_corners) +
                          " corners, found " + std::to_string(eligible.size()));
   for (size_t k : SpreadEvenly(eligible.size(), options.max_images)) r.images_used.push_back(eligible[k]);
-  bool planar = true;
-  for (const auto& p : dataset.target.points) planar = planar && std::abs(p.z()) < 1e-12;
-  if (!planar)
+  if (FirstPointOffPlane(dataset.target.points, 1e-12) >= 0)
     throw InputError(file, "key target", "Zhang's method (calibrateCamera without a guess) needs a planar target");
 
   std::vector<std::vector<cv::Point3f>> object_points;

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -16,6 +17,14 @@
 #include "rigcal/core/pose.h"
 
 namespace rigcal {
+
+// The index of the first of `points` (target frame, m) off the target's own z = 0 plane by more than `tol` (m), or
+// -1 when every one lies on it: the planar target Zhang's method and the board warp need.
+inline int FirstPointOffPlane(const std::vector<Eigen::Vector3d>& points, double tol) {
+  for (size_t i = 0; i < points.size(); ++i)
+    if (!(std::abs(points[i].z()) <= tol)) return static_cast<int>(i);
+  return -1;
+}
 
 struct TargetSpec {
   std::string type = "checkerboard";  // "checkerboard" or "points"

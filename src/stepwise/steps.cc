@@ -366,15 +366,6 @@ Eigen::Quaterniond AverageRotations(const std::vector<Eigen::Quaterniond>& q) {
   return r.normalized();
 }
 
-namespace {
-
-// The mean of per-image estimates of one rigid pose (rotations by AverageRotations) and their spread: the sample
-// covariance / n of the translations and of the rotation errors Log(R_i R_mean^T) (images taken as independent).
-struct PoseSampleMean {
-  Pose T;
-  Eigen::Matrix3d cov_t, cov_r;
-  double spread_t = 0, spread_r = 0;
-};
 PoseSampleMean MeanOfPoseSamples(const std::vector<Eigen::Quaterniond>& q, const std::vector<Eigen::Vector3d>& t) {
   const size_t n = q.size();
   const Eigen::Quaterniond qm = AverageRotations(q);
@@ -396,8 +387,6 @@ PoseSampleMean MeanOfPoseSamples(const std::vector<Eigen::Quaterniond>& q, const
   return m;
 }
 
-}  // namespace
-
 CameraInCamera0Result EstimateCameraInCamera0(const std::vector<ImagePose>& poses0,
                                               const std::vector<ImageObs>& images0,
                                               const std::vector<ImagePose>& posesk,
@@ -415,13 +404,8 @@ CameraInCamera0Result EstimateCameraInCamera0(const std::vector<ImagePose>& pose
   }
   if (q.size() < 2)
     throw SolveError("camera in camera 0: fewer than 2 images that both cameras took (same stamp) with a pose");
-  const PoseSampleMean m = MeanOfPoseSamples(q, t);
   CameraInCamera0Result r;
-  r.T_cam0_cam = m.T;
-  r.cov_t = m.cov_t;
-  r.cov_r = m.cov_r;
-  r.spread_t = m.spread_t;
-  r.spread_r = m.spread_r;
+  r.T_cam0_cam = MeanOfPoseSamples(q, t);
   r.images_used = static_cast<int>(q.size());
   return r;
 }

@@ -327,17 +327,17 @@ Result RunStepwiseProtocol(const Dataset& ds, const StepwiseOptions& o, bool qui
     const std::string pre = CameraPrefix(k), pose = "T_cam0_cam" + std::to_string(k);
     Say(quiet, "stepwise 2/6 camera %d: Zhang on %zu images, RMS %.3f px, fx %.2f; %s from %d shared images, "
         "spread %.2f mm %.3f deg", k, zk.images_used.size(), zk.rms_px, zk.intrinsics[0], pose.c_str(),
-        ck.images_used, ck.spread_t * 1e3, ck.spread_r * kRadToDeg);
+        ck.images_used, ck.T_cam0_cam.spread_t * 1e3, ck.T_cam0_cam.spread_r * kRadToDeg);
     for (int e = 0; e < 9; ++e)
       Add(&more, pre + "camera." + IntrinsicName(LensModel::kPinholeRadTan, e), zk.intrinsics[e], zk.sigma[e],
           e < 4 ? "px" : "1", zk.sigma[e] ? "estimated" : "fixed");
-    AddPose(&more, pose, ck.T_cam0_cam, SqrtDiag(ck.cov_t), SqrtDiag(ck.cov_r), "estimated");
+    AddPose(&more, pose, ck.T_cam0_cam.T, SqrtDiag(ck.T_cam0_cam.cov_t), SqrtDiag(ck.T_cam0_cam.cov_r), "estimated");
     YAML::Node dn = ZhangDiagnostics(zk, pk, o);
     dn["camera"] = k;
     dn["detections"] = dk.camera.detections_file;
     dn[pose]["images_used"] = ck.images_used;
-    dn[pose]["spread_translation_mm"] = ck.spread_t * 1e3;
-    dn[pose]["spread_rotation_deg"] = ck.spread_r * kRadToDeg;
+    dn[pose]["spread_translation_mm"] = ck.T_cam0_cam.spread_t * 1e3;
+    dn[pose]["spread_rotation_deg"] = ck.T_cam0_cam.spread_r * kRadToDeg;
     dn[pose]["method"] = "per shared image T_cam0_target T_camk_target^-1 (solvePnP, each camera's Zhang intrinsics), "
                          "averaged; sigma the sample std / sqrt(n) (images assumed independent)";
     diag["more_cameras"].push_back(dn);

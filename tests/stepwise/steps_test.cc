@@ -335,10 +335,11 @@ TEST(CameraInCamera0, AveragesThePerImagePosesOfTheSharedStamps) {
   pk.push_back(c);
   const CameraInCamera0Result r = EstimateCameraInCamera0(p0, im0, pk, imk);
   EXPECT_EQ(r.images_used, 50);
-  EXPECT_LT((r.T_cam0_cam.p - (T_0k.p + dt_sum / 50.0)).norm(), 1e-12);
-  EXPECT_LT(RotationErrorLeft(T_0k.q, r.T_cam0_cam.q).norm(), 1e-12);
-  for (int a = 0; a < 3; ++a) EXPECT_NEAR(std::sqrt(r.cov_t(a, a)), 1e-3 / std::sqrt(50.0), 0.35e-3 / std::sqrt(50.0));
-  EXPECT_LT(r.cov_r.norm(), 1e-20);
+  EXPECT_LT((r.T_cam0_cam.T.p - (T_0k.p + dt_sum / 50.0)).norm(), 1e-12);
+  EXPECT_LT(RotationErrorLeft(T_0k.q, r.T_cam0_cam.T.q).norm(), 1e-12);
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(std::sqrt(r.T_cam0_cam.cov_t(a, a)), 1e-3 / std::sqrt(50.0), 0.35e-3 / std::sqrt(50.0));
+  EXPECT_LT(r.T_cam0_cam.cov_r.norm(), 1e-20);
   EXPECT_THROW(EstimateCameraInCamera0(p0, im0, {pk.back()}, imk), SolveError);
 }
 

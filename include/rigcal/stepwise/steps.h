@@ -165,11 +165,19 @@ HandEyeResult EstimateToolCam(const std::vector<RobotPose>& robot, const std::ve
 // manner of step 3: each camera's intrinsics by step 2 on its own images, then per image both cameras took (one
 // stamp) T_cam0_camk,i = T_cam0_target,i T_camk_target,i^-1 from each camera's solvePnP pose, averaged, with
 // step 3's sigma (sample covariance / n, images assumed independent).
-struct CameraInCamera0Result {
-  Pose T_cam0_cam;
+// The mean of per-image estimates of one rigid pose (rotations by AverageRotations) and the protocol's sigma: the
+// sample covariance / n of the translations and of the rotation errors Log(R_i R_mean^T) (images taken as
+// independent); step 3's seed_average and the stereo step below.
+struct PoseSampleMean {
+  Pose T;
   Eigen::Matrix3d cov_t = Eigen::Matrix3d::Zero(), cov_r = Eigen::Matrix3d::Zero();
-  int images_used = 0;
   double spread_t = 0.0, spread_r = 0.0;  // m, rad: RMS of the per-image estimates about the mean
+};
+PoseSampleMean MeanOfPoseSamples(const std::vector<Eigen::Quaterniond>& q, const std::vector<Eigen::Vector3d>& t);
+
+struct CameraInCamera0Result {
+  PoseSampleMean T_cam0_cam;  // its mean T, covariances and spreads
+  int images_used = 0;
 };
 // poses0 / posesk: step 2's poses of camera 0 and k, their `image` indices into images0 / imagesk (paired by
 // stamp). SolveError with fewer than 2 shared images.

@@ -296,6 +296,108 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   return info;
 }
 
+namespace {
+
+using FullFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+
+// The groups' shares with the whole of H = [Hcc Hcn; Hnc Hnn] as one sparse matrix (calibration columns first, the
+// nuisance band after them) factored by CHOLMOD with its fill-reducing ordering: the calibration columns that touch
+// the trajectory only locally (a bias knot's second or two) then cost no more than the band, where the block
+// elimination forms H_nn^-1 H_nc densely for every calibration column (EuRoC imu_april: 447 columns, 43,104 knot
+// columns). False, leaving *out as it was, when H is not positive definite (the block path then decides).
+bool SharesByFullFactor(const Accumulator& A,
+                        int nc,
+                        int nn,
+                        int width,
+                        const Eigen::MatrixXd& Z,
+                        const std::vector<Eigen::MatrixXd>& V,
+                        const std::vector<std::pair<int, Eigen::RowVectorXd>>& calibration_rows,
+                        GroupRedundancy* out) {
+  const int n = nc + nn;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(nc) * (nc + 1) / 2 + static_cast<size_t>(nn) * width);
+  for (int j = 0; j < nc; ++j)
+    for (int i = j; i < nc; ++i)
+      if (A.Hcc(i, j) != 0.0) trip.emplace_back(i, j, A.Hcc(i, j));
+  for (int r = 0; r < nn; ++r)
+    for (int c = 0; c < nc; ++c)
+      if (A.Hcn(c, r) != 0.0) trip.emplace_back(nc + r, c, A.Hcn(c, r));
+  for (int col = 0; col < nn; ++col)
+    for (int off = 0; off < width && col + off < nn; ++off) {
+      const double v = A.band[static_cast<size_t>(col) * width + off];
+      if (v != 0.0) trip.emplace_back(nc + col + off, nc + col, v);
+    }
+  Eigen::SparseMatrix<double> H(n, n);
+  H.setFromTriplets(trip.begin(), trip.end());
+  trip = {};
+  FullFactor chol;
+  chol.compute(H);
+  if (chol.info() != Eigen::Success) return false;
+  const int groups = static_cast<int>(V.size());
+  std::vector<double> share(groups, 0.0), exact(groups, 0.0);
+  if (!calibration_rows.empty()) {
+    Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(calibration_rows.size()));
+    for (size_t k = 0; k < calibration_rows.size(); ++k) R.col(k).head(nc) = calibration_rows[k].second.transpose();
+    const Eigen::MatrixXd X = chol.solve(R);
+    if (chol.info() != Eigen::Success) return false;
+    for (size_t k = 0; k < calibration_rows.size(); ++k) exact[calibration_rows[k].first] += R.col(k).dot(X.col(k));
+  }
+  const int probes = static_cast<int>(Z.cols());
+  for (int g = 0; g < groups; ++g) {
+    if (out->rows[g] == 0) continue;
+    if (V[g].isZero(0.0)) {
+      share[g] = exact[g];
+      continue;
+    }
+    const Eigen::MatrixXd Y = chol.solve(V[g]);
+    if (chol.info() != Eigen::Success) return false;
+    double t = 0;
+    for (int j = 0; j < probes; ++j) t += Z.col(j).dot(Y.col(j));
+    share[g] = t / probes + exact[g];
+  }
+  out->share = share;
+  out->exact = exact;
+  return true;
+}
+
+// The same shares by blocks: H_nn banded (CHOLMOD, the cache's), S = Hcc - Hcn Hnn^-1 Hnc (LDLT), and
+// H^-1 V by Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y), xn = Y - Hnn^-1 Hnc xc.
+void SharesByBlocks(InformationCache* cache,
+                    int nc,
+                    int nn,
+                    int band,
+                    const Eigen::MatrixXd& Z,
+                    const std::vector<Eigen::MatrixXd>& V,
+                    const std::vector<std::pair<int, Eigen::RowVectorXd>>& calibration_rows,
+                    GroupRedundancy* out) {
+  const Accumulator& A = cache->A;
+  EnsureFactored(cache, nn, band);
+  const Eigen::MatrixXd& X = cache->X;
+  const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
+  const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
+  const int groups = static_cast<int>(V.size());
+  if (!calibration_rows.empty()) {
+    const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
+    for (const auto& [g, j] : calibration_rows) out->exact[g] += j * S_inv * j.transpose();
+  }
+  const int probes = static_cast<int>(Z.cols());
+  for (int g = 0; g < groups; ++g) {
+    if (out->rows[g] == 0) continue;
+    if (V[g].isZero(0.0)) {
+      out->share[g] = out->exact[g];
+      continue;
+    }
+    const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
+    const Eigen::MatrixXd xc = S_ldlt.solve(Eigen::MatrixXd(V[g].topRows(nc) - A.Hcn * Y));
+    const Eigen::MatrixXd xn = Y - X * xc;
+    double t = 0;
+    for (int j = 0; j < probes; ++j) t += Z.col(j).head(nc).dot(xc.col(j)) + Z.col(j).tail(nn).dot(xn.col(j));
+    out->share[g] = t / probes + out->exact[g];
+  }
+}
+
+}  // namespace
+
 GroupRedundancy ComputeGroupRedundancy(const Problem& p,
                                        const InformationOptions& o,
                                        const RowGroup& group,
@@ -307,11 +409,6 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   oa.visit = nullptr;
   const std::shared_ptr<InformationCache> cache = Cached(p, oa);
   const Accumulator& A = cache->A;
-  // H = [Hcc Hcn; Hnc Hnn]: Hnn banded (CHOLMOD), S = Hcc - Hcn Hnn^-1 Hnc (LDLT).
-  EnsureFactored(cache.get(), nn, o.band);
-  const Eigen::MatrixXd& X = cache->X;
-  const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
-  const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
   // Rademacher probes over all n columns (calibration first, then nuisance).
   std::mt19937 rng(20261218);
   std::bernoulli_distribution coin(0.5);
@@ -372,7 +469,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   out.exact.assign(num_groups, 0.0);
   out.abs_rows.assign(num_groups, {});
   std::vector<Eigen::MatrixXd> V = std::move(parts[0].V);
-  Eigen::MatrixXd S_inv;
+  std::vector<std::pair<int, Eigen::RowVectorXd>> calibration_rows;
   for (int t = 0; t < threads; ++t) {
     Part& q = parts[t];
     for (int g = 0; g < num_groups; ++g) {
@@ -381,27 +478,13 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
       out.rows[g] += q.rows[g];
       out.abs_rows[g].insert(out.abs_rows[g].end(), q.abs_rows[g].begin(), q.abs_rows[g].end());
     }
-    for (const auto& [g, j] : q.calibration_rows) {
-      if (S_inv.size() == 0) S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
-      out.exact[g] += j * S_inv * j.transpose();
-    }
+    for (auto& row : q.calibration_rows) calibration_rows.push_back(std::move(row));
     q = Part();
   }
-  // share_g = mean_j z_j^T H^-1 V_g,j with H^-1 by blocks: Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y),
-  // xn = Y - Hnn^-1 Hnc xc.
-  for (int g = 0; g < num_groups; ++g) {
-    if (out.rows[g] == 0) continue;
-    if (V[g].isZero(0.0)) {
-      out.share[g] = out.exact[g];
-      continue;
-    }
-    const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
-    const Eigen::MatrixXd xc = S_ldlt.solve(Eigen::MatrixXd(V[g].topRows(nc) - A.Hcn * Y));
-    const Eigen::MatrixXd xn = Y - X * xc;
-    double t = 0;
-    for (int j = 0; j < probes; ++j) t += Z.col(j).head(nc).dot(xc.col(j)) + Z.col(j).tail(nn).dot(xn.col(j));
-    out.share[g] = t / probes + out.exact[g];
-  }
+  // share_g = mean_j z_j^T H^-1 V_g,j (+ the exact part). H factored whole when it can be (SharesByFullFactor), else
+  // by blocks (SharesByBlocks); the two are the same figures to rounding.
+  if (!(o.whole_factor && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
+    SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, &out);
   return out;
 }
 

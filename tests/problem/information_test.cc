@@ -250,6 +250,16 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
   EXPECT_GT(gr.share[2], 0.5);  // the prior on v.x matters against the steps' information
   // The shares sum to the parameters, the redundancies to rows - parameters.
   EXPECT_NEAR(gr.share[0] + gr.share[1] + gr.share[2], np, 0.03 * np);
+  // H factored whole (the default) and by blocks through the Schur complement: the same figures to rounding, the
+  // same probes.
+  InformationOptions ob = o;
+  ob.whole_factor = false;
+  const GroupRedundancy gb = ComputeGroupRedundancy(problem, ob, group, 3, 4000);
+  for (int g = 0; g < 3; ++g) {
+    EXPECT_NEAR(gb.share[g], gr.share[g], 1e-9 * std::abs(gr.share[g])) << "group " << g;
+    EXPECT_NEAR(gb.exact[g], gr.exact[g], 1e-9 * std::abs(gr.exact[g]) + 1e-15) << "group " << g;
+    EXPECT_EQ(gb.ss[g], gr.ss[g]);
+  }
 }
 
 // The binned reduced scores (ComputeBinnedScores) against the dense computation on the banded chain: per row

@@ -45,6 +45,10 @@ struct InformationOptions {
   bool keep_blocks = false;
   // Called for every record (then on one thread).
   std::function<void(const RecordJacobian&)> visit;
+  // ComputeGroupRedundancy: H factored whole, calibration and nuisance columns in one sparse matrix (true), or by
+  // blocks through the Schur complement (false; also the fallback when the whole H does not factor). The same
+  // figures to rounding; the whole factor is the faster where calibration columns touch the trajectory locally.
+  bool whole_factor = true;
 };
 
 struct Information {

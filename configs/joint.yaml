@@ -78,6 +78,15 @@ solver:
   gradient_tolerance: 1.0e-12
   parameter_tolerance: 1.0e-10
   max_segment_rounds: 4           # rebuilds when the clock moves measurements to other spline segments
+  # Speed (README, Speed): a solve that starts at a solution (after the variance components or the time-correlation
+  # check changed the noise) starts Levenberg-Marquardt's trust region here (Ceres's 1e4 damps steps already in
+  # Gauss-Newton's reach); a solve the noise's estimation follows stops at intermediate_function_tolerance (the final
+  # one at function_tolerance); a start whose measurements' sum of squares is above loss_free_start_ratio x their
+  # robust cost (far beyond the losses' scales: EuRoC's solvePnP start 19, the seed's 1.3) is solved without the
+  # losses first (0: never).
+  warm_trust_region: 1.0e8
+  intermediate_function_tolerance: 1.0e-6
+  loss_free_start_ratio: 3.0
 
 degenerate:                       # motion that cannot determine some parameters (pure translation, one rotation
   action: fix                     # axis, no motion): before solving, each direction the information at the start

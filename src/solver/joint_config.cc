@@ -1,5 +1,7 @@
 #include "rigcal/solver/joint_config.h"
 
+#include <cmath>
+
 #include "rigcal/core/error.h"
 #include "rigcal/core/yaml_reader.h"
 #include "rigcal/problem/common.h"
@@ -148,6 +150,16 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
   if (auto s = root.GetOptionalMap("solver")) {
     ReadSolverKeys(*s, &c);
     c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
+    c.warm_trust_region = s->GetDouble("warm_trust_region", c.warm_trust_region);
+    if (!(c.warm_trust_region >= 1.0 && c.warm_trust_region <= 1e16))
+      s->Fail("warm_trust_region", "must be in [1, 1e16] (Levenberg-Marquardt's first trust-region radius)");
+    c.intermediate_function_tolerance =
+        s->GetDouble("intermediate_function_tolerance", c.intermediate_function_tolerance);
+    if (!(c.intermediate_function_tolerance > 0 && c.intermediate_function_tolerance < 1))
+      s->Fail("intermediate_function_tolerance", "must be in (0, 1) (a relative cost change)");
+    c.loss_free_start_ratio = s->GetDouble("loss_free_start_ratio", c.loss_free_start_ratio);
+    if (!(c.loss_free_start_ratio == 0.0 || (c.loss_free_start_ratio >= 1.0 && std::isfinite(c.loss_free_start_ratio))))
+      s->Fail("loss_free_start_ratio", "must be 0 (off) or a finite ratio >= 1");
   }
   if (auto s = root.GetOptionalMap("degenerate")) {
     c.degenerate_action = s->GetEnum("action", {"fix", "prior", "none"}, c.degenerate_action);

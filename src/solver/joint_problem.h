@@ -29,6 +29,12 @@ struct NoiseStd {
 
 NoiseStd Whitening(const Dataset& d, const NoiseSpec& n);
 
+// Over the measurements under a robust loss (corners, gyro and accelerometer triads, robot positions and rotations)
+// at the state s: their whitened sum of squares over the sum of their losses rho (joint_residuals.cc); 1 when no loss
+// is robust. Near 1 when few lie far beyond their loss's scale; a Huber residual at k scales adds k^2 to the first
+// and 2k - 1 to the second.
+double LossRatioAt(const Dataset& d, const CalibState& s, const JointConfig& c, const NoiseStd& noise);
+
 class JointProblem {
  public:
   // holds: tangent names held because the motion cannot determine them (degenerate.action), BlockTable::ApplyHolds.

@@ -1,5 +1,6 @@
 // The joint problem's residuals per measurement (raw, for statistics and the residual files).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 
@@ -112,6 +113,32 @@ std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const
   };
   VisitResiduals(d, s, v);
   return st.Finish();
+}
+
+double LossRatioAt(const Dataset& d, const CalibState& s, const JointConfig& c, const NoiseStd& noise) {
+  double squares = 0, robust = 0;
+  const auto add = [&](double sq, double sigma, const RobustLoss& loss) {
+    if (loss.type == LossType::kNone || !(sigma > 0)) return;
+    const double w = sq / (sigma * sigma);
+    double r = std::sqrt(w);
+    loss.Apply(&r, 1);  // r^2 = rho(w)
+    squares += w;
+    robust += r * r;
+  };
+  ResidualVisitor v;
+  v.corner = [&](int cam, int, int, double du, double dv) {
+    add(du * du + dv * dv, noise.Corner(cam), c.camera_loss);
+  };
+  v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
+    add((w_pred - d.imu[i].gyro).squaredNorm(), noise.gyro, c.gyro_loss);
+    add((a_pred - d.imu[i].accel).squaredNorm(), noise.accel, c.accel_loss);
+  };
+  v.robot = [&](int, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    add(dp.squaredNorm(), noise.robot_pos, c.robot_loss);
+    add(dr.squaredNorm(), noise.robot_rot, c.robot_loss);
+  };
+  VisitResiduals(d, s, v);
+  return robust > 0 ? squares / robust : 1.0;
 }
 
 void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::string& dir) {

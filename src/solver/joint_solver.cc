@@ -146,6 +146,10 @@ struct JointRun {
   // jp is HoldAtStart's probe, built on the current noise, state and holds (none) and not solved yet: the first
   // round of SolveRounds uses it.
   bool jp_unsolved = false;
+  // The state is a solution of an earlier SolveRounds (a warm start for the next; RecheckHolds' restart clears it).
+  bool at_solution = false;
+  // ... stopped at solver.intermediate_function_tolerance (FinishSolve goes on to solver.function_tolerance).
+  bool loose = false;
   // EstimateTimeCorrelation's binned scores per sensor group and their bins, while they are those of the current
   // solution (SolveRounds clears them): WidenRemainingCorrelation sums them instead of a pass of its own.
   std::optional<BinnedScores> group_scores;
@@ -493,51 +497,139 @@ void HoldAtStart(JointRun* r) {
   }
 }
 
+// Ceres's split of one solve added to the run's totals, and its line in result.yaml solver.rounds.
+void RecordSolve(JointRun* r, const ceres::Solver::Summary& sum, int round, bool without_losses) {
+  r->ceres_jacobian_s += sum.jacobian_evaluation_time_in_seconds;
+  r->ceres_residual_s += sum.residual_evaluation_time_in_seconds;
+  r->ceres_linear_s += sum.linear_solver_time_in_seconds;
+  r->ceres_other_s += sum.total_time_in_seconds - sum.jacobian_evaluation_time_in_seconds -
+                      sum.residual_evaluation_time_in_seconds - sum.linear_solver_time_in_seconds;
+  const int iterations = static_cast<int>(sum.iterations.size()) - 1;
+  r->total_iterations += iterations;
+  YAML::Node rl;
+  rl["round"] = round;
+  rl["iterations"] = iterations;
+  rl["initial_cost"] = sum.initial_cost;
+  rl["final_cost"] = sum.final_cost;
+  rl["termination"] = ceres::TerminationTypeToString(sum.termination_type);
+  if (without_losses) rl["without_losses"] = true;
+  r->round_log.push_back(rl);
+}
+
+bool AnyRobustLoss(const JointConfig& c) {
+  for (const RobustLoss* l : {&c.camera_loss, &c.gyro_loss, &c.accel_loss, &c.robot_loss})
+    if (l->type != LossType::kNone) return true;
+  return false;
+}
+
+// A start far from the solution (solver.loss_free_start_ratio; README, Speed): a measurement far beyond its robust
+// loss's scale enters the Gauss-Newton model through the square root of its loss, and Levenberg-Marquardt then
+// makes the slow, re-weighted progress of iteratively re-weighted least squares (EuRoC imu_april from its solvePnP
+// spline: 32 iterations with the losses, 11 without). When the measurements' sum of squares at the start exceeds
+// the configured multiple of their robust cost (LossRatioAt: EuRoC 19, the seed experiment 1.3), the problem is
+// first solved without the losses, and the solve with them starts there. True when it ran. A failed solve (a
+// non-finite cost) puts the start back and returns false.
+bool PresolveWithoutLosses(JointRun* r, const ceres::Solver::Options& base) {
+  const JointConfig& c = r->c;
+  if (!AnyRobustLoss(c) || !(c.loss_free_start_ratio > 0)) return false;
+  const double ratio = LossRatioAt(*r->d, r->s, c, r->noise);
+  const bool far = ratio > c.loss_free_start_ratio;
+  if (!c.quiet)
+    std::fprintf(stderr,
+                 "solve: at the start the measurements' sum of squares is %.2f times their robust cost (%s %.2f, "
+                 "solver.loss_free_start_ratio)%s\n",
+                 ratio, far ? "above" : "not above", c.loss_free_start_ratio,
+                 far ? ": solving without the losses first" : "");
+  if (!far) return false;
+  // The probe of the observability check is dropped first (round 1 builds the problem again): two problems of a
+  // long recording need not be held at once.
+  r->jp.reset();
+  r->jp_unsolved = false;
+  JointConfig plain = c;
+  plain.camera_loss = plain.gyro_loss = plain.accel_loss = plain.robot_loss = RobustLoss{};
+  const CalibState start = r->s;
+  ceres::Solver::Summary sum;
+  {
+    JointProblem jp(*r->d, plain, r->noise, &r->s, r->holds.sigmas());
+    ceres::Solver::Options so = base;
+    ProgressCallback cb(c.quiet);
+    so.callbacks.push_back(&cb);
+    ceres::Solve(so, &jp.problem().ceres(), &sum);
+  }
+  RecordSolve(r, sum, 0, true);
+  ThrowIfInterrupted("the solve without the robust losses");
+  if (sum.termination_type == ceres::FAILURE || !std::isfinite(sum.final_cost)) {
+    std::fprintf(stderr, "warning: the solve without the robust losses failed (%s); starting from the start\n",
+                 sum.message.c_str());
+    r->s = start;
+    return false;
+  }
+  return true;
+}
+
 // Solves, rebuilding when a measurement's spline segment changed with the clock (the joint's segment rounds);
-// the convergence policy of problem/convergence.h on the last round.
-void SolveRounds(JointRun* r) {
+// the convergence policy of problem/convergence.h on the last round. A solve that starts at a solution (an earlier
+// solve of this run, a segment round, the solve without the losses) starts Levenberg-Marquardt's trust region at
+// solver.warm_trust_region: Ceres's default for a cold start damps the first steps of a solve that is already in
+// Gauss-Newton's reach (EuRoC's variance-component solves: 8-10 iterations each, 2-4 with it).
+// A solve that the noise's estimation follows (intermediate) stops at solver.intermediate_function_tolerance: the
+// robust losses' slow last stretch is run once, in the final solve (FinishSolve), not in every round.
+// reuse: the first round solves r->jp as it is (FinishSolve: the noise and holds it was built with are current).
+void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   const JointConfig& c = r->c;
   const double t0 = WallSeconds(), cpu0 = CpuSeconds();
   r->marg_current = false;
   r->group_scores.reset();
+  ceres::Solver::Options base;
+  base.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  base.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  ApplySolverKeys(c, &base);
+  if (intermediate) base.function_tolerance = std::max(c.function_tolerance, c.intermediate_function_tolerance);
+  bool warm = r->at_solution;
+  if (!warm) warm = PresolveWithoutLosses(r, base);
   for (int round = 1; round <= c.max_segment_rounds; ++round) {
-    if (!(round == 1 && r->jp_unsolved && r->jp))
+    if (!(round == 1 && (r->jp_unsolved || reuse) && r->jp))
       r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
     r->jp_unsolved = false;
     ceres::Problem& problem = r->jp->problem().ceres();
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    ApplySolverKeys(c, &so);
+    ceres::Solver::Options so = base;
+    if (warm || round > 1) so.initial_trust_region_radius = c.warm_trust_region;
     ProgressCallback cb(c.quiet);
     so.callbacks.push_back(&cb);
     if (!c.quiet)
       std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
                    round, problem.NumResidualBlocks(), r->jp->num_calib_tangent(), 6 * r->s.spline.num_knots());
     ceres::Solve(so, &problem, &r->summary);
-    r->ceres_jacobian_s += r->summary.jacobian_evaluation_time_in_seconds;
-    r->ceres_residual_s += r->summary.residual_evaluation_time_in_seconds;
-    r->ceres_linear_s += r->summary.linear_solver_time_in_seconds;
-    r->ceres_other_s += r->summary.total_time_in_seconds - r->summary.jacobian_evaluation_time_in_seconds -
-                        r->summary.residual_evaluation_time_in_seconds - r->summary.linear_solver_time_in_seconds;
-    const int iterations = static_cast<int>(r->summary.iterations.size()) - 1;
-    r->total_iterations += iterations;
-    YAML::Node rl;
-    rl["round"] = round;
-    rl["iterations"] = iterations;
-    rl["initial_cost"] = r->summary.initial_cost;
-    rl["final_cost"] = r->summary.final_cost;
-    rl["termination"] = ceres::TerminationTypeToString(r->summary.termination_type);
-    r->round_log.push_back(rl);
+    RecordSolve(r, r->summary, round, false);
     ThrowOnFailure(r->summary);
     const int changed = r->jp->SegmentChanges();
     if (changed == 0) break;
     if (!c.quiet) std::fprintf(stderr, "solve: %d measurements moved to another spline segment; rebuilding\n", changed);
   }
   CheckConvergence(r->summary, c.max_iterations);
+  r->at_solution = true;
+  // Loose when the intermediate tolerance is what stopped it (Ceres's test: |cost change| <= tolerance x the cost
+  // before the step) and the final tolerance would not have: a stop on the gradient or the step size, or a last step
+  // below function_tolerance, is where the final solve would stop too.
+  r->loose = false;
+  if (intermediate && base.function_tolerance > c.function_tolerance && !r->summary.iterations.empty()) {
+    const ceres::IterationSummary& last = r->summary.iterations.back();
+    const double before = last.cost + last.cost_change, change = std::abs(last.cost_change);
+    r->loose = r->summary.termination_type == ceres::CONVERGENCE && last.step_is_successful && before > 0 &&
+               change <= base.function_tolerance * before && change > c.function_tolerance * before;
+  }
   r->t_solve += WallSeconds() - t0;
   r->solve_clock.wall += WallSeconds() - t0;
   r->solve_clock.cpu += CpuSeconds() - cpu0;
+}
+
+// The final solve at solver.function_tolerance when the last one stopped at the intermediate tolerance (the variance
+// components settled, or the time-correlation check left the noise as it was): it goes on from there on the same
+// problem.
+void FinishSolve(JointRun* r) {
+  if (!r->loose) return;
+  if (!r->c.quiet) std::fprintf(stderr, "solve: the final solve, to solver.function_tolerance\n");
+  SolveRounds(r, false, true);
 }
 
 // The variance-component groups of the joint problem's rows: the sensors', then camera k's corners (k >= 1) as
@@ -635,7 +727,7 @@ void EstimateVarianceComponents(JointRun* r) {
     if (round == c.variance_max_rounds) break;
     for (int g = 0; g < n_groups; ++g) *VcSigma(&r->noise, g) *= f[g];
     r->free_info.reset();
-    SolveRounds(r);
+    SolveRounds(r, /*intermediate=*/true);
   }
   if (!converged)
     std::fprintf(stderr,
@@ -713,6 +805,7 @@ void RecheckHolds(JointRun* r, const CalibState& s_start) {
   if (!c.quiet)
     std::fprintf(stderr, "solve: solving again from the start with %zu parameters held\n", r->holds.list().size());
   r->s = s_start;
+  r->at_solution = false;
   r->free_info.reset();
   SolveRounds(r);
   ComputeMarginal(r);
@@ -1164,9 +1257,10 @@ JointOutput SolveJoint(const Dataset& d_in, const JointConfig& c_in) {
   });
   phase("observability_check", [&] { HoldAtStart(&run); });
   const CalibState s_start = run.s;
-  SolveRounds(&run);
+  SolveRounds(&run, /*intermediate=*/run.c.estimate_variance);
   phase("variance_components", [&] { EstimateVarianceComponents(&run); });
   phase("time_correlation", [&] { EstimateTimeCorrelation(&run); });
+  FinishSolve(&run);
   phase("covariance", [&] { Covariance(&run, s_start); });
   run.phases.push_back({"solve", run.solve_clock});
   phase("results", [&] { FillEstimatesAndResiduals(&run); });

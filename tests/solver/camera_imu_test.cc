@@ -100,6 +100,44 @@ TEST(CameraImu, RecoversImuExtrinsicsLatencyBiasesAndGravityWithoutARobot) {
               e_lat * 1e3, Sigma(r, "clock.camera_latency") * 1e3);
 }
 
+// The solve's speed-ups (README, Speed) move no estimate: a start solved without the robust losses first
+// (solver.loss_free_start_ratio, here forced by 1), the warm trust region of the solves after the first and the
+// intermediate tolerance against Ceres's plain Levenberg-Marquardt at function_tolerance in every solve (ratio 0,
+// warm_trust_region 1e4 = Ceres's initial radius, intermediate = final tolerance), on the same data. Every estimate
+// within 0.02 sigma and every sigma within 1 %; the truth within 4.5 sigma; no more iterations than the plain solves.
+TEST(CameraImu, TheSolvesSpeedUpsMoveNoEstimate) {
+  const Sim sim = CameraImuSim(13, 0.003, true);
+  JointConfig fast = LoadJointConfig(kCameraImu);
+  fast.quiet = true;
+  fast.knot_spacing = 0.04;
+  fast.loss_free_start_ratio = 1.0;
+  JointConfig plain = fast;
+  plain.loss_free_start_ratio = 0.0;
+  plain.warm_trust_region = 1e4;
+  plain.intermediate_function_tolerance = plain.function_tolerance;
+  const JointOutput a = SolveJoint(sim.out.dataset, fast);
+  const JointOutput b = SolveJoint(sim.out.dataset, plain);
+  const YAML::Node rounds = a.result.solver["rounds"];
+  ASSERT_GE(rounds.size(), 2u);
+  EXPECT_TRUE(rounds[0]["without_losses"] && rounds[0]["without_losses"].as<bool>());
+  for (const YAML::Node& n : b.result.solver["rounds"]) EXPECT_FALSE(n["without_losses"]);
+  int compared = 0;
+  for (const Estimate& e : b.result.estimates) {
+    if (!e.sigma) continue;
+    const Estimate* f = a.result.Find(e.name);
+    ASSERT_TRUE(f && f->sigma) << e.name;
+    EXPECT_LT(std::abs(f->value - e.value), 0.02 * *e.sigma) << e.name;
+    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 0.01) << e.name;
+    ++compared;
+  }
+  EXPECT_GT(compared, 20);
+  const double e_lat = Value(a.result, "clock.camera_latency") - 0.003;
+  EXPECT_LT(std::abs(e_lat), 4.5 * Sigma(a.result, "clock.camera_latency")) << "latency err " << e_lat;
+  const int it_fast = a.result.solver["iterations"].as<int>(), it_plain = b.result.solver["iterations"].as<int>();
+  EXPECT_LE(it_fast, it_plain);
+  std::printf("camera_imu sim: %d iterations with the speed-ups, %d without\n", it_fast, it_plain);
+}
+
 TEST(CameraImu, TheDatasetsNominalIntrinsicsAreHeldByDefault) {
   // configs/camera_imu.yaml (dataset_intrinsics: fixed) on a dataset that carries nominal intrinsics (as the
   // EuRoC import writes them): the result holds exactly those, status fixed, and says where they came from.

@@ -51,6 +51,29 @@ TEST(JointConfigDegenerate, BadValuesNameTheFileLineAndKey) {
   EXPECT_NE(Error("degenerate:\n  wek_factor: 3\n").find("wek_factor"), std::string::npos);
 }
 
+// The solve's speed keys (README, Speed): solver.warm_trust_region, loss_free_start_ratio and
+// intermediate_function_tolerance.
+TEST(JointConfigSolver, SpeedKeysDefaultsValuesAndBadValues) {
+  const JointConfig d = LoadJointConfig("");
+  EXPECT_DOUBLE_EQ(d.warm_trust_region, 1e8);
+  EXPECT_DOUBLE_EQ(d.loss_free_start_ratio, 3.0);
+  EXPECT_DOUBLE_EQ(d.intermediate_function_tolerance, 1e-6);
+  const JointConfig c = LoadJointConfig(Write(
+      "solver:\n  warm_trust_region: 1.0e4\n  loss_free_start_ratio: 0\n  intermediate_function_tolerance: 1.0e-8\n"));
+  EXPECT_DOUBLE_EQ(c.warm_trust_region, 1e4);
+  EXPECT_DOUBLE_EQ(c.loss_free_start_ratio, 0.0);
+  EXPECT_DOUBLE_EQ(c.intermediate_function_tolerance, 1e-8);
+  const std::string bad = Error("solver:\n  warm_trust_region: 0.5\n");
+  EXPECT_NE(bad.find("warm_trust_region"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("line 3"), std::string::npos) << bad;
+  EXPECT_NE(Error("solver:\n  loss_free_start_ratio: 0.5\n").find("loss_free_start_ratio"), std::string::npos);
+  EXPECT_NE(Error("solver:\n  loss_free_start_ratio: .inf\n").find("loss_free_start_ratio"), std::string::npos);
+  EXPECT_NE(Error("solver:\n  intermediate_function_tolerance: 0\n").find("intermediate_function_tolerance"),
+            std::string::npos);
+  EXPECT_NE(Error("solver:\n  intermediate_function_tolerance: .nan\n").find("intermediate_function_tolerance"),
+            std::string::npos);
+}
+
 // imu_bias: and variance_components: (README, IMU biases as random walks; Noise estimated from the data).
 TEST(JointConfigBiasAndNoise, DefaultsValuesAndBadValues) {
   const JointConfig d = LoadJointConfig("");

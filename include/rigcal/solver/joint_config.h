@@ -76,6 +76,15 @@ struct JointConfig {
   double gradient_tolerance = 1e-12;
   double parameter_tolerance = 1e-10;
   int max_segment_rounds = 4;
+  // solver.warm_trust_region: Levenberg-Marquardt's first trust-region radius in a solve that starts at a solution
+  // (the variance components' and the time-correlation check's solves, a segment round); a cold start keeps Ceres's
+  // 1e4. solver.loss_free_start_ratio: a cold start whose measurements' sum of squares exceeds this multiple of their
+  // robust cost is first solved without the losses (0 turns it off). README, Speed.
+  double warm_trust_region = 1e8;
+  double loss_free_start_ratio = 3.0;
+  // solver.intermediate_function_tolerance: the relative cost change at which a solve stops when the noise's
+  // estimation (variance components) follows it; the final solve goes on to function_tolerance.
+  double intermediate_function_tolerance = 1e-6;
   // Covariance / observability.
   double unobservable_ratio = 1e-10;  // eigenvalue / largest, scaled units
   // Degenerate motion (`degenerate:` in joint.yaml): before solving, the information at the initial estimate is

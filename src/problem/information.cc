@@ -357,6 +357,7 @@ bool SharesByFullFactor(const Accumulator& A,
   }
   out->share = share;
   out->exact = exact;
+  out->whole_factor = true;
   return true;
 }
 
@@ -481,9 +482,11 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
     for (auto& row : q.calibration_rows) calibration_rows.push_back(std::move(row));
     q = Part();
   }
-  // share_g = mean_j z_j^T H^-1 V_g,j (+ the exact part). H factored whole when it can be (SharesByFullFactor), else
-  // by blocks (SharesByBlocks); the two are the same figures to rounding.
-  if (!(o.whole_factor && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
+  // share_g = mean_j z_j^T H^-1 V_g,j (+ the exact part): H factored whole (SharesByFullFactor) or by blocks
+  // (SharesByBlocks), as InformationOptions::redundancy_factor chooses; the two are the same figures to rounding.
+  using F = InformationOptions::Factor;
+  const bool whole = o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && nc > 2 * o.band);
+  if (!(whole && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
     SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, &out);
   return out;
 }

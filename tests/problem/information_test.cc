@@ -250,11 +250,20 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
   EXPECT_GT(gr.share[2], 0.5);  // the prior on v.x matters against the steps' information
   // The shares sum to the parameters, the redundancies to rows - parameters.
   EXPECT_NEAR(gr.share[0] + gr.share[1] + gr.share[2], np, 0.03 * np);
-  // H factored whole (the default) and by blocks through the Schur complement: the same figures to rounding, the
-  // same probes.
-  InformationOptions ob = o;
-  ob.whole_factor = false;
+  // H factored whole and by blocks through the Schur complement: the same figures to rounding, the same probes
+  // (the chain's few calibration columns take the blocks by default).
+  InformationOptions ow = o, ob = o;
+  ow.redundancy_factor = InformationOptions::Factor::kWhole;
+  ob.redundancy_factor = InformationOptions::Factor::kBlocks;
+  const GroupRedundancy gw = ComputeGroupRedundancy(problem, ow, group, 3, 4000);
   const GroupRedundancy gb = ComputeGroupRedundancy(problem, ob, group, 3, 4000);
+  EXPECT_TRUE(gw.whole_factor);
+  EXPECT_FALSE(gb.whole_factor);
+  EXPECT_FALSE(gr.whole_factor);
+  for (int g = 0; g < 3; ++g) {
+    EXPECT_NEAR(gw.share[g], gr.share[g], 1e-9 * std::abs(gr.share[g])) << "group " << g;
+    EXPECT_NEAR(gw.exact[g], gr.exact[g], 1e-9 * std::abs(gr.exact[g]) + 1e-15) << "group " << g;
+  }
   for (int g = 0; g < 3; ++g) {
     EXPECT_NEAR(gb.share[g], gr.share[g], 1e-9 * std::abs(gr.share[g])) << "group " << g;
     EXPECT_NEAR(gb.exact[g], gr.exact[g], 1e-9 * std::abs(gr.exact[g]) + 1e-15) << "group " << g;

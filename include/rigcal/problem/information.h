@@ -45,10 +45,14 @@ struct InformationOptions {
   bool keep_blocks = false;
   // Called for every record (then on one thread).
   std::function<void(const RecordJacobian&)> visit;
-  // ComputeGroupRedundancy: H factored whole, calibration and nuisance columns in one sparse matrix (true), or by
-  // blocks through the Schur complement (false; also the fallback when the whole H does not factor). The same
-  // figures to rounding; the whole factor is the faster where calibration columns touch the trajectory locally.
-  bool whole_factor = true;
+  // ComputeGroupRedundancy: H factored whole, calibration and nuisance columns in one sparse matrix (kWhole), or
+  // by blocks through the Schur complement (kBlocks; also the fallback when the whole H does not factor); the same
+  // figures to rounding. kAuto: whole with more than 2 x band calibration columns, where the block path's dense
+  // H_nn^-1 H_nc costs most (EuRoC camera_imu's 447 columns with its bias knots: 4.5 s a round against 1.9 s);
+  // blocks below, where that X is cheap and the time-correlation check and the covariance reuse it (the seed
+  // experiment's 51).
+  enum class Factor { kAuto, kWhole, kBlocks };
+  Factor redundancy_factor = Factor::kAuto;
 };
 
 struct Information {
@@ -77,6 +81,7 @@ Information ComputeInformation(const Problem& problem, const InformationOptions&
 struct GroupRedundancy {
   std::vector<double> ss, rows, share;
   std::vector<double> exact;                 // the part of share computed exactly
+  bool whole_factor = false;                 // the shares came from H factored whole (else by blocks)
   std::vector<std::vector<float>> abs_rows;  // |r| of every row of each group
   double Redundancy(int g) const { return rows[g] - share[g]; }
   // Helmert's factor sqrt(ss / redundancy) of group g over its rows within `k` robust sigmas (the robust sigma

@@ -184,15 +184,20 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
 
 using BandFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
+// The accumulator's lower band of H_nn as triplets at row and column offset `at` (zeros left out).
+void AppendBandTriplets(const Accumulator& A, int nn, int width, int at, std::vector<Eigen::Triplet<double>>* trip) {
+  for (int col = 0; col < nn; ++col)
+    for (int off = 0; off < width && col + off < nn; ++off) {
+      const double v = A.band[static_cast<size_t>(col) * width + off];
+      if (v != 0.0) trip->emplace_back(at + col + off, at + col, v);
+    }
+}
+
 // The banded H_nn of the accumulator factored by CHOLMOD into *chol, and X = H_nn^-1 H_nc (nn x nc).
 Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, BandFactor* chol) {
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<size_t>(nn) * width);
-  for (int col = 0; col < nn; ++col)
-    for (int off = 0; off < width && col + off < nn; ++off) {
-      const double v = A.band[static_cast<size_t>(col) * width + off];
-      if (v != 0.0) trip.emplace_back(col + off, col, v);
-    }
+  AppendBandTriplets(A, nn, width, 0, &trip);
   Eigen::SparseMatrix<double> Hnn(nn, nn);
   Hnn.setFromTriplets(trip.begin(), trip.end());
   chol->compute(Hnn);
@@ -300,6 +305,30 @@ namespace {
 
 using FullFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
+// Hutchinson's shares from H^-1 V_g (solve; an empty matrix when it fails): share_g = mean_j z_j^T (H^-1 V_g)_j plus
+// the exact part, for every group with rows. False when a solve failed.
+bool ProbeShares(const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& solve,
+                 const Eigen::MatrixXd& Z,
+                 const std::vector<Eigen::MatrixXd>& V,
+                 const std::vector<double>& exact,
+                 const std::vector<double>& rows,
+                 std::vector<double>* share) {
+  const int probes = static_cast<int>(Z.cols());
+  for (size_t g = 0; g < V.size(); ++g) {
+    if (rows[g] == 0) continue;
+    if (V[g].isZero(0.0)) {
+      (*share)[g] = exact[g];
+      continue;
+    }
+    const Eigen::MatrixXd x = solve(V[g]);
+    if (x.rows() != Z.rows()) return false;
+    double t = 0;
+    for (int j = 0; j < probes; ++j) t += Z.col(j).dot(x.col(j));
+    (*share)[g] = t / probes + exact[g];
+  }
+  return true;
+}
+
 // The groups' shares with the whole of H = [Hcc Hcn; Hnc Hnn] as one sparse matrix (calibration columns first, the
 // nuisance band after them) factored by CHOLMOD with its fill-reducing ordering: the calibration columns that touch
 // the trajectory only locally (a bias knot's second or two) then cost no more than the band, where the block
@@ -322,19 +351,14 @@ bool SharesByFullFactor(const Accumulator& A,
   for (int r = 0; r < nn; ++r)
     for (int c = 0; c < nc; ++c)
       if (A.Hcn(c, r) != 0.0) trip.emplace_back(nc + r, c, A.Hcn(c, r));
-  for (int col = 0; col < nn; ++col)
-    for (int off = 0; off < width && col + off < nn; ++off) {
-      const double v = A.band[static_cast<size_t>(col) * width + off];
-      if (v != 0.0) trip.emplace_back(nc + col + off, nc + col, v);
-    }
+  AppendBandTriplets(A, nn, width, nc, &trip);
   Eigen::SparseMatrix<double> H(n, n);
   H.setFromTriplets(trip.begin(), trip.end());
   trip = {};
   FullFactor chol;
   chol.compute(H);
   if (chol.info() != Eigen::Success) return false;
-  const int groups = static_cast<int>(V.size());
-  std::vector<double> share(groups, 0.0), exact(groups, 0.0);
+  std::vector<double> share(V.size(), 0.0), exact(V.size(), 0.0);
   if (!calibration_rows.empty()) {
     Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(calibration_rows.size()));
     for (size_t k = 0; k < calibration_rows.size(); ++k) R.col(k).head(nc) = calibration_rows[k].second.transpose();
@@ -342,19 +366,11 @@ bool SharesByFullFactor(const Accumulator& A,
     if (chol.info() != Eigen::Success) return false;
     for (size_t k = 0; k < calibration_rows.size(); ++k) exact[calibration_rows[k].first] += R.col(k).dot(X.col(k));
   }
-  const int probes = static_cast<int>(Z.cols());
-  for (int g = 0; g < groups; ++g) {
-    if (out->rows[g] == 0) continue;
-    if (V[g].isZero(0.0)) {
-      share[g] = exact[g];
-      continue;
-    }
-    const Eigen::MatrixXd Y = chol.solve(V[g]);
-    if (chol.info() != Eigen::Success) return false;
-    double t = 0;
-    for (int j = 0; j < probes; ++j) t += Z.col(j).dot(Y.col(j));
-    share[g] = t / probes + exact[g];
-  }
+  const auto solve = [&chol](const Eigen::MatrixXd& Vg) {
+    Eigen::MatrixXd x = chol.solve(Vg);
+    return chol.info() == Eigen::Success ? x : Eigen::MatrixXd();
+  };
+  if (!ProbeShares(solve, Z, V, exact, out->rows, &share)) return false;
   out->share = share;
   out->exact = exact;
   out->whole_factor = true;
@@ -376,25 +392,19 @@ void SharesByBlocks(InformationCache* cache,
   const Eigen::MatrixXd& X = cache->X;
   const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
-  const int groups = static_cast<int>(V.size());
   if (!calibration_rows.empty()) {
     const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
     for (const auto& [g, j] : calibration_rows) out->exact[g] += j * S_inv * j.transpose();
   }
-  const int probes = static_cast<int>(Z.cols());
-  for (int g = 0; g < groups; ++g) {
-    if (out->rows[g] == 0) continue;
-    if (V[g].isZero(0.0)) {
-      out->share[g] = out->exact[g];
-      continue;
-    }
-    const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(V[g].bottomRows(nn)));
-    const Eigen::MatrixXd xc = S_ldlt.solve(Eigen::MatrixXd(V[g].topRows(nc) - A.Hcn * Y));
-    const Eigen::MatrixXd xn = Y - X * xc;
-    double t = 0;
-    for (int j = 0; j < probes; ++j) t += Z.col(j).head(nc).dot(xc.col(j)) + Z.col(j).tail(nn).dot(xn.col(j));
-    out->share[g] = t / probes + out->exact[g];
-  }
+  ProbeShares(
+      [&](const Eigen::MatrixXd& Vg) {
+        const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(Vg.bottomRows(nn)));
+        Eigen::MatrixXd x(nc + nn, Vg.cols());
+        x.topRows(nc) = S_ldlt.solve(Eigen::MatrixXd(Vg.topRows(nc) - A.Hcn * Y));
+        x.bottomRows(nn) = Y - X * x.topRows(nc);
+        return x;
+      },
+      Z, V, out->exact, out->rows, &out->share);
 }
 
 }  // namespace

@@ -182,7 +182,8 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   return std::move(acc[0]);
 }
 
-using BandFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+// CHOLMOD's supernodal LL^T: the band of H_nn (FactorBand) and the whole H (SharesByFullFactor).
+using SparseLlt = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
 // The accumulator's lower band of H_nn as triplets at row and column offset `at` (zeros left out).
 void AppendBandTriplets(const Accumulator& A, int nn, int width, int at, std::vector<Eigen::Triplet<double>>* trip) {
@@ -194,7 +195,7 @@ void AppendBandTriplets(const Accumulator& A, int nn, int width, int at, std::ve
 }
 
 // The banded H_nn of the accumulator factored by CHOLMOD into *chol, and X = H_nn^-1 H_nc (nn x nc).
-Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, BandFactor* chol) {
+Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, SparseLlt* chol) {
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<size_t>(nn) * width);
   AppendBandTriplets(A, nn, width, 0, &trip);
@@ -237,7 +238,7 @@ std::vector<double> CacheKey(const Problem& p, const InformationOptions& o) {
 struct InformationCache {
   std::vector<double> key;
   Accumulator A;
-  std::unique_ptr<BandFactor> chol;  // kBanded with nuisance columns, once factored
+  std::unique_ptr<SparseLlt> chol;  // kBanded with nuisance columns, once factored
   Eigen::MatrixXd X;                 // H_nn^-1 H_nc
 };
 
@@ -260,7 +261,7 @@ std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOpti
 // The cache's H_nn factored and X = H_nn^-1 H_nc (banded elimination with nuisance columns).
 void EnsureFactored(InformationCache* c, int nn, int width) {
   if (c->chol) return;
-  auto chol = std::make_unique<BandFactor>();
+  auto chol = std::make_unique<SparseLlt>();
   c->X = FactorBand(c->A, nn, width, chol.get());
   c->chol = std::move(chol);
 }
@@ -302,8 +303,6 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
 }
 
 namespace {
-
-using FullFactor = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
 // Hutchinson's shares from H^-1 V_g (solve; an empty matrix when it fails): share_g = mean_j z_j^T (H^-1 V_g)_j plus
 // the exact part, for every group with rows. False when a solve failed.
@@ -355,7 +354,7 @@ bool SharesByFullFactor(const Accumulator& A,
   Eigen::SparseMatrix<double> H(n, n);
   H.setFromTriplets(trip.begin(), trip.end());
   trip = {};
-  FullFactor chol;
+  SparseLlt chol;
   chol.compute(H);
   if (chol.info() != Eigen::Success) return false;
   std::vector<double> share(V.size(), 0.0), exact(V.size(), 0.0);

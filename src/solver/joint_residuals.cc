@@ -95,49 +95,51 @@ void VisitResiduals(const Dataset& d, const CalibState& s, const ResidualVisitor
 
 }  // namespace
 
-std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s, const JointConfig& c) {
+namespace {
+
+// Every measurement's residual for statistics: its sensor key and unit, its squared norm e2 (unit^2), its
+// components, its whitening sigma per component and its robust loss (the configuration's).
+using MeasurementFn = std::function<void(const std::string& key, const char* unit, double e2, int components,
+                                         double sigma, const RobustLoss& loss)>;
+void VisitMeasurements(const Dataset& d, const CalibState& s, const JointConfig& c, const NoiseStd& noise,
+                       const MeasurementFn& fn) {
   namespace k = sensor_key;
-  const NoiseStd noise = Whitening(d, EffectiveNoise(d.noise, c));
-  ResidualStats st;
   ResidualVisitor v;
   v.corner = [&](int cam, int, int, double du, double dv) {
-    st.Add(CameraPrefix(cam) + k::kCamera, "px", du * du + dv * dv, 2, noise.Corner(cam), &c.camera_loss);
+    fn(CameraPrefix(cam) + k::kCamera, "px", du * du + dv * dv, 2, noise.Corner(cam), c.camera_loss);
   };
   v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
-    st.Add(k::kGyro, "rad/s", (w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, &c.gyro_loss);
-    st.Add(k::kAccel, "m/s^2", (a_pred - d.imu[i].accel).squaredNorm(), 3, noise.accel, &c.accel_loss);
+    fn(k::kGyro, "rad/s", (w_pred - d.imu[i].gyro).squaredNorm(), 3, noise.gyro, c.gyro_loss);
+    fn(k::kAccel, "m/s^2", (a_pred - d.imu[i].accel).squaredNorm(), 3, noise.accel, c.accel_loss);
   };
   v.robot = [&](int, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
-    st.Add(k::kRobotPosition, "m", dp.squaredNorm(), 3, noise.robot_pos, &c.robot_loss);
-    st.Add(k::kRobotRotation, "rad", dr.squaredNorm(), 3, noise.robot_rot, &c.robot_loss);
+    fn(k::kRobotPosition, "m", dp.squaredNorm(), 3, noise.robot_pos, c.robot_loss);
+    fn(k::kRobotRotation, "rad", dr.squaredNorm(), 3, noise.robot_rot, c.robot_loss);
   };
   VisitResiduals(d, s, v);
+}
+
+}  // namespace
+
+std::map<std::string, SensorResiduals> EvaluateResiduals(const Dataset& d, const CalibState& s, const JointConfig& c) {
+  ResidualStats st;
+  VisitMeasurements(d, s, c, Whitening(d, EffectiveNoise(d.noise, c)),
+                    [&st](const std::string& key, const char* unit, double e2, int components, double sigma,
+                          const RobustLoss& loss) { st.Add(key, unit, e2, components, sigma, &loss); });
   return st.Finish();
 }
 
 double LossRatioAt(const Dataset& d, const CalibState& s, const JointConfig& c, const NoiseStd& noise) {
   double squares = 0, robust = 0;
-  const auto add = [&](double sq, double sigma, const RobustLoss& loss) {
-    if (loss.type == LossType::kNone || !(sigma > 0)) return;
-    const double w = sq / (sigma * sigma);
-    double r = std::sqrt(w);
-    loss.Apply(&r, 1);  // r^2 = rho(w)
-    squares += w;
-    robust += r * r;
-  };
-  ResidualVisitor v;
-  v.corner = [&](int cam, int, int, double du, double dv) {
-    add(du * du + dv * dv, noise.Corner(cam), c.camera_loss);
-  };
-  v.imu = [&](int i, const Eigen::Vector3d& w_pred, const Eigen::Vector3d& a_pred) {
-    add((w_pred - d.imu[i].gyro).squaredNorm(), noise.gyro, c.gyro_loss);
-    add((a_pred - d.imu[i].accel).squaredNorm(), noise.accel, c.accel_loss);
-  };
-  v.robot = [&](int, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
-    add(dp.squaredNorm(), noise.robot_pos, c.robot_loss);
-    add(dr.squaredNorm(), noise.robot_rot, c.robot_loss);
-  };
-  VisitResiduals(d, s, v);
+  VisitMeasurements(d, s, c, noise,
+                    [&](const std::string&, const char*, double e2, int, double sigma, const RobustLoss& loss) {
+                      if (loss.type == LossType::kNone || !(sigma > 0)) return;
+                      const double w = e2 / (sigma * sigma);
+                      double r = std::sqrt(w);
+                      loss.Apply(&r, 1);  // r^2 = rho(w)
+                      squares += w;
+                      robust += r * r;
+                    });
   return robust > 0 ? squares / robust : 1.0;
 }
 

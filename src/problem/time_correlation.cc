@@ -37,12 +37,14 @@ void AddSigmaFactorsThatMoved(const Eigen::MatrixXd& C, const Eigen::VectorXd& b
 
 YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& information,
                                    const std::function<int64_t(const ResidualRecord&)>& stamp_ns,
-                                   const std::vector<std::string>& names, double reported_scale,
-                                   const TimeCorrelationOptions& options, bool quiet, Eigen::MatrixXd* cov) {
+                                   const std::vector<std::string>& names_all, double reported_scale,
+                                   const TimeCorrelationOptions& options, bool quiet, Eigen::MatrixXd* cov_all,
+                                   const std::vector<bool>* profiled) {
   YAML::Node node;
+  Eigen::MatrixXd* cov = cov_all;
   if (!options.enabled) return node;
   const int nc = p.num_calibration();
-  if (cov->rows() != nc || static_cast<int>(names.size()) != nc || nc == 0) return node;
+  if (cov->rows() != nc || static_cast<int>(names_all.size()) != nc || nc == 0) return node;
   int64_t first = std::numeric_limits<int64_t>::max(), last = std::numeric_limits<int64_t>::min();
   for (const ResidualRecord& r : p.records()) {
     const int64_t t = stamp_ns(r);
@@ -64,12 +66,17 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   std::map<int, BlockSums> blocks;
   std::map<int, PoseSums> poses;  // by first nuisance column
   bool split = false;             // a pose observed in two blocks
+  const bool profile = profiled && static_cast<int>(profiled->size()) == nc;
+  Eigen::MatrixXd H0 = Eigen::MatrixXd::Zero(profile ? nc : 0, profile ? nc : 0);  // the records without a stamp
   InformationOptions io = information;
   io.keep_blocks = false;
   io.threads = 1;
   io.visit = [&](const RecordJacobian& rj) {
     const int b = block_of(p.records()[rj.record]);
-    if (b < 0) return;
+    if (b < 0) {
+      if (profile) H0.noalias() += rj.jc.transpose() * rj.jc;
+      return;
+    }
     BlockSums& bs = blocks[b];
     if (bs.rows == 0) {
       bs.Hcc = Eigen::MatrixXd::Zero(nc, nc);
@@ -114,12 +121,8 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     return node;
   }
   // Each block's reduced information S_b and score s_b (its poses eliminated), over the observable coordinates O.
-  std::vector<int> obs;
-  for (int i = 0; i < nc; ++i)
-    if ((*cov)(i, i) > 0) obs.push_back(i);
-  const int no = static_cast<int>(obs.size());
   const int G = static_cast<int>(blocks.size());
-  if (no == 0 || G < 3) return node;
+  if (G < 3) return node;
   std::map<int, int> index;
   for (const auto& [b, bs] : blocks) index.emplace(b, static_cast<int>(index.size()));
   std::vector<Eigen::MatrixXd> Sb(G);
@@ -134,6 +137,50 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     Sb[k].noalias() -= ps.Hcn * l.solve(ps.Hcn.transpose());
     sb[k].noalias() -= ps.Hcn * l.solve(ps.gn);
   }
+  // Profiled coordinates P (global unknowns that every block sees, such as a target's refined points): the check
+  // runs on the others, K, with P profiled out of each block's score and information, x_P = -S_PP^-1 S_PK x_K:
+  //   s~_b = T^T s_b,  S~_b = T^T S_b T,  T = [I_K; -S_PP^-1 S_PK],  S = sum_b S_b + H_0 (the records without a
+  // stamp: priors and constraints, information but no block's data). *cov's K block is widened; its P rows and
+  // columns stay the model's.
+  std::vector<std::string> names_k;
+  std::vector<int> k_of;  // K coordinate -> its coordinate in names_all
+  Eigen::MatrixXd cov_k;
+  if (profile) {
+    std::vector<int> P;
+    for (int i = 0; i < nc; ++i) ((*profiled)[i] ? P : k_of).push_back(i);
+    if (!P.empty() && !k_of.empty()) {
+      Eigen::MatrixXd S_all = H0;
+      for (const Eigen::MatrixXd& m : Sb) S_all += m;
+      const int np = static_cast<int>(P.size()), nk = static_cast<int>(k_of.size());
+      Eigen::MatrixXd Spp(np, np), Spk(np, nk);
+      for (int a = 0; a < np; ++a) {
+        for (int c = 0; c < np; ++c) Spp(a, c) = S_all(P[a], P[c]);
+        for (int c = 0; c < nk; ++c) Spk(a, c) = S_all(P[a], k_of[c]);
+      }
+      const Eigen::MatrixXd X = -Eigen::LDLT<Eigen::MatrixXd>(Spp).solve(Spk);  // np x nk
+      Eigen::MatrixXd T = Eigen::MatrixXd::Zero(nc, nk);
+      for (int c = 0; c < nk; ++c) {
+        T(k_of[c], c) = 1.0;
+        for (int a = 0; a < np; ++a) T(P[a], c) = X(a, c);
+      }
+      for (int k = 0; k < G; ++k) {
+        Sb[k] = T.transpose() * Sb[k] * T;
+        sb[k] = T.transpose() * sb[k];
+      }
+      cov_k.resize(nk, nk);
+      for (int a = 0; a < nk; ++a) {
+        names_k.push_back(names_all[k_of[a]]);
+        for (int c = 0; c < nk; ++c) cov_k(a, c) = (*cov_all)(k_of[a], k_of[c]);
+      }
+      cov = &cov_k;
+    }
+  }
+  const std::vector<std::string>& names = names_k.empty() ? names_all : names_k;
+  std::vector<int> obs;
+  for (int i = 0; i < static_cast<int>(names.size()); ++i)
+    if ((*cov)(i, i) > 0) obs.push_back(i);
+  const int no = static_cast<int>(obs.size());
+  if (no == 0) return node;
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(no, no);
   std::vector<Eigen::MatrixXd> So(G);
   std::vector<Eigen::VectorXd> so(G);
@@ -254,6 +301,9 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
     }
   }
   AddSigmaFactorsThatMoved(*cov, model_var, names, &moved);
+  if (cov != cov_all)
+    for (size_t a = 0; a < k_of.size(); ++a)
+      for (size_t c = 0; c < k_of.size(); ++c) (*cov_all)(k_of[a], k_of[c]) = (*cov)(a, c);
   node["method"] =
       "cluster-robust sandwich over blocks of block_s of the images' stamps (each block's score and information with "
       "its poses eliminated, CR2 leverage correction; Bartlett weights over `lags` neighbouring blocks); where a "

@@ -51,6 +51,7 @@ struct RigState {
   std::array<double, 4> q_x{0, 0, 0, 1}, q_z{0, 0, 0, 1};  // hand_eye: X, Z (HandEyeRig)
   std::array<double, 3> p_x{0, 0, 0}, p_z{0, 0, 0};
   std::array<double, 2> warp{0.0, 0.0};                 // target.warp_x, _y (m), with target_warp: estimate
+  std::vector<std::array<double, 2>> dpt;               // per target point id: its offset in the plane (m)
 };
 
 // The rig's problem kind: camera_only (board poses per instant) or hand_eye (the robot's stations).
@@ -66,6 +67,7 @@ struct RigImage {
   int camera = 0;
   int instant = 0;
   const CameraOnlyImage* image = nullptr;
+  std::vector<int> ids;
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector2d> uv;
 };
@@ -82,14 +84,127 @@ Pose CameraTargetOf(const RigKind& kind, const RigState& s, const RigImage& im) 
 }
 
 // u_pred - u_meas (px) of corner j of `im` (inliers and outliers alike); infinite when it does not project.
-// With a warp (null: flat), the target point bent as the solve bends it.
+// With a warp (null: flat), the target point bent as the solve bends it; with an offset (null: none), moved by it in
+// the target's plane (RefinedCorner).
 Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct, const Eigen::Vector3d& X,
-                            const Eigen::Vector2d& uv, const BoardWarp& extent, const double* warp) {
+                            const Eigen::Vector2d& uv, const BoardWarp& extent, const double* warp,
+                            const double* offset) {
   double u[2];
-  const Eigen::Vector3d Xb = warp ? extent.Bend(X, warp) : X;
+  Eigen::Vector3d Xb = warp ? extent.Bend(X, warp) : X;
+  if (offset) {
+    Xb.x() += offset[0];
+    Xb.y() += offset[1];
+  }
   if (!Project(lens, intr, Eigen::Vector3d(T_ct * Xb), u))
     return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
   return Eigen::Vector2d(u[0] - uv.x(), u[1] - uv.y());
+}
+
+// target_points: a point gets an offset when its corners (inliers, all cameras) number at least this: about 40
+// corners determine an offset to a tenth of the corner noise's footprint on the board.
+constexpr int kMinPointCorners = 40;
+
+std::string PointName(int id) { return "target.point" + std::to_string(id); }
+
+// The ids of the target's points that target_points refines (those seen at least kMinPointCorners times), or none
+// and *why: a planar target (z = 0) that spans its x and y axes, of camera_only, with at least 4 such points.
+std::vector<int> RefinablePoints(const Dataset& d, bool hand_eye, const std::vector<RigImage>& ims, std::string* why) {
+  const std::vector<Eigen::Vector3d>& pts = d.target.points;
+  if (hand_eye) {
+    *why = "hand_eye: the target's points as given";
+    return {};
+  }
+  BoardWarp extent;
+  bool planar = BoardWarp::Of(pts, &extent);
+  for (const auto& X : pts) planar = planar && X.z() == 0.0;
+  if (!planar) {
+    *why = "refined points need a planar target that spans its x and y axes (z = 0 in its frame; " + d.problem_file +
+           "); the points taken as given";
+    return {};
+  }
+  std::vector<int> count(pts.size(), 0);
+  for (const RigImage& im : ims)
+    for (int id : im.ids) ++count[id];
+  std::vector<int> ids;
+  for (size_t id = 0; id < pts.size(); ++id)
+    if (count[id] >= kMinPointCorners) ids.push_back(static_cast<int>(id));
+  if (ids.size() < 4) {
+    *why = "fewer than 4 of the target's points are seen " + std::to_string(kMinPointCorners) +
+           " times or more; the points taken as given";
+    return {};
+  }
+  return ids;
+}
+
+// result.yaml target_refinement: the choice and both candidates (BIC as warp_selection:).
+YAML::Node RefinementNode(const ModelScore& nominal, const ModelScore& refined, bool selected, bool chose) {
+  YAML::Node n;
+  n["chosen"] = chose ? "refined (each point's offset in the target's plane estimated)" : "nominal";
+  n["criterion"] = selected ? "BIC = chi2 / sigma^2 + parameters * ln(rows) of the joint solve on the same corners, "
+                              "sigma^2 = chi2 / (rows - parameters) of the refined model; the lower wins"
+                            : "target_points: estimate";
+  const auto cand = [](const ModelScore& k) {
+    YAML::Node e;
+    e["parameters"] = k.parameters;
+    e["rows"] = k.rows;
+    e["rms_whitened"] = std::sqrt(k.ss / static_cast<double>(k.rows));
+    e["bic"] = k.bic;
+    return e;
+  };
+  n["nominal"] = cand(nominal);
+  n["refined"] = cand(refined);
+  n["bic_nominal_minus_refined"] = nominal.bic - refined.bic;
+  return n;
+}
+
+// The refined target: target_points_refined.csv (the dataset's points file's columns, each refined point moved by
+// its offset, the others as given), target_point_offsets.csv (each refined point's offset and its sigma) and their
+// summary under *node.
+void RefinedPointsOutput(const Dataset& d, const std::vector<int>& ids, const RigState& s, const Marginal& m,
+                         double scale2, YAML::Node* node, std::map<std::string, std::string>* files) {
+  std::map<std::string, int> t;
+  for (size_t k = 0; k < m.tangent_names.size(); ++k) t[m.tangent_names[k]] = static_cast<int>(k);
+  std::vector<bool> refined(d.target.points.size(), false);
+  for (int id : ids) refined[id] = true;
+  std::string csv = "#id [],x [m],y [m],z [m]\n";
+  std::string off = "#id [],dx [m],dy [m],sigma_dx [m],sigma_dy [m]\n";
+  char buf[160];
+  double ss = 0.0, worst = 0.0, sig = 0.0;
+  for (size_t id = 0; id < d.target.points.size(); ++id) {
+    Eigen::Vector3d X = d.target.points[id];
+    if (refined[id]) {
+      X.x() += s.dpt[id][0];
+      X.y() += s.dpt[id][1];
+      const double o2 = s.dpt[id][0] * s.dpt[id][0] + s.dpt[id][1] * s.dpt[id][1];
+      ss += o2;
+      worst = std::max(worst, std::sqrt(o2));
+      double sd[2] = {0.0, 0.0};
+      for (int e = 0; e < 2; ++e) {
+        const auto it = t.find(PointName(static_cast<int>(id)) + (e == 0 ? ".dx" : ".dy"));
+        if (it != t.end()) sd[e] = std::sqrt(std::max(0.0, m.cov(it->second, it->second) * scale2));
+        sig += sd[e];
+      }
+      std::snprintf(buf, sizeof buf, "%zu,%.9f,%.9f,%.3e,%.3e\n", id, s.dpt[id][0], s.dpt[id][1], sd[0], sd[1]);
+      off += buf;
+    }
+    std::snprintf(buf, sizeof buf, "%zu,%.9f,%.9f,%.9f\n", id, X.x(), X.y(), X.z());
+    csv += buf;
+  }
+  (*files)["target_points_refined.csv"] = csv;
+  (*files)["target_point_offsets.csv"] = off;
+  const double n = static_cast<double>(ids.size());
+  YAML::Node& o = *node;
+  o["points_refined"] = static_cast<int>(ids.size());
+  o["points_given"] = static_cast<int>(d.target.points.size() - ids.size());
+  o["min_corners_per_point"] = kMinPointCorners;
+  o["offset_rms_m"] = std::sqrt(ss / n);
+  o["offset_max_m"] = worst;
+  o["offset_sigma_mean_m"] = sig / (2.0 * n);
+  o["gauge"] = "the refined points' mean offset, turn and stretch held at 0 (the nominal target's position, "
+               "orientation and mean scale: the board's printed size sets the rig's scale)";
+  o["file"] = "target_points_refined.csv (the points file's columns: id, x, y, z in m, target frame)";
+  o["offsets_file"] = "target_point_offsets.csv (id, dx, dy, sigma_dx, sigma_dy in m, target frame; the sigmas the "
+                      "model's, not widened for time correlation)";
 }
 
 }  // namespace
@@ -107,8 +222,10 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   std::vector<Result> solo(n_cam);
   for (int k = 0; k < n_cam; ++k) {
     StaticConfig ck = c;
-    ck.projection_uncertainty.reset();
-    ck.time_correlation.enabled = false;  // stage 1's sigmas are not reported: the rig's covariance has the check
+    if (n_cam > 1) {  // stage 1's sigmas are not reported: the rig's covariance has the check
+      ck.projection_uncertainty.reset();
+      ck.time_correlation.enabled = false;
+    }  // one camera (target_points): its solve alone is the result when the points stay as given
     if (k > 0) {
       ck.nominal_intrinsics.reset();  // nominal.camera.intrinsics is camera 0's
       // hand_eye intrinsics: fixed holds given intrinsics: camera k's are its dataset's nominal ones, or none.
@@ -133,7 +250,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       dk.robot_discrete = d.robot_discrete;
       dk.robot_file = d.robot_file;
     }
-    solo[k] = SolveStatic(dk, ck, nullptr, &sol[k]);
+    solo[k] = SolveStatic(dk, ck, n_cam == 1 ? residuals_csv : nullptr, &sol[k]);
   }
   const double t_stage1 = WallSeconds() - t0;
 
@@ -148,6 +265,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       ri.image = &im;
       for (size_t j = 0; j < im.points.size(); ++j)
         if (!im.outlier[j]) {
+          ri.ids.push_back(im.ids[j]);
           ri.points.push_back(im.points[j]);
           ri.uv.push_back(im.uv[j]);
         }
@@ -232,9 +350,26 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   for (int k = 0; k < n_cam; ++k) lens[k] = sol[k].lens;
   BoardWarp extent;
   std::string no_warp;  // target_warp: auto on a target the warp does not apply to: why
-  const bool estimate_warp = c.estimate_warp && TargetWarpExtent(d, c, &extent, &no_warp);
-  // The problem on state `st`, the target bent by st->warp when `warped`, solved.
-  const auto solve_rig = [&](RigState* st, bool warped, ceres::Solver::Summary* summary) {
+  // One camera: its solve alone made the warp's choice.
+  const bool estimate_warp =
+      c.estimate_warp && TargetWarpExtent(d, c, &extent, &no_warp) && (n_cam > 1 || sol[0].warped);
+  // target_points: the points that get an offset (seen at least kMinPointCorners times), or why none does.
+  std::vector<int> refine_ids;
+  std::string no_refine;
+  if (c.estimate_points) refine_ids = RefinablePoints(d, kind.hand_eye, ims, &no_refine);
+  if (!refine_ids.empty() || !no_refine.empty()) s.dpt.assign(d.target.points.size(), {0.0, 0.0});
+  if (c.estimate_points && !c.select_points && refine_ids.empty())
+    throw InputError(c.file, "key target_points", "estimate: " + no_refine);
+  if (n_cam == 1 && refine_ids.empty()) {  // one camera, its points as given: its own solve's result
+    if (!no_refine.empty()) {
+      solo[0].extra["target_refinement"]["chosen"] = "nominal";
+      solo[0].extra["target_refinement"]["reason"] = no_refine;
+    }
+    return solo[0];
+  }
+  // The problem on state `st`, the target bent by st->warp when `warped`, its points moved by st->dpt when
+  // `refined`, solved.
+  const auto solve_rig = [&](RigState* st, bool warped, bool refined, ceres::Solver::Summary* summary) {
     auto pb = std::make_unique<Problem>();
     if (!kind.hand_eye || kind.stations_estimated)
       for (int i = 0; i < n_inst; ++i) {
@@ -267,6 +402,19 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     }
     if (warped)
       pb->AddCalibration("target.warp", st->warp.data(), 2, ManifoldKind::kVector, {"target.warp_x", "target.warp_y"});
+    std::vector<bool> offset_of(d.target.points.size(), false);
+    if (refined) {
+      std::vector<Eigen::Vector3d> gauge_points;
+      std::vector<double*> gauge_blocks;
+      for (int id : refine_ids) {
+        offset_of[id] = true;
+        const std::string pn = PointName(id);
+        pb->AddCalibration(pn, st->dpt[id].data(), 2, ManifoldKind::kVector, {pn + ".dx", pn + ".dy"});
+        gauge_points.push_back(d.target.points[id]);
+        gauge_blocks.push_back(st->dpt[id].data());
+      }
+      pb->AddResidual(new RefinedPointsGauge(gauge_points), gauge_blocks, Family::kPrior, 0);
+    }
     for (size_t n = 0; n < ims.size(); ++n) {
       const RigImage& im = ims[n];
       const double sigma = sol[im.camera].corner_px;
@@ -274,6 +422,45 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       double* q0t = st->q[im.instant].data();
       double* p0t = st->p[im.instant].data();
       double* intr = st->intr[im.camera].data();
+      if (refined) {  // one block per corner: those of refined points with their offset, the others as an image
+        std::vector<Eigen::Vector3d> pts;
+        std::vector<Eigen::Vector2d> uvs;
+        for (size_t j = 0; j < im.points.size(); ++j) {
+          if (!offset_of[im.ids[j]]) {
+            pts.push_back(im.points[j]);
+            uvs.push_back(im.uv[j]);
+            continue;
+          }
+          RefinedCorner rc{lens[im.camera], im.points[j], im.uv[j], 1.0 / sigma, c.loss, extent};
+          std::vector<double*> blocks = {q0t, p0t};
+          if (im.camera > 0) {
+            blocks.push_back(st->q_0k[im.camera].data());
+            blocks.push_back(st->p_0k[im.camera].data());
+          }
+          blocks.push_back(intr);
+          if (warped) blocks.push_back(st->warp.data());
+          blocks.push_back(st->dpt[im.ids[j]].data());
+          pb->AddResidual(RefinedCornerResidual::Create(rc, im.camera > 0, warped), blocks, Family::kCorners, idx);
+        }
+        if (pts.empty()) continue;
+        TargetCorners tc = MakeTargetCorners(lens[im.camera], std::move(pts), std::move(uvs), sigma, c.loss);
+        tc.extent = extent;
+        if (im.camera == 0 && warped)
+          pb->AddResidual(WarpedBoardPoseResidual::Create(std::move(tc)), {q0t, p0t, intr, st->warp.data()},
+                          Family::kCorners, idx);
+        else if (warped)
+          pb->AddResidual(WarpedRigBoardPoseResidual::Create(std::move(tc)),
+                          {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()},
+                          Family::kCorners, idx);
+        else if (im.camera == 0)
+          pb->AddResidual(BoardPoseResidual::Create(lens[0], tc.points, tc.uv, sigma, c.loss), {q0t, p0t, intr},
+                          Family::kCorners, idx);
+        else
+          pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], tc.points, tc.uv, sigma, c.loss),
+                          {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr},
+                          Family::kCorners, idx);
+        continue;
+      }
       if (kind.hand_eye) {
         TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
         tc.extent = extent;
@@ -316,8 +503,9 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     // As static_problems.cc's RunSolver: Schur elimination of the per-instant poses, dense without them.
     *summary = SolveWithSolverKeys(c, pb->num_nuisance() > 0 ? ceres::SPARSE_SCHUR : ceres::DENSE_QR, &pb->ceres());
     if (!c.quiet)
-      std::fprintf(stderr, "solve: %s, %d cameras together%s: %d %s, %zu images, %d iterations, cost "
-                   "%.6e -> %.6e (%s)\n", method, n_cam, warped ? " (target warped)" : "", n_inst,
+      std::fprintf(stderr, "solve: %s, %d camera%s%s%s: %d %s, %zu images, %d iterations, cost "
+                   "%.6e -> %.6e (%s)\n", method, n_cam, n_cam > 1 ? "s together" : "", warped ? " (target warped)" : "",
+                   refined ? " (target points refined)" : "", n_inst,
                    kind.hand_eye ? "stations" : "instants", ims.size(),
                    static_cast<int>(summary->iterations.size()) - 1, summary->initial_cost, summary->final_cost,
                    ceres::TerminationTypeToString(summary->termination_type));
@@ -325,18 +513,18 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       throw SolveError(std::string(method) + " (several cameras): the solver failed: " + summary->message);
     return pb;
   };
-  const bool select = estimate_warp && c.select_warp;
+  const bool select = estimate_warp && c.select_warp && n_cam > 1;
   RigState s_flat;
   if (select) s_flat = s;  // the flat candidate's start
   ceres::Solver::Summary sum;
-  std::unique_ptr<Problem> pb = solve_rig(&s, estimate_warp, &sum);
+  std::unique_ptr<Problem> pb = solve_rig(&s, estimate_warp, false, &sum);
   bool warped = estimate_warp;
   YAML::Node warp_selection;
   if (!no_warp.empty()) warp_selection = WarpNotApplicableNode(no_warp);
   if (select) {
     // BIC on the same corners, each camera's whitened by its own noise: ss = chi2 = 2 * final cost.
     ceres::Solver::Summary sum_flat;
-    const std::unique_ptr<Problem> pb_flat = solve_rig(&s_flat, false, &sum_flat);
+    const std::unique_ptr<Problem> pb_flat = solve_rig(&s_flat, false, false, &sum_flat);
     ModelScore k[2];  // [flat, warped]
     k[0] = {pb_flat->num_calibration() + pb_flat->num_nuisance(), sum_flat.num_residuals, 2.0 * sum_flat.final_cost};
     k[1] = {pb->num_calibration() + pb->num_nuisance(), sum.num_residuals, 2.0 * sum.final_cost};
@@ -352,11 +540,43 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
         "rms_whitened");
     if (!warped) {  // solved again on `s` (pb_flat points into s_flat), from the flat optimum
       s = s_flat;
-      pb = solve_rig(&s, false, &sum);
+      pb = solve_rig(&s, false, false, &sum);
     }
+  }
+  // target_points: the refined points (on the chosen warp) against the nominal ones, by BIC with auto.
+  bool refined = false;
+  YAML::Node refinement;
+  if (!refine_ids.empty()) {
+    RigState s_ref = s;
+    ceres::Solver::Summary sum_ref;
+    std::unique_ptr<Problem> pb_ref = solve_rig(&s_ref, warped, true, &sum_ref);
+    // Parameters: the 2 offsets of each refined point less the gauge's 4 rows.
+    ModelScore k[2];  // [nominal, refined]
+    k[0] = {pb->num_calibration() + pb->num_nuisance(), sum.num_residuals, 2.0 * sum.final_cost};
+    k[1] = {pb_ref->num_calibration() + pb_ref->num_nuisance() - 4, sum.num_residuals, 2.0 * sum_ref.final_cost};
+    ScoreByBic(k);
+    refined = !c.select_points || k[1].bic < k[0].bic;
+    if (!c.quiet)
+      std::fprintf(stderr, "solve: target points: %s (BIC nominal %.1f, refined %.1f; %zu points)\n",
+                   refined ? "refined" : "nominal", k[0].bic, k[1].bic, refine_ids.size());
+    refinement = RefinementNode(k[0], k[1], c.select_points, refined);
+    if (refined) {  // solved again on `s` (pb_ref points into s_ref), from the refined optimum
+      s = s_ref;
+      pb = solve_rig(&s, warped, true, &sum);
+    }
+  } else if (!no_refine.empty()) {
+    refinement["chosen"] = "nominal";
+    refinement["reason"] = no_refine;
+  }
+  if (n_cam == 1 && !refined) {  // one camera with its points as given: its own solve's result
+    if (refinement) solo[0].extra["target_refinement"] = refinement;
+    return solo[0];
   }
   const int iterations = static_cast<int>(sum.iterations.size()) - 1;
   const double* warp = warped ? s.warp.data() : nullptr;
+  std::vector<bool> offset_used(d.target.points.size(), false);
+  if (refined)
+    for (int id : refine_ids) offset_used[id] = true;
 
   // ---- covariance and result ----
   const double t_cov0 = WallSeconds();
@@ -369,15 +589,22 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   Marginal m = Marginalise(info.S, pb->table().CalibrationNames(), kUnobservableRatio);
   if (!c.quiet) WarnObservability(m);
   const long n_params = pb->num_calibration() + pb->num_nuisance();
-  const double vf = VarianceFactor(info.chi2, info.num_residuals, n_params);
+  // The refined points' gauge rows are a constraint, not data: out of the variance factor's rows, and the 4
+  // directions they fix out of its parameters (their chi2 is nil at the solution: the board poses take up any mean
+  // shift, turn or stretch of the offsets).
+  const double vf =
+      VarianceFactor(info.chi2, info.num_residuals - (refined ? 4 : 0), n_params - (refined ? 4 : 0));
+  std::vector<bool> profiled(m.tangent_names.size(), false);
+  for (size_t k = 0; k < m.tangent_names.size(); ++k)
+    profiled[k] = m.tangent_names[k].rfind("target.point", 0) == 0;
   const double scale2 = c.estimate_noise ? vf : 1.0;
   const YAML::Node correlation = WidenForTimeCorrelation(
       *pb, io,
       [&](const ResidualRecord& rec) {
+        if (rec.family == Family::kPrior) return kNoStamp;  // the refined points' gauge
         return rec.family == Family::kCorners ? ims[rec.index].image->stamp_ns : instant_stamp[rec.index];
       },
-      m.tangent_names, scale2,
-      c.time_correlation, c.quiet, &m.cov);
+      m.tangent_names, scale2, c.time_correlation, c.quiet, &m.cov, refined ? &profiled : nullptr);
   const double t_cov = WallSeconds() - t_cov0;
 
   Result r;
@@ -404,6 +631,10 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   r.extra["observability"] = m.observability;
   if (correlation) r.extra["time_correlation"] = correlation;
   if (warp_selection) r.extra["warp_selection"] = warp_selection;
+  if (refinement) {
+    if (refined) RefinedPointsOutput(d, refine_ids, s, m, scale2, &refinement, &r.files);
+    r.extra["target_refinement"] = refinement;
+  }
   r.variance_factor = vf;
 
   // Residuals per camera at the solution (inliers; the stage-1 outliers listed in the files).
@@ -417,7 +648,8 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     const Pose T_ct = CameraTargetOf(kind, s, im);
     const CameraOnlyImage& src = *im.image;
     for (size_t j = 0; j < src.points.size(); ++j) {
-      const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp);
+      const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp,
+                                            offset_used[src.ids[j]] ? s.dpt[src.ids[j]].data() : nullptr);
       if (!std::isfinite(e.x())) continue;
       std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f,%d\n", static_cast<long long>(src.stamp_ns),
                     src.ids[j], src.uv[j].x(), src.uv[j].y(), e.x(), e.y(), src.outlier[j] ? 1 : 0);
@@ -457,6 +689,26 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     cams.push_back(n);
   }
   r.extra["cameras"] = cams;
+  if (n_cam == 1) {  // the one-camera result's own sections, as its solve alone writes them
+    for (const char* key : {"lens_selection", "outliers"})
+      if (solo[0].extra[key]) r.extra[key] = solo[0].extra[key];
+    YAML::Node images(YAML::NodeType::Sequence);
+    for (const RigImage& im : ims) {
+      const Pose T_ct = CameraTargetOf(kind, s, im);
+      double ss_i = 0;
+      for (size_t j = 0; j < im.points.size(); ++j)
+        ss_i += CornerError(lens[0], s.intr[0].data(), T_ct, im.points[j], im.uv[j], extent, warp,
+                            offset_used[im.ids[j]] ? s.dpt[im.ids[j]].data() : nullptr)
+                    .squaredNorm();
+      YAML::Node n;
+      n["stamp_ns"] = im.image->stamp_ns;
+      n["corners"] = static_cast<int>(im.points.size());
+      n["rms_px"] = im.points.empty() ? 0.0 : std::sqrt(ss_i / (2.0 * im.points.size()));
+      n["T_cam_target"] = PoseNode(T_ct);
+      images.push_back(n);
+    }
+    r.extra["images"] = images;
+  }
   YAML::Node noise;
   noise["variance_factor_joint"] = vf;
   noise["covariance_scaled_by"] = scale2;
@@ -535,7 +787,9 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
 }
 
 Result SolveStaticCameras(const Dataset& d, const StaticConfig& c, std::string* residuals_csv) {
-  if (!d.more_cameras.empty()) return SolveCameraRig(d, c, residuals_csv);
+  // camera_only with target_points: one camera goes through the rig's stages too (its own solve, then the points).
+  if (!d.more_cameras.empty() || (c.kind == StaticKind::kCameraOnly && c.estimate_points))
+    return SolveCameraRig(d, c, residuals_csv);
   return SolveStatic(d, c, residuals_csv);
 }
 

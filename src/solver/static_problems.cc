@@ -1054,6 +1054,15 @@ StaticConfig LoadStaticConfig(const std::string& path) {
   } else {
     root.Ignore("target_warp");
   }
+  if (root.Has("target_points")) {
+    const std::string w = root.GetEnum("target_points", {"auto", "estimate", "none"}, "none");
+    c.estimate_points = w != "none";
+    c.select_points = w == "auto";
+    if (c.estimate_points && c.kind != StaticKind::kCameraOnly)
+      root.Fail("target_points", "refined target points are a camera_only option (hand_eye: none)");
+  } else {
+    root.Ignore("target_points");
+  }
   if (auto nm = root.GetOptionalMap("nominal")) {
     if (nm->Has("camera.intrinsics")) c.nominal_intrinsics = nm->GetVector("camera.intrinsics", 9);
     else nm->Ignore("camera.intrinsics");

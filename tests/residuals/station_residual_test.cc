@@ -9,6 +9,7 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <memory>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -600,6 +601,113 @@ TEST(StationMeasurementResidual, RowsAreTheMeasurementErrorOverSigmaAndItsJacobi
   q.AddIntrinsics();
   EXPECT_LT((Residual(*whole, &q).tail<6>() - r).cwiseAbs().maxCoeff(), 1e-12);
   ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+}
+
+// A refined corner (target_points): corner j of the board, its target point moved in the plane by a known offset d,
+// the pixel OpenCV's projection of the moved (and, with a warp, first bent) point less Offset(j): the rows are
+// Offset(j) / sigma, for camera 0 and for camera k through T_cam0_camk, flat and warped. Without the offset the same
+// corner is off by the offset's parallax.
+TEST(RefinedCornerResidual, KnownOffsetOfThePointInEveryLayout) {
+  const auto pts = BoardPoints();
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  const Pose T_0t = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  const double w[2] = {0.0015, -0.001};
+  for (bool camera_k : {false, true})
+    for (bool warped : {false, true}) {
+      SCOPED_TRACE(std::string(camera_k ? "camera k" : "camera 0") + (warped ? ", warped" : ", flat"));
+      for (size_t j : {0u, 7u, 13u, 19u}) {
+        const Eigen::Vector2d d(0.0011 * (j % 3) - 0.0008, 0.0006 - 0.0004 * (j % 2));  // m
+        Eigen::Vector3d moved = warped ? Eigen::Vector3d(extent.Bend(pts[j], w)) : pts[j];
+        moved.x() += d.x();
+        moved.y() += d.y();
+        const Pose T_ct = camera_k ? kCam0Cam1.Inverse() * T_0t : T_0t;
+        const Eigen::Vector2d uv = OpenCvPixels({moved}, T_ct)[0] - Offset(j);
+        RefinedCorner rc{LensModel::kPinholeRadTan, pts[j], uv, 1.0 / kSigmaPx, RobustLoss{}, extent};
+        std::unique_ptr<ceres::CostFunction> cf(RefinedCornerResidual::Create(rc, camera_k, warped));
+        ASSERT_EQ(cf->num_residuals(), 2);
+        Params p;
+        p.AddPose(T_0t);
+        if (camera_k) p.AddPose(kCam0Cam1);
+        p.AddIntrinsics();
+        if (warped) p.AddVector({w[0], w[1]});
+        p.AddVector({d.x(), d.y()});
+        const Eigen::VectorXd r = Residual(*cf, &p);
+        EXPECT_NEAR(r[0], Offset(j).x() / kSigmaPx, 1e-8) << j;
+        EXPECT_NEAR(r[1], Offset(j).y() / kSigmaPx, 1e-8) << j;
+        p.values.back() = {0.0, 0.0};
+        EXPECT_GT((Residual(*cf, &p) - r).norm(), 0.5) << j;  // a millimetre at 0.5 m: about a pixel, 2 sigma
+      }
+    }
+}
+
+TEST(RefinedCornerResidual, JacobiansMatchCentralDifferencesInEveryLayout) {
+  const auto pts = BoardPoints();
+  BoardWarp extent;
+  ASSERT_TRUE(BoardWarp::Of(pts, &extent));
+  const Pose T_0t = Pose::FromRotVec(Eigen::Vector3d(0.2, -0.25, 0.1), Eigen::Vector3d(-0.05, -0.04, 0.5));
+  const std::vector<Eigen::Vector2d> uv = BentPixelsForJacobians(pts, extent, T_0t);
+  for (LossType loss : {LossType::kNone, LossType::kHuber})
+    for (bool camera_k : {false, true})
+      for (bool warped : {false, true})
+        for (size_t j : {3u, 15u}) {  // within 1 sigma, and 7 sigma off (beyond Huber's kink)
+          SCOPED_TRACE(std::string(LossName(loss)) + (camera_k ? ", camera k" : ", camera 0") +
+                       (warped ? ", warped" : ", flat") + ", corner " + std::to_string(j));
+          RefinedCorner rc{LensModel::kPinholeRadTan, pts[j], uv[j], 1.0 / kSigmaPx, RobustLoss{loss, 1.0}, extent};
+          std::unique_ptr<ceres::CostFunction> cf(RefinedCornerResidual::Create(rc, camera_k, warped));
+          Params p;
+          p.AddPose(camera_k ? kCam0Cam1 * T_0t : T_0t);
+          if (camera_k) p.AddPose(kCam0Cam1);
+          p.AddIntrinsics();
+          if (warped) p.AddVector({kWarp[0], kWarp[1]});
+          p.AddVector({0.0004, -0.0007});
+          ExpectTangentJacobiansMatch(*cf, &p, 2e-5);
+        }
+}
+
+// The refined points' gauge: a common shift of every offset gives rows 0-1 (its mean over 1e-6 m), a turn in the
+// plane about the points' mean row 2 and a stretch about it row 3 (each as its displacement at rho, the points' RMS
+// distance from their mean); an offset pattern with none of the three gives 0. Linear: its Jacobian is exact.
+TEST(RefinedPointsGauge, ShiftTurnAndStretchEachInItsRowAndTheJacobianMatches) {
+  const auto pts = BoardPoints();
+  const int n = static_cast<int>(pts.size());
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& X : pts) mean += X.head<2>();
+  mean /= n;
+  double rho2 = 0;
+  for (const auto& X : pts) rho2 += (X.head<2>() - mean).squaredNorm();
+  const double rho = std::sqrt(rho2 / n);
+  RefinedPointsGauge g(pts);
+  ASSERT_EQ(g.num_residuals(), 4);
+  ASSERT_EQ(static_cast<int>(g.parameter_block_sizes().size()), n);
+  const auto rows = [&](const std::function<Eigen::Vector2d(const Eigen::Vector2d&)>& offset) {
+    Params p;
+    for (const auto& X : pts) {
+      const Eigen::Vector2d d = offset(X.head<2>() - mean);
+      p.AddVector({d.x(), d.y()});
+    }
+    return Residual(g, &p);
+  };
+  const double s = RefinedPointsGauge::kSigma;
+  Eigen::VectorXd r = rows([](const Eigen::Vector2d&) { return Eigen::Vector2d(3e-6, -2e-6); });
+  EXPECT_LT((r - Eigen::Vector4d(3e-6 / s, -2e-6 / s, 0, 0)).cwiseAbs().maxCoeff(), 1e-9);
+  const double a = 1e-4;  // rad: the turn moves each point by a (-y, x)
+  r = rows([&](const Eigen::Vector2d& x) { return Eigen::Vector2d(-a * x.y(), a * x.x()); });
+  EXPECT_LT((r - Eigen::Vector4d(0, 0, a * rho / s, 0)).cwiseAbs().maxCoeff(), 1e-9);
+  const double k = 2e-4;  // a stretch by 1 + k
+  r = rows([&](const Eigen::Vector2d& x) { return Eigen::Vector2d(k * x.x(), k * x.y()); });
+  EXPECT_LT((r - Eigen::Vector4d(0, 0, 0, k * rho / s)).cwiseAbs().maxCoeff(), 1e-9);
+  // A bow along x (d_x = c (x~^2 - mean x~^2), the board's columns pushed out and in) has no mean, no turn and no
+  // stretch on a board symmetric about its mean.
+  double mx2 = 0;
+  for (const auto& X : pts) mx2 += (X.x() - mean.x()) * (X.x() - mean.x());
+  mx2 /= n;
+  r = rows([&](const Eigen::Vector2d& x) { return Eigen::Vector2d(0.05 * (x.x() * x.x() - mx2), 0.0); });
+  EXPECT_GT(0.05 * mx2, 1e-6);  // the bow itself is of micrometres and more
+  EXPECT_LT(r.cwiseAbs().maxCoeff(), 1e-9);
+  Params p;
+  for (int j = 0; j < n; ++j) p.AddVector({1e-4 * std::sin(j), 2e-4 * std::cos(3 * j)});
+  ExpectTangentJacobiansMatch(g, &p, 1e-6);
 }
 
 }  // namespace

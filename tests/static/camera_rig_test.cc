@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <array>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/persistence.hpp>
@@ -45,9 +46,11 @@ constexpr double kSigmaPx = 0.3;
 // Camera 0's views from the test helper; camera 1 sees the same board at the same stamps through kCam0Cam1,
 // except that instants 0-2 are camera 0's alone and camera 0 misses instants 27-29 (camera 1's alone).
 // With `warp` (m), the board bent as BoardViews::warp bends it, for both cameras.
-Dataset MakeStereo(unsigned seed, const double* warp = nullptr) {
+// With `offsets` (m, by id), each board point's true place off the nominal one in the board's plane.
+Dataset MakeStereo(unsigned seed, const double* warp = nullptr, std::vector<Eigen::Vector2d> offsets = {}) {
   rigcal_test::BoardViews o;
   if (warp) std::copy(warp, warp + 2, o.warp);
+  o.point_offsets = std::move(offsets);
   o.n = 30;
   o.sigma_px = kSigmaPx;
   o.seed = seed;
@@ -66,7 +69,7 @@ Dataset MakeStereo(unsigned seed, const double* warp = nullptr) {
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
       if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, kCam1,
-                           Eigen::Vector3d(T * rigcal_test::BentBoardPoint(static_cast<int>(k), o.warp)), uv))
+                           Eigen::Vector3d(T * rigcal_test::BoardPoint(static_cast<int>(k), o)), uv))
         continue;
       const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
       if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;
@@ -168,7 +171,7 @@ TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration
     Eigen::VectorXd e(n);
     for (int i = 0; i < n; ++i) e[i] = Value(r, r.covariance_names[i]) - truth.at(r.covariance_names[i]);
     const double nees = e.dot(r.covariance.ldlt().solve(e));
-    const double bound = n == 22 ? 48.27 : 45.31;  // chi2 99.9 % quantiles, 22 and 21 degrees of freedom
+    const double bound = n == 22 ? 48.27 : 46.80;  // chi2 99.9 % quantiles, 22 and 21 degrees of freedom
     std::printf("  NEES %.2f over %d estimates (99.9 %% bound %.2f)\n", nees, n, bound);
     EXPECT_LT(nees, bound);
     const Pose T = rigcal_test::PoseOf(r, "T_cam0_cam1");
@@ -185,6 +188,150 @@ TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration
     EXPECT_EQ(r.extra["instants"].size(), 30u);
     EXPECT_EQ(r.residuals.count("camera"), 1u);
     EXPECT_EQ(r.residuals.count("cam1.camera"), 1u);
+    // The board's points are the nominal ones: target_points: auto keeps them (BIC), and writes no refined file.
+    ASSERT_TRUE(r.extra["target_refinement"]) << "no target_refinement node";
+    EXPECT_EQ(r.extra["target_refinement"]["chosen"].as<std::string>(), "nominal");
+    EXPECT_GT(r.extra["target_refinement"]["bic_nominal_minus_refined"].as<double>(), -1e9);
+    EXPECT_LT(r.extra["target_refinement"]["bic_nominal_minus_refined"].as<double>(), 0.0);
+    EXPECT_EQ(r.files.count("target_points_refined.csv"), 0u);
+  }
+}
+
+// The refined points' offsets of a result (target_point_offsets.csv): id -> (dx, dy, sigma_dx, sigma_dy), m.
+std::map<int, Eigen::Vector4d> Offsets(const rigcal::Result& r) {
+  std::map<int, Eigen::Vector4d> out;
+  const auto it = r.files.find("target_point_offsets.csv");
+  if (it == r.files.end()) return out;
+  std::istringstream in(it->second);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    int id;
+    Eigen::Vector4d v;
+    char c;
+    std::istringstream ls(line);
+    ls >> id >> c >> v[0] >> c >> v[1] >> c >> v[2] >> c >> v[3];
+    if (ls) out[id] = v;
+  }
+  return out;
+}
+
+// A stereo pair on a board whose points are off their nominal places by 0.4 mm (RMS per axis) in its plane, as a
+// printed target's are; the offsets have no mean shift, turn or stretch (the refinement's gauge: the data cannot
+// tell those from the board's poses and the rig's scale). Through the shipped configuration (target_points: auto):
+// the refined model chosen, every refined point's offset within 4.5 of its sigma (the 99.999 % two-sided bound of
+// one, against 160 coordinates), both cameras' intrinsics and T_cam0_cam1 within 4.5 sigma and their NEES within the
+// 99.9 % bound; the points as given, the same corners leave T_cam0_cam1 off by several of its sigmas.
+TEST(CameraRig, RefinedTargetPointsOfAStereoPairRecoveredWithinTheirSigmas) {
+  std::mt19937 rng(77);
+  std::normal_distribution<double> N(0.0, 4e-4);
+  const int n_pts = 80;
+  std::vector<Eigen::Vector2d> off(n_pts), nominal(n_pts);
+  for (int k = 0; k < n_pts; ++k) {
+    off[k] = Eigen::Vector2d(N(rng), N(rng));
+    nominal[k] = rigcal_test::BentBoardPoint(k, std::array<double, 2>{0.0, 0.0}.data()).head<2>();
+  }
+  // Project out the gauge: the mean, the turn and the stretch about the points' mean.
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero(), mo = Eigen::Vector2d::Zero();
+  for (int k = 0; k < n_pts; ++k) {
+    mean += nominal[k] / n_pts;
+    mo += off[k] / n_pts;
+  }
+  double turn = 0, stretch = 0, rr = 0;
+  for (int k = 0; k < n_pts; ++k) {
+    const Eigen::Vector2d x = nominal[k] - mean;
+    off[k] -= mo;
+    turn += x.x() * off[k].y() - x.y() * off[k].x();
+    stretch += x.x() * off[k].x() + x.y() * off[k].y();
+    rr += x.squaredNorm();
+  }
+  for (int k = 0; k < n_pts; ++k) {
+    const Eigen::Vector2d x = nominal[k] - mean;
+    off[k] -= (turn / rr) * Eigen::Vector2d(-x.y(), x.x()) + (stretch / rr) * x;
+  }
+  for (unsigned seed : {9u, 11u, 12u}) {
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::printf("seed %u\n", seed);
+  std::string problem;
+  const Dataset d = WrittenAndRead(MakeStereo(seed, nullptr, off), "rig_points", &problem);
+  rigcal::StaticConfig c = rigcal::LoadStaticConfig(ShippedCameraOnly());
+  c.quiet = true;
+  ASSERT_TRUE(c.estimate_points && c.select_points) << "the shipped camera_only.yaml no longer says target_points: auto";
+  const rigcal::Result r = rigcal::SolveStaticCameras(d, c);
+  const YAML::Node tr = r.extra["target_refinement"];
+  ASSERT_TRUE(tr) << "no target_refinement node";
+  EXPECT_EQ(tr["chosen"].as<std::string>().rfind("refined", 0), 0u) << tr["chosen"].as<std::string>();
+  std::printf("  BIC nominal - refined %.1f; %d points refined, offsets RMS %.3f mm (true 0.4), max %.3f mm\n",
+              tr["bic_nominal_minus_refined"].as<double>(), tr["points_refined"].as<int>(),
+              tr["offset_rms_m"].as<double>() * 1e3, tr["offset_max_m"].as<double>() * 1e3);
+  const std::map<int, Eigen::Vector4d> est = Offsets(r);
+  EXPECT_EQ(static_cast<int>(est.size()), tr["points_refined"].as<int>());
+  EXPECT_GE(est.size(), 60u);
+  double worst = 0, ss = 0;
+  for (const auto& [id, v] : est) {
+    ASSERT_LT(id, n_pts);
+    for (int e = 0; e < 2; ++e) {
+      ASSERT_GT(v[2 + e], 0.0) << id;
+      const double z = (v[e] - off[id][e]) / v[2 + e];
+      worst = std::max(worst, std::abs(z));
+      ss += z * z;
+      EXPECT_LT(std::abs(z), 4.5) << "point " << id << " d" << "xy"[e] << ": " << v[e] << " m, true " << off[id][e];
+    }
+  }
+  std::printf("  refined offsets: worst %.2f sigma, RMS %.2f sigma over %zu points\n", worst,
+              std::sqrt(ss / (2.0 * est.size())), est.size());
+  EXPECT_LT(std::sqrt(ss / (2.0 * est.size())), 1.5);  // the sigmas are the errors' size, not far larger
+  // The refined file is the points file: each point nominal + its offset.
+  ASSERT_EQ(r.files.count("target_points_refined.csv"), 1u);
+  std::map<std::string, double> truth;
+  for (int cam = 0; cam < 2; ++cam)
+    for (int k = 0; k < 9; ++k)
+      truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
+          (cam == 0 ? kCam0 : kCam1)[k];
+  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
+  for (int i = 0; i < 3; ++i) {
+    truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
+    truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
+  }
+  const auto nees_of = [&](const rigcal::Result& res, double* t_err_sigma) {
+    const int n = static_cast<int>(res.covariance_names.size());
+    Eigen::VectorXd e(n);
+    *t_err_sigma = 0;
+    for (int i = 0; i < n; ++i) {
+      const std::string& name = res.covariance_names[i];
+      EXPECT_EQ(truth.count(name), 1u) << name;
+      e[i] = Value(res, name) - truth.at(name);
+      if (name.rfind("T_cam0_cam1.t", 0) == 0) *t_err_sigma = std::max(*t_err_sigma, std::abs(e[i]) / Sigma(res, name));
+    }
+    return e.dot(res.covariance.ldlt().solve(e));
+  };
+  for (const std::string& name : r.covariance_names) {
+    const double err = Value(r, name) - truth.at(name);
+    std::printf("  %-18s error %+.3e  sigma %.3e  (%+.2f sigma)\n", name.c_str(), err, Sigma(r, name),
+                err / Sigma(r, name));
+    EXPECT_LT(std::abs(err), 4.5 * Sigma(r, name)) << name;
+  }
+  double t_sig = 0;
+  const double nees = nees_of(r, &t_sig);
+  const int n = static_cast<int>(r.covariance_names.size());
+  ASSERT_TRUE(n == 22 || n == 23) << n;  // k3 of each camera free or held by the lens selection
+  const double bound = n == 22 ? 48.27 : 49.73;  // chi2 99.9 % quantiles, 22 and 23 degrees of freedom
+  std::printf("  NEES %.2f over %d estimates (99.9 %% bound %.2f); T_cam0_cam1's translation worst %.2f sigma\n",
+              nees, n, bound, t_sig);
+  EXPECT_LT(nees, bound);
+  for (int cam = 0; cam < 2; ++cam)
+    EXPECT_NEAR(r.extra["cameras"][cam]["rms_px"].as<double>(), kSigmaPx, 0.03) << cam;
+  // The points as given: the corners fit worse and the estimates are off beyond their (model's) sigmas.
+  rigcal::StaticConfig c0 = c;
+  c0.estimate_points = c0.select_points = false;
+  c0.time_correlation.enabled = false;
+  const rigcal::Result r0 = rigcal::SolveStaticCameras(d, c0);
+  double t_sig0 = 0;
+  const double nees0 = nees_of(r0, &t_sig0);
+  std::printf("  points as given: NEES %.1f, RMS %.3f / %.3f px\n", nees0,
+              r0.extra["cameras"][0]["rms_px"].as<double>(), r0.extra["cameras"][1]["rms_px"].as<double>());
+  EXPECT_GT(r0.extra["cameras"][0]["rms_px"].as<double>(), r.extra["cameras"][0]["rms_px"].as<double>() + 0.05);
+  EXPECT_GT(nees0, nees);
   }
 }
 

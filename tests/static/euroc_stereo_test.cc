@@ -5,10 +5,9 @@
 //    rigcal's camera_only with OpenCV's model and estimator (k3 held, every corner, one pixel noise for both
 //    cameras) and cv::stereoCalibrate (intrinsics from cv::calibrateCamera, refined) must reach the same optimum.
 //  - The whole recording with the shipped configuration, against EuRoC's published stereo calibration
-//    (config.yaml T_cam0_cam1, in the importer's euroc_reference.yaml). Issue 15 asks for 1 mm / 0.1 deg: the
-//    rotation is held to it (0.044 deg with the shipped board-warp selection, 0.125 deg flat); the translation to a
-//    gross 3 mm, since this recording gives 1.34 mm with the intrinsics estimated from it (EuRoC's come from its own
-//    calibration sequence; cx differs by 7 px), see README.
+//    (config.yaml T_cam0_cam1, in the importer's euroc_reference.yaml), to issue 15's 1 mm / 0.1 deg. The shipped
+//    target_points: auto refines the AprilGrid's points (its tags are about 1 mm smaller than the nominal 88 mm):
+//    0.84 mm / 0.040 deg; with the points as given 1.34 mm / 0.044 deg (README, Refined target points).
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
@@ -101,16 +100,29 @@ TEST(EurocStereo, CameraOnlyWithBothCamerasGivesEurocsStereoPose) {
               Sigma(r, "T_cam0_cam1.rx") * 180 / M_PI, Sigma(r, "T_cam0_cam1.ry") * 180 / M_PI,
               Sigma(r, "T_cam0_cam1.rz") * 180 / M_PI, Value(r, "camera.fx"), Sigma(r, "camera.fx"),
               Value(r, "cam1.camera.fx"), Sigma(r, "cam1.camera.fx"));
-  EXPECT_LT(dt_mm, 3.0);   // gross bound; issue 15's 1 mm is not met here (see the header)
-  EXPECT_LT(dr_deg, 0.1);  // issue 15's bound
+  EXPECT_LT(dt_mm, 1.0);   // issue 15's bounds
+  EXPECT_LT(dr_deg, 0.1);
+  const YAML::Node tr = r.extra["target_refinement"];
+  ASSERT_TRUE(tr) << "the shipped configuration no longer refines the target's points";
+  ASSERT_EQ(tr["chosen"].as<std::string>().rfind("refined", 0), 0u) << tr["chosen"].as<std::string>();
+  std::printf("target points: %d refined, offsets RMS %.3f mm, max %.3f mm (sigma %.4f mm); BIC nominal - refined "
+              "%.1f\n", tr["points_refined"].as<int>(), tr["offset_rms_m"].as<double>() * 1e3,
+              tr["offset_max_m"].as<double>() * 1e3, tr["offset_sigma_mean_m"].as<double>() * 1e3,
+              tr["bic_nominal_minus_refined"].as<double>());
+  EXPECT_EQ(tr["points_refined"].as<int>(), 144);
+  EXPECT_GT(tr["bic_nominal_minus_refined"].as<double>(), 0.0);
+  // Each camera's corners: RMS 0.31 px with the points as given; the board's own errors were a third of it.
+  for (int cam = 0; cam < 2; ++cam) EXPECT_LT(r.extra["cameras"][cam]["rms_px"].as<double>(), 0.25) << cam;
+  EXPECT_TRUE(std::filesystem::exists(out + "/target_points_refined.csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/target_point_offsets.csv"));
   const YAML::Node ws = r.extra["warp_selection"];
   ASSERT_TRUE(ws) << "the shipped configuration no longer selects a board warp";
   std::printf("target: %s, BIC flat - warped %.1f\n", ws["chosen"].as<std::string>().c_str(),
               ws["bic_flat_minus_warped"].as<double>());
   for (const char* n : {"T_cam0_cam1.tx", "T_cam0_cam1.rz", "camera.fx", "cam1.camera.fx"}) EXPECT_GT(Sigma(r, n), 0.0) << n;
-  // The corner errors of this recording are correlated between images far beyond their white noise: the shipped
-  // time-correlation check widens the sigmas (session 13, with 4 lags: tz's by 5.0x, ry's by 4.4x, fx's by 24x),
-  // which brings EuRoC's tz from 26 of the model's sigmas to 5 (session 12, without lags: 30 to 7).
+  // The corner errors of this recording are correlated between images beyond their white noise: the shipped
+  // time-correlation check widens the sigmas (with the points as given and 4 lags: tz's by 4.2x, ry's by 6.3x, fx's
+  // by 24x; refined, much of the correlation was the board's own errors: 2.3x, 2.9x, 4.1x).
   const YAML::Node tc = r.extra["time_correlation"];
   ASSERT_TRUE(tc && tc["sigma_factors_with_correlated"]) << "no time_correlation node";
   const YAML::Node f = tc["sigma_factors_with_correlated"];

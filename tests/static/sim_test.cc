@@ -12,6 +12,7 @@
 #include "rigcal/core/error.h"
 #include "rigcal/import/import.h"
 #include "rigcal/models/camera.h"
+#include "rigcal/solver/camera_rig.h"
 #include "static_test_util.h"
 
 namespace {
@@ -390,6 +391,68 @@ TEST(StaticConfig, TargetWarpKeyIsStrictAndNeedsAPlanarTarget) {
   ASSERT_TRUE(r.extra["warp_selection"]);
   EXPECT_EQ(r.extra["warp_selection"]["chosen"].as<std::string>(), "flat");
   EXPECT_NE(r.extra["warp_selection"]["reason"].as<std::string>().find("planar"), std::string::npos);
+}
+
+// target_points: auto | estimate | none (camera_only only); estimate on a target whose points cannot be refined (not
+// planar, or seen too few times) is an InputError naming the key; auto there keeps the points and says why.
+TEST(StaticConfig, TargetPointsKeyIsStrictAndNeedsAPlanarWellSeenTarget) {
+  const std::string dir = rigcal_test::FreshDir("static_cfg_points");
+  std::filesystem::create_directories(dir);
+  const auto load = [&](const std::string& text) {
+    return rigcal::LoadStaticConfig(rigcal_test::WriteText(dir + "/p.yaml", text));
+  };
+  EXPECT_FALSE(load("format: rigcal-camera-only-1\n").estimate_points);
+  const rigcal::StaticConfig e = load("format: rigcal-camera-only-1\ntarget_points: estimate\n");
+  EXPECT_TRUE(e.estimate_points && !e.select_points);
+  EXPECT_FALSE(load("format: rigcal-camera-only-1\ntarget_points: none\n").estimate_points);
+  const rigcal::StaticConfig a = load("format: rigcal-camera-only-1\ntarget_points: auto\n");
+  EXPECT_TRUE(a.estimate_points && a.select_points);
+  const rigcal::StaticConfig shipped =
+      rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml");
+  EXPECT_TRUE(shipped.estimate_points && shipped.select_points);
+  const rigcal::StaticConfig bouguet =
+      rigcal::LoadStaticConfig(std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only_bouguet.yaml");
+  EXPECT_FALSE(bouguet.estimate_points);  // the toolbox's model: the points as given
+  for (const char* bad : {"format: rigcal-camera-only-1\ntarget_points: yes\n",
+                          "format: rigcal-hand-eye-1\ntarget_points: estimate\n"}) {
+    try {
+      load(bad);
+      ADD_FAILURE() << bad << ": no error";
+    } catch (const rigcal::InputError& ex) {
+      const std::string m = ex.what();
+      EXPECT_NE(m.find("p.yaml"), std::string::npos) << m;
+      EXPECT_NE(m.find("line 2, key target_points"), std::string::npos) << m;
+    }
+  }
+  rigcal::StaticConfig c = Config(rigcal::StaticKind::kCameraOnly);
+  c.estimate_points = true;
+  c.file = "p.yaml";
+  const auto expect_refusal = [&](const Dataset& d, const char* why) {
+    try {
+      rigcal::SolveStaticCameras(d, c);
+      ADD_FAILURE() << "refined: " << why;
+    } catch (const rigcal::InputError& ex) {
+      const std::string m = ex.what();
+      EXPECT_NE(m.find("p.yaml"), std::string::npos) << m;
+      EXPECT_NE(m.find("key target_points"), std::string::npos) << m;
+      EXPECT_NE(m.find(why), std::string::npos) << m;
+    }
+  };
+  // Six views: every point seen at most 6 times, below the 40 a refined point needs.
+  const Dataset few = MakeStatic(6, 0.3, 3, nullptr);
+  expect_refusal(few, "seen 40 times or more");
+  Dataset bent = MakeStatic(6, 0.3, 3, nullptr);
+  bent.target.points[5].z() = 0.002;  // not planar
+  c.nominal_intrinsics = Eigen::Map<const Eigen::VectorXd>(kTruth, 9);
+  expect_refusal(bent, "planar");
+  // auto (the shipped default): the points as given, the one camera's own result, and why.
+  c.select_points = true;
+  const rigcal::Result r = rigcal::SolveStaticCameras(few, c);
+  ASSERT_TRUE(r.extra["target_refinement"]);
+  EXPECT_EQ(r.extra["target_refinement"]["chosen"].as<std::string>(), "nominal");
+  EXPECT_NE(r.extra["target_refinement"]["reason"].as<std::string>().find("seen 40 times"), std::string::npos);
+  EXPECT_TRUE(r.extra["images"]);  // the one-camera solve's own layout
+  EXPECT_EQ(r.files.count("target_points_refined.csv"), 0u);
 }
 
 TEST(Import, GlobMatchesStarAndQuestionMark) {

@@ -97,6 +97,8 @@ struct BoardViews {
   // The board bent as mrcal's calobject_warp (m): corner (c, r) of the 10 x 8 board moves along the target's z by
   // warp[0] (1 - x_r^2) + warp[1] (1 - y_r^2), x_r = 2 c / 9 - 1, y_r = 2 r / 7 - 1. {0, 0}: flat.
   double warp[2] = {0.0, 0.0};
+  // Each point's true place off the nominal one in the target's plane (m), by id; empty: as nominal.
+  std::vector<Eigen::Vector2d> point_offsets;
 };
 
 // Point k of SimulateBoardViews' 10 x 8 board (id = row * 10 + col, 40 mm squares) bent by `warp` (m).
@@ -104,6 +106,13 @@ inline Eigen::Vector3d BentBoardPoint(int k, const double* warp) {
   const int c = k % 10, r = k / 10;
   const double xr = 2.0 * c / 9.0 - 1.0, yr = 2.0 * r / 7.0 - 1.0;
   return Eigen::Vector3d(0.04 * c, 0.04 * r, warp[0] * (1.0 - xr * xr) + warp[1] * (1.0 - yr * yr));
+}
+
+// Point k as the board of `o` has it: bent by o.warp and moved by o.point_offsets[k].
+inline Eigen::Vector3d BoardPoint(int k, const BoardViews& o) {
+  Eigen::Vector3d X = BentBoardPoint(k, o.warp);
+  if (k < static_cast<int>(o.point_offsets.size())) X.head<2>() += o.point_offsets[k];
+  return X;
 }
 
 inline rigcal::Dataset SimulateBoardViews(const double* intr, const BoardViews& o,
@@ -135,7 +144,7 @@ inline rigcal::Dataset SimulateBoardViews(const double* intr, const BoardViews& 
     for (size_t k = 0; k < d.target.points.size(); ++k) {
       double uv[2];
       if (!rigcal::Project(rigcal::LensModel::kPinholeRadTan, intr,
-                           Eigen::Vector3d(T * BentBoardPoint(static_cast<int>(k), o.warp)), uv))
+                           Eigen::Vector3d(T * BoardPoint(static_cast<int>(k), o)), uv))
         continue;
       const Eigen::Vector2d m(uv[0] + N(rng), uv[1] + N(rng));
       if (m.x() < 0 || m.y() < 0 || m.x() > 1279 || m.y() > 959) continue;

@@ -46,7 +46,9 @@ struct TimeCorrelationOptions {
 // pose per block); stamp_ns(record) gives the stamp of a record's image (or kNoStamp: the record left out);
 // `names` are cov's coordinates (BlockTable::CalibrationNames). Returns result.yaml's time_correlation node (with
 // what moved, or why it was skipped); a null node when options.enabled is false. Prints a line when
-// sigmas moved and !quiet.
+// sigmas moved and !quiet. `profiled` (null: none; else one flag per coordinate of `names`): global unknowns that
+// every block sees (a target's refined points), profiled out of each block's score and information; the check and
+// the widening are then over the other coordinates, and the profiled ones keep the model's covariance.
 // Adds to *out, per coordinate i whose variance grew beyond `before` (by more than 1e-6 of it), names[i]: its sigma
 // factor sqrt(C_ii / before_i). result.yaml's sigma_factors_with_correlated of both time-correlation checks.
 void AddSigmaFactorsThatMoved(const Eigen::MatrixXd& C, const Eigen::VectorXd& before,
@@ -55,6 +57,7 @@ void AddSigmaFactorsThatMoved(const Eigen::MatrixXd& C, const Eigen::VectorXd& b
 YAML::Node WidenForTimeCorrelation(const Problem& problem, const InformationOptions& information,
                                    const std::function<int64_t(const ResidualRecord&)>& stamp_ns,
                                    const std::vector<std::string>& names, double reported_scale,
-                                   const TimeCorrelationOptions& options, bool quiet, Eigen::MatrixXd* cov);
+                                   const TimeCorrelationOptions& options, bool quiet, Eigen::MatrixXd* cov,
+                                   const std::vector<bool>* profiled = nullptr);
 
 }  // namespace rigcal

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -220,6 +221,128 @@ struct WarpedRigBoardPoseResidual {
     const int m = corners.rows();
     return WarpedCost<RigBoardPoseResidual, 4, 3, 4, 3, 9, 2>(RigBoardPoseResidual(std::move(corners)), m);
   }
+};
+
+// camera_only with the target's points refined in its plane (target_points: estimate): one corner, its target point
+// X_j moved by the offset d_j = (d_x, d_y) (m, target frame, in the target's plane) that the solve estimates,
+//   u_j = Project(intrinsics, R_cam_target (Bend(X_j) + (d_x, d_y, 0)) + p_cam_target),
+//   r_j = (u_j - uv_j) / sigma_px, then the robust loss on the 2-vector.
+// A warp bends the nominal point (the offsets are a millimetre on a board of decimetres: the bend's change with
+// them is below a micrometre). One residual block per corner: each point's offset is its own 2-entry block.
+struct RefinedCorner {
+  LensModel lens = LensModel::kPinholeRadTan;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // nominal, target frame, m
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();     // px
+  double inv_sigma = 1.0;                           // 1 / sigma_px
+  RobustLoss loss;
+  BoardWarp extent;  // the target's extent, for a warp
+
+  // The rows from camera 0's T_cam0_target (q_0t, p_0t), camera k's pose in camera 0 (q_0k, p_0k; null: camera 0),
+  // the intrinsics, the warp (null: flat) and the point's offset d (2).
+  template <typename T>
+  bool Rows(const T* q_0t, const T* p_0t, const T* q_0k, const T* p_0k, const T* intrinsics, const T* warp,
+            const T* d, T* r) const {
+    Quat<T> q_ct = QuatFromArray(q_0t);
+    Vec3<T> p_ct(p_0t[0], p_0t[1], p_0t[2]);
+    if (q_0k) CameraKFromCamera0(q_0k, p_0k, &q_ct, &p_ct);
+    Vec3<T> X = warp ? extent.Bend(point, warp) : Vec3<T>(point.cast<T>());
+    X.x() += d[0];
+    X.y() += d[1];
+    T uvp[2];
+    if (!Project(lens, intrinsics, Vec3<T>(q_ct * X + p_ct), uvp)) return false;
+    r[0] = (uvp[0] - T(uv.x())) * T(inv_sigma);
+    r[1] = (uvp[1] - T(uv.y())) * T(inv_sigma);
+    loss.Apply(r, 2);
+    return true;
+  }
+};
+
+// The four layouts of a refined corner, parameter blocks in this order:
+//   q_cam0_target (4), p_cam0_target (3), [q_cam0_camk (4), p_cam0_camk (3) for camera k > 0], intrinsics (9),
+//   [warp (2), m, on a warped board], the point's offset (2, m). Residuals: 2.
+struct RefinedCornerResidual {
+  struct Cam0 {
+    RefinedCorner c;
+    template <typename T>
+    bool operator()(const T* q, const T* p, const T* in, const T* d, T* r) const {
+      return c.Rows<T>(q, p, nullptr, nullptr, in, nullptr, d, r);
+    }
+  };
+  struct Cam0Warped {
+    RefinedCorner c;
+    template <typename T>
+    bool operator()(const T* q, const T* p, const T* in, const T* w, const T* d, T* r) const {
+      return c.Rows<T>(q, p, nullptr, nullptr, in, w, d, r);
+    }
+  };
+  struct CamK {
+    RefinedCorner c;
+    template <typename T>
+    bool operator()(const T* q, const T* p, const T* qk, const T* pk, const T* in, const T* d, T* r) const {
+      return c.Rows<T>(q, p, qk, pk, in, nullptr, d, r);
+    }
+  };
+  struct CamKWarped {
+    RefinedCorner c;
+    template <typename T>
+    bool operator()(const T* q, const T* p, const T* qk, const T* pk, const T* in, const T* w, const T* d,
+                    T* r) const {
+      return c.Rows<T>(q, p, qk, pk, in, w, d, r);
+    }
+  };
+
+  static ceres::CostFunction* Create(RefinedCorner c, bool camera_k, bool warped) {
+    if (!camera_k && !warped) return new ceres::AutoDiffCostFunction<Cam0, 2, 4, 3, 9, 2>(new Cam0{std::move(c)});
+    if (!camera_k)
+      return new ceres::AutoDiffCostFunction<Cam0Warped, 2, 4, 3, 9, 2, 2>(new Cam0Warped{std::move(c)});
+    if (!warped) return new ceres::AutoDiffCostFunction<CamK, 2, 4, 3, 4, 3, 9, 2>(new CamK{std::move(c)});
+    return new ceres::AutoDiffCostFunction<CamKWarped, 2, 4, 3, 4, 3, 9, 2, 2>(new CamKWarped{std::move(c)});
+  }
+};
+
+// The gauge of the refined points: with every point free, a shift, a turn in the plane and a change of scale of all
+// of them are taken up by the board poses (and, for the scale, by every translation), so the data cannot tell them.
+// These four rows hold them at the nominal target's: with x~_j, y~_j the nominal points about their mean and
+// rho^2 the mean of x~^2 + y~^2,
+//   r = [mean d_x, mean d_y, mean (x~ d_y - y~ d_x) / rho, mean (x~ d_x + y~ d_y) / rho] / sigma_gauge,
+// the mean shift, turn (as a displacement at rho) and stretch (likewise) of the offsets, sigma_gauge = 1e-6 m.
+// The refined target therefore has the nominal one's position, orientation and mean scale. Linear: analytic
+// Jacobians. Parameter blocks: the offsets of the points in `points`' order (2 each, m). Residuals: 4.
+class RefinedPointsGauge : public ceres::CostFunction {
+ public:
+  static constexpr double kSigma = 1e-6;  // m
+
+  explicit RefinedPointsGauge(const std::vector<Eigen::Vector3d>& points) {
+    const int n = static_cast<int>(points.size());
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto& p : points) mean += p.head<2>();
+    mean /= n;
+    double rho2 = 0.0;
+    for (const auto& p : points) rho2 += (p.head<2>() - mean).squaredNorm();
+    rho2 /= n;
+    const double rho = rho2 > 0 ? std::sqrt(rho2) : 1.0;
+    rel_.resize(n);
+    for (int j = 0; j < n; ++j) rel_[j] = (points[j].head<2>() - mean) / rho;
+    w_ = 1.0 / (n * kSigma);
+    set_num_residuals(4);
+    for (int j = 0; j < n; ++j) mutable_parameter_block_sizes()->push_back(2);
+  }
+
+  bool Evaluate(double const* const* d, double* r, double** jac) const override {
+    for (int k = 0; k < 4; ++k) r[k] = 0.0;
+    for (size_t j = 0; j < rel_.size(); ++j) {
+      const double x = rel_[j].x(), y = rel_[j].y();
+      const double J[8] = {1, 0, 0, 1, -y, x, x, y};  // row-major 4 x 2
+      for (int k = 0; k < 4; ++k) r[k] += w_ * (J[2 * k] * d[j][0] + J[2 * k + 1] * d[j][1]);
+      if (jac && jac[j])
+        for (int e = 0; e < 8; ++e) jac[j][e] = w_ * J[e];
+    }
+    return true;
+  }
+
+ private:
+  std::vector<Eigen::Vector2d> rel_;
+  double w_ = 1.0;
 };
 
 // hand_eye with the robot's station pose T_base_tool taken as exact (a constant of the residual):

@@ -111,6 +111,14 @@ struct StaticConfig {
   // warp_selection: (with several cameras: in stage 3, the joint solve).
   bool estimate_warp = false;
   bool select_warp = false;  // auto (with estimate_warp)
+  // camera_only with several cameras: target_points: auto | estimate | none. estimate: each point of a planar target
+  // seen at least min_point_corners times gets an offset in the target's plane (m), estimated with everything else,
+  // the refined target's position, orientation and mean scale held at the nominal one's (RefinedPointsGauge in
+  // residuals/station_residual.h); the refined points in target_points_refined.csv, their summary in result.yaml
+  // target_refinement:. none (the reader's default without the key): the points as given. auto: the refined model
+  // against the nominal one on the same corners by BIC (in stage 3, after the warp's choice).
+  bool estimate_points = false;
+  bool select_points = false;  // auto (with estimate_points)
 };
 
 // True when `config_path` is a static-problem configuration (its `format:` is rigcal-camera-only-1 or

@@ -107,10 +107,12 @@ RecordJacobian MakeRecordJacobian(int index,
   rj.res = Eigen::Map<const Eigen::VectorXd>(res.data(), res.size());
   rj.jc = Eigen::MatrixXd::Zero(res.size(), nc);
   for (const auto& [col, J] : tj) {
-    if (col >= 0)
+    if (col >= 0) {
       rj.jc.middleCols(col, J.cols()) = J;
-    else
+      rj.jcb.push_back({col, J});
+    } else {
       rj.jn.push_back({-col - 1, J});
+    }
   }
   return rj;
 }

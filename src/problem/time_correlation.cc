@@ -73,8 +73,14 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
   io.threads = 1;
   io.visit = [&](const RecordJacobian& rj) {
     const int b = block_of(p.records()[rj.record]);
+    // J_c^T J_c, J_c^T r and J_c^T J_n over jc's nonzero blocks (a record touches a few of the calibration's
+    // columns: with a target's refined points, 20 of 314), the same sums as the dense products.
+    const auto add_jtj = [&](Eigen::MatrixXd* H) {
+      for (const auto& [ca, Ja] : rj.jcb)
+        for (const auto& [cb, Jb] : rj.jcb) H->block(ca, cb, Ja.cols(), Jb.cols()).noalias() += Ja.transpose() * Jb;
+    };
     if (b < 0) {
-      if (profile) H0.noalias() += rj.jc.transpose() * rj.jc;
+      if (profile) add_jtj(&H0);
       return;
     }
     BlockSums& bs = blocks[b];
@@ -82,8 +88,8 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
       bs.Hcc = Eigen::MatrixXd::Zero(nc, nc);
       bs.gc = Eigen::VectorXd::Zero(nc);
     }
-    bs.Hcc.noalias() += rj.jc.transpose() * rj.jc;
-    bs.gc.noalias() += rj.jc.transpose() * rj.res;
+    add_jtj(&bs.Hcc);
+    for (const auto& [ca, Ja] : rj.jcb) bs.gc.segment(ca, Ja.cols()).noalias() += Ja.transpose() * rj.res;
     bs.rows += rj.res.size();
     for (const auto& [col, Jn] : rj.jn) {
       const int j0 = width > 0 ? col - col % width : col;
@@ -101,7 +107,8 @@ YAML::Node WidenForTimeCorrelation(const Problem& p, const InformationOptions& i
         split = true;
         continue;
       }
-      ps.Hcn.middleCols(off, Jn.cols()).noalias() += rj.jc.transpose() * Jn;
+      for (const auto& [ca, Ja] : rj.jcb)
+        ps.Hcn.block(ca, off, Ja.cols(), Jn.cols()).noalias() += Ja.transpose() * Jn;
       ps.gn.segment(off, Jn.cols()).noalias() += Jn.transpose() * rj.res;
       for (const auto& [col2, Jn2] : rj.jn) {
         const int off2 = col2 - j0;

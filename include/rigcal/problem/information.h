@@ -30,6 +30,7 @@ struct RecordJacobian {
   int record = -1;                                  // index into Problem::records()
   Eigen::VectorXd res;                              // m
   Eigen::MatrixXd jc;                               // m x num_calibration
+  std::vector<std::pair<int, Eigen::MatrixXd>> jcb; // jc's nonzero blocks: (first calibration column, m x free tangent)
   std::vector<std::pair<int, Eigen::MatrixXd>> jn;  // (first nuisance column, m x free tangent) per block
 };
 

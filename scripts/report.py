@@ -98,6 +98,29 @@ def read_csv(path, required):
     return rows
 
 
+def numeric_rows(path, columns):
+    """The rows of a CSV with a '#' header line (the dataset's own format: '#id [],x [m],...'), `columns` numbers
+    each."""
+    out = []
+    try:
+        with open(path) as f:
+            for n, line in enumerate(f, 1):
+                line = line.strip()
+                if not line or line.startswith("#"):
+                    continue
+                cells = line.split(",")
+                try:
+                    row = [float(c) for c in cells]
+                except ValueError:
+                    raise BadInput("%s: line %d: not a number" % (path, n))
+                if len(row) != columns or not all(math.isfinite(v) for v in row):
+                    raise BadInput("%s: line %d: expected %d finite numbers" % (path, n, columns))
+                out.append(row)
+    except OSError as e:
+        raise BadInput("%s: %s" % (path, e))
+    return out
+
+
 def section_rows(rep, path, required):
     """The rows of a section's CSV file; None (and a line saying so in the report) when it has none."""
     rows = read_csv(path, required)
@@ -316,6 +339,61 @@ def lens_and_outliers_section(rep, res):
         dropped = ol.get("images_dropped_stamp_ns") or []
         if dropped:
             rep.p("Images dropped (fewer than 4 corners kept): %s." % ", ".join(str(x) for x in dropped))
+
+
+def target_refinement_section(rep, res, folder):
+    """camera_only with target_points: the refined model's choice (result.yaml target_refinement:) and, when the
+    points were refined, each point's offset in the target's plane (target_point_offsets.csv) as arrows at its
+    refined place (target_points_refined.csv)."""
+    tr = res.get("target_refinement")
+    if not isinstance(tr, dict):
+        return
+    rep.h(2, "Target points")
+    if tr.get("reason"):
+        rep.p("Target points taken as given: %s." % html.escape(str(tr.get("reason"))))
+        return
+    rep.p("Target points chosen by the data: <b>%s</b> (%s)." % (html.escape(str(tr.get("chosen"))),
+                                                               html.escape(str(tr.get("criterion")))))
+    rows = []
+    for key in ("nominal", "refined"):
+        c = tr.get(key) or {}
+        rows.append([key, str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_whitened"), 5),
+                     fmt(c.get("bic"), 7)])
+    rep.table(["points", "parameters", "rows", "RMS (whitened)", "BIC"], rows)
+    off_path = os.path.join(folder, "target_point_offsets.csv")
+    pts_path = os.path.join(folder, "target_points_refined.csv")
+    if not str(tr.get("chosen", "")).startswith("refined") or not os.path.isfile(off_path) \
+            or not os.path.isfile(pts_path):
+        return
+    rep.p("%s points refined (%s as given): offsets RMS %.3f mm, largest %.3f mm, mean sigma %.4f mm. Gauge: %s." % (
+        tr.get("points_refined"), tr.get("points_given"), 1e3 * float(tr.get("offset_rms_m") or 0),
+        1e3 * float(tr.get("offset_max_m") or 0), 1e3 * float(tr.get("offset_sigma_mean_m") or 0),
+        html.escape(str(tr.get("gauge")))))
+    off = numeric_rows(off_path, 5)  # id, dx, dy, sigma_dx, sigma_dy (m)
+    pts = numeric_rows(pts_path, 4)  # id, x, y, z (m): the points file's columns
+    xy = {int(round(r[0])): (r[1], r[2]) for r in pts}
+    ids = [int(round(r[0])) for r in off]
+    missing = [i for i in ids if i not in xy]
+    if missing:
+        raise BadInput("%s: point id %d is not in %s" % (off_path, missing[0], pts_path))
+    dx = np.array([r[1] for r in off])
+    dy = np.array([r[2] for r in off])
+    x = np.array([xy[i][0] for i in ids]) - dx  # the nominal places
+    y = np.array([xy[i][1] for i in ids]) - dy
+    mag = np.hypot(dx, dy) * 1e3
+    fig, ax = plt.subplots(figsize=(7, 6))
+    span = max(np.ptp(x), np.ptp(y), 1e-3)
+    largest = max(float(mag.max()), 1e-6)
+    scale = 0.08 * span / (largest * 1e-3)  # the largest offset drawn as 8 % of the board
+    q = ax.quiver(x, y, dx * scale, dy * scale, mag, angles="xy", scale_units="xy", scale=1, cmap="viridis")
+    fig.colorbar(q, ax=ax, label="offset [mm]")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (target frame)")
+    ax.set_ylabel("y [m]")
+    ax.set_title("refined target points: offset from the nominal place, drawn %.0fx" % scale)
+    rep.figure(fig, "target_point_offsets.png",
+               "Each refined point's offset in the target's plane (arrow, drawn %.0f times its size) at its nominal "
+               "place; colour: the offset in mm (largest %.3f mm)." % (scale, largest))
 
 
 def solver_section(rep, res):
@@ -865,6 +943,7 @@ def main(argv):
             observability_section(rep, res)
             uncertainty_section(rep, res, result_path)
             lens_and_outliers_section(rep, res)
+            target_refinement_section(rep, res, folder)
             size = image_size(res, result_path)
             present = []
             pose_problem = res.get("method") in ("pose_only", "pose_pairs")

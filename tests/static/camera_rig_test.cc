@@ -222,7 +222,10 @@ std::map<int, Eigen::Vector4d> Offsets(const rigcal::Result& r) {
 // the refined model chosen, every refined point's offset within 4.5 of its sigma (the 99.999 % two-sided bound of
 // one, against 160 coordinates), both cameras' intrinsics and T_cam0_cam1 within 4.5 sigma and their NEES within the
 // 99.9 % bound; the points as given, the same corners leave T_cam0_cam1 off by several of its sigmas.
-TEST(CameraRig, RefinedTargetPointsOfAStereoPairRecoveredWithinTheirSigmas) {
+// Each of the 80 board points 0.4 mm (RMS per axis) off its nominal place in the board's plane, without a mean
+// shift, turn or stretch (the refinement's gauge: the data cannot tell those from the board's poses and the rig's
+// scale).
+std::vector<Eigen::Vector2d> GaugeFreeOffsets() {
   std::mt19937 rng(77);
   std::normal_distribution<double> N(0.0, 4e-4);
   const int n_pts = 80;
@@ -249,6 +252,12 @@ TEST(CameraRig, RefinedTargetPointsOfAStereoPairRecoveredWithinTheirSigmas) {
     const Eigen::Vector2d x = nominal[k] - mean;
     off[k] -= (turn / rr) * Eigen::Vector2d(-x.y(), x.x()) + (stretch / rr) * x;
   }
+  return off;
+}
+
+TEST(CameraRig, RefinedTargetPointsOfAStereoPairRecoveredWithinTheirSigmas) {
+  const std::vector<Eigen::Vector2d> off = GaugeFreeOffsets();
+  const int n_pts = static_cast<int>(off.size());
   for (unsigned seed : {9u, 11u, 12u}) {
   SCOPED_TRACE("seed " + std::to_string(seed));
   std::printf("seed %u\n", seed);
@@ -382,6 +391,60 @@ TEST(CameraRig, WarpedBoardOfAStereoPairRecoveredWithinItsSigmas) {
 }
 
 // Through the command a user types: result.yaml with camera 1's names, a residual file per camera.
+// The same through the commands a user types: solve writes the refined points file and the offsets, the report
+// draws the offsets; the refined points file given back as the dataset's points (problem.yaml target type points)
+// is the board as it is: solved again, the points stay as given (BIC) and T_cam0_cam1 is within its sigmas.
+TEST(CameraRig, RefinedPointsThroughTheCommandsReportedAndReusableAsTheTarget) {
+  std::string problem;
+  Dataset d = WrittenAndRead(MakeStereo(11, nullptr, GaugeFreeOffsets()), "rig_points_cmd", &problem);
+  const std::string out = rigcal_test::FreshDir("rig_points_cmd_out");
+  ASSERT_EQ(rigcal_test::RunRigcal("solve " + problem + " --config " + ShippedCameraOnly() + " --out " + out + " --quiet"),
+            0);
+  for (const char* f : {"result.yaml", "target_points_refined.csv", "target_point_offsets.csv", "residuals_cam1.csv"})
+    EXPECT_TRUE(std::filesystem::is_regular_file(out + "/" + f)) << f;
+  int status = -1;
+  const std::string text = RunCapture(std::string(RIGCAL_BINARY) + " report " + out, &status);
+  ASSERT_EQ(status, 0) << text;
+  EXPECT_TRUE(std::filesystem::is_regular_file(out + "/report/target_point_offsets.png")) << text;
+  std::ifstream html(out + "/report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+  EXPECT_NE(page.find("Target points chosen by the data: <b>refined"), std::string::npos);
+  // The refined file as the dataset's target.
+  std::ifstream in(out + "/target_points_refined.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "#id [],x [m],y [m],z [m]");
+  d.target.type = "points";
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    int id;
+    char c;
+    Eigen::Vector3d X;
+    ls >> id >> c >> X.x() >> c >> X.y() >> c >> X.z();
+    ASSERT_TRUE(ls && id == rows) << line;
+    d.target.points[id] = X;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 80);
+  std::string problem2;
+  WrittenAndRead(d, "rig_points_reused", &problem2);
+  const std::string out2 = rigcal_test::FreshDir("rig_points_reused_out");
+  ASSERT_EQ(
+      rigcal_test::RunRigcal("solve " + problem2 + " --config " + ShippedCameraOnly() + " --out " + out2 + " --quiet"),
+      0);
+  const rigcal::Result r2 = rigcal::ReadResult(out2 + "/result.yaml");
+  ASSERT_TRUE(r2.extra["target_refinement"]);
+  EXPECT_EQ(r2.extra["target_refinement"]["chosen"].as<std::string>(), "nominal");
+  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
+  for (int i = 0; i < 3; ++i) {
+    const std::string t = std::string("T_cam0_cam1.t") + "xyz"[i], r = std::string("T_cam0_cam1.r") + "xyz"[i];
+    EXPECT_LT(std::abs(Value(r2, t) - kCam0Cam1.p[i]), 4.5 * Sigma(r2, t)) << t;
+    EXPECT_LT(std::abs(Value(r2, r) - rv[i]), 4.5 * Sigma(r2, r)) << r;
+  }
+  EXPECT_NEAR(r2.extra["cameras"][0]["rms_px"].as<double>(), kSigmaPx, 0.03);
+}
+
 TEST(CameraRig, SolveCommandWritesBothCamerasResults) {
   std::string problem;
   WrittenAndRead(MakeStereo(7), "rig_cmd", &problem);

@@ -1,7 +1,8 @@
 // camera_only against cv::calibrateCamera on the same corners and the same model, timed in one run (issue 14's
 // "camera-only at OpenCV's pace"): a dataset folder's corners (rigcal import bouguet / images ...), the model of
 // configs/camera_only_bouguet.yaml (k3 held, every corner used: OpenCV's default model and estimator) and, beside
-// it, the shipped configs/camera_only.yaml (lens selection and outlier rounds). Prints the median of N runs of
+// it, the shipped configs/camera_only.yaml (lens selection, warp and target-point selections, outlier rounds; solved as
+// `rigcal solve` solves it, SolveStaticCameras). Prints the median of N runs of
 // each and the ratio rigcal / OpenCV; asserts nothing (scripts/bench --camera-only DATASET...).
 //   bench_camera_only PROBLEM_YAML [RUNS]
 #include <opencv2/calib3d.hpp>
@@ -16,6 +17,7 @@
 #include "rigcal/core/error.h"
 #include "rigcal/io/dataset.h"
 #include "rigcal/io/result.h"
+#include "rigcal/solver/camera_rig.h"
 #include "rigcal/solver/static_problems.h"
 
 namespace {
@@ -71,7 +73,7 @@ int main(int argc, char** argv) {
         fx_cv = K.at<double>(0, 0);
       }));
       t_same.push_back(Seconds([&] { fx_rc = rigcal::SolveStatic(d, same).Find("camera.fx")->value; }));
-      t_shipped.push_back(Seconds([&] { rigcal::SolveStatic(d, shipped); }));
+      t_shipped.push_back(Seconds([&] { rigcal::SolveStaticCameras(d, shipped); }));
     }
     const double mc = Median(t_cv), ms = Median(t_same), mh = Median(t_shipped);
     std::printf("camera_only bench: %s, %zu images, %ld corners, median of %d runs (s)\n", argv[1], obj.size(),

@@ -184,6 +184,14 @@ class Report:
         fd, tmp = tempfile.mkstemp(prefix=".report.html.", dir=self.dir)
         with os.fdopen(fd, "w") as f:
             f.write(doc)
+        # mkstemp and mkdtemp make their file and folder private (0600, 0700): the report gets the modes any other
+        # output of the user's gets (0666 and 0777 less the umask).
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.chmod(final_img, 0o777 & ~mask)
+        for name in os.listdir(final_img):
+            os.chmod(os.path.join(final_img, name), 0o666 & ~mask)
         os.replace(tmp, os.path.join(self.dir, "report.html"))
 
     def abandon(self):

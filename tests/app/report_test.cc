@@ -3,6 +3,7 @@
 // the HTML renders, every image it references exists and decodes (cv::imread), missing inputs are listed, and bad
 // input gives exit status 2 with nothing written.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <sys/wait.h>
@@ -251,6 +252,13 @@ TEST(Report, CameraOnlySolveOfBouguetsCornersDrawsTheResidualPlots) {
   EXPECT_NE(html.find("Board warp chosen by the data: <b>warped"), std::string::npos);
   EXPECT_NE(html.find("+0.234 / +0.027 mm"), std::string::npos);
   EXPECT_NE(html.find("Outlier rejection on: "), std::string::npos);
+  // The report has the modes of the user's other outputs (0666 / 0777 less the umask), not mkstemp's private 0600.
+  const mode_t mask = umask(0);
+  umask(mask);
+  const auto mode = [](const std::string& p) { return static_cast<unsigned>(fs::status(p).permissions()) & 0777u; };
+  EXPECT_EQ(mode(dir + "/cam/report.html"), 0666u & ~static_cast<unsigned>(mask));
+  EXPECT_EQ(mode(dir + "/cam/report"), 0777u & ~static_cast<unsigned>(mask));
+  EXPECT_EQ(mode(dir + "/cam/report/hist_camera.png"), 0666u & ~static_cast<unsigned>(mask));
   fs::remove_all(dir);
 }
 

@@ -66,7 +66,7 @@ struct RigKind {
 struct RigImage {
   int camera = 0;
   int instant = 0;
-  CameraOnlyImage* image = nullptr;  // in its camera's solve alone (sol[camera]); its outlier flags are the rig's
+  const CameraOnlyImage* image = nullptr;
   std::vector<int> ids;
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector2d> uv;
@@ -100,24 +100,9 @@ Eigen::Vector2d CornerError(LensModel lens, const double* intr, const Pose& T_ct
   return Eigen::Vector2d(u[0] - uv.x(), u[1] - uv.y());
 }
 
-// The inlier corners of `im` from its image's outlier flags.
-void SetInliers(RigImage* im) {
-  im->ids.clear();
-  im->points.clear();
-  im->uv.clear();
-  const CameraOnlyImage& src = *im->image;
-  for (size_t j = 0; j < src.points.size(); ++j)
-    if (!src.outlier[j]) {
-      im->ids.push_back(src.ids[j]);
-      im->points.push_back(src.points[j]);
-      im->uv.push_back(src.uv[j]);
-    }
-}
-
-// target_points: a point gets an offset when its corners (all cameras) number at least this: about 40
+// target_points: a point gets an offset when its corners (inliers, all cameras) number at least this: about 40
 // corners determine an offset to a tenth of the corner noise's footprint on the board.
 constexpr int kMinPointCorners = 40;
-constexpr int kMinPointInliers = 8;  // and at least this many of them inliers of the cameras' solves alone
 
 std::string PointName(int id) { return "target.point" + std::to_string(id); }
 
@@ -137,90 +122,18 @@ std::vector<int> RefinablePoints(const Dataset& d, bool hand_eye, const std::vec
            "); the points taken as given";
     return {};
   }
-  // Seen: every corner of the point (stage 1's outliers too: a point far off has many of its corners rejected on
-  // the nominal target, and they come back once it is refined); kept: its inliers, which determine its offset.
-  std::vector<int> count(pts.size(), 0), kept(pts.size(), 0);
-  for (const RigImage& im : ims) {
-    for (int id : im.ids) ++kept[id];
-    for (int id : im.image->ids) ++count[id];
-  }
+  std::vector<int> count(pts.size(), 0);
+  for (const RigImage& im : ims)
+    for (int id : im.ids) ++count[id];
   std::vector<int> ids;
   for (size_t id = 0; id < pts.size(); ++id)
-    if (count[id] >= kMinPointCorners && kept[id] >= kMinPointInliers) ids.push_back(static_cast<int>(id));
+    if (count[id] >= kMinPointCorners) ids.push_back(static_cast<int>(id));
   if (ids.size() < 4) {
     *why = "fewer than 4 of the target's points are seen " + std::to_string(kMinPointCorners) +
            " times or more; the points taken as given";
     return {};
   }
   return ids;
-}
-
-constexpr int kMaxRefinedRounds = 2;
-
-// After the points are refined, every corner of every camera (stage 1's inliers and outliers) is classified again
-// under the refined model, by the rule of each camera's own outlier rounds (outliers: in the configuration;
-// problem/outliers.h): sigma_robust of the camera's corners, each image of >= 8 corners judged against its own
-// scale within [1, 4] times that, an outlier beyond threshold_sigmas of it. A corner rejected because its point was
-// off comes back once the point is refined; an image keeps its classes when the new ones would leave it fewer than
-// 4 inliers. The inliers of `ims` are set anew; returns the round's node (a sequence of one): corners that changed
-// class, and per camera sigma_robust and the outliers now.
-YAML::Node ReclassifyRefined(const StaticConfig& c, const RigKind& kind, const std::vector<LensModel>& lens,
-                             const BoardWarp& extent, bool warped, const std::vector<int>& refine_ids,
-                             const RigState& s, std::vector<RigImage>* ims) {
-  const int n_cam = static_cast<int>(lens.size());
-  std::vector<bool> offset(s.dpt.size(), false);
-  for (int id : refine_ids) offset[id] = true;
-  const double* warp = warped ? s.warp.data() : nullptr;
-  long changed = 0;
-  YAML::Node cams(YAML::NodeType::Sequence);
-  for (int k = 0; k < n_cam; ++k) {
-    std::vector<std::vector<double>> norms(ims->size());
-    std::vector<double> all;
-    for (size_t n = 0; n < ims->size(); ++n) {
-      const RigImage& im = (*ims)[n];
-      if (im.camera != k) continue;
-      const Pose T_ct = CameraTargetOf(kind, s, im);
-      const CameraOnlyImage& src = *im.image;
-      for (size_t j = 0; j < src.points.size(); ++j) {
-        const int id = src.ids[j];
-        norms[n].push_back(CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp,
-                                       offset[id] ? s.dpt[id].data() : nullptr)
-                               .norm());
-        all.push_back(norms[n].back());
-      }
-    }
-    const double sr = RobustSigma2d(all);
-    long rejected = 0;
-    for (size_t n = 0; n < ims->size(); ++n) {
-      RigImage& im = (*ims)[n];
-      if (im.camera != k) continue;
-      const double lim = c.outliers.threshold_sigmas * ImageOutlierScale(c.outliers, sr, norms[n]);
-      std::vector<bool> out(norms[n].size());
-      long inliers = 0, moved = 0;
-      for (size_t j = 0; j < out.size(); ++j) {
-        out[j] = !(norms[n][j] <= lim);
-        inliers += !out[j];
-        moved += out[j] != im.image->outlier[j];
-      }
-      if (inliers >= 4 && moved > 0) {
-        im.image->outlier = out;
-        SetInliers(&im);
-        changed += moved;
-      }
-      for (bool o : im.image->outlier) rejected += o;
-    }
-    YAML::Node n;
-    n["camera"] = k;
-    n["sigma_robust_px"] = sr;
-    n["rejected_count"] = rejected;
-    cams.push_back(n);
-  }
-  YAML::Node round;
-  round["changed"] = changed;
-  round["cameras"] = cams;
-  YAML::Node rounds(YAML::NodeType::Sequence);
-  rounds.push_back(round);
-  return rounds;
 }
 
 // result.yaml target_refinement: the choice and both candidates (BIC as warp_selection:).
@@ -346,7 +259,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   std::vector<int64_t> instant_stamp;
   std::vector<RigImage> ims;
   for (int k = 0; k < n_cam; ++k)
-    for (CameraOnlyImage& im : sol[k].images) {
+    for (const CameraOnlyImage& im : sol[k].images) {
       RigImage ri;
       ri.camera = k;
       ri.image = &im;
@@ -650,22 +563,6 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     if (refined) {  // solved again on `s` (pb_ref points into s_ref), from the refined optimum
       s = s_ref;
       pb = solve_rig(&s, warped, true, &sum);
-      if (c.outliers.enabled) {
-        // Classified again and solved again while corners change class, at most kMaxRefinedRounds times: the
-        // solve always follows the last classification that changed something.
-        YAML::Node rounds(YAML::NodeType::Sequence);
-        for (int round = 1; round <= kMaxRefinedRounds; ++round) {
-          const YAML::Node rd = ReclassifyRefined(c, kind, lens, extent, warped, refine_ids, s, &ims)[0];
-          rounds.push_back(rd);
-          const long changed = rd["changed"].as<long>();
-          if (!c.quiet)
-            std::fprintf(stderr, "solve: outliers under the refined points, round %d: %ld corner(s) changed class\n",
-                         round, changed);
-          if (changed == 0) break;
-          pb = solve_rig(&s, warped, true, &sum);
-        }
-        refinement["outlier_rounds"] = rounds;
-      }
     }
   } else if (!no_refine.empty()) {
     refinement["chosen"] = "nominal";
@@ -788,11 +685,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     n["corner_px_source"] = c.estimate_noise ? "camera k alone (stage 1): sqrt(sum |e|^2 / (2 N - n))"
                                              : "configured";
     if (solo[k].extra["lens_selection"]) n["lens_selection"] = solo[k].extra["lens_selection"];
-    n["outliers"] = solo[k].extra["outliers"];  // the camera's solve alone, on the target as given
-    if (refinement && refinement["outlier_rounds"]) {  // classified again under the refined points (these are used)
-      const YAML::Node rounds = refinement["outlier_rounds"];
-      n["outliers_under_refined_points"] = rounds[rounds.size() - 1]["cameras"][k];
-    }
+    n["outliers"] = solo[k].extra["outliers"];
     cams.push_back(n);
   }
   r.extra["cameras"] = cams;

@@ -224,8 +224,8 @@ std::map<int, Eigen::Vector4d> Offsets(const rigcal::Result& r) {
 // 99.9 % bound; the points as given, the same corners leave T_cam0_cam1 off by several of its sigmas.
 // Each of the 80 board points 0.4 mm (RMS per axis) off its nominal place in the board's plane, without a mean
 // shift, turn or stretch (the refinement's gauge: the data cannot tell those from the board's poses and the rig's
-// scale). `large`: points moved by that much besides (m, by id).
-std::vector<Eigen::Vector2d> GaugeFreeOffsets(const std::map<int, Eigen::Vector2d>& large = {}) {
+// scale).
+std::vector<Eigen::Vector2d> GaugeFreeOffsets() {
   std::mt19937 rng(77);
   std::normal_distribution<double> N(0.0, 4e-4);
   const int n_pts = 80;
@@ -234,7 +234,6 @@ std::vector<Eigen::Vector2d> GaugeFreeOffsets(const std::map<int, Eigen::Vector2
     off[k] = Eigen::Vector2d(N(rng), N(rng));
     nominal[k] = rigcal_test::BentBoardPoint(k, std::array<double, 2>{0.0, 0.0}.data()).head<2>();
   }
-  for (const auto& [id, d] : large) off[id] += d;
   // Project out the gauge: the mean, the turn and the stretch about the points' mean.
   Eigen::Vector2d mean = Eigen::Vector2d::Zero(), mo = Eigen::Vector2d::Zero();
   for (int k = 0; k < n_pts; ++k) {
@@ -392,46 +391,6 @@ TEST(CameraRig, WarpedBoardOfAStereoPairRecoveredWithinItsSigmas) {
 }
 
 // Through the command a user types: result.yaml with camera 1's names, a residual file per camera.
-// Three points about 2 mm off (two pixels at the board's 0.8 m): each camera's solve alone, on the nominal points,
-// rejects some of their corners as outliers; once the points are refined every corner is classified again under
-// the refined model (target_refinement.outlier_rounds) and theirs come back; the three offsets are recovered within
-// 4.5 sigma.
-TEST(CameraRig, CornersOfPointsFarOffComeBackOnceThePointsAreRefined) {
-  const std::map<int, Eigen::Vector2d> large = {{22, {1.6e-3, 0.0}}, {45, {0.0, -1.6e-3}}, {57, {-1.2e-3, 1.2e-3}}};
-  const std::vector<Eigen::Vector2d> off = GaugeFreeOffsets(large);
-  std::string problem;
-  const Dataset d = WrittenAndRead(MakeStereo(12, nullptr, off), "rig_points_far", &problem);
-  rigcal::StaticConfig c = rigcal::LoadStaticConfig(ShippedCameraOnly());
-  c.quiet = true;
-  const rigcal::Result r = rigcal::SolveStaticCameras(d, c);
-  const YAML::Node tr = r.extra["target_refinement"];
-  ASSERT_TRUE(tr && tr["outlier_rounds"]) << "no outlier_rounds under target_refinement";
-  ASSERT_EQ(tr["chosen"].as<std::string>().rfind("refined", 0), 0u);
-  const YAML::Node rounds = tr["outlier_rounds"];
-  std::printf("  %d points refined\n", tr["points_refined"].as<int>());
-  for (int cam = 0; cam < 2; ++cam) {
-    const long before = r.extra["cameras"][cam]["outliers"]["rejected_count"].as<long>();
-    const long after = rounds[rounds.size() - 1]["cameras"][cam]["rejected_count"].as<long>();
-    EXPECT_EQ(r.extra["cameras"][cam]["outliers_under_refined_points"]["rejected_count"].as<long>(), after);
-    std::printf("  camera %d: %ld corners rejected on the nominal points, %ld under the refined ones (%zu rounds)\n",
-                cam, before, after, static_cast<size_t>(rounds.size()));
-    EXPECT_GT(before, 15) << cam;
-    EXPECT_LT(after, 5) << cam;
-  }
-  EXPECT_EQ(rounds[rounds.size() - 1]["changed"].as<long>(), 0);
-  const std::map<int, Eigen::Vector4d> est = Offsets(r);
-  for (const auto& [id, dbig] : large) {
-    ASSERT_EQ(est.count(id), 1u) << id;
-    const Eigen::Vector4d& v = est.at(id);
-    for (int e = 0; e < 2; ++e) {
-      const double z = (v[e] - off[id][e]) / v[2 + e];
-      std::printf("  point %d d%c: %+.4f mm, true %+.4f mm (%+.2f sigma)\n", id, "xy"[e], v[e] * 1e3,
-                  off[id][e] * 1e3, z);
-      EXPECT_LT(std::abs(z), 4.5) << id;
-    }
-  }
-}
-
 // The same through the commands a user types: solve writes the refined points file and the offsets, the report
 // draws the offsets; the refined points file given back as the dataset's points (problem.yaml target type points)
 // is the board as it is: solved again, the points stay as given (BIC) and T_cam0_cam1 is within its sigmas.

@@ -22,15 +22,16 @@ fixed_intrinsics: auto
 # 0.05 deg of EuRoC's (README, Board warp).
 target_warp: auto
 
-# The target's points (several cameras). estimate: each point of a planar target seen 40 times or more gets an offset
-# in the target's plane (m), estimated with everything else; the refined target keeps the nominal one's position,
-# orientation and mean scale (its printed size sets the rig's scale). The refined points are written to
-# target_points_refined.csv (the points file's columns: reusable as problem.yaml's target points_file), their summary
-# in result.yaml target_refinement:. none: the points as given. auto: the refined model against the given one on
-# the same corners by BIC, after the warp's choice. A printed target is rarely right to a tenth of a millimetre: on
-# EuRoC's AprilGrid the tags are about 1 mm smaller than its 88 mm, the corners' RMS falls from 0.31 to 0.21 px and
-# the stereo translation comes from 1.34 to 0.84 mm of EuRoC's (README, Refined target points). One camera: not yet
-# (the points as given, result.yaml target_refinement: says so).
+# The target's points. estimate: each point of a planar target seen 40 times or more (inlier corners, all cameras)
+# gets an offset in the target's plane (m), estimated with everything else; the refined target keeps the nominal
+# one's position, orientation and mean scale (its printed size sets the rig's scale). The refined points are written
+# to target_points_refined.csv (the points file's columns: reusable as problem.yaml's target points_file), the
+# offsets and their sigmas to target_point_offsets.csv, the summary to result.yaml target_refinement:. none: the
+# points as given. auto: the refined model against the given one on the same corners by BIC, after the warp's
+# choice. A printed target is rarely right to a tenth of a millimetre: on EuRoC's AprilGrid every tag's corners sit
+# about 0.5 mm inside its nominal 88 mm square, the corners' RMS falls from 0.31 to 0.21 px and the stereo
+# translation comes from 1.34 to 0.84 mm of EuRoC's (README, Refined target points). With one camera the result is
+# that camera's own solve whenever the points stay as given.
 target_points: auto
 
 # Corner outliers (a bad detection, a corner on the wrong square): after a solve, sigma_robust = median(|e|) /

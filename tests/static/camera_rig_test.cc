@@ -83,6 +83,21 @@ Dataset MakeStereo(unsigned seed, const double* warp = nullptr, std::vector<Eige
   return d;
 }
 
+// The simulated pair's truth by result name: both cameras' intrinsics and T_cam0_cam1 (rotation vector, rad; m).
+std::map<std::string, double> StereoTruth() {
+  std::map<std::string, double> truth;
+  for (int cam = 0; cam < 2; ++cam)
+    for (int k = 0; k < 9; ++k)
+      truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
+          (cam == 0 ? kCam0 : kCam1)[k];
+  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
+  for (int i = 0; i < 3; ++i) {
+    truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
+    truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
+  }
+  return truth;
+}
+
 std::string ShippedCameraOnly() { return std::string(RIGCAL_SOURCE_DIR) + "/configs/camera_only.yaml"; }
 
 // The dataset on disk, read back.
@@ -157,15 +172,7 @@ TEST(CameraRig, StereoPairRecoveredWithinItsSigmasThroughTheShippedConfiguration
     // T_cam0_cam1, with the covariance of result.yaml) within the 99.9 % bound of chi2 with that many degrees of
     // freedom. (30 views at 0.3 px pin T_cam0_cam1 to 0.1-0.4 mm and 0.03-0.07 deg per axis, so the issue's
     // 0.1 mm / 0.01 deg is a figure for the simulated rig's many images, not for this set.)
-    std::map<std::string, double> truth;
-    for (int cam = 0; cam < 2; ++cam)
-      for (int k = 0; k < 9; ++k)
-        truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
-            (cam == 0 ? kCam0 : kCam1)[k];
-    for (int i = 0; i < 3; ++i) {
-      truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
-      truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
-    }
+    const std::map<std::string, double> truth = StereoTruth();
     const int n = static_cast<int>(r.covariance_names.size());
     ASSERT_EQ(n, checked);
     Eigen::VectorXd e(n);
@@ -292,16 +299,7 @@ TEST(CameraRig, RefinedTargetPointsOfAStereoPairRecoveredWithinTheirSigmas) {
   EXPECT_LT(std::sqrt(ss / (2.0 * est.size())), 1.5);  // the sigmas are the errors' size, not far larger
   // The refined file is the points file: each point nominal + its offset.
   ASSERT_EQ(r.files.count("target_points_refined.csv"), 1u);
-  std::map<std::string, double> truth;
-  for (int cam = 0; cam < 2; ++cam)
-    for (int k = 0; k < 9; ++k)
-      truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
-          (cam == 0 ? kCam0 : kCam1)[k];
-  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
-  for (int i = 0; i < 3; ++i) {
-    truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
-    truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
-  }
+  std::map<std::string, double> truth = StereoTruth();
   const auto nees_of = [&](const rigcal::Result& res, double* t_err_sigma) {
     const int n = static_cast<int>(res.covariance_names.size());
     Eigen::VectorXd e(n);
@@ -355,16 +353,7 @@ TEST(CameraRig, WarpedBoardOfAStereoPairRecoveredWithinItsSigmas) {
   c.quiet = true;
   c.estimate_warp = true;
   const rigcal::Result r = rigcal::SolveStaticCameras(d, c);
-  std::map<std::string, double> truth;
-  for (int cam = 0; cam < 2; ++cam)
-    for (int k = 0; k < 9; ++k)
-      truth[rigcal::CameraPrefix(cam) + "camera." + rigcal::IntrinsicName(rigcal::LensModel::kPinholeRadTan, k)] =
-          (cam == 0 ? kCam0 : kCam1)[k];
-  const Eigen::Vector3d rv = kCam0Cam1.RotVec();
-  for (int i = 0; i < 3; ++i) {
-    truth[std::string("T_cam0_cam1.t") + "xyz"[i]] = kCam0Cam1.p[i];
-    truth[std::string("T_cam0_cam1.r") + "xyz"[i]] = rv[i];
-  }
+  std::map<std::string, double> truth = StereoTruth();
   truth["target.warp_x"] = warp[0];
   truth["target.warp_y"] = warp[1];
   const int n = static_cast<int>(r.covariance_names.size());

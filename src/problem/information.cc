@@ -100,19 +100,15 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj, int width
 
 RecordJacobian MakeRecordJacobian(int index,
                                   const std::vector<double>& res,
-                                  const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
-                                  int nc) {
+                                  const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
   RecordJacobian rj;
   rj.record = index;
   rj.res = Eigen::Map<const Eigen::VectorXd>(res.data(), res.size());
-  rj.jc = Eigen::MatrixXd::Zero(res.size(), nc);
   for (const auto& [col, J] : tj) {
-    if (col >= 0) {
-      rj.jc.middleCols(col, J.cols()) = J;
+    if (col >= 0)
       rj.jcb.push_back({col, J});
-    } else {
+    else
       rj.jn.push_back({-col - 1, J});
-    }
   }
   return rj;
 }
@@ -170,7 +166,7 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
                   a->chi2_by_family[family] += chi2;
                   a->rows_by_family[family] += static_cast<long>(res.size());
                   AddRecord(tj, width, a);
-                  if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj, nc));
+                  if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
                 });
   for (int t = 1; t < n; ++t) {
     acc[0].Hcc += acc[t].Hcc;

@@ -264,7 +264,8 @@ void WhiteAndHac(const PoseOnlyConfig& c, const PoseOnlyInit& in, const Problem&
   io.elimination = Elimination::kNone;
   io.threads = 1;
   io.throw_on_failed_evaluation = true;
-  io.visit = [&scores](const RecordJacobian& r) { scores.push_back(r.jc.transpose() * r.res); };
+  const int nc = pb.num_calibration();
+  io.visit = [&scores, nc](const RecordJacobian& r) { scores.push_back(r.DenseJc(nc).transpose() * r.res); };
   const Information info = ComputeInformation(pb, io);
   out->chi2 = info.chi2;
   out->marginal = Marginalise(info.S, pb.table().CalibrationNames(), 1e-14);

@@ -319,7 +319,7 @@ GroupStats VarianceComponents(const Problem& pb, const StaticConfig& c) {
     const Eigen::Matrix<double, 6, 6> cll = hi + hi * h_gl.transpose() * s_inv * h_gl * hi;
     const int m = static_cast<int>(rec[i].res.size());
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, ng + 6);
-    A.leftCols(ng) = rec[i].jc;
+    A.leftCols(ng) = rec[i].DenseJc(ng);
     for (const auto& [col, J] : rec[i].jn) A.middleCols(ng + col - 6 * static_cast<int>(i), J.cols()) = J;
     Eigen::MatrixXd C(ng + 6, ng + 6);
     C << s_inv, cgl, cgl.transpose(), cll;

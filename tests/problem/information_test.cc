@@ -224,7 +224,7 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
   std::vector<Eigen::MatrixXd> Jg(3, Eigen::MatrixXd(0, np));
   o.visit = [&](const RecordJacobian& r) {
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(r.res.size(), np);
-    J.leftCols(nc) = r.jc;
+    J.leftCols(nc) = r.DenseJc(nc);
     for (const auto& [col, Jn] : r.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
     const int g = group(problem.records()[r.record], 0);
     Eigen::MatrixXd& A = Jg[g];
@@ -291,7 +291,7 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(np, np);
   o.visit = [&](const RecordJacobian& rec) {
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rec.res.size(), np);
-    J.leftCols(nc) = rec.jc;
+    J.leftCols(nc) = rec.DenseJc(nc);
     for (const auto& [col, Jn] : rec.jn) J.middleCols(nc + col, Jn.cols()) = Jn;
     H += J.transpose() * J;
     const ResidualRecord& rr = problem.records()[rec.record];

@@ -29,9 +29,14 @@ enum class Elimination { kNone, kBanded, kBlockDiagonal };
 struct RecordJacobian {
   int record = -1;                                  // index into Problem::records()
   Eigen::VectorXd res;                              // m
-  Eigen::MatrixXd jc;                               // m x num_calibration
-  std::vector<std::pair<int, Eigen::MatrixXd>> jcb; // jc's nonzero blocks: (first calibration column, m x free tangent)
+  std::vector<std::pair<int, Eigen::MatrixXd>> jcb; // (first calibration column, m x free tangent) per block
   std::vector<std::pair<int, Eigen::MatrixXd>> jn;  // (first nuisance column, m x free tangent) per block
+  // The calibration Jacobian as one dense m x nc matrix (zero outside jcb's blocks).
+  Eigen::MatrixXd DenseJc(int nc) const {
+    Eigen::MatrixXd jc = Eigen::MatrixXd::Zero(res.size(), nc);
+    for (const auto& [col, J] : jcb) jc.middleCols(col, J.cols()) = J;
+    return jc;
+  }
 };
 
 struct InformationOptions {

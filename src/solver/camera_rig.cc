@@ -6,6 +6,7 @@
 #include <ceres/ceres.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -115,9 +116,7 @@ std::vector<int> RefinablePoints(const Dataset& d, bool hand_eye, const std::vec
     return {};
   }
   BoardWarp extent;
-  bool planar = BoardWarp::Of(pts, &extent);
-  for (const auto& X : pts) planar = planar && X.z() == 0.0;
-  if (!planar) {
+  if (FirstPointOffPlane(pts, 1e-12) >= 0 || !BoardWarp::Of(pts, &extent)) {  // as TargetWarpExtent
     *why = "refined points need a planar target that spans its x and y axes (z = 0 in its frame; " + d.problem_file +
            "); the points taken as given";
     return {};
@@ -143,16 +142,8 @@ YAML::Node RefinementNode(const ModelScore& nominal, const ModelScore& refined, 
   n["criterion"] = selected ? "BIC = chi2 / sigma^2 + parameters * ln(rows) of the joint solve on the same corners, "
                               "sigma^2 = chi2 / (rows - parameters) of the refined model; the lower wins"
                             : "target_points: estimate";
-  const auto cand = [](const ModelScore& k) {
-    YAML::Node e;
-    e["parameters"] = k.parameters;
-    e["rows"] = k.rows;
-    e["rms_whitened"] = std::sqrt(k.ss / static_cast<double>(k.rows));
-    e["bic"] = k.bic;
-    return e;
-  };
-  n["nominal"] = cand(nominal);
-  n["refined"] = cand(refined);
+  n["nominal"] = CandidateNode(nominal, "rms_whitened");
+  n["refined"] = CandidateNode(refined, "rms_whitened");
   n["bic_nominal_minus_refined"] = nominal.bic - refined.bic;
   return n;
 }
@@ -160,12 +151,11 @@ YAML::Node RefinementNode(const ModelScore& nominal, const ModelScore& refined, 
 // The refined target: target_points_refined.csv (the dataset's points file's columns, each refined point moved by
 // its offset, the others as given), target_point_offsets.csv (each refined point's offset and its sigma) and their
 // summary under *node.
-void RefinedPointsOutput(const Dataset& d, const std::vector<int>& ids, const RigState& s, const Marginal& m,
+void RefinedPointsOutput(const Dataset& d, const std::vector<bool>& refined, const RigState& s, const Marginal& m,
                          double scale2, YAML::Node* node, std::map<std::string, std::string>* files) {
   std::map<std::string, int> t;
   for (size_t k = 0; k < m.tangent_names.size(); ++k) t[m.tangent_names[k]] = static_cast<int>(k);
-  std::vector<bool> refined(d.target.points.size(), false);
-  for (int id : ids) refined[id] = true;
+  const int n_refined = static_cast<int>(std::count(refined.begin(), refined.end(), true));
   std::string csv = "#id [],x [m],y [m],z [m]\n";
   std::string off = "#id [],dx [m],dy [m],sigma_dx [m],sigma_dy [m]\n";
   char buf[160];
@@ -192,10 +182,10 @@ void RefinedPointsOutput(const Dataset& d, const std::vector<int>& ids, const Ri
   }
   (*files)["target_points_refined.csv"] = csv;
   (*files)["target_point_offsets.csv"] = off;
-  const double n = static_cast<double>(ids.size());
+  const double n = n_refined;
   YAML::Node& o = *node;
-  o["points_refined"] = static_cast<int>(ids.size());
-  o["points_given"] = static_cast<int>(d.target.points.size() - ids.size());
+  o["points_refined"] = n_refined;
+  o["points_given"] = static_cast<int>(d.target.points.size()) - n_refined;
   o["min_corners_per_point"] = kMinPointCorners;
   o["offset_rms_m"] = std::sqrt(ss / n);
   o["offset_max_m"] = worst;
@@ -358,6 +348,8 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   std::string no_refine;
   if (c.estimate_points) refine_ids = RefinablePoints(d, kind.hand_eye, ims, &no_refine);
   if (!refine_ids.empty() || !no_refine.empty()) s.dpt.assign(d.target.points.size(), {0.0, 0.0});
+  std::vector<bool> point_refined(d.target.points.size(), false);  // by id: in refine_ids
+  for (int id : refine_ids) point_refined[id] = true;
   if (c.estimate_points && !c.select_points && refine_ids.empty())
     throw InputError(c.file, "key target_points", "estimate: " + no_refine);
   if (n_cam == 1 && refine_ids.empty()) {  // one camera, its points as given: its own solve's result
@@ -402,12 +394,10 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     }
     if (warped)
       pb->AddCalibration("target.warp", st->warp.data(), 2, ManifoldKind::kVector, {"target.warp_x", "target.warp_y"});
-    std::vector<bool> offset_of(d.target.points.size(), false);
     if (refined) {
       std::vector<Eigen::Vector3d> gauge_points;
       std::vector<double*> gauge_blocks;
       for (int id : refine_ids) {
-        offset_of[id] = true;
         const std::string pn = PointName(id);
         pb->AddCalibration(pn, st->dpt[id].data(), 2, ManifoldKind::kVector, {pn + ".dx", pn + ".dy"});
         gauge_points.push_back(d.target.points[id]);
@@ -422,47 +412,30 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       double* q0t = st->q[im.instant].data();
       double* p0t = st->p[im.instant].data();
       double* intr = st->intr[im.camera].data();
-      if (refined) {  // one block per corner: those of refined points with their offset, the others as an image
-        std::vector<Eigen::Vector3d> pts;
-        std::vector<Eigen::Vector2d> uvs;
-        for (size_t j = 0; j < im.points.size(); ++j) {
-          if (!offset_of[im.ids[j]]) {
-            pts.push_back(im.points[j]);
-            uvs.push_back(im.uv[j]);
-            continue;
-          }
-          RefinedCorner rc{lens[im.camera], im.points[j], im.uv[j], 1.0 / sigma, c.loss, extent};
-          std::vector<double*> blocks = {q0t, p0t};
-          if (im.camera > 0) {
-            blocks.push_back(st->q_0k[im.camera].data());
-            blocks.push_back(st->p_0k[im.camera].data());
-          }
-          blocks.push_back(intr);
-          if (warped) blocks.push_back(st->warp.data());
-          blocks.push_back(st->dpt[im.ids[j]].data());
-          pb->AddResidual(RefinedCornerResidual::Create(rc, im.camera > 0, warped), blocks, Family::kCorners, idx);
+      // The image's corners in one residual block; with refined points, those of each refined point in a block of
+      // their own with its offset (RefinedCornerResidual), the others in the image's block.
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<Eigen::Vector2d> uvs;
+      for (size_t j = 0; j < im.points.size(); ++j) {
+        if (!(refined && point_refined[im.ids[j]])) {
+          pts.push_back(im.points[j]);
+          uvs.push_back(im.uv[j]);
+          continue;
         }
-        if (pts.empty()) continue;
-        TargetCorners tc = MakeTargetCorners(lens[im.camera], std::move(pts), std::move(uvs), sigma, c.loss);
-        tc.extent = extent;
-        if (im.camera == 0 && warped)
-          pb->AddResidual(WarpedBoardPoseResidual::Create(std::move(tc)), {q0t, p0t, intr, st->warp.data()},
-                          Family::kCorners, idx);
-        else if (warped)
-          pb->AddResidual(WarpedRigBoardPoseResidual::Create(std::move(tc)),
-                          {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()},
-                          Family::kCorners, idx);
-        else if (im.camera == 0)
-          pb->AddResidual(BoardPoseResidual::Create(lens[0], tc.points, tc.uv, sigma, c.loss), {q0t, p0t, intr},
-                          Family::kCorners, idx);
-        else
-          pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], tc.points, tc.uv, sigma, c.loss),
-                          {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr},
-                          Family::kCorners, idx);
-        continue;
+        RefinedCorner rc{lens[im.camera], im.points[j], im.uv[j], 1.0 / sigma, c.loss, extent};
+        std::vector<double*> blocks = {q0t, p0t};
+        if (im.camera > 0) {
+          blocks.push_back(st->q_0k[im.camera].data());
+          blocks.push_back(st->p_0k[im.camera].data());
+        }
+        blocks.push_back(intr);
+        if (warped) blocks.push_back(st->warp.data());
+        blocks.push_back(st->dpt[im.ids[j]].data());
+        pb->AddResidual(RefinedCornerResidual::Create(rc, im.camera > 0, warped), blocks, Family::kCorners, idx);
       }
+      if (pts.empty()) continue;
       if (kind.hand_eye) {
-        TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
+        TargetCorners tc = MakeTargetCorners(lens[im.camera], std::move(pts), std::move(uvs), sigma, c.loss);
         tc.extent = extent;
         RigStationResidual::Layout layout;
         layout.station_variable = kind.stations_estimated;
@@ -476,7 +449,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
             RigStationResidual::Create(std::move(tc), kind.rig.Station(kind.station[im.instant]), layout), blocks,
             Family::kCorners, idx);
       } else if (warped) {
-        TargetCorners tc = MakeTargetCorners(lens[im.camera], im.points, im.uv, sigma, c.loss);
+        TargetCorners tc = MakeTargetCorners(lens[im.camera], std::move(pts), std::move(uvs), sigma, c.loss);
         tc.extent = extent;
         if (im.camera == 0)
           pb->AddResidual(WarpedBoardPoseResidual::Create(std::move(tc)), {q0t, p0t, intr, st->warp.data()},
@@ -486,10 +459,10 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
                           {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr, st->warp.data()},
                           Family::kCorners, idx);
       } else if (im.camera == 0) {
-        pb->AddResidual(BoardPoseResidual::Create(lens[0], im.points, im.uv, sigma, c.loss), {q0t, p0t, intr},
-                        Family::kCorners, idx);
+        pb->AddResidual(BoardPoseResidual::Create(lens[0], std::move(pts), std::move(uvs), sigma, c.loss),
+                        {q0t, p0t, intr}, Family::kCorners, idx);
       } else {
-        pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], im.points, im.uv, sigma, c.loss),
+        pb->AddResidual(RigBoardPoseResidual::Create(lens[im.camera], std::move(pts), std::move(uvs), sigma, c.loss),
                         {q0t, p0t, st->q_0k[im.camera].data(), st->p_0k[im.camera].data(), intr},
                         Family::kCorners, idx);
       }
@@ -574,9 +547,8 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   }
   const int iterations = static_cast<int>(sum.iterations.size()) - 1;
   const double* warp = warped ? s.warp.data() : nullptr;
-  std::vector<bool> offset_used(d.target.points.size(), false);
-  if (refined)
-    for (int id : refine_ids) offset_used[id] = true;
+  // Point id's offset in the solution (null: the point as given).
+  const auto offset_of = [&](int id) { return refined && point_refined[id] ? s.dpt[id].data() : nullptr; };
 
   // ---- covariance and result ----
   const double t_cov0 = WallSeconds();
@@ -632,7 +604,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
   if (correlation) r.extra["time_correlation"] = correlation;
   if (warp_selection) r.extra["warp_selection"] = warp_selection;
   if (refinement) {
-    if (refined) RefinedPointsOutput(d, refine_ids, s, m, scale2, &refinement, &r.files);
+    if (refined) RefinedPointsOutput(d, point_refined, s, m, scale2, &refinement, &r.files);
     r.extra["target_refinement"] = refinement;
   }
   r.variance_factor = vf;
@@ -649,7 +621,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
     const CameraOnlyImage& src = *im.image;
     for (size_t j = 0; j < src.points.size(); ++j) {
       const Eigen::Vector2d e = CornerError(lens[k], s.intr[k].data(), T_ct, src.points[j], src.uv[j], extent, warp,
-                                            offset_used[src.ids[j]] ? s.dpt[src.ids[j]].data() : nullptr);
+                                            offset_of(src.ids[j]));
       if (!std::isfinite(e.x())) continue;
       std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f,%d\n", static_cast<long long>(src.stamp_ns),
                     src.ids[j], src.uv[j].x(), src.uv[j].y(), e.x(), e.y(), src.outlier[j] ? 1 : 0);
@@ -698,8 +670,7 @@ Result SolveCameraRig(const Dataset& d, const StaticConfig& c, std::string* resi
       double ss_i = 0;
       for (size_t j = 0; j < im.points.size(); ++j)
         ss_i += CornerError(lens[0], s.intr[0].data(), T_ct, im.points[j], im.uv[j], extent, warp,
-                            offset_used[im.ids[j]] ? s.dpt[im.ids[j]].data() : nullptr)
-                    .squaredNorm();
+                            offset_of(im.ids[j])).squaredNorm();
       YAML::Node n;
       n["stamp_ns"] = im.image->stamp_ns;
       n["corners"] = static_cast<int>(im.points.size());

@@ -651,16 +651,6 @@ void ScorePixelsByBic(const StaticInput& in, const StaticConfig* const cfgs[2], 
   ScoreByBic(k);
 }
 
-// A candidate's parameters, rows, RMS and BIC for result.yaml.
-YAML::Node CandidateNode(const ModelScore& k, const char* rms_key) {
-  YAML::Node e;
-  e["parameters"] = k.parameters;
-  e["rows"] = k.rows;
-  e[rms_key] = std::sqrt(k.ss / static_cast<double>(k.rows));
-  e["bic"] = k.bic;
-  return e;
-}
-
 // The lens selection's result.yaml node.
 YAML::Node LensSelectionNode(const std::string& entry, const ModelScore& held, const ModelScore& free,
                              bool chose_free) {
@@ -989,6 +979,15 @@ bool TargetWarpExtent(const Dataset& d, const StaticConfig& c, BoardWarp* w, std
   if (!c.select_warp) throw InputError(c.file, "key target_warp", "estimate: " + reason);
   if (why) *why = reason + "; the target taken as given (target_warp: auto)";
   return false;
+}
+
+YAML::Node CandidateNode(const ModelScore& k, const char* rms_key) {
+  YAML::Node e;
+  e["parameters"] = k.parameters;
+  e["rows"] = k.rows;
+  e[rms_key] = std::sqrt(k.ss / static_cast<double>(k.rows));
+  e["bic"] = k.bic;
+  return e;
 }
 
 YAML::Node WarpNotApplicableNode(const std::string& why) {

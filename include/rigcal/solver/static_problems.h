@@ -164,6 +164,8 @@ struct ModelScore {
 // BIC of both candidates (k[0] the smaller model, k[1] the larger): ss / sigma^2 + parameters * ln(rows),
 // sigma^2 = ss / (rows - parameters) of the larger.
 void ScoreByBic(ModelScore k[2]);
+// A candidate's parameters, rows, RMS (under `rms_key`) and BIC for result.yaml's selection nodes.
+YAML::Node CandidateNode(const ModelScore& k, const char* rms_key);
 // result.yaml warp_selection: (camera_only with one camera or several, hand_eye): the choice, the criterion, each
 // candidate's parameters, rows, RMS (under `rms_key`: rms_px for pixel errors, rms_whitened for whitened ones) and
 // BIC, the warped model's warp (m) and bic_flat_minus_warped.

@@ -307,6 +307,19 @@ def residual_section(rep, res):
           % fmt(res.get("variance_factor"), 4))
 
 
+def candidates_table(rep, selection, first_header, candidates):
+    """A model selection's candidates (result.yaml lens_selection:, warp_selection:, target_refinement:; each
+    candidate as CandidateNode writes it: parameters, rows, rms_px or rms_whitened, bic) as one table;
+    `candidates`: (key in `selection`, label) pairs."""
+    rows, whitened = [], False
+    for key, label in candidates:
+        c = selection.get(key) or {}
+        whitened = whitened or "rms_whitened" in c
+        rms = c.get("rms_whitened", c.get("rms_px"))
+        rows.append([label, str(c.get("parameters")), str(c.get("rows")), fmt(rms, 5), fmt(c.get("bic"), 7)])
+    rep.table([first_header, "parameters", "rows", "RMS (whitened)" if whitened else "RMS [px]", "BIC"], rows)
+
+
 def lens_and_outliers_section(rep, res):
     """camera_only / hand_eye: the lens model the data chose (result.yaml lens_selection:) and the outlier rounds
     (outliers:)."""
@@ -317,12 +330,8 @@ def lens_and_outliers_section(rep, res):
     if isinstance(ls, dict):
         rep.p("Lens model chosen by the data: <b>%s</b> (%s)." % (html.escape(str(ls.get("chosen"))),
                                                                   html.escape(str(ls.get("criterion")))))
-        rows = []
-        for key in ("held", "free"):
-            c = ls.get(key) or {}
-            rows.append(["%s %s" % (ls.get("entry"), "held at 0" if key == "held" else "free"),
-                         str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5), fmt(c.get("bic"), 7)])
-        rep.table(["model", "parameters", "rows", "RMS [px]", "BIC"], rows)
+        candidates_table(rep, ls, "model", [("held", "%s held at 0" % ls.get("entry")),
+                                            ("free", "%s free" % ls.get("entry"))])
     if isinstance(ws, dict) and ws.get("reason"):
         rep.p("Board warp not applicable (target taken as given): %s." % html.escape(str(ws.get("reason"))))
     elif isinstance(ws, dict):
@@ -331,12 +340,7 @@ def lens_and_outliers_section(rep, res):
               "target.warp_y: z = w_x (1 - x_r^2) + w_y (1 - y_r^2) over the target)." % (
                   html.escape(str(ws.get("chosen"))), html.escape(str(ws.get("criterion"))),
                   " / ".join("%+.3f" % (1e3 * float(x)) for x in w)))
-        rows = []
-        for key in ("flat", "warped"):
-            c = ws.get(key) or {}
-            rows.append([key, str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_px"), 5),
-                         fmt(c.get("bic"), 7)])
-        rep.table(["target", "parameters", "rows", "RMS [px]", "BIC"], rows)
+        candidates_table(rep, ws, "target", [("flat", "flat"), ("warped", "warped")])
     if isinstance(ol, dict):
         sig = ol.get("sigma_robust_px") or []
         rep.p("Outlier rejection %s: %s of %s corners rejected (%.3f %%) beyond %s robust sigmas, %s rounds; "
@@ -362,12 +366,7 @@ def target_refinement_section(rep, res, folder):
         return
     rep.p("Target points chosen by the data: <b>%s</b> (%s)." % (html.escape(str(tr.get("chosen"))),
                                                                html.escape(str(tr.get("criterion")))))
-    rows = []
-    for key in ("nominal", "refined"):
-        c = tr.get(key) or {}
-        rows.append([key, str(c.get("parameters")), str(c.get("rows")), fmt(c.get("rms_whitened"), 5),
-                     fmt(c.get("bic"), 7)])
-    rep.table(["points", "parameters", "rows", "RMS (whitened)", "BIC"], rows)
+    candidates_table(rep, tr, "points", [("nominal", "nominal"), ("refined", "refined")])
     off_path = os.path.join(folder, "target_point_offsets.csv")
     pts_path = os.path.join(folder, "target_points_refined.csv")
     if not str(tr.get("chosen", "")).startswith("refined") or not os.path.isfile(off_path) \

@@ -398,6 +398,9 @@ TEST(CameraRig, RefinedPointsThroughTheCommandsReportedAndReusableAsTheTarget) {
   std::ifstream html(out + "/report.html");
   const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
   EXPECT_NE(page.find("Target points chosen by the data: <b>refined"), std::string::npos);
+  // The rig's selections score whitened residuals (rms_whitened): their tables show them, not a missing RMS [px].
+  EXPECT_NE(page.find("<th>target</th><th>parameters</th><th>rows</th><th>RMS (whitened)</th>"), std::string::npos);
+  EXPECT_NE(page.find("<th>points</th><th>parameters</th><th>rows</th><th>RMS (whitened)</th>"), std::string::npos);
   // The refined file as the dataset's target.
   std::ifstream in(out + "/target_points_refined.csv");
   std::string line;

@@ -35,10 +35,12 @@ Eigen::MatrixXd TangentJacobian(
 
 namespace {
 
-// One thread's partial sums: H_cc, H_cn and the lower band of H_nn (band[col * width + (row - col)]).
+// One thread's partial sums: H_cc, H_cn, the lower band of H_nn (band[col * width + (row - col)]) and the gradient
+// J^T r (calibration part gc, nuisance part gn).
 struct Accumulator {
   Eigen::MatrixXd Hcc, Hcn;
   std::vector<double> band;
+  Eigen::VectorXd gc, gn;
   double chi2 = 0;
   long m = 0;
   std::map<Family, double> chi2_by_family;
@@ -49,50 +51,116 @@ int BandWidth(const InformationOptions& o) {
   return o.elimination == Elimination::kBanded ? o.band : o.elimination == Elimination::kBlockDiagonal ? o.block : 0;
 }
 
+// A thread's reusable buffers for RecordTangents and AddRecord (a record evaluation allocates nothing once they have
+// grown to the largest record).
+struct RecordScratch {
+  std::vector<double> jac;
+  std::vector<double*> ptrs;
+  Eigen::MatrixXd J, G;  // AddRecord: the record's tangent Jacobian, all blocks side by side, and J^T J
+  Eigen::VectorXd g;
+  std::vector<int> code;  // AddRecord: the column code of each column of J (>= 0 calibration, -(c + 1) nuisance)
+};
+
+// The tangent Jacobian of one block into *out (TangentJacobian without its allocations).
+void TangentInto(const double* x,
+                 const double* ja,
+                 int m,
+                 int ambient,
+                 ManifoldKind manifold,
+                 const ParamBlock& blk,
+                 Eigen::MatrixXd* out) {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const RowMajor> Ja(ja, m, ambient);
+  if (blk.fixed.empty()) {
+    if (manifold == ManifoldKind::kQuaternion) {
+      Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
+      LeftQuaternionManifold().PlusJacobian(x, P.data());
+      out->resize(m, 3);
+      out->noalias() = Ja * P;
+    } else {
+      *out = Ja;
+    }
+    return;
+  }
+  *out = TangentJacobian(x, ja, m, ambient, manifold, blk.FreeEntries());
+}
+
 // The tangent Jacobians of one record: (column, m x free) for calibration blocks (column >= 0) and nuisance
 // blocks (encoded as -(column + 1)); constant blocks are left out. False when Ceres cannot evaluate it.
 bool RecordTangents(const BlockTable& table,
                     const ResidualRecord& r,
                     std::vector<double>* res,
-                    std::vector<std::pair<int, Eigen::MatrixXd>>* tj) {
+                    std::vector<std::pair<int, Eigen::MatrixXd>>* tj,
+                    RecordScratch* s) {
   const int m = r.cost->num_residuals();
   res->resize(m);
   const auto& sizes = r.cost->parameter_block_sizes();
-  std::vector<std::vector<double>> jac(sizes.size());
-  std::vector<double*> ptrs(sizes.size());
+  size_t total = 0;
+  for (int sz : sizes) total += static_cast<size_t>(m) * sz;
+  if (s->jac.size() < total) s->jac.resize(total);
+  s->ptrs.resize(sizes.size());
+  total = 0;
   for (size_t b = 0; b < sizes.size(); ++b) {
-    jac[b].resize(static_cast<size_t>(m) * sizes[b]);
-    ptrs[b] = jac[b].data();
+    s->ptrs[b] = s->jac.data() + total;
+    total += static_cast<size_t>(m) * sizes[b];
   }
-  if (!r.cost->Evaluate(r.params.data(), res->data(), ptrs.data())) return false;
-  tj->clear();
+  if (!r.cost->Evaluate(r.params.data(), res->data(), s->ptrs.data())) return false;
+  size_t k = 0;
   for (size_t b = 0; b < sizes.size(); ++b) {
     const ParamBlock* blk = table.Find(r.params[b]);
     if (!blk || blk->offset < 0) continue;
-    Eigen::MatrixXd Jt = TangentJacobian(r.params[b], jac[b].data(), m, sizes[b], blk->manifold, blk->FreeEntries());
-    tj->push_back({blk->role == BlockRole::kCalibration ? blk->offset : -(blk->offset + 1), std::move(Jt)});
+    if (tj->size() <= k) tj->resize(k + 1);
+    auto& slot = (*tj)[k++];
+    slot.first = blk->role == BlockRole::kCalibration ? blk->offset : -(blk->offset + 1);
+    TangentInto(r.params[b], s->ptrs[b], m, sizes[b], blk->manifold, *blk, &slot.second);
   }
+  tj->resize(k);
   return true;
 }
 
-void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj, int width, Accumulator* a) {
-  for (size_t x = 0; x < tj.size(); ++x) {
-    for (size_t y = 0; y < tj.size(); ++y) {
-      const int cx = tj[x].first, cy = tj[y].first;
-      const Eigen::MatrixXd blockH = tj[x].second.transpose() * tj[y].second;
+// Adds one record's J^T J and J^T r: the blocks' Jacobians side by side as one m x K matrix J, G = J^T J by one
+// product, then each entry of G's lower triangle to its place (H_cc both triangles, H_cn, the band's lower part).
+void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
+               const std::vector<double>& res,
+               int width,
+               Accumulator* a,
+               RecordScratch* s) {
+  if (tj.empty()) return;
+  const int m = static_cast<int>(res.size());
+  int K = 0;
+  for (const auto& b : tj) K += static_cast<int>(b.second.cols());
+  s->J.resize(m, K);
+  s->code.resize(K);
+  int at = 0;
+  for (const auto& [c, Jb] : tj) {
+    s->J.middleCols(at, Jb.cols()) = Jb;
+    for (int j = 0; j < Jb.cols(); ++j) s->code[at + j] = c >= 0 ? c + j : c - j;
+    at += static_cast<int>(Jb.cols());
+  }
+  s->G.resize(K, K);
+  s->G.triangularView<Eigen::Lower>() = s->J.transpose() * s->J;
+  s->g.noalias() = s->J.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), m);
+  for (int x = 0; x < K; ++x) {
+    const int cx = s->code[x];
+    if (cx >= 0)
+      a->gc[cx] += s->g[x];
+    else
+      a->gn[-cx - 1] += s->g[x];
+    for (int y = 0; y <= x; ++y) {
+      const double v = s->G(x, y);
+      const int cy = s->code[y];
       if (cx >= 0 && cy >= 0) {
-        a->Hcc.block(cx, cy, blockH.rows(), blockH.cols()) += blockH;
-      } else if (cx >= 0 && cy < 0) {
-        a->Hcn.block(cx, -cy - 1, blockH.rows(), blockH.cols()) += blockH;
-      } else if (cx < 0 && cy < 0) {
+        a->Hcc(cx, cy) += v;
+        if (x != y) a->Hcc(cy, cx) += v;
+      } else if (cx >= 0) {
+        a->Hcn(cx, -cy - 1) += v;
+      } else if (cy >= 0) {
+        a->Hcn(cy, -cx - 1) += v;
+      } else {
         const int rx = -cx - 1, ry = -cy - 1;
-        for (int i = 0; i < blockH.rows(); ++i)
-          for (int j = 0; j < blockH.cols(); ++j) {
-            const int row = rx + i, col = ry + j;
-            if (row < col) continue;
-            if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
-            a->band[static_cast<size_t>(col) * width + (row - col)] += blockH(i, j);
-          }
+        const int row = std::max(rx, ry), col = std::min(rx, ry);
+        if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
+        a->band[static_cast<size_t>(col) * width + (row - col)] += v;
       }
     }
   }
@@ -124,9 +192,10 @@ void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const Reco
     try {
       std::vector<double> res;
       std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+      RecordScratch scratch;
       const auto& recs = p.records();
       for (size_t ri = t; ri < recs.size(); ri += n) {
-        if (!RecordTangents(p.table(), recs[ri], &res, &tj)) {
+        if (!RecordTangents(p.table(), recs[ri], &res, &tj, &scratch)) {
           if (throw_on_fail)
             throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
           continue;
@@ -149,10 +218,13 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   const int n = o.visit ? 1 : std::max(1, o.threads);
   const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
   std::vector<Accumulator> acc(n);
+  std::vector<RecordScratch> scratch(n);
   for (Accumulator& a : acc) {
     a.Hcc = Eigen::MatrixXd::Zero(nc, nc);
     a.Hcn = Eigen::MatrixXd::Zero(nc, nn);
     a.band.assign(static_cast<size_t>(nn) * width, 0.0);
+    a.gc = Eigen::VectorXd::Zero(nc);
+    a.gn = Eigen::VectorXd::Zero(nn);
   }
   ForEachRecord(p, n, o.throw_on_failed_evaluation,
                 [&](int t, int ri, const std::vector<double>& res,
@@ -165,12 +237,14 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
                   a->m += static_cast<long>(res.size());
                   a->chi2_by_family[family] += chi2;
                   a->rows_by_family[family] += static_cast<long>(res.size());
-                  AddRecord(tj, width, a);
+                  AddRecord(tj, res, width, a, &scratch[t]);
                   if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
                 });
   for (int t = 1; t < n; ++t) {
     acc[0].Hcc += acc[t].Hcc;
     acc[0].Hcn += acc[t].Hcn;
+    acc[0].gc += acc[t].gc;
+    acc[0].gn += acc[t].gn;
     for (size_t i = 0; i < acc[0].band.size(); ++i) acc[0].band[i] += acc[t].band[i];
     acc[0].chi2 += acc[t].chi2;
     acc[0].m += acc[t].m;

@@ -15,6 +15,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(glog REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(LAPACK REQUIRED)  # banded Cholesky (dpbtrf, dtbtrs) of the joint solver, problem/lm.cc
 
 # Where the read-only real data sets live (tests skip when absent).
 set(RIGCAL_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared real data sets")

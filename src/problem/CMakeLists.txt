@@ -5,11 +5,12 @@ rigcal_add_module(problem
     convergence.cc
     covariance_widening.cc
     information.cc
+    lm.cc
     observability.cc
     outliers.cc
     problem.cc
     result_builder.cc
     selection.cc
     time_correlation.cc
-  PUBLIC rigcal::io rigcal::core Ceres::ceres cholmod)
+  PUBLIC rigcal::io rigcal::core Ceres::ceres cholmod LAPACK::LAPACK)
 target_include_directories(rigcal_problem PRIVATE /usr/include/suitesparse)

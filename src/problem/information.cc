@@ -35,17 +35,7 @@ Eigen::MatrixXd TangentJacobian(
 
 namespace {
 
-// One thread's partial sums: H_cc, H_cn, the lower band of H_nn (band[col * width + (row - col)]) and the gradient
-// J^T r (calibration part gc, nuisance part gn).
-struct Accumulator {
-  Eigen::MatrixXd Hcc, Hcn;
-  std::vector<double> band;
-  Eigen::VectorXd gc, gn;
-  double chi2 = 0;
-  long m = 0;
-  std::map<Family, double> chi2_by_family;
-  std::map<Family, long> rows_by_family;
-};
+using Accumulator = NormalEquations;
 
 int BandWidth(const InformationOptions& o) {
   return o.elimination == Elimination::kBanded ? o.band : o.elimination == Elimination::kBlockDiagonal ? o.block : 0;
@@ -339,6 +329,22 @@ void EnsureFactored(InformationCache* c, int nn, int width) {
 }
 
 }  // namespace
+
+NormalEquations ComputeNormalEquations(const Problem& p, const InformationOptions& o) {
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  return Accumulate(p, oa);
+}
+
+void CacheNormalEquations(const Problem& p, const InformationOptions& o, NormalEquations eq) {
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  auto c = std::make_shared<InformationCache>();
+  c->key = CacheKey(p, oa);
+  c->A = std::move(eq);
+  std::lock_guard<std::mutex> lock(p.information_mutex());
+  p.information_cache() = std::move(c);
+}
 
 Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   const int nc = p.num_calibration(), nn = p.num_nuisance();

@@ -150,6 +150,7 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
   if (auto s = root.GetOptionalMap("solver")) {
     ReadSolverKeys(*s, &c);
     c.max_segment_rounds = s->GetInt("max_segment_rounds", c.max_segment_rounds);
+    c.engine = s->GetEnum("engine", {"banded", "ceres"}, c.engine);
     c.warm_trust_region = s->GetDouble("warm_trust_region", c.warm_trust_region);
     if (!(c.warm_trust_region >= 1.0 && c.warm_trust_region <= 1e16))
       s->Fail("warm_trust_region", "must be in [1, 1e16] (Levenberg-Marquardt's first trust-region radius)");

@@ -21,6 +21,7 @@
 #include "rigcal/models/imu_model.h"
 #include "rigcal/problem/convergence.h"
 #include "rigcal/problem/covariance_widening.h"
+#include "rigcal/problem/lm.h"
 #include "rigcal/problem/time_correlation.h"
 #include "rigcal/problem/observability.h"
 #include "rigcal/problem/result_builder.h"
@@ -516,6 +517,21 @@ void RecordSolve(JointRun* r, const ceres::Solver::Summary& sum, int round, bool
   r->round_log.push_back(rl);
 }
 
+// One solve of a joint problem by solver.engine: rigcal's Levenberg-Marquardt on the banded-plus-arrow normal
+// equations (problem/lm.h, the default) or Ceres's SPARSE_NORMAL_CHOLESKY (the reference).
+void RunSolver(const JointConfig& c, const ceres::Solver::Options& so, Problem* problem,
+               ceres::Solver::Summary* sum) {
+  if (c.engine == "ceres") {
+    ceres::Solve(so, &problem->ceres(), sum);
+    return;
+  }
+  InformationOptions io;
+  io.elimination = Elimination::kBanded;
+  io.band = 48;
+  io.threads = c.threads;
+  SolveBandedLm(so, io, problem, sum);
+}
+
 bool AnyRobustLoss(const JointConfig& c) {
   for (const RobustLoss* l : {&c.camera_loss, &c.gyro_loss, &c.accel_loss, &c.robot_loss})
     if (l->type != LossType::kNone) return true;
@@ -554,7 +570,7 @@ bool PresolveWithoutLosses(JointRun* r, const ceres::Solver::Options& base) {
     ceres::Solver::Options so = base;
     ProgressCallback cb(c.quiet);
     so.callbacks.push_back(&cb);
-    ceres::Solve(so, &jp.problem().ceres(), &sum);
+    RunSolver(c, so, &jp.problem(), &sum);
   }
   RecordSolve(r, sum, 0, true);
   ThrowIfInterrupted("the solve without the robust losses");
@@ -599,7 +615,7 @@ void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
     if (!c.quiet)
       std::fprintf(stderr, "solve: round %d: %d residual blocks, %d calibration parameters, %d trajectory parameters\n",
                    round, problem.NumResidualBlocks(), r->jp->num_calib_tangent(), 6 * r->s.spline.num_knots());
-    ceres::Solve(so, &problem, &r->summary);
+    RunSolver(c, so, &r->jp->problem(), &r->summary);
     RecordSolve(r, r->summary, round, false);
     ThrowOnFailure(r->summary);
     const int changed = r->jp->SegmentChanges();

@@ -61,6 +61,25 @@ struct InformationOptions {
   Factor redundancy_factor = Factor::kAuto;
 };
 
+// The normal equations at the problem's current values: H = J^T J as H_cc (num_calibration^2, both triangles), H_cn
+// (num_calibration x num_nuisance) and the lower band of H_nn (band[col * width + (row - col)], width =
+// InformationOptions' band or block), and the gradient g = J^T r (gc, gn), r the whitened residuals (robust losses
+// inside the functors); chi2 = r^T r. The one accumulation under the information and the solver of lm.h.
+struct NormalEquations {
+  Eigen::MatrixXd Hcc, Hcn;
+  std::vector<double> band;
+  Eigen::VectorXd gc, gn;
+  double chi2 = 0;
+  long m = 0;
+  std::map<Family, double> chi2_by_family;
+  std::map<Family, long> rows_by_family;
+};
+NormalEquations ComputeNormalEquations(const Problem& problem, const InformationOptions& options);
+// Hands normal equations computed at the problem's current values to the information cache (Problem::
+// information_cache), so that the information, the redundancies and the binned scores at these values reuse them
+// (the solver's last accumulation, lm.h).
+void CacheNormalEquations(const Problem& problem, const InformationOptions& options, NormalEquations equations);
+
 struct Information {
   Eigen::MatrixXd S;       // num_calibration x num_calibration, symmetrised
   double chi2 = 0;         // sum of squared whitened (robust) residuals

@@ -81,6 +81,9 @@ struct JointConfig {
   // 1e4. solver.loss_free_start_ratio: a cold start whose measurements' sum of squares exceeds this multiple of their
   // robust cost is first solved without the losses (0 turns it off). README, Speed.
   double warm_trust_region = 1e8;
+  // solver.engine: "banded", rigcal's Levenberg-Marquardt on the banded-plus-arrow normal equations (problem/lm.h),
+  // or "ceres", Ceres's SPARSE_NORMAL_CHOLESKY (the reference; the same iteration, J^T J formed by Ceres).
+  std::string engine = "banded";
   double loss_free_start_ratio = 3.0;
   // solver.intermediate_function_tolerance: the relative cost change at which a solve stops when the noise's
   // estimation (variance components) follows it; the final solve goes on to function_tolerance.

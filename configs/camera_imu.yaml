@@ -83,6 +83,9 @@ solver:
   gradient_tolerance: 1.0e-12
   parameter_tolerance: 1.0e-10
   max_segment_rounds: 4
+  # banded: rigcal's Levenberg-Marquardt on the banded-plus-arrow normal equations (README, Speed; Ceres's iteration
+  # and stopping rules, every record's J^T J on every thread); ceres: Ceres's SPARSE_NORMAL_CHOLESKY, the reference
+  engine: banded
   # Speed (README, Speed): a solve that starts at a solution (after the variance components or the time-correlation
   # check changed the noise) starts Levenberg-Marquardt's trust region here (Ceres's 1e4 damps steps already in
   # Gauss-Newton's reach); a solve the noise's estimation follows stops at intermediate_function_tolerance (the final

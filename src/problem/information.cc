@@ -48,7 +48,7 @@ struct RecordScratch {
   std::vector<double*> ptrs;
   Eigen::MatrixXd J, G;  // AddRecord: the record's tangent Jacobian, all blocks side by side, and J^T J
   Eigen::VectorXd g;
-  std::vector<int> code;  // AddRecord: the column code of each column of J (>= 0 calibration, -(c + 1) nuisance)
+  std::vector<int> order, at;  // AddRecord: the blocks in J's order, and each one's first column in J
 };
 
 // The tangent Jacobian of one block into *out (TangentJacobian without its allocations).
@@ -108,8 +108,11 @@ bool RecordTangents(const BlockTable& table,
   return true;
 }
 
-// Adds one record's J^T J and J^T r: the blocks' Jacobians side by side as one m x K matrix J, G = J^T J by one
-// product, then each entry of G's lower triangle to its place (H_cc both triangles, H_cn, the band's lower part).
+// Adds one record's J^T J and J^T r: its blocks' Jacobians side by side as one m x K matrix J, the calibration
+// blocks first and the nuisance blocks after them in column order, G = J^T J by one product, then G block by block
+// to its place: H_cc (both triangles) and H_cn by block additions, the nuisance part column by column into the band
+// (one contiguous addition per column when the record's nuisance columns are contiguous, as a spline's four knots
+// are).
 void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
                const std::vector<double>& res,
                int width,
@@ -117,41 +120,75 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
                RecordScratch* s) {
   if (tj.empty()) return;
   const int m = static_cast<int>(res.size());
+  // Order: calibration blocks, then nuisance blocks by column.
+  s->order.clear();
+  for (size_t b = 0; b < tj.size(); ++b)
+    if (tj[b].first >= 0) s->order.push_back(static_cast<int>(b));
+  const size_t n_cal = s->order.size();
+  for (size_t b = 0; b < tj.size(); ++b)
+    if (tj[b].first < 0) s->order.push_back(static_cast<int>(b));
+  std::sort(s->order.begin() + n_cal, s->order.end(),
+            [&](int x, int y) { return -tj[x].first < -tj[y].first; });
   int K = 0;
   for (const auto& b : tj) K += static_cast<int>(b.second.cols());
   s->J.resize(m, K);
-  s->code.resize(K);
-  int at = 0;
-  for (const auto& [c, Jb] : tj) {
+  s->at.resize(tj.size());
+  int at = 0, Kc = 0;
+  bool contiguous = true;
+  int next_n = -1;
+  for (size_t k = 0; k < s->order.size(); ++k) {
+    const auto& [c, Jb] = tj[s->order[k]];
     s->J.middleCols(at, Jb.cols()) = Jb;
-    for (int j = 0; j < Jb.cols(); ++j) s->code[at + j] = c >= 0 ? c + j : c - j;
+    s->at[k] = at;
+    if (c >= 0) {
+      Kc += static_cast<int>(Jb.cols());
+    } else {
+      if (next_n >= 0 && -c - 1 != next_n) contiguous = false;
+      next_n = -c - 1 + static_cast<int>(Jb.cols());
+    }
     at += static_cast<int>(Jb.cols());
   }
   s->G.resize(K, K);
-  s->G.triangularView<Eigen::Lower>() = s->J.transpose() * s->J;
+  s->G.noalias() = s->J.transpose() * s->J;
   s->g.noalias() = s->J.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), m);
-  for (int x = 0; x < K; ++x) {
-    const int cx = s->code[x];
-    if (cx >= 0)
-      a->gc[cx] += s->g[x];
-    else
-      a->gn[-cx - 1] += s->g[x];
-    for (int y = 0; y <= x; ++y) {
-      const double v = s->G(x, y);
-      const int cy = s->code[y];
-      if (cx >= 0 && cy >= 0) {
-        a->Hcc(cx, cy) += v;
-        if (x != y) a->Hcc(cy, cx) += v;
-      } else if (cx >= 0) {
-        a->Hcn(cx, -cy - 1) += v;
-      } else if (cy >= 0) {
-        a->Hcn(cy, -cx - 1) += v;
-      } else {
-        const int rx = -cx - 1, ry = -cy - 1;
-        const int row = std::max(rx, ry), col = std::min(rx, ry);
-        if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
-        a->band[static_cast<size_t>(col) * width + (row - col)] += v;
-      }
+  const int Kn = K - Kc;
+  for (size_t x = 0; x < n_cal; ++x) {
+    const auto& [cx, Jx] = tj[s->order[x]];
+    const int ax = s->at[x], kx = static_cast<int>(Jx.cols());
+    a->gc.segment(cx, kx) += s->g.segment(ax, kx);
+    for (size_t y = 0; y < n_cal; ++y) {
+      const auto& [cy, Jy] = tj[s->order[y]];
+      a->Hcc.block(cx, cy, kx, Jy.cols()) += s->G.block(ax, s->at[y], kx, Jy.cols());
+    }
+    for (size_t y = n_cal; y < s->order.size(); ++y) {
+      const auto& [cy, Jy] = tj[s->order[y]];
+      a->Hcn.block(cx, -cy - 1, kx, Jy.cols()) += s->G.block(ax, s->at[y], kx, Jy.cols());
+    }
+  }
+  if (Kn == 0) return;
+  const int n0 = -tj[s->order[n_cal]].first - 1;
+  if (contiguous) {
+    if (Kn > width) throw SolveError("information: a residual spans nuisance columns beyond the band");
+    a->gn.segment(n0, Kn) += s->g.tail(Kn);
+    for (int col = 0; col < Kn; ++col)
+      Eigen::Map<Eigen::VectorXd>(a->band.data() + static_cast<size_t>(n0 + col) * width, Kn - col) +=
+          s->G.col(Kc + col).segment(Kc + col, Kn - col);
+    return;
+  }
+  for (size_t x = n_cal; x < s->order.size(); ++x) {
+    const auto& [cx, Jx] = tj[s->order[x]];
+    const int rx = -cx - 1, ax = s->at[x];
+    a->gn.segment(rx, Jx.cols()) += s->g.segment(ax, Jx.cols());
+    for (size_t y = n_cal; y <= x; ++y) {
+      const auto& [cy, Jy] = tj[s->order[y]];
+      const int ry = -cy - 1, ay = s->at[y];
+      for (int i = 0; i < Jx.cols(); ++i)
+        for (int j = 0; j < Jy.cols(); ++j) {
+          const int row = rx + i, col = ry + j;
+          if (row < col) continue;
+          if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
+          a->band[static_cast<size_t>(col) * width + (row - col)] += s->G(ax + i, ay + j);
+        }
     }
   }
 }
@@ -204,22 +241,34 @@ void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const Reco
     if (f) std::rethrow_exception(f);
 }
 
-Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
+// Sets an accumulator to zero at the problem's sizes, keeping its storage when the sizes are the same (a solver's
+// passes reuse theirs: a fresh H_cn of EuRoC's 447 x 43 k columns is 154 MB of page faults and zeroing per thread).
+void Reset(Accumulator* a, int nc, int nn, int width) {
+  a->Hcc.setZero(nc, nc);
+  a->Hcn.setZero(nc, nn);
+  a->band.assign(static_cast<size_t>(nn) * width, 0.0);
+  a->gc.setZero(nc);
+  a->gn.setZero(nn);
+  a->chi2 = 0;
+  a->m = 0;
+  a->chi2_by_family.clear();
+  a->rows_by_family.clear();
+}
+
+// One pass over the records into *out (thread 0's sums) and *spare (the other threads'), then reduced into *out.
+void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* out, std::vector<Accumulator>* spare) {
   const int n = o.visit ? 1 : std::max(1, o.threads);
   const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
-  std::vector<Accumulator> acc(n);
+  if (static_cast<int>(spare->size()) < n - 1) spare->resize(n - 1);
+  std::vector<Accumulator*> acc(n);
+  acc[0] = out;
+  for (int t = 1; t < n; ++t) acc[t] = &(*spare)[t - 1];
   std::vector<RecordScratch> scratch(n);
-  for (Accumulator& a : acc) {
-    a.Hcc = Eigen::MatrixXd::Zero(nc, nc);
-    a.Hcn = Eigen::MatrixXd::Zero(nc, nn);
-    a.band.assign(static_cast<size_t>(nn) * width, 0.0);
-    a.gc = Eigen::VectorXd::Zero(nc);
-    a.gn = Eigen::VectorXd::Zero(nn);
-  }
+  for (Accumulator* a : acc) Reset(a, nc, nn, width);
   ForEachRecord(p, n, o.throw_on_failed_evaluation,
                 [&](int t, int ri, const std::vector<double>& res,
                     const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
-                  Accumulator* a = &acc[t];
+                  Accumulator* a = acc[t];
                   double chi2 = 0;
                   for (double v : res) chi2 += v * v;
                   const Family family = p.records()[ri].family;
@@ -231,17 +280,24 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
                   if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
                 });
   for (int t = 1; t < n; ++t) {
-    acc[0].Hcc += acc[t].Hcc;
-    acc[0].Hcn += acc[t].Hcn;
-    acc[0].gc += acc[t].gc;
-    acc[0].gn += acc[t].gn;
-    for (size_t i = 0; i < acc[0].band.size(); ++i) acc[0].band[i] += acc[t].band[i];
-    acc[0].chi2 += acc[t].chi2;
-    acc[0].m += acc[t].m;
-    for (const auto& [f, v] : acc[t].chi2_by_family) acc[0].chi2_by_family[f] += v;
-    for (const auto& [f, v] : acc[t].rows_by_family) acc[0].rows_by_family[f] += v;
+    const Accumulator& b = *acc[t];
+    out->Hcc += b.Hcc;
+    out->Hcn += b.Hcn;
+    out->gc += b.gc;
+    out->gn += b.gn;
+    for (size_t i = 0; i < out->band.size(); ++i) out->band[i] += b.band[i];
+    out->chi2 += b.chi2;
+    out->m += b.m;
+    for (const auto& [f, v] : b.chi2_by_family) out->chi2_by_family[f] += v;
+    for (const auto& [f, v] : b.rows_by_family) out->rows_by_family[f] += v;
   }
-  return std::move(acc[0]);
+}
+
+Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
+  Accumulator out;
+  std::vector<Accumulator> spare;
+  AccumulateInto(p, o, &out, &spare);
+  return out;
 }
 
 // CHOLMOD's supernodal LL^T: the band of H_nn (FactorBand) and the whole H (SharesByFullFactor).
@@ -336,6 +392,15 @@ NormalEquations ComputeNormalEquations(const Problem& p, const InformationOption
   return Accumulate(p, oa);
 }
 
+void ComputeNormalEquations(const Problem& p,
+                            const InformationOptions& o,
+                            NormalEquations* out,
+                            std::vector<NormalEquations>* spare) {
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  AccumulateInto(p, oa, out, spare);
+}
+
 void CacheNormalEquations(const Problem& p, const InformationOptions& o, NormalEquations eq) {
   InformationOptions oa = o;
   oa.visit = nullptr;
@@ -344,6 +409,18 @@ void CacheNormalEquations(const Problem& p, const InformationOptions& o, NormalE
   c->A = std::move(eq);
   std::lock_guard<std::mutex> lock(p.information_mutex());
   p.information_cache() = std::move(c);
+}
+
+bool TakeCachedNormalEquations(const Problem& p, const InformationOptions& o, NormalEquations* out) {
+  InformationOptions oa = o;
+  oa.visit = nullptr;
+  const std::vector<double> key = CacheKey(p, oa);
+  std::lock_guard<std::mutex> lock(p.information_mutex());
+  std::shared_ptr<InformationCache>& slot = p.information_cache();
+  if (!slot || slot->key != key) return false;
+  *out = std::move(slot->A);
+  slot.reset();
+  return true;
 }
 
 Information ComputeInformation(const Problem& p, const InformationOptions& o) {

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -204,7 +206,8 @@ bool EvaluateCost(const Problem& p, int threads, double* cost) {
 void SolveBandedLm(const ceres::Solver::Options& so,
                    const InformationOptions& information,
                    Problem* problem,
-                   ceres::Solver::Summary* summary) {
+                   ceres::Solver::Summary* summary,
+                   LmLinear linear) {
   const double t_start = WallSeconds();
   *summary = ceres::Solver::Summary();
   Problem& p = *problem;
@@ -274,13 +277,15 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   };
 
   double jac_s = 0, res_s = 0, lin_s = 0;
+  NormalEquations eq;
+  std::vector<NormalEquations> spare;  // the other threads' sums, kept between passes
   auto normal = [&]() {
-    NormalEquations eq = ComputeNormalEquations(p, io);
+    ComputeNormalEquations(p, io, &eq, &spare);
     if (eq.m != rows || !std::isfinite(eq.chi2) || !eq.Hcc.allFinite() || !eq.gc.allFinite() || !eq.gn.allFinite())
       throw SolveError("lm: a residual could not be evaluated with its Jacobian at the current point");
-    return eq;
+    return true;
   };
-  NormalEquations eq = timed(&jac_s, normal);
+  if (!TakeCachedNormalEquations(p, io, &eq) || eq.m != rows) timed(&jac_s, normal);
   double cost = 0.5 * eq.chi2;
   Eigen::VectorXd g(n);
   g << eq.gc, eq.gn;
@@ -289,11 +294,11 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   // knots, each of them local in time): the whole matrix by CHOLMOD, whose ordering keeps a local column local.
   std::unique_ptr<BandedArrow> arrow;
   std::unique_ptr<WholeMatrix> whole;
-  if (nc <= 2 * width || nn == 0)
+  if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && (nc <= 2 * width || nn == 0)))
     arrow = std::make_unique<BandedArrow>(nc, nn, width);
   else
     whole = std::make_unique<WholeMatrix>(p, width);
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
   bool analysed = false;
   double radius = so.initial_trust_region_radius, decrease = 2.0;
   int invalid_in_a_row = 0;
@@ -359,7 +364,7 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   ceres::IterationSummary it0;
   it0.iteration = 0;
   it0.cost = cost;
-  it0.step_is_valid = it0.step_is_successful = false;
+  it0.step_is_valid = it0.step_is_successful = true;  // as Ceres reports the start
   if (!finalize(it0, t_start)) return;
   for (int iteration = 1;; ++iteration) {
     const double t_iter = WallSeconds();
@@ -378,11 +383,17 @@ void SolveBandedLm(const ceres::Solver::Options& so,
       if (arrow) return arrow->Solve(eq, d, g, so.num_threads, &delta);
       whole->Fill(eq, d);
       const auto H = whole->View();
+      const double t0 = WallSeconds();
       if (!analysed) {
         chol.analyzePattern(H);
         analysed = true;
       }
+      const double t1 = WallSeconds();
       chol.factorize(H);
+      if (std::getenv("LMDBG"))
+        std::fprintf(stderr, "lm: analyse %.3f s, factor %.3f s, nnz(H) %ld, lnz %.0f, flops %.3g, ordering %d\n",
+                     t1 - t0, WallSeconds() - t1, static_cast<long>(H.nonZeros()), chol.cholmod().lnz,
+                     chol.cholmod().fl, chol.cholmod().selected);
       if (chol.info() != Eigen::Success) return false;
       delta = -chol.solve(g);
       return chol.info() == Eigen::Success && delta.allFinite();
@@ -391,14 +402,20 @@ void SolveBandedLm(const ceres::Solver::Options& so,
     if (valid) {
       it.step_norm = delta.norm();
       model_change = -0.5 * g.dot(delta) + 0.5 * delta.dot(d.cwiseProduct(delta));
+      valid = model_change > 0;  // Ceres: a step the model says does not decrease the cost is invalid
+    }
+    if (valid) {
       save(&x_saved);
       step(delta);
-      valid = timed(&res_s, [&]() { return EvaluateCost(p, so.num_threads, &candidate); }) && model_change > 0;
-      if (!valid) restore(x_saved);
+      // A trial point where a residual cannot be evaluated (or is not finite) costs the largest double, as in
+      // Ceres: the step is valid and rejected.
+      if (!timed(&res_s, [&]() { return EvaluateCost(p, so.num_threads, &candidate); }))
+        candidate = std::numeric_limits<double>::max();
     }
     it.step_is_valid = valid;
     if (!valid) {
-      // Ceres's HandleInvalidStep: the radius shrinks as after a rejected step.
+      // Ceres's HandleInvalidStep (the linear solve failed or the model does not decrease): the radius shrinks as
+      // after a rejected step.
       if (++invalid_in_a_row >= so.max_num_consecutive_invalid_steps) {
         char msg[160];
         std::snprintf(msg, sizeof msg, "Number of consecutive invalid steps more than %d",
@@ -441,7 +458,7 @@ void SolveBandedLm(const ceres::Solver::Options& so,
       radius = std::min(so.max_trust_region_radius,
                         radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * it.relative_decrease - 1.0, 3)));
       decrease = 2.0;
-      eq = timed(&jac_s, normal);
+      timed(&jac_s, normal);
       g << eq.gc, eq.gn;
     } else {
       restore(x_saved);

@@ -489,10 +489,11 @@ void HoldAtStart(JointRun* r) {
   }
   for (const Hold& h : list) r->holds.Add(h);
   // Nothing held: the probe is the problem the first solve would build (the same data, noise, state and no hold
-  // priors); SolveRounds takes it instead of building it again. Its information cache is dropped (the solve moves
-  // the values; the memory is better spent there).
+  // priors); SolveRounds takes it instead of building it again. Its information cache stays: the solve's first
+  // iteration starts from those normal equations (problem/lm.h). Ceres's engine drops it (its memory is better spent
+  // on Ceres's Jacobian).
   if (probe && r->holds.list().empty()) {
-    probe->problem().information_cache().reset();
+    if (c.engine == "ceres") probe->problem().information_cache().reset();
     r->jp = std::move(probe);
     r->jp_unsolved = true;
   }

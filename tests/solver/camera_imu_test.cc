@@ -138,6 +138,30 @@ TEST(CameraImu, TheSolvesSpeedUpsMoveNoEstimate) {
   std::printf("camera_imu sim: %d iterations with the speed-ups, %d without\n", it_fast, it_plain);
 }
 
+// The engines of solver.engine on a camera-IMU rig with the shipped configuration: rigcal's Levenberg-Marquardt and
+// Ceres's give every estimate within 1e-5 of its sigma and every sigma within 1e-5, in the same iterations.
+TEST(CameraImu, TheBandedEngineTakesCeresStepsToTheSameSolution) {
+  const Sim sim = CameraImuSim(14, 0.002, true);
+  JointConfig c = LoadJointConfig(kCameraImu);
+  c.quiet = true;
+  c.knot_spacing = 0.04;
+  ASSERT_EQ(c.engine, "banded");
+  const JointOutput a = SolveJoint(sim.out.dataset, c);
+  c.engine = "ceres";
+  const JointOutput b = SolveJoint(sim.out.dataset, c);
+  int compared = 0;
+  for (const Estimate& e : b.result.estimates) {
+    if (!e.sigma) continue;
+    const Estimate* f = a.result.Find(e.name);
+    ASSERT_TRUE(f && f->sigma) << e.name;
+    EXPECT_LT(std::abs(f->value - e.value), 1e-5 * *e.sigma) << e.name;
+    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-5) << e.name;
+    ++compared;
+  }
+  EXPECT_GT(compared, 20);
+  EXPECT_EQ(a.result.solver["iterations"].as<int>(), b.result.solver["iterations"].as<int>());
+}
+
 TEST(CameraImu, TheDatasetsNominalIntrinsicsAreHeldByDefault) {
   // configs/camera_imu.yaml (dataset_intrinsics: fixed) on a dataset that carries nominal intrinsics (as the
   // EuRoC import writes them): the result holds exactly those, status fixed, and says where they came from.

@@ -58,6 +58,11 @@ TEST(JointConfigSolver, SpeedKeysDefaultsValuesAndBadValues) {
   EXPECT_DOUBLE_EQ(d.warm_trust_region, 1e8);
   EXPECT_DOUBLE_EQ(d.loss_free_start_ratio, 3.0);
   EXPECT_DOUBLE_EQ(d.intermediate_function_tolerance, 1e-6);
+  EXPECT_EQ(d.engine, "banded");
+  EXPECT_EQ(LoadJointConfig(Write("solver:\n  engine: ceres\n")).engine, "ceres");
+  const std::string bad_engine = Error("solver:\n  engine: gauss\n");
+  EXPECT_NE(bad_engine.find("engine"), std::string::npos) << bad_engine;
+  EXPECT_NE(bad_engine.find("line 3"), std::string::npos) << bad_engine;
   const JointConfig c = LoadJointConfig(Write(
       "solver:\n  warm_trust_region: 1.0e4\n  loss_free_start_ratio: 0\n  intermediate_function_tolerance: 1.0e-8\n"));
   EXPECT_DOUBLE_EQ(c.warm_trust_region, 1e4);

@@ -106,6 +106,31 @@ TEST(JointSolver, RecoversTheTruthOfATinySeedExperimentWithinItsSigmas) {
   for (const char* n : {"T_cam_imu.tx", "T_cam_imu.ty", "T_cam_imu.tz"}) EXPECT_LT(std::abs(err.at(n)), 5e-3) << n;
 }
 
+// The two engines of solver.engine on one tiny seed experiment (51 calibration columns: the banded arrow): rigcal's
+// Levenberg-Marquardt (problem/lm.h, the default) and Ceres's SPARSE_NORMAL_CHOLESKY take the same steps, so every
+// estimate agrees within 1e-6 of its sigma and every sigma within 1e-6, in the same number of iterations.
+TEST(JointSolver, TheBandedEngineTakesCeresStepsToTheSameSolution) {
+  const SimOutput sim = Simulate(TinyConfig(8));
+  JointConfig c = QuietConfig();
+  ASSERT_EQ(c.engine, "banded");
+  const JointOutput a = SolveJoint(sim.dataset, c);
+  c.engine = "ceres";
+  const JointOutput b = SolveJoint(sim.dataset, c);
+  int compared = 0;
+  for (const Estimate& e : b.result.estimates) {
+    if (!e.sigma) continue;
+    const Estimate* f = a.result.Find(e.name);
+    ASSERT_TRUE(f && f->sigma) << e.name;
+    EXPECT_LT(std::abs(f->value - e.value), 1e-6 * *e.sigma) << e.name;
+    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-6) << e.name;
+    ++compared;
+  }
+  EXPECT_GE(compared, 50);
+  EXPECT_EQ(a.result.solver["iterations"].as<int>(), b.result.solver["iterations"].as<int>());
+  EXPECT_NEAR(a.result.solver["final_cost"].as<double>(), b.result.solver["final_cost"].as<double>(),
+              1e-9 * b.result.solver["final_cost"].as<double>());
+}
+
 // Seed 70 of `montecarlo configs/sim/seed_protocol_tiny.yaml` (white noise): the per-parameter check widens two
 // sigmas by chance (T_tool_cam.ry, T_base_target.rx, q just above 1 + 3 se). When their rows and columns of C were
 // scaled, the NEES was 140.8 (the principal point against the camera's rotation, a combination the data pin down,

@@ -75,10 +75,19 @@ struct NormalEquations {
   std::map<Family, long> rows_by_family;
 };
 NormalEquations ComputeNormalEquations(const Problem& problem, const InformationOptions& options);
+// The same into *out, reusing its storage and that of *spare (the other threads' partial sums) when the sizes are
+// unchanged: a solver's passes allocate nothing after the first.
+void ComputeNormalEquations(const Problem& problem,
+                            const InformationOptions& options,
+                            NormalEquations* out,
+                            std::vector<NormalEquations>* spare);
 // Hands normal equations computed at the problem's current values to the information cache (Problem::
 // information_cache), so that the information, the redundancies and the binned scores at these values reuse them
 // (the solver's last accumulation, lm.h).
 void CacheNormalEquations(const Problem& problem, const InformationOptions& options, NormalEquations equations);
+// The cached normal equations moved out to *out (the cache emptied) when they were computed at the problem's
+// current values under these options (the observability check's, for the solve that starts there); else false.
+bool TakeCachedNormalEquations(const Problem& problem, const InformationOptions& options, NormalEquations* out);
 
 struct Information {
   Eigen::MatrixXd S;       // num_calibration x num_calibration, symmetrised

@@ -15,8 +15,9 @@
 // factor *= 2; stop (CONVERGENCE) when |cost change| <= function_tolerance x cost, when |delta| <=
 // parameter_tolerance x (|x| + parameter_tolerance), when max|g| <= gradient_tolerance or the radius falls below
 // min_trust_region_radius; NO_CONVERGENCE after max_num_iterations; USER_FAILURE / USER_SUCCESS from a callback.
-// A step at which a residual cannot be evaluated, is not finite or H + D does not factor is rejected as invalid
-// (radius reduced); FAILURE after max_num_consecutive_invalid_steps of them. Cost = 1/2 r^T r, as Ceres's.
+// A trial point where a residual cannot be evaluated or is not finite is rejected (its cost the largest double); a
+// step where H + D does not factor or the model predicts no decrease is invalid (the radius shrinks alike); FAILURE
+// after max_num_consecutive_invalid_steps invalid steps in a row. Cost = 1/2 r^T r, as Ceres's.
 //
 // Read from `options`: max_num_iterations, max_solver_time_in_seconds, num_threads, function_tolerance,
 // gradient_tolerance, parameter_tolerance, initial_trust_region_radius, max_trust_region_radius,
@@ -40,9 +41,14 @@
 
 namespace rigcal {
 
+// The linear solve: kAuto takes the banded arrow up to 2 x band calibration columns, CHOLMOD on the whole matrix
+// above (the two give the same step to rounding; tests/problem/lm_test.cc runs both).
+enum class LmLinear { kAuto, kBandedArrow, kWhole };
+
 void SolveBandedLm(const ceres::Solver::Options& options,
                    const InformationOptions& information,
                    Problem* problem,
-                   ceres::Solver::Summary* summary);
+                   ceres::Solver::Summary* summary,
+                   LmLinear linear = LmLinear::kAuto);
 
 }  // namespace rigcal

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -298,6 +297,8 @@ void SolveBandedLm(const ceres::Solver::Options& so,
     arrow = std::make_unique<BandedArrow>(nc, nn, width);
   else
     whole = std::make_unique<WholeMatrix>(p, width);
+  // Simplicial: the whole matrix's supernodes are small (EuRoC imu_april: 0.27 s a factorisation against the
+  // supernodal 0.54 s, 0.62 GFLOP).
   Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
   bool analysed = false;
   double radius = so.initial_trust_region_radius, decrease = 2.0;
@@ -383,17 +384,11 @@ void SolveBandedLm(const ceres::Solver::Options& so,
       if (arrow) return arrow->Solve(eq, d, g, so.num_threads, &delta);
       whole->Fill(eq, d);
       const auto H = whole->View();
-      const double t0 = WallSeconds();
       if (!analysed) {
         chol.analyzePattern(H);
         analysed = true;
       }
-      const double t1 = WallSeconds();
       chol.factorize(H);
-      if (std::getenv("LMDBG"))
-        std::fprintf(stderr, "lm: analyse %.3f s, factor %.3f s, nnz(H) %ld, lnz %.0f, flops %.3g, ordering %d\n",
-                     t1 - t0, WallSeconds() - t1, static_cast<long>(H.nonZeros()), chol.cholmod().lnz,
-                     chol.cholmod().fl, chol.cholmod().selected);
       if (chol.info() != Eigen::Success) return false;
       delta = -chol.solve(g);
       return chol.info() == Eigen::Success && delta.allFinite();

@@ -1102,6 +1102,7 @@ YAML::Node SolverNode(const JointRun& r) {
   const ceres::Problem& problem = r.jp->problem().ceres();
   YAML::Node solver;
   solver["iterations"] = r.total_iterations;
+  solver["engine"] = r.c.engine;
   solver["rounds"] = r.round_log;
   solver["termination"] = ceres::TerminationTypeToString(summary.termination_type);
   solver["message"] = summary.message;
@@ -1132,11 +1133,13 @@ YAML::Node SolverNode(const JointRun& r) {
   ceres_total["residual_evaluation_s"] = r.ceres_residual_s;
   ceres_total["linear_solver_s"] = r.ceres_linear_s;
   ceres_total["other_s"] = r.ceres_other_s;
-  times["ceres_all_solves"] = ceres_total;
+  times["minimizer_all_solves"] = ceres_total;
   times["note"] =
       "phases: exclusive wall and CPU (all threads) seconds; every solve counts as solve, whichever phase asked for "
       "it (variance components and the time-correlation check solve again when they change the noise); results "
-      "ends before result.yaml is written; ceres_all_solves: Ceres's own split summed over every solve";
+      "ends before result.yaml is written; minimizer_all_solves: the minimiser's own split summed over every solve "
+      "(solver.engine banded: Jacobians = the passes that evaluate the Jacobians and accumulate J^T J, linear "
+      "solver = the factorisations and solves; ceres: Ceres's Summary times)";
   solver["times"] = times;
   const std::string noise_source = r.c.estimate_variance ? "sigma from the noise estimated by variance components"
                                                            : "sigma from the configured noise";

@@ -133,6 +133,39 @@ TEST(BiasWalkSolve, RecoversASimulatedRandomWalkWithinItsSigmaBand) {
   EXPECT_GT(checked, 30);
 }
 
+// Bias knots make many calibration columns (about 300 here, each local in time): the banded engine factors the whole
+// matrix by CHOLMOD (problem/lm.h). It takes Ceres's steps: every estimate and every bias knot within 1e-6 of its
+// sigma, every sigma within 1e-6, in the same number of iterations.
+TEST(BiasWalkSolve, TheBandedEngineWithManyCalibrationColumnsTakesCeresSteps) {
+  const SimOutput sim = Simulate(Tiny(6, 2e-4, 3e-3));
+  JointConfig c = Shipped();
+  ASSERT_EQ(c.engine, "banded");
+  const JointOutput a = SolveJoint(sim.dataset, c);
+  c.engine = "ceres";
+  const JointOutput b = SolveJoint(sim.dataset, c);
+  ASSERT_GT(a.result.solver["calibration_parameters"].as<int>(), 2 * 48);  // the whole-matrix factorisation
+  int compared = 0;
+  for (const Estimate& e : b.result.estimates) {
+    if (!e.sigma) continue;
+    const Estimate* f = a.result.Find(e.name);
+    ASSERT_TRUE(f && f->sigma) << e.name;
+    EXPECT_LT(std::abs(f->value - e.value), 1e-6 * *e.sigma) << e.name;
+    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-6) << e.name;
+    ++compared;
+  }
+  EXPECT_GT(compared, 30);
+  const std::vector<Knot> ka = ReadKnots(a.result.files.at(kImuBiasFile)), kb = ReadKnots(b.result.files.at(kImuBiasFile));
+  ASSERT_EQ(ka.size(), kb.size());
+  ASSERT_GE(ka.size(), 20u);
+  for (size_t i = 0; i < ka.size(); ++i)
+    for (int a6 = 0; a6 < 6; ++a6) {
+      const int v = a6 < 3 ? a6 : a6 + 3, sd = a6 < 3 ? a6 + 3 : a6 + 6;
+      EXPECT_LT(std::abs(ka[i].v[v] - kb[i].v[v]), 1e-6 * kb[i].v[sd]) << "knot " << i << " axis " << a6;
+      EXPECT_NEAR(ka[i].v[sd] / kb[i].v[sd], 1.0, 1e-6) << "knot " << i << " axis " << a6;
+    }
+  EXPECT_EQ(a.result.solver["iterations"].as<int>(), b.result.solver["iterations"].as<int>());
+}
+
 TEST(BiasWalkSolve, WithoutAWalkTheBiasesStayConstantAndTheNoiseFactorsNearOne) {
   const SimOutput sim = Simulate(Tiny(6, 0.0, 0.0));
   const JointOutput out = SolveJoint(sim.dataset, Shipped());

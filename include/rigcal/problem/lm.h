@@ -4,9 +4,11 @@
 // Ceres's SPARSE_NORMAL_CHOLESKY forms J (2.2 M rows on the seed experiment) and J^T J cell by cell on one thread
 // every iteration; that product was half of each iteration. Here each iteration is one pass over the records on
 // every thread (information.h's ComputeNormalEquations: each record's J^T J by one product, into H_cc, H_cn and the
-// band of H_nn, and g = J^T r; J is never stored), one CHOLMOD factorisation of the whole H + D (calibration and
-// trajectory columns in one sparse matrix, its pattern analysed once per solve) and one pass of the costs alone at
-// the trial point.
+// band of H_nn, and g = J^T r; J is never stored), one factorisation of H + D and one pass of the costs alone at
+// the trial point. The factorisation (LmLinear below): the banded arrow (the band by LAPACK's banded Cholesky, the
+// calibration columns by their Schur complement; the seed experiment's 65 k band and 51 calibration columns), or,
+// with many calibration columns (EuRoC's bias knots, each local in time), CHOLMOD on the whole matrix, its pattern
+// analysed once per solve.
 //
 // The iteration is Ceres's Levenberg-Marquardt (TrustRegionMinimizer with LevenbergMarquardtStrategy, Jacobi
 // scaling): solve (H + D) delta = -g with D = diag(clamp(s_i^2 H_ii, min_lm_diagonal, max_lm_diagonal) / s_i^2) /

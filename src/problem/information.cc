@@ -12,6 +12,7 @@
 #include <random>
 #include <thread>
 
+#include "band_cholesky.h"
 #include "rigcal/core/error.h"
 
 namespace rigcal {
@@ -300,7 +301,7 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   return out;
 }
 
-// CHOLMOD's supernodal LL^T: the band of H_nn (FactorBand) and the whole H (SharesByFullFactor).
+// CHOLMOD's supernodal LL^T of the whole H (SharesByFullFactor).
 using SparseLlt = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
 // The accumulator's lower band of H_nn as triplets at row and column offset `at` (zeros left out).
@@ -310,21 +311,6 @@ void AppendBandTriplets(const Accumulator& A, int nn, int width, int at, std::ve
       const double v = A.band[static_cast<size_t>(col) * width + off];
       if (v != 0.0) trip->emplace_back(at + col + off, at + col, v);
     }
-}
-
-// The banded H_nn of the accumulator factored by CHOLMOD into *chol, and X = H_nn^-1 H_nc (nn x nc).
-Eigen::MatrixXd FactorBand(const Accumulator& A, int nn, int width, SparseLlt* chol) {
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(nn) * width);
-  AppendBandTriplets(A, nn, width, 0, &trip);
-  Eigen::SparseMatrix<double> Hnn(nn, nn);
-  Hnn.setFromTriplets(trip.begin(), trip.end());
-  chol->compute(Hnn);
-  if (chol->info() != Eigen::Success)
-    throw SolveError(
-        "covariance: the trajectory's information matrix is not positive definite "
-        "(a stretch of the trajectory without measurements?)");
-  return chol->solve(Eigen::MatrixXd(A.Hcn.transpose()));
 }
 
 // The diagonal block at column c0 of the band (block x block, symmetric).
@@ -356,8 +342,11 @@ std::vector<double> CacheKey(const Problem& p, const InformationOptions& o) {
 struct InformationCache {
   std::vector<double> key;
   Accumulator A;
-  std::unique_ptr<SparseLlt> chol;  // kBanded with nuisance columns, once factored
-  Eigen::MatrixXd X;                 // H_nn^-1 H_nc
+  // kBanded with nuisance columns, once factored: H_nn = L L^T (LAPACK's band Cholesky), W = L^-1 H_nc (S = H_cc -
+  // W^T W needs only this half of the solve) and, when a caller needs it, X = H_nn^-1 H_nc = L^-T W.
+  BandCholesky band;
+  bool factored = false, have_x = false;
+  Eigen::MatrixXd W, X;
 };
 
 namespace {
@@ -376,12 +365,32 @@ std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOpti
   return c;
 }
 
-// The cache's H_nn factored and X = H_nn^-1 H_nc (banded elimination with nuisance columns).
-void EnsureFactored(InformationCache* c, int nn, int width) {
-  if (c->chol) return;
-  auto chol = std::make_unique<SparseLlt>();
-  c->X = FactorBand(c->A, nn, width, chol.get());
-  c->chol = std::move(chol);
+// The cache's H_nn factored and W = L^-1 H_nc (banded elimination with nuisance columns), the solves over `threads`.
+void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
+  if (c->factored) return;
+  if (!c->band.Factor(c->A.band, nn, width))
+    throw SolveError(
+        "covariance: the trajectory's information matrix is not positive definite "
+        "(a stretch of the trajectory without measurements?)");
+  c->W = c->A.Hcn.transpose();
+  if (!c->band.Triangular(false, &c->W, threads)) throw SolveError("covariance: the banded solve failed");
+  c->factored = true;
+}
+
+// ... and X = H_nn^-1 H_nc = L^-T W.
+void EnsureX(InformationCache* c, int nn, int width, int threads) {
+  EnsureFactored(c, nn, width, threads);
+  if (c->have_x) return;
+  c->X = c->W;
+  if (!c->band.Triangular(true, &c->X, threads)) throw SolveError("covariance: the banded solve failed");
+  c->have_x = true;
+}
+
+// S = H_cc - W^T W (symmetric, by one rank update).
+Eigen::MatrixXd SchurComplement(const InformationCache& c) {
+  Eigen::MatrixXd S = c.A.Hcc;
+  S.selfadjointView<Eigen::Lower>().rankUpdate(c.W.transpose(), -1.0);
+  return S.selfadjointView<Eigen::Lower>();
 }
 
 }  // namespace
@@ -437,8 +446,8 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   if (nn == 0) {
     info.S = A.Hcc;
   } else if (o.elimination == Elimination::kBanded) {
-    EnsureFactored(cache.get(), nn, o.band);
-    info.S = A.Hcc - A.Hcn * cache->X;
+    EnsureFactored(cache.get(), nn, o.band, o.threads);
+    info.S = SchurComplement(*cache);
   } else {
     info.S = A.Hcc;
     for (int c0 = 0; c0 < nn; c0 += o.block) {
@@ -531,7 +540,7 @@ bool SharesByFullFactor(const Accumulator& A,
   return true;
 }
 
-// The same shares by blocks: H_nn banded (CHOLMOD, the cache's), S = Hcc - Hcn Hnn^-1 Hnc (LDLT), and
+// The same shares by blocks: H_nn banded (the cache's band Cholesky), S = Hcc - Hcn Hnn^-1 Hnc (LDLT), and
 // H^-1 V by Y = Hnn^-1 Vn, xc = S^-1 (Vc - Hcn Y), xn = Y - Hnn^-1 Hnc xc.
 void SharesByBlocks(InformationCache* cache,
                     int nc,
@@ -540,11 +549,12 @@ void SharesByBlocks(InformationCache* cache,
                     const Eigen::MatrixXd& Z,
                     const std::vector<Eigen::MatrixXd>& V,
                     const std::vector<std::pair<int, Eigen::RowVectorXd>>& calibration_rows,
+                    int threads,
                     GroupRedundancy* out) {
   const Accumulator& A = cache->A;
-  EnsureFactored(cache, nn, band);
+  EnsureX(cache, nn, band, threads);
   const Eigen::MatrixXd& X = cache->X;
-  const Eigen::MatrixXd S = A.Hcc - A.Hcn * X;
+  const Eigen::MatrixXd S = SchurComplement(*cache);
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
   if (!calibration_rows.empty()) {
     const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
@@ -552,7 +562,8 @@ void SharesByBlocks(InformationCache* cache,
   }
   ProbeShares(
       [&](const Eigen::MatrixXd& Vg) {
-        const Eigen::MatrixXd Y = cache->chol->solve(Eigen::MatrixXd(Vg.bottomRows(nn)));
+        Eigen::MatrixXd Y = Vg.bottomRows(nn);
+        if (!cache->band.Solve(&Y, threads)) return Eigen::MatrixXd();
         Eigen::MatrixXd x(nc + nn, Vg.cols());
         x.topRows(nc) = S_ldlt.solve(Eigen::MatrixXd(Vg.topRows(nc) - A.Hcn * Y));
         x.bottomRows(nn) = Y - X * x.topRows(nc);
@@ -651,7 +662,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   using F = InformationOptions::Factor;
   const bool whole = o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && nc > 2 * o.band);
   if (!(whole && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
-    SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, &out);
+    SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, std::max(1, o.threads), &out);
   return out;
 }
 
@@ -666,7 +677,7 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   InformationOptions oa = o;
   oa.visit = nullptr;
   const std::shared_ptr<InformationCache> cache = Cached(p, oa);
-  if (nn > 0) EnsureFactored(cache.get(), nn, o.band);
+  if (nn > 0) EnsureX(cache.get(), nn, o.band, o.threads);
   const Eigen::MatrixXd X = nn > 0 ? cache->X : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
   const int threads = std::max(1, o.threads);
   std::vector<BinnedScores> parts(threads);

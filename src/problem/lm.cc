@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "band_cholesky.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/residuals/manifolds.h"
@@ -92,12 +93,6 @@ class WholeMatrix {
   std::vector<double> values_;
 };
 
-extern "C" {
-void dpbtrf_(const char* uplo, const int* n, const int* kd, double* ab, const int* ldab, int* info);
-void dtbtrs_(const char* uplo, const char* trans, const char* diag, const int* n, const int* kd, const int* nrhs,
-             const double* ab, const int* ldab, double* b, const int* ldb, int* info);
-}
-
 // (H + D) z = g by blocks, the trajectory's band first and the calibration columns as the arrow:
 //   H_nn + D_n = L L^T (LAPACK's banded Cholesky, dpbtrf), W = L^-1 H_nc (dtbtrs, the columns split over the
 //   threads), S = H_cc + D_c - W^T W (LLT), zc = S^-1 (gc - W^T L^-1 gn), zn = L^-T (L^-1 gn - W zc).
@@ -110,33 +105,15 @@ class BandedArrow {
   // False when H + D is not positive definite.
   bool Solve(const NormalEquations& eq, const Eigen::VectorXd& d, const Eigen::VectorXd& g, int threads,
              Eigen::VectorXd* z) {
-    const int kd = width_ - 1;
-    int info = 0;
-    Eigen::VectorXd zn;
+    Eigen::MatrixXd zn;
     if (nn_ > 0) {
-      ab_.assign(eq.band.begin(), eq.band.end());
-      for (int c = 0; c < nn_; ++c) ab_[static_cast<size_t>(c) * width_] += d[nc_ + c];
-      dpbtrf_("L", &nn_, &kd, ab_.data(), &width_, &info);
-      if (info != 0) return false;
+      std::vector<double> ab = eq.band;
+      for (int c = 0; c < nn_; ++c) ab[static_cast<size_t>(c) * width_] += d[nc_ + c];
+      if (!band_.Factor(std::move(ab), nn_, width_)) return false;
       W_ = eq.Hcn.transpose();
-      const int parts = std::max(1, std::min(threads, nc_));
-      std::vector<int> infos(parts, 0);
-      auto work = [&](int t) {
-        const int c0 = nc_ * t / parts, c1 = nc_ * (t + 1) / parts, cols = c1 - c0;
-        if (cols > 0)
-          dtbtrs_("L", "N", "N", &nn_, &kd, &cols, ab_.data(), &width_, W_.data() + static_cast<size_t>(c0) * nn_,
-                  &nn_, &infos[t]);
-      };
-      std::vector<std::thread> pool;
-      for (int t = 1; t < parts; ++t) pool.emplace_back(work, t);
-      if (nc_ > 0) work(0);
-      for (auto& t : pool) t.join();
-      for (int i : infos)
-        if (i != 0) return false;
+      if (!band_.Triangular(false, &W_, threads)) return false;  // W = L^-1 H_nc
       zn = g.tail(nn_);
-      const int one = 1;
-      dtbtrs_("L", "N", "N", &nn_, &kd, &one, ab_.data(), &width_, zn.data(), &nn_, &info);  // y = L^-1 gn
-      if (info != 0) return false;
+      if (!band_.Triangular(false, &zn, 1)) return false;  // y = L^-1 gn
     }
     Eigen::VectorXd zc;
     if (nc_ > 0) {
@@ -150,11 +127,7 @@ class BandedArrow {
       zc = llt.solve(rc);
       if (nn_ > 0) zn.noalias() -= W_ * zc;
     }
-    if (nn_ > 0) {
-      const int one = 1;
-      dtbtrs_("L", "T", "N", &nn_, &kd, &one, ab_.data(), &width_, zn.data(), &nn_, &info);  // zn = L^-T (...)
-      if (info != 0) return false;
-    }
+    if (nn_ > 0 && !band_.Triangular(true, &zn, 1)) return false;  // zn = L^-T (y - W zc)
     z->resize(nc_ + nn_);
     if (nc_ > 0) z->head(nc_) = zc;
     if (nn_ > 0) z->tail(nn_) = zn;
@@ -164,7 +137,7 @@ class BandedArrow {
 
  private:
   int nc_, nn_, width_;
-  std::vector<double> ab_;
+  BandCholesky band_;
   Eigen::MatrixXd W_;
 };
 

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "engine_compare.h"
 #include "rigcal/sim/simulator.h"
 #include "rigcal/solver/joint_solver.h"
 
@@ -144,15 +145,7 @@ TEST(BiasWalkSolve, TheBandedEngineWithManyCalibrationColumnsTakesCeresSteps) {
   c.engine = "ceres";
   const JointOutput b = SolveJoint(sim.dataset, c);
   ASSERT_GT(a.result.solver["calibration_parameters"].as<int>(), 2 * 48);  // the whole-matrix factorisation
-  int compared = 0;
-  for (const Estimate& e : b.result.estimates) {
-    if (!e.sigma) continue;
-    const Estimate* f = a.result.Find(e.name);
-    ASSERT_TRUE(f && f->sigma) << e.name;
-    EXPECT_LT(std::abs(f->value - e.value), 1e-6 * *e.sigma) << e.name;
-    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-6) << e.name;
-    ++compared;
-  }
+  const int compared = ExpectSameEstimates(a.result, b.result, 1e-6);
   EXPECT_GT(compared, 30);
   const std::vector<Knot> ka = ReadKnots(a.result.files.at(kImuBiasFile)), kb = ReadKnots(b.result.files.at(kImuBiasFile));
   ASSERT_EQ(ka.size(), kb.size());

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "engine_compare.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/sim/simulator.h"
@@ -149,15 +150,7 @@ TEST(CameraImu, TheBandedEngineTakesCeresStepsToTheSameSolution) {
   const JointOutput a = SolveJoint(sim.out.dataset, c);
   c.engine = "ceres";
   const JointOutput b = SolveJoint(sim.out.dataset, c);
-  int compared = 0;
-  for (const Estimate& e : b.result.estimates) {
-    if (!e.sigma) continue;
-    const Estimate* f = a.result.Find(e.name);
-    ASSERT_TRUE(f && f->sigma) << e.name;
-    EXPECT_LT(std::abs(f->value - e.value), 1e-5 * *e.sigma) << e.name;
-    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-5) << e.name;
-    ++compared;
-  }
+  const int compared = ExpectSameEstimates(a.result, b.result, 1e-5);
   EXPECT_GT(compared, 20);
   EXPECT_EQ(a.result.solver["iterations"].as<int>(), b.result.solver["iterations"].as<int>());
 }

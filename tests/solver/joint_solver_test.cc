@@ -7,6 +7,7 @@
 #include <map>
 #include <utility>
 
+#include "engine_compare.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/sim/simulator.h"
 #include "rigcal/solver/joint_solver.h"
@@ -116,15 +117,7 @@ TEST(JointSolver, TheBandedEngineTakesCeresStepsToTheSameSolution) {
   const JointOutput a = SolveJoint(sim.dataset, c);
   c.engine = "ceres";
   const JointOutput b = SolveJoint(sim.dataset, c);
-  int compared = 0;
-  for (const Estimate& e : b.result.estimates) {
-    if (!e.sigma) continue;
-    const Estimate* f = a.result.Find(e.name);
-    ASSERT_TRUE(f && f->sigma) << e.name;
-    EXPECT_LT(std::abs(f->value - e.value), 1e-6 * *e.sigma) << e.name;
-    EXPECT_NEAR(*f->sigma / *e.sigma, 1.0, 1e-6) << e.name;
-    ++compared;
-  }
+  const int compared = ExpectSameEstimates(a.result, b.result, 1e-6);
   EXPECT_GE(compared, 50);
   EXPECT_EQ(a.result.solver["iterations"].as<int>(), b.result.solver["iterations"].as<int>());
   EXPECT_NEAR(a.result.solver["final_cost"].as<double>(), b.result.solver["final_cost"].as<double>(),

@@ -6,9 +6,10 @@
 
 #include <Eigen/Core>
 #include <algorithm>
-#include <thread>
 #include <utility>
 #include <vector>
+
+#include "parallel.h"
 
 extern "C" {
 void dpbtrf_(const char* uplo, const int* n, const int* kd, double* ab, const int* ldab, int* info);
@@ -39,16 +40,12 @@ class BandCholesky {
     if (n_ == 0 || k == 0) return true;
     const int kd = width_ - 1, parts = std::max(1, std::min(threads, k));
     std::vector<int> infos(parts, 0);
-    auto work = [&](int t) {
+    RunOnThreads(parts, [&](int t) {
       const int c0 = k * t / parts, c1 = k * (t + 1) / parts, cols = c1 - c0;
       if (cols > 0)
         dtbtrs_("L", trans ? "T" : "N", "N", &n_, &kd, &cols, ab_.data(), &width_,
                 B->data() + static_cast<size_t>(c0) * n_, &n_, &infos[t]);
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < parts; ++t) pool.emplace_back(work, t);
-    work(0);
-    for (auto& t : pool) t.join();
+    });
     for (int i : infos)
       if (i != 0) return false;
     return true;

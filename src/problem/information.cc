@@ -13,24 +13,41 @@
 #include <thread>
 
 #include "band_cholesky.h"
+#include "parallel.h"
 #include "rigcal/core/error.h"
 
 namespace rigcal {
 
-Eigen::MatrixXd TangentJacobian(
-    const double* x, const double* ja, int m, int ambient, ManifoldKind manifold, const std::vector<int>& free) {
-  Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Ja(ja, m, ambient);
-  Eigen::MatrixXd Jt;
+// The tangent Jacobian of one block into *out: ja x PlusJacobian(x) for a quaternion, ja for a vector, then the
+// columns `free` (nullptr: every column, without the selection's copy).
+void TangentInto(const double* x,
+                 const double* ja,
+                 int m,
+                 int ambient,
+                 ManifoldKind manifold,
+                 const std::vector<int>* free,
+                 Eigen::MatrixXd* out) {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Map<const RowMajor> Ja(ja, m, ambient);
+  Eigen::MatrixXd all;
+  Eigen::MatrixXd* full = free ? &all : out;
   if (manifold == ManifoldKind::kQuaternion) {
     Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
     LeftQuaternionManifold().PlusJacobian(x, P.data());
-    Jt = Ja * P;
+    full->resize(m, 3);
+    full->noalias() = Ja * P;
   } else {
-    Jt = Ja;
+    *full = Ja;
   }
-  if (static_cast<int>(free.size()) == Jt.cols()) return Jt;
-  Eigen::MatrixXd out(m, free.size());
-  for (size_t k = 0; k < free.size(); ++k) out.col(k) = Jt.col(free[k]);
+  if (!free) return;
+  out->resize(m, static_cast<Eigen::Index>(free->size()));
+  for (size_t k = 0; k < free->size(); ++k) out->col(k) = all.col((*free)[k]);
+}
+
+Eigen::MatrixXd TangentJacobian(
+    const double* x, const double* ja, int m, int ambient, ManifoldKind manifold, const std::vector<int>& free) {
+  Eigen::MatrixXd out;
+  TangentInto(x, ja, m, ambient, manifold, &free, &out);
   return out;
 }
 
@@ -51,30 +68,6 @@ struct RecordScratch {
   Eigen::VectorXd g;
   std::vector<int> order, at;  // AddRecord: the blocks in J's order, and each one's first column in J
 };
-
-// The tangent Jacobian of one block into *out (TangentJacobian without its allocations).
-void TangentInto(const double* x,
-                 const double* ja,
-                 int m,
-                 int ambient,
-                 ManifoldKind manifold,
-                 const ParamBlock& blk,
-                 Eigen::MatrixXd* out) {
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  Eigen::Map<const RowMajor> Ja(ja, m, ambient);
-  if (blk.fixed.empty()) {
-    if (manifold == ManifoldKind::kQuaternion) {
-      Eigen::Matrix<double, 4, 3, Eigen::RowMajor> P;
-      LeftQuaternionManifold().PlusJacobian(x, P.data());
-      out->resize(m, 3);
-      out->noalias() = Ja * P;
-    } else {
-      *out = Ja;
-    }
-    return;
-  }
-  *out = TangentJacobian(x, ja, m, ambient, manifold, blk.FreeEntries());
-}
 
 // The tangent Jacobians of one record: (column, m x free) for calibration blocks (column >= 0) and nuisance
 // blocks (encoded as -(column + 1)); constant blocks are left out. False when Ceres cannot evaluate it.
@@ -103,7 +96,12 @@ bool RecordTangents(const BlockTable& table,
     if (tj->size() <= k) tj->resize(k + 1);
     auto& slot = (*tj)[k++];
     slot.first = blk->role == BlockRole::kCalibration ? blk->offset : -(blk->offset + 1);
-    TangentInto(r.params[b], s->ptrs[b], m, sizes[b], blk->manifold, *blk, &slot.second);
+    if (blk->fixed.empty()) {
+      TangentInto(r.params[b], s->ptrs[b], m, sizes[b], blk->manifold, nullptr, &slot.second);
+    } else {
+      const std::vector<int> free = blk->FreeEntries();
+      TangentInto(r.params[b], s->ptrs[b], m, sizes[b], blk->manifold, &free, &slot.second);
+    }
   }
   tj->resize(k);
   return true;
@@ -215,31 +213,20 @@ using RecordFn =
     std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
 void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
   const int n = std::max(1, threads);
-  std::vector<std::exception_ptr> failure(n);
-  auto work = [&](int t) {
-    try {
-      std::vector<double> res;
-      std::vector<std::pair<int, Eigen::MatrixXd>> tj;
-      RecordScratch scratch;
-      const auto& recs = p.records();
-      for (size_t ri = t; ri < recs.size(); ri += n) {
-        if (!RecordTangents(p.table(), recs[ri], &res, &tj, &scratch)) {
-          if (throw_on_fail)
-            throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
-          continue;
-        }
-        fn(t, static_cast<int>(ri), res, tj);
+  RunOnThreads(n, [&](int t) {
+    std::vector<double> res;
+    std::vector<std::pair<int, Eigen::MatrixXd>> tj;
+    RecordScratch scratch;
+    const auto& recs = p.records();
+    for (size_t ri = t; ri < recs.size(); ri += n) {
+      if (!RecordTangents(p.table(), recs[ri], &res, &tj, &scratch)) {
+        if (throw_on_fail)
+          throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
+        continue;
       }
-    } catch (...) {
-      failure[t] = std::current_exception();
+      fn(t, static_cast<int>(ri), res, tj);
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& t : pool) t.join();
-  for (const auto& f : failure)
-    if (f) std::rethrow_exception(f);
+  });
 }
 
 // Sets an accumulator to zero at the problem's sizes, keeping its storage when the sizes are the same (a solver's
@@ -395,12 +382,6 @@ Eigen::MatrixXd SchurComplement(const InformationCache& c) {
 
 }  // namespace
 
-NormalEquations ComputeNormalEquations(const Problem& p, const InformationOptions& o) {
-  InformationOptions oa = o;
-  oa.visit = nullptr;
-  return Accumulate(p, oa);
-}
-
 void ComputeNormalEquations(const Problem& p,
                             const InformationOptions& o,
                             NormalEquations* out,
@@ -555,7 +536,7 @@ void SharesByBlocks(InformationCache* cache,
   EnsureX(cache, nn, band, threads);
   const Eigen::MatrixXd& X = cache->X;
   const Eigen::MatrixXd S = SchurComplement(*cache);
-  const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(0.5 * (S + S.transpose()));
+  const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(S);  // SchurComplement's S is symmetric
   if (!calibration_rows.empty()) {
     const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
     for (const auto& [g, j] : calibration_rows) out->exact[g] += j * S_inv * j.transpose();

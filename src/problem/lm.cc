@@ -9,10 +9,10 @@
 #include <limits>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "band_cholesky.h"
+#include "parallel.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/residuals/manifolds.h"
@@ -147,7 +147,7 @@ bool EvaluateCost(const Problem& p, int threads, double* cost) {
   const int n = std::max(1, threads);
   std::vector<double> part(n, 0.0);
   std::vector<char> ok(n, 1);
-  auto work = [&](int t) {
+  RunOnThreads(n, [&](int t) {
     std::vector<double> res;
     const auto& recs = p.records();
     for (size_t ri = t; ri < recs.size() && ok[t]; ri += n) {
@@ -159,11 +159,7 @@ bool EvaluateCost(const Problem& p, int threads, double* cost) {
       for (double v : res) part[t] += v * v;
     }
     if (!std::isfinite(part[t])) ok[t] = 0;
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (auto& t : pool) t.join();
+  });
   double s = 0;
   for (int t = 0; t < n; ++t) {
     if (!ok[t]) return false;
@@ -277,6 +273,11 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   double radius = so.initial_trust_region_radius, decrease = 2.0;
   int invalid_in_a_row = 0;
   std::vector<double> x_saved;
+  // Ceres's LevenbergMarquardtStrategy after a rejected or an invalid step.
+  const auto shrink = [&]() {
+    radius /= decrease;
+    decrease *= 2;
+  };
 
   const auto finish = [&](ceres::TerminationType type, const std::string& message) {
     summary->termination_type = type;
@@ -391,8 +392,7 @@ void SolveBandedLm(const ceres::Solver::Options& so,
         finish(ceres::FAILURE, msg);
         return;
       }
-      radius = radius / decrease;
-      decrease *= 2;
+      shrink();
       it.step_is_successful = false;
       if (!finalize(it, t_iter)) return;
       continue;
@@ -431,8 +431,7 @@ void SolveBandedLm(const ceres::Solver::Options& so,
     } else {
       restore(x_saved);
       it.step_is_successful = false;
-      radius = radius / decrease;
-      decrease *= 2;
+      shrink();
     }
     if (!finalize(it, t_iter)) return;
   }

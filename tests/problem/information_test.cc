@@ -9,11 +9,15 @@
 #include <array>
 #include <random>
 
+#include "problem_test_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/residuals/prior_residual.h"
 
 namespace rigcal {
 namespace {
+
+using problem_test::DirectObservation;
+using problem_test::SetQuat;
 
 // Points X_j seen from pose i: r = (q_i * (q_c * (k .* X_j)) + p_i - y_ij) / sigma. Blocks q_i, p_i, q_c, k.
 struct PoseObservation {
@@ -24,18 +28,6 @@ struct PoseObservation {
     const Vec3<T> s(k[0] * T(X.x()), k[1] * T(X.y()), k[2] * T(X.z()));
     const Vec3<T> e = QuatFromArray(qi) * (QuatFromArray(qc) * s) + Vec3<T>(pi[0], pi[1], pi[2]);
     for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(y[a])) / T(sigma);
-    return true;
-  }
-};
-
-// q_c seen directly: r = (q_c * Z - w) / sigma (fixes the gauge between q_c and the poses).
-struct DirectObservation {
-  Eigen::Vector3d Z, w;
-  double sigma;
-  template <typename T>
-  bool operator()(const T* qc, T* r) const {
-    const Vec3<T> e = QuatFromArray(qc) * Z.cast<T>();
-    for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(w[a])) / T(sigma);
     return true;
   }
 };
@@ -70,8 +62,6 @@ struct Rot {
     return true;
   }
 };
-
-void SetQuat(const Eigen::Quaterniond& q, double* d) { d[0] = q.x(), d[1] = q.y(), d[2] = q.z(), d[3] = q.w(); }
 
 Eigen::Quaterniond RandomRotation(std::mt19937* rng) {
   std::normal_distribution<double> n(0.0, 0.5);

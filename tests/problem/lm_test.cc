@@ -16,12 +16,16 @@
 #include <string>
 #include <vector>
 
+#include "problem_test_util.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/residuals/manifolds.h"
 
 namespace rigcal {
 namespace {
+
+using problem_test::DirectObservation;
+using problem_test::SetQuat;
 
 // A point X seen from knot k: r = (q_k * (qc * X + t) + x_k - y) / sigma.
 struct Seen {
@@ -57,20 +61,6 @@ struct Range {
     return true;
   }
 };
-
-// qc seen directly (its gauge against the knots' orientations): r = (qc * Z - w) / sigma.
-struct Direct {
-  Eigen::Vector3d Z, w;
-  double sigma;
-  template <typename T>
-  bool operator()(const T* qc, T* r) const {
-    const Vec3<T> e = QuatFromArray(qc) * Z.cast<T>();
-    for (int a = 0; a < 3; ++a) r[a] = (e[a] - T(w[a])) / T(sigma);
-    return true;
-  }
-};
-
-void SetQuat(const Eigen::Quaterniond& q, double* d) { d[0] = q.x(), d[1] = q.y(), d[2] = q.z(), d[3] = q.w(); }
 
 // The track, its measurements simulated from a truth and its blocks started away from it (the same for a seed).
 struct Track {
@@ -125,7 +115,8 @@ struct Track {
     }
     for (int j = 0; j < 3; ++j) {
       const Eigen::Vector3d Z = rvec(1.0);
-      problem.AddResidual(new ceres::AutoDiffCostFunction<Direct, 3, 4>(new Direct{Z, QC * Z + rvec(0.001), 0.001}),
+      problem.AddResidual(new ceres::AutoDiffCostFunction<DirectObservation, 3, 4>(
+                              new DirectObservation{Z, QC * Z + rvec(0.001), 0.001}),
                           {qc}, Family::kPrior);
     }
     if (before_finalize) before_finalize(this);

@@ -74,8 +74,7 @@ struct NormalEquations {
   std::map<Family, double> chi2_by_family;
   std::map<Family, long> rows_by_family;
 };
-NormalEquations ComputeNormalEquations(const Problem& problem, const InformationOptions& options);
-// The same into *out, reusing its storage and that of *spare (the other threads' partial sums) when the sizes are
+// Computed into *out, reusing its storage and that of *spare (the other threads' partial sums) when the sizes are
 // unchanged: a solver's passes allocate nothing after the first.
 void ComputeNormalEquations(const Problem& problem,
                             const InformationOptions& options,

@@ -198,5 +198,39 @@ TEST(CameraProject, JetProjectionMatchesDoubleAndCentralDifferences) {
   }
 }
 
+// ProjectWithJacobian against autodiff of Project over the point and the intrinsics at once (1e-10 of each row's
+// scale), for both models, off the axis, near it and exactly on it (equidistant's series branch), with
+// distortion terms of both signs; and its rejection of points behind the camera as Project's.
+TEST(CameraProject, ClosedFormJacobiansMatchAutodiffOfProject) {
+  using J = ceres::Jet<double, 3 + kNumIntrinsics>;
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int trial = 0; trial < 60; ++trial) {
+    const LensModel model = trial % 2 ? LensModel::kEquidistant : LensModel::kPinholeRadTan;
+    double intr[kNumIntrinsics] = {500 + 50 * uni(rng), 505 + 50 * uni(rng), 640 + 5 * uni(rng), 480 + 5 * uni(rng)};
+    for (int k = 4; k < kNumIntrinsics; ++k) intr[k] = 0.1 * uni(rng);
+    const double spread = trial % 6 < 2 ? 0.6 : trial % 6 < 4 ? 1e-5 : 0.0;
+    const Eigen::Vector3d X(spread * uni(rng), spread * uni(rng), 1.0 + 0.5 * uni(rng));
+    J Xj[3], ij[kNumIntrinsics];
+    for (int c = 0; c < 3; ++c) Xj[c] = J(X[c], c);
+    for (int k = 0; k < kNumIntrinsics; ++k) ij[k] = J(intr[k], 3 + k);
+    J uvj[2];
+    ASSERT_TRUE(Project(model, ij, Vec3<J>(Xj[0], Xj[1], Xj[2]), uvj));
+    double uv[2], dX[6], dI[2 * kNumIntrinsics];
+    ASSERT_TRUE(ProjectWithJacobian(model, intr, X, uv, dX, dI));
+    for (int r = 0; r < 2; ++r) {
+      EXPECT_NEAR(uv[r], uvj[r].a, 1e-12 * std::abs(uvj[r].a));
+      const double scale = uvj[r].v.cwiseAbs().maxCoeff();
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(dX[3 * r + c], uvj[r].v[c], 1e-10 * scale) << trial << " " << r << " " << c;
+      for (int k = 0; k < kNumIntrinsics; ++k)
+        EXPECT_NEAR(dI[kNumIntrinsics * r + k], uvj[r].v[3 + k], 1e-10 * scale) << trial << " " << r << " k" << k;
+    }
+  }
+  const double intr[kNumIntrinsics] = {500, 500, 640, 480, 0, 0, 0, 0, 0};
+  double uv[2], dX[6], dI[2 * kNumIntrinsics];
+  EXPECT_FALSE(ProjectWithJacobian(LensModel::kPinholeRadTan, intr, Eigen::Vector3d(0.1, 0.1, -1.0), uv, dX, dI));
+  EXPECT_FALSE(ProjectWithJacobian(LensModel::kEquidistant, intr, Eigen::Vector3d(0.1, 0.1, 0.0), uv, dX, dI));
+}
+
 }  // namespace
 }  // namespace rigcal

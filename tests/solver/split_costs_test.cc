@@ -150,23 +150,33 @@ TEST(RobotPoseCost, MatchesAutodiffOfTheReferenceFunctor) {
   }
 }
 
+// ImuCost's closed-form kinematics and sensor stages against autodiff of ImuResidual over all 18 blocks: without a
+// loss, Huber's quadratic part (scale 1e3) and its linear part (scale 2), Cauchy; quaternions unit and, in the odd
+// trials, scaled off the unit sphere (ambient Jacobians hold for any q, as autodiff's do).
 TEST(ImuCost, MatchesAutodiffOfTheReferenceFunctor) {
   std::mt19937 rng(3);
-  for (int trial = 0; trial < 5; ++trial) {
-    RobustLoss huber{LossType::kHuber, 2.0};
+  const RobustLoss losses[4] = {{LossType::kNone, 1.0}, {LossType::kHuber, 1e3}, {LossType::kHuber, 2.0},
+                                {LossType::kCauchy, 1.0}};
+  for (int trial = 0; trial < 20; ++trial) {
+    const RobustLoss& loss = losses[trial % 4];
     ImuResidual f(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.2, 0.1, 9.7), 1.234, 1.2, 25.0, 0.01, 0.05,
-                  9.81, huber, huber);
+                  9.81, loss, losses[(trial + 1) % 4]);
     ImuCost fast(f);
     ceres::AutoDiffCostFunction<ImuResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3> ref(
         new ImuResidual(f));
     std::vector<std::vector<double>> fixed(18);
     fixed[12] = {1.01, 0.01, -0.02, 0.0, 0.99, 0.01, 0.02, -0.01, 1.0};
     fixed[14] = {1.002, 0.001, 0.998, -0.002, 0.001, 1.001};
+    fixed[16] = {0.02 * (trial % 3), -0.01 * (trial % 2)};
     fixed[17] = {0.01, 1e-5, 0.003};
     Blocks x = RandomBlocks(fast.parameter_block_sizes(), &rng, fixed);
     MakeQuaternions(&x, {0, 1, 2, 3, 8, 10}, &rng, 0.5);
+    if (trial % 2)
+      for (int k : {0, 2, 8, 10})
+        for (auto& v : x.data[k]) v *= 1.0 + 0.01 * k;
     for (int k = 4; k < 8; ++k)
       for (auto& v : x.data[k]) v *= 30.0;  // knot positions ~0.3 m apart
+    for (auto& v : x.data[11]) v *= 5.0;    // a lever arm of ~5 cm
     ExpectSameEvaluation(ref, fast, x);
   }
 }

@@ -106,6 +106,14 @@ class ImuResidual {
   }
   double t_segment() const { return t_segment_; }
   double inv_dt() const { return inv_dt_; }
+  // The measurement and model constants, for ImuCost's closed-form Jacobians.
+  const Eigen::Vector3d& gyro() const { return gyro_; }
+  const Eigen::Vector3d& accel() const { return accel_; }
+  double w_gyro() const { return w_gyro_; }
+  double w_accel() const { return w_accel_; }
+  double gravity() const { return gravity_; }
+  const RobustLoss& gyro_loss() const { return gyro_loss_; }
+  const RobustLoss& accel_loss() const { return accel_loss_; }
 
   static ceres::CostFunction* Create(ImuResidual* functor) {
     return new ceres::AutoDiffCostFunction<ImuResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3>(

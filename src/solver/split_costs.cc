@@ -1,5 +1,7 @@
 #include "rigcal/residuals/split_costs.h"
 
+#include "rigcal/core/lie_jacobians.h"
+
 namespace rigcal {
 
 using split_detail::kKnotVars;
@@ -7,22 +9,7 @@ using split_detail::kStateSize;
 
 namespace {
 
-using Mat34 = Eigen::Matrix<double, 3, 4>;
-
-// R(q) v, or R(q)^T v when transpose, for Eigen's toRotationMatrix polynomial of q = (x y z w) in memory
-// (R v = v + 2 w (u x v) + 2 (u (u.v) - |u|^2 v), u = (x, y, z); the transpose flips the sign of w's term),
-// and its derivative w.r.t. q's four stored entries, valid for any q, unit or not, as autodiff's.
-Eigen::Vector3d RotateWithJacobian(const double* q, const Eigen::Vector3d& v, bool transpose, Mat34* J) {
-  const Eigen::Vector3d u(q[0], q[1], q[2]);
-  const double w = transpose ? -q[3] : q[3];
-  const Eigen::Vector3d uxv = u.cross(v);
-  const double uv = u.dot(v);
-  Eigen::Matrix3d Ju = 2.0 * (uv * Eigen::Matrix3d::Identity() + u * v.transpose() - 2.0 * v * u.transpose());
-  Ju -= (2.0 * w) * Hat<double>(v);
-  J->leftCols<3>() = Ju;
-  J->col(3) = (transpose ? -2.0 : 2.0) * uxv;
-  return v + (2.0 * w) * uxv + 2.0 * (u * uv - u.squaredNorm() * v);
-}
+using Mat34 = Mat34d;
 
 Eigen::Matrix3d RotationOf(const double* q) { return QuatFromArray(q).toRotationMatrix(); }
 
@@ -39,6 +26,118 @@ void LossWithJacobian(const RobustLoss& loss, double* r, Eigen::Matrix3d* L) {
 }
 
 }  // namespace
+
+namespace split_detail {
+
+void SplineStage(double const* const* knots, double t, double t_segment, double inv_dt, int derivatives,
+                 double* state, double* jac) {
+  constexpr int kCols = kKnotVars + 1;
+  constexpr int kZ = 14;  // z = [q0 (0..3), d_0 (4..6), d_1 (7..9), d_2 (10..12), t (13)]
+  using Vec = Eigen::Vector3d;
+  using Vec4 = Eigen::Vector4d;
+  std::fill(jac, jac + kStateSize * kCols, 0.0);
+  // Relative rotations d_j = Log(q_j^* q_j+1) and d d_j / d[q_j, q_j+1] (3 x 8).
+  const Eigen::Matrix4d conj = Eigen::Vector4d(-1, -1, -1, 1).asDiagonal();
+  Vec d[3];
+  Eigen::Matrix<double, 3, 8> dgrad[3];
+  for (int j = 0; j < 3; ++j) {
+    const Vec4 qa = Eigen::Map<const Vec4>(knots[j]), qb = Eigen::Map<const Vec4>(knots[j + 1]);
+    const Vec4 qac = conj * qa;
+    Mat34d JL;
+    d[j] = LogQWithJacobian(QuatProduct(qac, qb), &JL);
+    dgrad[j].leftCols<4>() = JL * QuatRight(qb) * conj;
+    dgrad[j].rightCols<4>() = JL * QuatLeft(qac);
+  }
+  // The rotation recursion with its Jacobian over z.
+  const double uu = (t - t_segment) * inv_dt;
+  double b[3], db[3], ddb[3];
+  CumulativeBasis(uu, b, db, ddb);
+  const double dddb[3] = {1.0, -2.0, 1.0};  // d/du of ddb
+  const double s1 = inv_dt, s2 = inv_dt * inv_dt, s3 = s2 * inv_dt;
+  Vec4 r = Eigen::Map<const Vec4>(knots[0]);
+  Eigen::Matrix<double, 4, kZ> Jr = Eigen::Matrix<double, 4, kZ>::Zero();
+  Jr.leftCols<4>().setIdentity();
+  Vec w = Vec::Zero(), al = Vec::Zero();
+  Eigen::Matrix<double, 3, kZ> Jw = Eigen::Matrix<double, 3, kZ>::Zero(), Jal = Eigen::Matrix<double, 3, kZ>::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const int cd = 4 + 3 * j;
+    Mat43d JE;
+    const Vec4 A = ExpQWithJacobian(b[j] * d[j], &JE);
+    // dA/dz: through d_j (b_j I) and through t (d b_j / dt = b'_j / dt).
+    Eigen::Matrix<double, 4, kZ> JA = Eigen::Matrix<double, 4, kZ>::Zero();
+    JA.middleCols<3>(cd) = b[j] * JE;
+    JA.col(13) = JE * ((db[j] * s1) * d[j]);
+    Jr = QuatRight(A) * Jr + QuatLeft(r) * JA;
+    r = QuatProduct(r, A);
+    if (derivatives < 1) continue;
+    const Eigen::Matrix3d At = QuatFromArray(A.data()).toRotationMatrix().transpose();
+    Mat34d JwA;
+    const Vec wr = RotateWithJacobian(A.data(), w, true, &JwA);  // A^T w
+    const Eigen::Matrix<double, 3, kZ> Jwr = At * Jw + JwA * JA;
+    const Vec dd = (db[j] * s1) * d[j];
+    Eigen::Matrix<double, 3, kZ> Jdd = Eigen::Matrix<double, 3, kZ>::Zero();
+    Jdd.middleCols<3>(cd).diagonal().setConstant(db[j] * s1);
+    Jdd.col(13) = (ddb[j] * s2) * d[j];
+    if (derivatives >= 2) {
+      Mat34d JaA;
+      const Vec alr = RotateWithJacobian(A.data(), al, true, &JaA);  // A^T alpha
+      Eigen::Matrix<double, 3, kZ> Jn = At * Jal + JaA * JA + Hat<double>(wr) * Jdd - Hat<double>(dd) * Jwr;
+      Jn.middleCols<3>(cd).diagonal().array() += ddb[j] * s2;
+      Jn.col(13) += (dddb[j] * s3) * d[j];
+      Jal = Jn;
+      al = alr + (ddb[j] * s2) * d[j] + wr.cross(dd);
+    }
+    w = wr + dd;
+    Jw = Jwr + Jdd;
+  }
+  // Rows [q (4), w (3), alpha (3)] of the state, each chained from z to the knots.
+  Eigen::Matrix<double, 10, kZ, Eigen::RowMajor> Jrot;
+  Jrot.topRows<4>() = Jr;
+  Jrot.middleRows<3>(4) = Jw;
+  Jrot.bottomRows<3>() = Jal;
+  const double rot[10] = {r[0], r[1], r[2], r[3], w[0], w[1], w[2], al[0], al[1], al[2]};
+  const int rot_rows[10] = {0, 1, 2, 3, 10, 11, 12, 13, 14, 15};
+  const int nrot = derivatives >= 2 ? 10 : derivatives >= 1 ? 7 : 4;
+  for (int k = 0; k < 10; ++k) state[rot_rows[k]] = k < nrot ? rot[k] : 0.0;
+  for (int k = 0; k < nrot; ++k) {
+    const double* o = Jrot.row(k).data();
+    double* jr = jac + rot_rows[k] * kCols;
+    for (int i = 0; i < 4; ++i) jr[i] += o[i];  // q0 directly
+    for (int j = 0; j < 3; ++j)
+      for (int rr = 0; rr < 3; ++rr) {
+        const double g = o[4 + 3 * j + rr];
+        if (g == 0.0) continue;
+        for (int i = 0; i < 4; ++i) {
+          jr[4 * j + i] += g * dgrad[j](rr, i);            // through q_j
+          jr[4 * (j + 1) + i] += g * dgrad[j](rr, 4 + i);  // through q_j+1
+        }
+      }
+    jr[kKnotVars] = o[13];
+  }
+  // Position and acceleration: coefficients of the four knot positions, and their t-derivatives.
+  const double cp[4] = {1.0 - b[0], b[0] - b[1], b[1] - b[2], b[2]};
+  const double ca[4] = {-ddb[0] * s2, (ddb[0] - ddb[1]) * s2, (ddb[1] - ddb[2]) * s2, ddb[2] * s2};
+  Vec p = Eigen::Map<const Vec>(knots[4]), vel = Vec::Zero(), acc = Vec::Zero(), jerk = Vec::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const Vec dp = Eigen::Map<const Vec>(knots[5 + j]) - Eigen::Map<const Vec>(knots[4 + j]);
+    p += b[j] * dp;
+    vel += (db[j] * s1) * dp;
+    acc += (ddb[j] * s2) * dp;
+    jerk += (dddb[j] * s3) * dp;
+  }
+  for (int rr = 0; rr < 3; ++rr) {
+    state[4 + rr] = p[rr];
+    state[7 + rr] = derivatives >= 2 ? acc[rr] : 0.0;
+    for (int k = 0; k < 4; ++k) {
+      jac[(4 + rr) * kCols + 16 + 3 * k + rr] = cp[k];
+      if (derivatives >= 2) jac[(7 + rr) * kCols + 16 + 3 * k + rr] = ca[k];
+    }
+    jac[(4 + rr) * kCols + kKnotVars] = vel[rr];
+    if (derivatives >= 2) jac[(7 + rr) * kCols + kKnotVars] = jerk[rr];
+  }
+}
+
+}  // namespace split_detail
 
 bool ImuCost::Evaluate(double const* const* x, double* residuals, double** jacobians) const {
   double dt_dclock[3];
@@ -175,25 +274,47 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
   JA q_ct[4], p_ct[3];
   f_.CameraPose(ja, ja + 7, ja + 11, ja + 14, ja + 18, q_ct, p_ct);
   const JA ct[7] = {q_ct[0], q_ct[1], q_ct[2], q_ct[3], p_ct[0], p_ct[1], p_ct[2]};
-  // Stage 2b, per corner: the residuals by autodiff over T_cam_target (7) and the intrinsics (9).
-  constexpr int kB = 7 + kNumIntrinsics;
-  using JB = ceres::Jet<double, kB>;
-  JB jb[kB];
-  for (int i = 0; i < 7; ++i) jb[i] = JB(ct[i].a, i);
-  for (int i = 0; i < kNumIntrinsics; ++i) jb[7 + i] = JB(x[12][i], 7 + i);
-  std::vector<JB> r(m);
-  if (!f_.Corners(jb, jb + 4, jb + 7, r.data())) return false;
-  // Chain: dr/d[pose, extrinsics] = dr/dT_ct dT_ct/d[pose, extrinsics]; the intrinsics directly.
+  // Stage 2b, per corner, in closed form: X = R(q_ct) P + p_ct, the projection's Jacobians (ProjectWithJacobian),
+  // the whitened residual and the loss's 2 x 2 Jacobian, as ImageResidual::Corners forms them.
+  const double qct[4] = {ct[0].a, ct[1].a, ct[2].a, ct[3].a};
+  const Eigen::Vector3d pct(ct[4].a, ct[5].a, ct[6].a);
+  const double* intr = x[12];
+  const double w = f_.weight();
   std::vector<double> dr_dstate(static_cast<size_t>(m) * kStateSize, 0.0), drdt(m);
   std::vector<double> dr_dext(static_cast<size_t>(m) * kExt, 0.0);
-  for (int i = 0; i < m; ++i) {
-    residuals[i] = r[i].a;
-    for (int c = 0; c < 7; ++c) {
-      const double g = r[i].v[c];
-      if (g == 0.0) continue;
-      const double* d = ct[c].v.data();
-      for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] += g * d[sidx];
-      for (int e = 0; e < kExt; ++e) dr_dext[i * kExt + e] += g * d[kPose + e];
+  double* jintr = jacobians[12];
+  using J2 = ceres::Jet<double, 2>;
+  for (int j = 0; j < m / 2; ++j) {
+    Mat34 Jq;
+    const Eigen::Vector3d X = RotateWithJacobian(qct, f_.point(j), false, &Jq) + pct;
+    double uv[2], dX[6], dI[2 * kNumIntrinsics];
+    if (!ProjectWithJacobian(f_.model(), intr, X, uv, dX, dI)) return false;
+    J2 rj[2] = {J2((uv[0] - f_.measured(j).x()) * w, 0), J2((uv[1] - f_.measured(j).y()) * w, 1)};
+    f_.loss().Apply(rj, 2);
+    Eigen::Matrix2d L;
+    for (int a = 0; a < 2; ++a) {
+      residuals[2 * j + a] = rj[a].a;
+      L.row(a) = w * rj[a].v.transpose();
+    }
+    // dr/dT_ct (2 x 7): [L dX Jq, L dX]; dr/dintr = L dI.
+    const Eigen::Matrix<double, 2, 3> LdX = L * Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(dX);
+    Eigen::Matrix<double, 2, 7, Eigen::RowMajor> drct;
+    drct.leftCols<4>() = LdX * Jq;
+    drct.rightCols<3>() = LdX;
+    if (jintr) {
+      const Eigen::Map<const Eigen::Matrix<double, 2, kNumIntrinsics, Eigen::RowMajor>> dIm(dI);
+      Eigen::Map<Eigen::Matrix<double, 2, kNumIntrinsics, Eigen::RowMajor>>(jintr + 2 * j * kNumIntrinsics) = L * dIm;
+    }
+    // Chain: dr/d[pose, extrinsics] = dr/dT_ct dT_ct/d[pose, extrinsics].
+    for (int a = 0; a < 2; ++a) {
+      const int i = 2 * j + a;
+      for (int c = 0; c < 7; ++c) {
+        const double g = drct(a, c);
+        if (g == 0.0) continue;
+        const double* d = ct[c].v.data();
+        for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] += g * d[sidx];
+        for (int e = 0; e < kExt; ++e) dr_dext[i * kExt + e] += g * d[kPose + e];
+      }
     }
   }
   split_detail::ChainKnots(m, dr_dstate.data(), dstate, jacobians, drdt.data());
@@ -204,9 +325,6 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
         for (int c = 0; c < kExtSizes[b]; ++c) jacobians[8 + b][i * kExtSizes[b] + c] = dr_dext[i * kExt + off + c];
     off += kExtSizes[b];
   }
-  if (jacobians[12])
-    for (int i = 0; i < m; ++i)
-      for (int c = 0; c < kNumIntrinsics; ++c) jacobians[12][i * kNumIntrinsics + c] = r[i].v[7 + c];
   if (jacobians[13])
     for (int i = 0; i < m; ++i)
       for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = drdt[i] * dt_dclock[c];

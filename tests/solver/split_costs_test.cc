@@ -70,9 +70,9 @@ void ExpectSameEvaluation(const ceres::CostFunction& a, const ceres::CostFunctio
   }
 }
 
-// The spline stage (relative rotations and the rotation recursion by small autodiff stages, positions in closed
-// form) against autodiff over all 29 variables at once, and the state without derivatives (costs evaluated without
-// Jacobians) against both: knots up to ~1 rad apart, every derivative order, 1e-10 of each row's scale.
+// The spline stage (in closed form) against autodiff over all 29 variables at once, and the state without
+// derivatives (costs evaluated without Jacobians) against both: knots up to ~1 rad apart, every derivative order,
+// 1e-10 of each row's scale.
 TEST(SplineStage, MatchesAutodiffOverAllVariables) {
   std::mt19937 rng(17);
   std::normal_distribution<double> n(0.0, 1.0);
@@ -81,8 +81,11 @@ TEST(SplineStage, MatchesAutodiffOverAllVariables) {
   for (int trial = 0; trial < 60; ++trial) {
     std::vector<std::vector<double>> k(8);
     Eigen::Quaterniond q = ExpQ(Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    // Relative rotations of ~0.5 rad; in every fifth trial a robot at rest (two knots equal: Log's and Exp's series
+    // branches) and in every seventh a rotation of 1e-9 rad between two knots.
     for (int i = 0; i < 4; ++i) {
-      q = q * ExpQ(Eigen::Vector3d(0.5 * n(rng), 0.5 * n(rng), 0.5 * n(rng)));
+      const double step = trial % 5 == 1 && i == 2 ? 0.0 : trial % 7 == 3 && i == 1 ? 2e-9 : 0.5;
+      q = q * ExpQ(Eigen::Vector3d(step * n(rng), step * n(rng), step * n(rng)));
       if (trial % 3 == 0 && i == 2) q.coeffs() *= -1.0;  // the other sign of the same rotation
       k[i] = {q.x(), q.y(), q.z(), q.w()};
       k[4 + i] = {n(rng), n(rng), n(rng)};
@@ -189,10 +192,14 @@ TEST(ImageCost, MatchesAutodiffOfTheReferenceFunctor) {
     pts.emplace_back(0.05 * (i % 4), 0.05 * (i / 4), 0.0);
     uv.emplace_back(600 + 10 * i, 500 - 7 * i);
   }
-  for (int trial = 0; trial < 5; ++trial) {
+  // ImageCost's per-corner stage is in closed form (ProjectWithJacobian, the loss's 2 x 2 Jacobian): both lens
+  // models, no loss, Huber's quadratic (scale 1e3) and linear parts (scale 3), Cauchy.
+  const RobustLoss losses[4] = {{LossType::kNone, 1.0}, {LossType::kHuber, 1e3}, {LossType::kHuber, 3.0},
+                                {LossType::kCauchy, 2.0}};
+  for (int trial = 0; trial < 12; ++trial) {
+    const LensModel lens = trial % 3 == 2 ? LensModel::kEquidistant : LensModel::kPinholeRadTan;
     // Odd trials: the eye-to-hand chain (T_cam_target = X^-1 T_base_tool Z; the target still 0.6 m in front).
-    ImageResidual f(LensModel::kPinholeRadTan, pts, uv, 0.77, 0.75, 25.0, 0.5, RobustLoss{LossType::kHuber, 3.0},
-                    trial % 2 == 1);
+    ImageResidual f(lens, pts, uv, 0.77, 0.75, 25.0, 0.5, losses[trial % 4], trial % 2 == 1);
     ImageCost fast(f);
     ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, kNumIntrinsics, 3>
         ref(new ImageResidual(f), f.num_residuals());
@@ -201,6 +208,7 @@ TEST(ImageCost, MatchesAutodiffOfTheReferenceFunctor) {
     fixed[9] = {0.01, -0.02, 0.05};
     fixed[11] = {0.0, 0.0, 0.0};
     fixed[12] = {650, 648, 640, 512, -0.1, 0.05, 1e-4, -2e-4, -0.01};
+    if (lens == LensModel::kEquidistant) fixed[12] = {450, 452, 640, 512, 0.02, -0.01, 0.003, -0.001, 0.0};
     fixed[13] = {0.02, 1e-5, 0.004};
     Blocks x = RandomBlocks(fast.parameter_block_sizes(), &rng, fixed);
     std::normal_distribution<double> n(0.0, 0.05);

@@ -115,6 +115,12 @@ class ImageResidual {
   }
   double t_segment() const { return t_segment_; }
   double inv_dt() const { return inv_dt_; }
+  // The model and measurements, for ImageCost's closed-form per-corner stage.
+  LensModel model() const { return model_; }
+  const Eigen::Vector3d& point(int j) const { return points_[j]; }
+  const Eigen::Vector2d& measured(int j) const { return uv_[j]; }
+  double weight() const { return w_; }
+  const RobustLoss& loss() const { return loss_; }
 
   static ceres::CostFunction* Create(ImageResidual* functor) {
     auto* cf = new ceres::AutoDiffCostFunction<ImageResidual, ceres::DYNAMIC, 4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3,

@@ -68,92 +68,14 @@ inline void SplineStageAutodiff(double const* const* knots, double t, double t_s
 }
 
 // Evaluates the spline state and its Jacobian (kStateSize x 29, row-major) w.r.t.
-// [q0 q1 q2 q3 p0 p1 p2 p3 t], the same figures as SplineStageAutodiff with less work:
-//   the relative rotations d_j = Log(q_j^-1 q_j+1) by autodiff over their two knots (8 variables each);
-//   the rotation recursion of EvaluateSplineSegment (q, w, alpha) by autodiff over [q0, d_0, d_1, d_2, t] (14);
-//   the position part, linear in the knots, in closed form: p = p0 + sum_j b_j (p_j+1 - p_j) and its u-derivatives;
+// [q0 q1 q2 q3 p0 p1 p2 p3 t], the same figures as SplineStageAutodiff, in closed form (split_costs.cc):
+//   the relative rotations d_j = Log(q_j^-1 q_j+1) and their Jacobians over their two knots (LogQWithJacobian);
+//   the rotation recursion of RotationRecursion (q, w, alpha) carried with its Jacobian over
+//   z = [q0, d_0, d_1, d_2, t] (14 columns) through each factor Exp(b_j d_j);
+//   the position part, linear in the knots: p = p0 + sum_j b_j (p_j+1 - p_j) and its u-derivatives;
 // joined by the chain rule (q0 enters directly and through d_0).
-inline void SplineStage(double const* const* knots, double t, double t_segment, double inv_dt, int derivatives,
-                        double* state, double* jac) {
-  using J8 = ceres::Jet<double, 8>;
-  using J14 = ceres::Jet<double, 14>;
-  constexpr int kCols = kKnotVars + 1;
-  std::fill(jac, jac + kStateSize * kCols, 0.0);
-  // Relative rotations and d d_j / d[q_j, q_j+1].
-  double dval[3][3], dgrad[3][3][8];
-  for (int j = 0; j < 3; ++j) {
-    J8 qa[4], qb[4];
-    for (int i = 0; i < 4; ++i) {
-      qa[i] = J8(knots[j][i], i);
-      qb[i] = J8(knots[j + 1][i], 4 + i);
-    }
-    const Vec3<J8> d = LogQ(Quat<J8>(QuatFromArray<J8>(qa).conjugate() * QuatFromArray<J8>(qb)));
-    for (int r = 0; r < 3; ++r) {
-      dval[j][r] = d[r].a;
-      for (int c = 0; c < 8; ++c) dgrad[j][r][c] = d[r].v[c];
-    }
-  }
-  // Rotation recursion over z = [q0 (0..3), d_0 (4..6), d_1 (7..9), d_2 (10..12), t (13)].
-  const J14 tj(t, 13);
-  const J14 u = (tj - J14(t_segment)) * J14(inv_dt);
-  J14 b[3], db[3], ddb[3];
-  CumulativeBasis(u, b, db, ddb);
-  const J14 idt(inv_dt);
-  J14 q0[4];
-  for (int i = 0; i < 4; ++i) q0[i] = J14(knots[0][i], i);
-  Vec3<J14> d[3];
-  for (int j = 0; j < 3; ++j)
-    for (int r = 0; r < 3; ++r) d[j][r] = J14(dval[j][r], 4 + 3 * j + r);
-  Quat<J14> rq;
-  Vec3<J14> w, al;
-  RotationRecursion(QuatFromArray<J14>(q0), d, b, db, ddb, idt, derivatives, &rq, &w, &al);
-  const int rot_rows[10] = {0, 1, 2, 3, 10, 11, 12, 13, 14, 15};
-  const J14 rot[10] = {rq.x(), rq.y(), rq.z(), rq.w(), w.x(), w.y(), w.z(), al.x(), al.y(), al.z()};
-  for (int k = 0; k < 10; ++k) {
-    const int row = rot_rows[k];
-    const J14& o = rot[k];
-    state[row] = o.a;
-    double* jr = jac + row * kCols;
-    for (int i = 0; i < 4; ++i) jr[i] += o.v[i];  // q0 directly
-    for (int j = 0; j < 3; ++j)
-      for (int r = 0; r < 3; ++r) {
-        const double g = o.v[4 + 3 * j + r];
-        if (g == 0.0) continue;
-        for (int i = 0; i < 4; ++i) {
-          jr[4 * j + i] += g * dgrad[j][r][i];            // through q_j
-          jr[4 * (j + 1) + i] += g * dgrad[j][r][4 + i];  // through q_j+1
-        }
-      }
-    jr[kKnotVars] = o.v[13];
-  }
-  // Position and acceleration: coefficients of the four knot positions, and their t-derivatives.
-  const double uu = (t - t_segment) * inv_dt;
-  double bv[3], dbv[3], ddbv[3];
-  CumulativeBasis(uu, bv, dbv, ddbv);
-  const double dddbv[3] = {1.0, -2.0, 1.0};  // d/du of ddb
-  const double cp[4] = {1.0 - bv[0], bv[0] - bv[1], bv[1] - bv[2], bv[2]};
-  const double s2 = inv_dt * inv_dt;
-  const double ca[4] = {-ddbv[0] * s2, (ddbv[0] - ddbv[1]) * s2, (ddbv[1] - ddbv[2]) * s2, ddbv[2] * s2};
-  Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(knots[4]), vel = Eigen::Vector3d::Zero(),
-                  acc = Eigen::Vector3d::Zero(), jerk = Eigen::Vector3d::Zero();
-  for (int j = 0; j < 3; ++j) {
-    const Eigen::Vector3d dp = Eigen::Map<const Eigen::Vector3d>(knots[5 + j]) - Eigen::Map<const Eigen::Vector3d>(knots[4 + j]);
-    p += bv[j] * dp;
-    vel += (dbv[j] * inv_dt) * dp;
-    acc += (ddbv[j] * s2) * dp;
-    jerk += (dddbv[j] * s2 * inv_dt) * dp;
-  }
-  for (int r = 0; r < 3; ++r) {
-    state[4 + r] = p[r];
-    state[7 + r] = derivatives >= 2 ? acc[r] : 0.0;
-    for (int k = 0; k < 4; ++k) {
-      jac[(4 + r) * kCols + 16 + 3 * k + r] = cp[k];
-      if (derivatives >= 2) jac[(7 + r) * kCols + 16 + 3 * k + r] = ca[k];
-    }
-    jac[(4 + r) * kCols + kKnotVars] = vel[r];
-    if (derivatives >= 2) jac[(7 + r) * kCols + kKnotVars] = jerk[r];
-  }
-}
+void SplineStage(double const* const* knots, double t, double t_segment, double inv_dt, int derivatives,
+                 double* state, double* jac);
 
 // Scatters dr/dstate (m x kStateSize, row-major, rows `stride` apart) * dstate/d[knots, t] into the
 // knot Jacobians (ambient, row-major) and returns dr/dt in drdt (m).

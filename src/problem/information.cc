@@ -64,9 +64,10 @@ int BandWidth(const InformationOptions& o) {
 struct RecordScratch {
   std::vector<double> jac;
   std::vector<double*> ptrs;
-  Eigen::MatrixXd J, G;  // AddRecord: the record's tangent Jacobian, all blocks side by side, and J^T J
+  Eigen::MatrixXd J, Jt, G;  // AddRows: the rows' tangent Jacobian, all blocks side by side, its transpose, J^T J
   Eigen::VectorXd g;
-  std::vector<int> order, at;  // AddRecord: the blocks in J's order, and each one's first column in J
+  std::vector<int> order, at;  // AddRows: the blocks in J's order, and each one's first column in J
+  std::vector<int> active;     // AddRecord: the blocks of one run of rows
 };
 
 // The tangent Jacobians of one record: (column, m x free) for calibration blocks (column >= 0) and nuisance
@@ -107,37 +108,46 @@ bool RecordTangents(const BlockTable& table,
   return true;
 }
 
-// Adds one record's J^T J and J^T r: its blocks' Jacobians side by side as one m x K matrix J, the calibration
-// blocks first and the nuisance blocks after them in column order, G = J^T J by one product, then G block by block
-// to its place: H_cc (both triangles) and H_cn by block additions, the nuisance part column by column into the band
-// (one contiguous addition per column when the record's nuisance columns are contiguous, as a spline's four knots
-// are).
-void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
-               const std::vector<double>& res,
-               int width,
-               Accumulator* a,
-               RecordScratch* s) {
-  if (tj.empty()) return;
-  const int m = static_cast<int>(res.size());
+// Adds the rows [r0, r0 + nr) of one record over its blocks `active` (on those rows every other block is zero):
+// their Jacobians side by side as one nr x K matrix J, the calibration blocks first and the nuisance blocks after
+// them in column order, G = J^T J by one product, then G block by block to its place: H_cc (both triangles) and
+// H_cn by block additions, the nuisance part into the band, one contiguous addition per column (of the whole
+// nuisance range when the blocks' columns are contiguous, as a spline's four knots are, else of each block).
+void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
+             const std::vector<double>& res,
+             const std::vector<int>& active,
+             int r0,
+             int nr,
+             int width,
+             Accumulator* a,
+             RecordScratch* s) {
   // Order: calibration blocks, then nuisance blocks by column.
   s->order.clear();
-  for (size_t b = 0; b < tj.size(); ++b)
-    if (tj[b].first >= 0) s->order.push_back(static_cast<int>(b));
+  for (int b : active)
+    if (tj[b].first >= 0) s->order.push_back(b);
   const size_t n_cal = s->order.size();
-  for (size_t b = 0; b < tj.size(); ++b)
-    if (tj[b].first < 0) s->order.push_back(static_cast<int>(b));
+  for (int b : active)
+    if (tj[b].first < 0) s->order.push_back(b);
   std::sort(s->order.begin() + n_cal, s->order.end(),
             [&](int x, int y) { return -tj[x].first < -tj[y].first; });
   int K = 0;
-  for (const auto& b : tj) K += static_cast<int>(b.second.cols());
-  s->J.resize(m, K);
-  s->at.resize(tj.size());
+  for (int b : active) K += static_cast<int>(tj[b].second.cols());
+  // A few rows: J^T (K x nr), whose columns are J's rows; more: J.
+  const bool few = nr <= 8;
+  if (few)
+    s->Jt.resize(K, nr);
+  else
+    s->J.resize(nr, K);
+  s->at.resize(s->order.size());
   int at = 0, Kc = 0;
   bool contiguous = true;
   int next_n = -1;
   for (size_t k = 0; k < s->order.size(); ++k) {
     const auto& [c, Jb] = tj[s->order[k]];
-    s->J.middleCols(at, Jb.cols()) = Jb;
+    if (few)
+      s->Jt.middleRows(at, Jb.cols()) = Jb.middleRows(r0, nr).transpose();
+    else
+      s->J.middleCols(at, Jb.cols()) = Jb.middleRows(r0, nr);
     s->at[k] = at;
     if (c >= 0) {
       Kc += static_cast<int>(Jb.cols());
@@ -147,21 +157,48 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
     }
     at += static_cast<int>(Jb.cols());
   }
+  // The lower triangle of G = J^T J: for a few rows by rank-one updates of its columns (Eigen's general product
+  // costs more than the arithmetic there), else by the general product.
   s->G.resize(K, K);
-  s->G.noalias() = s->J.transpose() * s->J;
-  s->g.noalias() = s->J.transpose() * Eigen::Map<const Eigen::VectorXd>(res.data(), m);
+  const Eigen::Map<const Eigen::VectorXd> rr(res.data() + r0, nr);
+  if (few) {
+    s->g.noalias() = rr[0] * s->Jt.col(0);
+    for (int r = 1; r < nr; ++r) s->g.noalias() += rr[r] * s->Jt.col(r);
+    for (int r = 0; r < nr; ++r) {
+      const double* u = s->Jt.col(r).data();
+      for (int j = 0; j < K; ++j) {
+        auto col = s->G.col(j).segment(j, K - j);
+        const Eigen::Map<const Eigen::VectorXd> uj(u + j, K - j);
+        if (r == 0)
+          col.noalias() = u[j] * uj;
+        else
+          col.noalias() += u[j] * uj;
+      }
+    }
+  } else {
+    s->G.noalias() = s->J.transpose() * s->J;
+    s->g.noalias() = s->J.transpose() * rr;
+  }
   const int Kn = K - Kc;
+  // Only G's lower triangle is read: blocks above the diagonal as the transposes of their mirror images.
   for (size_t x = 0; x < n_cal; ++x) {
     const auto& [cx, Jx] = tj[s->order[x]];
     const int ax = s->at[x], kx = static_cast<int>(Jx.cols());
     a->gc.segment(cx, kx) += s->g.segment(ax, kx);
     for (size_t y = 0; y < n_cal; ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
-      a->Hcc.block(cx, cy, kx, Jy.cols()) += s->G.block(ax, s->at[y], kx, Jy.cols());
+      const int ay = s->at[y], ky = static_cast<int>(Jy.cols());
+      if (y < x)
+        a->Hcc.block(cx, cy, kx, ky) += s->G.block(ax, ay, kx, ky);
+      else if (y > x)
+        a->Hcc.block(cx, cy, kx, ky) += s->G.block(ay, ax, ky, kx).transpose();
+      else
+        a->Hcc.block(cx, cy, kx, kx) += s->G.block(ax, ax, kx, kx).selfadjointView<Eigen::Lower>();
     }
     for (size_t y = n_cal; y < s->order.size(); ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
-      a->Hcn.block(cx, -cy - 1, kx, Jy.cols()) += s->G.block(ax, s->at[y], kx, Jy.cols());
+      const int ky = static_cast<int>(Jy.cols());
+      a->Hcn.block(cx, -cy - 1, kx, ky) += s->G.block(s->at[y], ax, ky, kx).transpose();
     }
   }
   if (Kn == 0) return;
@@ -174,22 +211,81 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
           s->G.col(Kc + col).segment(Kc + col, Kn - col);
     return;
   }
+  // Blocks in column order: block x's rows below (or on) block y's columns, one contiguous addition per column.
   for (size_t x = n_cal; x < s->order.size(); ++x) {
     const auto& [cx, Jx] = tj[s->order[x]];
-    const int rx = -cx - 1, ax = s->at[x];
-    a->gn.segment(rx, Jx.cols()) += s->g.segment(ax, Jx.cols());
+    const int rx = -cx - 1, ax = s->at[x], kx = static_cast<int>(Jx.cols());
+    a->gn.segment(rx, kx) += s->g.segment(ax, kx);
     for (size_t y = n_cal; y <= x; ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
       const int ry = -cy - 1, ay = s->at[y];
-      for (int i = 0; i < Jx.cols(); ++i)
-        for (int j = 0; j < Jy.cols(); ++j) {
-          const int row = rx + i, col = ry + j;
-          if (row < col) continue;
-          if (row - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
-          a->band[static_cast<size_t>(col) * width + (row - col)] += s->G(ax + i, ay + j);
-        }
+      for (int j = 0; j < Jy.cols(); ++j) {
+        const int col = ry + j;
+        const int i0 = std::max(0, col - rx);  // rows at or below the diagonal
+        if (i0 >= kx) continue;
+        if (rx + kx - 1 - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
+        Eigen::Map<Eigen::VectorXd>(a->band.data() + static_cast<size_t>(col) * width + (rx + i0 - col), kx - i0) +=
+            s->G.col(ay + j).segment(ax + i0, kx - i0);
+      }
     }
   }
+}
+
+// Adds one record's J^T J and J^T r. When its rows fall into a few runs over which different blocks are zero (an
+// IMU sample: the gyro triad is zero in the positions, the lever arm, the accelerometer's model and gravity; the
+// accelerometer triad in the gyro's model), each run is added over its own blocks only, which skips the products
+// of blocks that share no row; otherwise the whole record at once.
+void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
+               const std::vector<double>& res,
+               int width,
+               Accumulator* a,
+               RecordScratch* s) {
+  if (tj.empty()) return;
+  const int m = static_cast<int>(res.size());
+  const int nb = static_cast<int>(tj.size());
+  s->active.clear();
+  if (m <= 64 && nb <= 64) {
+    // Each row's set of blocks with a nonzero entry, and the runs of equal sets.
+    uint64_t sig[64] = {0};
+    for (int b = 0; b < nb; ++b) {
+      const Eigen::MatrixXd& Jb = tj[b].second;
+      for (int c = 0; c < Jb.cols(); ++c)
+        for (int r = 0; r < m; ++r)
+          if (Jb(r, c) != 0.0) sig[r] |= uint64_t{1} << b;
+    }
+    int runs = 1;
+    for (int r = 1; r < m; ++r) runs += sig[r] != sig[r - 1];
+    if (runs > 1 && runs <= 4) {
+      long whole = 0, split = 0;
+      int K = 0;
+      for (const auto& b : tj) K += static_cast<int>(b.second.cols());
+      whole = static_cast<long>(m) * K * K;
+      for (int r = 0; r < m;) {
+        int e = r + 1;
+        while (e < m && sig[e] == sig[r]) ++e;
+        int Kr = 0;
+        for (int b = 0; b < nb; ++b)
+          if (sig[r] >> b & 1) Kr += static_cast<int>(tj[b].second.cols());
+        split += static_cast<long>(e - r) * Kr * Kr;
+        r = e;
+      }
+      if (10 * split < 7 * whole) {
+        for (int r = 0; r < m;) {
+          int e = r + 1;
+          while (e < m && sig[e] == sig[r]) ++e;
+          s->active.clear();
+          for (int b = 0; b < nb; ++b)
+            if (sig[r] >> b & 1) s->active.push_back(b);
+          if (!s->active.empty()) AddRows(tj, res, s->active, r, e - r, width, a, s);
+          r = e;
+        }
+        return;
+      }
+    }
+  }
+  s->active.resize(nb);
+  for (int b = 0; b < nb; ++b) s->active[b] = b;
+  AddRows(tj, res, s->active, 0, m, width, a, s);
 }
 
 RecordJacobian MakeRecordJacobian(int index,

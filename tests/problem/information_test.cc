@@ -180,6 +180,78 @@ InformationOptions ChainBand() {
   return o;
 }
 
+// Rows over different blocks in one record: rows 0-2 = (x_a - v) / sigma, rows 3-5 = (q_c * x_b - y) / sigma,
+// rows 6-8 = (x_a + x_b + v) / sigma, with x_a and x_b two states apart (their columns not contiguous).
+struct ThreeRuns {
+  Eigen::Vector3d y;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* xa, const T* xb, const T* v, const T* qc, T* r) const {
+    const Vec3<T> e = QuatFromArray(qc) * Vec3<T>(xb[0], xb[1], xb[2]);
+    for (int a = 0; a < 3; ++a) {
+      r[a] = (xa[a] - v[a]) / T(sigma);
+      r[3 + a] = (e[a] - T(y[a])) / T(sigma);
+      r[6 + a] = (xa[a] + xb[a] + v[a]) / T(sigma);
+    }
+    return true;
+  }
+};
+
+// ComputeNormalEquations against J^T J and J^T r of the dense Jacobian of the records: the chain's records, whose
+// rows share their blocks, and ThreeRuns records, added run by run over their own blocks with their nuisance
+// blocks apart; H_cc whole, H_cn, the band, gc and gn to 1e-12 of their scale, on one thread and on two.
+TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
+  Chain chain(20, 11);
+  Problem& problem = chain.problem;
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int k = 0; k + 2 < 20; k += 3)
+    problem.AddResidual(new ceres::AutoDiffCostFunction<ThreeRuns, 9, 3, 3, 3, 4>(
+                            new ThreeRuns{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.2}),
+                        {chain.x[k].data(), chain.x[k + 2].data(), chain.v, chain.qc}, Family::kCorners, k);
+  problem.Finalize();
+  InformationOptions o = ChainBand();
+  o.band = 9;  // x_a to x_b: three states
+  const int nc = problem.num_calibration(), nn = problem.num_nuisance(), np = nc + nn;
+  Eigen::MatrixXd J(0, np);
+  Eigen::VectorXd r(0);
+  o.visit = [&](const RecordJacobian& rec) {
+    Eigen::MatrixXd Jr = Eigen::MatrixXd::Zero(rec.res.size(), np);
+    Jr.leftCols(nc) = rec.DenseJc(nc);
+    for (const auto& [col, Jn] : rec.jn) Jr.middleCols(nc + col, Jn.cols()) = Jn;
+    J.conservativeResize(J.rows() + Jr.rows(), np);
+    J.bottomRows(Jr.rows()) = Jr;
+    r.conservativeResize(r.size() + rec.res.size());
+    r.tail(rec.res.size()) = rec.res;
+  };
+  ComputeInformation(problem, o);
+  const Eigen::MatrixXd H = J.transpose() * J;
+  const Eigen::VectorXd g = J.transpose() * r;
+  const double scale = H.cwiseAbs().maxCoeff(), gscale = g.cwiseAbs().maxCoeff();
+  o.visit = nullptr;
+  for (int threads : {1, 2}) {
+    o.threads = threads;
+    NormalEquations eq;
+    std::vector<NormalEquations> spare;
+    ComputeNormalEquations(problem, o, &eq, &spare);
+    EXPECT_LT((eq.Hcc - H.topLeftCorner(nc, nc)).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    EXPECT_LT((eq.Hcn - H.topRightCorner(nc, nn)).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    EXPECT_LT((eq.gc - g.head(nc)).cwiseAbs().maxCoeff(), 1e-12 * gscale);
+    EXPECT_LT((eq.gn - g.tail(nn)).cwiseAbs().maxCoeff(), 1e-12 * gscale);
+    EXPECT_NEAR(eq.chi2, r.squaredNorm(), 1e-12 * r.squaredNorm());
+    double worst = 0;
+    for (int c = 0; c < nn; ++c)
+      for (int off = 0; off < o.band; ++off) {
+        const double ref = c + off < nn ? H(nc + c + off, nc + c) : 0.0;
+        worst = std::max(worst, std::abs(eq.band[static_cast<size_t>(c) * o.band + off] - ref));
+      }
+    EXPECT_LT(worst, 1e-12 * scale) << threads << " threads";
+    // Entries beyond the band are zero in the dense product: the band holds all of H_nn.
+    for (int c = 0; c < nn; ++c)
+      for (int rr = c + o.band; rr < nn; ++rr) ASSERT_EQ(H(nc + rr, nc + c), 0.0);
+  }
+}
+
 TEST(Information, BandedChainMatchesCeresCovariance) {
   Chain chain(40, 3);
   Problem& problem = chain.problem;

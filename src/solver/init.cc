@@ -13,8 +13,11 @@
 #include "rigcal/core/error.h"
 #include "rigcal/models/camera.h"
 #include "rigcal/problem/common.h"
+#include "rigcal/problem/lm.h"
+#include "rigcal/problem/problem.h"
 #include "rigcal/residuals/manifolds.h"
 #include "rigcal/residuals/robot_pose_residual.h"
+#include "rigcal/residuals/split_costs.h"
 
 namespace rigcal {
 
@@ -606,34 +609,36 @@ void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& n
     sp.q[k] = Eigen::Vector4d(q.x(), q.y(), q.z(), q.w());
     sp.p[k] = T.p;
   }
-  // Least-squares refinement against the robot poses alone.
-  ceres::Problem::Options po;
-  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  LeftQuaternionManifold manifold;
+  // Least-squares refinement against the robot poses alone: the knots are the only (banded) unknowns, solved by
+  // rigcal's Levenberg-Marquardt on the band (problem/lm.h; Ceres's steps, without its Jacobian and J^T J).
+  Problem problem;
   for (int k = 0; k < K; ++k) {
-    problem.AddParameterBlock(sp.q[k].data(), 4, &manifold);
-    problem.AddParameterBlock(sp.p[k].data(), 3);
+    problem.AddNuisance("knot.rotation", sp.q[k].data(), 4, ManifoldKind::kQuaternion);
+    problem.AddNuisance("knot.translation", sp.p[k].data(), 3, ManifoldKind::kVector);
   }
-  for (const auto& rp : d.robot) {
+  for (size_t j = 0; j < d.robot.size(); ++j) {
+    const RobotPose& rp = d.robot[j];
     int i;
     double u;
     if (!sp.Locate(s->RobotTime(rp.stamp_ns), &i, &u)) continue;
-    problem.AddResidualBlock(
-        RobotPoseResidual::Create(rp.T_base_tool, u, 1.0 / sp.dt, noise.robot_rotation_rad, noise.robot_position_m),
-        nullptr, sp.q[i].data(), sp.q[i + 1].data(), sp.q[i + 2].data(), sp.q[i + 3].data(), sp.p[i].data(),
-        sp.p[i + 1].data(), sp.p[i + 2].data(), sp.p[i + 3].data());
+    problem.AddResidual(new RobotPoseCost(RobotPoseResidual(rp.T_base_tool, u, 1.0 / sp.dt, noise.robot_rotation_rad,
+                                                            noise.robot_position_m)),
+                        {sp.q[i].data(), sp.q[i + 1].data(), sp.q[i + 2].data(), sp.q[i + 3].data(), sp.p[i].data(),
+                         sp.p[i + 1].data(), sp.p[i + 2].data(), sp.p[i + 3].data()},
+                        Family::kRobotPose, static_cast<int>(j), i);
   }
+  problem.Finalize();
   // Knots not touched by any pose (gaps) are held by weak smoothness through neighbours only;
   // with the uniform robot rate every knot is covered.
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   so.max_num_iterations = 20;
   so.num_threads = c.threads;
-  so.logging_type = ceres::SILENT;
+  InformationOptions io;
+  io.elimination = Elimination::kBanded;
+  io.band = 24;  // a pose touches four consecutive knots of 6 tangent columns each
+  io.threads = c.threads;
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  SolveBandedLm(so, io, &problem, &summary);
   double se_p = 0, se_r = 0;
   int n = 0;
   for (const auto& rp : d.robot) {

@@ -1,5 +1,8 @@
 // rigcal: joint calibration of a robot-carried camera + IMU rig.
 // main stays short: pick the subcommand, run it, map errors to exit codes.
+#include <malloc.h>
+
+#include <climits>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -46,6 +49,12 @@ void PrintHelp() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Freed memory stays in the process for the next allocation instead of going back to the system: the solver's
+  // passes, its re-solves and the covariance each allocate and free matrices of up to a few hundred MB (EuRoC's
+  // H_cn: 447 x 43104 per thread), and fresh pages cost ~2 ms per MB on a virtual machine (0.7 s a re-solve there).
+  // EuRoC camera_imu: 32.7 -> 24.6 s wall, peak memory 0.74 -> 0.87 GiB (README, Speed).
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
   if (argc < 2) {
     PrintHelp();
     return rigcal::kExitBadInput;

@@ -8,6 +8,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -92,6 +93,61 @@ class WholeMatrix {
   std::vector<int> outer_, inner_;
   std::vector<double> values_;
 };
+
+// The structure WholeMatrix's pattern follows from: the sizes, and for each record its free blocks' columns.
+std::vector<int> StructureKey(const Problem& p, int width) {
+  std::vector<int> key = {p.num_calibration(), p.num_nuisance(), width};
+  for (const ResidualRecord& r : p.records()) {
+    key.push_back(-1);
+    for (double* d : r.params) {
+      const ParamBlock* b = p.table().Find(d);
+      if (!b || b->offset < 0) continue;
+      key.push_back(b->role == BlockRole::kCalibration ? b->offset : -2 - b->offset);
+      key.push_back(b->free);
+    }
+  }
+  return key;
+}
+
+// The whole matrix with CHOLMOD's symbolic factorisation (the ordering and the elimination tree), kept between the
+// solves of problems of one structure: the variance components' and the time-correlation check's re-solves rebuild
+// the problem with the same blocks and records (EuRoC camera_imu: the pattern 0.15 s and the analysis 0.37 s of
+// each of its five solves). Entries are taken out while a solve uses them (concurrent solves of montecarlo each
+// have their own).
+struct WholeFactor {
+  std::vector<int> key;
+  std::unique_ptr<WholeMatrix> matrix;
+  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  bool analysed = false;
+};
+
+std::mutex g_whole_mutex;
+std::vector<std::unique_ptr<WholeFactor>> g_whole_free;  // at most kKeptWholeFactors, the latest last
+constexpr size_t kKeptWholeFactors = 2;
+
+std::unique_ptr<WholeFactor> TakeWholeFactor(const Problem& p, int width) {
+  std::vector<int> key = StructureKey(p, width);
+  {
+    std::lock_guard<std::mutex> lock(g_whole_mutex);
+    for (auto it = g_whole_free.begin(); it != g_whole_free.end(); ++it)
+      if ((*it)->key == key) {
+        std::unique_ptr<WholeFactor> f = std::move(*it);
+        g_whole_free.erase(it);
+        return f;
+      }
+  }
+  auto f = std::make_unique<WholeFactor>();
+  f->key = std::move(key);
+  f->matrix = std::make_unique<WholeMatrix>(p, width);
+  return f;
+}
+
+void ReturnWholeFactor(std::unique_ptr<WholeFactor> f) {
+  if (!f) return;
+  std::lock_guard<std::mutex> lock(g_whole_mutex);
+  g_whole_free.push_back(std::move(f));
+  if (g_whole_free.size() > kKeptWholeFactors) g_whole_free.erase(g_whole_free.begin());
+}
 
 // (H + D) z = g by blocks, the trajectory's band first and the calibration columns as the arrow:
 //   H_nn + D_n = L L^T (LAPACK's banded Cholesky, dpbtrf), W = L^-1 H_nc (dtbtrs, the columns split over the
@@ -260,16 +316,18 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   summary->initial_cost = cost;
   // Few calibration columns (the seed experiment's 51): the banded-plus-arrow factorisation; many (EuRoC's bias
   // knots, each of them local in time): the whole matrix by CHOLMOD, whose ordering keeps a local column local.
+  // Simplicial CHOLMOD: the whole matrix's supernodes are small (EuRoC imu_april: 0.27 s a factorisation against the
+  // supernodal 0.54 s, 0.62 GFLOP).
   std::unique_ptr<BandedArrow> arrow;
-  std::unique_ptr<WholeMatrix> whole;
+  std::unique_ptr<WholeFactor> whole;
   if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && (nc <= 2 * width || nn == 0)))
     arrow = std::make_unique<BandedArrow>(nc, nn, width);
   else
-    whole = std::make_unique<WholeMatrix>(p, width);
-  // Simplicial: the whole matrix's supernodes are small (EuRoC imu_april: 0.27 s a factorisation against the
-  // supernodal 0.54 s, 0.62 GFLOP).
-  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
-  bool analysed = false;
+    whole = TakeWholeFactor(p, width);
+  struct ReturnOnExit {
+    std::unique_ptr<WholeFactor>* f;
+    ~ReturnOnExit() { ReturnWholeFactor(std::move(*f)); }
+  } return_on_exit{&whole};
   double radius = so.initial_trust_region_radius, decrease = 2.0;
   int invalid_in_a_row = 0;
   std::vector<double> x_saved;
@@ -356,16 +414,16 @@ void SolveBandedLm(const ceres::Solver::Options& so,
     Eigen::VectorXd delta;
     bool valid = timed(&lin_s, [&]() {
       if (arrow) return arrow->Solve(eq, d, g, so.num_threads, &delta);
-      whole->Fill(eq, d);
-      const auto H = whole->View();
-      if (!analysed) {
-        chol.analyzePattern(H);
-        analysed = true;
+      whole->matrix->Fill(eq, d);
+      const auto H = whole->matrix->View();
+      if (!whole->analysed) {
+        whole->chol.analyzePattern(H);
+        whole->analysed = true;
       }
-      chol.factorize(H);
-      if (chol.info() != Eigen::Success) return false;
-      delta = -chol.solve(g);
-      return chol.info() == Eigen::Success && delta.allFinite();
+      whole->chol.factorize(H);
+      if (whole->chol.info() != Eigen::Success) return false;
+      delta = -whole->chol.solve(g);
+      return whole->chol.info() == Eigen::Success && delta.allFinite();
     });
     double candidate = 0, model_change = 0;
     if (valid) {

@@ -191,6 +191,54 @@ TEST(BandedLm, ReachesCeresSolutionInCeresIterationsWithBothFactorisations) {
   }
 }
 
+// A tie between the scale and one knot's rotation: r = (s0 q_k.w - c) / sigma (another H_cn pattern, the same sizes).
+struct Tie {
+  double c, sigma;
+  template <typename T>
+  bool operator()(const T* qk, const T* s, T* r) const {
+    r[0] = (s[0] * qk[3] - T(c)) / T(sigma);
+    return true;
+  }
+};
+
+// The whole matrix's pattern and symbolic factorisation are kept between solves (lm.cc WholeFactor): a problem of
+// another structure with the same sizes must not take them, and one of the same structure reaches the same figures.
+TEST(BandedLm, TheKeptWholeFactorisationServesOnlyAProblemOfTheSameStructure) {
+  const auto tie = [](Track* t) {
+    t->problem.AddResidual(new ceres::AutoDiffCostFunction<Tie, 1, 4, 2>(new Tie{0.9, 0.01}),
+                           {t->q[10].data(), t->s}, Family::kPrior);
+  };
+  Track ref_tied(60, 4, tie);
+  ceres::Solver::Summary rs;
+  ceres::Solve(Options(), &ref_tied.problem.ceres(), &rs);
+  ASSERT_EQ(rs.termination_type, ceres::CONVERGENCE) << rs.message;
+  std::vector<double> first;
+  for (int pass = 0; pass < 2; ++pass) {
+    Track plain(60, 4);
+    ceres::Solver::Summary sp;
+    SolveBandedLm(Options(), Band(), &plain.problem, &sp, LmLinear::kWhole);
+    EXPECT_EQ(sp.termination_type, ceres::CONVERGENCE) << sp.message;
+    if (pass == 0) first = plain.Values();
+    const std::vector<double> got = plain.Values();
+    double worst = 0;
+    for (size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - first[i]));
+    EXPECT_LT(worst, 1e-12) << "pass " << pass;
+    Track tied(60, 4, tie);
+    ceres::Solver::Summary st;
+    SolveBandedLm(Options(), Band(), &tied.problem, &st, LmLinear::kWhole);
+    EXPECT_EQ(st.termination_type, ceres::CONVERGENCE) << st.message;
+    EXPECT_EQ(st.iterations.size(), rs.iterations.size()) << "pass " << pass;
+    EXPECT_NEAR(st.final_cost, rs.final_cost, 1e-10 * rs.final_cost) << "pass " << pass;
+    for (size_t i = 0; i < std::min(st.iterations.size(), rs.iterations.size()); ++i)
+      EXPECT_NEAR(st.iterations[i].cost, rs.iterations[i].cost, 1e-8 * rs.iterations[i].cost)
+          << "pass " << pass << " iteration " << i;
+    const std::vector<double> want = ref_tied.Values(), tv = tied.Values();
+    worst = 0;
+    for (size_t i = 0; i < tv.size(); ++i) worst = std::max(worst, std::abs(tv[i] - want[i]));
+    EXPECT_LT(worst, 1e-8) << "pass " << pass;
+  }
+}
+
 class AbortAt : public ceres::IterationCallback {
  public:
   explicit AbortAt(int at) : at_(at) {}

@@ -176,7 +176,8 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
       }
     }
   } else {
-    s->G.noalias() = s->J.transpose() * s->J;
+    s->G.setZero();
+    s->G.selfadjointView<Eigen::Lower>().rankUpdate(s->J.transpose());
     s->g.noalias() = s->J.transpose() * rr;
   }
   const int Kn = K - Kc;
@@ -676,6 +677,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
     std::vector<double> ss, rows;
     std::vector<std::vector<float>> abs_rows;
     std::vector<std::pair<int, Eigen::RowVectorXd>> calibration_rows;
+    Eigen::MatrixXd J, Zr, Y, Vr;  // a run of rows: its Jacobian (blocks side by side), Z's rows, J Z, J^T J Z
+    std::vector<int> at;            // each block's first column in J
   };
   const int threads = std::max(1, o.threads);
   std::vector<Part> parts(threads);
@@ -689,30 +692,56 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
                                        const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
     Part& q = parts[t];
     const ResidualRecord& r = p.records()[ri];
+    const int m = static_cast<int>(res.size());
     bool calibration_only = true;
     for (const auto& b : tj) calibration_only = calibration_only && b.first >= 0;
-    Eigen::RowVectorXd y(probes);
-    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
-      const int g = group(r, row);
-      if (g < 0 || g >= num_groups) continue;
-      q.ss[g] += res[row] * res[row];
-      q.rows[g] += 1;
-      q.abs_rows[g].push_back(static_cast<float>(std::abs(res[row])));
-      if (calibration_only) {
-        Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
-        for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
-        q.calibration_rows.push_back({g, std::move(j)});
+    // The record's columns: Z's rows gathered once.
+    int K = 0;
+    q.at.resize(tj.size());
+    for (size_t b = 0; b < tj.size(); ++b) {
+      q.at[b] = K;
+      K += static_cast<int>(tj[b].second.cols());
+    }
+    if (!calibration_only) {
+      q.Zr.resize(K, probes);
+      for (size_t b = 0; b < tj.size(); ++b) {
+        const int code = tj[b].first, c0 = code >= 0 ? code : nc + (-code - 1);
+        q.Zr.middleRows(q.at[b], tj[b].second.cols()) = Z.middleRows(c0, tj[b].second.cols());
+      }
+    }
+    // Runs of rows of one group: V_g += J^T (J Z) by two products each.
+    for (int r0 = 0; r0 < m;) {
+      const int g = group(r, r0);
+      int r1 = r0 + 1;
+      while (r1 < m && group(r, r1) == g) ++r1;
+      const int nr = r1 - r0;
+      if (g < 0 || g >= num_groups) {
+        r0 = r1;
         continue;
       }
-      y.setZero();
-      for (const auto& [code, J] : tj) {
-        const int c0 = code >= 0 ? code : nc + (-code - 1);
-        y.noalias() += J.row(row) * Z.middleRows(c0, J.cols());
+      for (int row = r0; row < r1; ++row) {
+        q.ss[g] += res[row] * res[row];
+        q.rows[g] += 1;
+        q.abs_rows[g].push_back(static_cast<float>(std::abs(res[row])));
       }
-      for (const auto& [code, J] : tj) {
-        const int c0 = code >= 0 ? code : nc + (-code - 1);
-        q.V[g].middleRows(c0, J.cols()).noalias() += J.row(row).transpose() * y;
+      if (calibration_only) {
+        for (int row = r0; row < r1; ++row) {
+          Eigen::RowVectorXd j = Eigen::RowVectorXd::Zero(nc);
+          for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
+          q.calibration_rows.push_back({g, std::move(j)});
+        }
+        r0 = r1;
+        continue;
       }
+      q.J.resize(nr, K);
+      for (size_t b = 0; b < tj.size(); ++b) q.J.middleCols(q.at[b], tj[b].second.cols()) = tj[b].second.middleRows(r0, nr);
+      q.Y.noalias() = q.J * q.Zr;
+      q.Vr.noalias() = q.J.transpose() * q.Y;
+      for (size_t b = 0; b < tj.size(); ++b) {
+        const int code = tj[b].first, c0 = code >= 0 ? code : nc + (-code - 1);
+        q.V[g].middleRows(c0, tj[b].second.cols()) += q.Vr.middleRows(q.at[b], tj[b].second.cols());
+      }
+      r0 = r1;
     }
   });
   GroupRedundancy out;
@@ -758,6 +787,10 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   const Eigen::MatrixXd X = nn > 0 ? cache->X : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
   const int threads = std::max(1, o.threads);
   std::vector<BinnedScores> parts(threads);
+  struct Scratch {
+    Eigen::MatrixXd M, Jn, Xn;
+  };
+  std::vector<Scratch> scratch(threads);
   for (BinnedScores& q : parts) {
     q.G.assign(num_groups, Eigen::MatrixXd::Zero(nc, num_bins));
     q.row_meat = Eigen::MatrixXd::Zero(nc, num_groups);
@@ -769,20 +802,41 @@ BinnedScores ComputeBinnedScores(const Problem& p,
     const int b = bin(r);
     if (b < 0 || b >= num_bins) return;
     BinnedScores& q = parts[t];
-    Eigen::VectorXd g(nc);
-    for (int row = 0; row < static_cast<int>(res.size()); ++row) {
-      const int k = group(r, row);
-      if (k < 0 || k >= num_groups) continue;
-      g.setZero();
+    Scratch& w = scratch[t];
+    const int m = static_cast<int>(res.size());
+    // Each row's reduced gradient r_i (J_c,i - J_n,i X_n)^T (H_cn H_nn^-1 J_n^T r = X^T J_n^T r), for the whole
+    // record by one product: M = J_c - J_n X_n over its nuisance blocks' rows of X.
+    int Kn = 0;
+    for (const auto& [code, J] : tj)
+      if (code < 0) Kn += static_cast<int>(J.cols());
+    w.M.setZero(m, nc);
+    for (const auto& [code, J] : tj)
+      if (code >= 0) w.M.middleCols(code, J.cols()) += J;
+    if (Kn > 0) {
+      w.Jn.resize(m, Kn);
+      w.Xn.resize(Kn, nc);
+      int at = 0;
       for (const auto& [code, J] : tj) {
-        if (code >= 0)
-          g.segment(code, J.cols()).noalias() += J.row(row).transpose() * res[row];
-        else  // H_cn H_nn^-1 J_n^T r = X^T J_n^T r
-          g.noalias() -= X.middleRows(-code - 1, J.cols()).transpose() * (J.row(row).transpose() * res[row]);
+        if (code >= 0) continue;
+        w.Jn.middleCols(at, J.cols()) = J;
+        w.Xn.middleRows(at, J.cols()) = X.middleRows(-code - 1, J.cols());
+        at += static_cast<int>(J.cols());
       }
-      q.G[k].col(b) += g;
-      q.row_meat.col(k) += g.cwiseAbs2();
-      ++q.rows[k][b];
+      w.M.noalias() -= w.Jn * w.Xn;
+    }
+    const Eigen::Map<const Eigen::VectorXd> rv(res.data(), m);
+    for (int r0 = 0; r0 < m;) {
+      const int k = group(r, r0);
+      int r1 = r0 + 1;
+      while (r1 < m && group(r, r1) == k) ++r1;
+      if (k >= 0 && k < num_groups) {
+        const int nr = r1 - r0;
+        q.G[k].col(b).noalias() += w.M.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
+        q.row_meat.col(k).noalias() +=
+            w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
+        q.rows[k][b] += nr;
+      }
+      r0 = r1;
     }
   });
   BinnedScores out = std::move(parts[0]);

@@ -92,7 +92,7 @@ bool RecordTangents(const BlockTable& table,
   if (!r.cost->Evaluate(r.params.data(), res->data(), s->ptrs.data())) return false;
   size_t k = 0;
   for (size_t b = 0; b < sizes.size(); ++b) {
-    const ParamBlock* blk = table.Find(r.params[b]);
+    const ParamBlock* blk = r.blocks.size() == sizes.size() ? r.blocks[b] : table.Find(r.params[b]);
     if (!blk || blk->offset < 0) continue;
     if (tj->size() <= k) tj->resize(k + 1);
     auto& slot = (*tj)[k++];

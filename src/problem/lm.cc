@@ -150,7 +150,7 @@ void ReturnWholeFactor(std::unique_ptr<WholeFactor> f) {
 }
 
 // (H + D) z = g by blocks, the trajectory's band first and the calibration columns as the arrow:
-//   H_nn + D_n = L L^T (LAPACK's banded Cholesky, dpbtrf), W = L^-1 H_nc (dtbtrs, the columns split over the
+//   H_nn + D_n = L L^T (LAPACK's banded Cholesky, dpbtrf), W = L^-1 H_nc (band_cholesky.h, the columns split over the
 //   threads), S = H_cc + D_c - W^T W (LLT), zc = S^-1 (gc - W^T L^-1 gn), zn = L^-T (L^-1 gn - W zc).
 // n (w - 1)^2 + 2 n w nc + n nc^2 flops: the seed experiment's 65 k band columns and 51 calibration columns in
 // about a tenth of CHOLMOD's time on the same matrix (which builds supernodes a band does not have).

@@ -90,6 +90,12 @@ void Problem::AddPrior(double* data, const Eigen::VectorXd& mean, const Eigen::V
   AddResidual(new VectorPrior(mean, sigma), {data}, Family::kPrior);
 }
 
-void Problem::Finalize() { table_.Finalize(problem_.get()); }
+void Problem::Finalize() {
+  table_.Finalize(problem_.get());
+  for (ResidualRecord& r : records_) {
+    r.blocks.resize(r.params.size());
+    for (size_t b = 0; b < r.params.size(); ++b) r.blocks[b] = table_.Find(r.params[b]);
+  }
+}
 
 }  // namespace rigcal

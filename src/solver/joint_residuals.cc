@@ -1,7 +1,9 @@
 // The joint problem's residuals per measurement (raw, for statistics and the residual files).
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <functional>
 
 #include "joint_problem.h"
@@ -151,26 +153,54 @@ void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::stri
   imu =
       "stamp_ns,gyro_meas_x,gyro_meas_y,gyro_meas_z,gyro_pred_x,gyro_pred_y,gyro_pred_z,"
       "accel_meas_x,accel_meas_y,accel_meas_z,accel_pred_x,accel_pred_y,accel_pred_z\n";
-  char buf[512];
+  // std::to_chars writes what printf's %.Nf / %.Ng write (C++17 [charconv]), without its locale and varargs.
+  const auto num = [](std::string* out, double x, std::chars_format f, int precision) {
+    char b[64];
+    const auto r = std::to_chars(b, b + sizeof b, x, f, precision);
+    out->append(b, r.ptr);
+  };
+  const auto integer = [](std::string* out, long long x) {
+    char b[24];
+    const auto r = std::to_chars(b, b + sizeof b, x);
+    out->append(b, r.ptr);
+  };
+  constexpr auto kFixed = std::chars_format::fixed, kGeneral = std::chars_format::general;
   ResidualVisitor v;
   v.corner = [&](int k, int i, int j, double du, double dv) {
     const ImageObs& im = d.images_of(k)[i];
-    std::snprintf(buf, sizeof buf, "%lld,%d,%.4f,%.4f,%.5f,%.5f\n", static_cast<long long>(im.stamp_ns), im.ids[j],
-                  im.uv[j].x(), im.uv[j].y(), du, dv);
-    cam[k] += buf;
+    std::string* o = &cam[k];
+    integer(o, static_cast<long long>(im.stamp_ns));
+    o->push_back(',');
+    integer(o, im.ids[j]);
+    for (const double x : {im.uv[j].x(), im.uv[j].y()}) {
+      o->push_back(',');
+      num(o, x, kFixed, 4);
+    }
+    for (const double x : {du, dv}) {
+      o->push_back(',');
+      num(o, x, kFixed, 5);
+    }
+    o->push_back('\n');
   };
   v.imu = [&](int i, const Eigen::Vector3d& w, const Eigen::Vector3d& a) {
     const ImuSample& m = d.imu[i];
-    std::snprintf(buf, sizeof buf, "%lld,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g\n",
-                  static_cast<long long>(m.stamp_ns), m.gyro.x(), m.gyro.y(), m.gyro.z(), w.x(), w.y(), w.z(),
-                  m.accel.x(), m.accel.y(), m.accel.z(), a.x(), a.y(), a.z());
-    imu += buf;
+    integer(&imu, static_cast<long long>(m.stamp_ns));
+    for (const Eigen::Vector3d* x : {&m.gyro, &w, &m.accel, &a})
+      for (int c = 0; c < 3; ++c) {
+        imu.push_back(',');
+        num(&imu, (*x)[c], kGeneral, 7);
+      }
+    imu.push_back('\n');
   };
   std::string robot = "stamp_ns,dp_x,dp_y,dp_z,dr_x,dr_y,dr_z\n";
   v.robot = [&](int i, const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
-    std::snprintf(buf, sizeof buf, "%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", static_cast<long long>(d.robot[i].stamp_ns),
-                  dp.x(), dp.y(), dp.z(), dr.x(), dr.y(), dr.z());
-    robot += buf;
+    integer(&robot, static_cast<long long>(d.robot[i].stamp_ns));
+    for (const Eigen::Vector3d* x : {&dp, &dr})
+      for (int c = 0; c < 3; ++c) {
+        robot.push_back(',');
+        num(&robot, (*x)[c], kGeneral, 6);
+      }
+    robot.push_back('\n');
   };
   VisitResiduals(d, s, v);
   // Camera 0's corners in residuals_camera.csv, camera k's in residuals_camK.csv (as camera_only's rig).
@@ -181,6 +211,7 @@ void WriteResidualFiles(const Dataset& d, const JointOutput& jo, const std::stri
   if (!jo.init.clock.lags.empty()) {
     std::string cc = "offset_s,correlation\n";
     for (size_t k = 0; k < jo.init.clock.lags.size(); ++k) {
+      char buf[64];
       std::snprintf(buf, sizeof buf, "%.6f,%.6f\n", jo.init.clock.lags[k], jo.init.clock.corr[k]);
       cc += buf;
     }

@@ -3,3 +3,5 @@ rigcal_add_test(information_test SOURCES information_test.cc LIBS rigcal::proble
 rigcal_add_test(result_builder_test SOURCES result_builder_test.cc LIBS rigcal::problem)
 rigcal_add_test(covariance_widening_test SOURCES covariance_widening_test.cc LIBS rigcal::problem)
 rigcal_add_test(lm_test SOURCES lm_test.cc LIBS rigcal::problem)
+rigcal_add_test(band_cholesky_test SOURCES band_cholesky_test.cc LIBS rigcal::problem)
+target_include_directories(band_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/src/problem)

@@ -40,6 +40,7 @@ struct ResidualRecord {
   int index;    // into the dataset stream (or the problem's own list), -1 for priors
   int segment;  // spline segment, -1 when none
   int camera = 0;  // kCorners: the camera (0, or k of problem.yaml more_cameras:); index is into its images
+  std::vector<const ParamBlock*> blocks;  // params' entries of the block table (Finalize), null when absent
 };
 
 class Problem {

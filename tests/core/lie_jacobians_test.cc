@@ -22,6 +22,15 @@ void ExpectNear(const A& analytic, const B& reference, const char* what, int tri
       EXPECT_NEAR(analytic(r, c), reference(r, c), 1e-12 * scale) << what << " trial " << trial << " (" << r << ", " << c << ")";
 }
 
+// The values and derivatives of R jets: value (R) and Jacobian (R x N).
+template <int R, int N>
+void SplitJets(const Jet<N>* j, Eigen::Matrix<double, R, 1>* value, Eigen::Matrix<double, R, N>* jac) {
+  for (int r = 0; r < R; ++r) {
+    (*value)[r] = j[r].a;
+    jac->row(r) = j[r].v.transpose();
+  }
+}
+
 Eigen::Vector4d RandomQuat(std::mt19937* rng, double scale) {
   std::normal_distribution<double> n(0.0, 1.0);
   Eigen::Vector4d q(n(*rng), n(*rng), n(*rng), n(*rng));
@@ -42,12 +51,9 @@ TEST(LieJacobians, RotateMatchesAutodiffOfEigensRotation) {
       const Vec3<Jet<4>> ref = R * v.cast<Jet<4>>();
       Mat34d J;
       const Eigen::Vector3d out = RotateWithJacobian(q.data(), v, transpose, &J);
-      Eigen::Matrix<double, 3, 1> rv;
+      Eigen::Vector3d rv;
       Mat34d rJ;
-      for (int r = 0; r < 3; ++r) {
-        rv[r] = ref[r].a;
-        rJ.row(r) = ref[r].v.transpose();
-      }
+      SplitJets(ref.data(), &rv, &rJ);
       ExpectNear(out, rv, "value", trial);
       ExpectNear(J, rJ, "jacobian", trial);
     }
@@ -80,10 +86,7 @@ TEST(LieJacobians, ExpAndLogMatchAutodiffOnEveryBranch) {
     const Jet<3> ej[4] = {e.x(), e.y(), e.z(), e.w()};
     Eigen::Vector4d ev;
     Mat43d eJ, J43;
-    for (int r = 0; r < 4; ++r) {
-      ev[r] = ej[r].a;
-      eJ.row(r) = ej[r].v.transpose();
-    }
+    SplitJets(ej, &ev, &eJ);
     const Eigen::Vector4d q = ExpQWithJacobian(phi, &J43);
     ExpectNear(q, ev, "exp", trial);
     ExpectNear(J43, eJ, "exp jacobian", trial);
@@ -94,10 +97,7 @@ TEST(LieJacobians, ExpAndLogMatchAutodiffOnEveryBranch) {
     const Vec3<Jet<4>> l = LogQ(QuatFromArray(qj));
     Eigen::Vector3d lv;
     Mat34d lJ, J34;
-    for (int r = 0; r < 3; ++r) {
-      lv[r] = l[r].a;
-      lJ.row(r) = l[r].v.transpose();
-    }
+    SplitJets(l.data(), &lv, &lJ);
     const Eigen::Vector3d phi_back = LogQWithJacobian(ql, &J34);
     ExpectNear(phi_back, lv, "log", trial);
     ExpectNear(J34, lJ, "log jacobian", trial);

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 
@@ -297,7 +298,7 @@ void InitialiseClockOffset(JointRun* r) {
 }
 
 // Intrinsics (Zhang), hand-eye / robot-world (Shah) and the camera-IMU rotation.
-void InitialiseExtrinsics(JointRun* r) {
+void InitialiseExtrinsics(JointRun* r, std::future<void>* intrinsics) {
   const JointConfig& c = r->c;
   CalibState& s = r->s;
   InitReport& init = r->out->init;
@@ -305,7 +306,7 @@ void InitialiseExtrinsics(JointRun* r) {
   if (r->camera_imu) {
     // T_tool_cam = T_base_target = identity (the state's default).
   } else if (r->use_camera) {
-    InitIntrinsics(d, c, &s, &init);
+    intrinsics->get();  // Zhang's intrinsics (Initialise started them); rethrows their error
     if (!c.quiet)
       std::fprintf(
           stderr, "init: intrinsics by Zhang's method on %d images (RMS %.3f px): fx %.2f fy %.2f cx %.2f cy %.2f\n",
@@ -357,8 +358,13 @@ void Initialise(JointRun* r) {
   const double t0 = WallSeconds();
   if (r->camera_imu) InitialiseCameraPoses(r);
   r->d = r->camera_imu ? &r->pseudo : &r->d_in;
+  // Zhang's intrinsics need the images alone: they run on a thread of their own while the clock offset is found
+  // (the two write different members of the state and of the report; the messages keep their order).
+  std::future<void> intrinsics;
+  if (!r->camera_imu && r->use_camera)
+    intrinsics = std::async(std::launch::async, [r] { InitIntrinsics(*r->d, r->c, &r->s, &r->out->init); });
   InitialiseClockOffset(r);
-  InitialiseExtrinsics(r);
+  InitialiseExtrinsics(r, &intrinsics);
   if (r->camera_imu)
     FitCameraTrajectory(r);
   else

@@ -274,15 +274,29 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
   JA q_ct[4], p_ct[3];
   f_.CameraPose(ja, ja + 7, ja + 11, ja + 14, ja + 18, q_ct, p_ct);
   const JA ct[7] = {q_ct[0], q_ct[1], q_ct[2], q_ct[3], p_ct[0], p_ct[1], p_ct[2]};
+  // T_ct's Jacobian over everything the corners reach through it, once per image: D (7 x 45) = [dT_ct/d(knots, t)
+  // (the pose's columns chained through the spline stage), dT_ct/d(extrinsics), dT_ct/d(clock)].
+  constexpr int kT = kKnotVars, kE = kKnotVars + 1, kC = kE + kExt, kD = kC + 3;
+  Eigen::Matrix<double, 7, kD, Eigen::RowMajor> D;
+  {
+    const Eigen::Map<const Eigen::Matrix<double, kStateSize, kKnotVars + 1, Eigen::RowMajor>> ds(dstate);
+    for (int c = 0; c < 7; ++c) {
+      const Eigen::Map<const Eigen::Matrix<double, 1, kA>> v(ct[c].v.data());
+      D.row(c).head<kKnotVars + 1>() = v.head<kPose>() * ds.topRows<kPose>();
+      D.row(c).segment<kExt>(kE) = v.tail<kExt>();
+      for (int k = 0; k < 3; ++k) D(c, kC + k) = D(c, kT) * dt_dclock[k];
+    }
+  }
   // Stage 2b, per corner, in closed form: X = R(q_ct) P + p_ct, the projection's Jacobians (ProjectWithJacobian),
-  // the whitened residual and the loss's 2 x 2 Jacobian, as ImageResidual::Corners forms them.
+  // the whitened residual and the loss's 2 x 2 Jacobian, as ImageResidual::Corners forms them; then the corner's
+  // rows over every block as dr/dT_ct D.
   const double qct[4] = {ct[0].a, ct[1].a, ct[2].a, ct[3].a};
   const Eigen::Vector3d pct(ct[4].a, ct[5].a, ct[6].a);
   const double* intr = x[12];
   const double w = f_.weight();
-  std::vector<double> dr_dstate(static_cast<size_t>(m) * kStateSize, 0.0), drdt(m);
-  std::vector<double> dr_dext(static_cast<size_t>(m) * kExt, 0.0);
   double* jintr = jacobians[12];
+  static const int kKnotSize[8] = {4, 4, 4, 4, 3, 3, 3, 3};
+  static const int kKnotOffset[8] = {0, 4, 8, 12, 16, 19, 22, 25};
   using J2 = ceres::Jet<double, 2>;
   for (int j = 0; j < m / 2; ++j) {
     Mat34 Jq;
@@ -305,29 +319,22 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
       const Eigen::Map<const Eigen::Matrix<double, 2, kNumIntrinsics, Eigen::RowMajor>> dIm(dI);
       Eigen::Map<Eigen::Matrix<double, 2, kNumIntrinsics, Eigen::RowMajor>>(jintr + 2 * j * kNumIntrinsics) = L * dIm;
     }
-    // Chain: dr/d[pose, extrinsics] = dr/dT_ct dT_ct/d[pose, extrinsics].
+    const Eigen::Matrix<double, 2, kD, Eigen::RowMajor> row = drct * D;
     for (int a = 0; a < 2; ++a) {
       const int i = 2 * j + a;
-      for (int c = 0; c < 7; ++c) {
-        const double g = drct(a, c);
-        if (g == 0.0) continue;
-        const double* d = ct[c].v.data();
-        for (int sidx = 0; sidx < kPose; ++sidx) dr_dstate[i * kStateSize + sidx] += g * d[sidx];
-        for (int e = 0; e < kExt; ++e) dr_dext[i * kExt + e] += g * d[kPose + e];
+      for (int b = 0; b < 8; ++b)
+        if (jacobians[b])
+          for (int k = 0; k < kKnotSize[b]; ++k) jacobians[b][i * kKnotSize[b] + k] = row(a, kKnotOffset[b] + k);
+      int off = kE;
+      for (int b = 0; b < 4; ++b) {
+        if (jacobians[8 + b])
+          for (int c = 0; c < kExtSizes[b]; ++c) jacobians[8 + b][i * kExtSizes[b] + c] = row(a, off + c);
+        off += kExtSizes[b];
       }
+      if (jacobians[13])
+        for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = row(a, kC + c);
     }
   }
-  split_detail::ChainKnots(m, dr_dstate.data(), dstate, jacobians, drdt.data());
-  int off = 0;
-  for (int b = 0; b < 4; ++b) {
-    if (jacobians[8 + b])
-      for (int i = 0; i < m; ++i)
-        for (int c = 0; c < kExtSizes[b]; ++c) jacobians[8 + b][i * kExtSizes[b] + c] = dr_dext[i * kExt + off + c];
-    off += kExtSizes[b];
-  }
-  if (jacobians[13])
-    for (int i = 0; i < m; ++i)
-      for (int c = 0; c < 3; ++c) jacobians[13][i * 3 + c] = drdt[i] * dt_dclock[c];
   return true;
 }
 

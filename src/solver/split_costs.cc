@@ -347,17 +347,24 @@ bool RobotPoseCost::Evaluate(double const* const* x, double* residuals, double**
   }
   double dstate[kStateSize * (kKnotVars + 1)];
   split_detail::SplineStage(x, f_.u(), 0.0, 1.0, 0, state, dstate);
-  using J = ceres::Jet<double, 7>;
-  J js[7];
-  for (int i = 0; i < 7; ++i) js[i] = J(state[i], i);
-  J r[6];
-  if (!f_.FromState(js, js + 4, r)) return false;
-  double dr_dstate[6 * kStateSize] = {0}, drdt[6];
-  for (int i = 0; i < 6; ++i) {
-    residuals[i] = r[i].a;
-    for (int c = 0; c < 7; ++c) dr_dstate[i * kStateSize + c] = r[i].v[c];
+  // The second stage in closed form: r_rot = Log(q_meas^-1 q) w_rot, r_pos = (p - p_meas) w_pos, each triad
+  // through the loss (RobotPoseResidual::FromState).
+  const Eigen::Quaterniond& qmi = f_.q_meas_inv();
+  const Eigen::Vector4d qm(qmi.x(), qmi.y(), qmi.z(), qmi.w());
+  Mat34 JL;
+  const Eigen::Vector3d dr = LogQWithJacobian(QuatProduct(qm, Eigen::Map<const Eigen::Vector4d>(state)), &JL);
+  for (int i = 0; i < 3; ++i) {
+    residuals[i] = dr[i] * f_.w_rot();
+    residuals[3 + i] = (state[4 + i] - f_.p_meas()[i]) * f_.w_pos();
   }
-  split_detail::ChainKnots(6, dr_dstate, dstate, jacobians, drdt);
+  Eigen::Matrix3d Lr, Lp;
+  LossWithJacobian(f_.loss(), residuals, &Lr);
+  LossWithJacobian(f_.loss(), residuals + 3, &Lp);
+  Eigen::Matrix<double, 6, kStateSize, Eigen::RowMajor> dr_dstate = Eigen::Matrix<double, 6, kStateSize, Eigen::RowMajor>::Zero();
+  dr_dstate.block<3, 4>(0, 0) = (f_.w_rot() * Lr) * JL * QuatLeft(qm);
+  dr_dstate.block<3, 3>(3, 4) = f_.w_pos() * Lp;
+  double drdt[6];
+  split_detail::ChainKnots(6, dr_dstate.data(), dstate, jacobians, drdt);
   return true;
 }
 

@@ -111,9 +111,9 @@ TEST(SplineStage, MatchesAutodiffOverAllVariables) {
   }
 }
 
-// The split robot pose cost against autodiff of RobotPoseResidual: residuals and every knot block's Jacobian to
-// 1e-9 of its scale, near the measurement (the loss quadratic) and far from it (Huber's linear part), and the
-// residuals without Jacobians.
+// The split robot pose cost (its second stage in closed form) against autodiff of RobotPoseResidual: residuals and
+// every knot block's Jacobian to 1e-9 of its scale, near the measurement (the loss quadratic) and far from it
+// (Huber's linear part), with Cauchy's loss and none, and the residuals without Jacobians.
 TEST(RobotPoseCost, MatchesAutodiffOfTheReferenceFunctor) {
   std::mt19937 rng(23);
   std::normal_distribution<double> n(0.0, 1.0);
@@ -122,7 +122,9 @@ TEST(RobotPoseCost, MatchesAutodiffOfTheReferenceFunctor) {
     MakeQuaternions(&x, {0, 1, 2, 3}, &rng, 0.6);
     const Pose measured(ExpQ(Eigen::Vector3d(Eigen::Vector3d(n(rng), n(rng), n(rng)) * (trial % 2 ? 1e-4 : 0.3))),
                         Eigen::Vector3d(0.01 * n(rng), 0.01 * n(rng), 0.01 * n(rng)));
-    const RobustLoss loss = trial % 4 < 2 ? RobustLoss{LossType::kHuber, 3.0} : RobustLoss{};
+    const RobustLoss loss = trial % 4 < 2   ? RobustLoss{LossType::kHuber, 3.0}
+                            : trial % 4 == 2 ? RobustLoss{}
+                                             : RobustLoss{LossType::kCauchy, 2.0};
     const RobotPoseResidual f(measured, std::uniform_real_distribution<double>(0, 1)(rng), 25.0, 1e-3, 1e-3, loss);
     RobotPoseCost fast(f);
     ceres::AutoDiffCostFunction<RobotPoseResidual, 6, 4, 4, 4, 4, 3, 3, 3, 3> ref(new RobotPoseResidual(f));

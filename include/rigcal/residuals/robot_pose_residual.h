@@ -53,6 +53,12 @@ class RobotPoseResidual {
   }
 
   double u() const { return u_; }
+  // The measurement and weights, for RobotPoseCost's closed-form second stage.
+  const Eigen::Quaterniond& q_meas_inv() const { return q_meas_inv_; }
+  const Eigen::Vector3d& p_meas() const { return p_meas_; }
+  double w_rot() const { return w_rot_; }
+  double w_pos() const { return w_pos_; }
+  const RobustLoss& loss() const { return loss_; }
 
   static ceres::CostFunction* Create(const Pose& measured, double u, double inv_dt, double sigma_rot,
                                      double sigma_pos, RobustLoss loss = {}) {

@@ -92,7 +92,7 @@ bool RecordTangents(const BlockTable& table,
   if (!r.cost->Evaluate(r.params.data(), res->data(), s->ptrs.data())) return false;
   size_t k = 0;
   for (size_t b = 0; b < sizes.size(); ++b) {
-    const ParamBlock* blk = r.blocks.size() == sizes.size() ? r.blocks[b] : table.Find(r.params[b]);
+    const ParamBlock* blk = r.block(b, table);
     if (!blk || blk->offset < 0) continue;
     if (tj->size() <= k) tj->resize(k + 1);
     auto& slot = (*tj)[k++];
@@ -244,9 +244,8 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
   if (tj.empty()) return;
   const int m = static_cast<int>(res.size());
   const int nb = static_cast<int>(tj.size());
-  s->active.clear();
   if (m <= 64 && nb <= 64) {
-    // Each row's set of blocks with a nonzero entry, and the runs of equal sets.
+    // Each row's set of blocks with a nonzero entry, and the runs of equal sets (at most 4 are worth splitting).
     uint64_t sig[64] = {0};
     for (int b = 0; b < nb; ++b) {
       const Eigen::MatrixXd& Jb = tj[b].second;
@@ -254,31 +253,34 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
         for (int r = 0; r < m; ++r)
           if (Jb(r, c) != 0.0) sig[r] |= uint64_t{1} << b;
     }
-    int runs = 1;
-    for (int r = 1; r < m; ++r) runs += sig[r] != sig[r - 1];
-    if (runs > 1 && runs <= 4) {
-      long whole = 0, split = 0;
+    constexpr int kMaxRuns = 4;
+    int start[kMaxRuns + 1], runs = 0;
+    for (int r = 0; r < m; ++r)
+      if (r == 0 || sig[r] != sig[r - 1]) {
+        if (runs == kMaxRuns) {  // too many: the whole record at once
+          runs = 0;
+          break;
+        }
+        start[runs++] = r;
+      }
+    if (runs > 1) {
+      start[runs] = m;
       int K = 0;
       for (const auto& b : tj) K += static_cast<int>(b.second.cols());
-      whole = static_cast<long>(m) * K * K;
-      for (int r = 0; r < m;) {
-        int e = r + 1;
-        while (e < m && sig[e] == sig[r]) ++e;
+      const long whole = static_cast<long>(m) * K * K;
+      long split = 0;
+      for (int k = 0; k < runs; ++k) {
         int Kr = 0;
         for (int b = 0; b < nb; ++b)
-          if (sig[r] >> b & 1) Kr += static_cast<int>(tj[b].second.cols());
-        split += static_cast<long>(e - r) * Kr * Kr;
-        r = e;
+          if (sig[start[k]] >> b & 1) Kr += static_cast<int>(tj[b].second.cols());
+        split += static_cast<long>(start[k + 1] - start[k]) * Kr * Kr;
       }
       if (10 * split < 7 * whole) {
-        for (int r = 0; r < m;) {
-          int e = r + 1;
-          while (e < m && sig[e] == sig[r]) ++e;
+        for (int k = 0; k < runs; ++k) {
           s->active.clear();
           for (int b = 0; b < nb; ++b)
-            if (sig[r] >> b & 1) s->active.push_back(b);
-          if (!s->active.empty()) AddRows(tj, res, s->active, r, e - r, width, a, s);
-          r = e;
+            if (sig[start[k]] >> b & 1) s->active.push_back(b);
+          if (!s->active.empty()) AddRows(tj, res, s->active, start[k], start[k + 1] - start[k], width, a, s);
         }
         return;
       }
@@ -652,6 +654,23 @@ void SharesByBlocks(InformationCache* cache,
 
 }  // namespace
 
+namespace {
+
+// fn(g, r0, r1) for each run [r0, r1) of a record's m rows that are all in group g, 0 <= g < num_groups (rows of no
+// group skipped).
+void ForEachGroupRun(const ResidualRecord& r, int m, const RowGroup& group, int num_groups,
+                     const std::function<void(int, int, int)>& fn) {
+  for (int r0 = 0; r0 < m;) {
+    const int g = group(r, r0);
+    int r1 = r0 + 1;
+    while (r1 < m && group(r, r1) == g) ++r1;
+    if (g >= 0 && g < num_groups) fn(g, r0, r1);
+    r0 = r1;
+  }
+}
+
+}  // namespace
+
 GroupRedundancy ComputeGroupRedundancy(const Problem& p,
                                        const InformationOptions& o,
                                        const RowGroup& group,
@@ -710,15 +729,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
       }
     }
     // Runs of rows of one group: V_g += J^T (J Z) by two products each.
-    for (int r0 = 0; r0 < m;) {
-      const int g = group(r, r0);
-      int r1 = r0 + 1;
-      while (r1 < m && group(r, r1) == g) ++r1;
+    ForEachGroupRun(r, m, group, num_groups, [&](int g, int r0, int r1) {
       const int nr = r1 - r0;
-      if (g < 0 || g >= num_groups) {
-        r0 = r1;
-        continue;
-      }
       for (int row = r0; row < r1; ++row) {
         q.ss[g] += res[row] * res[row];
         q.rows[g] += 1;
@@ -730,8 +742,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
           for (const auto& [c0, J] : tj) j.segment(c0, J.cols()) += J.row(row);
           q.calibration_rows.push_back({g, std::move(j)});
         }
-        r0 = r1;
-        continue;
+        return;
       }
       q.J.resize(nr, K);
       for (size_t b = 0; b < tj.size(); ++b) q.J.middleCols(q.at[b], tj[b].second.cols()) = tj[b].second.middleRows(r0, nr);
@@ -741,8 +752,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
         const int code = tj[b].first, c0 = code >= 0 ? code : nc + (-code - 1);
         q.V[g].middleRows(c0, tj[b].second.cols()) += q.Vr.middleRows(q.at[b], tj[b].second.cols());
       }
-      r0 = r1;
-    }
+    });
   });
   GroupRedundancy out;
   out.ss.assign(num_groups, 0.0);
@@ -825,19 +835,12 @@ BinnedScores ComputeBinnedScores(const Problem& p,
       w.M.noalias() -= w.Jn * w.Xn;
     }
     const Eigen::Map<const Eigen::VectorXd> rv(res.data(), m);
-    for (int r0 = 0; r0 < m;) {
-      const int k = group(r, r0);
-      int r1 = r0 + 1;
-      while (r1 < m && group(r, r1) == k) ++r1;
-      if (k >= 0 && k < num_groups) {
-        const int nr = r1 - r0;
-        q.G[k].col(b).noalias() += w.M.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
-        q.row_meat.col(k).noalias() +=
-            w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
-        q.rows[k][b] += nr;
-      }
-      r0 = r1;
-    }
+    ForEachGroupRun(r, m, group, num_groups, [&](int k, int r0, int r1) {
+      const int nr = r1 - r0;
+      q.G[k].col(b).noalias() += w.M.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
+      q.row_meat.col(k).noalias() += w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
+      q.rows[k][b] += nr;
+    });
   });
   BinnedScores out = std::move(parts[0]);
   for (int t = 1; t < threads; ++t) {

@@ -43,8 +43,8 @@ class WholeMatrix {
     std::vector<std::vector<char>> meets(nc_, std::vector<char>(nn_, 0));
     for (const ResidualRecord& r : p.records()) {
       std::vector<std::pair<int, int>> cal, nui;  // (first column, free size)
-      for (double* d : r.params) {
-        const ParamBlock* b = p.table().Find(d);
+      for (size_t k = 0; k < r.params.size(); ++k) {
+        const ParamBlock* b = r.block(k, p.table());
         if (!b || b->offset < 0) continue;
         (b->role == BlockRole::kCalibration ? cal : nui).push_back({b->offset, b->free});
       }
@@ -99,8 +99,8 @@ std::vector<int> StructureKey(const Problem& p, int width) {
   std::vector<int> key = {p.num_calibration(), p.num_nuisance(), width};
   for (const ResidualRecord& r : p.records()) {
     key.push_back(-1);
-    for (double* d : r.params) {
-      const ParamBlock* b = p.table().Find(d);
+    for (size_t k = 0; k < r.params.size(); ++k) {
+      const ParamBlock* b = r.block(k, p.table());
       if (!b || b->offset < 0) continue;
       key.push_back(b->role == BlockRole::kCalibration ? b->offset : -2 - b->offset);
       key.push_back(b->free);

@@ -13,13 +13,15 @@ using Mat34 = Mat34d;
 
 Eigen::Matrix3d RotationOf(const double* q) { return QuatFromArray(q).toRotationMatrix(); }
 
-// The robust loss's rescaling of one whitened triad and its 3 x 3 Jacobian (RobustLoss::Apply by autodiff over
-// the three entries only).
-void LossWithJacobian(const RobustLoss& loss, double* r, Eigen::Matrix3d* L) {
-  using J3 = ceres::Jet<double, 3>;
-  J3 rj[3] = {J3(r[0], 0), J3(r[1], 1), J3(r[2], 2)};
-  loss.Apply(rj, 3);
-  for (int i = 0; i < 3; ++i) {
+// The robust loss's rescaling of one whitened measurement of N entries (a triad, a corner) in place and its N x N
+// Jacobian (RobustLoss::Apply by autodiff over the N entries only).
+template <int N>
+void LossWithJacobian(const RobustLoss& loss, double* r, Eigen::Matrix<double, N, N>* L) {
+  using JN = ceres::Jet<double, N>;
+  JN rj[N];
+  for (int i = 0; i < N; ++i) rj[i] = JN(r[i], i);
+  loss.Apply(rj, N);
+  for (int i = 0; i < N; ++i) {
     r[i] = rj[i].a;
     L->row(i) = rj[i].v.transpose();
   }
@@ -295,21 +297,19 @@ bool ImageCost::Evaluate(double const* const* x, double* residuals, double** jac
   const double* intr = x[12];
   const double w = f_.weight();
   double* jintr = jacobians[12];
-  static const int kKnotSize[8] = {4, 4, 4, 4, 3, 3, 3, 3};
-  static const int kKnotOffset[8] = {0, 4, 8, 12, 16, 19, 22, 25};
-  using J2 = ceres::Jet<double, 2>;
+  using split_detail::kKnotOffset;
+  using split_detail::kKnotSize;
   for (int j = 0; j < m / 2; ++j) {
     Mat34 Jq;
     const Eigen::Vector3d X = RotateWithJacobian(qct, f_.point(j), false, &Jq) + pct;
     double uv[2], dX[6], dI[2 * kNumIntrinsics];
     if (!ProjectWithJacobian(f_.model(), intr, X, uv, dX, dI)) return false;
-    J2 rj[2] = {J2((uv[0] - f_.measured(j).x()) * w, 0), J2((uv[1] - f_.measured(j).y()) * w, 1)};
-    f_.loss().Apply(rj, 2);
+    double* rc = residuals + 2 * j;
+    rc[0] = (uv[0] - f_.measured(j).x()) * w;
+    rc[1] = (uv[1] - f_.measured(j).y()) * w;
     Eigen::Matrix2d L;
-    for (int a = 0; a < 2; ++a) {
-      residuals[2 * j + a] = rj[a].a;
-      L.row(a) = w * rj[a].v.transpose();
-    }
+    LossWithJacobian(f_.loss(), rc, &L);
+    L *= w;
     // dr/dT_ct (2 x 7): [L dX Jq, L dX]; dr/dintr = L dI.
     const Eigen::Matrix<double, 2, 3> LdX = L * Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(dX);
     Eigen::Matrix<double, 2, 7, Eigen::RowMajor> drct;

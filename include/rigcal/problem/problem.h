@@ -41,6 +41,10 @@ struct ResidualRecord {
   int segment;  // spline segment, -1 when none
   int camera = 0;  // kCorners: the camera (0, or k of problem.yaml more_cameras:); index is into its images
   std::vector<const ParamBlock*> blocks;  // params' entries of the block table (Finalize), null when absent
+  // params[b]'s entry of the block table: the one Finalize stored, else (a record added after it) looked up.
+  const ParamBlock* block(size_t b, const BlockTable& table) const {
+    return blocks.size() == params.size() ? blocks[b] : table.Find(params[b]);
+  }
 };
 
 class Problem {

@@ -79,10 +79,12 @@ void SplineStage(double const* const* knots, double t, double t_segment, double 
 
 // Scatters dr/dstate (m x kStateSize, row-major, rows `stride` apart) * dstate/d[knots, t] into the
 // knot Jacobians (ambient, row-major) and returns dr/dt in drdt (m).
+// The knot blocks' sizes and first columns among the kKnotVars knot variables.
+constexpr int kKnotSize[8] = {4, 4, 4, 4, 3, 3, 3, 3};
+constexpr int kKnotOffset[8] = {0, 4, 8, 12, 16, 19, 22, 25};
+
 inline void ChainKnots(int m, const double* dr_dstate, const double* dstate, double** jacobians, double* drdt,
                        int stride = kStateSize) {
-  static const int kKnotSize[8] = {4, 4, 4, 4, 3, 3, 3, 3};
-  static const int kKnotOffset[8] = {0, 4, 8, 12, 16, 19, 22, 25};
   for (int i = 0; i < m; ++i) {
     double row[kKnotVars + 1] = {0};
     for (int sidx = 0; sidx < kStateSize; ++sidx) {

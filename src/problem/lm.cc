@@ -32,15 +32,21 @@ struct FreeBlock {
   std::vector<int> entries;  // free tangent entries, ascending
 };
 
-// H + D in CHOLMOD's lower compressed-column form, calibration columns first: the pattern fixed once per solve from
-// which blocks share a record (the whole lower H_cc, H_cn's entries whose blocks meet in a record, the band of
-// H_nn), the values filled from the normal equations at each trial radius.
+// H + D for CHOLMOD: the pattern fixed once per structure from which blocks share a record (the whole H_cc, H_cn's
+// entries whose blocks meet in a record, the band of H_nn), the values filled from the normal equations at each trial
+// radius. Stored as the upper triangle in an elimination order of its own, which CHOLMOD takes as it is (natural
+// ordering): the nuisance columns in their (time) order, and each calibration column right after the last nuisance
+// column it meets (a calibration column meeting none, or the last one, at the end). A bias knot's columns, which meet
+// about a second of the trajectory, are then eliminated as soon as that second is, and the factor's columns keep the
+// band, the few bias knots alive at that time and the global columns: EuRoC imu_april's 43 k band and 447
+// calibration columns in a seventh of the flops of CHOLMOD's AMD ordering. The upper triangle is what CHOLMOD's
+// simplicial factorisation reads (the lower one it transposes at every factorisation).
 class WholeMatrix {
  public:
   WholeMatrix(const Problem& p, int width) : nc_(p.num_calibration()), nn_(p.num_nuisance()), width_(width) {
     const int n = nc_ + nn_;
-    // Which nuisance columns each calibration column meets.
-    std::vector<std::vector<char>> meets(nc_, std::vector<char>(nn_, 0));
+    // Which nuisance columns each calibration column meets, and which calibration columns (the lower triangle).
+    std::vector<std::vector<char>> meets(nc_, std::vector<char>(nn_, 0)), meets_cc(nc_, std::vector<char>(nc_, 0));
     for (const ResidualRecord& r : p.records()) {
       std::vector<std::pair<int, int>> cal, nui;  // (first column, free size)
       for (size_t k = 0; k < r.params.size(); ++k) {
@@ -48,38 +54,62 @@ class WholeMatrix {
         if (!b || b->offset < 0) continue;
         (b->role == BlockRole::kCalibration ? cal : nui).push_back({b->offset, b->free});
       }
-      for (const auto& [c0, cs] : cal)
+      for (const auto& [c0, cs] : cal) {
         for (const auto& [n0, ns] : nui)
           for (int c = c0; c < c0 + cs; ++c) std::fill(meets[c].begin() + n0, meets[c].begin() + n0 + ns, 1);
+        for (const auto& [d0, ds] : cal)
+          for (int c = c0; c < c0 + cs; ++c)
+            for (int d = std::max(d0, c); d < d0 + ds; ++d) meets_cc[c][d] = 1;
+      }
     }
-    outer_.assign(n + 1, 0);
+    // The elimination order: order_[J] is the column (calibration 0..nc-1, nuisance nc + r) at position J.
+    std::vector<std::vector<int>> after(nn_ + 1);  // calibration columns placed after nuisance column r (nn: the end)
+    for (int c = 0; c < nc_; ++c) {
+      int last = -1;
+      for (int r = nn_ - 1; r >= 0 && last < 0; --r)
+        if (meets[c][r]) last = r;
+      after[last < 0 || last == nn_ - 1 ? nn_ : last].push_back(c);
+    }
+    order_.reserve(n);
+    for (int r = 0; r <= nn_; ++r) {
+      if (r < nn_) order_.push_back(nc_ + r);
+      for (int c : after[r]) order_.push_back(c);
+    }
+    position_.assign(n, 0);
+    for (int J = 0; J < n; ++J) position_[order_[J]] = J;
+    // The entries of the original lower triangle, each with where its value comes from.
+    std::vector<Entry> entries;
     for (int j = 0; j < nc_; ++j) {
-      for (int i = j; i < nc_; ++i) inner_.push_back(i);
+      for (int i = j; i < nc_; ++i)
+        if (i == j || meets_cc[j][i]) entries.push_back(Make(i, j, 0, i + static_cast<long>(j) * nc_));
       for (int r = 0; r < nn_; ++r)
-        if (meets[j][r]) inner_.push_back(nc_ + r);
-      outer_[j + 1] = static_cast<int>(inner_.size());
+        if (meets[j][r]) entries.push_back(Make(nc_ + r, j, 1, j + static_cast<long>(r) * nc_));
     }
-    for (int c = 0; c < nn_; ++c) {
-      for (int off = 0; off < width_ && c + off < nn_; ++off) inner_.push_back(nc_ + c + off);
-      outer_[nc_ + c + 1] = static_cast<int>(inner_.size());
+    for (int c = 0; c < nn_; ++c)
+      for (int off = 0; off < width_ && c + off < nn_; ++off)
+        entries.push_back(Make(nc_ + c + off, nc_ + c, 2, static_cast<long>(c) * width_ + off));
+    std::sort(entries.begin(), entries.end(),
+              [](const Entry& a, const Entry& b) { return a.col != b.col ? a.col < b.col : a.row < b.row; });
+    outer_.assign(n + 1, 0);
+    inner_.resize(entries.size());
+    diagonal_.assign(n, -1);
+    for (size_t k = 0; k < entries.size(); ++k) {
+      const Entry& e = entries[k];
+      inner_[k] = e.row;
+      outer_[e.col + 1] = static_cast<int>(k + 1);
+      if (e.row == e.col) diagonal_[order_[e.col]] = static_cast<int>(k);
+      sources_[e.source].push_back({static_cast<int>(k), e.index});
     }
+    for (int J = 0; J < n; ++J) outer_[J + 1] = std::max(outer_[J + 1], outer_[J]);
     values_.assign(inner_.size(), 0.0);
   }
 
-  // The values of H + diag(d) (d over all n columns).
+  // The values of H + diag(d) (d over all n columns, in the original order).
   void Fill(const NormalEquations& eq, const Eigen::VectorXd& d) {
-    for (int j = 0; j < nc_; ++j) {
-      for (int k = outer_[j]; k < outer_[j + 1]; ++k) {
-        const int i = inner_[k];
-        values_[k] = i < nc_ ? eq.Hcc(i, j) : eq.Hcn(j, i - nc_);
-      }
-      values_[outer_[j]] += d[j];  // the first entry of a column is its diagonal
-    }
-    for (int c = 0; c < nn_; ++c) {
-      const int k0 = outer_[nc_ + c];
-      for (int k = k0; k < outer_[nc_ + c + 1]; ++k) values_[k] = eq.band[static_cast<size_t>(c) * width_ + (k - k0)];
-      values_[k0] += d[nc_ + c];
-    }
+    const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
+    for (int s = 0; s < 3; ++s)
+      for (const auto& [k, index] : sources_[s]) values_[k] = from[s][index];
+    for (int i = 0; i < nc_ + nn_; ++i) values_[diagonal_[i]] += d[i];
   }
 
   Eigen::Map<const Eigen::SparseMatrix<double>> View() const {
@@ -88,9 +118,34 @@ class WholeMatrix {
                                                          inner_.data(), values_.data());
   }
 
+  // A vector in the original column order to the elimination order, and back.
+  Eigen::VectorXd ToOrder(const Eigen::VectorXd& v) const {
+    Eigen::VectorXd out(v.size());
+    for (size_t J = 0; J < order_.size(); ++J) out[J] = v[order_[J]];
+    return out;
+  }
+  Eigen::VectorXd FromOrder(const Eigen::VectorXd& v) const {
+    Eigen::VectorXd out(v.size());
+    for (size_t J = 0; J < order_.size(); ++J) out[order_[J]] = v[J];
+    return out;
+  }
+
  private:
+  struct Entry {
+    int row, col;  // positions in the elimination order, row <= col
+    int source;    // 0: Hcc, 1: Hcn, 2: band
+    long index;    // into that source's storage
+  };
+  // Entry (i, j), i >= j in the original order: the upper triangle of the elimination order holds it at (min, max).
+  Entry Make(int i, int j, int source, long index) const {
+    const int a = position_[i], b = position_[j];
+    return {std::min(a, b), std::max(a, b), source, index};
+  }
+
   int nc_, nn_, width_;
-  std::vector<int> outer_, inner_;
+  std::vector<int> order_, position_;
+  std::vector<int> outer_, inner_, diagonal_;
+  std::vector<std::pair<int, long>> sources_[3];
   std::vector<double> values_;
 };
 
@@ -117,7 +172,7 @@ std::vector<int> StructureKey(const Problem& p, int width) {
 struct WholeFactor {
   std::vector<int> key;
   std::unique_ptr<WholeMatrix> matrix;
-  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> chol;
+  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper> chol;
   bool analysed = false;
 };
 
@@ -315,9 +370,9 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   g << eq.gc, eq.gn;
   summary->initial_cost = cost;
   // Few calibration columns (the seed experiment's 51): the banded-plus-arrow factorisation; many (EuRoC's bias
-  // knots, each of them local in time): the whole matrix by CHOLMOD, whose ordering keeps a local column local.
-  // Simplicial CHOLMOD: the whole matrix's supernodes are small (EuRoC imu_april: 0.27 s a factorisation against the
-  // supernodal 0.54 s, 0.62 GFLOP).
+  // knots, each of them local in time): the whole matrix by CHOLMOD in WholeMatrix's elimination order, which keeps
+  // a local column local. Simplicial CHOLMOD: the factor's supernodes are small (EuRoC imu_april: 0.21 GFLOP a
+  // factorisation, 0.10 s, against the supernodal's 0.3 s).
   std::unique_ptr<BandedArrow> arrow;
   std::unique_ptr<WholeFactor> whole;
   if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && (nc <= 2 * width || nn == 0)))
@@ -417,12 +472,17 @@ void SolveBandedLm(const ceres::Solver::Options& so,
       whole->matrix->Fill(eq, d);
       const auto H = whole->matrix->View();
       if (!whole->analysed) {
+        // The matrix's own elimination order (WholeMatrix), unpermuted: no postordering, and the upper triangle
+        // factorised as it is stored (no transpose at each factorisation).
+        whole->chol.cholmod().nmethods = 1;
+        whole->chol.cholmod().method[0].ordering = CHOLMOD_NATURAL;
+        whole->chol.cholmod().postorder = 0;
         whole->chol.analyzePattern(H);
         whole->analysed = true;
       }
       whole->chol.factorize(H);
       if (whole->chol.info() != Eigen::Success) return false;
-      delta = -whole->chol.solve(g);
+      delta = -whole->matrix->FromOrder(whole->chol.solve(whole->matrix->ToOrder(g)));
       return whole->chol.info() == Eigen::Success && delta.allFinite();
     });
     double candidate = 0, model_change = 0;

@@ -17,6 +17,8 @@ void dpbtrf_(const char* uplo, const int* n, const int* kd, double* ab, const in
 
 namespace rigcal {
 
+using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 class BandCholesky {
  public:
   // Factors the band in place (taken by value); false when the matrix is not positive definite.
@@ -41,8 +43,7 @@ class BandCholesky {
     const int k = static_cast<int>(B->cols());
     if (n_ == 0 || k == 0) return true;
     const int kd = width_ - 1, parts = std::max(1, std::min(threads, k));
-    for (int j = 0; j < n_; ++j)
-      if (ab_[static_cast<size_t>(j) * width_] == 0.0) return false;
+    if (!NonZeroDiagonal()) return false;
     RunOnThreads(parts, [&](int t) {
       const int c0 = k * t / parts, c1 = k * (t + 1) / parts, cols = c1 - c0;
       if (cols <= 0) return;
@@ -68,10 +69,85 @@ class BandCholesky {
     return true;
   }
 
+  // B <- L^-1 B for a row-major B (n x k) whose row j is zero beyond its first prefix[j] entries, prefix
+  // non-decreasing: L^-1 B has the same zeros (its row j depends on B's rows up to j), and the work is the prefixes'
+  // (the calibration columns in the order of their first nuisance row: a bias knot's columns from their second of
+  // the recording on). Rows are contiguous, so the update of the next width - 1 rows by row j is a set of axpys.
+  // The columns are split over the threads by their work. False when L has a zero on its diagonal.
+  bool ForwardPrefix(RowMajorMatrix* B, const std::vector<int>& prefix, int threads) const {
+    const int k = static_cast<int>(B->cols());
+    if (n_ == 0 || k == 0) return true;
+    if (static_cast<int>(prefix.size()) != n_ || B->rows() != n_) return false;
+    if (!NonZeroDiagonal()) return false;
+    // Column c's work: the rows from the first whose prefix covers it.
+    std::vector<double> work(k + 1, 0.0);
+    for (int j = 0, c = 0; j < n_; ++j)
+      for (; c < std::min(prefix[j], k); ++c) work[c + 1] = n_ - j;
+    for (int c = 0; c < k; ++c) work[c + 1] += work[c];
+    const int parts = std::max(1, std::min(threads, k));
+    std::vector<int> split(parts + 1, k);
+    split[0] = 0;
+    for (int t = 1, c = 0; t < parts; ++t) {
+      while (c < k && work[c] < work[k] * t / parts) ++c;
+      split[t] = c;
+    }
+    const int kd = width_ - 1;
+    double* b = B->data();
+    RunOnThreads(parts, [&](int t) {
+      const int c0 = split[t], c1 = split[t + 1];
+      for (int j = 0; j < n_; ++j) {
+        const int a = std::min(prefix[j], c1) - c0;
+        if (a <= 0) continue;
+        const double* l = ab_.data() + static_cast<size_t>(j) * width_;
+        double* rj = b + static_cast<size_t>(j) * k + c0;
+        for (int c = 0; c < a; ++c) rj[c] /= l[0];
+        const int m = std::min(kd, n_ - 1 - j);
+        for (int i = 1; i <= m; ++i) {
+          const double li = l[i];
+          double* ri = rj + static_cast<size_t>(i) * k;
+          for (int c = 0; c < a; ++c) ri[c] -= li * rj[c];
+        }
+      }
+    });
+    return true;
+  }
+
+  // B <- L^-T B for a row-major B (n x k): row j takes L's column below the diagonal times the rows below it. The
+  // columns are split over the threads. False when L has a zero on its diagonal.
+  bool BackwardRows(RowMajorMatrix* B, int threads) const {
+    const int k = static_cast<int>(B->cols());
+    if (n_ == 0 || k == 0) return true;
+    if (B->rows() != n_ || !NonZeroDiagonal()) return false;
+    const int kd = width_ - 1, parts = std::max(1, std::min(threads, k));
+    double* b = B->data();
+    RunOnThreads(parts, [&](int t) {
+      const int c0 = k * t / parts, a = k * (t + 1) / parts - c0;
+      if (a <= 0) return;
+      for (int j = n_ - 1; j >= 0; --j) {
+        const double* l = ab_.data() + static_cast<size_t>(j) * width_;
+        double* rj = b + static_cast<size_t>(j) * k + c0;
+        const int m = std::min(kd, n_ - 1 - j);
+        for (int i = 1; i <= m; ++i) {
+          const double li = l[i];
+          const double* ri = rj + static_cast<size_t>(i) * k;
+          for (int c = 0; c < a; ++c) rj[c] -= li * ri[c];
+        }
+        for (int c = 0; c < a; ++c) rj[c] /= l[0];
+      }
+    });
+    return true;
+  }
+
   // B <- A^-1 B.
   bool Solve(Eigen::MatrixXd* B, int threads) const { return Triangular(false, B, threads) && Triangular(true, B, threads); }
 
  private:
+  bool NonZeroDiagonal() const {
+    for (int j = 0; j < n_; ++j)
+      if (ab_[static_cast<size_t>(j) * width_] == 0.0) return false;
+    return true;
+  }
+
   std::vector<double> ab_;
   int n_ = 0, width_ = 1;
   bool factored_ = false;

@@ -113,6 +113,7 @@ bool RecordTangents(const BlockTable& table,
 // them in column order, G = J^T J by one product, then G block by block to its place: H_cc (both triangles) and
 // H_cn by block additions, the nuisance part into the band, one contiguous addition per column (of the whole
 // nuisance range when the blocks' columns are contiguous, as a spline's four knots are, else of each block).
+// H_cc and g_c go to *a, H_cn, the band and g_n to *nu (the same accumulator, or the one the threads share).
 void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
              const std::vector<double>& res,
              const std::vector<int>& active,
@@ -120,6 +121,7 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
              int nr,
              int width,
              Accumulator* a,
+             Accumulator* nu,
              RecordScratch* s) {
   // Order: calibration blocks, then nuisance blocks by column.
   s->order.clear();
@@ -199,16 +201,16 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
     for (size_t y = n_cal; y < s->order.size(); ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
       const int ky = static_cast<int>(Jy.cols());
-      a->Hcn.block(cx, -cy - 1, kx, ky) += s->G.block(s->at[y], ax, ky, kx).transpose();
+      nu->Hcn.block(cx, -cy - 1, kx, ky) += s->G.block(s->at[y], ax, ky, kx).transpose();
     }
   }
   if (Kn == 0) return;
   const int n0 = -tj[s->order[n_cal]].first - 1;
   if (contiguous) {
     if (Kn > width) throw SolveError("information: a residual spans nuisance columns beyond the band");
-    a->gn.segment(n0, Kn) += s->g.tail(Kn);
+    nu->gn.segment(n0, Kn) += s->g.tail(Kn);
     for (int col = 0; col < Kn; ++col)
-      Eigen::Map<Eigen::VectorXd>(a->band.data() + static_cast<size_t>(n0 + col) * width, Kn - col) +=
+      Eigen::Map<Eigen::VectorXd>(nu->band.data() + static_cast<size_t>(n0 + col) * width, Kn - col) +=
           s->G.col(Kc + col).segment(Kc + col, Kn - col);
     return;
   }
@@ -216,7 +218,7 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
   for (size_t x = n_cal; x < s->order.size(); ++x) {
     const auto& [cx, Jx] = tj[s->order[x]];
     const int rx = -cx - 1, ax = s->at[x], kx = static_cast<int>(Jx.cols());
-    a->gn.segment(rx, kx) += s->g.segment(ax, kx);
+    nu->gn.segment(rx, kx) += s->g.segment(ax, kx);
     for (size_t y = n_cal; y <= x; ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
       const int ry = -cy - 1, ay = s->at[y];
@@ -225,7 +227,7 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
         const int i0 = std::max(0, col - rx);  // rows at or below the diagonal
         if (i0 >= kx) continue;
         if (rx + kx - 1 - col >= width) throw SolveError("information: a residual spans nuisance columns beyond the band");
-        Eigen::Map<Eigen::VectorXd>(a->band.data() + static_cast<size_t>(col) * width + (rx + i0 - col), kx - i0) +=
+        Eigen::Map<Eigen::VectorXd>(nu->band.data() + static_cast<size_t>(col) * width + (rx + i0 - col), kx - i0) +=
             s->G.col(ay + j).segment(ax + i0, kx - i0);
       }
     }
@@ -240,6 +242,7 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
                const std::vector<double>& res,
                int width,
                Accumulator* a,
+               Accumulator* nu,
                RecordScratch* s) {
   if (tj.empty()) return;
   const int m = static_cast<int>(res.size());
@@ -280,7 +283,7 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
           s->active.clear();
           for (int b = 0; b < nb; ++b)
             if (sig[start[k]] >> b & 1) s->active.push_back(b);
-          if (!s->active.empty()) AddRows(tj, res, s->active, start[k], start[k + 1] - start[k], width, a, s);
+          if (!s->active.empty()) AddRows(tj, res, s->active, start[k], start[k + 1] - start[k], width, a, nu, s);
         }
         return;
       }
@@ -288,7 +291,7 @@ void AddRecord(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
   }
   s->active.resize(nb);
   for (int b = 0; b < nb; ++b) s->active[b] = b;
-  AddRows(tj, res, s->active, 0, m, width, a, s);
+  AddRows(tj, res, s->active, 0, m, width, a, nu, s);
 }
 
 RecordJacobian MakeRecordJacobian(int index,
@@ -306,43 +309,111 @@ RecordJacobian MakeRecordJacobian(int index,
   return rj;
 }
 
-// One pass over the records on `threads` threads (records tid, tid + n, ...): fn(tid, record index, residuals,
-// tangent Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
 using RecordFn =
     std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
-void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
-  const int n = std::max(1, threads);
-  RunOnThreads(n, [&](int t) {
+
+// One pass over the records, thread t taking lists[t] in its order: fn(t, record index, residuals, tangent
+// Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
+void ForEachRecordIn(const Problem& p, const std::vector<std::vector<int>>& lists, bool throw_on_fail,
+                     const RecordFn& fn) {
+  RunOnThreads(static_cast<int>(lists.size()), [&](int t) {
     std::vector<double> res;
     std::vector<std::pair<int, Eigen::MatrixXd>> tj;
     RecordScratch scratch;
     const auto& recs = p.records();
-    for (size_t ri = t; ri < recs.size(); ri += n) {
+    for (int ri : lists[t]) {
       if (!RecordTangents(p.table(), recs[ri], &res, &tj, &scratch)) {
         if (throw_on_fail)
           throw SolveError("covariance: a residual could not be evaluated (a corner behind the camera?)");
         continue;
       }
-      fn(t, static_cast<int>(ri), res, tj);
+      fn(t, ri, res, tj);
     }
   });
 }
 
+// ... on `threads` threads, records tid, tid + n, ...
+void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
+  const int n = std::max(1, threads);
+  std::vector<std::vector<int>> lists(n);
+  for (size_t ri = 0; ri < p.records().size(); ++ri) lists[ri % n].push_back(static_cast<int>(ri));
+  ForEachRecordIn(p, lists, throw_on_fail, fn);
+}
+
 // Sets an accumulator to zero at the problem's sizes, keeping its storage when the sizes are the same (a solver's
-// passes reuse theirs: a fresh H_cn of EuRoC's 447 x 43 k columns is 154 MB of page faults and zeroing per thread).
-void Reset(Accumulator* a, int nc, int nn, int width) {
+// passes reuse theirs). Without `nuisance` only H_cc, g_c and the sums (a thread's own part of a pass; its H_cn, band
+// and g_n released).
+void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true) {
   a->Hcc.setZero(nc, nc);
-  a->Hcn.setZero(nc, nn);
-  a->band.assign(static_cast<size_t>(nn) * width, 0.0);
+  if (nuisance) {
+    a->Hcn.setZero(nc, nn);
+    a->band.assign(static_cast<size_t>(nn) * width, 0.0);
+    a->gn.setZero(nn);
+  } else {
+    a->Hcn.resize(0, 0);
+    a->band = {};
+    a->gn.resize(0);
+  }
   a->gc.setZero(nc);
-  a->gn.setZero(nn);
   a->chi2 = 0;
   a->m = 0;
   a->chi2_by_family.clear();
   a->rows_by_family.clear();
 }
 
-// One pass over the records into *out (thread 0's sums) and *spare (the other threads'), then reduced into *out.
+// The records split over n threads by the nuisance columns they meet: thread t takes the records within its stretch
+// [split_t, split_t+1) of the trajectory (the stretches cut at equal shares of the rows times the columns), so the
+// threads add to disjoint parts of H_cn, the band and g_n, which they share; a record meeting two stretches (a few
+// at each cut) is left to `crossing`, added after them; a record meeting no nuisance column goes to the threads in
+// turn. *out's H_cn is then the one copy (EuRoC imu_april: 447 x 43 k columns, 154 MB, which each thread zeroed,
+// filled and summed when each had its own).
+void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* lists, std::vector<int>* crossing) {
+  const int nn = p.num_nuisance();
+  const auto& recs = p.records();
+  std::vector<std::pair<int, int>> range(recs.size(), {-1, -1});
+  std::vector<double> work(static_cast<size_t>(nn) + 1, 0.0);
+  for (size_t ri = 0; ri < recs.size(); ++ri) {
+    const ResidualRecord& r = recs[ri];
+    int lo = nn, hi = -1, cols = 0;
+    for (size_t k = 0; k < r.params.size(); ++k) {
+      const ParamBlock* b = r.block(k, p.table());
+      if (!b || b->offset < 0) continue;
+      cols += b->free;
+      if (b->role == BlockRole::kCalibration) continue;
+      lo = std::min(lo, b->offset);
+      hi = std::max(hi, b->offset + b->free - 1);
+    }
+    if (hi >= 0) {
+      range[ri] = {lo, hi};
+      work[lo + 1] += static_cast<double>(r.cost->num_residuals()) * cols;
+    }
+  }
+  for (int c = 0; c < nn; ++c) work[c + 1] += work[c];
+  std::vector<int> split(n + 1, nn + 1);
+  split[0] = 0;
+  for (int t = 1, c = 0; t < n; ++t) {
+    while (c < nn && work[c + 1] < work[nn] * t / n) ++c;
+    split[t] = c;
+  }
+  lists->assign(n, {});
+  crossing->clear();
+  int turn = 0;
+  for (size_t ri = 0; ri < recs.size(); ++ri) {
+    const auto [lo, hi] = range[ri];
+    if (hi < 0) {
+      (*lists)[turn++ % n].push_back(static_cast<int>(ri));
+      continue;
+    }
+    const int t = static_cast<int>(std::upper_bound(split.begin(), split.end(), lo) - split.begin()) - 1;
+    if (hi < split[t + 1])
+      (*lists)[t].push_back(static_cast<int>(ri));
+    else
+      crossing->push_back(static_cast<int>(ri));
+  }
+}
+
+// One pass over the records into *out: H_cn, the band and g_n straight into it (SplitByStretch), H_cc, g_c and the
+// sums by thread (thread 0's in *out, the others' in *spare), then reduced into *out.
 void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* out, std::vector<Accumulator>* spare) {
   const int n = o.visit ? 1 : std::max(1, o.threads);
   const int nc = p.num_calibration(), nn = p.num_nuisance(), width = BandWidth(o);
@@ -351,28 +422,30 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
   acc[0] = out;
   for (int t = 1; t < n; ++t) acc[t] = &(*spare)[t - 1];
   std::vector<RecordScratch> scratch(n);
-  for (Accumulator* a : acc) Reset(a, nc, nn, width);
-  ForEachRecord(p, n, o.throw_on_failed_evaluation,
-                [&](int t, int ri, const std::vector<double>& res,
-                    const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
-                  Accumulator* a = acc[t];
-                  double chi2 = 0;
-                  for (double v : res) chi2 += v * v;
-                  const Family family = p.records()[ri].family;
-                  a->chi2 += chi2;
-                  a->m += static_cast<long>(res.size());
-                  a->chi2_by_family[family] += chi2;
-                  a->rows_by_family[family] += static_cast<long>(res.size());
-                  AddRecord(tj, res, width, a, &scratch[t]);
-                  if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
-                });
+  Reset(out, nc, nn, width);
+  for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
+  std::vector<std::vector<int>> lists;
+  std::vector<int> crossing;
+  SplitByStretch(p, n, &lists, &crossing);
+  const RecordFn add = [&](int t, int ri, const std::vector<double>& res,
+                           const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
+    Accumulator* a = acc[t];
+    double chi2 = 0;
+    for (double v : res) chi2 += v * v;
+    const Family family = p.records()[ri].family;
+    a->chi2 += chi2;
+    a->m += static_cast<long>(res.size());
+    a->chi2_by_family[family] += chi2;
+    a->rows_by_family[family] += static_cast<long>(res.size());
+    AddRecord(tj, res, width, a, out, &scratch[t]);
+    if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
+  };
+  ForEachRecordIn(p, lists, o.throw_on_failed_evaluation, add);
+  if (!crossing.empty()) ForEachRecordIn(p, {crossing}, o.throw_on_failed_evaluation, add);
   for (int t = 1; t < n; ++t) {
     const Accumulator& b = *acc[t];
     out->Hcc += b.Hcc;
-    out->Hcn += b.Hcn;
     out->gc += b.gc;
-    out->gn += b.gn;
-    for (size_t i = 0; i < out->band.size(); ++i) out->band[i] += b.band[i];
     out->chi2 += b.chi2;
     out->m += b.m;
     for (const auto& [f, v] : b.chi2_by_family) out->chi2_by_family[f] += v;
@@ -428,11 +501,14 @@ std::vector<double> CacheKey(const Problem& p, const InformationOptions& o) {
 struct InformationCache {
   std::vector<double> key;
   Accumulator A;
-  // kBanded with nuisance columns, once factored: H_nn = L L^T (LAPACK's band Cholesky), W = L^-1 H_nc (S = H_cc -
-  // W^T W needs only this half of the solve) and, when a caller needs it, X = H_nn^-1 H_nc = L^-T W.
+  // kBanded with nuisance columns, once factored: H_nn = L L^T (LAPACK's band Cholesky) and W = L^-1 H_nc (S = H_cc -
+  // W^T W needs only this half of the solve), row-major with the calibration columns in `order` (by their first
+  // nuisance row; row j of W is zero beyond its first prefix[j] entries); when a caller needs it, X = H_nn^-1 H_nc =
+  // L^-T W, row-major, the columns in their own order.
   BandCholesky band;
   bool factored = false, have_x = false;
-  Eigen::MatrixXd W, X;
+  std::vector<int> order, prefix;
+  RowMajorMatrix W, X;
 };
 
 namespace {
@@ -452,31 +528,81 @@ std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOpti
 }
 
 // The cache's H_nn factored and W = L^-1 H_nc (banded elimination with nuisance columns), the solves over `threads`.
+// W's columns are the calibration columns ordered by the first nuisance row they meet: a column is zero above it, and
+// so is its column of W, which the forward solve and S's rank update leave out (EuRoC imu_april: 438 of its 447
+// calibration columns are bias knots, each meeting the trajectory from its second on; a third of the dense flops).
 void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
   if (c->factored) return;
   if (!c->band.Factor(c->A.band, nn, width))
     throw SolveError(
         "covariance: the trajectory's information matrix is not positive definite "
         "(a stretch of the trajectory without measurements?)");
-  c->W = c->A.Hcn.transpose();
-  if (!c->band.Triangular(false, &c->W, threads)) throw SolveError("covariance: the banded solve failed");
+  const Eigen::MatrixXd& Hcn = c->A.Hcn;  // nc x nn: column r holds row r of H_nc
+  const int nc = static_cast<int>(Hcn.rows());
+  std::vector<int> first(nc, nn);
+  for (int r = 0; r < nn; ++r)
+    for (int k = 0; k < nc; ++k)
+      if (first[k] == nn && Hcn(k, r) != 0.0) first[k] = r;
+  c->order.resize(nc);
+  for (int k = 0; k < nc; ++k) c->order[k] = k;
+  std::stable_sort(c->order.begin(), c->order.end(), [&](int a, int b) { return first[a] < first[b]; });
+  c->prefix.assign(nn, 0);
+  for (int r = 0, k = 0; r < nn; ++r) {
+    while (k < nc && first[c->order[k]] <= r) ++k;
+    c->prefix[r] = k;
+  }
+  c->W.resize(nn, nc);
+  for (int r = 0; r < nn; ++r)
+    for (int k = 0; k < nc; ++k) c->W(r, k) = Hcn(c->order[k], r);
+  if (!c->band.ForwardPrefix(&c->W, c->prefix, threads)) throw SolveError("covariance: the banded solve failed");
   c->factored = true;
 }
 
-// ... and X = H_nn^-1 H_nc = L^-T W.
+// ... and X = H_nn^-1 H_nc = L^-T W, its columns back in their own order.
 void EnsureX(InformationCache* c, int nn, int width, int threads) {
   EnsureFactored(c, nn, width, threads);
   if (c->have_x) return;
-  c->X = c->W;
-  if (!c->band.Triangular(true, &c->X, threads)) throw SolveError("covariance: the banded solve failed");
+  RowMajorMatrix Y = c->W;
+  if (!c->band.BackwardRows(&Y, threads)) throw SolveError("covariance: the banded solve failed");
+  const int nc = static_cast<int>(Y.cols());
+  c->X.resize(nn, nc);
+  for (int r = 0; r < nn; ++r)
+    for (int k = 0; k < nc; ++k) c->X(r, c->order[k]) = Y(r, k);
   c->have_x = true;
 }
 
-// S = H_cc - W^T W (symmetric, by one rank update).
-Eigen::MatrixXd SchurComplement(const InformationCache& c) {
-  Eigen::MatrixXd S = c.A.Hcc;
-  S.selfadjointView<Eigen::Lower>().rankUpdate(c.W.transpose(), -1.0);
-  return S.selfadjointView<Eigen::Lower>();
+// S = H_cc - W^T W (symmetric): W's rows by blocks, each block's rank update over the columns its rows can have
+// (its last row's prefix), the blocks split over the threads by their flops.
+Eigen::MatrixXd SchurComplement(const InformationCache& c, int threads) {
+  const int nn = static_cast<int>(c.W.rows()), nc = static_cast<int>(c.W.cols());
+  constexpr int kRows = 256;
+  std::vector<std::pair<int, int>> blocks;  // (first row, columns)
+  std::vector<double> flops = {0.0};
+  for (int r0 = 0; r0 < nn; r0 += kRows) {
+    const int a = c.prefix[std::min(nn, r0 + kRows) - 1];
+    if (a == 0) continue;
+    blocks.push_back({r0, a});
+    flops.push_back(flops.back() + static_cast<double>(a) * a);
+  }
+  const int parts = std::max(1, std::min<int>(threads, static_cast<int>(blocks.size())));
+  std::vector<Eigen::MatrixXd> part(parts);
+  RunOnThreads(parts, [&](int t) {
+    Eigen::MatrixXd& P = part[t];
+    P.setZero(nc, nc);
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      const double mid = 0.5 * (flops[b] + flops[b + 1]);
+      if (mid < flops.back() * t / parts || mid >= flops.back() * (t + 1) / parts) continue;
+      const auto [r0, a] = blocks[b];
+      const int rows = std::min(kRows, nn - r0);
+      P.topLeftCorner(a, a).selfadjointView<Eigen::Lower>().rankUpdate(c.W.block(r0, 0, rows, a).transpose());
+    }
+  });
+  for (int t = 1; t < parts; ++t) part[0] += part[t];
+  const Eigen::MatrixXd WtW = part[0].selfadjointView<Eigen::Lower>();
+  Eigen::MatrixXd S = c.A.Hcc.selfadjointView<Eigen::Lower>();
+  for (int j = 0; j < nc; ++j)
+    for (int i = 0; i < nc; ++i) S(c.order[i], c.order[j]) -= WtW(i, j);
+  return S;
 }
 
 }  // namespace
@@ -527,7 +653,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
     info.S = A.Hcc;
   } else if (o.elimination == Elimination::kBanded) {
     EnsureFactored(cache.get(), nn, o.band, o.threads);
-    info.S = SchurComplement(*cache);
+    info.S = SchurComplement(*cache, o.threads);
   } else {
     info.S = A.Hcc;
     for (int c0 = 0; c0 < nn; c0 += o.block) {
@@ -633,8 +759,8 @@ void SharesByBlocks(InformationCache* cache,
                     GroupRedundancy* out) {
   const Accumulator& A = cache->A;
   EnsureX(cache, nn, band, threads);
-  const Eigen::MatrixXd& X = cache->X;
-  const Eigen::MatrixXd S = SchurComplement(*cache);
+  const RowMajorMatrix& X = cache->X;
+  const Eigen::MatrixXd S = SchurComplement(*cache, threads);
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(S);  // SchurComplement's S is symmetric
   if (!calibration_rows.empty()) {
     const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));
@@ -794,7 +920,7 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   oa.visit = nullptr;
   const std::shared_ptr<InformationCache> cache = Cached(p, oa);
   if (nn > 0) EnsureX(cache.get(), nn, o.band, o.threads);
-  const Eigen::MatrixXd X = nn > 0 ? cache->X : Eigen::MatrixXd(0, nc);  // H_nn^-1 H_nc
+  const RowMajorMatrix& X = cache->X;  // H_nn^-1 H_nc (0 x 0 without nuisance columns: not read)
   const int threads = std::max(1, o.threads);
   std::vector<BinnedScores> parts(threads);
   struct Scratch {

@@ -1,5 +1,7 @@
 // The band Cholesky of the problem layer (src/problem/band_cholesky.h) against Eigen's dense factorisation of the
-// same matrix: the factor, and both triangular solves with several right-hand sides on one thread and on three.
+// same matrix: the factor, and both triangular solves with several right-hand sides on one thread and on three, in
+// column-major form (Triangular) and row-major (ForwardPrefix, whose right-hand sides are zero above a row of their
+// own, and BackwardRows).
 #include "band_cholesky.h"
 
 #include <gtest/gtest.h>
@@ -42,6 +44,25 @@ TEST(BandCholesky, TriangularSolvesAreTheDenseFactorsSolves) {
       X = B;
       ASSERT_TRUE(chol.Solve(&X, threads));
       EXPECT_LT((A * X - B).cwiseAbs().maxCoeff(), 1e-10) << n << " " << threads;
+      RowMajorMatrix R = B;
+      ASSERT_TRUE(chol.BackwardRows(&R, threads));
+      EXPECT_LT((R - bwd).cwiseAbs().maxCoeff(), 1e-12 * (1 + bwd.cwiseAbs().maxCoeff())) << n << " " << threads;
+    }
+    // Right-hand sides zero above their first rows (sorted; one column zero throughout): ForwardPrefix gives the
+    // dense forward solve, zeros where they were and the solution below.
+    std::vector<int> first(k);
+    for (int c = 0; c < k; ++c) first[c] = c + 1 == k ? n : (n * c) / (k + 1);
+    Eigen::MatrixXd Bp = B;
+    for (int c = 0; c < k; ++c) Bp.col(c).head(first[c]).setZero();
+    std::vector<int> prefix(n, 0);
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < k; ++c) prefix[r] += first[c] <= r;
+    const Eigen::MatrixXd fwdp = L.triangularView<Eigen::Lower>().solve(Bp);
+    for (int threads : {1, 2, 3}) {
+      RowMajorMatrix R = Bp;
+      ASSERT_TRUE(chol.ForwardPrefix(&R, prefix, threads));
+      EXPECT_LT((R - fwdp).cwiseAbs().maxCoeff(), 1e-12 * (1 + fwdp.cwiseAbs().maxCoeff())) << n << " " << threads;
+      for (int c = 0; c < k; ++c) EXPECT_TRUE(R.col(c).head(first[c]).isZero(0.0)) << n << " " << c;
     }
   }
   // Not positive definite: refused.

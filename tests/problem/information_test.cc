@@ -198,8 +198,10 @@ struct ThreeRuns {
 };
 
 // ComputeNormalEquations against J^T J and J^T r of the dense Jacobian of the records: the chain's records, whose
-// rows share their blocks, and ThreeRuns records, added run by run over their own blocks with their nuisance
-// blocks apart; H_cc whole, H_cn, the band, gc and gn to 1e-12 of their scale, on one thread and on two.
+// rows share their blocks, ThreeRuns records, added run by run over their own blocks with their nuisance blocks
+// apart, and a prior on a calibration block alone; H_cc whole, H_cn, the band, gc and gn to 1e-12 of their scale,
+// on one to four threads (which share H_cn, the band and gn by stretches of the chain, the records across a cut
+// added after them).
 TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
   Chain chain(20, 11);
   Problem& problem = chain.problem;
@@ -209,6 +211,8 @@ TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
     problem.AddResidual(new ceres::AutoDiffCostFunction<ThreeRuns, 9, 3, 3, 3, 4>(
                             new ThreeRuns{Eigen::Vector3d(n(rng), n(rng), n(rng)), 0.2}),
                         {chain.x[k].data(), chain.x[k + 2].data(), chain.v, chain.qc}, Family::kCorners, k);
+  problem.AddResidual(new VectorPrior(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.01, 0.02, 0.5)), {chain.v},
+                      Family::kGyroWalk, 0);
   problem.Finalize();
   InformationOptions o = ChainBand();
   o.band = 9;  // x_a to x_b: three states
@@ -229,7 +233,7 @@ TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
   const Eigen::VectorXd g = J.transpose() * r;
   const double scale = H.cwiseAbs().maxCoeff(), gscale = g.cwiseAbs().maxCoeff();
   o.visit = nullptr;
-  for (int threads : {1, 2}) {
+  for (int threads : {1, 2, 3, 4}) {
     o.threads = threads;
     NormalEquations eq;
     std::vector<NormalEquations> spare;
@@ -264,6 +268,41 @@ TEST(Information, BandedChainMatchesCeresCovariance) {
   // A band too narrow for the chain is an error, not a silent truncation.
   o.band = 3;
   EXPECT_THROW(ComputeInformation(problem, o), SolveError);
+}
+
+// Calibration blocks that meet only a later stretch of the chain, added in the opposite order of where they start
+// (w1 from state 25 on, then w2 from state 10 on): the Schur complement takes the calibration columns in the order of
+// their first nuisance row and leaves out the zeros above it, and gives them back in their own order (against
+// Ceres's covariance, and against the dense elimination of the whole H).
+TEST(Information, CalibrationColumnsStartingLateMatchCeresCovariance) {
+  Chain chain(40, 4);
+  Problem& problem = chain.problem;
+  double w1[3] = {0.2, 0.1, -0.1}, w2[3] = {-0.3, 0.2, 0.05};
+  problem.AddCalibration("w1", w1, 3, ManifoldKind::kVector, {"w1.x", "w1.y", "w1.z"});
+  problem.AddCalibration("w2", w2, 3, ManifoldKind::kVector, {"w2.x", "w2.y", "w2.z"});
+  for (int k = 10; k + 1 < 40; ++k)
+    problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.2}),
+                        {chain.x[k].data(), chain.x[k + 1].data(), k >= 25 ? w1 : w2}, Family::kImu, k);
+  problem.Finalize();
+  InformationOptions o = ChainBand();
+  o.threads = 2;
+  o.keep_blocks = true;
+  const Information info = ComputeInformation(problem, o);
+  const Information ref = ComputeCeresInformation(problem);
+  EXPECT_LT(RelativeCovarianceError(info.S, ref.S), 1e-8);
+  // The dense elimination: S = H_cc - H_cn H_nn^-1 H_nc from the band and H_cn the information kept.
+  const int nc = problem.num_calibration(), nn = problem.num_nuisance();
+  NormalEquations eq;
+  std::vector<NormalEquations> spare;
+  ComputeNormalEquations(problem, o, &eq, &spare);
+  Eigen::MatrixXd Hnn = Eigen::MatrixXd::Zero(nn, nn);
+  for (int c = 0; c < nn; ++c)
+    for (int off = 0; off < o.band && c + off < nn; ++off)
+      Hnn(c + off, c) = Hnn(c, c + off) = eq.band[static_cast<size_t>(c) * o.band + off];
+  const Eigen::MatrixXd Hcc = eq.Hcc.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd S = Hcc - eq.Hcn * Hnn.llt().solve(eq.Hcn.transpose());
+  EXPECT_LT((info.S - S).cwiseAbs().maxCoeff(), 1e-9 * S.cwiseAbs().maxCoeff());
+  ASSERT_EQ(nc, 12);
 }
 
 // Helmert's redundancies (ComputeGroupRedundancy) against the dense computation on the banded chain: rows of the

@@ -913,18 +913,35 @@ BinnedScores ComputeBinnedScores(const Problem& p,
                                  const std::function<int(const ResidualRecord&)>& bin,
                                  int num_bins,
                                  const RowGroup& group,
-                                 int num_groups) {
+                                 int num_groups,
+                                 const std::vector<int>* meat_columns) {
   if (o.elimination != Elimination::kBanded) throw SolveError("binned scores: banded elimination only");
   const int nc = p.num_calibration(), nn = p.num_nuisance();
+  std::vector<int> meat;  // the row meat's columns (all without a list)
+  if (meat_columns) {
+    meat = *meat_columns;
+  } else {
+    for (int c = 0; c < nc; ++c) meat.push_back(c);
+  }
+  for (int c : meat)
+    if (c < 0 || c >= nc) throw SolveError("binned scores: a row-meat column beyond the calibration columns");
   InformationOptions oa = o;
   oa.visit = nullptr;
   const std::shared_ptr<InformationCache> cache = Cached(p, oa);
   if (nn > 0) EnsureX(cache.get(), nn, o.band, o.threads);
   const RowMajorMatrix& X = cache->X;  // H_nn^-1 H_nc (0 x 0 without nuisance columns: not read)
+  // X over the row meat's columns.
+  const int nm = static_cast<int>(meat.size());
+  std::vector<int> meat_at(nc, -1);
+  for (int k = 0; k < nm; ++k) meat_at[meat[k]] = k;
+  RowMajorMatrix Xm(nn, nm);
+  for (int r = 0; r < nn; ++r)
+    for (int k = 0; k < nm; ++k) Xm(r, k) = X(r, meat[k]);
   const int threads = std::max(1, o.threads);
   std::vector<BinnedScores> parts(threads);
   struct Scratch {
     Eigen::MatrixXd M, Jn, Xn;
+    Eigen::VectorXd v;
   };
   std::vector<Scratch> scratch(threads);
   for (BinnedScores& q : parts) {
@@ -940,32 +957,48 @@ BinnedScores ComputeBinnedScores(const Problem& p,
     BinnedScores& q = parts[t];
     Scratch& w = scratch[t];
     const int m = static_cast<int>(res.size());
-    // Each row's reduced gradient r_i (J_c,i - J_n,i X_n)^T (H_cn H_nn^-1 J_n^T r = X^T J_n^T r), for the whole
-    // record by one product: M = J_c - J_n X_n over its nuisance blocks' rows of X.
+    const Eigen::Map<const Eigen::VectorXd> rv(res.data(), m);
+    // The binned scores are linear in the rows: a run's J_c^T r, less X_n^T (J_n^T r) over its nuisance blocks' rows
+    // of X (H_cn H_nn^-1 J_n^T r = X^T J_n^T r), without forming a row's reduced gradient.
+    ForEachGroupRun(r, m, group, num_groups, [&](int k, int r0, int r1) {
+      const int nr = r1 - r0;
+      auto gk = q.G[k].col(b);
+      for (const auto& [code, J] : tj) {
+        if (code >= 0) {
+          gk.segment(code, J.cols()).noalias() += J.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
+        } else {
+          w.v.noalias() = J.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
+          gk.noalias() -= X.middleRows(-code - 1, J.cols()).transpose() * w.v;
+        }
+      }
+      q.rows[k][b] += nr;
+    });
+    // The row meat needs each row's reduced gradient over its columns: M = J_c - J_n X_n (m x the meat's columns).
+    if (nm == 0) return;
     int Kn = 0;
     for (const auto& [code, J] : tj)
       if (code < 0) Kn += static_cast<int>(J.cols());
-    w.M.setZero(m, nc);
+    w.M.setZero(m, nm);
     for (const auto& [code, J] : tj)
-      if (code >= 0) w.M.middleCols(code, J.cols()) += J;
+      if (code >= 0)
+        for (int j = 0; j < J.cols(); ++j)
+          if (meat_at[code + j] >= 0) w.M.col(meat_at[code + j]) += J.col(j);
     if (Kn > 0) {
       w.Jn.resize(m, Kn);
-      w.Xn.resize(Kn, nc);
+      w.Xn.resize(Kn, nm);
       int at = 0;
       for (const auto& [code, J] : tj) {
         if (code >= 0) continue;
         w.Jn.middleCols(at, J.cols()) = J;
-        w.Xn.middleRows(at, J.cols()) = X.middleRows(-code - 1, J.cols());
+        w.Xn.middleRows(at, J.cols()) = Xm.middleRows(-code - 1, J.cols());
         at += static_cast<int>(J.cols());
       }
       w.M.noalias() -= w.Jn * w.Xn;
     }
-    const Eigen::Map<const Eigen::VectorXd> rv(res.data(), m);
     ForEachGroupRun(r, m, group, num_groups, [&](int k, int r0, int r1) {
       const int nr = r1 - r0;
-      q.G[k].col(b).noalias() += w.M.middleRows(r0, nr).transpose() * rv.segment(r0, nr);
-      q.row_meat.col(k).noalias() += w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
-      q.rows[k][b] += nr;
+      w.v.noalias() = w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
+      for (int j = 0; j < nm; ++j) q.row_meat(meat[j], k) += w.v[j];
     });
   });
   BinnedScores out = std::move(parts[0]);

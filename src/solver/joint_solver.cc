@@ -835,10 +835,10 @@ void RecheckHolds(JointRun* r, const CalibState& s_start) {
 }
 
 // The reduced scores of the joint problem's rows per group (group(family, row)) in time bins of
-// covariance.correlation_bin s (ComputeBinnedScores; priors, which have no segment, left out). False, with a
-// warning, when the trajectory's elimination fails.
+// covariance.correlation_bin s (ComputeBinnedScores; priors, which have no segment, left out), the row meat over
+// *meat_columns (all without the list). False, with a warning, when the trajectory's elimination fails.
 bool TimeBinnedScores(JointRun* r, const RowGroup& group, int num_groups, BinnedScores* out,
-                      int* num_bins) {
+                      int* num_bins, const std::vector<int>* meat_columns) {
   const PoseSpline& sp = r->s.spline;
   const double bin_s = r->c.correlation_bin_s;
   const int segments = std::max(1, sp.num_knots() - 3);
@@ -852,7 +852,7 @@ bool TimeBinnedScores(JointRun* r, const RowGroup& group, int num_groups, Binned
   io.band = 48;
   io.threads = r->c.threads;
   try {
-    *out = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, num_groups);
+    *out = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, num_groups, meat_columns);
   } catch (const SolveError& e) {
     std::fprintf(stderr, "warning: the time-correlation check failed (%s); the sigmas are the model's\n", e.what());
     return false;
@@ -888,17 +888,23 @@ void EstimateTimeCorrelation(JointRun* r) {
     const int g = VcGroupOf(rec, row);
     return g < kSensorGroups ? g : g >= kVcGroups ? kSensorGroups + (g - kVcGroups) : -1;
   };
+  // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
+  // rests on its own second of data; hundreds of them would outweigh the dozens of calibration entries). The row
+  // meat is needed for the weighted columns only.
+  Eigen::VectorXd Cd = r->marg.cov.diagonal();
+  if (Cd.size() != r->jp->problem().num_calibration() ||
+      Cd.size() != static_cast<Eigen::Index>(r->marg.tangent_names.size()))
+    return;
+  std::vector<int> weighted;
+  for (Eigen::Index i = 0; i < Cd.size(); ++i) {
+    if (r->marg.tangent_names[i].find("_knot") != std::string::npos) Cd[i] = 0.0;
+    if (Cd[i] != 0.0) weighted.push_back(static_cast<int>(i));
+  }
   BinnedScores bs;
   int nb = 0;
-  if (!TimeBinnedScores(r, group, n_groups, &bs, &nb)) return;
+  if (!TimeBinnedScores(r, group, n_groups, &bs, &nb, &weighted)) return;
   r->group_scores = bs;
   r->group_bins = nb;
-  // The weights: the model's variances of the calibration, without the bias walks' knots after the first (each
-  // rests on its own second of data; hundreds of them would outweigh the dozens of calibration entries).
-  Eigen::VectorXd Cd = r->marg.cov.diagonal();
-  if (Cd.size() != bs.row_meat.rows() || Cd.size() != static_cast<Eigen::Index>(r->marg.tangent_names.size())) return;
-  for (Eigen::Index i = 0; i < Cd.size(); ++i)
-    if (r->marg.tangent_names[i].find("_knot") != std::string::npos) Cd[i] = 0.0;
   const int L = std::min(c.correlation_lags, nb - 1);
   YAML::Node groups;
   bool any = false;
@@ -988,7 +994,7 @@ YAML::Node WidenRemainingCorrelation(JointRun* r) {
       bs.G[0] += gs.G[g];
       for (int b = 0; b < nb; ++b) bs.rows[0][b] += gs.rows[g][b];
     }
-  } else if (!TimeBinnedScores(r, all, 1, &bs, &nb)) {
+  } else if (const std::vector<int> none; !TimeBinnedScores(r, all, 1, &bs, &nb, &none)) {  // G only
     return node;
   }
   Eigen::MatrixXd& C = r->marg.cov;

@@ -374,7 +374,8 @@ TEST(Information, GroupRedundancyMatchesTheDenseTraces) {
 
 // The binned reduced scores (ComputeBinnedScores) against the dense computation on the banded chain: per row
 // g_j = J_c,j^T r_j - H_cn H_nn^-1 J_n,j^T r_j, summed per group (state observations 0, steps 1) and bin (records
-// k / 6), and squared per group (the row meat); at the least-squares solution the sum of all scores vanishes.
+// k / 6), and squared per group (the row meat, also over a few columns only); at the least-squares solution the sum
+// of all scores vanishes.
 TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolution) {
   Chain chain(30, 7);
   Problem& problem = chain.problem;
@@ -418,6 +419,23 @@ TEST(Information, BinnedScoresMatchTheDenseReducedGradientAndSumToZeroAtTheSolut
     for (long c : bs.rows[k]) n += c;
     EXPECT_EQ(n, k == 0 ? 3 * 30 : 3 * 29);
   }
+  // The row meat over some columns only (the others zero), or none; the binned scores the same.
+  const std::vector<int> some = {1, 4}, none;
+  const BinnedScores part = ComputeBinnedScores(problem, o, bin, nb, group, 2, &some);
+  const BinnedScores only_g = ComputeBinnedScores(problem, o, bin, nb, group, 2, &none);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_LT((part.G[k] - G[k]).norm(), 1e-9 * G[k].norm()) << k;
+    EXPECT_LT((only_g.G[k] - G[k]).norm(), 1e-9 * G[k].norm()) << k;
+    EXPECT_TRUE(only_g.row_meat.isZero(0.0));
+    for (int c = 0; c < nc; ++c) {
+      if (c == 1 || c == 4)
+        EXPECT_NEAR(part.row_meat(c, k), meat(c, k), 1e-9 * meat.col(k).norm()) << c;
+      else
+        EXPECT_EQ(part.row_meat(c, k), 0.0) << c;
+    }
+  }
+  const std::vector<int> beyond = {nc};
+  EXPECT_THROW(ComputeBinnedScores(problem, o, bin, nb, group, 2, &beyond), SolveError);
   EXPECT_GT((G[0] + G[1]).norm(), 1e-3);  // away from the solution the scores do not sum to zero
   // At the solution: all scores sum to zero (each bin's alone does not).
   ceres::Solver::Options so;

@@ -139,7 +139,9 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& problem,
 // record out), and row_meat (num_calibration x num_groups) the squares g_j^2 of each group's rows. With errors
 // independent between rows the Newey-West meat of the binned scores, sum over |b - b'| <= L of
 // (1 - |b - b'| / (L + 1)) G_b G_b'^T, has the row meat's diagonal in expectation; with errors correlated in time it
-// is larger (Newey and West 1987). Banded elimination only.
+// is larger (Newey and West 1987). Banded elimination only. The row meat is formed for *meat_columns only (all
+// without the list, none with an empty one; the others' entries zero): it needs each row's reduced score, where G
+// needs only sums over rows.
 struct BinnedScores {
   std::vector<Eigen::MatrixXd> G;  // per group: num_calibration x num_bins
   Eigen::MatrixXd row_meat;        // num_calibration x num_groups
@@ -150,7 +152,8 @@ BinnedScores ComputeBinnedScores(const Problem& problem,
                                  const std::function<int(const ResidualRecord&)>& bin,
                                  int num_bins,
                                  const RowGroup& group,
-                                 int num_groups);
+                                 int num_groups,
+                                 const std::vector<int>* meat_columns = nullptr);
 
 // The Newey-West (Bartlett) meat of time-ordered scores, the columns of G (parameters x times):
 //   M = sum_t g_t g_t^T + sum_{l=1..lags} (1 - l / (lags + 1)) sum_t (g_t g_{t+l}^T + g_{t+l} g_t^T),

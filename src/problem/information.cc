@@ -460,6 +460,42 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
   return out;
 }
 
+}  // namespace
+
+// Per nuisance column the arrow costs w^2 + 2 w nc + nc^2 (the band, W = L^-1 H_nc, S -= W^T W) and the whole
+// matrix (w + a)^2, a the calibration columns alive there: from the first nuisance column each meets to the last.
+bool WholeFactorIsCheaper(const Problem& p, int width) {
+  const int nc = p.num_calibration(), nn = p.num_nuisance();
+  if (nn == 0 || nc == 0) return false;
+  std::vector<int> first(nc, nn), last(nc, -1);
+  for (const ResidualRecord& r : p.records()) {
+    int lo = nn, hi = -1;
+    for (size_t k = 0; k < r.params.size(); ++k) {
+      const ParamBlock* b = r.block(k, p.table());
+      if (!b || b->offset < 0 || b->role == BlockRole::kCalibration) continue;
+      lo = std::min(lo, b->offset);
+      hi = std::max(hi, b->offset + b->free - 1);
+    }
+    if (hi < 0) continue;
+    for (size_t k = 0; k < r.params.size(); ++k) {
+      const ParamBlock* b = r.block(k, p.table());
+      if (!b || b->offset < 0 || b->role != BlockRole::kCalibration) continue;
+      for (int c = b->offset; c < b->offset + b->free; ++c) {
+        first[c] = std::min(first[c], lo);
+        last[c] = std::max(last[c], hi);
+      }
+    }
+  }
+  double alive = 0;  // summed over the nuisance columns
+  for (int c = 0; c < nc; ++c)
+    if (last[c] >= first[c]) alive += last[c] - first[c] + 1;
+  const double a = alive / nn, w = width;
+  const double arrow = w * w + 2 * w * nc + static_cast<double>(nc) * nc, whole = (w + a) * (w + a);
+  return 4 * whole < arrow;
+}
+
+namespace {
+
 // CHOLMOD's supernodal LL^T of the whole H (SharesByFullFactor).
 using SparseLlt = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 
@@ -902,7 +938,8 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   // share_g = mean_j z_j^T H^-1 V_g,j (+ the exact part): H factored whole (SharesByFullFactor) or by blocks
   // (SharesByBlocks), as InformationOptions::redundancy_factor chooses; the two are the same figures to rounding.
   using F = InformationOptions::Factor;
-  const bool whole = o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && nc > 2 * o.band);
+  const bool whole =
+      o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && WholeFactorIsCheaper(p, o.band));
   if (!(whole && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
     SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, std::max(1, o.threads), &out);
   return out;

@@ -369,13 +369,13 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   Eigen::VectorXd g(n);
   g << eq.gc, eq.gn;
   summary->initial_cost = cost;
-  // Few calibration columns (the seed experiment's 51): the banded-plus-arrow factorisation; many (EuRoC's bias
-  // knots, each of them local in time): the whole matrix by CHOLMOD in WholeMatrix's elimination order, which keeps
-  // a local column local. Simplicial CHOLMOD: the factor's supernodes are small (EuRoC imu_april: 0.21 GFLOP a
-  // factorisation, 0.10 s, against the supernodal's 0.3 s).
+  // Calibration columns that span the trajectory (the seed experiment's 51): the banded-plus-arrow factorisation;
+  // many that are local in time (EuRoC's bias knots): the whole matrix by CHOLMOD in WholeMatrix's elimination order,
+  // which keeps a local column local (WholeFactorIsCheaper). Simplicial CHOLMOD: the factor's supernodes are small (EuRoC
+  // imu_april: 0.21 GFLOP a factorisation, 0.10 s, against the supernodal's 0.3 s, with a band of 48).
   std::unique_ptr<BandedArrow> arrow;
   std::unique_ptr<WholeFactor> whole;
-  if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && (nc <= 2 * width || nn == 0)))
+  if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && !WholeFactorIsCheaper(p, width)))
     arrow = std::make_unique<BandedArrow>(nc, nn, width);
   else
     whole = TakeWholeFactor(p, width);

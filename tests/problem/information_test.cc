@@ -305,6 +305,24 @@ TEST(Information, CalibrationColumnsStartingLateMatchCeresCovariance) {
   ASSERT_EQ(nc, 12);
 }
 
+// The factorisation choice (lm.h's kAuto, redundancy_factor kAuto): calibration blocks that span the chain keep the
+// banded arrow; thirty more, each meeting two states only, make the whole matrix far cheaper.
+TEST(Information, WholeFactorIsCheaperWithManyCalibrationColumnsLocalInTime) {
+  Chain global(60, 6);
+  global.problem.Finalize();
+  EXPECT_FALSE(WholeFactorIsCheaper(global.problem, ChainBand().band));
+  Chain local(60, 6);
+  std::vector<std::array<double, 3>> w(30, {0.1, 0.0, -0.1});
+  for (int k = 0; k < 30; ++k) {
+    local.problem.AddCalibration("w" + std::to_string(k), w[k].data(), 3, ManifoldKind::kVector,
+                                 {"w.x", "w.y", "w.z"});
+    local.problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.2}),
+                              {local.x[2 * k].data(), local.x[2 * k + 1].data(), w[k].data()}, Family::kImu, 2 * k);
+  }
+  local.problem.Finalize();
+  EXPECT_TRUE(WholeFactorIsCheaper(local.problem, ChainBand().band));
+}
+
 // Helmert's redundancies (ComputeGroupRedundancy) against the dense computation on the banded chain: rows of the
 // state observations (group 0), of the steps (group 1) and a prior on v alone (group 2, calibration blocks only:
 // exact). share_g = tr(H^-1 J_g^T J_g), and the shares of all rows sum to the number of parameters.

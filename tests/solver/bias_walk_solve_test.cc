@@ -135,7 +135,7 @@ TEST(BiasWalkSolve, RecoversASimulatedRandomWalkWithinItsSigmaBand) {
 }
 
 // Bias knots make many calibration columns (about 300 here, each local in time): the banded engine factors the whole
-// matrix by CHOLMOD (problem/lm.h). It takes Ceres's steps: every estimate and every bias knot within 1e-6 of its
+// matrix by CHOLMOD (problem/lm.h; WholeFactorIsCheaper, whose own test is in tests/problem/information_test.cc). It takes Ceres's steps: every estimate and every bias knot within 1e-6 of its
 // sigma, every sigma within 1e-6, in the same number of iterations.
 TEST(BiasWalkSolve, TheBandedEngineWithManyCalibrationColumnsTakesCeresSteps) {
   const SimOutput sim = Simulate(Tiny(6, 2e-4, 3e-3));
@@ -144,7 +144,7 @@ TEST(BiasWalkSolve, TheBandedEngineWithManyCalibrationColumnsTakesCeresSteps) {
   const JointOutput a = SolveJoint(sim.dataset, c);
   c.engine = "ceres";
   const JointOutput b = SolveJoint(sim.dataset, c);
-  ASSERT_GT(a.result.solver["calibration_parameters"].as<int>(), 2 * 48);  // the whole-matrix factorisation
+  ASSERT_GT(a.result.solver["calibration_parameters"].as<int>(), 200);  // the bias knots' columns
   const int compared = ExpectSameEstimates(a.result, b.result, 1e-6);
   EXPECT_GT(compared, 30);
   const std::vector<Knot> ka = ReadKnots(a.result.files.at(kImuBiasFile)), kb = ReadKnots(b.result.files.at(kImuBiasFile));

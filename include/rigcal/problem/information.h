@@ -53,13 +53,21 @@ struct InformationOptions {
   std::function<void(const RecordJacobian&)> visit;
   // ComputeGroupRedundancy: H factored whole, calibration and nuisance columns in one sparse matrix (kWhole), or
   // by blocks through the Schur complement (kBlocks; also the fallback when the whole H does not factor); the same
-  // figures to rounding. kAuto: whole with more than 2 x band calibration columns, where the block path's dense
-  // H_nn^-1 H_nc costs most (EuRoC camera_imu's 447 columns with its bias knots: 4.5 s a round against 1.9 s);
-  // blocks below, where that X is cheap and the time-correlation check and the covariance reuse it (the seed
-  // experiment's 51).
+  // figures to rounding. kAuto: whole where WholeFactorIsCheaper (many calibration columns local in time, where the
+  // block path's dense H_nn^-1 H_nc costs most: EuRoC camera_imu's 447 columns with its bias knots, 4.5 s a round
+  // against 1.9 s); blocks otherwise, where that X is cheap and the time-correlation check and the covariance reuse it
+  // (the seed experiment's 51 columns, each spanning the trajectory).
   enum class Factor { kAuto, kWhole, kBlocks };
   Factor redundancy_factor = Factor::kAuto;
 };
+
+// Whether the whole matrix H, factored with each calibration column eliminated right after the last nuisance column
+// it meets (lm.cc's WholeMatrix), takes under a quarter of the flops of the banded arrow (the band, then the
+// calibration columns' dense Schur complement), whose dense kernels are faster per flop than CHOLMOD's sparse ones:
+// many calibration columns that each meet only a stretch of the trajectory (EuRoC camera_imu's 438 bias-knot columns
+// of 447, alive about 21 at a time: 1 % of the arrow's flops) against columns that span it (the seed experiment's
+// 51: the same flops). `width` is the band's. Decides LmLinear::kAuto (lm.h) and redundancy_factor kAuto.
+bool WholeFactorIsCheaper(const Problem& problem, int width);
 
 // The normal equations at the problem's current values: H = J^T J as H_cc (num_calibration^2, both triangles), H_cn
 // (num_calibration x num_nuisance) and the lower band of H_nn (band[col * width + (row - col)], width =

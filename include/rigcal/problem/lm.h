@@ -43,8 +43,10 @@
 
 namespace rigcal {
 
-// The linear solve: kAuto takes the banded arrow up to 2 x band calibration columns, CHOLMOD on the whole matrix
-// above (the two give the same step to rounding; tests/problem/lm_test.cc runs both).
+// The linear solve: kAuto takes CHOLMOD on the whole matrix when its flops, estimated from how long each calibration
+// column meets the trajectory, are under a quarter of the banded arrow's (many calibration columns local in time,
+// as bias knots are), else the banded arrow (the two give the same step to rounding; tests/problem/lm_test.cc runs
+// both).
 enum class LmLinear { kAuto, kBandedArrow, kWhole };
 
 void SolveBandedLm(const ceres::Solver::Options& options,

@@ -588,8 +588,14 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
     c->prefix[r] = k;
   }
   c->W.resize(nn, nc);
-  for (int r = 0; r < nn; ++r)
-    for (int k = 0; k < nc; ++k) c->W(r, k) = Hcn(c->order[k], r);
+  const int parts = std::max(1, threads);
+  RunOnThreads(parts, [&](int t) {
+    for (int r = nn * t / parts; r < nn * (t + 1) / parts; ++r) {
+      const double* from = Hcn.data() + static_cast<size_t>(r) * nc;
+      double* to = c->W.data() + static_cast<size_t>(r) * nc;
+      for (int k = 0; k < nc; ++k) to[k] = from[c->order[k]];
+    }
+  });
   if (!c->band.ForwardPrefix(&c->W, c->prefix, threads)) throw SolveError("covariance: the banded solve failed");
   c->factored = true;
 }
@@ -598,12 +604,17 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
 void EnsureX(InformationCache* c, int nn, int width, int threads) {
   EnsureFactored(c, nn, width, threads);
   if (c->have_x) return;
-  RowMajorMatrix Y = c->W;
-  if (!c->band.BackwardRows(&Y, threads)) throw SolveError("covariance: the banded solve failed");
-  const int nc = static_cast<int>(Y.cols());
-  c->X.resize(nn, nc);
-  for (int r = 0; r < nn; ++r)
-    for (int k = 0; k < nc; ++k) c->X(r, c->order[k]) = Y(r, k);
+  c->X = c->W;
+  if (!c->band.BackwardRows(&c->X, threads)) throw SolveError("covariance: the banded solve failed");
+  const int nc = static_cast<int>(c->X.cols()), parts = std::max(1, threads);
+  RunOnThreads(parts, [&](int t) {
+    std::vector<double> row(nc);
+    for (int r = nn * t / parts; r < nn * (t + 1) / parts; ++r) {
+      double* x = c->X.data() + static_cast<size_t>(r) * nc;
+      std::copy(x, x + nc, row.begin());
+      for (int k = 0; k < nc; ++k) x[c->order[k]] = row[k];
+    }
+  });
   c->have_x = true;
 }
 

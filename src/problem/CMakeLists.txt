@@ -12,5 +12,6 @@ rigcal_add_module(problem
     result_builder.cc
     selection.cc
     time_correlation.cc
+    whole_matrix.cc
   PUBLIC rigcal::io rigcal::core Ceres::ceres cholmod LAPACK::LAPACK)
 target_include_directories(rigcal_problem PRIVATE /usr/include/suitesparse)

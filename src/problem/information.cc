@@ -2,8 +2,6 @@
 
 #include <ceres/ceres.h>
 
-#include <Eigen/CholmodSupport>
-#include <Eigen/Sparse>
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -14,6 +12,7 @@
 
 #include "band_cholesky.h"
 #include "parallel.h"
+#include "whole_matrix.h"
 #include "rigcal/core/error.h"
 
 namespace rigcal {
@@ -496,18 +495,6 @@ bool WholeFactorIsCheaper(const Problem& p, int width) {
 
 namespace {
 
-// CHOLMOD's supernodal LL^T of the whole H (SharesByFullFactor).
-using SparseLlt = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
-
-// The accumulator's lower band of H_nn as triplets at row and column offset `at` (zeros left out).
-void AppendBandTriplets(const Accumulator& A, int nn, int width, int at, std::vector<Eigen::Triplet<double>>* trip) {
-  for (int col = 0; col < nn; ++col)
-    for (int off = 0; off < width && col + off < nn; ++off) {
-      const double v = A.band[static_cast<size_t>(col) * width + off];
-      if (v != 0.0) trip->emplace_back(at + col + off, at + col, v);
-    }
-}
-
 // The diagonal block at column c0 of the band (block x block, symmetric).
 Eigen::MatrixXd DiagonalBlock(const Accumulator& A, int c0, int block) {
   Eigen::MatrixXd H(block, block);
@@ -745,12 +732,14 @@ bool ProbeShares(const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& s
   return true;
 }
 
-// The groups' shares with the whole of H = [Hcc Hcn; Hnc Hnn] as one sparse matrix (calibration columns first, the
-// nuisance band after them) factored by CHOLMOD with its fill-reducing ordering: the calibration columns that touch
-// the trajectory only locally (a bias knot's second or two) then cost no more than the band, where the block
-// elimination forms H_nn^-1 H_nc densely for every calibration column (EuRoC imu_april: 447 columns, 43,104 knot
-// columns). False, leaving *out as it was, when H is not positive definite (the block path then decides).
-bool SharesByFullFactor(const Accumulator& A,
+// The groups' shares with the whole of H = [Hcc Hcn; Hnc Hnn] as one sparse matrix factored by CHOLMOD in
+// WholeMatrix's elimination order (the LM steps' pattern, and the factorisation kept for the problem's structure):
+// the calibration columns that touch the trajectory only locally (a bias knot's second or two) then cost no more
+// than the band, where the block elimination forms H_nn^-1 H_nc densely for every calibration column (EuRoC
+// imu_april: 447 columns, 43,104 knot columns). False, leaving *out as it was, when H is not positive definite (the
+// block path then decides).
+bool SharesByFullFactor(const Problem& p,
+                        const Accumulator& A,
                         int nc,
                         int nn,
                         int width,
@@ -759,32 +748,23 @@ bool SharesByFullFactor(const Accumulator& A,
                         const std::vector<std::pair<int, Eigen::RowVectorXd>>& calibration_rows,
                         GroupRedundancy* out) {
   const int n = nc + nn;
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(nc) * (nc + 1) / 2 + static_cast<size_t>(nn) * width);
-  for (int j = 0; j < nc; ++j)
-    for (int i = j; i < nc; ++i)
-      if (A.Hcc(i, j) != 0.0) trip.emplace_back(i, j, A.Hcc(i, j));
-  for (int r = 0; r < nn; ++r)
-    for (int c = 0; c < nc; ++c)
-      if (A.Hcn(c, r) != 0.0) trip.emplace_back(nc + r, c, A.Hcn(c, r));
-  AppendBandTriplets(A, nn, width, nc, &trip);
-  Eigen::SparseMatrix<double> H(n, n);
-  H.setFromTriplets(trip.begin(), trip.end());
-  trip = {};
-  SparseLlt chol;
-  chol.compute(H);
-  if (chol.info() != Eigen::Success) return false;
+  std::unique_ptr<WholeFactor> whole = TakeWholeFactor(p, width);
+  struct ReturnOnExit {
+    std::unique_ptr<WholeFactor>* f;
+    ~ReturnOnExit() { ReturnWholeFactor(std::move(*f)); }
+  } return_on_exit{&whole};
+  if (!whole->Factorize(A, Eigen::VectorXd::Zero(n))) return false;
   std::vector<double> share(V.size(), 0.0), exact(V.size(), 0.0);
   if (!calibration_rows.empty()) {
     Eigen::MatrixXd R = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(calibration_rows.size()));
     for (size_t k = 0; k < calibration_rows.size(); ++k) R.col(k).head(nc) = calibration_rows[k].second.transpose();
-    const Eigen::MatrixXd X = chol.solve(R);
-    if (chol.info() != Eigen::Success) return false;
+    Eigen::MatrixXd X;
+    if (!whole->Solve(R, &X)) return false;
     for (size_t k = 0; k < calibration_rows.size(); ++k) exact[calibration_rows[k].first] += R.col(k).dot(X.col(k));
   }
-  const auto solve = [&chol](const Eigen::MatrixXd& Vg) {
-    Eigen::MatrixXd x = chol.solve(Vg);
-    return chol.info() == Eigen::Success ? x : Eigen::MatrixXd();
+  const auto solve = [&whole](const Eigen::MatrixXd& Vg) {
+    Eigen::MatrixXd x;
+    return whole->Solve(Vg, &x) ? x : Eigen::MatrixXd();
   };
   if (!ProbeShares(solve, Z, V, exact, out->rows, &share)) return false;
   out->share = share;
@@ -951,7 +931,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   using F = InformationOptions::Factor;
   const bool whole =
       o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && WholeFactorIsCheaper(p, o.band));
-  if (!(whole && SharesByFullFactor(A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
+  if (!(whole && SharesByFullFactor(p, A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
     SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, std::max(1, o.threads), &out);
   return out;
 }

@@ -1,19 +1,17 @@
 #include "rigcal/problem/lm.h"
 
-#include <Eigen/CholmodSupport>
-#include <Eigen/Sparse>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
 
 #include "band_cholesky.h"
 #include "parallel.h"
+#include "whole_matrix.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/residuals/manifolds.h"
@@ -31,178 +29,6 @@ struct FreeBlock {
   int column;               // first column in [calibration | nuisance]
   std::vector<int> entries;  // free tangent entries, ascending
 };
-
-// H + D for CHOLMOD: the pattern fixed once per structure from which blocks share a record (the whole H_cc, H_cn's
-// entries whose blocks meet in a record, the band of H_nn), the values filled from the normal equations at each trial
-// radius. Stored as the upper triangle in an elimination order of its own, which CHOLMOD takes as it is (natural
-// ordering): the nuisance columns in their (time) order, and each calibration column right after the last nuisance
-// column it meets (a calibration column meeting none, or the last one, at the end). A bias knot's columns, which meet
-// about a second of the trajectory, are then eliminated as soon as that second is, and the factor's columns keep the
-// band, the few bias knots alive at that time and the global columns: EuRoC imu_april's 43 k band and 447
-// calibration columns in a seventh of the flops of CHOLMOD's AMD ordering. The upper triangle is what CHOLMOD's
-// simplicial factorisation reads (the lower one it transposes at every factorisation).
-class WholeMatrix {
- public:
-  WholeMatrix(const Problem& p, int width) : nc_(p.num_calibration()), nn_(p.num_nuisance()), width_(width) {
-    const int n = nc_ + nn_;
-    // Which nuisance columns each calibration column meets, and which calibration columns (the lower triangle).
-    std::vector<std::vector<char>> meets(nc_, std::vector<char>(nn_, 0)), meets_cc(nc_, std::vector<char>(nc_, 0));
-    for (const ResidualRecord& r : p.records()) {
-      std::vector<std::pair<int, int>> cal, nui;  // (first column, free size)
-      for (size_t k = 0; k < r.params.size(); ++k) {
-        const ParamBlock* b = r.block(k, p.table());
-        if (!b || b->offset < 0) continue;
-        (b->role == BlockRole::kCalibration ? cal : nui).push_back({b->offset, b->free});
-      }
-      for (const auto& [c0, cs] : cal) {
-        for (const auto& [n0, ns] : nui)
-          for (int c = c0; c < c0 + cs; ++c) std::fill(meets[c].begin() + n0, meets[c].begin() + n0 + ns, 1);
-        for (const auto& [d0, ds] : cal)
-          for (int c = c0; c < c0 + cs; ++c)
-            for (int d = std::max(d0, c); d < d0 + ds; ++d) meets_cc[c][d] = 1;
-      }
-    }
-    // The elimination order: order_[J] is the column (calibration 0..nc-1, nuisance nc + r) at position J.
-    std::vector<std::vector<int>> after(nn_ + 1);  // calibration columns placed after nuisance column r (nn: the end)
-    for (int c = 0; c < nc_; ++c) {
-      int last = -1;
-      for (int r = nn_ - 1; r >= 0 && last < 0; --r)
-        if (meets[c][r]) last = r;
-      after[last < 0 || last == nn_ - 1 ? nn_ : last].push_back(c);
-    }
-    order_.reserve(n);
-    for (int r = 0; r <= nn_; ++r) {
-      if (r < nn_) order_.push_back(nc_ + r);
-      for (int c : after[r]) order_.push_back(c);
-    }
-    position_.assign(n, 0);
-    for (int J = 0; J < n; ++J) position_[order_[J]] = J;
-    // The entries of the original lower triangle, each with where its value comes from.
-    std::vector<Entry> entries;
-    for (int j = 0; j < nc_; ++j) {
-      for (int i = j; i < nc_; ++i)
-        if (i == j || meets_cc[j][i]) entries.push_back(Make(i, j, 0, i + static_cast<long>(j) * nc_));
-      for (int r = 0; r < nn_; ++r)
-        if (meets[j][r]) entries.push_back(Make(nc_ + r, j, 1, j + static_cast<long>(r) * nc_));
-    }
-    for (int c = 0; c < nn_; ++c)
-      for (int off = 0; off < width_ && c + off < nn_; ++off)
-        entries.push_back(Make(nc_ + c + off, nc_ + c, 2, static_cast<long>(c) * width_ + off));
-    std::sort(entries.begin(), entries.end(),
-              [](const Entry& a, const Entry& b) { return a.col != b.col ? a.col < b.col : a.row < b.row; });
-    outer_.assign(n + 1, 0);
-    inner_.resize(entries.size());
-    diagonal_.assign(n, -1);
-    for (size_t k = 0; k < entries.size(); ++k) {
-      const Entry& e = entries[k];
-      inner_[k] = e.row;
-      outer_[e.col + 1] = static_cast<int>(k + 1);
-      if (e.row == e.col) diagonal_[order_[e.col]] = static_cast<int>(k);
-      sources_[e.source].push_back({static_cast<int>(k), e.index});
-    }
-    for (int J = 0; J < n; ++J) outer_[J + 1] = std::max(outer_[J + 1], outer_[J]);
-    values_.assign(inner_.size(), 0.0);
-  }
-
-  // The values of H + diag(d) (d over all n columns, in the original order).
-  void Fill(const NormalEquations& eq, const Eigen::VectorXd& d) {
-    const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
-    for (int s = 0; s < 3; ++s)
-      for (const auto& [k, index] : sources_[s]) values_[k] = from[s][index];
-    for (int i = 0; i < nc_ + nn_; ++i) values_[diagonal_[i]] += d[i];
-  }
-
-  Eigen::Map<const Eigen::SparseMatrix<double>> View() const {
-    const int n = nc_ + nn_;
-    return Eigen::Map<const Eigen::SparseMatrix<double>>(n, n, static_cast<int>(values_.size()), outer_.data(),
-                                                         inner_.data(), values_.data());
-  }
-
-  // A vector in the original column order to the elimination order, and back.
-  Eigen::VectorXd ToOrder(const Eigen::VectorXd& v) const {
-    Eigen::VectorXd out(v.size());
-    for (size_t J = 0; J < order_.size(); ++J) out[J] = v[order_[J]];
-    return out;
-  }
-  Eigen::VectorXd FromOrder(const Eigen::VectorXd& v) const {
-    Eigen::VectorXd out(v.size());
-    for (size_t J = 0; J < order_.size(); ++J) out[order_[J]] = v[J];
-    return out;
-  }
-
- private:
-  struct Entry {
-    int row, col;  // positions in the elimination order, row <= col
-    int source;    // 0: Hcc, 1: Hcn, 2: band
-    long index;    // into that source's storage
-  };
-  // Entry (i, j), i >= j in the original order: the upper triangle of the elimination order holds it at (min, max).
-  Entry Make(int i, int j, int source, long index) const {
-    const int a = position_[i], b = position_[j];
-    return {std::min(a, b), std::max(a, b), source, index};
-  }
-
-  int nc_, nn_, width_;
-  std::vector<int> order_, position_;
-  std::vector<int> outer_, inner_, diagonal_;
-  std::vector<std::pair<int, long>> sources_[3];
-  std::vector<double> values_;
-};
-
-// The structure WholeMatrix's pattern follows from: the sizes, and for each record its free blocks' columns.
-std::vector<int> StructureKey(const Problem& p, int width) {
-  std::vector<int> key = {p.num_calibration(), p.num_nuisance(), width};
-  for (const ResidualRecord& r : p.records()) {
-    key.push_back(-1);
-    for (size_t k = 0; k < r.params.size(); ++k) {
-      const ParamBlock* b = r.block(k, p.table());
-      if (!b || b->offset < 0) continue;
-      key.push_back(b->role == BlockRole::kCalibration ? b->offset : -2 - b->offset);
-      key.push_back(b->free);
-    }
-  }
-  return key;
-}
-
-// The whole matrix with CHOLMOD's symbolic factorisation (the ordering and the elimination tree), kept between the
-// solves of problems of one structure: the variance components' and the time-correlation check's re-solves rebuild
-// the problem with the same blocks and records (EuRoC camera_imu: the pattern 0.15 s and the analysis 0.37 s of
-// each of its five solves). Entries are taken out while a solve uses them (concurrent solves of montecarlo each
-// have their own).
-struct WholeFactor {
-  std::vector<int> key;
-  std::unique_ptr<WholeMatrix> matrix;
-  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper> chol;
-  bool analysed = false;
-};
-
-std::mutex g_whole_mutex;
-std::vector<std::unique_ptr<WholeFactor>> g_whole_free;  // at most kKeptWholeFactors, the latest last
-constexpr size_t kKeptWholeFactors = 2;
-
-std::unique_ptr<WholeFactor> TakeWholeFactor(const Problem& p, int width) {
-  std::vector<int> key = StructureKey(p, width);
-  {
-    std::lock_guard<std::mutex> lock(g_whole_mutex);
-    for (auto it = g_whole_free.begin(); it != g_whole_free.end(); ++it)
-      if ((*it)->key == key) {
-        std::unique_ptr<WholeFactor> f = std::move(*it);
-        g_whole_free.erase(it);
-        return f;
-      }
-  }
-  auto f = std::make_unique<WholeFactor>();
-  f->key = std::move(key);
-  f->matrix = std::make_unique<WholeMatrix>(p, width);
-  return f;
-}
-
-void ReturnWholeFactor(std::unique_ptr<WholeFactor> f) {
-  if (!f) return;
-  std::lock_guard<std::mutex> lock(g_whole_mutex);
-  g_whole_free.push_back(std::move(f));
-  if (g_whole_free.size() > kKeptWholeFactors) g_whole_free.erase(g_whole_free.begin());
-}
 
 // (H + D) z = g by blocks, the trajectory's band first and the calibration columns as the arrow:
 //   H_nn + D_n = L L^T (LAPACK's banded Cholesky, dpbtrf), W = L^-1 H_nc (band_cholesky.h, the columns split over the
@@ -469,21 +295,11 @@ void SolveBandedLm(const ceres::Solver::Options& so,
     Eigen::VectorXd delta;
     bool valid = timed(&lin_s, [&]() {
       if (arrow) return arrow->Solve(eq, d, g, so.num_threads, &delta);
-      whole->matrix->Fill(eq, d);
-      const auto H = whole->matrix->View();
-      if (!whole->analysed) {
-        // The matrix's own elimination order (WholeMatrix), unpermuted: no postordering, and the upper triangle
-        // factorised as it is stored (no transpose at each factorisation).
-        whole->chol.cholmod().nmethods = 1;
-        whole->chol.cholmod().method[0].ordering = CHOLMOD_NATURAL;
-        whole->chol.cholmod().postorder = 0;
-        whole->chol.analyzePattern(H);
-        whole->analysed = true;
-      }
-      whole->chol.factorize(H);
-      if (whole->chol.info() != Eigen::Success) return false;
-      delta = -whole->matrix->FromOrder(whole->chol.solve(whole->matrix->ToOrder(g)));
-      return whole->chol.info() == Eigen::Success && delta.allFinite();
+      if (!whole->Factorize(eq, d)) return false;
+      Eigen::MatrixXd z;
+      if (!whole->Solve(g, &z)) return false;
+      delta = -z.col(0);
+      return delta.allFinite();
     });
     double candidate = 0, model_change = 0;
     if (valid) {

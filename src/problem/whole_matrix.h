@@ -1,0 +1,98 @@
+// The whole normal matrix H + D of a trajectory problem as one sparse matrix for CHOLMOD, in an elimination order of
+// its own, and its factorisation kept between the solves of problems of one structure. Internal to the problem layer
+// (lm.cc's steps, information.cc's redundancies).
+#pragma once
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Core>
+#include <Eigen/Sparse>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "rigcal/problem/information.h"
+#include "rigcal/problem/problem.h"
+
+namespace rigcal {
+
+// H + D for CHOLMOD: the pattern fixed once per structure from which blocks share a record (the whole H_cc, H_cn's
+// entries whose blocks meet in a record, the band of H_nn), the values filled from the normal equations at each trial
+// radius. Stored as the upper triangle in an elimination order of its own, which CHOLMOD takes as it is (natural
+// ordering): the nuisance columns in their (time) order, and each calibration column right after the last nuisance
+// column it meets (a calibration column meeting none, or the last one, at the end). A bias knot's columns, which meet
+// about a second of the trajectory, are then eliminated as soon as that second is, and the factor's columns keep the
+// band, the few bias knots alive at that time and the global columns: EuRoC imu_april's 43 k band and 447
+// calibration columns in a seventh of the flops of CHOLMOD's AMD ordering. The upper triangle is what CHOLMOD's
+// simplicial factorisation reads (the lower one it transposes at every factorisation).
+class WholeMatrix {
+ public:
+  WholeMatrix(const Problem& p, int width);
+
+  // The values of H + diag(d) (d over all n columns, in the original order).
+  void Fill(const NormalEquations& eq, const Eigen::VectorXd& d) {
+    const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
+    for (int s = 0; s < 3; ++s)
+      for (const auto& [k, index] : sources_[s]) values_[k] = from[s][index];
+    for (int i = 0; i < nc_ + nn_; ++i) values_[diagonal_[i]] += d[i];
+  }
+
+  Eigen::Map<const Eigen::SparseMatrix<double>> View() const {
+    const int n = nc_ + nn_;
+    return Eigen::Map<const Eigen::SparseMatrix<double>>(n, n, static_cast<int>(values_.size()), outer_.data(),
+                                                         inner_.data(), values_.data());
+  }
+
+  // Right-hand sides (rows in the original column order) to the elimination order, and back.
+  Eigen::MatrixXd ToOrder(const Eigen::MatrixXd& v) const {
+    Eigen::MatrixXd out(v.rows(), v.cols());
+    for (size_t J = 0; J < order_.size(); ++J) out.row(J) = v.row(order_[J]);
+    return out;
+  }
+  Eigen::MatrixXd FromOrder(const Eigen::MatrixXd& v) const {
+    Eigen::MatrixXd out(v.rows(), v.cols());
+    for (size_t J = 0; J < order_.size(); ++J) out.row(order_[J]) = v.row(J);
+    return out;
+  }
+
+ private:
+  struct Entry {
+    int row, col;  // positions in the elimination order, row <= col
+    int source;    // 0: Hcc, 1: Hcn, 2: band
+    long index;    // into that source's storage
+  };
+  // Entry (i, j), i >= j in the original order: the upper triangle of the elimination order holds it at (min, max).
+  Entry Make(int i, int j, int source, long index) const {
+    const int a = position_[i], b = position_[j];
+    return {std::min(a, b), std::max(a, b), source, index};
+  }
+
+  int nc_, nn_, width_;
+  std::vector<int> order_, position_;
+  std::vector<int> outer_, inner_, diagonal_;
+  std::vector<std::pair<int, long>> sources_[3];
+  std::vector<double> values_;
+};
+
+// The whole matrix with CHOLMOD's symbolic factorisation (the ordering and the elimination tree), kept between the
+// solves of problems of one structure: the variance components' and the time-correlation check's re-solves rebuild
+// the problem with the same blocks and records (EuRoC camera_imu: the pattern 0.15 s and the analysis 0.37 s of
+// each of its five solves), and the redundancies factor H itself on the same pattern. Entries are taken out while a
+// solve uses them (concurrent solves of montecarlo each have their own).
+struct WholeFactor {
+  std::vector<int> key;
+  std::unique_ptr<WholeMatrix> matrix;
+  Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper> chol;
+  bool analysed = false;
+
+  // Factors H + diag(d) (d over all columns in their original order); false when it is not positive definite.
+  bool Factorize(const NormalEquations& eq, const Eigen::VectorXd& d);
+  // x = (H + D)^-1 b for the last factorisation (b's rows in the original column order); false when the solve fails
+  // or is not finite.
+  bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x);
+};
+
+// The kept factorisation of the problem's structure (or a new one, not yet analysed), and back when done.
+std::unique_ptr<WholeFactor> TakeWholeFactor(const Problem& p, int width);
+void ReturnWholeFactor(std::unique_ptr<WholeFactor> f);
+
+}  // namespace rigcal

@@ -526,12 +526,14 @@ struct InformationCache {
   Accumulator A;
   // kBanded with nuisance columns, once factored: H_nn = L L^T (LAPACK's band Cholesky) and W = L^-1 H_nc (S = H_cc -
   // W^T W needs only this half of the solve), row-major with the calibration columns in `order` (by their first
-  // nuisance row; row j of W is zero beyond its first prefix[j] entries); when a caller needs it, X = H_nn^-1 H_nc =
-  // L^-T W, row-major, the columns in their own order.
+  // nuisance row; row j of W is zero beyond its first prefix[j] entries); S once formed; when a caller needs it,
+  // X = H_nn^-1 H_nc = L^-T W, row-major, the columns in their own order, formed in W's storage (S formed first: W
+  // is not needed after it).
   BandCholesky band;
-  bool factored = false, have_x = false;
+  bool factored = false, have_s = false, have_x = false;
   std::vector<int> order, prefix;
   RowMajorMatrix W, X;
+  Eigen::MatrixXd S;
 };
 
 namespace {
@@ -587,11 +589,15 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
   c->factored = true;
 }
 
-// ... and X = H_nn^-1 H_nc = L^-T W, its columns back in their own order.
+const Eigen::MatrixXd& SchurComplement(InformationCache* c, int threads);
+
+// ... and X = H_nn^-1 H_nc = L^-T W, its columns back in their own order, in W's storage.
 void EnsureX(InformationCache* c, int nn, int width, int threads) {
   EnsureFactored(c, nn, width, threads);
   if (c->have_x) return;
-  c->X = c->W;
+  SchurComplement(c, threads);
+  c->X = std::move(c->W);
+  c->W = RowMajorMatrix();
   if (!c->band.BackwardRows(&c->X, threads)) throw SolveError("covariance: the banded solve failed");
   const int nc = static_cast<int>(c->X.cols()), parts = std::max(1, threads);
   RunOnThreads(parts, [&](int t) {
@@ -605,9 +611,11 @@ void EnsureX(InformationCache* c, int nn, int width, int threads) {
   c->have_x = true;
 }
 
-// S = H_cc - W^T W (symmetric): W's rows by blocks, each block's rank update over the columns its rows can have
-// (its last row's prefix), the blocks split over the threads by their flops.
-Eigen::MatrixXd SchurComplement(const InformationCache& c, int threads) {
+// S = H_cc - W^T W (symmetric), formed once: W's rows by blocks, each block's rank update over the columns its rows
+// can have (its last row's prefix), the blocks split over the threads by their flops.
+const Eigen::MatrixXd& SchurComplement(InformationCache* cache, int threads) {
+  if (cache->have_s) return cache->S;
+  const InformationCache& c = *cache;
   const int nn = static_cast<int>(c.W.rows()), nc = static_cast<int>(c.W.cols());
   constexpr int kRows = 256;
   std::vector<std::pair<int, int>> blocks;  // (first row, columns)
@@ -633,9 +641,11 @@ Eigen::MatrixXd SchurComplement(const InformationCache& c, int threads) {
   });
   for (int t = 1; t < parts; ++t) part[0] += part[t];
   const Eigen::MatrixXd WtW = part[0].selfadjointView<Eigen::Lower>();
-  Eigen::MatrixXd S = c.A.Hcc.selfadjointView<Eigen::Lower>();
+  Eigen::MatrixXd& S = cache->S;
+  S = c.A.Hcc.selfadjointView<Eigen::Lower>();
   for (int j = 0; j < nc; ++j)
     for (int i = 0; i < nc; ++i) S(c.order[i], c.order[j]) -= WtW(i, j);
+  cache->have_s = true;
   return S;
 }
 
@@ -687,7 +697,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
     info.S = A.Hcc;
   } else if (o.elimination == Elimination::kBanded) {
     EnsureFactored(cache.get(), nn, o.band, o.threads);
-    info.S = SchurComplement(*cache, o.threads);
+    info.S = SchurComplement(cache.get(), o.threads);
   } else {
     info.S = A.Hcc;
     for (int c0 = 0; c0 < nn; c0 += o.block) {
@@ -787,7 +797,7 @@ void SharesByBlocks(InformationCache* cache,
   const Accumulator& A = cache->A;
   EnsureX(cache, nn, band, threads);
   const RowMajorMatrix& X = cache->X;
-  const Eigen::MatrixXd S = SchurComplement(*cache, threads);
+  const Eigen::MatrixXd& S = SchurComplement(cache, threads);
   const Eigen::LDLT<Eigen::MatrixXd> S_ldlt(S);  // SchurComplement's S is symmetric
   if (!calibration_rows.empty()) {
     const Eigen::MatrixXd S_inv = S_ldlt.solve(Eigen::MatrixXd::Identity(nc, nc));

@@ -312,10 +312,12 @@ using RecordFn =
     std::function<void(int, int, const std::vector<double>&, const std::vector<std::pair<int, Eigen::MatrixXd>>&)>;
 
 // One pass over the records, thread t taking lists[t] in its order: fn(t, record index, residuals, tangent
-// Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail).
+// Jacobians) for every record Ceres can evaluate; the others left out or a SolveError (throw_on_fail). begin(t),
+// when given, runs first on each thread.
 void ForEachRecordIn(const Problem& p, const std::vector<std::vector<int>>& lists, bool throw_on_fail,
-                     const RecordFn& fn) {
+                     const RecordFn& fn, const std::function<void(int)>& begin = nullptr) {
   RunOnThreads(static_cast<int>(lists.size()), [&](int t) {
+    if (begin) begin(t);
     std::vector<double> res;
     std::vector<std::pair<int, Eigen::MatrixXd>> tj;
     RecordScratch scratch;
@@ -331,7 +333,7 @@ void ForEachRecordIn(const Problem& p, const std::vector<std::vector<int>>& list
   });
 }
 
-// ... on `threads` threads, records tid, tid + n, ...
+// ... on `threads` threads, records tid, tid + n, ... (begin(t), when given, first on each thread).
 void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const RecordFn& fn) {
   const int n = std::max(1, threads);
   std::vector<std::vector<int>> lists(n);
@@ -342,9 +344,15 @@ void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const Reco
 // Sets an accumulator to zero at the problem's sizes, keeping its storage when the sizes are the same (a solver's
 // passes reuse theirs). Without `nuisance` only H_cc, g_c and the sums (a thread's own part of a pass; its H_cn, band
 // and g_n released).
-void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true) {
+// With `nuisance` and zero_nuisance false, H_cn, the band and g_n are only sized (their values left to the caller:
+// AccumulateInto's threads zero each its own stretch).
+void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true, bool zero_nuisance = true) {
   a->Hcc.setZero(nc, nc);
-  if (nuisance) {
+  if (nuisance && !zero_nuisance) {
+    a->Hcn.resize(nc, nn);
+    a->band.resize(static_cast<size_t>(nn) * width);
+    a->gn.resize(nn);
+  } else if (nuisance) {
     a->Hcn.setZero(nc, nn);
     a->band.assign(static_cast<size_t>(nn) * width, 0.0);
     a->gn.setZero(nn);
@@ -366,7 +374,9 @@ void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true) {
 // at each cut) is left to `crossing`, added after them; a record meeting no nuisance column goes to the threads in
 // turn. *out's H_cn is then the one copy (EuRoC imu_april: 447 x 43 k columns, 154 MB, which each thread zeroed,
 // filled and summed when each had its own).
-void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* lists, std::vector<int>* crossing) {
+// *stretch: the n + 1 cuts (stretch t is the nuisance columns [stretch[t], stretch[t + 1]), the last ending at nn).
+void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* lists, std::vector<int>* crossing,
+                    std::vector<int>* stretch) {
   const int nn = p.num_nuisance();
   const auto& recs = p.records();
   std::vector<std::pair<int, int>> range(recs.size(), {-1, -1});
@@ -409,6 +419,8 @@ void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* list
     else
       crossing->push_back(static_cast<int>(ri));
   }
+  *stretch = split;
+  stretch->back() = nn;
 }
 
 // One pass over the records into *out: H_cn, the band and g_n straight into it (SplitByStretch), H_cc, g_c and the
@@ -421,11 +433,21 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
   acc[0] = out;
   for (int t = 1; t < n; ++t) acc[t] = &(*spare)[t - 1];
   std::vector<RecordScratch> scratch(n);
-  Reset(out, nc, nn, width);
-  for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
   std::vector<std::vector<int>> lists;
-  std::vector<int> crossing;
-  SplitByStretch(p, n, &lists, &crossing);
+  std::vector<int> crossing, stretch;
+  SplitByStretch(p, n, &lists, &crossing, &stretch);
+  Reset(out, nc, nn, width, true, false);
+  for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
+  // Each thread zeroes its stretch of H_cn (contiguous columns), the band and g_n before adding to it: the 154 MB of
+  // EuRoC's H_cn zeroed on both threads, each part by the thread that then fills it.
+  const auto zero_stretch = [&](int t) {
+    const int c0 = stretch[t], c1 = stretch[t + 1];
+    if (c1 <= c0) return;
+    out->Hcn.middleCols(c0, c1 - c0).setZero();
+    std::fill(out->band.begin() + static_cast<size_t>(c0) * width, out->band.begin() + static_cast<size_t>(c1) * width,
+              0.0);
+    out->gn.segment(c0, c1 - c0).setZero();
+  };
   const RecordFn add = [&](int t, int ri, const std::vector<double>& res,
                            const std::vector<std::pair<int, Eigen::MatrixXd>>& tj) {
     Accumulator* a = acc[t];
@@ -439,7 +461,7 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
     AddRecord(tj, res, width, a, out, &scratch[t]);
     if (o.visit) o.visit(MakeRecordJacobian(ri, res, tj));
   };
-  ForEachRecordIn(p, lists, o.throw_on_failed_evaluation, add);
+  ForEachRecordIn(p, lists, o.throw_on_failed_evaluation, add, zero_stretch);
   if (!crossing.empty()) ForEachRecordIn(p, {crossing}, o.throw_on_failed_evaluation, add);
   for (int t = 1; t < n; ++t) {
     const Accumulator& b = *acc[t];

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "rigcal/problem/information.h"
+#include "rigcal/problem/normal_equations.h"
 #include "rigcal/problem/problem.h"
 
 namespace rigcal {

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "rigcal/problem/normal_equations.h"
 #include "rigcal/problem/problem.h"
 
 namespace rigcal {
@@ -69,19 +70,7 @@ struct InformationOptions {
 // 51: the same flops). `width` is the band's. Decides LmLinear::kAuto (lm.h) and redundancy_factor kAuto.
 bool WholeFactorIsCheaper(const Problem& problem, int width);
 
-// The normal equations at the problem's current values: H = J^T J as H_cc (num_calibration^2, both triangles), H_cn
-// (num_calibration x num_nuisance) and the lower band of H_nn (band[col * width + (row - col)], width =
-// InformationOptions' band or block), and the gradient g = J^T r (gc, gn), r the whitened residuals (robust losses
-// inside the functors); chi2 = r^T r. The one accumulation under the information and the solver of lm.h.
-struct NormalEquations {
-  Eigen::MatrixXd Hcc, Hcn;
-  std::vector<double> band;
-  Eigen::VectorXd gc, gn;
-  double chi2 = 0;
-  long m = 0;
-  std::map<Family, double> chi2_by_family;
-  std::map<Family, long> rows_by_family;
-};
+// The normal equations (normal_equations.h) at the problem's current values.
 // Computed into *out, reusing its storage and that of *spare (the other threads' partial sums) when the sizes are
 // unchanged: a solver's passes allocate nothing after the first.
 void ComputeNormalEquations(const Problem& problem,

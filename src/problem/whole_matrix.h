@@ -15,15 +15,16 @@
 
 namespace rigcal {
 
-// H + D for CHOLMOD: the pattern fixed once per structure from which blocks share a record (the whole H_cc, H_cn's
-// entries whose blocks meet in a record, the band of H_nn), the values filled from the normal equations at each trial
-// radius. Stored as the upper triangle in an elimination order of its own, which CHOLMOD takes as it is (natural
-// ordering): the nuisance columns in their (time) order, and each calibration column right after the last nuisance
-// column it meets (a calibration column meeting none, or the last one, at the end). A bias knot's columns, which meet
-// about a second of the trajectory, are then eliminated as soon as that second is, and the factor's columns keep the
-// band, the few bias knots alive at that time and the global columns: EuRoC imu_april's 43 k band and 447
-// calibration columns in a seventh of the flops of CHOLMOD's AMD ordering. The upper triangle is what CHOLMOD's
-// simplicial factorisation reads (the lower one it transposes at every factorisation).
+// H + D for CHOLMOD: the pattern fixed once per structure from which blocks share a record (H_cc's and H_cn's entries
+// whose blocks meet in a record, the band of H_nn; the whole of H_cc would tie every bias knot to every other and
+// fill the factor), the values filled from the normal equations at each trial radius. Stored as the upper triangle in
+// an elimination order of its own, which CHOLMOD takes as it is (natural ordering): the nuisance columns in their
+// (time) order, and each calibration column right after the last nuisance column it meets (a calibration column
+// meeting none, or the last one, at the end). A bias knot's columns, which meet about a second of the trajectory,
+// are then eliminated as soon as that second is, and the factor's columns keep the band, the few bias knots alive at
+// that time and the global columns: on EuRoC imu_april's 43 k band and 447 calibration columns the flops of AMD's
+// ordering of the same pattern (0.21 GFLOP with a band of 48, against 0.62 with the whole H_cc) without its analysis. The upper triangle is what
+// CHOLMOD's simplicial factorisation reads (the lower one it transposes at every factorisation).
 class WholeMatrix {
  public:
   WholeMatrix(const Problem& p, int width);

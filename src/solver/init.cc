@@ -635,7 +635,7 @@ void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& n
   so.num_threads = c.threads;
   InformationOptions io;
   io.elimination = Elimination::kBanded;
-  io.band = 24;  // a pose touches four consecutive knots of 6 tangent columns each
+  io.band = kSplineBand;
   io.threads = c.threads;
   ceres::Solver::Summary summary;
   SolveBandedLm(so, io, &problem, &summary);

@@ -289,7 +289,7 @@ Information JointProblem::ComputeInformation(const std::string& method) {
   if (method == "ceres") return ComputeCeresInformation(problem_);
   InformationOptions o;
   o.elimination = Elimination::kBanded;
-  o.band = 24;  // a residual touches four consecutive knots: 24 tangent columns
+  o.band = kSplineBand;
   o.threads = c_.threads;
   return rigcal::ComputeInformation(problem_, o);
 }

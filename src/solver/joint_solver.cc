@@ -534,7 +534,7 @@ void RunSolver(const JointConfig& c, const ceres::Solver::Options& so, Problem* 
   }
   InformationOptions io;
   io.elimination = Elimination::kBanded;
-  io.band = 24;
+  io.band = kSplineBand;
   io.threads = c.threads;
   SolveBandedLm(so, io, problem, sum);
 }
@@ -712,7 +712,7 @@ void EstimateVarianceComponents(JointRun* r) {
   for (int round = 1; round <= c.variance_max_rounds; ++round) {
     InformationOptions io;
     io.elimination = Elimination::kBanded;
-    io.band = 24;
+    io.band = kSplineBand;
     io.threads = c.threads;
     const bool walks = c.estimate_walk_variance;
     const auto group = [walks](const ResidualRecord& rec, int row) {
@@ -849,7 +849,7 @@ bool TimeBinnedScores(JointRun* r, const RowGroup& group, int num_groups, Binned
   };
   InformationOptions io;
   io.elimination = Elimination::kBanded;
-  io.band = 24;
+  io.band = kSplineBand;
   io.threads = r->c.threads;
   try {
     *out = ComputeBinnedScores(r->jp->problem(), io, bin, nb, group, num_groups, meat_columns);

@@ -31,6 +31,10 @@
 
 namespace rigcal {
 
+// A segment uses four consecutive knots of 6 tangent coordinates each (rotation, position): whatever a residual at
+// one time measures meets 24 consecutive knot columns, the band of the information the banded solvers eliminate.
+constexpr int kSplineBand = 4 * 6;
+
 template <typename T>
 struct SplineSample {
   Quat<T> q;       // R_base_tool

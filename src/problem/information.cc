@@ -341,21 +341,16 @@ void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const Reco
   ForEachRecordIn(p, lists, throw_on_fail, fn);
 }
 
-// Sets an accumulator to zero at the problem's sizes, keeping its storage when the sizes are the same (a solver's
-// passes reuse theirs). Without `nuisance` only H_cc, g_c and the sums (a thread's own part of a pass; its H_cn, band
-// and g_n released).
-// With `nuisance` and zero_nuisance false, H_cn, the band and g_n are only sized (their values left to the caller:
-// AccumulateInto's threads zero each its own stretch).
-void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true, bool zero_nuisance = true) {
+// Sets an accumulator up for a pass at the problem's sizes, keeping its storage when the sizes are the same (a
+// solver's passes reuse theirs): H_cc, g_c and the sums zeroed; with `nuisance` H_cn, the band and g_n sized, their
+// values left to the pass (AccumulateInto's threads zero each its own stretch), else released (a thread's own part
+// of a pass).
+void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance) {
   a->Hcc.setZero(nc, nc);
-  if (nuisance && !zero_nuisance) {
+  if (nuisance) {
     a->Hcn.resize(nc, nn);
     a->band.resize(static_cast<size_t>(nn) * width);
     a->gn.resize(nn);
-  } else if (nuisance) {
-    a->Hcn.setZero(nc, nn);
-    a->band.assign(static_cast<size_t>(nn) * width, 0.0);
-    a->gn.setZero(nn);
   } else {
     a->Hcn.resize(0, 0);
     a->band = {};
@@ -366,6 +361,18 @@ void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance = true, bool
   a->m = 0;
   a->chi2_by_family.clear();
   a->rows_by_family.clear();
+}
+
+// A record's nuisance columns [first, last], from its free nuisance blocks; {nn, -1} when it meets none.
+std::pair<int, int> NuisanceSpan(const ResidualRecord& r, const BlockTable& table, int nn) {
+  int lo = nn, hi = -1;
+  for (size_t k = 0; k < r.params.size(); ++k) {
+    const ParamBlock* b = r.block(k, table);
+    if (!b || b->offset < 0 || b->role == BlockRole::kCalibration) continue;
+    lo = std::min(lo, b->offset);
+    hi = std::max(hi, b->offset + b->free - 1);
+  }
+  return {lo, hi};
 }
 
 // The records split over n threads by the nuisance columns they meet: thread t takes the records within its stretch
@@ -383,16 +390,11 @@ void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* list
   std::vector<double> work(static_cast<size_t>(nn) + 1, 0.0);
   for (size_t ri = 0; ri < recs.size(); ++ri) {
     const ResidualRecord& r = recs[ri];
-    int lo = nn, hi = -1, cols = 0;
-    for (size_t k = 0; k < r.params.size(); ++k) {
-      const ParamBlock* b = r.block(k, p.table());
-      if (!b || b->offset < 0) continue;
-      cols += b->free;
-      if (b->role == BlockRole::kCalibration) continue;
-      lo = std::min(lo, b->offset);
-      hi = std::max(hi, b->offset + b->free - 1);
-    }
+    const auto [lo, hi] = NuisanceSpan(r, p.table(), nn);
     if (hi >= 0) {
+      int cols = 0;
+      for (size_t k = 0; k < r.params.size(); ++k)
+        if (const ParamBlock* b = r.block(k, p.table()); b && b->offset >= 0) cols += b->free;
       range[ri] = {lo, hi};
       work[lo + 1] += static_cast<double>(r.cost->num_residuals()) * cols;
     }
@@ -436,7 +438,7 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
   std::vector<std::vector<int>> lists;
   std::vector<int> crossing, stretch;
   SplitByStretch(p, n, &lists, &crossing, &stretch);
-  Reset(out, nc, nn, width, true, false);
+  Reset(out, nc, nn, width, true);
   for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
   // Each thread zeroes its stretch of H_cn (contiguous columns), the band and g_n before adding to it: the 154 MB of
   // EuRoC's H_cn zeroed on both threads, each part by the thread that then fills it.
@@ -490,13 +492,7 @@ bool WholeFactorIsCheaper(const Problem& p, int width) {
   if (nn == 0 || nc == 0) return false;
   std::vector<int> first(nc, nn), last(nc, -1);
   for (const ResidualRecord& r : p.records()) {
-    int lo = nn, hi = -1;
-    for (size_t k = 0; k < r.params.size(); ++k) {
-      const ParamBlock* b = r.block(k, p.table());
-      if (!b || b->offset < 0 || b->role == BlockRole::kCalibration) continue;
-      lo = std::min(lo, b->offset);
-      hi = std::max(hi, b->offset + b->free - 1);
-    }
+    const auto [lo, hi] = NuisanceSpan(r, p.table(), nn);
     if (hi < 0) continue;
     for (size_t k = 0; k < r.params.size(); ++k) {
       const ParamBlock* b = r.block(k, p.table());
@@ -990,13 +986,17 @@ BinnedScores ComputeBinnedScores(const Problem& p,
   const std::shared_ptr<InformationCache> cache = Cached(p, oa);
   if (nn > 0) EnsureX(cache.get(), nn, o.band, o.threads);
   const RowMajorMatrix& X = cache->X;  // H_nn^-1 H_nc (0 x 0 without nuisance columns: not read)
-  // X over the row meat's columns.
+  // X over the row meat's columns (X itself for all of them).
   const int nm = static_cast<int>(meat.size());
   std::vector<int> meat_at(nc, -1);
   for (int k = 0; k < nm; ++k) meat_at[meat[k]] = k;
-  RowMajorMatrix Xm(nn, nm);
-  for (int r = 0; r < nn; ++r)
-    for (int k = 0; k < nm; ++k) Xm(r, k) = X(r, meat[k]);
+  RowMajorMatrix X_meat;
+  if (meat_columns) {
+    X_meat.resize(nn, nm);
+    for (int r = 0; r < nn; ++r)
+      for (int k = 0; k < nm; ++k) X_meat(r, k) = X(r, meat[k]);
+  }
+  const RowMajorMatrix& Xm = meat_columns ? X_meat : X;
   const int threads = std::max(1, o.threads);
   std::vector<BinnedScores> parts(threads);
   struct Scratch {
@@ -1018,10 +1018,33 @@ BinnedScores ComputeBinnedScores(const Problem& p,
     Scratch& w = scratch[t];
     const int m = static_cast<int>(res.size());
     const Eigen::Map<const Eigen::VectorXd> rv(res.data(), m);
-    // The binned scores are linear in the rows: a run's J_c^T r, less X_n^T (J_n^T r) over its nuisance blocks' rows
-    // of X (H_cn H_nn^-1 J_n^T r = X^T J_n^T r), without forming a row's reduced gradient.
+    // The row meat needs each row's reduced score over its columns: M = J_c - J_n X_n (m x the meat's columns).
+    if (nm > 0) {
+      int Kn = 0;
+      for (const auto& [code, J] : tj)
+        if (code < 0) Kn += static_cast<int>(J.cols());
+      w.M.setZero(m, nm);
+      for (const auto& [code, J] : tj)
+        if (code >= 0)
+          for (int j = 0; j < J.cols(); ++j)
+            if (meat_at[code + j] >= 0) w.M.col(meat_at[code + j]) += J.col(j);
+      if (Kn > 0) {
+        w.Jn.resize(m, Kn);
+        w.Xn.resize(Kn, nm);
+        int at = 0;
+        for (const auto& [code, J] : tj) {
+          if (code >= 0) continue;
+          w.Jn.middleCols(at, J.cols()) = J;
+          w.Xn.middleRows(at, J.cols()) = Xm.middleRows(-code - 1, J.cols());
+          at += static_cast<int>(J.cols());
+        }
+        w.M.noalias() -= w.Jn * w.Xn;
+      }
+    }
     ForEachGroupRun(r, m, group, num_groups, [&](int k, int r0, int r1) {
       const int nr = r1 - r0;
+      // The binned scores are linear in the rows: the run's J_c^T r, less X_n^T (J_n^T r) over its nuisance blocks'
+      // rows of X (H_cn H_nn^-1 J_n^T r = X^T J_n^T r), without forming a row's reduced score.
       auto gk = q.G[k].col(b);
       for (const auto& [code, J] : tj) {
         if (code >= 0) {
@@ -1032,31 +1055,7 @@ BinnedScores ComputeBinnedScores(const Problem& p,
         }
       }
       q.rows[k][b] += nr;
-    });
-    // The row meat needs each row's reduced gradient over its columns: M = J_c - J_n X_n (m x the meat's columns).
-    if (nm == 0) return;
-    int Kn = 0;
-    for (const auto& [code, J] : tj)
-      if (code < 0) Kn += static_cast<int>(J.cols());
-    w.M.setZero(m, nm);
-    for (const auto& [code, J] : tj)
-      if (code >= 0)
-        for (int j = 0; j < J.cols(); ++j)
-          if (meat_at[code + j] >= 0) w.M.col(meat_at[code + j]) += J.col(j);
-    if (Kn > 0) {
-      w.Jn.resize(m, Kn);
-      w.Xn.resize(Kn, nm);
-      int at = 0;
-      for (const auto& [code, J] : tj) {
-        if (code >= 0) continue;
-        w.Jn.middleCols(at, J.cols()) = J;
-        w.Xn.middleRows(at, J.cols()) = Xm.middleRows(-code - 1, J.cols());
-        at += static_cast<int>(J.cols());
-      }
-      w.M.noalias() -= w.Jn * w.Xn;
-    }
-    ForEachGroupRun(r, m, group, num_groups, [&](int k, int r0, int r1) {
-      const int nr = r1 - r0;
+      if (nm == 0) return;
       w.v.noalias() = w.M.middleRows(r0, nr).cwiseAbs2().transpose() * rv.segment(r0, nr).cwiseAbs2();
       for (int j = 0; j < nm; ++j) q.row_meat(meat[j], k) += w.v[j];
     });

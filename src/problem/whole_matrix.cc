@@ -114,7 +114,6 @@ void ReturnWholeFactor(std::unique_ptr<WholeFactor> f) {
   if (g_whole_free.size() > kKeptWholeFactors) g_whole_free.erase(g_whole_free.begin());
 }
 
-
 bool WholeFactor::Factorize(const NormalEquations& eq, const Eigen::VectorXd& d) {
   matrix->Fill(eq, d);
   const auto H = matrix->View();

@@ -63,7 +63,7 @@ struct InformationOptions {
 };
 
 // Whether the whole matrix H, factored with each calibration column eliminated right after the last nuisance column
-// it meets (lm.cc's WholeMatrix), takes under a quarter of the flops of the banded arrow (the band, then the
+// it meets (src/problem/whole_matrix.h), takes under a quarter of the flops of the banded arrow (the band, then the
 // calibration columns' dense Schur complement), whose dense kernels are faster per flop than CHOLMOD's sparse ones:
 // many calibration columns that each meet only a stretch of the trajectory (EuRoC camera_imu's 438 bias-knot columns
 // of 447, alive about 21 at a time: 1 % of the arrow's flops) against columns that span it (the seed experiment's

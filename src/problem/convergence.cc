@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "rigcal/core/error.h"
@@ -24,6 +25,18 @@ double LastRelativeDecrease(const ceres::Solver::Summary& summary) {
     return std::abs(it->cost_change) / std::max(1e-300, it->cost + it->cost_change);
   }
   return 1.0;
+}
+
+double StoppingRelativeChange(const ceres::Solver::Summary& summary) {
+  static const char kKey[] = "|cost_change|/cost: ";
+  if (summary.termination_type != ceres::CONVERGENCE || summary.message.rfind("Function tolerance reached", 0) != 0)
+    return -1;
+  const size_t at = summary.message.find(kKey);
+  if (at == std::string::npos) return -1;
+  const char* from = summary.message.c_str() + at + sizeof kKey - 1;
+  char* end = nullptr;
+  const double v = std::strtod(from, &end);
+  return end != from && std::isfinite(v) && v >= 0 ? v : -1;
 }
 
 void CheckConvergence(const ceres::Solver::Summary& summary, int max_iterations) {

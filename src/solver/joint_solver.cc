@@ -631,16 +631,13 @@ void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   }
   CheckConvergence(r->summary, c.max_iterations);
   r->at_solution = true;
-  // Loose when the intermediate tolerance is what stopped it (Ceres's test: |cost change| <= tolerance x the cost
-  // before the step) and the final tolerance would not have: a stop on the gradient or the step size, or a last step
-  // below function_tolerance, is where the final solve would stop too.
-  r->loose = false;
-  if (intermediate && base.function_tolerance > c.function_tolerance && !r->summary.iterations.empty()) {
-    const ceres::IterationSummary& last = r->summary.iterations.back();
-    const double before = last.cost + last.cost_change, change = std::abs(last.cost_change);
-    r->loose = r->summary.termination_type == ceres::CONVERGENCE && last.step_is_successful && before > 0 &&
-               change <= base.function_tolerance * before && change > c.function_tolerance * before;
-  }
+  // Loose when the intermediate tolerance is what stopped it (Ceres's test: |cost change| <= tolerance x the cost,
+  // on the trial step it then does not take) and the final tolerance would not have: a stop on the gradient or the
+  // step size, or a trial step below function_tolerance, is where the final solve would stop too. (The trial step is
+  // not among the summary's iterations; until session 22 this read the last step taken, which is never below the
+  // tolerance that stopped the solve, and no solve was ever loose.)
+  r->loose = intermediate && base.function_tolerance > c.function_tolerance &&
+             StoppingRelativeChange(r->summary) > c.function_tolerance;
   r->t_solve += WallSeconds() - t0;
   r->solve_clock.wall += WallSeconds() - t0;
   r->solve_clock.cpu += CpuSeconds() - cpu0;

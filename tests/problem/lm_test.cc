@@ -5,6 +5,8 @@
 // refusals of a problem the solver cannot see whole.
 #include "rigcal/problem/lm.h"
 
+#include "rigcal/problem/convergence.h"
+
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
 
@@ -189,6 +191,50 @@ TEST(BandedLm, ReachesCeresSolutionInCeresIterationsWithBothFactorisations) {
     EXPECT_TRUE(TakeCachedNormalEquations(tr.problem, Band(), &eq));
     EXPECT_NEAR(0.5 * eq.chi2, sum.final_cost, 1e-12 * sum.final_cost);
   }
+}
+
+// A solve stopped on function_tolerance names the relative cost change of the trial step it did not take
+// (StoppingRelativeChange, read from the message), and it is the change the next iteration makes when the solve goes
+// on: Ceres's and rigcal's Levenberg-Marquardt alike. Other stops give -1.
+TEST(BandedLm, TheStoppingTrialStepsChangeIsTheNextIterations) {
+  for (bool ours : {false, true}) {
+    SCOPED_TRACE(ours ? "banded" : "ceres");
+    const auto solve = [&](ceres::Solver::Options so, ceres::Solver::Summary* sum) {
+      Track tr(60, 4);
+      if (ours)
+        SolveBandedLm(so, Band(), &tr.problem, sum, LmLinear::kWhole);
+      else
+        ceres::Solve(so, &tr.problem.ceres(), sum);
+    };
+    ceres::Solver::Options loose = Options();
+    loose.function_tolerance = 1e-3;
+    ceres::Solver::Summary a;
+    solve(loose, &a);
+    ASSERT_EQ(a.termination_type, ceres::CONVERGENCE) << a.message;
+    const double stop = StoppingRelativeChange(a);
+    EXPECT_GT(stop, 0.0) << a.message;
+    EXPECT_LE(stop, 1e-3) << a.message;
+    // Going on: the same steps, then the one the loose solve stopped at.
+    ceres::Solver::Options on = Options();
+    on.function_tolerance = 1e-15;
+    on.max_num_iterations = static_cast<int>(a.iterations.size());
+    ceres::Solver::Summary b;
+    solve(on, &b);
+    ASSERT_GT(b.iterations.size(), a.iterations.size());
+    const ceres::IterationSummary& next = b.iterations[a.iterations.size()];
+    ASSERT_TRUE(next.step_is_successful);
+    const double before = next.cost + next.cost_change;
+    EXPECT_NEAR(stop, std::abs(next.cost_change) / before, 1e-5 * stop);
+    EXPECT_EQ(StoppingRelativeChange(b), -1.0) << b.message;  // the iteration limit
+  }
+  ceres::Solver::Summary other;
+  other.termination_type = ceres::CONVERGENCE;
+  other.message = "Parameter tolerance reached. Relative step_norm: 1e-13 <= 1e-12.";
+  EXPECT_EQ(StoppingRelativeChange(other), -1.0);
+  other.message = "Function tolerance reached. |cost_change|/cost: 2.5e-07 <= 1.000000e-06";
+  EXPECT_DOUBLE_EQ(StoppingRelativeChange(other), 2.5e-7);
+  other.termination_type = ceres::NO_CONVERGENCE;
+  EXPECT_EQ(StoppingRelativeChange(other), -1.0);
 }
 
 // A tie between the scale and one knot's rotation: r = (s0 q_k.w - c) / sigma (another H_cn pattern, the same sizes).

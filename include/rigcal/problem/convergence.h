@@ -18,6 +18,11 @@ void ThrowOnFailure(const ceres::Solver::Summary& summary);
 // The relative cost change of the last successful step (1 when there is none).
 double LastRelativeDecrease(const ceres::Solver::Summary& summary);
 
+// The relative cost change |cost change| / cost of the trial step that stopped a solve on function_tolerance (that
+// step is not among summary.iterations: it was not taken), read from the message both engines write ("Function
+// tolerance reached. |cost_change|/cost: ..."); -1 when the solve stopped otherwise.
+double StoppingRelativeChange(const ceres::Solver::Summary& summary);
+
 // The policy above for the final solve; max_iterations names solver.max_iterations in the messages.
 void CheckConvergence(const ceres::Solver::Summary& summary, int max_iterations);
 

@@ -86,10 +86,12 @@ solver:
   # Gauss-Newton's reach); a solve the noise's estimation follows stops at intermediate_function_tolerance (the final
   # one at function_tolerance); a start whose measurements' sum of squares is above loss_free_start_ratio x their
   # robust cost (far beyond the losses' scales: EuRoC's solvePnP start 19, the seed's 1.3) is solved without the
-  # losses first (0: never).
+  # losses first (0: never), from a trust region of loss_free_trust_region (plain least squares: its Gauss-Newton
+  # model predicts the steps; EuRoC 10 iterations from Ceres's 1e4, 3 from 1e8).
   warm_trust_region: 1.0e8
   intermediate_function_tolerance: 1.0e-6
   loss_free_start_ratio: 3.0
+  loss_free_trust_region: 1.0e8
 
 degenerate:                       # motion that cannot determine some parameters (pure translation, one rotation
   action: fix                     # axis, no motion): before solving, each direction the information at the start

@@ -161,6 +161,9 @@ void ReadSolverKeysOfJoint(const YamlMap& root, JointConfig* cp) {
     c.loss_free_start_ratio = s->GetDouble("loss_free_start_ratio", c.loss_free_start_ratio);
     if (!(c.loss_free_start_ratio == 0.0 || (c.loss_free_start_ratio >= 1.0 && std::isfinite(c.loss_free_start_ratio))))
       s->Fail("loss_free_start_ratio", "must be 0 (off) or a finite ratio >= 1");
+    c.loss_free_trust_region = s->GetDouble("loss_free_trust_region", c.loss_free_trust_region);
+    if (!(c.loss_free_trust_region >= 1.0 && c.loss_free_trust_region <= 1e16))
+      s->Fail("loss_free_trust_region", "must be in [1, 1e16] (Levenberg-Marquardt's first trust-region radius)");
   }
   if (auto s = root.GetOptionalMap("degenerate")) {
     c.degenerate_action = s->GetEnum("action", {"fix", "prior", "none"}, c.degenerate_action);

@@ -550,7 +550,9 @@ bool AnyRobustLoss(const JointConfig& c) {
 // makes the slow, re-weighted progress of iteratively re-weighted least squares (EuRoC imu_april from its solvePnP
 // spline: 32 iterations with the losses, 11 without). When the measurements' sum of squares at the start exceeds
 // the configured multiple of their robust cost (LossRatioAt: EuRoC 19, the seed experiment 1.3), the problem is
-// first solved without the losses, and the solve with them starts there. True when it ran. A failed solve (a
+// first solved without the losses, and the solve with them starts there. That solve starts its trust region at
+// solver.loss_free_trust_region: plain least squares, its Gauss-Newton model predicts the steps (EuRoC: 10
+// iterations at Ceres's 1e4, 3 at 1e8, the same solution). True when it ran. A failed solve (a
 // non-finite cost) puts the start back and returns false.
 bool PresolveWithoutLosses(JointRun* r, const ceres::Solver::Options& base) {
   const JointConfig& c = r->c;
@@ -575,6 +577,7 @@ bool PresolveWithoutLosses(JointRun* r, const ceres::Solver::Options& base) {
   {
     JointProblem jp(*r->d, plain, r->noise, &r->s, r->holds.sigmas());
     ceres::Solver::Options so = base;
+    so.initial_trust_region_radius = c.loss_free_trust_region;
     ProgressCallback cb(c.quiet);
     so.callbacks.push_back(&cb);
     RunSolver(c, so, &jp.problem(), &sum);

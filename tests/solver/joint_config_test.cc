@@ -51,12 +51,13 @@ TEST(JointConfigDegenerate, BadValuesNameTheFileLineAndKey) {
   EXPECT_NE(Error("degenerate:\n  wek_factor: 3\n").find("wek_factor"), std::string::npos);
 }
 
-// The solve's speed keys (README, Speed): solver.warm_trust_region, loss_free_start_ratio and
-// intermediate_function_tolerance.
+// The solve's speed keys (README, Speed): solver.warm_trust_region, loss_free_start_ratio, loss_free_trust_region
+// and intermediate_function_tolerance.
 TEST(JointConfigSolver, SpeedKeysDefaultsValuesAndBadValues) {
   const JointConfig d = LoadJointConfig("");
   EXPECT_DOUBLE_EQ(d.warm_trust_region, 1e8);
   EXPECT_DOUBLE_EQ(d.loss_free_start_ratio, 3.0);
+  EXPECT_DOUBLE_EQ(d.loss_free_trust_region, 1e8);
   EXPECT_DOUBLE_EQ(d.intermediate_function_tolerance, 1e-6);
   EXPECT_EQ(d.engine, "banded");
   EXPECT_EQ(LoadJointConfig(Write("solver:\n  engine: ceres\n")).engine, "ceres");
@@ -68,6 +69,11 @@ TEST(JointConfigSolver, SpeedKeysDefaultsValuesAndBadValues) {
   EXPECT_DOUBLE_EQ(c.warm_trust_region, 1e4);
   EXPECT_DOUBLE_EQ(c.loss_free_start_ratio, 0.0);
   EXPECT_DOUBLE_EQ(c.intermediate_function_tolerance, 1e-8);
+  EXPECT_DOUBLE_EQ(LoadJointConfig(Write("solver:\n  loss_free_trust_region: 1.0e4\n")).loss_free_trust_region, 1e4);
+  const std::string bad_lf = Error("solver:\n  loss_free_trust_region: 1.0e20\n");
+  EXPECT_NE(bad_lf.find("loss_free_trust_region"), std::string::npos) << bad_lf;
+  EXPECT_NE(bad_lf.find("line 3"), std::string::npos) << bad_lf;
+  EXPECT_NE(Error("solver:\n  loss_free_trust_region: .nan\n").find("loss_free_trust_region"), std::string::npos);
   const std::string bad = Error("solver:\n  warm_trust_region: 0.5\n");
   EXPECT_NE(bad.find("warm_trust_region"), std::string::npos) << bad;
   EXPECT_NE(bad.find("line 3"), std::string::npos) << bad;

@@ -85,6 +85,11 @@ struct JointConfig {
   // or "ceres", Ceres's SPARSE_NORMAL_CHOLESKY (the reference; the same iteration, J^T J formed by Ceres).
   std::string engine = "banded";
   double loss_free_start_ratio = 3.0;
+  // solver.loss_free_trust_region: the first trust-region radius of that solve without the losses. Without them the
+  // problem is plain least squares, whose Gauss-Newton model predicts each step's decrease (EuRoC imu_april: ratios
+  // of actual to predicted 0.98-1.00 from the first step); Ceres's 1e4 held its steps back there (10 iterations, 3
+  // with 1e8). A step that overshoots is rejected and the radius shrinks, as in any solve.
+  double loss_free_trust_region = 1e8;
   // solver.intermediate_function_tolerance: the relative cost change at which a solve stops when the noise's
   // estimation (variance components) follows it; the final solve goes on to function_tolerance.
   double intermediate_function_tolerance = 1e-6;

@@ -92,9 +92,13 @@ solver:
   # one at function_tolerance); a start whose measurements' sum of squares is above loss_free_start_ratio x their
   # robust cost (far beyond the losses' scales: EuRoC's solvePnP start 19, the seed's 1.3) is solved without the
   # losses first (0: never), from a trust region of loss_free_trust_region (plain least squares: its Gauss-Newton
-  # model predicts the steps; EuRoC 10 iterations from Ceres's 1e4, 3 from 1e8).
+  # model predicts the steps; EuRoC 10 iterations from Ceres's 1e4, 3 from 1e8). intermediate_function_tolerance is
+  # 1e-4 here (1e-6 before): the variance components and the time-correlation check re-weight the sensors after
+  # every intermediate solve and the final solve goes on to function_tolerance; on EuRoC imu_april every estimate
+  # within 0.005 sigma (both cameras 0.009) and every sigma within 0.16 % (0.24 %) of the 1e-6 result, 10 iterations
+  # in place of 15.
   warm_trust_region: 1.0e8
-  intermediate_function_tolerance: 1.0e-6
+  intermediate_function_tolerance: 1.0e-4
   loss_free_start_ratio: 3.0
   loss_free_trust_region: 1.0e8
 

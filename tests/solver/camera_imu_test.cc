@@ -121,6 +121,9 @@ TEST(CameraImu, TheSolvesSpeedUpsMoveNoEstimate) {
   const YAML::Node rounds = a.result.solver["rounds"];
   ASSERT_GE(rounds.size(), 2u);
   EXPECT_TRUE(rounds[0]["without_losses"] && rounds[0]["without_losses"].as<bool>());
+  // The solve the variance components follow stops at the intermediate tolerance; they settle at once on this
+  // simulation, and the final solve goes on from there to function_tolerance (until session 22 it never ran).
+  EXPECT_EQ(rounds.size(), 3u);
   for (const YAML::Node& n : b.result.solver["rounds"]) EXPECT_FALSE(n["without_losses"]);
   int compared = 0;
   for (const Estimate& e : b.result.estimates) {

@@ -6,6 +6,7 @@ rigcal_add_module(problem
     covariance_widening.cc
     information.cc
     lm.cc
+    normal_equations.cc
     observability.cc
     outliers.cc
     problem.cc

@@ -197,10 +197,15 @@ void AddRows(const std::vector<std::pair<int, Eigen::MatrixXd>>& tj,
       else
         a->Hcc.block(cx, cy, kx, kx) += s->G.block(ax, ax, kx, kx).selfadjointView<Eigen::Lower>();
     }
+    // H_cn's rows of block x over the nuisance blocks (each row contiguous, as G's columns).
     for (size_t y = n_cal; y < s->order.size(); ++y) {
       const auto& [cy, Jy] = tj[s->order[y]];
-      const int ky = static_cast<int>(Jy.cols());
-      nu->Hcn.block(cx, -cy - 1, kx, ky) += s->G.block(s->at[y], ax, ky, kx).transpose();
+      const int ky = static_cast<int>(Jy.cols()), ay = s->at[y];
+      for (int i = 0; i < kx; ++i) {
+        double* row = nu->Hcn.data() + nu->Hcn.index(cx + i, -cy - 1);
+        const double* from = s->G.col(ax + i).data() + ay;
+        for (int j = 0; j < ky; ++j) row[j] += from[j];
+      }
     }
   }
   if (Kn == 0) return;
@@ -342,17 +347,18 @@ void ForEachRecord(const Problem& p, int threads, bool throw_on_fail, const Reco
 }
 
 // Sets an accumulator up for a pass at the problem's sizes, keeping its storage when the sizes are the same (a
-// solver's passes reuse theirs): H_cc, g_c and the sums zeroed; with `nuisance` H_cn, the band and g_n sized, their
-// values left to the pass (AccumulateInto's threads zero each its own stretch), else released (a thread's own part
-// of a pass).
-void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance) {
+// solver's passes reuse theirs): H_cc, g_c and the sums zeroed; with `nuisance` H_cn (of the problem's spans, lo and
+// hi), the band and g_n sized, their values left to the pass (AccumulateInto's threads zero each its own stretch),
+// else released (a thread's own part of a pass).
+void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance, const std::vector<int>& lo = {},
+           const std::vector<int>& hi = {}) {
   a->Hcc.setZero(nc, nc);
   if (nuisance) {
-    a->Hcn.resize(nc, nn);
+    a->Hcn.Shape(lo, hi, nn);
     a->band.resize(static_cast<size_t>(nn) * width);
     a->gn.resize(nn);
   } else {
-    a->Hcn.resize(0, 0);
+    a->Hcn.Clear();
     a->band = {};
     a->gn.resize(0);
   }
@@ -379,8 +385,8 @@ std::pair<int, int> NuisanceSpan(const ResidualRecord& r, const BlockTable& tabl
 // [split_t, split_t+1) of the trajectory (the stretches cut at equal shares of the rows times the columns), so the
 // threads add to disjoint parts of H_cn, the band and g_n, which they share; a record meeting two stretches (a few
 // at each cut) is left to `crossing`, added after them; a record meeting no nuisance column goes to the threads in
-// turn. *out's H_cn is then the one copy (EuRoC imu_april: 447 x 43 k columns, 154 MB, which each thread zeroed,
-// filled and summed when each had its own).
+// turn. *out's H_cn is then the one copy (when each thread had its own, each zeroed, filled and summed it: on
+// EuRoC imu_april 154 MB when H_cn was dense).
 // *stretch: the n + 1 cuts (stretch t is the nuisance columns [stretch[t], stretch[t + 1]), the last ending at nn).
 void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* lists, std::vector<int>* crossing,
                     std::vector<int>* stretch) {
@@ -438,14 +444,16 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
   std::vector<std::vector<int>> lists;
   std::vector<int> crossing, stretch;
   SplitByStretch(p, n, &lists, &crossing, &stretch);
-  Reset(out, nc, nn, width, true);
+  std::vector<int> lo, hi;
+  CalibrationNuisanceSpans(p, &lo, &hi);
+  Reset(out, nc, nn, width, true, lo, hi);
   for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
-  // Each thread zeroes its stretch of H_cn (contiguous columns), the band and g_n before adding to it: the 154 MB of
-  // EuRoC's H_cn zeroed on both threads, each part by the thread that then fills it.
+  // Each thread zeroes its stretch of H_cn (its columns of every row's span), the band and g_n before adding to it,
+  // each part by the thread that then fills it.
   const auto zero_stretch = [&](int t) {
     const int c0 = stretch[t], c1 = stretch[t + 1];
     if (c1 <= c0) return;
-    out->Hcn.middleCols(c0, c1 - c0).setZero();
+    out->Hcn.SetZeroCols(c0, c1);
     std::fill(out->band.begin() + static_cast<size_t>(c0) * width, out->band.begin() + static_cast<size_t>(c1) * width,
               0.0);
     out->gn.segment(c0, c1 - c0).setZero();
@@ -580,12 +588,11 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
     throw SolveError(
         "covariance: the trajectory's information matrix is not positive definite "
         "(a stretch of the trajectory without measurements?)");
-  const Eigen::MatrixXd& Hcn = c->A.Hcn;  // nc x nn: column r holds row r of H_nc
-  const int nc = static_cast<int>(Hcn.rows());
+  const SpanRows& Hcn = c->A.Hcn;  // row k: H_nc's column k over its span
+  const int nc = Hcn.rows();
   std::vector<int> first(nc, nn);
-  for (int r = 0; r < nn; ++r)
-    for (int k = 0; k < nc; ++k)
-      if (first[k] == nn && Hcn(k, r) != 0.0) first[k] = r;
+  for (int k = 0; k < nc; ++k)
+    if (Hcn.hi(k) > Hcn.lo(k)) first[k] = Hcn.lo(k);
   c->order.resize(nc);
   for (int k = 0; k < nc; ++k) c->order[k] = k;
   std::stable_sort(c->order.begin(), c->order.end(), [&](int a, int b) { return first[a] < first[b]; });
@@ -597,10 +604,13 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
   c->W.resize(nn, nc);
   const int parts = std::max(1, threads);
   RunOnThreads(parts, [&](int t) {
-    for (int r = nn * t / parts; r < nn * (t + 1) / parts; ++r) {
-      const double* from = Hcn.data() + static_cast<size_t>(r) * nc;
-      double* to = c->W.data() + static_cast<size_t>(r) * nc;
-      for (int k = 0; k < nc; ++k) to[k] = from[c->order[k]];
+    const int r0 = nn * t / parts, r1 = nn * (t + 1) / parts;
+    if (r1 <= r0) return;
+    std::fill(c->W.data() + static_cast<size_t>(r0) * nc, c->W.data() + static_cast<size_t>(r1) * nc, 0.0);
+    for (int k = 0; k < nc; ++k) {
+      const int j = c->order[k], a = std::max(r0, Hcn.lo(j)), b = std::min(r1, Hcn.hi(j));
+      const double* from = Hcn.data() + (b > a ? Hcn.index(j, a) : 0);
+      for (int r = a; r < b; ++r) c->W(r, k) = from[r - a];
     }
   });
   if (!c->band.ForwardPrefix(&c->W, c->prefix, threads)) throw SolveError("covariance: the banded solve failed");
@@ -720,7 +730,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
     info.S = A.Hcc;
     for (int c0 = 0; c0 < nn; c0 += o.block) {
       const Eigen::MatrixXd Hbb = DiagonalBlock(A, c0, o.block);
-      const Eigen::MatrixXd Hcb = A.Hcn.middleCols(c0, o.block);
+      const Eigen::MatrixXd Hcb = A.Hcn.DenseCols(c0, o.block);
       info.S -= Hcb * Hbb.ldlt().solve(Hcb.transpose());
       if (o.keep_blocks) info.h_nn_blocks.push_back(Hbb);
     }
@@ -730,7 +740,7 @@ Information ComputeInformation(const Problem& p, const InformationOptions& o) {
   info.num_residuals = A.m;
   info.chi2_by_family = A.chi2_by_family;
   info.rows_by_family = A.rows_by_family;
-  if (o.keep_blocks) info.h_cn = A.Hcn;
+  if (o.keep_blocks) info.h_cn = A.Hcn.Dense();
   return info;
 }
 
@@ -826,7 +836,7 @@ void SharesByBlocks(InformationCache* cache,
         Eigen::MatrixXd Y = Vg.bottomRows(nn);
         if (!cache->band.Solve(&Y, threads)) return Eigen::MatrixXd();
         Eigen::MatrixXd x(nc + nn, Vg.cols());
-        x.topRows(nc) = S_ldlt.solve(Eigen::MatrixXd(Vg.topRows(nc) - A.Hcn * Y));
+        x.topRows(nc) = S_ldlt.solve(Eigen::MatrixXd(Vg.topRows(nc) - A.Hcn.Times(Y)));
         x.bottomRows(nn) = Y - X * x.topRows(nc);
         return x;
       },

@@ -47,7 +47,7 @@ class BandedArrow {
       std::vector<double> ab = eq.band;
       for (int c = 0; c < nn_; ++c) ab[static_cast<size_t>(c) * width_] += d[nc_ + c];
       if (!band_.Factor(std::move(ab), nn_, width_)) return false;
-      W_ = eq.Hcn.transpose();
+      eq.Hcn.DenseTransposeInto(&W_);
       if (!band_.Triangular(false, &W_, threads)) return false;  // W = L^-1 H_nc
       zn = g.tail(nn_);
       if (!band_.Triangular(false, &zn, 1)) return false;  // y = L^-1 gn

@@ -40,13 +40,18 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
   }
   position_.assign(n, 0);
   for (int J = 0; J < n; ++J) position_[order_[J]] = J;
-  // The entries of the original lower triangle, each with where its value comes from.
+  // The entries of the original lower triangle, each with where its value comes from (H_cn's layout as the
+  // normal equations have it).
+  std::vector<int> lo, hi;
+  CalibrationNuisanceSpans(p, &lo, &hi);
+  SpanRows hcn;
+  hcn.Shape(lo, hi, nn_, false);
   std::vector<Entry> entries;
   for (int j = 0; j < nc_; ++j) {
     for (int i = j; i < nc_; ++i)
       if (i == j || meets_cc[j][i]) entries.push_back(Make(i, j, 0, i + static_cast<long>(j) * nc_));
     for (int r = 0; r < nn_; ++r)
-      if (meets[j][r]) entries.push_back(Make(nc_ + r, j, 1, j + static_cast<long>(r) * nc_));
+      if (meets[j][r]) entries.push_back(Make(nc_ + r, j, 1, hcn.index(j, r)));
   }
   for (int c = 0; c < nn_; ++c)
     for (int off = 0; off < width_ && c + off < nn_; ++off)

@@ -197,6 +197,39 @@ struct ThreeRuns {
   }
 };
 
+// SpanRows (H_cn's storage): each row over its span, against the dense matrix it stands for; an empty row; the
+// storage kept when the shape is the same.
+TEST(SpanRows, EveryViewIsTheDenseMatrixs) {
+  const std::vector<int> lo = {0, 3, 5, 0}, hi = {7, 6, 5, 2};  // row 2 empty
+  SpanRows m;
+  m.Shape(lo, hi, 7);
+  ASSERT_EQ(m.size(), 7u + 3u + 0u + 2u);
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(4, 7);
+  for (int r = 0; r < 4; ++r)
+    for (int c = lo[r]; c < hi[r]; ++c) D(r, c) = m.data()[m.index(r, c)] = 10 * r + c + 1;
+  EXPECT_EQ(m.Dense(), D);
+  EXPECT_EQ(m.DenseCols(2, 4), D.middleCols(2, 4));
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 7; ++c) EXPECT_EQ(m(r, c), D(r, c)) << r << " " << c;
+  Eigen::MatrixXd T;
+  m.DenseTransposeInto(&T);
+  EXPECT_EQ(T, D.transpose());
+  const Eigen::MatrixXd y = Eigen::MatrixXd::Random(7, 3);
+  EXPECT_LT((m.Times(y) - D * y).cwiseAbs().maxCoeff(), 1e-12);
+  const double* before = m.data();
+  m.Shape(lo, hi, 7);
+  EXPECT_EQ(m.data(), before);
+  EXPECT_EQ(m.Dense(), D);  // the values kept with the storage
+  m.SetZeroCols(1, 4);
+  D.middleCols(1, 3).setZero();
+  EXPECT_EQ(m.Dense(), D);
+  SpanRows layout;
+  layout.Shape(lo, hi, 7, false);
+  EXPECT_EQ(layout.size(), 0u);
+  for (int r = 0; r < 4; ++r)
+    for (int c = lo[r]; c < hi[r]; ++c) EXPECT_EQ(layout.index(r, c), m.index(r, c));
+}
+
 // ComputeNormalEquations against J^T J and J^T r of the dense Jacobian of the records: the chain's records, whose
 // rows share their blocks, ThreeRuns records, added run by run over their own blocks with their nuisance blocks
 // apart, and a prior on a calibration block alone; H_cc whole, H_cn, the band, gc and gn to 1e-12 of their scale,
@@ -213,6 +246,12 @@ TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
                         {chain.x[k].data(), chain.x[k + 2].data(), chain.v, chain.qc}, Family::kCorners, k);
   problem.AddResidual(new VectorPrior(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.01, 0.02, 0.5)), {chain.v},
                       Family::kGyroWalk, 0);
+  // A calibration block local in time (as a bias knot): steps 6 to 9 only, H_cn's rows of it over states 6 to 9.
+  double u[3] = {0.05, 0.02, -0.01};
+  problem.AddCalibration("u", u, 3, ManifoldKind::kVector, {"u.x", "u.y", "u.z"});
+  for (int k = 6; k < 9; ++k)
+    problem.AddResidual(new ceres::AutoDiffCostFunction<Step, 3, 3, 3, 3>(new Step{0.07}),
+                        {chain.x[k].data(), chain.x[k + 1].data(), u}, Family::kImu, k);
   problem.Finalize();
   InformationOptions o = ChainBand();
   o.band = 9;  // x_a to x_b: three states
@@ -239,7 +278,14 @@ TEST(Information, NormalEquationsAreTheDenseJacobiansProducts) {
     std::vector<NormalEquations> spare;
     ComputeNormalEquations(problem, o, &eq, &spare);
     EXPECT_LT((eq.Hcc - H.topLeftCorner(nc, nc)).cwiseAbs().maxCoeff(), 1e-12 * scale);
-    EXPECT_LT((eq.Hcn - H.topRightCorner(nc, nn)).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    EXPECT_LT((eq.Hcn.Dense() - H.topRightCorner(nc, nn)).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    // H_cn stored over each calibration column's span: u's from state 6 to 9, the others' the whole chain.
+    const int cu = nc - 3;
+    for (int c = 0; c < nc; ++c) {
+      EXPECT_EQ(eq.Hcn.lo(c), c >= cu ? 18 : 0) << c;
+      EXPECT_EQ(eq.Hcn.hi(c), c >= cu ? 30 : nn) << c;
+    }
+    EXPECT_EQ(eq.Hcn.size(), static_cast<size_t>((nc - 3) * nn + 3 * 12));
     EXPECT_LT((eq.gc - g.head(nc)).cwiseAbs().maxCoeff(), 1e-12 * gscale);
     EXPECT_LT((eq.gn - g.tail(nn)).cwiseAbs().maxCoeff(), 1e-12 * gscale);
     EXPECT_NEAR(eq.chi2, r.squaredNorm(), 1e-12 * r.squaredNorm());
@@ -300,7 +346,8 @@ TEST(Information, CalibrationColumnsStartingLateMatchCeresCovariance) {
     for (int off = 0; off < o.band && c + off < nn; ++off)
       Hnn(c + off, c) = Hnn(c, c + off) = eq.band[static_cast<size_t>(c) * o.band + off];
   const Eigen::MatrixXd Hcc = eq.Hcc.selfadjointView<Eigen::Lower>();
-  const Eigen::MatrixXd S = Hcc - eq.Hcn * Hnn.llt().solve(eq.Hcn.transpose());
+  const Eigen::MatrixXd Hcn = eq.Hcn.Dense();
+  const Eigen::MatrixXd S = Hcc - Hcn * Hnn.llt().solve(Hcn.transpose());
   EXPECT_LT((info.S - S).cwiseAbs().maxCoeff(), 1e-9 * S.cwiseAbs().maxCoeff());
   ASSERT_EQ(nc, 12);
 }

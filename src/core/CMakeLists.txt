@@ -2,6 +2,7 @@ rigcal_add_module(core
   SOURCES
     args.cc
     interrupt.cc
+    memory.cc
     output.cc
     progress.cc
     yaml_reader.cc

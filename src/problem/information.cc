@@ -14,6 +14,7 @@
 #include "parallel.h"
 #include "whole_matrix.h"
 #include "rigcal/core/error.h"
+#include "rigcal/core/memory.h"
 
 namespace rigcal {
 
@@ -602,6 +603,7 @@ void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
     c->prefix[r] = k;
   }
   c->W.resize(nn, nc);
+  AdviseHugePages(c->W.data(), sizeof(double) * static_cast<size_t>(c->W.size()));
   const int parts = std::max(1, threads);
   RunOnThreads(parts, [&](int t) {
     const int r0 = nn * t / parts, r1 = nn * (t + 1) / parts;

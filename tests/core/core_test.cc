@@ -3,9 +3,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <vector>
 
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
+#include "rigcal/core/memory.h"
 #include "rigcal/core/output.h"
 #include "rigcal/core/yaml_reader.h"
 
@@ -92,6 +95,32 @@ TEST(Lie, ExpAndLogAreInverseAndUseTheFullAngle) {
   EXPECT_NEAR(Eigen::AngleAxisd(q).angle(), phi.norm(), 1e-12);
   EXPECT_LT((LogQ(q) - phi).norm(), 1e-12);
   EXPECT_LT((LogQ(ExpQ(Eigen::Vector3d(1e-9, 0, 0))) - Eigen::Vector3d(1e-9, 0, 0)).norm(), 1e-20);
+}
+
+}  // namespace
+}  // namespace rigcal
+
+namespace rigcal {
+namespace {
+
+// AdviseHugePages is advice only: a large buffer keeps every value it had (and takes writes after), and a null, small
+// or unaligned buffer is left alone.
+TEST(Memory, AdviseHugePagesKeepsTheContents) {
+  std::vector<double> big(5 << 20);  // 40 MB, touched: the advice must not drop pages already there
+  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<double>(i) * 0.5;
+  AdviseHugePages(big.data(), big.size() * sizeof(double));
+  for (size_t i = 0; i < big.size(); i += 4099) ASSERT_EQ(big[i], static_cast<double>(i) * 0.5) << i;
+  EXPECT_EQ(big.back(), static_cast<double>(big.size() - 1) * 0.5);
+  std::unique_ptr<double[]> fresh(new double[3 << 20]);  // untouched before the advice
+  AdviseHugePages(fresh.get() + 1, (3 << 20) * sizeof(double) - sizeof(double));
+  for (size_t i = 0; i < (3u << 20); ++i) fresh[i] = static_cast<double>(i);
+  double sum = 0;
+  for (size_t i = 0; i < (3u << 20); ++i) sum += fresh[i];
+  EXPECT_EQ(sum, 0.5 * static_cast<double>(3u << 20) * static_cast<double>((3u << 20) - 1));
+  double small[4] = {1, 2, 3, 4};
+  AdviseHugePages(small, sizeof small);
+  AdviseHugePages(nullptr, 1 << 30);
+  EXPECT_EQ(small[3], 4.0);
 }
 
 }  // namespace

@@ -142,8 +142,26 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S,
   while (weak_factor > 0) {
     const std::vector<int> f = free_list();
     if (f.empty()) break;
+    // The conditional variances (the diagonal is all the loop reads), through the scaled eigen-decomposition of the
+    // free coordinates' information: step 1's when nothing was held since (EuRoC imu_april: one 447 x 447
+    // decomposition in place of two).
     std::vector<Eigen::VectorXd> null;
-    const Eigen::MatrixXd cov = ConditionalCovariance(S, f, ratio, &null);
+    ScaledInformation fresh;
+    const ScaledInformation& sf = f == keep ? si : (fresh = ScaleInformation(S(f, f)));
+    Eigen::VectorXd var = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(f.size()));
+    {
+      const Eigen::VectorXd fev = sf.es.eigenvalues();
+      const double fmax = f.empty() ? 1.0 : fev.maxCoeff();
+      const Eigen::MatrixXd& V = sf.es.eigenvectors();
+      for (Eigen::Index j = 0; j < fev.size(); ++j) {
+        if (fev[j] < ratio * fmax) {
+          null.push_back(V.col(j));
+          continue;
+        }
+        var += V.col(j).cwiseAbs2() / fev[j];
+      }
+      var = var.cwiseProduct(sf.dscale.cwiseAbs2());
+    }
     int best = -1;
     double best_ratio = 0.0;
     if (!null.empty()) {
@@ -153,7 +171,7 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S,
       best_ratio = std::numeric_limits<double>::infinity();
     } else {
       for (size_t k = 0; k < f.size(); ++k) {
-        const double r = std::sqrt(std::max(0.0, cov(k, k))) / Advice(names[f[k]]).weak_sigma;
+        const double r = std::sqrt(std::max(0.0, var[k])) / Advice(names[f[k]]).weak_sigma;
         if (r > best_ratio) best_ratio = r, best = static_cast<int>(k);
       }
     }
@@ -170,7 +188,7 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S,
       std::snprintf(reason, sizeof reason, "undetermined once the others were held");
     else
       std::snprintf(reason, sizeof reason, "weak: sigma %.3g %s is %.1f x its weak threshold %.3g (weak_factor %.3g)",
-                    std::sqrt(cov(best, best)), a.unit, best_ratio, a.weak_sigma, weak_factor);
+                    std::sqrt(var[best]), a.unit, best_ratio, a.weak_sigma, weak_factor);
     held[k] = true;
     holds.push_back({names[k], 0.0, {names[k]}, reason});
   }

@@ -9,7 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "parallel.h"
+#include "rigcal/core/parallel.h"
+
 
 extern "C" {
 void dpbtrf_(const char* uplo, const int* n, const int* kd, double* ab, const int* ldab, int* info);

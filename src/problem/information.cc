@@ -11,10 +11,10 @@
 #include <thread>
 
 #include "band_cholesky.h"
-#include "parallel.h"
 #include "whole_matrix.h"
 #include "rigcal/core/error.h"
 #include "rigcal/core/memory.h"
+#include "rigcal/core/parallel.h"
 
 namespace rigcal {
 

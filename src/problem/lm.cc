@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "band_cholesky.h"
-#include "parallel.h"
 #include "whole_matrix.h"
 #include "rigcal/core/error.h"
+#include "rigcal/core/parallel.h"
 #include "rigcal/core/progress.h"
 #include "rigcal/residuals/manifolds.h"
 

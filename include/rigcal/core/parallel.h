@@ -1,6 +1,6 @@
 // work(t) for t = 0 .. n - 1: t = 0 on the calling thread, the others on threads of their own; after all have
-// joined, the first exception (in thread order) is rethrown. Internal to the problem layer (the passes over the
-// records, the banded solves).
+// joined, the first exception (in thread order) is rethrown. The passes over the records, the banded solves, the
+// initialisation's camera poses.
 #pragma once
 
 #include <algorithm>

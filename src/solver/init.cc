@@ -11,6 +11,7 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "rigcal/core/error.h"
+#include "rigcal/core/parallel.h"
 #include "rigcal/models/camera.h"
 #include "rigcal/problem/common.h"
 #include "rigcal/problem/lm.h"
@@ -652,7 +653,7 @@ void FitSplineToRobot(const Dataset& d, const JointConfig& c, const NoiseSpec& n
   report->spline_fit_rms_rad = std::sqrt(se_r / std::max(1, n));
 }
 
-Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report) {
+Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report, int threads) {
   Dataset out = d;
   out.robot.clear();
   out.robot_discrete = false;
@@ -663,16 +664,24 @@ Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* rep
   // one pose per image period, fewer constraints than knots.
   const int64_t imu_first = d.imu.empty() ? INT64_MIN : d.imu.front().stamp_ns;
   const int64_t imu_last = d.imu.empty() ? INT64_MAX : d.imu.back().stamp_ns;
-  for (const ImageObs& im : d.images) {
-    if (im.stamp_ns < imu_first || im.stamp_ns > imu_last) {
+  // Every image's pose (solvePnP, each image on its own), the images split over the threads in stretches.
+  const size_t n = d.images.size();
+  std::vector<Pose> poses(n);
+  std::vector<char> found(n, 0);
+  const int parts = std::max(1, std::min(threads, static_cast<int>(n)));
+  RunOnThreads(parts, [&](int t) {
+    for (size_t i = n * t / parts; i < n * (t + 1) / parts; ++i) {
+      const ImageObs& im = d.images[i];
+      if (im.stamp_ns >= imu_first && im.stamp_ns <= imu_last) found[i] = ImagePose(d, im, s, &poses[i]);
+    }
+  });
+  for (size_t i = 0; i < n; ++i) {
+    const ImageObs& im = d.images[i];
+    if (!found[i]) {
       ++rejected;
       continue;
     }
-    Pose T_ct;
-    if (!ImagePose(d, im, s, &T_ct)) {
-      ++rejected;
-      continue;
-    }
+    const Pose& T_ct = poses[i];
     double se = 0;
     for (size_t j = 0; j < im.ids.size(); ++j) {
       const Eigen::Vector3d X = T_ct.q * d.target.points[im.ids[j]] + T_ct.p;

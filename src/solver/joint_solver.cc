@@ -237,7 +237,7 @@ void InitialiseCameraPoses(JointRun* r) {
     std::fprintf(stderr, "init: intrinsics %s: fx %.2f fy %.2f cx %.2f cy %.2f\n",
                  c.blocks.intrinsics.nominal ? "from the configuration" : "by Zhang's method", s.intrinsics[0],
                  s.intrinsics[1], s.intrinsics[2], s.intrinsics[3]);
-  r->pseudo = CameraPoseDataset(r->d_in, s, &init);
+  r->pseudo = CameraPoseDataset(r->d_in, s, &init, c.threads);
   if (!c.quiet)
     std::fprintf(stderr, "init: %zu camera poses from the images (solvePnP) stand in for the robot's\n",
                  r->pseudo.robot.size());

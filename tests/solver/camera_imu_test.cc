@@ -9,6 +9,7 @@
 #include "rigcal/core/error.h"
 #include "rigcal/core/lie.h"
 #include "rigcal/sim/simulator.h"
+#include "rigcal/solver/init.h"
 #include "rigcal/solver/joint_solver.h"
 #include "../static/static_test_util.h"
 
@@ -47,6 +48,32 @@ Sim CameraImuSim(uint64_t seed, double latency, bool identity_m) {
   Sim s{Simulate(c), c.EffectiveTruth()};
   s.out.dataset.robot.clear();
   return s;
+}
+
+// The camera poses standing in for the robot's (CameraPoseDataset): found on several threads, the same poses, in
+// the images' order, as on one; an image beyond the IMU's span left out on both.
+TEST(CameraImu, TheImagesPosesAreTheSameOnEveryNumberOfThreads) {
+  Sim sim = CameraImuSim(15, 0.0, true);
+  Dataset& d = sim.out.dataset;
+  ImageObs late = d.images.back();
+  late.stamp_ns = d.imu.back().stamp_ns + 1000000000;
+  d.images.push_back(late);
+  JointConfig c = LoadJointConfig(kCameraImu);
+  c.quiet = true;
+  CalibState s;
+  InitReport report;
+  InitIntrinsics(d, c, &s, &report);
+  InitReport r1, r3;
+  const Dataset one = CameraPoseDataset(d, s, &r1, 1), three = CameraPoseDataset(d, s, &r3, 3);
+  ASSERT_GT(one.robot.size(), 10u);
+  EXPECT_LT(one.robot.size(), d.images.size());  // the late image
+  ASSERT_EQ(one.robot.size(), three.robot.size());
+  EXPECT_EQ(r1.hand_eye_frames, r3.hand_eye_frames);
+  for (size_t i = 0; i < one.robot.size(); ++i) {
+    EXPECT_EQ(one.robot[i].stamp_ns, three.robot[i].stamp_ns) << i;
+    EXPECT_EQ(one.robot[i].T_base_tool.p, three.robot[i].T_base_tool.p) << i;
+    EXPECT_EQ(one.robot[i].T_base_tool.q.coeffs(), three.robot[i].T_base_tool.q.coeffs()) << i;
+  }
 }
 
 TEST(CameraImu, RecoversImuExtrinsicsLatencyBiasesAndGravityWithoutARobot) {

@@ -109,8 +109,8 @@ void RobotWorldHandEye(const std::vector<Pose>& T_base_tool, const std::vector<P
 // state's intrinsics, stamped with the image's PC stamp), so that the robot-driven initialisation steps serve;
 // the spline then spans these poses. Images outside the IMU's span, whose pose fails, or that reproject worse
 // than 3 px RMS are left out; report->hand_eye_frames counts the poses kept. Robot noise figures: 1 mm and
-// 1 mrad (fit weights only).
-Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report);
+// 1 mrad (fit weights only). The images' poses are found on `threads` threads.
+Dataset CameraPoseDataset(const Dataset& d, const CalibState& s, InitReport* report, int threads = 1);
 
 // Gravity in the spline's base frame (the target, rig camera_imu) from the mean specific force:
 // f = R_base_imu^T (a - g), and over a recording of bounded velocity mean(a) ~ 0, so

@@ -70,6 +70,8 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
   }
   for (int J = 0; J < n; ++J) outer_[J + 1] = std::max(outer_[J + 1], outer_[J]);
   values_.assign(inner_.size(), 0.0);
+  diagonal_entry_.assign(inner_.size(), 0);
+  for (int i = 0; i < n; ++i) diagonal_entry_[diagonal_[i]] = 1;
 }
 
 namespace {
@@ -132,7 +134,8 @@ bool WholeFactor::Factorize(const NormalEquations& eq, const Eigen::VectorXd& d)
     analysed = true;
   }
   chol.factorize(H);
-  return chol.info() == Eigen::Success;
+  factored = chol.info() == Eigen::Success;
+  return factored;
 }
 
 bool WholeFactor::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) {

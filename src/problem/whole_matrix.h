@@ -37,6 +37,19 @@ class WholeMatrix {
     for (int i = 0; i < nc_ + nn_; ++i) values_[diagonal_[i]] += d[i];
   }
 
+  // Whether the values are those of H + diag(d) for eq's H with 0 <= d_i <= relative x H_ii: every other entry the
+  // same, to the bit. A factorisation of them then stands for H's own to that relative damping.
+  bool HoldsNear(const NormalEquations& eq, double relative) const {
+    const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
+    for (int s = 0; s < 3; ++s)
+      for (const auto& [k, index] : sources_[s]) {
+        const double h = from[s][index], v = values_[k];
+        if (v == h) continue;
+        if (!diagonal_entry_[k] || !(v > h && v - h <= relative * h)) return false;
+      }
+    return true;
+  }
+
   Eigen::Map<const Eigen::SparseMatrix<double>> View() const {
     const int n = nc_ + nn_;
     return Eigen::Map<const Eigen::SparseMatrix<double>>(n, n, static_cast<int>(values_.size()), outer_.data(),
@@ -70,6 +83,7 @@ class WholeMatrix {
   int nc_, nn_, width_;
   std::vector<int> order_, position_;
   std::vector<int> outer_, inner_, diagonal_;
+  std::vector<char> diagonal_entry_;  // per entry: on the diagonal
   std::vector<std::pair<int, long>> sources_[3];
   std::vector<double> values_;
 };
@@ -87,6 +101,12 @@ struct WholeFactor {
 
   // Factors H + diag(d) (d over all columns in their original order); false when it is not positive definite.
   bool Factorize(const NormalEquations& eq, const Eigen::VectorXd& d);
+  // Whether the last factorisation succeeded and was of eq's H + diag(d) with 0 <= d_i <= relative x H_ii (the
+  // Levenberg-Marquardt step at a solve's last point, its damping 1 / radius of the diagonal).
+  bool FactorsNear(const NormalEquations& eq, double relative) const {
+    return factored && matrix && matrix->HoldsNear(eq, relative);
+  }
+  bool factored = false;
   // x = (H + D)^-1 b for the last factorisation (b's rows in the original column order); false when the solve fails
   // or is not finite.
   bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x);

@@ -5,3 +5,4 @@ rigcal_add_test(covariance_widening_test SOURCES covariance_widening_test.cc LIB
 rigcal_add_test(lm_test SOURCES lm_test.cc LIBS rigcal::problem)
 rigcal_add_test(band_cholesky_test SOURCES band_cholesky_test.cc LIBS rigcal::problem)
 target_include_directories(band_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/src/problem)
+target_include_directories(lm_test PRIVATE ${PROJECT_SOURCE_DIR}/src/problem /usr/include/suitesparse)

@@ -6,6 +6,8 @@
 #include "rigcal/problem/lm.h"
 
 #include "rigcal/problem/convergence.h"
+#include "rigcal/problem/normal_equations.h"
+#include "whole_matrix.h"
 
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
@@ -235,6 +237,37 @@ TEST(BandedLm, TheStoppingTrialStepsChangeIsTheNextIterations) {
   EXPECT_DOUBLE_EQ(StoppingRelativeChange(other), 2.5e-7);
   other.termination_type = ceres::NO_CONVERGENCE;
   EXPECT_EQ(StoppingRelativeChange(other), -1.0);
+}
+
+// A kept factorisation stands for H only when it was of H + diag(d) with d within the relative damping asked for
+// (FactorsNear, the redundancies' reuse of a solve's last step): a larger damping, another H, a failed
+// factorisation or none are refused.
+TEST(WholeFactor, StandsForHOnlyWithinItsDamping) {
+  Track tr(60, 4);
+  NormalEquations eq;
+  std::vector<NormalEquations> spare;
+  ComputeNormalEquations(tr.problem, Band(), &eq, &spare);
+  const int nc = tr.problem.num_calibration(), nn = tr.problem.num_nuisance(), width = Band().band;
+  Eigen::VectorXd diag(nc + nn);
+  for (int i = 0; i < nc; ++i) diag[i] = eq.Hcc(i, i);
+  for (int c = 0; c < nn; ++c) diag[nc + c] = eq.band[static_cast<size_t>(c) * width];
+  WholeFactor f;
+  f.matrix = std::make_unique<WholeMatrix>(tr.problem, width);
+  EXPECT_FALSE(f.FactorsNear(eq, 1e-8));  // nothing factored yet
+  ASSERT_TRUE(f.Factorize(eq, 1e-9 * diag));
+  EXPECT_TRUE(f.FactorsNear(eq, 1e-8));
+  EXPECT_FALSE(f.FactorsNear(eq, 1e-10));
+  NormalEquations other = eq;
+  other.band[1] *= 1.0 + 1e-12;  // an entry off the diagonal
+  EXPECT_FALSE(f.FactorsNear(other, 1e-8));
+  ASSERT_TRUE(f.Factorize(eq, 1e-7 * diag));
+  EXPECT_FALSE(f.FactorsNear(eq, 1e-8));
+  ASSERT_TRUE(f.Factorize(eq, Eigen::VectorXd::Zero(nc + nn)));
+  EXPECT_TRUE(f.FactorsNear(eq, 1e-8));
+  NormalEquations bad = eq;
+  bad.band[0] = -1.0;  // not positive definite
+  EXPECT_FALSE(f.Factorize(bad, Eigen::VectorXd::Zero(nc + nn)));
+  EXPECT_FALSE(f.FactorsNear(bad, 1e-8));
 }
 
 // A tie between the scale and one knot's rotation: r = (s0 q_k.w - c) / sigma (another H_cn pattern, the same sizes).

@@ -370,18 +370,6 @@ void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance, const std::
   a->rows_by_family.clear();
 }
 
-// A record's nuisance columns [first, last], from its free nuisance blocks; {nn, -1} when it meets none.
-std::pair<int, int> NuisanceSpan(const ResidualRecord& r, const BlockTable& table, int nn) {
-  int lo = nn, hi = -1;
-  for (size_t k = 0; k < r.params.size(); ++k) {
-    const ParamBlock* b = r.block(k, table);
-    if (!b || b->offset < 0 || b->role == BlockRole::kCalibration) continue;
-    lo = std::min(lo, b->offset);
-    hi = std::max(hi, b->offset + b->free - 1);
-  }
-  return {lo, hi};
-}
-
 // The records split over n threads by the nuisance columns they meet: thread t takes the records within its stretch
 // [split_t, split_t+1) of the trajectory (the stretches cut at equal shares of the rows times the columns), so the
 // threads add to disjoint parts of H_cn, the band and g_n, which they share; a record meeting two stretches (a few
@@ -389,15 +377,16 @@ std::pair<int, int> NuisanceSpan(const ResidualRecord& r, const BlockTable& tabl
 // turn. *out's H_cn is then the one copy (when each thread had its own, each zeroed, filled and summed it: on
 // EuRoC imu_april 154 MB when H_cn was dense).
 // *stretch: the n + 1 cuts (stretch t is the nuisance columns [stretch[t], stretch[t + 1]), the last ending at nn).
-void SplitByStretch(const Problem& p, int n, std::vector<std::vector<int>>* lists, std::vector<int>* crossing,
-                    std::vector<int>* stretch) {
+// spans: each record's RecordNuisanceSpan.
+void SplitByStretch(const Problem& p, int n, const std::vector<std::pair<int, int>>& spans,
+                    std::vector<std::vector<int>>* lists, std::vector<int>* crossing, std::vector<int>* stretch) {
   const int nn = p.num_nuisance();
   const auto& recs = p.records();
   std::vector<std::pair<int, int>> range(recs.size(), {-1, -1});
   std::vector<double> work(static_cast<size_t>(nn) + 1, 0.0);
   for (size_t ri = 0; ri < recs.size(); ++ri) {
     const ResidualRecord& r = recs[ri];
-    const auto [lo, hi] = NuisanceSpan(r, p.table(), nn);
+    const auto [lo, hi] = spans[ri];
     if (hi >= 0) {
       int cols = 0;
       for (size_t k = 0; k < r.params.size(); ++k)
@@ -444,9 +433,10 @@ void AccumulateInto(const Problem& p, const InformationOptions& o, Accumulator* 
   std::vector<RecordScratch> scratch(n);
   std::vector<std::vector<int>> lists;
   std::vector<int> crossing, stretch;
-  SplitByStretch(p, n, &lists, &crossing, &stretch);
   std::vector<int> lo, hi;
-  CalibrationNuisanceSpans(p, &lo, &hi);
+  std::vector<std::pair<int, int>> spans;
+  CalibrationNuisanceSpans(p, &lo, &hi, &spans);
+  SplitByStretch(p, n, spans, &lists, &crossing, &stretch);
   Reset(out, nc, nn, width, true, lo, hi);
   for (int t = 1; t < n; ++t) Reset(acc[t], nc, nn, width, false);
   // Each thread zeroes its stretch of H_cn (its columns of every row's span), the band and g_n before adding to it,
@@ -499,22 +489,10 @@ Accumulator Accumulate(const Problem& p, const InformationOptions& o) {
 bool WholeFactorIsCheaper(const Problem& p, int width) {
   const int nc = p.num_calibration(), nn = p.num_nuisance();
   if (nn == 0 || nc == 0) return false;
-  std::vector<int> first(nc, nn), last(nc, -1);
-  for (const ResidualRecord& r : p.records()) {
-    const auto [lo, hi] = NuisanceSpan(r, p.table(), nn);
-    if (hi < 0) continue;
-    for (size_t k = 0; k < r.params.size(); ++k) {
-      const ParamBlock* b = r.block(k, p.table());
-      if (!b || b->offset < 0 || b->role != BlockRole::kCalibration) continue;
-      for (int c = b->offset; c < b->offset + b->free; ++c) {
-        first[c] = std::min(first[c], lo);
-        last[c] = std::max(last[c], hi);
-      }
-    }
-  }
+  std::vector<int> lo, hi;
+  CalibrationNuisanceSpans(p, &lo, &hi);
   double alive = 0;  // summed over the nuisance columns
-  for (int c = 0; c < nc; ++c)
-    if (last[c] >= first[c]) alive += last[c] - first[c] + 1;
+  for (int c = 0; c < nc; ++c) alive += hi[c] - lo[c];
   const double a = alive / nn, w = width;
   const double arrow = w * w + 2 * w * nc + static_cast<double>(nc) * nc, whole = (w + a) * (w + a);
   return 4 * whole < arrow;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "rigcal/core/memory.h"
+
 namespace rigcal {
 
 void SpanRows::Shape(const std::vector<int>& lo, const std::vector<int>& hi, int cols, bool allocate) {
@@ -16,10 +18,14 @@ void SpanRows::Shape(const std::vector<int>& lo, const std::vector<int>& hi, int
     at += std::max(0, hi_[r] - lo_[r]);
   }
   total_ = at;
-  if (allocate)
+  data_ = {};
+  if (allocate) {
+    // On huge pages where the kernel offers them (core/memory.h): a pass reaches every calibration row at the
+    // knots of each record, one page apart per row on small pages.
+    data_.reserve(static_cast<size_t>(at));
+    AdviseHugePages(data_.data(), sizeof(double) * static_cast<size_t>(at));
     data_.resize(static_cast<size_t>(at));
-  else
-    data_ = {};
+  }
 }
 
 void SpanRows::SetZeroCols(int c0, int c1) {
@@ -51,19 +57,29 @@ void SpanRows::DenseTransposeInto(Eigen::MatrixXd* out) const {
     for (int c = lo_[r]; c < hi_[r]; ++c) (*out)(c, r) = data_[index(r, c)];
 }
 
-void CalibrationNuisanceSpans(const Problem& p, std::vector<int>* lo, std::vector<int>* hi) {
+std::pair<int, int> RecordNuisanceSpan(const ResidualRecord& r, const BlockTable& table, int nn) {
+  int lo = nn, hi = -1;
+  for (size_t k = 0; k < r.params.size(); ++k) {
+    const ParamBlock* b = r.block(k, table);
+    if (!b || b->offset < 0 || b->role == BlockRole::kCalibration) continue;
+    lo = std::min(lo, b->offset);
+    hi = std::max(hi, b->offset + b->free - 1);
+  }
+  return {lo, hi};
+}
+
+void CalibrationNuisanceSpans(const Problem& p, std::vector<int>* lo, std::vector<int>* hi,
+                              std::vector<std::pair<int, int>>* record_spans) {
   const int nc = p.num_calibration(), nn = p.num_nuisance();
   lo->assign(nc, nn);
   hi->assign(nc, 0);
-  for (const ResidualRecord& r : p.records()) {
-    int a = nn, b = -1;
-    for (size_t k = 0; k < r.params.size(); ++k) {
-      const ParamBlock* blk = r.block(k, p.table());
-      if (!blk || blk->offset < 0 || blk->role == BlockRole::kCalibration) continue;
-      a = std::min(a, blk->offset);
-      b = std::max(b, blk->offset + blk->free);
-    }
-    if (b < 0) continue;
+  if (record_spans) record_spans->resize(p.records().size());
+  for (size_t ri = 0; ri < p.records().size(); ++ri) {
+    const ResidualRecord& r = p.records()[ri];
+    const auto [a, last] = RecordNuisanceSpan(r, p.table(), nn);
+    if (record_spans) (*record_spans)[ri] = {a, last};
+    if (last < 0) continue;
+    const int b = last + 1;
     for (size_t k = 0; k < r.params.size(); ++k) {
       const ParamBlock* blk = r.block(k, p.table());
       if (!blk || blk->offset < 0 || blk->role != BlockRole::kCalibration) continue;

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "rigcal/problem/problem.h"
@@ -51,9 +52,14 @@ class SpanRows {
   std::vector<double> data_;
 };
 
+// A record's nuisance columns [first, last], from its free nuisance blocks; {nn, -1} when it meets none.
+std::pair<int, int> RecordNuisanceSpan(const ResidualRecord& r, const BlockTable& table, int nn);
+
 // H_cn's shape for a problem: each calibration column's nuisance columns, from the first to the last its records
 // meet (the free blocks of each record; a column meeting none: an empty span).
-void CalibrationNuisanceSpans(const Problem& p, std::vector<int>* lo, std::vector<int>* hi);
+// *record_spans, when given: each record's RecordNuisanceSpan, found on the way.
+void CalibrationNuisanceSpans(const Problem& p, std::vector<int>* lo, std::vector<int>* hi,
+                              std::vector<std::pair<int, int>>* record_spans = nullptr);
 
 // The normal equations at a problem's values: H = J^T J as H_cc (num_calibration^2, both triangles), H_cn
 // (num_calibration x num_nuisance, SpanRows of CalibrationNuisanceSpans' shape) and the lower band of H_nn

@@ -356,7 +356,13 @@ void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance, const std::
   a->Hcc.setZero(nc, nc);
   if (nuisance) {
     a->Hcn.Shape(lo, hi, nn);
-    a->band.resize(static_cast<size_t>(nn) * width);
+    const size_t band = static_cast<size_t>(nn) * width;
+    if (a->band.capacity() < band) {
+      a->band = {};
+      a->band.reserve(band);
+      AdviseHugePages(a->band.data(), sizeof(double) * band);
+    }
+    a->band.resize(band);
     a->gn.resize(nn);
   } else {
     a->Hcn.Clear();
@@ -563,7 +569,7 @@ std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOpti
 // calibration columns are bias knots, each meeting the trajectory from its second on; a third of the dense flops).
 void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
   if (c->factored) return;
-  if (!c->band.Factor(c->A.band, nn, width))
+  if (!c->band.FactorOf(c->A.band, nullptr, nn, width))
     throw SolveError(
         "covariance: the trajectory's information matrix is not positive definite "
         "(a stretch of the trajectory without measurements?)");

@@ -44,9 +44,7 @@ class BandedArrow {
              Eigen::VectorXd* z) {
     Eigen::MatrixXd zn;
     if (nn_ > 0) {
-      std::vector<double> ab = eq.band;
-      for (int c = 0; c < nn_; ++c) ab[static_cast<size_t>(c) * width_] += d[nc_ + c];
-      if (!band_.Factor(std::move(ab), nn_, width_)) return false;
+      if (!band_.FactorOf(eq.band, d.data() + nc_, nn_, width_)) return false;
       eq.Hcn.DenseTransposeInto(&W_);
       if (!band_.Triangular(false, &W_, threads)) return false;  // W = L^-1 H_nc
       zn = g.tail(nn_);

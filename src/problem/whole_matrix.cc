@@ -58,19 +58,22 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
       entries.push_back(Make(nc_ + c + off, nc_ + c, 2, static_cast<long>(c) * width_ + off));
   std::sort(entries.begin(), entries.end(),
             [](const Entry& a, const Entry& b) { return a.col != b.col ? a.col < b.col : a.row < b.row; });
-  outer_.assign(n + 1, 0);
-  inner_.resize(entries.size());
+  std::vector<int> outer(n + 1, 0), inner(entries.size());
   diagonal_.assign(n, -1);
   for (size_t k = 0; k < entries.size(); ++k) {
     const Entry& e = entries[k];
-    inner_[k] = e.row;
-    outer_[e.col + 1] = static_cast<int>(k + 1);
+    inner[k] = e.row;
+    outer[e.col + 1] = static_cast<int>(k + 1);
     if (e.row == e.col) diagonal_[order_[e.col]] = static_cast<int>(k);
     sources_[e.source].push_back({static_cast<int>(k), e.index});
   }
-  for (int J = 0; J < n; ++J) outer_[J + 1] = std::max(outer_[J + 1], outer_[J]);
-  values_.assign(inner_.size(), 0.0);
-  diagonal_entry_.assign(inner_.size(), 0);
+  for (int J = 0; J < n; ++J) outer[J + 1] = std::max(outer[J + 1], outer[J]);
+  H_.resize(n, n);
+  H_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), H_.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), H_.innerIndexPtr());
+  std::fill(H_.valuePtr(), H_.valuePtr() + inner.size(), 0.0);
+  diagonal_entry_.assign(inner.size(), 0);
   for (int i = 0; i < n; ++i) diagonal_entry_[diagonal_[i]] = 1;
 }
 
@@ -123,7 +126,7 @@ void ReturnWholeFactor(std::unique_ptr<WholeFactor> f) {
 
 bool WholeFactor::Factorize(const NormalEquations& eq, const Eigen::VectorXd& d) {
   matrix->Fill(eq, d);
-  const auto H = matrix->View();
+  const Eigen::SparseMatrix<double>& H = matrix->View();
   if (!analysed) {
     // The matrix's own elimination order (WholeMatrix), unpermuted: no postordering, and the upper triangle
     // factorised as it is stored (no transpose at each factorisation).

@@ -32,9 +32,10 @@ class WholeMatrix {
   // The values of H + diag(d) (d over all n columns, in the original order).
   void Fill(const NormalEquations& eq, const Eigen::VectorXd& d) {
     const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
+    double* values = H_.valuePtr();
     for (int s = 0; s < 3; ++s)
-      for (const auto& [k, index] : sources_[s]) values_[k] = from[s][index];
-    for (int i = 0; i < nc_ + nn_; ++i) values_[diagonal_[i]] += d[i];
+      for (const auto& [k, index] : sources_[s]) values[k] = from[s][index];
+    for (int i = 0; i < nc_ + nn_; ++i) values[diagonal_[i]] += d[i];
   }
 
   // Whether the values are those of H + diag(d) for eq's H with 0 <= d_i <= relative x H_ii: every other entry the
@@ -43,18 +44,16 @@ class WholeMatrix {
     const double* from[3] = {eq.Hcc.data(), eq.Hcn.data(), eq.band.data()};
     for (int s = 0; s < 3; ++s)
       for (const auto& [k, index] : sources_[s]) {
-        const double h = from[s][index], v = values_[k];
+        const double h = from[s][index], v = H_.valuePtr()[k];
         if (v == h) continue;
         if (!diagonal_entry_[k] || !(v > h && v - h <= relative * h)) return false;
       }
     return true;
   }
 
-  Eigen::Map<const Eigen::SparseMatrix<double>> View() const {
-    const int n = nc_ + nn_;
-    return Eigen::Map<const Eigen::SparseMatrix<double>>(n, n, static_cast<int>(values_.size()), outer_.data(),
-                                                         inner_.data(), values_.data());
-  }
+  // The matrix itself (compressed, the upper triangle): CHOLMOD takes it without a copy (a Map of it was copied
+  // into a matrix of Eigen's at every factorisation, 23 MB of fresh memory on EuRoC).
+  const Eigen::SparseMatrix<double>& View() const { return H_; }
 
   // Right-hand sides (rows in the original column order) to the elimination order, and back.
   Eigen::MatrixXd ToOrder(const Eigen::MatrixXd& v) const {
@@ -82,10 +81,10 @@ class WholeMatrix {
 
   int nc_, nn_, width_;
   std::vector<int> order_, position_;
-  std::vector<int> outer_, inner_, diagonal_;
+  std::vector<int> diagonal_;
   std::vector<char> diagonal_entry_;  // per entry: on the diagonal
   std::vector<std::pair<int, long>> sources_[3];
-  std::vector<double> values_;
+  Eigen::SparseMatrix<double> H_;
 };
 
 // The whole matrix with CHOLMOD's symbolic factorisation (the ordering and the elimination tree), kept between the

@@ -19,4 +19,11 @@ void AdviseHugePages(void* p, std::size_t bytes) {
 #endif
 }
 
+void ReserveOnHugePages(std::vector<double>* v, std::size_t n) {
+  if (v->capacity() >= n) return;
+  *v = {};
+  v->reserve(n);
+  AdviseHugePages(v->data(), sizeof(double) * n);
+}
+
 }  // namespace rigcal

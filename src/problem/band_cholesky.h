@@ -12,7 +12,6 @@
 #include "rigcal/core/memory.h"
 #include "rigcal/core/parallel.h"
 
-
 extern "C" {
 void dpbtrf_(const char* uplo, const int* n, const int* kd, double* ab, const int* ldab, int* info);
 }
@@ -23,29 +22,14 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 
 class BandCholesky {
  public:
-  // Factors the band in place (taken by value); false when the matrix is not positive definite.
-  bool Factor(std::vector<double> band, int n, int width) {
-    ab_ = std::move(band);
-    return FactorInPlace(n, width);
-  }
-  // The same of band + diag(add) (add over the n columns, or null), copied into this factor's own storage, which
-  // is kept from one factorisation to the next of the same size (a solver's iterations allocate and page-fault
-  // nothing: 8 MB a factorisation on EuRoC's spline fit).
-  bool FactorOf(const std::vector<double>& band, const double* add, int n, int width) {
-    if (ab_.capacity() < band.size()) {
-      ab_ = {};
-      ab_.reserve(band.size());
-      AdviseHugePages(ab_.data(), sizeof(double) * band.size());
-    }
+  // Factors band + diag(add) (add over the n columns, or null) in this factor's own storage, which is kept from one
+  // factorisation to the next of the same size (a solver's iterations allocate and page-fault nothing: 8 MB a
+  // factorisation on EuRoC's spline fit); false when the matrix is not positive definite.
+  bool Factor(const std::vector<double>& band, const double* add, int n, int width) {
+    ReserveOnHugePages(&ab_, band.size());
     ab_.assign(band.begin(), band.end());
     if (add)
       for (int c = 0; c < n; ++c) ab_[static_cast<size_t>(c) * width] += add[c];
-    return FactorInPlace(n, width);
-  }
-  bool factored() const { return factored_; }
-
- private:
-  bool FactorInPlace(int n, int width) {
     n_ = n;
     width_ = width;
     const int kd = width - 1;
@@ -54,8 +38,8 @@ class BandCholesky {
     factored_ = info == 0;
     return factored_;
   }
+  bool factored() const { return factored_; }
 
- public:
   // B <- L^-1 B (trans false) or L^-T B (trans true), B n x k, its columns split over the threads; false when L has
   // a zero on its diagonal (as dtbtrs). All of a thread's columns go through L together: forward, column j of L
   // updates the next width - 1 rows of every column at once (a rank-one update); backward, row j takes one product

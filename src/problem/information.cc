@@ -357,11 +357,7 @@ void Reset(Accumulator* a, int nc, int nn, int width, bool nuisance, const std::
   if (nuisance) {
     a->Hcn.Shape(lo, hi, nn);
     const size_t band = static_cast<size_t>(nn) * width;
-    if (a->band.capacity() < band) {
-      a->band = {};
-      a->band.reserve(band);
-      AdviseHugePages(a->band.data(), sizeof(double) * band);
-    }
+    ReserveOnHugePages(&a->band, band);
     a->band.resize(band);
     a->gn.resize(nn);
   } else {
@@ -569,7 +565,7 @@ std::shared_ptr<InformationCache> Cached(const Problem& p, const InformationOpti
 // calibration columns are bias knots, each meeting the trajectory from its second on; a third of the dense flops).
 void EnsureFactored(InformationCache* c, int nn, int width, int threads) {
   if (c->factored) return;
-  if (!c->band.FactorOf(c->A.band, nullptr, nn, width))
+  if (!c->band.Factor(c->A.band, nullptr, nn, width))
     throw SolveError(
         "covariance: the trajectory's information matrix is not positive definite "
         "(a stretch of the trajectory without measurements?)");

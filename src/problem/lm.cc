@@ -44,7 +44,7 @@ class BandedArrow {
              Eigen::VectorXd* z) {
     Eigen::MatrixXd zn;
     if (nn_ > 0) {
-      if (!band_.FactorOf(eq.band, d.data() + nc_, nn_, width_)) return false;
+      if (!band_.Factor(eq.band, d.data() + nc_, nn_, width_)) return false;
       eq.Hcn.DenseTransposeInto(&W_);
       if (!band_.Triangular(false, &W_, threads)) return false;  // W = L^-1 H_nc
       zn = g.tail(nn_);

@@ -22,8 +22,7 @@ void SpanRows::Shape(const std::vector<int>& lo, const std::vector<int>& hi, int
   if (allocate) {
     // On huge pages where the kernel offers them (core/memory.h): a pass reaches every calibration row at the
     // knots of each record, one page apart per row on small pages.
-    data_.reserve(static_cast<size_t>(at));
-    AdviseHugePages(data_.data(), sizeof(double) * static_cast<size_t>(at));
+    ReserveOnHugePages(&data_, static_cast<size_t>(at));
     data_.resize(static_cast<size_t>(at));
   }
 }

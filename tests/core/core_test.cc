@@ -121,6 +121,16 @@ TEST(Memory, AdviseHugePagesKeepsTheContents) {
   AdviseHugePages(small, sizeof small);
   AdviseHugePages(nullptr, 1 << 30);
   EXPECT_EQ(small[3], 4.0);
+  // ReserveOnHugePages: room for n on fresh storage when short of it, else the vector as it was.
+  std::vector<double> v = {1.0, 2.0};
+  ReserveOnHugePages(&v, 3 << 20);
+  EXPECT_GE(v.capacity(), 3u << 20);
+  const double* at = v.data();
+  v.resize(3 << 20, 7.0);
+  ReserveOnHugePages(&v, 1000);
+  EXPECT_EQ(v.data(), at);
+  EXPECT_EQ(v.size(), 3u << 20);
+  EXPECT_EQ(v.back(), 7.0);
 }
 
 }  // namespace

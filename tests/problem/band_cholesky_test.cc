@@ -29,7 +29,7 @@ TEST(BandCholesky, TriangularSolvesAreTheDenseFactorsSolves) {
     for (int c = 0; c < n; ++c)
       for (int off = 0; off < width && c + off < n; ++off) band[static_cast<size_t>(c) * width + off] = A(c + off, c);
     BandCholesky chol;
-    ASSERT_TRUE(chol.Factor(band, n, width));
+    ASSERT_TRUE(chol.Factor(band, nullptr, n, width));
     const Eigen::MatrixXd L = A.llt().matrixL();
     const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, k);
     const Eigen::MatrixXd fwd = L.triangularView<Eigen::Lower>().solve(B);
@@ -68,7 +68,7 @@ TEST(BandCholesky, TriangularSolvesAreTheDenseFactorsSolves) {
   // Not positive definite: refused.
   std::vector<double> bad = {1.0, 2.0, 1.0, 0.0};  // [[1, 2], [2, 1]] in band form, width 2
   BandCholesky chol;
-  EXPECT_FALSE(chol.Factor(bad, 2, 2));
+  EXPECT_FALSE(chol.Factor(bad, nullptr, 2, 2));
 }
 
 }  // namespace

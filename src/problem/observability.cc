@@ -54,13 +54,13 @@ ScaledInformation ScaleInformation(const Eigen::MatrixXd& S) {
 // Conditional covariance of the coordinates `keep` (the others held) from the information S, through the scaled
 // eigen-decomposition; directions below ratio x the largest eigenvalue are left out (reported in *null, the
 // eigenvectors as columns over `keep`).
-Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S,
-                                      const std::vector<int>& keep,
-                                      double ratio,
-                                      std::vector<Eigen::VectorXd>* null) {
-  const int m = static_cast<int>(keep.size());
-  const ScaledInformation si = ScaleInformation(S(keep, keep));
+namespace {
+
+// The inverse eigenvalues of a scaled information, 0 for the directions below ratio x the largest (their
+// eigenvectors appended to *null when given).
+Eigen::VectorXd InverseEigenvalues(const ScaledInformation& si, double ratio, std::vector<Eigen::VectorXd>* null) {
   const Eigen::VectorXd ev = si.es.eigenvalues();
+  const int m = static_cast<int>(ev.size());
   const double lmax = m ? ev.maxCoeff() : 1.0;
   Eigen::VectorXd inv = Eigen::VectorXd::Zero(m);
   for (int i = 0; i < m; ++i) {
@@ -70,6 +70,17 @@ Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S,
       inv[i] = 1.0 / ev[i];
     }
   }
+  return inv;
+}
+
+}  // namespace
+
+Eigen::MatrixXd ConditionalCovariance(const Eigen::MatrixXd& S,
+                                      const std::vector<int>& keep,
+                                      double ratio,
+                                      std::vector<Eigen::VectorXd>* null) {
+  const ScaledInformation si = ScaleInformation(S(keep, keep));
+  const Eigen::VectorXd inv = InverseEigenvalues(si, ratio, null);
   const Eigen::MatrixXd& V = si.es.eigenvectors();
   return si.dscale.asDiagonal() * (V * inv.asDiagonal() * V.transpose()) * si.dscale.asDiagonal();
 }
@@ -148,20 +159,8 @@ std::vector<Hold> ChooseHolds(const Eigen::MatrixXd& S,
     std::vector<Eigen::VectorXd> null;
     ScaledInformation fresh;
     const ScaledInformation& sf = f == keep ? si : (fresh = ScaleInformation(S(f, f)));
-    Eigen::VectorXd var = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(f.size()));
-    {
-      const Eigen::VectorXd fev = sf.es.eigenvalues();
-      const double fmax = f.empty() ? 1.0 : fev.maxCoeff();
-      const Eigen::MatrixXd& V = sf.es.eigenvectors();
-      for (Eigen::Index j = 0; j < fev.size(); ++j) {
-        if (fev[j] < ratio * fmax) {
-          null.push_back(V.col(j));
-          continue;
-        }
-        var += V.col(j).cwiseAbs2() / fev[j];
-      }
-      var = var.cwiseProduct(sf.dscale.cwiseAbs2());
-    }
+    const Eigen::VectorXd var = sf.dscale.cwiseAbs2().cwiseProduct(
+        sf.es.eigenvectors().cwiseAbs2() * InverseEigenvalues(sf, ratio, &null));
     int best = -1;
     double best_ratio = 0.0;
     if (!null.empty()) {

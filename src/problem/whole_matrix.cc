@@ -47,6 +47,7 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
   SpanRows hcn;
   hcn.Shape(lo, hi, nn_, false);
   std::vector<Entry> entries;
+  entries.reserve(static_cast<size_t>(nn_) * width_);
   for (int j = 0; j < nc_; ++j) {
     for (int i = j; i < nc_; ++i)
       if (i == j || meets_cc[j][i]) entries.push_back(Make(i, j, 0, i + static_cast<long>(j) * nc_));
@@ -56,8 +57,21 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
   for (int c = 0; c < nn_; ++c)
     for (int off = 0; off < width_ && c + off < nn_; ++off)
       entries.push_back(Make(nc_ + c + off, nc_ + c, 2, static_cast<long>(c) * width_ + off));
-  std::sort(entries.begin(), entries.end(),
-            [](const Entry& a, const Entry& b) { return a.col != b.col ? a.col < b.col : a.row < b.row; });
+  // By column, then by row within each column: a counting pass over the columns (EuRoC imu_april: 2.3 M entries, a
+  // comparison sort of them took 0.1 s), each column's few dozen entries then sorted in place.
+  {
+    std::vector<int> at(n + 1, 0);
+    for (const Entry& e : entries) ++at[e.col + 1];
+    for (int J = 0; J < n; ++J) at[J + 1] += at[J];
+    std::vector<Entry> by_col(entries.size());
+    std::vector<int> next(at.begin(), at.end() - 1);
+    for (const Entry& e : entries) by_col[next[e.col]++] = e;
+    const auto by_row = [](const Entry& a, const Entry& b) { return a.row < b.row; };
+    for (int J = 0; J < n; ++J)
+      if (!std::is_sorted(by_col.begin() + at[J], by_col.begin() + at[J + 1], by_row))
+        std::sort(by_col.begin() + at[J], by_col.begin() + at[J + 1], by_row);
+    entries = std::move(by_col);
+  }
   std::vector<int> outer(n + 1, 0), inner(entries.size());
   diagonal_.assign(n, -1);
   for (size_t k = 0; k < entries.size(); ++k) {

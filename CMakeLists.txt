@@ -11,6 +11,10 @@ endif()
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED COMPONENTS SuiteSparse EigenSparse LAPACK Multithreading)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs aruco)  # aruco: libopencv-contrib-dev
+# rigcal's libraries link OpenCV without its image codecs (their ~100 libraries cost each process 0.1 s at its
+# start): only src/import's image reader module links opencv_imgcodecs (src/import/image_reader.h).
+set(RIGCAL_OPENCV_LIBS ${OpenCV_LIBS})
+list(REMOVE_ITEM RIGCAL_OPENCV_LIBS opencv_imgcodecs)
 find_package(yaml-cpp REQUIRED)
 find_package(glog REQUIRED)
 find_package(GTest REQUIRED)

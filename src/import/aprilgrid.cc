@@ -6,7 +6,6 @@
 #include <cmath>
 #include <map>
 #include <opencv2/aruco.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tuple>
 

@@ -5,7 +5,6 @@
 #include <opencv2/core/version.hpp>
 #include <opencv2/aruco.hpp>
 #include <opencv2/aruco/charuco.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "import_util.h"
 #include "rigcal/core/error.h"

@@ -2,9 +2,9 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "image_reader.h"
 #include "rigcal/import/import.h"
 
 namespace rigcal {
@@ -15,7 +15,7 @@ namespace rigcal {
 // index is id = row * cols + col; coordinates use OpenCV's pixel-centre convention.
 ChessboardDetection DetectChessboardFile(const std::string& path, const ChessboardOptions& o) {
   ChessboardDetection det;
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat gray = ReadGrayImage(path);
   if (gray.empty()) {
     det.reason = "unreadable image (cv::imread failed)";
     return det;

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 
+#include "image_reader.h"
 #include "rigcal/core/error.h"
 #include "rigcal/import/import.h"
 
@@ -116,7 +116,7 @@ inline std::string Shortest(double v) {
 // Reads `path` in grey and returns detect(gray); an unreadable file is a reason, not an exception.
 template <class Detect>
 ChessboardDetection DetectInImageFile(const std::string& path, Detect detect) {
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat gray = ReadGrayImage(path);
   if (gray.empty()) {
     ChessboardDetection det;
     det.reason = "unreadable image (cv::imread failed)";

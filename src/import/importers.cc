@@ -7,7 +7,6 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
@@ -460,7 +459,7 @@ ImportOutput ImportBouguet(const std::string& src, const ImportOptions& o) {
   for (const auto& n : names) {
     const std::string path = (fs::path(dir) / n).string();
     if (!IsRegularFile(path)) continue;
-    const cv::Mat im = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    const cv::Mat im = ReadGrayImage(path);
     if (im.empty()) continue;
     d.camera.width = im.cols;
     d.camera.height = im.rows;

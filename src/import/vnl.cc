@@ -1,7 +1,6 @@
 // vnl: mrcal's corners.vnl (formats and conventions in rigcal/import/import.h).
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <string>
 
@@ -113,7 +112,7 @@ ImportOutput ImportVnl(const std::string& src, const ImportOptions& o) {
   for (const auto& im : images) {
     for (const fs::path p : {fs::path(file).parent_path() / im.file, fs::path(im.file)}) {
       if (!IsRegularFile(p)) continue;
-      const cv::Mat m = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+      const cv::Mat m = ReadGrayImage(p.string());
       if (m.empty()) continue;
       d.camera.width = m.cols;
       d.camera.height = m.rows;

@@ -13,5 +13,5 @@ rigcal_add_module(solver
     projection_uncertainty.cc
     static_problems.cc
     split_costs.cc
-  PUBLIC rigcal::problem rigcal::io rigcal::core Ceres::ceres ${OpenCV_LIBS} cholmod)
+  PUBLIC rigcal::problem rigcal::io rigcal::core Ceres::ceres ${RIGCAL_OPENCV_LIBS} cholmod)
 target_include_directories(rigcal_solver PRIVATE /usr/include/suitesparse)

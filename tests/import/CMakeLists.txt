@@ -13,3 +13,7 @@ rigcal_add_test(import_fuzz_findings_test SOURCES fuzz_findings_test.cc LIBS rig
 add_dependencies(import_fuzz_findings_test rigcal)
 rigcal_add_test(import_images_stereo_test SOURCES images_stereo_test.cc LIBS rigcal::import rigcal::io rigcal::core ${OpenCV_LIBS})
 add_dependencies(import_images_stereo_test rigcal)
+# the image reader module (src/import/image_reader.h) and that rigcal starts without OpenCV's codecs
+rigcal_add_test(import_image_reader_test SOURCES image_reader_test.cc LIBS rigcal::import ${OpenCV_LIBS})
+target_include_directories(import_image_reader_test PRIVATE ${PROJECT_SOURCE_DIR}/src/import)
+add_dependencies(import_image_reader_test rigcal)

@@ -158,14 +158,58 @@ std::vector<double*> JointProblem::Knots(int seg) {
           sp.p[seg].data(), sp.p[seg + 1].data(), sp.p[seg + 2].data(), sp.p[seg + 3].data()};
 }
 
+bool JointProblem::LocateRobot(int i, int* seg, double* u) const {
+  return s_->spline.Locate(s_->RobotTime(d_.robot[i].stamp_ns), seg, u);
+}
+
+bool JointProblem::LocateImage(int camera, int i, int* seg, double* u) const {
+  const ImageObs& im = d_.images_of(camera)[i];
+  const std::array<double, 3> clock_k = s_->CameraClock(camera);
+  return !im.ids.empty() && s_->spline.Locate(RobotTime(clock_k.data(), s_->PcTime(im.stamp_ns), true), seg, u);
+}
+
+bool JointProblem::LocateImu(int i, int* seg, double* u) const {
+  return s_->spline.Locate(RobotTime(s_->clock, s_->PcTime(d_.imu[i].stamp_ns), false), seg, u);
+}
+
+std::vector<int> JointProblem::Locations() const {
+  std::vector<int> out;
+  int seg;
+  double u;
+  if (d_.has_robot() && c_.use_robot)
+    for (int i = 0; i < static_cast<int>(d_.robot.size()); ++i) out.push_back(LocateRobot(i, &seg, &u) ? seg : -1);
+  if (d_.has_camera() && c_.use_camera)
+    for (int k = 0; k < 1 + static_cast<int>(s_->cams.size()); ++k)
+      for (int i = 0; i < static_cast<int>(d_.images_of(k).size()); ++i)
+        out.push_back(LocateImage(k, i, &seg, &u) ? seg : -1);
+  if (d_.has_imu() && c_.use_imu)
+    for (int i = 0; i < static_cast<int>(d_.imu.size()); ++i) out.push_back(LocateImu(i, &seg, &u) ? seg : -1);
+  return out;
+}
+
+bool JointProblem::Renoise(const NoiseStd& noise) {
+  if (Locations() != located_) return false;
+  noise_ = noise;
+  for (RobotPoseResidual* f : robot_residuals_) f->SetSigmas(noise_.robot_rot, noise_.robot_pos);
+  for (const auto& [k, f] : image_residuals_) f->SetSigma(noise_.Corner(k));
+  for (ImuResidual* f : imu_residuals_) f->SetSigmas(noise_.gyro, noise_.accel);
+  for (const auto& [f, gyro] : walk_priors_)
+    gyro ? f->SetDensity(noise_.gyro_walk, s_->gyro_walk.dt) : f->SetDensity(noise_.accel_walk, s_->accel_walk.dt);
+  problem_.information_cache().reset();
+  return true;
+}
+
 void JointProblem::AddRobotResiduals() {
   const PoseSpline& sp = s_->spline;
   for (int i = 0; i < static_cast<int>(d_.robot.size()); ++i) {
     int seg;
     double u;
-    if (!sp.Locate(s_->RobotTime(d_.robot[i].stamp_ns), &seg, &u)) continue;
+    const bool on = LocateRobot(i, &seg, &u);
+    located_.push_back(on ? seg : -1);
+    if (!on) continue;
     auto* cf = new RobotPoseCost(RobotPoseResidual(d_.robot[i].T_base_tool, u, 1.0 / sp.dt, noise_.robot_rot,
                                                    noise_.robot_pos, c_.robot_loss));
+    robot_residuals_.push_back(&cf->residual());
     problem_.AddResidual(cf, Knots(seg), Family::kRobotPose, i, seg);
   }
 }
@@ -181,8 +225,9 @@ void JointProblem::AddImageResiduals() {
       const double t_pc = s_->PcTime(im.stamp_ns);
       int seg;
       double u;
-      const std::array<double, 3> clock_k = s_->CameraClock(k);
-      if (im.ids.empty() || !sp.Locate(RobotTime(clock_k.data(), t_pc, true), &seg, &u)) {
+      const bool on = LocateImage(k, i, &seg, &u);
+      located_.push_back(on ? seg : -1);
+      if (!on) {
         ++skipped_images_;
         continue;
       }
@@ -195,13 +240,17 @@ void JointProblem::AddImageResiduals() {
         for (double* p :
              {s_->q_tool_cam, s_->p_tool_cam, s_->q_base_target, s_->p_base_target, s_->intrinsics, s_->clock})
           params.push_back(p);
-        problem_.AddResidual(new ImageCost(f), params, Family::kCorners, i, seg);
+        auto* cf = new ImageCost(f);
+        image_residuals_.push_back({k, &cf->residual()});
+        problem_.AddResidual(cf, params, Family::kCorners, i, seg);
         continue;
       }
       for (double* p : {s_->q_tool_cam, s_->p_tool_cam, cam->q_cam0_cam, cam->p_cam0_cam, s_->q_base_target,
                         s_->p_base_target, cam->intrinsics, s_->clock, cam->latency})
         params.push_back(p);
-      problem_.AddResidual(new RigImageCost(f), params, Family::kCorners, i, seg, k);
+      auto* cf = new RigImageCost(f);
+      image_residuals_.push_back({k, &cf->residual()});
+      problem_.AddResidual(cf, params, Family::kCorners, i, seg, k);
     }
   }
 }
@@ -213,12 +262,15 @@ void JointProblem::AddImuResiduals() {
     const double t_pc = s_->PcTime(m.stamp_ns);
     int seg;
     double u;
-    if (!sp.Locate(RobotTime(s_->clock, t_pc, false), &seg, &u)) {
+    const bool on = LocateImu(i, &seg, &u);
+    located_.push_back(on ? seg : -1);
+    if (!on) {
       ++skipped_imu_;
       continue;
     }
-    const ImuResidual f(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.gyro, noise_.accel,
-                        s_->gravity_magnitude, c_.gyro_loss, c_.accel_loss);
+    auto* cf = new ImuCost(ImuResidual(m.gyro, m.accel, t_pc, sp.t0 + seg * sp.dt, 1.0 / sp.dt, noise_.gyro,
+                                       noise_.accel, s_->gravity_magnitude, c_.gyro_loss, c_.accel_loss));
+    imu_residuals_.push_back(&cf->residual());
     std::vector<double*> params = Knots(seg);
     // The IMU hangs from the tool's mount (T_tool_cam, or T_tool_target eye-to-hand) through slot 3.
     for (double* p : {s_->q_mount(), s_->p_mount(), s_->q_cam_imu, s_->p_cam_imu, s_->gyro_M, s_->gyro_bias,
@@ -226,7 +278,7 @@ void JointProblem::AddImuResiduals() {
       params.push_back(p);
     const BiasWalk &gw = s_->gyro_walk, &aw = s_->accel_walk;
     if (!gw.on() && !aw.on()) {
-      problem_.AddResidual(new ImuCost(f), params, Family::kImu, i, seg);
+      problem_.AddResidual(cf, params, Family::kImu, i, seg);
       continue;
     }
     // Biases interpolated between the two knots around the sample (residuals/bias_walk.h).
@@ -242,19 +294,23 @@ void JointProblem::AddImuResiduals() {
     }
     if (gw.on()) params.push_back(s_->GyroKnot(kg + 1));
     if (aw.on()) params.push_back(s_->AccelKnot(ka + 1));
-    problem_.AddResidual(new WalkImuCost(new ImuCost(f), lg, la), params, Family::kImu, i, seg);
+    problem_.AddResidual(new WalkImuCost(cf, lg, la), params, Family::kImu, i, seg);
   }
 }
 
 void JointProblem::AddBiasWalkPriors() {
   if (s_->gyro_walk.on())
-    for (int k = 0; k + 1 < s_->gyro_walk.knots(); ++k)
-      problem_.AddResidual(new BiasWalkPrior(noise_.gyro_walk, s_->gyro_walk.dt),
-                           {s_->GyroKnot(k), s_->GyroKnot(k + 1)}, Family::kGyroWalk, k);
+    for (int k = 0; k + 1 < s_->gyro_walk.knots(); ++k) {
+      auto* cf = new BiasWalkPrior(noise_.gyro_walk, s_->gyro_walk.dt);
+      walk_priors_.push_back({cf, true});
+      problem_.AddResidual(cf, {s_->GyroKnot(k), s_->GyroKnot(k + 1)}, Family::kGyroWalk, k);
+    }
   if (s_->accel_walk.on())
-    for (int k = 0; k + 1 < s_->accel_walk.knots(); ++k)
-      problem_.AddResidual(new BiasWalkPrior(noise_.accel_walk, s_->accel_walk.dt),
-                           {s_->AccelKnot(k), s_->AccelKnot(k + 1)}, Family::kAccelWalk, k);
+    for (int k = 0; k + 1 < s_->accel_walk.knots(); ++k) {
+      auto* cf = new BiasWalkPrior(noise_.accel_walk, s_->accel_walk.dt);
+      walk_priors_.push_back({cf, false});
+      problem_.AddResidual(cf, {s_->AccelKnot(k), s_->AccelKnot(k + 1)}, Family::kAccelWalk, k);
+    }
 }
 
 // Priors on clock.offset / drift / camera_latency: scalars inside the clock block (no weight on the others).
@@ -274,13 +330,10 @@ int JointProblem::SegmentChanges() const {
   int changed = 0;
   for (const auto& r : problem_.records()) {
     if (r.family != Family::kCorners && r.family != Family::kImu) continue;
-    const bool image = r.family == Family::kCorners;
-    const double t_pc =
-        image ? s_->PcTime(d_.images_of(r.camera)[r.index].stamp_ns) : s_->PcTime(d_.imu[r.index].stamp_ns);
-    const std::array<double, 3> clock_k = s_->CameraClock(image ? r.camera : 0);
     int seg;
     double u;
-    if (!s_->spline.Locate(RobotTime(clock_k.data(), t_pc, image), &seg, &u) || seg != r.segment) ++changed;
+    const bool on = r.family == Family::kCorners ? LocateImage(r.camera, r.index, &seg, &u) : LocateImu(r.index, &seg, &u);
+    if (!on || seg != r.segment) ++changed;
   }
   return changed;
 }

@@ -9,6 +9,10 @@
 #include "rigcal/io/dataset.h"
 #include "rigcal/problem/information.h"
 #include "rigcal/problem/problem.h"
+#include "rigcal/residuals/bias_walk.h"
+#include "rigcal/residuals/image_residual.h"
+#include "rigcal/residuals/imu_residual.h"
+#include "rigcal/residuals/robot_pose_residual.h"
 #include "rigcal/solver/calib_state.h"
 #include "rigcal/solver/joint_config.h"
 
@@ -54,6 +58,13 @@ class JointProblem {
   // How many image/IMU residuals no longer lie in the spline segment they were built for.
   int SegmentChanges() const;
 
+  // The whitening of every measurement set to `noise` in place, for a re-solve with re-estimated noise (the variance
+  // components', the time-correlation check's): the same residuals as a problem built again with it, without
+  // building them (EuRoC imu_april: 0.045 s a build and its teardown). The information cache is dropped (its key
+  // holds the values, not the weights). False, changing nothing, when a build now would give other residuals: a
+  // measurement in another spline segment, or on the spline where the build left it out, or the reverse.
+  bool Renoise(const NoiseStd& noise);
+
   // The information of the calibration blocks with the trajectory marginalised (banded knots, CHOLMOD), or
   // ceres::Covariance's (covariance.method: ceres).
   Information ComputeInformation(const std::string& method);
@@ -67,6 +78,12 @@ class JointProblem {
   void AddImuResiduals();
   void AddClockPriors();
   void AddBiasWalkPriors();
+  // Each measurement's spline segment at the current clock, -1 where the build leaves it out: the robot poses, each
+  // camera's images, the IMU samples (the order of located_).
+  std::vector<int> Locations() const;
+  bool LocateRobot(int i, int* seg, double* u) const;
+  bool LocateImage(int camera, int i, int* seg, double* u) const;
+  bool LocateImu(int i, int* seg, double* u) const;
 
   const Dataset& d_;
   const JointConfig& c_;
@@ -75,6 +92,13 @@ class JointProblem {
   Problem problem_;
   std::vector<BlockChoice> camera_choices_;  // cameras 1, 2, ...: their intrinsics' choices (the table points here)
   int skipped_images_ = 0, skipped_imu_ = 0;
+  // What Renoise sets: the measurements' residuals (owned by problem_; images with their camera), the walks' priors
+  // (gyro or accelerometer), and where the build located each measurement (Locations()).
+  std::vector<RobotPoseResidual*> robot_residuals_;
+  std::vector<std::pair<int, ImageResidual*>> image_residuals_;
+  std::vector<ImuResidual*> imu_residuals_;
+  std::vector<std::pair<BiasWalkPrior*, bool>> walk_priors_;
+  std::vector<int> located_;
 };
 
 }  // namespace rigcal

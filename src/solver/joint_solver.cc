@@ -148,6 +148,9 @@ struct JointRun {
   // jp is HoldAtStart's probe, built on the current noise, state and holds (none) and not solved yet: the first
   // round of SolveRounds uses it.
   bool jp_unsolved = false;
+  // Only the noise changed since jp was solved (the variance components, the time-correlation check): the next
+  // SolveRounds sets jp's whitening in place (JointProblem::Renoise) rather than building it again.
+  bool renoised = false;
   // The state is a solution of an earlier SolveRounds (a warm start for the next; RecheckHolds' restart clears it).
   bool at_solution = false;
   // ... stopped at solver.intermediate_function_tolerance (FinishSolve goes on to solver.function_tolerance).
@@ -611,11 +614,13 @@ void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   base.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   ApplySolverKeys(c, &base);
   if (intermediate) base.function_tolerance = std::max(c.function_tolerance, c.intermediate_function_tolerance);
+  const bool renoised = r->renoised;
+  r->renoised = false;
   bool warm = r->at_solution;
   if (!warm) warm = PresolveWithoutLosses(r, base);
   for (int round = 1; round <= c.max_segment_rounds; ++round) {
-    if (!(round == 1 && (r->jp_unsolved || reuse) && r->jp))
-      r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
+    const bool keep = round == 1 && r->jp && ((r->jp_unsolved || reuse) || (renoised && r->jp->Renoise(r->noise)));
+    if (!keep) r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
     r->jp_unsolved = false;
     ceres::Problem& problem = r->jp->problem().ceres();
     ceres::Solver::Options so = base;
@@ -750,6 +755,7 @@ void EstimateVarianceComponents(JointRun* r) {
     if (round == c.variance_max_rounds) break;
     for (int g = 0; g < n_groups; ++g) *VcSigma(&r->noise, g) *= f[g];
     r->free_info.reset();
+    r->renoised = true;
     SolveRounds(r, /*intermediate=*/true);
   }
   if (!converged)
@@ -960,6 +966,7 @@ void EstimateTimeCorrelation(JointRun* r) {
     if (!c.quiet)
       std::fprintf(stderr, "time correlation: noise scaled by the square root (%s); solving again\n", scaled.c_str());
     r->free_info.reset();
+    r->renoised = true;
     SolveRounds(r);
   }
   r->correlation_node = node;

@@ -21,7 +21,7 @@ rigcal_add_fuzzer(import_vnl rigcal::import)
 rigcal_add_fuzzer(import_bouguet rigcal::import)
 rigcal_add_fuzzer(import_euroc rigcal::import)
 rigcal_add_fuzzer(import_ethz rigcal::import)
-rigcal_add_fuzzer(import_visp rigcal::import)
+rigcal_add_fuzzer(import_visp rigcal::import opencv_imgcodecs)  # it writes the image its folder needs
 rigcal_add_fuzzer(joint_config rigcal::solver)
 rigcal_add_fuzzer(static_config rigcal::solver)
 rigcal_add_fuzzer(pose_only_config rigcal::solver)

@@ -12,3 +12,6 @@ rigcal_add_test(stereo_joint_test SOURCES stereo_joint_test.cc LIBS rigcal::io L
 add_dependencies(stereo_joint_test rigcal)
 rigcal_add_test(euroc_stereo_imu_test SOURCES euroc_stereo_imu_test.cc LIBS rigcal::io LABELS slow)
 add_dependencies(euroc_stereo_imu_test rigcal)
+# JointProblem (private to src/solver): Renoise against a problem built with the noise
+rigcal_add_test(joint_problem_test SOURCES joint_problem_test.cc LIBS rigcal::solver rigcal::sim)
+target_include_directories(joint_problem_test PRIVATE ${PROJECT_SOURCE_DIR}/src/solver /usr/include/suitesparse)

@@ -37,6 +37,9 @@ class BiasWalkPrior : public ceres::CostFunction {
     return true;
   }
 
+  // The walk's density set again (JointProblem::Renoise).
+  void SetDensity(double density, double dt) { inv_sigma_ = 1.0 / (density * std::sqrt(dt)); }
+
  private:
   double inv_sigma_;
 };

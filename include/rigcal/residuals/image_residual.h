@@ -120,6 +120,8 @@ class ImageResidual {
   const Eigen::Vector3d& point(int j) const { return points_[j]; }
   const Eigen::Vector2d& measured(int j) const { return uv_[j]; }
   double weight() const { return w_; }
+  // The whitening set again (a re-solve with re-estimated noise keeps its residuals: JointProblem::Renoise).
+  void SetSigma(double sigma_px) { w_ = 1.0 / sigma_px; }
   const RobustLoss& loss() const { return loss_; }
 
   static ceres::CostFunction* Create(ImageResidual* functor) {

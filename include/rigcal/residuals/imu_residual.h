@@ -111,6 +111,11 @@ class ImuResidual {
   const Eigen::Vector3d& accel() const { return accel_; }
   double w_gyro() const { return w_gyro_; }
   double w_accel() const { return w_accel_; }
+  // The whitening set again (JointProblem::Renoise).
+  void SetSigmas(double sigma_gyro, double sigma_accel) {
+    w_gyro_ = 1.0 / sigma_gyro;
+    w_accel_ = 1.0 / sigma_accel;
+  }
   double gravity() const { return gravity_; }
   const RobustLoss& gyro_loss() const { return gyro_loss_; }
   const RobustLoss& accel_loss() const { return accel_loss_; }

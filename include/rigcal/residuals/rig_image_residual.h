@@ -129,6 +129,7 @@ class RigImageCost : public ceres::CostFunction {
       for (int i = 0; i < m; ++i) jacobians[16][i] = jc[i * 3 + 2];
     return true;
   }
+  ImageResidual& residual() { return inner_.residual(); }
 
  private:
   ImageCost inner_;

@@ -58,6 +58,11 @@ class RobotPoseResidual {
   const Eigen::Vector3d& p_meas() const { return p_meas_; }
   double w_rot() const { return w_rot_; }
   double w_pos() const { return w_pos_; }
+  // The whitening set again (JointProblem::Renoise).
+  void SetSigmas(double sigma_rot, double sigma_pos) {
+    w_rot_ = 1.0 / sigma_rot;
+    w_pos_ = 1.0 / sigma_pos;
+  }
   const RobustLoss& loss() const { return loss_; }
 
   static ceres::CostFunction* Create(const Pose& measured, double u, double inv_dt, double sigma_rot,

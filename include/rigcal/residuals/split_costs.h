@@ -110,6 +110,7 @@ class ImuCost : public ceres::CostFunction {
     for (int s : {4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, 9, 3, 6, 3, 2, 3}) mutable_parameter_block_sizes()->push_back(s);
   }
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override;
+  ImuResidual& residual() { return f_; }
 
  private:
   ImuResidual f_;
@@ -123,6 +124,7 @@ class ImageCost : public ceres::CostFunction {
     for (int s : {4, 4, 4, 4, 3, 3, 3, 3, 4, 3, 4, 3, kNumIntrinsics, 3}) mutable_parameter_block_sizes()->push_back(s);
   }
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override;
+  ImageResidual& residual() { return f_; }
 
  private:
   ImageResidual f_;
@@ -137,6 +139,7 @@ class RobotPoseCost : public ceres::CostFunction {
     for (int s : {4, 4, 4, 4, 3, 3, 3, 3}) mutable_parameter_block_sizes()->push_back(s);
   }
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override;
+  RobotPoseResidual& residual() { return f_; }
 
  private:
   RobotPoseResidual f_;

@@ -766,9 +766,10 @@ bool SharesByFullFactor(const Problem& p,
                         const Eigen::MatrixXd& Z,
                         const std::vector<Eigen::MatrixXd>& V,
                         const std::vector<std::pair<int, Eigen::RowVectorXd>>& calibration_rows,
+                        int threads,
                         GroupRedundancy* out) {
   const int n = nc + nn;
-  std::unique_ptr<WholeFactor> whole = TakeWholeFactor(p, width);
+  std::unique_ptr<WholeFactor> whole = TakeWholeFactor(p, width, threads);
   struct ReturnOnExit {
     std::unique_ptr<WholeFactor>* f;
     ~ReturnOnExit() { ReturnWholeFactor(std::move(*f)); }
@@ -955,7 +956,7 @@ GroupRedundancy ComputeGroupRedundancy(const Problem& p,
   using F = InformationOptions::Factor;
   const bool whole =
       o.redundancy_factor == F::kWhole || (o.redundancy_factor == F::kAuto && WholeFactorIsCheaper(p, o.band));
-  if (!(whole && SharesByFullFactor(p, A, nc, nn, BandWidth(oa), Z, V, calibration_rows, &out)))
+  if (!(whole && SharesByFullFactor(p, A, nc, nn, BandWidth(oa), Z, V, calibration_rows, threads, &out)))
     SharesByBlocks(cache.get(), nc, nn, o.band, Z, V, calibration_rows, std::max(1, o.threads), &out);
   return out;
 }

@@ -202,7 +202,7 @@ void SolveBandedLm(const ceres::Solver::Options& so,
   if (linear == LmLinear::kBandedArrow || (linear == LmLinear::kAuto && !WholeFactorIsCheaper(p, width)))
     arrow = std::make_unique<BandedArrow>(nc, nn, width);
   else
-    whole = TakeWholeFactor(p, width);
+    whole = TakeWholeFactor(p, width, so.num_threads);
   struct ReturnOnExit {
     std::unique_ptr<WholeFactor>* f;
     ~ReturnOnExit() { ReturnWholeFactor(std::move(*f)); }

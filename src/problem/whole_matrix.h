@@ -27,7 +27,16 @@ namespace rigcal {
 // CHOLMOD's simplicial factorisation reads (the lower one it transposes at every factorisation).
 class WholeMatrix {
  public:
+  // From this many nuisance columns on, the order has two halves and a separator (see halves()).
+  static constexpr int kTwoWayMinColumns = 2048;
+
   WholeMatrix(const Problem& p, int width);
+
+  // With two halves: the sizes n1, n2 of the first two position ranges, [0, n1) and [n1, n1 + n2), that share no
+  // entry (the first half of the trajectory in time order, the second backwards in time, each with the calibration
+  // columns that meet only it); the separator, the rest, is the nuisance columns at the cut and the calibration
+  // columns that meet both halves or none. {0, 0} for one order (fewer than kTwoWayMinColumns nuisance columns).
+  std::pair<int, int> halves() const { return {halves_[0], halves_[1]}; }
 
   // The values of H + diag(d) (d over all n columns, in the original order).
   void Fill(const NormalEquations& eq, const Eigen::VectorXd& d) {
@@ -80,6 +89,7 @@ class WholeMatrix {
   }
 
   int nc_, nn_, width_;
+  int halves_[2] = {0, 0};
   std::vector<int> order_, position_;
   std::vector<int> diagonal_;
   std::vector<char> diagonal_entry_;  // per entry: on the diagonal
@@ -97,6 +107,13 @@ struct WholeFactor {
   std::unique_ptr<WholeMatrix> matrix;
   Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper> chol;
   bool analysed = false;
+  // Two halves (WholeMatrix::halves): H = [H11 0 B1; 0 H22 B2; B1^T B2^T Hss] factored as L = [L1 0 0; 0 L2 0;
+  // Y1^T Y2^T Ls], L1 and L2 by CHOLMOD on two threads (each its own CHOLMOD), Yk = Lk^-1 Bk (a separator column's
+  // solve from its first entry in the half), Ls Ls^T = Hss - Y1^T Y1 - Y2^T Y2 (dense).
+  struct TwoWay;
+  std::shared_ptr<TwoWay> two_way;
+  bool one_way = false;  // a half's column had an entry outside it: factored as one matrix
+  int threads = 2;
 
   // Factors H + diag(d) (d over all columns in their original order); false when it is not positive definite.
   bool Factorize(const NormalEquations& eq, const Eigen::VectorXd& d);
@@ -111,8 +128,9 @@ struct WholeFactor {
   bool Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x);
 };
 
-// The kept factorisation of the problem's structure (or a new one, not yet analysed), and back when done.
-std::unique_ptr<WholeFactor> TakeWholeFactor(const Problem& p, int width);
+// The kept factorisation of the problem's structure (or a new one, not yet analysed), and back when done. threads:
+// how many the two halves' factorisations and solves may use (1 or 2; the result is the same).
+std::unique_ptr<WholeFactor> TakeWholeFactor(const Problem& p, int width, int threads);
 void ReturnWholeFactor(std::unique_ptr<WholeFactor> f);
 
 }  // namespace rigcal

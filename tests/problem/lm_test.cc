@@ -270,6 +270,97 @@ TEST(WholeFactor, StandsForHOnlyWithinItsDamping) {
   EXPECT_FALSE(f.FactorsNear(bad, 1e-8));
 }
 
+// r = (b - x_k[a]) / sigma: a calibration block local in time (a bias knot's pattern), on one knot's position.
+struct Local {
+  int a;
+  double sigma;
+  template <typename T>
+  bool operator()(const T* b, const T* xk, T* r) const {
+    r[0] = (b[0] - xk[a]) / T(sigma);
+    return true;
+  }
+};
+
+// r = (b0 - b1) / sigma: two local blocks that share a record (a bias walk's prior between knots).
+struct Pair {
+  double sigma;
+  template <typename T>
+  bool operator()(const T* b0, const T* b1, T* r) const {
+    r[0] = (b0[0] - b1[0]) / T(sigma);
+    return true;
+  }
+};
+
+// H + diag(d) as a dense matrix from the normal equations (the original column order).
+Eigen::MatrixXd DenseH(const NormalEquations& eq, int nc, int nn, int width, const Eigen::VectorXd& d) {
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nc + nn, nc + nn);
+  H.topLeftCorner(nc, nc) = eq.Hcc.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd hcn = eq.Hcn.Dense();
+  H.topRightCorner(nc, nn) = hcn;
+  H.bottomLeftCorner(nn, nc) = hcn.transpose();
+  for (int c = 0; c < nn; ++c)
+    for (int off = 0; off < width && c + off < nn; ++off)
+      H(nc + c + off, nc + c) = H(nc + c, nc + c + off) = eq.band[static_cast<size_t>(c) * width + off];
+  H.diagonal() += d;
+  return H;
+}
+
+// From WholeMatrix::kTwoWayMinColumns nuisance columns on, the whole matrix is factored as two halves and a
+// separator (the halves on two threads): on a track of 400 knots (2,400 nuisance columns) with global calibration
+// blocks and local ones (one in each half, one across the cut, and a pair of the two halves that share a record, which
+// both go to the separator), its solves are those of the dense H + D to 1e-10, the same to the bit on one thread as on
+// two, and a matrix that is not positive definite is refused.
+TEST(WholeFactor, TwoHalvesAndASeparatorSolveAsTheDenseMatrix) {
+  constexpr int K = 400;
+  double b[5] = {0.1, -0.2, 0.3, 0.05, -0.1};
+  const auto locals = [&](Track* t) {
+    const int at[5][2] = {{20, 60}, {300, 340}, {190, 215}, {150, 180}, {230, 260}};  // knot ranges
+    for (int j = 0; j < 5; ++j) {
+      t->problem.AddCalibration("b" + std::to_string(j), b + j, 1, ManifoldKind::kVector, {"b" + std::to_string(j)});
+      for (int k = at[j][0]; k < at[j][1]; ++k)
+        t->problem.AddResidual(new ceres::AutoDiffCostFunction<Local, 1, 1, 3>(new Local{k % 3, 0.05}),
+                               {b + j, t->x[k].data()}, Family::kPrior);
+    }
+    t->problem.AddResidual(new ceres::AutoDiffCostFunction<Pair, 1, 1, 1>(new Pair{0.1}), {b + 3, b + 4},
+                           Family::kPrior);
+  };
+  Track tr(K, 9, locals);
+  NormalEquations eq;
+  std::vector<NormalEquations> spare;
+  ComputeNormalEquations(tr.problem, Band(), &eq, &spare);
+  const int nc = tr.problem.num_calibration(), nn = tr.problem.num_nuisance(), width = Band().band;
+  ASSERT_GE(nn, WholeMatrix::kTwoWayMinColumns);
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(nc + nn);
+  for (int i = 0; i < nc + nn; i += 7) d[i] = 1e-3 * (1 + i % 5);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd rhs(nc + nn, 3);
+  for (int i = 0; i < rhs.size(); ++i) rhs.data()[i] = g(rng);
+  const Eigen::MatrixXd H = DenseH(eq, nc, nn, width, d);
+  const Eigen::MatrixXd expected = H.ldlt().solve(rhs);
+  Eigen::MatrixXd x[2];
+  for (int threads : {1, 2}) {
+    WholeFactor f;
+    f.threads = threads;
+    f.matrix = std::make_unique<WholeMatrix>(tr.problem, width);
+    const auto [n1, n2] = f.matrix->halves();
+    EXPECT_GT(n1, nn / 3);
+    EXPECT_GT(n2, nn / 3);
+    EXPECT_LT(n1 + n2, nc + nn - width);  // the separator: the cut's band columns, the global and crossing blocks
+    ASSERT_TRUE(f.Factorize(eq, d));
+    EXPECT_TRUE(f.two_way != nullptr) << "factored as one matrix: a half's column had an entry outside it";
+    ASSERT_TRUE(f.Solve(rhs, &x[threads - 1]));
+    EXPECT_LT((x[threads - 1] - expected).norm(), 1e-10 * expected.norm()) << threads << " threads";
+    EXPECT_LT((H * x[threads - 1] - rhs).norm(), 1e-9 * rhs.norm());
+    NormalEquations bad = eq;
+    bad.band[static_cast<size_t>(nn - 5) * width] = -1.0;  // a knot of the second half
+    EXPECT_FALSE(f.Factorize(bad, Eigen::VectorXd::Zero(nc + nn)));
+    Eigen::MatrixXd unused;
+    EXPECT_FALSE(f.Solve(rhs, &unused));
+  }
+  EXPECT_EQ(x[0], x[1]);
+}
+
 // A tie between the scale and one knot's rotation: r = (s0 q_k.w - c) / sigma (another H_cn pattern, the same sizes).
 struct Tie {
   double c, sigma;

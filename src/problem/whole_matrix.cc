@@ -373,8 +373,7 @@ bool WholeFactor::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) {
   if (two_way) {
     if (!factored) return false;
     TwoWay& tw = *two_way;
-    const auto [n1, n2] = matrix->halves();
-    const int ns = tw.ns, s0 = n1 + n2;
+    const int ns = tw.ns;
     Eigen::MatrixXd y = matrix->ToOrder(b);
     const int m = static_cast<int>(y.cols());
     // Forward: z_k = L_k^-1 b_k, z_s = Ls^-1 (b_s - Y1^T z1 - Y2^T z2); backward: x_s = Ls^-T z_s,
@@ -399,7 +398,6 @@ bool WholeFactor::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) {
         for (int c = 0; c < m; ++c) h.Backward(y.col(c).data() + h.offset);
       }
     });
-    (void)s0;
     if (!y.allFinite()) return false;
     *x = matrix->FromOrder(y);
     return true;

@@ -24,7 +24,9 @@ namespace rigcal {
 // are then eliminated as soon as that second is, and the factor's columns keep the band, the few bias knots alive at
 // that time and the global columns: on EuRoC imu_april's 43 k band and 447 calibration columns the flops of AMD's
 // ordering of the same pattern (0.21 GFLOP with a band of 48, against 0.62 with the whole H_cc) without its analysis. The upper triangle is what
-// CHOLMOD's simplicial factorisation reads (the lower one it transposes at every factorisation).
+// CHOLMOD's simplicial factorisation reads (the lower one it transposes at every factorisation). A long trajectory
+// (kTwoWayMinColumns) is ordered as two halves that share no entry and a separator (halves()), which WholeFactor
+// factors on two threads.
 class WholeMatrix {
  public:
   // From this many nuisance columns on, the order has two halves and a separator (see halves()).

@@ -250,13 +250,25 @@ void InitExtraCameras(const Dataset& d, const JointConfig& c, CalibState* s, boo
       InitIntrinsics(dk, ck, &sk, &rep);
     }
     std::copy(sk.intrinsics, sk.intrinsics + kNumIntrinsics, cam.intrinsics);
+    // Both cameras' poses at each shared stamp (solvePnP twice per image), the images split over the threads in
+    // stretches, then taken in the images' order.
+    const size_t n = dk.images.size();
+    std::vector<Pose> rel_of(n);
+    std::vector<char> found(n, 0);
+    const int parts = std::max(1, std::min(c.threads, static_cast<int>(n)));
+    RunOnThreads(parts, [&](int t) {
+      for (size_t i = n * t / parts; i < n * (t + 1) / parts; ++i) {
+        const ImageObs& im = dk.images[i];
+        const auto it = cam0.find(im.stamp_ns);
+        Pose T_0t, T_kt;
+        if (it == cam0.end() || !ImagePose(d, *it->second, *s, &T_0t) || !ImagePose(dk, im, sk, &T_kt)) continue;
+        rel_of[i] = T_0t * T_kt.Inverse();
+        found[i] = 1;
+      }
+    });
     std::vector<Pose> rel;
-    for (const ImageObs& im : dk.images) {
-      const auto it = cam0.find(im.stamp_ns);
-      Pose T_0t, T_kt;
-      if (it == cam0.end() || !ImagePose(d, *it->second, *s, &T_0t) || !ImagePose(dk, im, sk, &T_kt)) continue;
-      rel.push_back(T_0t * T_kt.Inverse());
-    }
+    for (size_t i = 0; i < n; ++i)
+      if (found[i]) rel.push_back(rel_of[i]);
     if (rel.empty())
       throw InputError(d.problem_file, "key more_cameras",
                        "camera " + std::to_string(k) +

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <random>
 
 #include "engine_compare.h"
 #include "rigcal/core/error.h"
@@ -74,6 +75,48 @@ TEST(CameraImu, TheImagesPosesAreTheSameOnEveryNumberOfThreads) {
     EXPECT_EQ(one.robot[i].T_base_tool.p, three.robot[i].T_base_tool.p) << i;
     EXPECT_EQ(one.robot[i].T_base_tool.q.coeffs(), three.robot[i].T_base_tool.q.coeffs()) << i;
   }
+}
+
+// A second camera's start (InitExtraCameras: both cameras' poses at each shared stamp, on the threads): the same pose
+// in camera 0 on 1 and 3 threads and on a second run, to the bit; a camera that sees camera 0's corners (with pixel
+// noise of its own) with its intrinsics sits at camera 0.
+TEST(CameraImu, TheSecondCamerasStartIsTheSameOnEveryNumberOfThreads) {
+  Sim sim = CameraImuSim(16, 0.0, true);
+  Dataset& d = sim.out.dataset;
+  JointConfig c = LoadJointConfig(kCameraImu);
+  c.quiet = true;
+  CalibState s1, s3;
+  InitReport report;
+  InitIntrinsics(d, c, &s1, &report);
+  s3 = s1;
+  // Camera 1 sees camera 0's corners, with camera 0's intrinsics as its nominal ones.
+  CameraData second;
+  second.spec = d.camera;
+  second.spec.nominal_intrinsics = NominalIntrinsics{};
+  for (int i = 0; i < kNumIntrinsics; ++i) second.spec.nominal_intrinsics->values[i] = s1.intrinsics[i];
+  second.images = d.images;
+  std::mt19937 rng(4);
+  std::normal_distribution<double> px(0.0, 0.3);
+  for (ImageObs& im : second.images)  // its own pixel noise: each image's relative pose its own
+    for (Eigen::Vector2d& uv : im.uv) uv += Eigen::Vector2d(px(rng), px(rng));
+  d.more_cameras.push_back(second);
+  c.threads = 1;
+  InitExtraCameras(d, c, &s1, true);
+  c.threads = 3;
+  InitExtraCameras(d, c, &s3, true);
+  CalibState again = s3;
+  InitExtraCameras(d, c, &again, true);
+  ASSERT_EQ(s1.cams.size(), 1u);
+  ASSERT_EQ(again.cams.size(), 1u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(again.cams[0].p_cam0_cam[i], s3.cams[0].p_cam0_cam[i]) << i;
+  ASSERT_EQ(s3.cams.size(), 1u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(s1.cams[0].q_cam0_cam[i], s3.cams[0].q_cam0_cam[i]) << i;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(s1.cams[0].p_cam0_cam[i], s3.cams[0].p_cam0_cam[i]) << i;
+    EXPECT_LT(std::abs(s1.cams[0].p_cam0_cam[i]), 2e-3) << i;  // m
+    EXPECT_GT(std::abs(s1.cams[0].p_cam0_cam[i]), 0.0) << i;   // the noise reached it
+  }
+  EXPECT_GT(std::abs(s1.cams[0].q_cam0_cam[3]), 1 - 1e-6);
 }
 
 TEST(CameraImu, RecoversImuExtrinsicsLatencyBiasesAndGravityWithoutARobot) {

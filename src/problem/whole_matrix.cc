@@ -29,14 +29,14 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
           for (int d = std::max(d0, c); d < d0 + ds; ++d) meets_cc[c][d] = 1;
     }
   }
+  // H_cn's spans (its layout as the normal equations have it): each calibration column's nuisance columns
+  // [lo, hi), from the first to the last it meets.
+  std::vector<int> lo, hi;
+  CalibrationNuisanceSpans(p, &lo, &hi);
   // The elimination order: order_[J] is the column (calibration 0..nc-1, nuisance nc + r) at position J.
   std::vector<int> first(nc_, -1), last(nc_, -1);  // the first and last nuisance column each calibration column meets
   for (int c = 0; c < nc_; ++c)
-    for (int r = 0; r < nn_; ++r)
-      if (meets[c][r]) {
-        if (first[c] < 0) first[c] = r;
-        last[c] = r;
-      }
+    if (hi[c] > lo[c]) first[c] = lo[c], last[c] = hi[c] - 1;
   order_.reserve(n);
   if (nn_ >= kTwoWayMinColumns && width_ >= 1) {
     // Two halves and a separator (WholeFactor factors the halves on two threads): the nuisance columns before m, the
@@ -88,10 +88,7 @@ WholeMatrix::WholeMatrix(const Problem& p, int width)
   }
   position_.assign(n, 0);
   for (int J = 0; J < n; ++J) position_[order_[J]] = J;
-  // The entries of the original lower triangle, each with where its value comes from (H_cn's layout as the
-  // normal equations have it).
-  std::vector<int> lo, hi;
-  CalibrationNuisanceSpans(p, &lo, &hi);
+  // The entries of the original lower triangle, each with where its value comes from.
   SpanRows hcn;
   hcn.Shape(lo, hi, nn_, false);
   std::vector<Entry> entries;
@@ -196,6 +193,7 @@ struct WholeFactor::TwoWay {
     cholmod_common c;
     cholmod_factor* L = nullptr;
     Eigen::MatrixXd Y;                  // n x ns: Lk^-1 Bk
+    Eigen::MatrixXd YtY;                // ns x ns: Y^T Y
     std::vector<int> from;              // per separator column: Y's first row that can be nonzero
     bool ok = false;
     Half() { cholmod_start(&c); }
@@ -232,7 +230,16 @@ struct WholeFactor::TwoWay {
   Half half[2];
   int ns = 0;                      // separator columns, positions [n1 + n2, n)
   Eigen::LLT<Eigen::MatrixXd> Ls;  // of Hss - Y1^T Y1 - Y2^T Y2
-  bool analysed = false;
+
+  // work(half k) for k = 0, 1: each on a thread of its own when threads >= 2, else both in turn on this one.
+  template <class Work>
+  void EachHalf(int threads, Work work) {
+    if (threads < 2) {
+      for (Half& h : half) work(h);
+      return;
+    }
+    RunOnThreads(2, [&](int t) { work(half[t]); });
+  }
 };
 
 namespace {
@@ -307,10 +314,7 @@ bool WholeFactor::Factorize(const NormalEquations& eq, const Eigen::VectorXd& d)
       }
     }
     TwoWay& tw = *two_way;
-    RunOnThreads(std::max(1, std::min(threads, 2)), [&](int t) {
-      for (int k = 0; k < 2; ++k)
-        if (threads < 2 || k == t) tw.half[k].ok = FactorHalf(tw.half[k], H);
-    });
+    tw.EachHalf(threads, [&](TwoWay::Half& h) { h.ok = FactorHalf(h, H); });
     factored = tw.half[0].ok && tw.half[1].ok;
     if (!factored) return false;
     // The separator's columns: their entries in each half (Bk) and among themselves (Hss, upper).
@@ -334,24 +338,19 @@ bool WholeFactor::Factorize(const NormalEquations& eq, const Eigen::VectorXd& d)
         h.Y(r - h.offset, j) = values[k];
         h.from[j] = std::min(h.from[j], r - h.offset);
       }
-    Eigen::MatrixXd G[2];
-    RunOnThreads(std::max(1, std::min(threads, 2)), [&](int t) {
-      for (int k = 0; k < 2; ++k) {
-        if (threads >= 2 && k != t) continue;
-        TwoWay::Half& h = tw.half[k];
-        for (int j = 0; j < ns; ++j)
-          if (h.from[j] < h.n) h.Forward(h.Y.col(j).data(), h.from[j]);
-        // Y^T Y over the rows where both columns can be nonzero.
-        G[k] = Eigen::MatrixXd::Zero(ns, ns);
-        for (int a = 0; a < ns; ++a)
-          for (int b = a; b < ns; ++b) {
-            const int r0 = std::max(h.from[a], h.from[b]);
-            if (r0 >= h.n) continue;
-            G[k](a, b) = G[k](b, a) = h.Y.col(a).tail(h.n - r0).dot(h.Y.col(b).tail(h.n - r0));
-          }
-      }
+    tw.EachHalf(threads, [&](TwoWay::Half& h) {
+      for (int j = 0; j < ns; ++j)
+        if (h.from[j] < h.n) h.Forward(h.Y.col(j).data(), h.from[j]);
+      // Y^T Y over the rows where both columns can be nonzero.
+      h.YtY = Eigen::MatrixXd::Zero(ns, ns);
+      for (int a = 0; a < ns; ++a)
+        for (int b = a; b < ns; ++b) {
+          const int r0 = std::max(h.from[a], h.from[b]);
+          if (r0 >= h.n) continue;
+          h.YtY(a, b) = h.YtY(b, a) = h.Y.col(a).tail(h.n - r0).dot(h.Y.col(b).tail(h.n - r0));
+        }
     });
-    tw.Ls.compute(Hss - G[0] - G[1]);
+    tw.Ls.compute(Hss - tw.half[0].YtY - tw.half[1].YtY);
     factored = tw.Ls.info() == Eigen::Success;
     return factored;
   }
@@ -378,25 +377,17 @@ bool WholeFactor::Solve(const Eigen::MatrixXd& b, Eigen::MatrixXd* x) {
     const int m = static_cast<int>(y.cols());
     // Forward: z_k = L_k^-1 b_k, z_s = Ls^-1 (b_s - Y1^T z1 - Y2^T z2); backward: x_s = Ls^-T z_s,
     // x_k = L_k^-T (z_k - Y_k x_s).
-    RunOnThreads(std::max(1, std::min(threads, 2)), [&](int t) {
-      for (int k = 0; k < 2; ++k) {
-        if (threads >= 2 && k != t) continue;
-        const TwoWay::Half& h = tw.half[k];
-        for (int c = 0; c < m; ++c) h.Forward(y.col(c).data() + h.offset, 0);
-      }
+    tw.EachHalf(threads, [&](const TwoWay::Half& h) {
+      for (int c = 0; c < m; ++c) h.Forward(y.col(c).data() + h.offset, 0);
     });
     Eigen::MatrixXd zs = y.bottomRows(ns);
     for (const TwoWay::Half& h : tw.half) zs.noalias() -= h.Y.transpose() * y.middleRows(h.offset, h.n);
     tw.Ls.matrixL().solveInPlace(zs);
     tw.Ls.matrixU().solveInPlace(zs);
     y.bottomRows(ns) = zs;
-    RunOnThreads(std::max(1, std::min(threads, 2)), [&](int t) {
-      for (int k = 0; k < 2; ++k) {
-        if (threads >= 2 && k != t) continue;
-        const TwoWay::Half& h = tw.half[k];
-        y.middleRows(h.offset, h.n).noalias() -= h.Y * zs;
-        for (int c = 0; c < m; ++c) h.Backward(y.col(c).data() + h.offset);
-      }
+    tw.EachHalf(threads, [&](const TwoWay::Half& h) {
+      y.middleRows(h.offset, h.n).noalias() -= h.Y * zs;
+      for (int c = 0; c < m; ++c) h.Backward(y.col(c).data() + h.offset);
     });
     if (!y.allFinite()) return false;
     *x = matrix->FromOrder(y);

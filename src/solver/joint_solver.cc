@@ -148,9 +148,6 @@ struct JointRun {
   // jp is HoldAtStart's probe, built on the current noise, state and holds (none) and not solved yet: the first
   // round of SolveRounds uses it.
   bool jp_unsolved = false;
-  // Only the noise changed since jp was solved (the variance components, the time-correlation check): the next
-  // SolveRounds sets jp's whitening in place (JointProblem::Renoise) rather than building it again.
-  bool renoised = false;
   // The state is a solution of an earlier SolveRounds (a warm start for the next; RecheckHolds' restart clears it).
   bool at_solution = false;
   // ... stopped at solver.intermediate_function_tolerance (FinishSolve goes on to solver.function_tolerance).
@@ -603,7 +600,8 @@ bool PresolveWithoutLosses(JointRun* r, const ceres::Solver::Options& base) {
 // Gauss-Newton's reach (EuRoC's variance-component solves: 8-10 iterations each, 2-4 with it).
 // A solve that the noise's estimation follows (intermediate) stops at solver.intermediate_function_tolerance: the
 // robust losses' slow last stretch is run once, in the final solve (FinishSolve), not in every round.
-// reuse: the first round solves r->jp as it is (FinishSolve: the noise and holds it was built with are current).
+// reuse: the first round solves r->jp as it is (FinishSolve: the noise and holds it was built with are current; the
+// re-solves after a noise estimate: Renoised).
 void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   const JointConfig& c = r->c;
   const double t0 = WallSeconds(), cpu0 = CpuSeconds();
@@ -614,13 +612,11 @@ void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   base.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   ApplySolverKeys(c, &base);
   if (intermediate) base.function_tolerance = std::max(c.function_tolerance, c.intermediate_function_tolerance);
-  const bool renoised = r->renoised;
-  r->renoised = false;
   bool warm = r->at_solution;
   if (!warm) warm = PresolveWithoutLosses(r, base);
   for (int round = 1; round <= c.max_segment_rounds; ++round) {
-    const bool keep = round == 1 && r->jp && ((r->jp_unsolved || reuse) || (renoised && r->jp->Renoise(r->noise)));
-    if (!keep) r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
+    if (!(round == 1 && (r->jp_unsolved || reuse) && r->jp))
+      r->jp = std::make_unique<JointProblem>(*r->d, c, r->noise, &r->s, r->holds.sigmas());
     r->jp_unsolved = false;
     ceres::Problem& problem = r->jp->problem().ceres();
     ceres::Solver::Options so = base;
@@ -650,6 +646,11 @@ void SolveRounds(JointRun* r, bool intermediate = false, bool reuse = false) {
   r->solve_clock.wall += WallSeconds() - t0;
   r->solve_clock.cpu += CpuSeconds() - cpu0;
 }
+
+// After a noise estimate (the variance components, the time-correlation check) only the noise differs from what
+// r->jp was built with: its whitening set in place (JointProblem::Renoise), true when SolveRounds may then solve it
+// as it is rather than build it again.
+bool Renoised(JointRun* r) { return r->jp && r->jp->Renoise(r->noise); }
 
 // The final solve at solver.function_tolerance when the last one stopped at the intermediate tolerance (the variance
 // components settled, or the time-correlation check left the noise as it was): it goes on from there on the same
@@ -755,8 +756,7 @@ void EstimateVarianceComponents(JointRun* r) {
     if (round == c.variance_max_rounds) break;
     for (int g = 0; g < n_groups; ++g) *VcSigma(&r->noise, g) *= f[g];
     r->free_info.reset();
-    r->renoised = true;
-    SolveRounds(r, /*intermediate=*/true);
+    SolveRounds(r, /*intermediate=*/true, Renoised(r));
   }
   if (!converged)
     std::fprintf(stderr,
@@ -966,8 +966,7 @@ void EstimateTimeCorrelation(JointRun* r) {
     if (!c.quiet)
       std::fprintf(stderr, "time correlation: noise scaled by the square root (%s); solving again\n", scaled.c_str());
     r->free_info.reset();
-    r->renoised = true;
-    SolveRounds(r);
+    SolveRounds(r, false, Renoised(r));
   }
   r->correlation_node = node;
   r->t_vc += WallSeconds() - t0;

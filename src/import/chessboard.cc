@@ -4,22 +4,19 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "image_reader.h"
+#include "import_util.h"
 #include "rigcal/import/import.h"
 
 namespace rigcal {
+
+namespace {
 
 // classic: cv::findChessboardCorners (adaptive threshold, normalised image) then cv::cornerSubPix with a
 // half window of 0.4 of the smallest corner spacing (at most 11 px, at least 2 px), 100 iterations or 1e-4 px.
 // sb: cv::findChessboardCornersSB (sub-pixel by itself). Corners come row by row along target x, so the
 // index is id = row * cols + col; coordinates use OpenCV's pixel-centre convention.
-ChessboardDetection DetectChessboardFile(const std::string& path, const ChessboardOptions& o) {
+ChessboardDetection DetectChessboard(const cv::Mat& gray, const ChessboardOptions& o) {
   ChessboardDetection det;
-  const cv::Mat gray = ReadGrayImage(path);
-  if (gray.empty()) {
-    det.reason = "unreadable image (cv::imread failed)";
-    return det;
-  }
   det.width = gray.cols;
   det.height = gray.rows;
   if (o.cols < 3 || o.rows < 3) {  // the callers check the board; OpenCV would throw a cv::Exception
@@ -65,6 +62,12 @@ ChessboardDetection DetectChessboardFile(const std::string& path, const Chessboa
   if (o.cols >= 3 && o.rows >= 2) det.first_square_dark = level(0, 1, n, n + 1) < level(1, 2, n + 1, n + 2);
   det.found = true;
   return det;
+}
+
+}  // namespace
+
+ChessboardDetection DetectChessboardFile(const std::string& path, const ChessboardOptions& o) {
+  return import_internal::DetectInImageFile(path, [&](const cv::Mat& gray) { return DetectChessboard(gray, o); });
 }
 
 int ConsistentOrientation(std::vector<ChessboardDetection*>& dets, int cols, int rows) {
